@@ -1,0 +1,39 @@
+//! The abstract world model of vispred, shared by every other crate.
+//!
+//! * the vocabulary: [`TypeTable`] (types with parents and features), [`Objects`],
+//!   [`PredicateTable`]; objects, predicates and atoms are small integers ([`ObjectId`],
+//!   [`PredicateId`], `Copy` [`GroundAtom`]s) so hot paths stay cheap;
+//! * low-level [`State`]s (features plus an optional [`Observation`]) and
+//!   [`AbstractState`]s (sets of ground atoms);
+//! * the model: [`Domain`] (predicates, derived predicates, [`Hla`]s) and [`Problem`];
+//! * the derived-predicate language ([`derived`]): PDDL `:derived` syntax with `count`,
+//!   stratification and a fixed-point evaluator;
+//! * the [`Environment`] trait and [`abstract_state`].
+//!
+//! Nothing here knows about planning, perception programs or a particular simulator.
+
+pub mod abstraction;
+pub mod atom;
+pub mod derived;
+pub mod env;
+pub mod error;
+pub mod formula;
+pub mod model;
+pub mod object;
+pub mod parse;
+pub mod predicate;
+pub mod sexpr;
+pub mod state;
+pub mod types;
+
+pub use abstraction::{Classifier, abstract_state};
+pub use atom::{AbstractState, Args, GroundAtom, MAX_ARITY};
+pub use derived::{DerivedRule, DerivedSet, FxHashMap, FxHashSet};
+pub use env::{EnvError, Environment, GroundSkill, SkillOutcome, SkillSpec, Split, Task};
+pub use error::{CoreError, Span, SyntaxError};
+pub use formula::{CmpOp, CountExpr, Formula, LiftedAtom, Literal, Slot, Term, VarDecl};
+pub use model::{Domain, Goal, Hla, Problem, SkillCall};
+pub use object::{Object, ObjectId, Objects};
+pub use predicate::{Predicate, PredicateId, PredicateKind, PredicateTable};
+pub use state::{BBox, Observation, State, StateError};
+pub use types::{Feature, Type, TypeId, TypeTable};

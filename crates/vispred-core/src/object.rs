@@ -1,0 +1,90 @@
+//! Objects and the ordered object set of a task or state. Objects are referred to by
+//! [`ObjectId`], a dense index into their [`Objects`] set, so atoms stay small and `Copy`.
+
+use std::collections::HashMap;
+
+use crate::error::CoreError;
+use crate::types::{TypeId, TypeTable};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub struct ObjectId(pub u32);
+
+impl ObjectId {
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Object {
+    /// The object's name in its task (`block0`, `robby`, `plate1`).
+    pub name: String,
+    pub ty: TypeId,
+    /// The number drawn on the rendered image (set-of-marks label). `id_name` is
+    /// `{type}{id}`, e.g. `block3`: prompts and assertions name objects that way.
+    pub id: u32,
+}
+
+impl Object {
+    pub fn id_name(&self, types: &TypeTable) -> String {
+        format!("{}{}", types.name(self.ty), self.id)
+    }
+}
+
+/// An ordered set of objects with name lookup. Domain constants come first when a PDDL problem
+/// is read, so a constant has the same [`ObjectId`] in every problem of its domain.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct Objects {
+    list: Vec<Object>,
+    by_name: HashMap<String, ObjectId>,
+}
+
+impl Objects {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn add(&mut self, name: &str, ty: TypeId, id: u32) -> Result<ObjectId, CoreError> {
+        if self.by_name.contains_key(&name.to_lowercase()) {
+            return Err(CoreError::Duplicate { what: "object", name: name.to_string() });
+        }
+        let oid = ObjectId(self.list.len() as u32);
+        self.list.push(Object { name: name.to_string(), ty, id });
+        self.by_name.insert(name.to_lowercase(), oid);
+        Ok(oid)
+    }
+
+    pub fn get(&self, name: &str) -> Option<ObjectId> {
+        self.by_name.get(crate::error::name_key(name).as_ref()).copied()
+    }
+
+    pub fn object(&self, id: ObjectId) -> &Object {
+        &self.list[id.index()]
+    }
+
+    pub fn name(&self, id: ObjectId) -> &str {
+        &self.list[id.index()].name
+    }
+
+    pub fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = (ObjectId, &Object)> {
+        self.list.iter().enumerate().map(|(i, o)| (ObjectId(i as u32), o))
+    }
+
+    /// The objects whose type is `ty` or a descendant of it, in set order.
+    pub fn of_type(&self, types: &TypeTable, ty: TypeId) -> Vec<ObjectId> {
+        self.iter().filter(|(_, o)| types.is_subtype(o.ty, ty)).map(|(id, _)| id).collect()
+    }
+
+    /// For every type of `types`, the objects of that type (subtypes included).
+    pub fn by_type(&self, types: &TypeTable) -> Vec<Vec<ObjectId>> {
+        types.ids().map(|t| self.of_type(types, t)).collect()
+    }
+}

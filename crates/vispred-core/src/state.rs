@@ -1,0 +1,120 @@
+//! Low-level states: every object's feature values, plus an optional observation (the rendered
+//! image, per-object masks and boxes) that perception programs look at.
+
+use std::sync::Arc;
+
+use crate::object::{ObjectId, Objects};
+use crate::types::TypeTable;
+
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+pub enum StateError {
+    #[error("object `{object}` (type {ty}) has no feature `{feature}`; its features are: {available}")]
+    NoSuchFeature { object: String, ty: String, feature: String, available: String },
+    #[error("feature `{feature}` of `{object}` is not visible to the learner")]
+    Hidden { object: String, feature: String },
+    #[error("state has {got} values for `{object}`, its type declares {want}")]
+    Shape { object: String, got: usize, want: usize },
+}
+
+/// A pixel box in image coordinates with the origin at the bottom-left (so `upper >= lower`),
+/// as the reference's bbox features are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct BBox {
+    pub left: u32,
+    pub lower: u32,
+    pub right: u32,
+    pub upper: u32,
+}
+
+/// A rendered view of a state.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Observation {
+    pub width: u32,
+    pub height: u32,
+    /// RGB, row-major from the top row.
+    pub rgb: Vec<u8>,
+    /// `rgb` with set-of-marks labels drawn on it: what a VLM is shown.
+    pub labelled: Vec<u8>,
+    /// Per pixel: 0 for no object, otherwise the `ObjectId` + 1 of the object seen there.
+    pub mask: Vec<u16>,
+    /// Per object (by `ObjectId`): its mask's bounding box, `None` if it is not visible.
+    pub bboxes: Vec<Option<BBox>>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    pub types: Arc<TypeTable>,
+    pub objects: Arc<Objects>,
+    /// Per object, one value per feature of its type.
+    values: Vec<Vec<f64>>,
+    pub observation: Option<Arc<Observation>>,
+}
+
+impl State {
+    /// A state with every feature 0.
+    pub fn zeros(types: Arc<TypeTable>, objects: Arc<Objects>) -> Self {
+        let values = objects.iter().map(|(_, o)| vec![0.0; types.ty(o.ty).features.len()]).collect();
+        State { types, objects, values, observation: None }
+    }
+
+    pub fn from_values(
+        types: Arc<TypeTable>,
+        objects: Arc<Objects>,
+        values: Vec<Vec<f64>>,
+    ) -> Result<Self, StateError> {
+        for (id, o) in objects.iter() {
+            let want = types.ty(o.ty).features.len();
+            let got = values.get(id.index()).map_or(0, |v| v.len());
+            if got != want {
+                return Err(StateError::Shape { object: o.name.clone(), got, want });
+            }
+        }
+        Ok(State { types, objects, values, observation: None })
+    }
+
+    fn feature_index(&self, obj: ObjectId, feature: &str) -> Result<usize, StateError> {
+        let o = self.objects.object(obj);
+        self.types.feature_index(o.ty, feature).ok_or_else(|| StateError::NoSuchFeature {
+            object: o.name.clone(),
+            ty: self.types.name(o.ty).to_string(),
+            feature: feature.to_string(),
+            available: self.types.ty(o.ty).features.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// Any feature, hidden ones included (for simulators and judges, not for the learner).
+    pub fn get(&self, obj: ObjectId, feature: &str) -> Result<f64, StateError> {
+        let i = self.feature_index(obj, feature)?;
+        Ok(self.values[obj.index()][i])
+    }
+
+    /// A feature the learner may read; hidden features are refused.
+    pub fn get_visible(&self, obj: ObjectId, feature: &str) -> Result<f64, StateError> {
+        let i = self.feature_index(obj, feature)?;
+        let o = self.objects.object(obj);
+        if !self.types.ty(o.ty).features[i].visible {
+            return Err(StateError::Hidden { object: o.name.clone(), feature: feature.to_string() });
+        }
+        Ok(self.values[obj.index()][i])
+    }
+
+    pub fn set(&mut self, obj: ObjectId, feature: &str, value: f64) -> Result<(), StateError> {
+        let i = self.feature_index(obj, feature)?;
+        self.values[obj.index()][i] = value;
+        Ok(())
+    }
+
+    pub fn values(&self, obj: ObjectId) -> &[f64] {
+        &self.values[obj.index()]
+    }
+
+    /// Bitwise equality of all features (observations ignored): the same low-level state.
+    pub fn same_features(&self, other: &State) -> bool {
+        self.values.len() == other.values.len()
+            && self
+                .values
+                .iter()
+                .zip(&other.values)
+                .all(|(a, b)| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()))
+    }
+}

@@ -1,0 +1,267 @@
+//! Grounding: normalise the lifted model, compute relaxed reachability, and instantiate the
+//! reachable actions and axioms over dense fact ids (static facts folded away).
+
+mod normalize;
+mod reach;
+
+use vispred_core::derived::stratify_graph;
+use vispred_core::{Domain, FxHashMap, FxHashSet, GroundAtom, ObjectId, Problem, Slot, TypeId};
+
+use crate::error::PlanError;
+use crate::task::{CountCond, CountSide, Fact, FactId, GroundAction, GroundRule, GroundTask};
+use normalize::{NCount, NLit, Normalized, normalize};
+use reach::{Grounder, ground_atom};
+
+/// Grounds `problem` of `domain`. Atoms of derived predicates in the problem's initial state
+/// are ignored: derived atoms are always computed.
+pub fn ground(domain: &Domain, problem: &Problem) -> Result<GroundTask, PlanError> {
+    let norm = normalize(domain, &problem.goal);
+    let init: FxHashSet<GroundAtom> =
+        problem.init.iter().filter(|a| !norm.preds[a.pred.index()].derived).copied().collect();
+    let grounder = Grounder::new(&norm, &problem.objects, &domain.types, init);
+    let reach = grounder.run();
+    let strata = pred_strata(&norm)?;
+
+    // Fact ids: basic (changeable primitive) facts first, then derived ones.
+    let mut facts = Vec::new();
+    let mut fact_of: FxHashMap<GroundAtom, FactId> = FxHashMap::default();
+    let name_of = |a: &GroundAtom| {
+        let mut s = format!("({}", norm.preds[a.pred.index()].name);
+        for o in a.args.iter() {
+            s.push(' ');
+            s.push_str(problem.objects.name(o));
+        }
+        s.push(')');
+        s
+    };
+    for derived in [false, true] {
+        for (p, atoms) in reach.facts.by_pred.iter().enumerate() {
+            if norm.preds[p].derived != derived || (!derived && grounder.static_pred[p]) {
+                continue;
+            }
+            for a in atoms {
+                fact_of.insert(*a, facts.len() as FactId);
+                facts.push(Fact { atom: *a, name: name_of(a) });
+            }
+        }
+    }
+    let n_basic = facts.iter().take_while(|f| !norm.preds[f.atom.pred.index()].derived).count();
+    let is_static = |a: &GroundAtom| grounder.static_pred[a.pred.index()];
+
+    let mut actions = Vec::with_capacity(reach.actions.len());
+    for (ai, binding) in &reach.actions {
+        let na = &norm.actions[*ai];
+        let hla = &domain.hlas[na.hla];
+        let mut act = GroundAction {
+            name: String::new(),
+            hla: na.hla,
+            args: binding.iter().map(|&o| ObjectId(o)).collect(),
+            pre_pos: Vec::new(),
+            pre_neg: Vec::new(),
+            add: Vec::new(),
+            del: Vec::new(),
+            cost: 1,
+        };
+        act.name = format!(
+            "({}{})",
+            hla.name,
+            act.args.iter().map(|o| format!(" {}", problem.objects.name(*o))).collect::<String>()
+        );
+        for l in &na.pre {
+            if let NLit::Atom { atom, positive } = l {
+                let g = ground_atom(atom, binding);
+                if is_static(&g) {
+                    continue; // true by reachability (positive) or checked while joining (negative)
+                }
+                match (fact_of.get(&g), positive) {
+                    (Some(&f), true) => act.pre_pos.push(f),
+                    (Some(&f), false) => act.pre_neg.push(f),
+                    (None, true) => unreachable!("a reachable action's positive precondition is reachable"),
+                    (None, false) => {}
+                }
+            }
+        }
+        act.add = na.add.iter().map(|e| fact_of[&ground_atom(e, binding)]).collect();
+        act.del = na.del.iter().filter_map(|e| fact_of.get(&ground_atom(e, binding)).copied()).collect();
+        for v in [&mut act.pre_pos, &mut act.pre_neg, &mut act.add, &mut act.del] {
+            v.sort_unstable();
+            v.dedup();
+        }
+        let add = act.add.clone();
+        act.del.retain(|f| !add.contains(f)); // delete-then-add: the add wins
+        actions.push(act);
+    }
+
+    let n_strata = strata.iter().copied().max().map_or(0, |m| m + 1);
+    let mut axiom_strata: Vec<Vec<GroundRule>> = vec![Vec::new(); n_strata];
+    let mut seen_rules: FxHashSet<GroundRule> = FxHashSet::default();
+    for (ri, binding) in &reach.rules {
+        let nr = &norm.rules[*ri];
+        let head = fact_of[&ground_atom(&nr.head, binding)];
+        let mut rule = GroundRule { head, pos: Vec::new(), neg: Vec::new(), counts: Vec::new() };
+        let mut possible = true;
+        for l in &nr.body {
+            match l {
+                NLit::Atom { atom, positive } => {
+                    let g = ground_atom(atom, binding);
+                    if is_static(&g) {
+                        continue;
+                    }
+                    match (fact_of.get(&g), positive) {
+                        (Some(&f), true) => rule.pos.push(f),
+                        (Some(&f), false) => rule.neg.push(f),
+                        (None, true) => possible = false,
+                        (None, false) => {}
+                    }
+                }
+                NLit::Eq { .. } => {} // checked while joining
+                NLit::Count { op, negated, lhs, rhs } => {
+                    let side = |c: &NCount| match c {
+                        NCount::Int(i) => CountSide::Int(*i),
+                        NCount::Atoms { atom, slots } => {
+                            CountSide::Facts(count_facts(&grounder, atom, slots, binding, &nr.var_types, &fact_of))
+                        }
+                    };
+                    rule.counts.push(CountCond { op: *op, negated: *negated, lhs: side(lhs), rhs: side(rhs) });
+                }
+            }
+        }
+        rule.pos.sort_unstable();
+        rule.pos.dedup();
+        rule.neg.sort_unstable();
+        rule.neg.dedup();
+        if possible && seen_rules.insert(rule.clone()) {
+            axiom_strata[strata[facts[head as usize].atom.pred.index()]].push(rule);
+        }
+    }
+
+    axiom_strata.retain(|s| !s.is_empty());
+    let mut task = GroundTask {
+        init: problem.init.iter().filter_map(|a| fact_of.get(a).copied()).filter(|&f| (f as usize) < n_basic).collect(),
+        facts,
+        n_basic,
+        actions,
+        axiom_strata,
+        goal_pos: Vec::new(),
+        goal_neg: Vec::new(),
+        goal_unreachable: false,
+        pred_names: norm.preds.iter().map(|p| p.name.clone()).collect(),
+        fact_of,
+    };
+    task.init.sort_unstable();
+    task.init.dedup();
+    set_goal(&mut task, &norm, &grounder);
+    Ok(task)
+}
+
+fn set_goal(task: &mut GroundTask, norm: &Normalized, grounder: &Grounder<'_>) {
+    let Some(goal) = &norm.goal else {
+        task.goal_unreachable = true;
+        return;
+    };
+    for l in goal {
+        match l {
+            NLit::Atom { atom, positive } => {
+                let g = ground_atom(atom, &[]);
+                let is_static = grounder.static_pred[g.pred.index()];
+                match (task.fact_of.get(&g).copied(), *positive) {
+                    (Some(f), p) if !is_static => {
+                        if p {
+                            task.goal_pos.push(f)
+                        } else {
+                            task.goal_neg.push(f)
+                        }
+                    }
+                    (Some(_), true) => {}                             // static and true
+                    (Some(_), false) => task.goal_unreachable = true, // static and true, goal wants false
+                    (None, true) => task.goal_unreachable = true,
+                    (None, false) => {}
+                }
+            }
+            NLit::Eq { a, b, positive } => {
+                if (a == b) != *positive {
+                    task.goal_unreachable = true;
+                }
+            }
+            NLit::Count { .. } => unreachable!("counts in goals are compiled into axioms"),
+        }
+    }
+    task.goal_pos.sort_unstable();
+    task.goal_pos.dedup();
+    task.goal_neg.sort_unstable();
+    task.goal_neg.dedup();
+}
+
+/// The reachable facts a count ranges over, for the outer binding `binding`.
+fn count_facts(
+    grounder: &Grounder<'_>,
+    atom: &normalize::NAtom,
+    slots: &[Slot],
+    binding: &[u32],
+    var_types: &[TypeId],
+    fact_of: &FxHashMap<GroundAtom, FactId>,
+) -> Vec<FactId> {
+    let mut b = binding.to_vec();
+    let mut out = Vec::new();
+    // Odometer over the counted slots' type domains.
+    let domains: Vec<&[ObjectId]> = slots.iter().map(|&s| grounder.objects_of(var_types[s as usize])).collect();
+    if domains.iter().all(|d| !d.is_empty()) {
+        let mut idx = vec![0usize; slots.len()];
+        'outer: loop {
+            for (k, &s) in slots.iter().enumerate() {
+                b[s as usize] = domains[k][idx[k]].0;
+            }
+            if let Some(&f) = fact_of.get(&ground_atom(atom, &b)) {
+                out.push(f);
+            }
+            let mut k = slots.len();
+            loop {
+                if k == 0 {
+                    break 'outer;
+                }
+                k -= 1;
+                idx[k] += 1;
+                if idx[k] < domains[k].len() {
+                    break;
+                }
+                idx[k] = 0;
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Stratum of every (normalised) predicate; derived predicates only matter.
+fn pred_strata(norm: &Normalized) -> Result<Vec<usize>, PlanError> {
+    let mut edges: Vec<Vec<(usize, bool)>> = vec![Vec::new(); norm.preds.len()];
+    for r in &norm.rules {
+        let h = r.head.pred as usize;
+        for l in &r.body {
+            match l {
+                NLit::Atom { atom, positive } if norm.preds[atom.pred as usize].derived => {
+                    edges[h].push((atom.pred as usize, !positive))
+                }
+                NLit::Count { lhs, rhs, .. } => {
+                    for c in [lhs, rhs] {
+                        if let NCount::Atoms { atom, .. } = c {
+                            edges[h].push((atom.pred as usize, true));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    stratify_graph(&edges).map_err(|cycle| {
+        let names: Vec<&str> = cycle.iter().map(|&p| norm.preds[p].name.as_str()).collect();
+        PlanError::Invalid(format!("derived predicates are not stratifiable: {}", names.join(" -> ")))
+    })
+}
+
+/// Maps a fact back to the core atom when its predicate is one of the domain's.
+pub fn domain_atom(task: &GroundTask, f: FactId, n_domain_preds: usize) -> Option<GroundAtom> {
+    let a = task.facts[f as usize].atom;
+    (a.pred.index() < n_domain_preds).then_some(a)
+}

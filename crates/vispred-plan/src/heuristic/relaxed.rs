@@ -1,0 +1,307 @@
+//! The delete relaxation of a ground task, axioms included, as Fast Downward builds it:
+//! actions become relaxed operators of cost 1, axioms operators of cost 0. Negative conditions
+//! get facts of their own: `not p` for a basic fact is added by the actions that delete `p`;
+//! `not d` for a derived fact gets *negated axioms*, the dual of d's rules (each rule body
+//! falsified by one literal), computed exactly where that stays small and non-recursive and
+//! otherwise over-approximated as always reachable. Conditions on counts are dropped.
+
+use crate::state::Layout;
+use crate::task::{FactId, GroundTask};
+
+/// Above this many disjuncts a negated axiom is over-approximated instead.
+const MAX_DUAL_DISJUNCTS: usize = 64;
+/// Total budget for negated-axiom operators.
+const MAX_DUAL_OPS: usize = 200_000;
+
+pub const NO_ACTION: u32 = u32::MAX;
+
+#[derive(Clone, Debug)]
+pub struct ROp {
+    pub pre: (u32, u32),
+    pub eff: (u32, u32),
+    pub cost: u32,
+    /// The ground action, or `NO_ACTION` for an axiom.
+    pub action: u32,
+}
+
+pub struct RelaxedTask {
+    /// Relaxed facts `0..n_pos` are the task's facts; the rest negate `neg_base[i - n_pos]`.
+    pub n_pos: usize,
+    pub n: usize,
+    pub neg_base: Vec<FactId>,
+    pub ops: Vec<ROp>,
+    pub pre: Vec<u32>,
+    pub eff: Vec<u32>,
+    /// CSR: operators with fact f as precondition are `pre_of[pre_of_start[f]..pre_of_start[f+1]]`.
+    pub pre_of_start: Vec<u32>,
+    pub pre_of: Vec<u32>,
+    pub no_pre_ops: Vec<u32>,
+    pub goal: Vec<u32>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Dual {
+    Unknown,
+    InProgress,
+    Free,
+    Fact(u32),
+}
+
+struct Builder<'a> {
+    task: &'a GroundTask,
+    neg_id: Vec<Option<u32>>,
+    dual: Vec<Dual>,
+    neg_base: Vec<FactId>,
+    rules_of: Vec<Vec<(usize, usize)>>,
+    stratum_of: Vec<usize>,
+    ops: Vec<(Vec<u32>, Vec<u32>, u32, u32)>,
+    dual_ops: usize,
+}
+
+impl Builder<'_> {
+    fn new_neg(&mut self, f: FactId) -> u32 {
+        let id = (self.task.n_facts() + self.neg_base.len()) as u32;
+        self.neg_base.push(f);
+        self.neg_id[f as usize] = Some(id);
+        id
+    }
+
+    /// The relaxed fact for `not f`, or `None` when it is treated as always reachable.
+    fn neg(&mut self, f: FactId) -> Option<u32> {
+        if let Some(id) = self.neg_id[f as usize] {
+            return Some(id);
+        }
+        if !self.task.is_derived(f) {
+            return Some(self.new_neg(f));
+        }
+        let di = f as usize - self.task.n_basic;
+        match self.dual[di] {
+            Dual::Free | Dual::InProgress => return None,
+            Dual::Fact(id) => return Some(id),
+            Dual::Unknown => {}
+        }
+        self.dual[di] = Dual::InProgress;
+        let result = self.build_dual(f);
+        self.dual[di] = match result {
+            Some(id) => Dual::Fact(id),
+            None => Dual::Free,
+        };
+        result
+    }
+
+    /// Negated axioms for derived fact `d`: not d <=> every rule of d has a false literal.
+    fn build_dual(&mut self, d: FactId) -> Option<u32> {
+        let di = d as usize - self.task.n_basic;
+        let my_stratum = self.stratum_of[di];
+        let mut per_rule: Vec<Vec<u32>> = Vec::new();
+        let task = self.task;
+        for &(s, r) in &self.rules_of[di].clone() {
+            let rule = &task.axiom_strata[s][r];
+            let recursive = rule
+                .pos
+                .iter()
+                .any(|&f| task.is_derived(f) && self.stratum_of[f as usize - task.n_basic] == my_stratum);
+            if recursive || !rule.counts.is_empty() {
+                continue; // this rule's negation is over-approximated as true
+            }
+            let mut alts = Vec::new();
+            let mut free = false;
+            for &f in &rule.pos {
+                match self.neg(f) {
+                    Some(n) => alts.push(n),
+                    None => free = true,
+                }
+            }
+            alts.extend(rule.neg.iter().copied());
+            if free || alts.is_empty() {
+                if alts.is_empty() && !free {
+                    // An unconditional rule: d always holds, so `not d` is unreachable.
+                    per_rule.push(Vec::new());
+                }
+                continue;
+            }
+            per_rule.push(alts);
+        }
+        if per_rule.is_empty() {
+            return None;
+        }
+        let mut conjs: Vec<Vec<u32>> = vec![Vec::new()];
+        for alts in &per_rule {
+            let mut next = Vec::with_capacity(conjs.len() * alts.len());
+            for c in &conjs {
+                for &l in alts {
+                    let mut c2 = c.clone();
+                    if !c2.contains(&l) {
+                        c2.push(l);
+                    }
+                    next.push(c2);
+                }
+            }
+            if next.len() > MAX_DUAL_DISJUNCTS || self.dual_ops + next.len() > MAX_DUAL_OPS {
+                return None;
+            }
+            conjs = next;
+        }
+        // Drop contradictory disjuncts (f and not f): no real state satisfies them.
+        let n_pos = self.task.n_facts() as u32;
+        conjs.retain(|c| !c.iter().any(|&l| l >= n_pos && c.contains(&self.neg_base[(l - n_pos) as usize])));
+        for c in &mut conjs {
+            c.sort_unstable();
+        }
+        conjs.sort();
+        conjs.dedup();
+        let id = self.new_neg(d);
+        self.dual_ops += conjs.len();
+        for c in conjs {
+            self.ops.push((c, vec![id], 0, NO_ACTION));
+        }
+        Some(id)
+    }
+}
+
+impl RelaxedTask {
+    pub fn new(task: &GroundTask) -> Self {
+        let n_derived = task.n_derived();
+        let mut rules_of = vec![Vec::new(); n_derived];
+        let mut stratum_of = vec![0usize; n_derived];
+        for (s, rules) in task.axiom_strata.iter().enumerate() {
+            for (r, rule) in rules.iter().enumerate() {
+                rules_of[rule.head as usize - task.n_basic].push((s, r));
+                stratum_of[rule.head as usize - task.n_basic] = s;
+            }
+        }
+        let mut b = Builder {
+            task,
+            neg_id: vec![None; task.n_facts()],
+            dual: vec![Dual::Unknown; n_derived],
+            neg_base: Vec::new(),
+            rules_of,
+            stratum_of,
+            ops: Vec::new(),
+            dual_ops: 0,
+        };
+        // Every negative condition gets its fact (or is found free) before operators are built,
+        // so actions know which `not p` facts their deletes add.
+        let mut needed: Vec<FactId> = task.goal_neg.clone();
+        for a in &task.actions {
+            needed.extend(&a.pre_neg);
+        }
+        for s in &task.axiom_strata {
+            for r in s {
+                needed.extend(&r.neg);
+            }
+        }
+        needed.sort_unstable();
+        needed.dedup();
+        for &f in &needed {
+            b.neg(f);
+        }
+        let mut ops = std::mem::take(&mut b.ops);
+        for (i, a) in task.actions.iter().enumerate() {
+            let mut pre: Vec<u32> = a.pre_pos.clone();
+            pre.extend(a.pre_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
+            let mut eff: Vec<u32> = a.add.clone();
+            eff.extend(a.del.iter().filter_map(|&f| b.neg_id[f as usize]));
+            ops.push((pre, eff, a.cost, i as u32));
+        }
+        for s in &task.axiom_strata {
+            for r in s {
+                let mut pre: Vec<u32> = r.pos.clone();
+                pre.extend(r.neg.iter().filter_map(|&f| b.neg_id[f as usize]));
+                ops.push((pre, vec![r.head], 0, NO_ACTION));
+            }
+        }
+        let mut goal: Vec<u32> = task.goal_pos.clone();
+        goal.extend(task.goal_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
+        let n = task.n_facts() + b.neg_base.len();
+        Self::assemble(task.n_facts(), n, b.neg_base, ops, goal)
+    }
+
+    fn assemble(
+        n_pos: usize,
+        n: usize,
+        neg_base: Vec<FactId>,
+        ops: Vec<(Vec<u32>, Vec<u32>, u32, u32)>,
+        goal: Vec<u32>,
+    ) -> Self {
+        let mut t = RelaxedTask {
+            n_pos,
+            n,
+            neg_base,
+            ops: Vec::with_capacity(ops.len()),
+            pre: Vec::new(),
+            eff: Vec::new(),
+            pre_of_start: Vec::new(),
+            pre_of: Vec::new(),
+            no_pre_ops: Vec::new(),
+            goal,
+        };
+        let mut counts = vec![0u32; n + 1];
+        for (oi, (mut pre, eff, cost, action)) in ops.into_iter().enumerate() {
+            pre.sort_unstable();
+            pre.dedup();
+            if pre.is_empty() {
+                t.no_pre_ops.push(oi as u32);
+            }
+            for &f in &pre {
+                counts[f as usize] += 1;
+            }
+            let p0 = t.pre.len() as u32;
+            t.pre.extend(&pre);
+            let e0 = t.eff.len() as u32;
+            t.eff.extend(&eff);
+            t.ops.push(ROp { pre: (p0, t.pre.len() as u32), eff: (e0, t.eff.len() as u32), cost, action });
+        }
+        let mut start = vec![0u32; n + 1];
+        let mut acc = 0;
+        for f in 0..n {
+            start[f] = acc;
+            acc += counts[f];
+        }
+        start[n] = acc;
+        let mut fill = start.clone();
+        let mut pre_of = vec![0u32; acc as usize];
+        for (oi, op) in t.ops.iter().enumerate() {
+            for &f in &t.pre[op.pre.0 as usize..op.pre.1 as usize] {
+                pre_of[fill[f as usize] as usize] = oi as u32;
+                fill[f as usize] += 1;
+            }
+        }
+        t.pre_of_start = start;
+        t.pre_of = pre_of;
+        t
+    }
+
+    pub fn pre(&self, o: usize) -> &[u32] {
+        let (a, b) = self.ops[o].pre;
+        &self.pre[a as usize..b as usize]
+    }
+
+    pub fn eff(&self, o: usize) -> &[u32] {
+        let (a, b) = self.ops[o].eff;
+        &self.eff[a as usize..b as usize]
+    }
+
+    pub fn ops_with_pre(&self, f: u32) -> &[u32] {
+        &self.pre_of[self.pre_of_start[f as usize] as usize..self.pre_of_start[f as usize + 1] as usize]
+    }
+
+    /// Calls `visit` for every relaxed fact true in the state `bits`.
+    pub fn true_facts(&self, bits: &[u64], mut visit: impl FnMut(u32)) {
+        for (wi, &word) in bits.iter().enumerate() {
+            let mut w = word;
+            while w != 0 {
+                let f = wi as u32 * 64 + w.trailing_zeros();
+                w &= w - 1;
+                if (f as usize) < self.n_pos {
+                    visit(f);
+                }
+            }
+        }
+        for (i, &base) in self.neg_base.iter().enumerate() {
+            if !Layout::get(bits, base) {
+                visit((self.n_pos + i) as u32);
+            }
+        }
+    }
+}

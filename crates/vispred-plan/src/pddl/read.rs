@@ -1,0 +1,393 @@
+//! PDDL domain and problem reader: STRIPS, typing with hierarchy, constants, negative,
+//! disjunctive and quantified preconditions, equality, `:derived-predicates` (with vispred's
+//! `count` extension). Anything else is refused with an `unsupported: ...` error at its position.
+
+use vispred_core::derived::{declare_derived_head, parse_derived_form};
+use vispred_core::parse::{
+    ParseCtx, VarScope, parse_formula, parse_ground_atom, parse_typed_names, parse_var_decls, syntax_error,
+};
+use vispred_core::sexpr::{Pragma, SExpr, parse_all};
+use vispred_core::{
+    AbstractState, CoreError, DerivedSet, Domain, Formula, Goal, Hla, LiftedAtom, Objects, Predicate, PredicateKind,
+    PredicateTable, Problem, SkillCall, Span, SyntaxError, TypeId, TypeTable,
+};
+
+/// Requirement flags whose features vispred implements. `:adl` is accepted for its
+/// precondition features; conditional effects under it are refused where they appear.
+const SUPPORTED_REQUIREMENTS: &[&str] = &[
+    ":strips",
+    ":typing",
+    ":negative-preconditions",
+    ":disjunctive-preconditions",
+    ":equality",
+    ":existential-preconditions",
+    ":universal-preconditions",
+    ":quantified-preconditions",
+    ":derived-predicates",
+    ":adl",
+];
+
+fn err(source: &str, span: Span, msg: impl Into<String>) -> SyntaxError {
+    syntax_error(source, span, msg)
+}
+
+fn core_err(source: &str, span: Span, e: CoreError) -> SyntaxError {
+    match e {
+        CoreError::Syntax(s) => s,
+        other => err(source, span, other.to_string()),
+    }
+}
+
+/// Splits `(define (kind name) sections...)` into its name and sections.
+fn define<'a>(top: &'a [SExpr], kind: &str, source: &str) -> Result<(&'a str, &'a [SExpr]), SyntaxError> {
+    let Some(first) = top.first() else {
+        return Err(err(
+            source,
+            Span { line: 1, col: 1 },
+            format!("empty file: expected `(define ({kind} NAME) ...)`"),
+        ));
+    };
+    if let Some(extra) = top.get(1) {
+        return Err(err(source, extra.span(), "unexpected text after the closing `)` of `define`"));
+    }
+    let items = first.as_list().unwrap_or_default();
+    if first.head() != Some("define") || items.len() < 2 {
+        return Err(err(source, first.span(), format!("expected `(define ({kind} NAME) ...)`")));
+    }
+    let header = items[1].as_list().unwrap_or_default();
+    if items[1].head() != Some(kind) || header.len() != 2 || header[1].name().is_none() {
+        let found = items[1].head().unwrap_or("?");
+        let hint =
+            if found == "domain" || found == "problem" { format!(" (this is a {found} file)") } else { String::new() };
+        return Err(err(source, items[1].span(), format!("expected `({kind} NAME)`{hint}")));
+    }
+    Ok((header[1].name().unwrap(), &items[2..]))
+}
+
+fn section_items(s: &SExpr) -> &[SExpr] {
+    &s.as_list().unwrap_or_default()[1..]
+}
+
+fn check_requirements(items: &[SExpr], source: &str) -> Result<Vec<String>, SyntaxError> {
+    let mut out = Vec::new();
+    for r in items {
+        let Some(name) = r.as_atom() else {
+            return Err(err(source, r.span(), "expected a requirement flag like `:strips`"));
+        };
+        if !SUPPORTED_REQUIREMENTS.contains(&name) {
+            return Err(err(source, r.span(), format!("unsupported: requirement `{name}`")));
+        }
+        out.push(name.to_string());
+    }
+    Ok(out)
+}
+
+/// Reads a PDDL domain.
+pub fn parse_domain(text: &str, source: &str) -> Result<Domain, SyntaxError> {
+    let (top, pragmas) = parse_all(text, source)?;
+    let (name, sections) = define(&top, "domain", source)?;
+    let mut domain = Domain { name: name.to_string(), ..Domain::default() };
+    for s in sections {
+        let Some(head) = s.head() else {
+            return Err(err(source, s.span(), "expected a domain section like `(:predicates ...)`"));
+        };
+        match head {
+            ":requirements" => domain.requirements = check_requirements(section_items(s), source)?,
+            ":types" => read_types(section_items(s), &mut domain.types, source)?,
+            ":constants" => read_objects(section_items(s), &domain.types, &mut domain.constants, source)?,
+            ":predicates" => read_predicates(section_items(s), &domain.types, &mut domain.predicates, source)?,
+            ":derived" | ":action" => {}
+            ":functions" | ":durative-action" | ":constraints" | ":process" | ":event" => {
+                return Err(err(source, s.span(), format!("unsupported: `{head}`")));
+            }
+            _ => return Err(err(source, s.span(), format!("unknown domain section `{head}`"))),
+        }
+    }
+    // Derived heads first: bodies and actions may use any derived predicate.
+    for s in sections.iter().filter(|s| s.head() == Some(":derived")) {
+        declare_derived_head(s, source, &domain.types, &mut domain.predicates, &domain.constants)?;
+    }
+    let mut rules = Vec::new();
+    for s in sections.iter().filter(|s| s.head() == Some(":derived")) {
+        rules.push(parse_derived_form(s, source, &domain.types, &domain.predicates, &domain.constants)?);
+    }
+    let mut prev_line = 0;
+    for s in sections.iter().filter(|s| s.head() == Some(":action")) {
+        let pragma = pragmas.iter().rev().find(|p| p.span.line > prev_line && p.span.line < s.span().line);
+        prev_line = s.span().line;
+        let hla = read_action(s, &domain, pragma, source)?;
+        if domain.hlas.iter().any(|h| h.name.eq_ignore_ascii_case(&hla.name)) {
+            return Err(err(source, s.span(), format!("action `{}` is defined twice", hla.name)));
+        }
+        domain.hlas.push(hla);
+    }
+    let first_derived = sections.iter().find(|s| s.head() == Some(":derived")).map_or(Span::default(), |s| s.span());
+    domain.derived = DerivedSet::new(rules, &domain.predicates).map_err(|e| core_err(source, first_derived, e))?;
+    Ok(domain)
+}
+
+fn read_types(items: &[SExpr], types: &mut TypeTable, source: &str) -> Result<(), SyntaxError> {
+    let names = parse_typed_names(items, source)?;
+    // Declare every name first (parents may be named before they are declared).
+    for tn in &names {
+        for (n, span) in [(Some(&tn.name), tn.span), (tn.ty.as_ref(), tn.type_span)] {
+            if let Some(n) = n.filter(|n| types.get(n).is_none()) {
+                types.add(n, None).map_err(|e| core_err(source, span, e))?;
+            }
+        }
+    }
+    for tn in &names {
+        let ty = types.get(&tn.name).unwrap();
+        if ty == TypeId::OBJECT {
+            if tn.ty.as_deref().is_some_and(|p| !p.eq_ignore_ascii_case("object")) {
+                return Err(err(source, tn.span, "the root type `object` cannot have a parent"));
+            }
+            continue;
+        }
+        let parent = tn.ty.as_deref().map_or(TypeId::OBJECT, |p| types.get(p).unwrap());
+        types.set_parent(ty, parent).map_err(|e| core_err(source, tn.span, e))?;
+    }
+    Ok(())
+}
+
+fn read_objects(items: &[SExpr], types: &TypeTable, objects: &mut Objects, source: &str) -> Result<(), SyntaxError> {
+    for tn in parse_typed_names(items, source)? {
+        if tn.name.starts_with('?') {
+            return Err(err(source, tn.span, format!("`{}` looks like a variable, expected an object name", tn.name)));
+        }
+        let ty = match &tn.ty {
+            None => TypeId::OBJECT,
+            Some(t) => types.get(t).ok_or_else(|| err(source, tn.type_span, format!("unknown type `{t}`")))?,
+        };
+        let id = objects.len() as u32;
+        objects.add(&tn.name, ty, id).map_err(|e| core_err(source, tn.span, e))?;
+    }
+    Ok(())
+}
+
+fn read_predicates(
+    items: &[SExpr],
+    types: &TypeTable,
+    preds: &mut PredicateTable,
+    source: &str,
+) -> Result<(), SyntaxError> {
+    let none = Objects::new();
+    for p in items {
+        let parts = p.as_list().unwrap_or_default();
+        let Some(name) = parts.first().and_then(|h| h.name()) else {
+            return Err(err(source, p.span(), "expected a predicate declaration `(name ?x - type ...)`"));
+        };
+        if name == "=" {
+            return Err(err(source, p.span(), "`=` is built in and cannot be declared"));
+        }
+        // Parameter names of a declaration are documentation only: `(in ?obj ?obj)` is legal.
+        let ctx = ParseCtx { source, types, preds: &PredicateTable::new(), constants: &none };
+        let mut params = Vec::new();
+        let mut param_names = Vec::new();
+        for tn in parse_typed_names(&parts[1..], source)? {
+            if !tn.name.starts_with('?') {
+                return Err(err(source, tn.span, format!("expected a variable like `?x`, found `{}`", tn.name)));
+            }
+            params.push(vispred_core::parse::resolve_type(tn.ty.as_deref(), tn.type_span, &ctx)?);
+            param_names.push(tn.name);
+        }
+        preds
+            .add(Predicate { name: name.to_string(), params, param_names, kind: PredicateKind::Primitive })
+            .map_err(|e| core_err(source, p.span(), e))?;
+    }
+    Ok(())
+}
+
+fn read_action(s: &SExpr, domain: &Domain, pragma: Option<&Pragma>, source: &str) -> Result<Hla, SyntaxError> {
+    let items = s.as_list().unwrap();
+    let Some(name) = items.get(1).and_then(|n| n.name()) else {
+        return Err(err(source, s.span(), "expected `(:action NAME :parameters (...) ...)`"));
+    };
+    let ctx = ParseCtx { source, types: &domain.types, preds: &domain.predicates, constants: &domain.constants };
+    let mut params = None;
+    let mut pre = None;
+    let mut eff = None;
+    let mut i = 2;
+    while i < items.len() {
+        let key = &items[i];
+        let Some(value) = items.get(i + 1) else {
+            return Err(err(source, key.span(), format!("`{}` has no value", key.as_atom().unwrap_or("?"))));
+        };
+        match key.as_atom() {
+            Some(":parameters") => {
+                let list = value.as_list().ok_or_else(|| err(source, value.span(), "expected a parameter list"))?;
+                params = Some(parse_var_decls(list, &ctx)?);
+            }
+            Some(":precondition") => pre = Some(value),
+            Some(":effect") => eff = Some(value),
+            Some(k) => return Err(err(source, key.span(), format!("unknown action field `{k}`"))),
+            None => return Err(err(source, key.span(), "expected `:parameters`, `:precondition` or `:effect`")),
+        }
+        i += 2;
+    }
+    let params = params.unwrap_or_default();
+    let num_params = params.len();
+    let mut scope = VarScope::new(params);
+    let pre = match pre {
+        None => Formula::truth(),
+        Some(p) if p.as_list().is_some_and(|l| l.is_empty()) => Formula::truth(),
+        Some(p) => parse_formula(p, &ctx, &mut scope)?,
+    };
+    let (add, del) = match eff {
+        None => (Vec::new(), Vec::new()),
+        Some(e) => read_effect(e, &ctx, &scope)?,
+    };
+    let skill = match pragma {
+        Some(p) => read_skill_pragma(p, &scope, num_params, source)?,
+        None => SkillCall { name: name.to_string(), args: (0..num_params as u16).collect() },
+    };
+    Ok(Hla { name: name.to_string(), vars: scope.decls, num_params, pre, add, del, skill })
+}
+
+/// `skill NAME ?a ?b`: the skill an HLA runs and which parameters it passes.
+fn read_skill_pragma(p: &Pragma, scope: &VarScope, num_params: usize, source: &str) -> Result<SkillCall, SyntaxError> {
+    let mut words = p.text.split_whitespace();
+    if words.next() != Some("skill") {
+        return Err(err(
+            source,
+            p.span,
+            format!("unknown vispred pragma `{}` (expected `skill NAME ?arg ...`)", p.text),
+        ));
+    }
+    let Some(name) = words.next() else {
+        return Err(err(source, p.span, "`skill` pragma needs a skill name"));
+    };
+    let mut args = Vec::new();
+    for w in words {
+        match scope.lookup(w) {
+            Some(s) if (s as usize) < num_params => args.push(s),
+            _ => {
+                return Err(err(
+                    source,
+                    p.span,
+                    format!("skill argument `{w}` is not a parameter of the action below"),
+                ));
+            }
+        }
+    }
+    Ok(SkillCall { name: name.to_string(), args })
+}
+
+fn read_effect(
+    e: &SExpr,
+    ctx: &ParseCtx<'_>,
+    scope: &VarScope,
+) -> Result<(Vec<LiftedAtom>, Vec<LiftedAtom>), SyntaxError> {
+    let mut add = Vec::new();
+    let mut del = Vec::new();
+    let mut stack = vec![e];
+    while let Some(e) = stack.pop() {
+        let items = e.as_list().ok_or_else(|| ctx.err(e.span(), "expected an effect in parentheses"))?;
+        match e.head() {
+            Some("and") => stack.extend(items[1..].iter().rev()),
+            Some("not") => {
+                let inner = items
+                    .get(1)
+                    .filter(|_| items.len() == 2)
+                    .ok_or_else(|| ctx.err(e.span(), "`not` takes one atom"))?;
+                del.push(effect_atom(inner, ctx, scope)?);
+            }
+            Some(k @ ("when" | "forall" | "increase" | "decrease" | "assign" | "scale-up" | "scale-down")) => {
+                let what = if k == "when" {
+                    "conditional effects (`when`)"
+                } else if k == "forall" {
+                    "universal effects (`forall`)"
+                } else {
+                    "numeric effects"
+                };
+                return Err(ctx.err(e.span(), format!("unsupported: {what}")));
+            }
+            _ if items.is_empty() => {}
+            _ => add.push(effect_atom(e, ctx, scope)?),
+        }
+    }
+    Ok((add, del))
+}
+
+fn effect_atom(e: &SExpr, ctx: &ParseCtx<'_>, scope: &VarScope) -> Result<LiftedAtom, SyntaxError> {
+    let items = e.as_list().ok_or_else(|| ctx.err(e.span(), "expected an atom in parentheses"))?;
+    if items.is_empty() || items[0].name().is_none() || items[0].as_atom() == Some("=") {
+        return Err(ctx.err(e.span(), "expected an atom `(predicate ?x ...)` in the effect"));
+    }
+    let atom = vispred_core::parse::parse_atom(items, e.span(), ctx, scope)?;
+    if ctx.preds.pred(atom.pred).kind == PredicateKind::Derived {
+        return Err(
+            ctx.err(e.span(), format!("derived predicate `{}` cannot appear in an effect", ctx.preds.name(atom.pred)))
+        );
+    }
+    Ok(atom)
+}
+
+/// Reads a PDDL problem of `domain`. Its objects start with the domain's constants.
+pub fn parse_problem(text: &str, source: &str, domain: &Domain) -> Result<Problem, SyntaxError> {
+    let (top, _) = parse_all(text, source)?;
+    let (name, sections) = define(&top, "problem", source)?;
+    let mut objects = domain.constants.clone();
+    let mut domain_name = String::new();
+    let mut init_sexprs: &[SExpr] = &[];
+    let mut goal = None;
+    for s in sections {
+        let Some(head) = s.head() else {
+            return Err(err(source, s.span(), "expected a problem section like `(:init ...)`"));
+        };
+        match head {
+            ":domain" => domain_name = section_items(s).first().and_then(|d| d.name()).unwrap_or_default().to_string(),
+            ":requirements" => {
+                check_requirements(section_items(s), source)?;
+            }
+            ":objects" => read_objects(section_items(s), &domain.types, &mut objects, source)?,
+            ":init" => init_sexprs = section_items(s),
+            ":goal" => {
+                let g = section_items(s);
+                if g.len() != 1 {
+                    return Err(err(source, s.span(), "`:goal` takes exactly one formula"));
+                }
+                goal = Some(&g[0]);
+            }
+            ":metric" | ":constraints" | ":length" => {
+                return Err(err(source, s.span(), format!("unsupported: `{head}`")));
+            }
+            _ => return Err(err(source, s.span(), format!("unknown problem section `{head}`"))),
+        }
+    }
+    let ctx = ParseCtx { source, types: &domain.types, preds: &domain.predicates, constants: &objects };
+    let mut init = Vec::with_capacity(init_sexprs.len());
+    for a in init_sexprs {
+        if a.head() == Some("=") {
+            return Err(err(source, a.span(), "unsupported: numeric fluents in `:init`"));
+        }
+        if a.head() == Some("not") {
+            return Err(err(
+                source,
+                a.span(),
+                "`:init` lists true atoms only (the closed-world assumption makes the rest false)",
+            ));
+        }
+        let atom = parse_ground_atom(a, &ctx)?;
+        if domain.predicates.pred(atom.pred).kind == PredicateKind::Derived {
+            return Err(err(
+                source,
+                a.span(),
+                format!("derived predicate `{}` cannot appear in `:init`", domain.predicates.name(atom.pred)),
+            ));
+        }
+        init.push(atom);
+    }
+    let Some(goal) = goal else {
+        return Err(err(source, Span { line: 1, col: 1 }, "the problem has no `:goal`"));
+    };
+    let mut scope = VarScope::new(Vec::new());
+    let formula = parse_formula(goal, &ctx, &mut scope)?;
+    Ok(Problem {
+        name: name.to_string(),
+        domain_name,
+        objects,
+        init: AbstractState::from_atoms(init),
+        goal: Goal { vars: scope.decls, formula },
+    })
+}

@@ -1,0 +1,167 @@
+//! PDDL writer. What it writes, the reader reads back to the same [`Domain`] and [`Problem`].
+//! An HLA whose skill is not simply "the action itself with all parameters" gets a
+//! `;; vispred: skill NAME ?args` line, which other PDDL tools treat as a comment.
+
+use std::fmt::Write;
+
+use vispred_core::formula::FormulaFmt;
+use vispred_core::{Domain, Formula, Hla, Objects, PredicateKind, Problem, TypeId, TypeTable};
+
+/// The requirement flags `domain` needs, for writing when none were recorded.
+pub fn needed_requirements(domain: &Domain) -> Vec<String> {
+    let mut req = vec![":strips".to_string()];
+    if !domain.types.is_untyped() {
+        req.push(":typing".into());
+    }
+    let mut neg = false;
+    let mut eq = false;
+    let mut quant_e = false;
+    let mut quant_u = false;
+    let mut disj = false;
+    let mut visit = |f: &Formula| scan(f, &mut neg, &mut eq, &mut quant_e, &mut quant_u, &mut disj);
+    domain.hlas.iter().for_each(|h| visit(&h.pre));
+    domain.derived.rules().iter().for_each(|r| visit(&r.body));
+    for (flag, on) in [
+        (":negative-preconditions", neg),
+        (":disjunctive-preconditions", disj),
+        (":equality", eq),
+        (":existential-preconditions", quant_e),
+        (":universal-preconditions", quant_u),
+        (":derived-predicates", domain.has_derived()),
+    ] {
+        if on {
+            req.push(flag.to_string());
+        }
+    }
+    req
+}
+
+fn scan(f: &Formula, neg: &mut bool, eq: &mut bool, qe: &mut bool, qu: &mut bool, disj: &mut bool) {
+    match f {
+        Formula::Atom(_) | Formula::Compare(..) => {}
+        Formula::Eq(..) => *eq = true,
+        Formula::Not(g) => {
+            *neg = true;
+            scan(g, neg, eq, qe, qu, disj)
+        }
+        Formula::And(fs) => fs.iter().for_each(|g| scan(g, neg, eq, qe, qu, disj)),
+        Formula::Or(fs) => {
+            *disj = true;
+            fs.iter().for_each(|g| scan(g, neg, eq, qe, qu, disj))
+        }
+        Formula::Imply(a, b) => {
+            *disj = true;
+            scan(a, neg, eq, qe, qu, disj);
+            scan(b, neg, eq, qe, qu, disj)
+        }
+        Formula::Exists(_, g) => {
+            *qe = true;
+            scan(g, neg, eq, qe, qu, disj)
+        }
+        Formula::Forall(_, g) => {
+            *qu = true;
+            scan(g, neg, eq, qe, qu, disj)
+        }
+    }
+}
+
+fn typed_objects(objects: &Objects, types: &TypeTable, skip: usize) -> String {
+    // Group consecutive objects of the same type: `a b - block c - plate`.
+    let mut out = String::new();
+    let list: Vec<_> = objects.iter().skip(skip).collect();
+    let mut i = 0;
+    while i < list.len() {
+        let ty = list[i].1.ty;
+        let mut j = i;
+        while j < list.len() && list[j].1.ty == ty {
+            if !out.is_empty() {
+                out.push(' ');
+            }
+            out.push_str(&list[j].1.name);
+            j += 1;
+        }
+        if ty != TypeId::OBJECT {
+            let _ = write!(out, " - {}", types.name(ty));
+        }
+        i = j;
+    }
+    out
+}
+
+pub fn write_domain(domain: &Domain) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "(define (domain {})", domain.name);
+    let req = if domain.requirements.is_empty() { needed_requirements(domain) } else { domain.requirements.clone() };
+    let _ = writeln!(s, "  (:requirements {})", req.join(" "));
+    if !domain.types.is_untyped() {
+        let _ = writeln!(s, "  (:types {})", domain.types);
+    }
+    if !domain.constants.is_empty() {
+        let _ = writeln!(s, "  (:constants {})", typed_objects(&domain.constants, &domain.types, 0));
+    }
+    s.push_str("  (:predicates");
+    for (_, p) in domain.predicates.iter() {
+        let _ = write!(s, "\n    ({}", p.name);
+        for (i, ty) in p.params.iter().enumerate() {
+            let name = p.param_names.get(i).cloned().unwrap_or_else(|| format!("?x{i}"));
+            if *ty == TypeId::OBJECT {
+                let _ = write!(s, " {name}");
+            } else {
+                let _ = write!(s, " {name} - {}", domain.types.name(*ty));
+            }
+        }
+        s.push(')');
+        if p.kind == PredicateKind::Derived
+            && domain.derived.rules().iter().all(|r| r.pred != domain.predicates.get(&p.name).unwrap())
+        {
+            s.push_str(" ; derived, no rules: always false");
+        }
+    }
+    s.push_str(")\n");
+    for r in domain.derived.rules() {
+        let text = r.to_pddl(&domain.predicates, &domain.types, &domain.constants);
+        let _ = writeln!(s, "  {}", text.replace('\n', "\n  "));
+    }
+    for h in &domain.hlas {
+        write_action(&mut s, h, domain);
+    }
+    s.push_str(")\n");
+    s
+}
+
+fn write_action(s: &mut String, h: &Hla, domain: &Domain) {
+    let fmt =
+        FormulaFmt { vars: &h.vars, preds: &domain.predicates, types: &domain.types, constants: &domain.constants };
+    let default_skill = h.skill.name == h.name && h.skill.args.iter().copied().eq(0..h.num_params as u16);
+    if !default_skill {
+        let args: Vec<_> = h.skill.args.iter().map(|&a| h.vars[a as usize].name.as_str()).collect();
+        let _ = writeln!(s, "  ;; vispred: skill {} {}", h.skill.name, args.join(" "));
+    }
+    let _ = writeln!(s, "  (:action {}", h.name);
+    let _ = writeln!(s, "    :parameters ({})", fmt.typed_vars(0..h.num_params as u16));
+    let _ = writeln!(s, "    :precondition {}", fmt.formula(&h.pre));
+    let mut eff: Vec<String> = h.add.iter().map(|a| fmt.atom(a)).collect();
+    eff.extend(h.del.iter().map(|a| format!("(not {})", fmt.atom(a))));
+    let _ = writeln!(s, "    :effect (and {}))", eff.join(" "));
+}
+
+pub fn write_problem(problem: &Problem, domain: &Domain) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "(define (problem {})", problem.name);
+    let dn = if problem.domain_name.is_empty() { &domain.name } else { &problem.domain_name };
+    let _ = writeln!(s, "  (:domain {dn})");
+    let _ = writeln!(s, "  (:objects {})", typed_objects(&problem.objects, &domain.types, domain.constants.len()));
+    s.push_str("  (:init");
+    for a in problem.init.iter() {
+        let _ = write!(s, "\n    {}", a.display(&domain.predicates, &problem.objects));
+    }
+    s.push_str(")\n");
+    let fmt = FormulaFmt {
+        vars: &problem.goal.vars,
+        preds: &domain.predicates,
+        types: &domain.types,
+        constants: &problem.objects,
+    };
+    let _ = writeln!(s, "  (:goal {}))", fmt.formula(&problem.goal.formula));
+    s
+}

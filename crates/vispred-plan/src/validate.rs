@@ -1,0 +1,110 @@
+//! Plan validation by lifted simulation: preconditions are evaluated as formulas (derived
+//! predicates by the core's fixed-point evaluator), effects applied delete-then-add, and the
+//! goal checked at the end. It shares no code with grounding or search, so it checks them.
+
+use vispred_core::formula::{EvalCtx, FormulaFmt};
+use vispred_core::{AbstractState, Domain, Formula, Literal, ObjectId, Problem};
+
+use crate::plan::PlanStep;
+
+/// Why a plan is invalid.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Invalid {
+    /// Step `step` (0-based) is not applicable; `reason` names the failed condition.
+    Precondition { step: usize, action: String, reason: String },
+    /// All steps apply, but the goal does not hold at the end.
+    Goal { steps: usize },
+}
+
+impl std::fmt::Display for Invalid {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Invalid::Precondition { step, action, reason } => {
+                write!(f, "step {} {action} is not applicable: {reason}", step + 1)
+            }
+            Invalid::Goal { steps } => write!(f, "the goal does not hold after all {steps} steps"),
+        }
+    }
+}
+
+fn complete(domain: &Domain, problem: &Problem, state: &AbstractState) -> AbstractState {
+    if domain.derived.is_empty() {
+        state.clone()
+    } else {
+        domain.derived.evaluate(state, &problem.objects, &domain.types, &domain.predicates)
+    }
+}
+
+/// Simulates `steps` from the problem's initial state. `Ok(n)` when valid (n steps).
+pub fn validate(domain: &Domain, problem: &Problem, steps: &[PlanStep]) -> Result<usize, Invalid> {
+    let by_type = problem.objects.by_type(&domain.types);
+    let mut state = problem.init.clone();
+    for (i, step) in steps.iter().enumerate() {
+        let h = &domain.hlas[step.hla];
+        let full = complete(domain, problem, &state);
+        let var_types: Vec<_> = h.vars.iter().map(|v| v.ty).collect();
+        let mut binding = vec![ObjectId(0); h.vars.len().max(1)];
+        binding[..step.args.len()].copy_from_slice(&step.args);
+        let ctx = EvalCtx { db: &full, by_type: &by_type, var_types: &var_types };
+        if !h.pre.eval(&ctx, &mut binding) {
+            let reason = failed_condition(domain, problem, &h.pre, &h.vars, &ctx, &mut binding);
+            return Err(Invalid::Precondition { step: i, action: step.text.clone(), reason });
+        }
+        for d in &h.del {
+            state.remove(&d.ground(&binding));
+        }
+        for a in &h.add {
+            state.insert(a.ground(&binding));
+        }
+    }
+    let full = complete(domain, problem, &state);
+    let var_types: Vec<_> = problem.goal.vars.iter().map(|v| v.ty).collect();
+    let mut binding = vec![ObjectId(0); problem.goal.vars.len().max(1)];
+    let ctx = EvalCtx { db: &full, by_type: &by_type, var_types: &var_types };
+    if problem.goal.formula.eval(&ctx, &mut binding) {
+        Ok(steps.len())
+    } else {
+        Err(Invalid::Goal { steps: steps.len() })
+    }
+}
+
+/// The first false literal of a conjunctive precondition, or the whole formula.
+fn failed_condition(
+    domain: &Domain,
+    problem: &Problem,
+    pre: &Formula,
+    vars: &[vispred_core::VarDecl],
+    ctx: &EvalCtx<'_, AbstractState>,
+    binding: &mut [ObjectId],
+) -> String {
+    let fmt = FormulaFmt { vars, preds: &domain.predicates, types: &domain.types, constants: &problem.objects };
+    if let Some(lits) = pre.as_literals() {
+        for l in lits {
+            let (f, text) = match &l {
+                Literal::Atom { atom, positive } => {
+                    let g = atom.ground(binding);
+                    let name = g.display(&domain.predicates, &problem.objects).to_string();
+                    let f = Formula::Atom(atom.clone());
+                    if *positive {
+                        (f, format!("{name} is false"))
+                    } else {
+                        (Formula::Not(Box::new(f)), format!("{name} is true"))
+                    }
+                }
+                Literal::Eq { a, b, positive } => {
+                    let (x, y) = (problem.objects.name(a.resolve(binding)), problem.objects.name(b.resolve(binding)));
+                    let f = Formula::Eq(*a, *b);
+                    if *positive {
+                        (f, format!("{x} and {y} differ"))
+                    } else {
+                        (Formula::Not(Box::new(f)), format!("{x} and {y} are the same"))
+                    }
+                }
+            };
+            if !f.eval(ctx, binding) {
+                return text;
+            }
+        }
+    }
+    format!("{} does not hold", fmt.formula(pre))
+}

@@ -1,0 +1,38 @@
+//! One module per subcommand.
+
+mod plan;
+mod validate;
+
+use std::path::Path;
+
+use crate::Exit;
+use crate::cli::{Cli, Command};
+
+pub fn run(cli: Cli) -> Result<u8, Exit> {
+    match cli.command {
+        Command::Plan(args) => plan::run(&args),
+        Command::Validate(args) => validate::run(&args),
+    }
+}
+
+/// Reads a text file, naming it in the error.
+pub fn read_text(path: &Path) -> Result<String, Exit> {
+    std::fs::read_to_string(path).map_err(|e| Exit::input(format!("cannot read {}: {}", path.display(), io_reason(&e))))
+}
+
+fn io_reason(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::NotFound => "no such file".into(),
+        std::io::ErrorKind::InvalidData => "not UTF-8 text".into(),
+        _ => e.to_string(),
+    }
+}
+
+/// Reads and parses a PDDL domain and problem.
+pub fn read_pddl(domain: &Path, problem: &Path) -> Result<(vispred_core::Domain, vispred_core::Problem), Exit> {
+    let dtext = read_text(domain)?;
+    let ptext = read_text(problem)?;
+    let d = vispred_plan::pddl::parse_domain(&dtext, &domain.display().to_string())?;
+    let p = vispred_plan::pddl::parse_problem(&ptext, &problem.display().to_string(), &d)?;
+    Ok((d, p))
+}

@@ -1,0 +1,67 @@
+//! The `vispred` command line.
+//!
+//! Exit codes: 0 success; 1 a plan given to `validate` is invalid; 2 bad usage or bad input
+//! (the message names the file, line and column); for `plan`, 12 when the task is proven
+//! unsolvable and 23 on timeout, as Fast Downward does.
+
+mod cli;
+mod cmd;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+/// An error that decides the process's exit code.
+#[derive(Debug)]
+pub struct Exit {
+    pub code: u8,
+    pub message: String,
+}
+
+impl Exit {
+    pub fn input(message: impl Into<String>) -> Self {
+        Exit { code: 2, message: message.into() }
+    }
+}
+
+impl<E: std::fmt::Display> From<E> for Exit {
+    fn from(e: E) -> Self {
+        Exit::input(e.to_string())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_exit(e),
+    };
+    match cmd::run(cli) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
+}
+
+/// `--help` and `--version` print normally; usage errors become one line and exit code 2.
+fn clap_exit(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        _ => {
+            let text = e.render().to_string();
+            let line: Vec<&str> = text.lines().map(str::trim).take_while(|l| !l.is_empty()).collect();
+            let one = line.join(" ");
+            eprintln!("{} (see --help)", one.trim_end_matches('.'));
+            ExitCode::from(2)
+        }
+    }
+}
