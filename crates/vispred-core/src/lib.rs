@@ -8,7 +8,8 @@
 //! * the model: [`Domain`] (predicates, derived predicates, [`Hla`]s) and [`Problem`];
 //! * the derived-predicate language ([`derived`]): PDDL `:derived` syntax with `count`,
 //!   stratification and a fixed-point evaluator;
-//! * the [`Environment`] trait and [`abstract_state`].
+//! * the [`Environment`] trait, [`abstract_state`], and the generic visual vocabulary
+//!   ([`vocab`]) that simulated perception parses assertions into and environments judge.
 //!
 //! Nothing here knows about planning, perception programs or a particular simulator.
 
@@ -25,6 +26,7 @@ pub mod predicate;
 pub mod sexpr;
 pub mod state;
 pub mod types;
+pub mod vocab;
 
 pub use abstraction::{Classifier, abstract_state};
 pub use atom::{AbstractState, Args, GroundAtom, MAX_ARITY};
@@ -35,5 +37,6 @@ pub use formula::{CmpOp, CountExpr, Formula, LiftedAtom, Literal, Slot, Term, Va
 pub use model::{Domain, Goal, Hla, Problem, SkillCall};
 pub use object::{Object, ObjectId, Objects};
 pub use predicate::{Predicate, PredicateId, PredicateKind, PredicateTable};
-pub use state::{BBox, Observation, State, StateError};
+pub use state::{BBox, History, Observation, State, StateError};
 pub use types::{Feature, Type, TypeId, TypeTable};
+pub use vocab::{Colour, Judge, JudgeError, Property, Relation, VisualQuery};

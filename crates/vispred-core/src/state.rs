@@ -41,6 +41,29 @@ pub struct Observation {
     pub bboxes: Vec<Option<BBox>>,
 }
 
+impl Observation {
+    /// A content hash of what a viewer sees (size, labelled image, mask).
+    pub fn fingerprint(&self) -> [u8; 32] {
+        let mut h = blake3::Hasher::new();
+        h.update(&self.width.to_le_bytes());
+        h.update(&self.height.to_le_bytes());
+        h.update(&self.labelled);
+        for m in &self.mask {
+            h.update(&m.to_le_bytes());
+        }
+        *h.finalize().as_bytes()
+    }
+}
+
+/// Where a state sits in its episode: the ground skills executed before it (as
+/// `Pick(robot1:robot, block3:block)` strings) and the state at the start of the last one.
+/// Perception uses both as context (the previous action and the previous image).
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct History {
+    pub skills: Vec<String>,
+    pub prev: Option<Arc<State>>,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct State {
     pub types: Arc<TypeTable>,
@@ -48,13 +71,14 @@ pub struct State {
     /// Per object, one value per feature of its type.
     values: Vec<Vec<f64>>,
     pub observation: Option<Arc<Observation>>,
+    pub history: Option<Arc<History>>,
 }
 
 impl State {
     /// A state with every feature 0.
     pub fn zeros(types: Arc<TypeTable>, objects: Arc<Objects>) -> Self {
         let values = objects.iter().map(|(_, o)| vec![0.0; types.ty(o.ty).features.len()]).collect();
-        State { types, objects, values, observation: None }
+        State { types, objects, values, observation: None, history: None }
     }
 
     pub fn from_values(
@@ -69,7 +93,7 @@ impl State {
                 return Err(StateError::Shape { object: o.name.clone(), got, want });
             }
         }
-        Ok(State { types, objects, values, observation: None })
+        Ok(State { types, objects, values, observation: None, history: None })
     }
 
     fn feature_index(&self, obj: ObjectId, feature: &str) -> Result<usize, StateError> {
@@ -106,6 +130,23 @@ impl State {
 
     pub fn values(&self, obj: ObjectId) -> &[f64] {
         &self.values[obj.index()]
+    }
+
+    /// A content hash of the objects (names, types, ids) and every feature value, bit for bit.
+    /// Observations and history are not included: see [`Observation::fingerprint`].
+    pub fn fingerprint(&self) -> [u8; 32] {
+        let mut h = blake3::Hasher::new();
+        for (id, o) in self.objects.iter() {
+            h.update(o.name.as_bytes());
+            h.update(&[0]);
+            h.update(self.types.name(o.ty).as_bytes());
+            h.update(&[0]);
+            h.update(&o.id.to_le_bytes());
+            for v in &self.values[id.index()] {
+                h.update(&v.to_bits().to_le_bytes());
+            }
+        }
+        *h.finalize().as_bytes()
     }
 
     /// Bitwise equality of all features (observations ignored): the same low-level state.
