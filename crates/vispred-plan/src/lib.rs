@@ -21,6 +21,9 @@ pub mod state;
 pub mod task;
 pub mod validate;
 
+#[cfg(test)]
+mod testutil;
+
 pub use error::PlanError;
 pub use ground::ground;
 pub use heuristic::HeuristicKind;

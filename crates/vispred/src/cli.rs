@@ -8,7 +8,7 @@ use vispred_plan::{HeuristicKind, SearchKind};
 /// vispred: learn abstract world models (predicates + high-level actions) from interaction,
 /// and plan with them.
 #[derive(Parser, Debug)]
-#[command(name = "vispred", version, about, long_about = None, propagate_version = true)]
+#[command(name = "vispred", version, propagate_version = true)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -27,6 +27,39 @@ pub enum Command {
     ///
     /// Exit codes: 0 valid, 1 invalid (the failing step and condition are named), 2 bad input.
     Validate(ValidateArgs),
+    /// Measure vispred against reference tools; results go into docs/benchmarks.md.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// vispred vs Fast Downward (lazy greedy hFF with preferred operators) vs pyperplan (GBFS
+    /// hFF) on the shared planning sets. Installs both from PyPI into --venv on first use
+    /// (with the shared bench/setup.sh). Runs one whole process per (planner, problem).
+    Plan(BenchPlanArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchPlanArgs {
+    /// The shared folder holding pddl/ and bench/.
+    #[arg(long, default_value = "../shared")]
+    pub shared: PathBuf,
+    /// Which sets: `generated`, `ipc`, or names (a, b, c, c_strips, ipc/blocks, ...), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "generated,ipc")]
+    pub sets: Vec<String>,
+    /// Per-run timeout in seconds.
+    #[arg(long, default_value_t = 60.0)]
+    pub timeout: f64,
+    /// Only the first N problems of each set (for a quick look).
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// The Python virtual environment with Fast Downward and pyperplan.
+    #[arg(long, default_value = "/tmp/planbench/venv")]
+    pub venv: PathBuf,
+    /// The markdown report to update (only its planner section is replaced).
+    #[arg(long, default_value = "docs/benchmarks.md")]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -48,7 +81,7 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
     pub plans: u32,
     /// Give up after this many seconds (exit code 23).
-    #[arg(long, value_name = "SECS", value_parser = parse_timeout)]
+    #[arg(long, value_name = "SECS", value_parser = parse_timeout, allow_negative_numbers = true)]
     pub timeout: Option<f64>,
     /// Also write the plan to FILE (with --plans K > 1: FILE.1 ... FILE.K).
     #[arg(long, value_name = "FILE")]

@@ -163,17 +163,16 @@ fn set_goal(task: &mut GroundTask, norm: &Normalized, grounder: &Grounder<'_>) {
         match l {
             NLit::Atom { atom, positive } => {
                 let g = ground_atom(atom, &[]);
-                let is_static = grounder.static_pred[g.pred.index()];
-                match (task.fact_of.get(&g).copied(), *positive) {
-                    (Some(f), p) if !is_static => {
-                        if p {
-                            task.goal_pos.push(f)
-                        } else {
-                            task.goal_neg.push(f)
-                        }
+                if grounder.static_pred[g.pred.index()] {
+                    // Static facts never change: the goal literal is decided by the init.
+                    if grounder.init.contains(&g) != *positive {
+                        task.goal_unreachable = true;
                     }
-                    (Some(_), true) => {}                             // static and true
-                    (Some(_), false) => task.goal_unreachable = true, // static and true, goal wants false
+                    continue;
+                }
+                match (task.fact_of.get(&g).copied(), *positive) {
+                    (Some(f), true) => task.goal_pos.push(f),
+                    (Some(f), false) => task.goal_neg.push(f),
                     (None, true) => task.goal_unreachable = true,
                     (None, false) => {}
                 }

@@ -66,7 +66,8 @@ impl FromStr for HeuristicKind {
     }
 }
 
-/// A state evaluator. `None` means the state is a dead end (the goal is unreachable from it).
+/// A state evaluator. `None` means the state is a dead end (the goal is unreachable from it);
+/// every heuristic says so everywhere when grounding proved the goal unreachable.
 pub trait Heuristic {
     /// Evaluates `bits`; heuristics that compute preferred operators put them in `preferred`
     /// (ascending; not necessarily applicable), others leave it empty.
@@ -102,6 +103,9 @@ struct Blind;
 impl Heuristic for Blind {
     fn evaluate(&mut self, space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
         preferred.clear();
+        if space.task.goal_unreachable {
+            return None;
+        }
         Some(if space.is_goal(bits) { 0 } else { 1 })
     }
 }
@@ -112,6 +116,9 @@ struct GoalCount;
 impl Heuristic for GoalCount {
     fn evaluate(&mut self, space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
         preferred.clear();
+        if space.task.goal_unreachable {
+            return None;
+        }
         let t = &space.task;
         let pos = t.goal_pos.iter().filter(|&&f| !Layout::get(bits, f)).count();
         let neg = t.goal_neg.iter().filter(|&&f| Layout::get(bits, f)).count();
@@ -126,8 +133,11 @@ struct Relaxation {
 }
 
 impl Heuristic for Relaxation {
-    fn evaluate(&mut self, _space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
+    fn evaluate(&mut self, space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
         preferred.clear();
+        if space.task.goal_unreachable {
+            return None;
+        }
         let combine = if self.kind == HeuristicKind::Max { Combine::Max } else { Combine::Add };
         let h = self.exploration.run(&self.rt, bits, combine);
         if h == INF {
@@ -146,8 +156,11 @@ struct LmCutHeuristic {
 }
 
 impl Heuristic for LmCutHeuristic {
-    fn evaluate(&mut self, _space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
+    fn evaluate(&mut self, space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
         preferred.clear();
+        if space.task.goal_unreachable {
+            return None;
+        }
         self.lmcut.evaluate(&self.rt, bits)
     }
 }

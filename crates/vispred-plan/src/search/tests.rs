@@ -1,1 +1,292 @@
+//! Search tests: plan streams against brute-force enumeration, random tasks whose plans must
+//! validate and whose optimal costs must agree, and ground axioms against the core evaluator.
 
+use proptest::prelude::*;
+
+use super::*;
+use crate::axioms::AxiomScratch;
+use crate::heuristic::{self, HeuristicKind};
+use crate::plan::PlanStep;
+use crate::testutil::{BLOCKS, BLOCKS_DERIVED, BLOCKS3, BLOCKS3_DERIVED, space};
+use crate::{ground, pddl, validate};
+
+const SMALL: &str = r#"
+(define (problem two) (:domain blocks)
+  (:objects a b c)
+  (:init (clear a) (clear b) (clear c) (ontable a) (ontable b) (ontable c) (handempty))
+  (:goal (on a b)))
+"#;
+
+/// Every walk from the initial state that ends at its first goal state, up to `max_len`.
+fn all_walks(space: &Space, max_len: usize) -> Vec<Vec<u32>> {
+    let mut scratch = AxiomScratch::default();
+    let mut out = Vec::new();
+    let mut stack = vec![(space.initial_state(&mut scratch), Vec::new())];
+    let mut applicable = Vec::new();
+    while let Some((bits, path)) = stack.pop() {
+        if space.is_goal(&bits) {
+            out.push(path);
+            continue;
+        }
+        if path.len() == max_len {
+            continue;
+        }
+        space.applicable(&bits, &mut applicable);
+        for &a in &applicable.clone() {
+            let mut succ = Vec::new();
+            space.apply(&bits, a, &mut succ, &mut scratch);
+            let mut p = path.clone();
+            p.push(a);
+            stack.push((succ, p));
+        }
+    }
+    out
+}
+
+fn is_plan(space: &Space, actions: &[u32]) -> bool {
+    let mut scratch = AxiomScratch::default();
+    let mut bits = space.initial_state(&mut scratch);
+    for &a in actions {
+        if !space.is_applicable(&bits, a) {
+            return false;
+        }
+        let mut next = Vec::new();
+        space.apply(&bits, a, &mut next, &mut scratch);
+        bits = next;
+    }
+    space.is_goal(&bits)
+}
+
+#[test]
+fn the_plan_stream_yields_the_k_cheapest_distinct_plans_in_order() {
+    let s = space(BLOCKS, SMALL);
+    for kind in [HeuristicKind::Blind, HeuristicKind::Max] {
+        let k = 40;
+        let mut stream = PlanStream::new(&s, heuristic::make(kind, &s).unwrap(), k, Limits::default());
+        let mut plans = Vec::new();
+        while let StreamItem::Plan(p) = stream.next_plan() {
+            plans.push(p);
+        }
+        assert_eq!(plans.len(), k);
+        assert!(plans.windows(2).all(|w| w[0].cost <= w[1].cost), "costs must not decrease");
+        let mut distinct = plans.iter().map(|p| p.actions.clone()).collect::<Vec<_>>();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), k, "plans must be distinct");
+        assert!(plans.iter().all(|p| is_plan(&s, &p.actions)));
+        // Against brute force: the k cheapest walks have exactly these costs, and every walk
+        // cheaper than the last cost yielded is among the plans.
+        let max_cost = plans.last().unwrap().cost;
+        let mut walks = all_walks(&s, max_cost as usize);
+        walks.sort_by_key(|w| w.len());
+        let brute: Vec<u32> = walks.iter().take(k).map(|w| w.len() as u32).collect();
+        let got: Vec<u32> = plans.iter().map(|p| p.cost).collect();
+        assert_eq!(got, brute, "{kind}");
+        for w in walks.iter().filter(|w| (w.len() as u32) < max_cost) {
+            assert!(distinct.contains(w), "{kind}: missing a cheaper walk");
+        }
+    }
+}
+
+#[test]
+fn the_plan_stream_includes_plans_with_effect_free_steps() {
+    // `look` changes nothing in the model, yet a plan that looks first is a different plan:
+    // exploration must be able to try it (the paper's initial HLAs are like this).
+    let d = "(define (domain e) (:predicates (p)) (:action look :parameters () :precondition () :effect ())
+             (:action make :parameters () :precondition () :effect (p)))";
+    let p = "(define (problem e) (:domain e) (:init) (:goal (p)))";
+    let s = space(d, p);
+    let mut stream = PlanStream::new(&s, heuristic::make(HeuristicKind::Blind, &s).unwrap(), 3, Limits::default());
+    let names = |p: &Plan| p.actions.iter().map(|&a| s.task.actions[a as usize].name.clone()).collect::<Vec<_>>();
+    let StreamItem::Plan(p1) = stream.next_plan() else { panic!() };
+    let StreamItem::Plan(p2) = stream.next_plan() else { panic!() };
+    let StreamItem::Plan(p3) = stream.next_plan() else { panic!() };
+    assert_eq!(names(&p1), ["(make)"]);
+    assert_eq!(names(&p2), ["(look)", "(make)"]);
+    assert_eq!(names(&p3), ["(look)", "(look)", "(make)"]);
+    assert_eq!(stream.next_plan(), StreamItem::Exhausted);
+}
+
+#[test]
+fn searches_find_valid_plans_and_a_star_is_optimal() {
+    for (d, p) in [(BLOCKS, BLOCKS3), (BLOCKS_DERIVED, BLOCKS3_DERIVED)] {
+        let s = space(d, p);
+        let mut optimal = None;
+        for kind in [SearchKind::LazyGbfs, SearchKind::Gbfs, SearchKind::Astar] {
+            for h in [
+                HeuristicKind::Ff,
+                HeuristicKind::Add,
+                HeuristicKind::Max,
+                HeuristicKind::GoalCount,
+                HeuristicKind::Blind,
+            ] {
+                let mut heur = heuristic::make(h, &s).unwrap();
+                let (outcome, stats) = search(&s, kind, heur.as_mut(), &Limits::default());
+                let Outcome::Solved(plan) = outcome else { panic!("{kind} {h}: {outcome:?}") };
+                assert!(is_plan(&s, &plan.actions), "{kind} {h}");
+                assert!(stats.expanded > 0 && stats.evaluated > 0);
+                if kind == SearchKind::Astar && h.is_admissible() {
+                    assert_eq!(*optimal.get_or_insert(plan.cost), plan.cost, "{h}");
+                }
+            }
+        }
+        assert_eq!(optimal, Some(6), "c off a, a onto b needs b onto c first: 6 steps");
+    }
+}
+
+#[test]
+fn proven_unsolvable_and_limits() {
+    let d = "(define (domain u) (:requirements :negative-preconditions) (:predicates (p) (q))
+             (:action a :parameters () :precondition (not (p)) :effect (p))
+             (:action b :parameters () :precondition (and (p) (not (q))) :effect (not (p))))";
+    // q is unreachable: every search exhausts the (finite) space.
+    let p = "(define (problem u) (:domain u) (:init) (:goal (and (p) (q))))";
+    let s = space(d, p);
+    assert!(s.task.goal_unreachable);
+    for kind in [SearchKind::LazyGbfs, SearchKind::Gbfs, SearchKind::Astar] {
+        let mut h = heuristic::make(HeuristicKind::Blind, &s).unwrap();
+        assert_eq!(search(&s, kind, h.as_mut(), &Limits::default()).0, Outcome::Unsolvable);
+    }
+    // Reachable in the relaxation, but not really: (p) and (not p) at once.
+    let p2 = "(define (problem u) (:domain u) (:init) (:goal (and (p) (not (p)))))";
+    let s2 = space(d, p2);
+    for kind in [SearchKind::LazyGbfs, SearchKind::Gbfs, SearchKind::Astar] {
+        let mut h = heuristic::make(HeuristicKind::Blind, &s2).unwrap();
+        assert_eq!(search(&s2, kind, h.as_mut(), &Limits::default()).0, Outcome::Unsolvable);
+    }
+    let s3 = space(BLOCKS, BLOCKS3);
+    let mut h = heuristic::make(HeuristicKind::Blind, &s3).unwrap();
+    let limits = Limits { deadline: None, max_expansions: Some(2) };
+    assert_eq!(search(&s3, SearchKind::Astar, h.as_mut(), &limits).0, Outcome::LimitReached);
+}
+
+#[test]
+fn ground_axioms_agree_with_the_core_evaluator_on_reachable_states() {
+    let dtext = include_str!("../../../../examples/balance/domain.pddl");
+    let ptext = include_str!("../../../../examples/balance/problem.pddl");
+    let d = pddl::parse_domain(dtext, "d").unwrap();
+    let p = pddl::parse_problem(ptext, "p", &d).unwrap();
+    let s = Space::new(ground(&d, &p).unwrap());
+    let n_preds = d.predicates.len();
+    let mut scratch = AxiomScratch::default();
+    let mut bits = s.initial_state(&mut scratch);
+    let mut applicable = Vec::new();
+    let mut rng = 12345u64;
+    for _ in 0..300 {
+        // Planner view: true derived facts over the domain's own predicates.
+        let mut planner: Vec<vispred_core::GroundAtom> = (s.task.n_basic..s.task.n_facts())
+            .filter(|&f| crate::state::Layout::get(&bits, f as u32))
+            .filter_map(|f| crate::ground::domain_atom(&s.task, f as u32, n_preds))
+            .collect();
+        planner.sort();
+        // Core view, from the same basic facts.
+        let basic: Vec<_> = (0..s.task.n_basic)
+            .filter(|&f| crate::state::Layout::get(&bits, f as u32))
+            .map(|f| s.task.facts[f].atom)
+            .collect();
+        let init = vispred_core::AbstractState::from_atoms(basic);
+        let full = d.derived.evaluate(&init, &p.objects, &d.types, &d.predicates);
+        let core: Vec<_> = full
+            .iter()
+            .filter(|a| d.predicates.pred(a.pred).kind == vispred_core::PredicateKind::Derived)
+            .copied()
+            .collect();
+        assert_eq!(planner, core);
+        s.applicable(&bits, &mut applicable);
+        if applicable.is_empty() {
+            break;
+        }
+        rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let a = applicable[(rng >> 33) as usize % applicable.len()];
+        let mut next = Vec::new();
+        s.apply(&bits, a, &mut next, &mut scratch);
+        bits = next;
+    }
+}
+
+/// A random propositional task as PDDL, optionally with derived predicates.
+fn random_task(seed: u64, derived: bool) -> (String, String) {
+    let mut r = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+    let mut next = move |n: u64| {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        r % n
+    };
+    let n = 6;
+    let lit = |i: u64, pos: bool| if pos { format!("(p{i})") } else { format!("(not (p{i}))") };
+    let mut dom = String::from(
+        "(define (domain r) (:requirements :strips :negative-preconditions :derived-predicates)\n (:predicates",
+    );
+    for i in 0..n {
+        dom.push_str(&format!(" (p{i})"));
+    }
+    dom.push_str(" (d0) (d1))\n");
+    if derived {
+        dom.push_str(&format!(" (:derived (d0) (or (p{}) (and (p{}) (not (p{})))))\n", next(n), next(n), next(n)));
+        dom.push_str(&format!(" (:derived (d1) (and (not (d0)) (p{})))\n", next(n)));
+    }
+    for a in 0..7 {
+        let mut pre: Vec<String> = (0..next(3)).map(|_| lit(next(n), next(3) > 0)).collect();
+        if derived && next(4) == 0 {
+            pre.push(if next(2) == 0 { "(d0)".into() } else { "(not (d1))".into() });
+        }
+        let add: Vec<String> = (0..1 + next(2)).map(|_| lit(next(n), true)).collect();
+        let del: Vec<String> = (0..next(3)).map(|_| lit(next(n), false)).collect();
+        dom.push_str(&format!(
+            " (:action a{a} :parameters () :precondition (and {}) :effect (and {} {}))\n",
+            pre.join(" "),
+            add.join(" "),
+            del.join(" ")
+        ));
+    }
+    dom.push(')');
+    let init: Vec<String> = (0..n).filter(|_| next(2) == 0).map(|i| format!("(p{i})")).collect();
+    let mut goal: Vec<String> = (0..1 + next(3)).map(|_| lit(next(n), next(4) > 0)).collect();
+    if derived && next(3) == 0 {
+        goal.push("(d1)".into());
+    }
+    let prob = format!("(define (problem r) (:domain r) (:init {}) (:goal (and {})))", init.join(" "), goal.join(" "));
+    (dom, prob)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_returned_plan_is_valid_and_optimal_costs_agree(seed in any::<u64>(), derived in any::<bool>()) {
+        let (dtext, ptext) = random_task(seed, derived);
+        let d = pddl::parse_domain(&dtext, "r").unwrap();
+        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let s = Space::new(ground(&d, &p).unwrap());
+        let mut optimal: Option<Option<u32>> = None;
+        for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
+            for hk in [HeuristicKind::Blind, HeuristicKind::Max, HeuristicKind::LmCut, HeuristicKind::Ff, HeuristicKind::Add, HeuristicKind::GoalCount] {
+                let Ok(mut h) = heuristic::make(hk, &s) else {
+                    prop_assert!(hk == HeuristicKind::LmCut && derived);
+                    continue;
+                };
+                let (outcome, _) = search(&s, kind, h.as_mut(), &Limits::default());
+                let cost = match &outcome {
+                    Outcome::Solved(plan) => {
+                        // The lifted validator shares no code with the grounder.
+                        let steps: Vec<PlanStep> = plan.actions.iter().map(|&a| {
+                            let ga = &s.task.actions[a as usize];
+                            PlanStep { hla: ga.hla, args: ga.args.clone(), span: Default::default(), text: ga.name.clone() }
+                        }).collect();
+                        prop_assert!(validate::validate(&d, &p, &steps).is_ok(), "{kind} {hk}\n{dtext}\n{ptext}");
+                        Some(plan.cost)
+                    }
+                    Outcome::Unsolvable => None,
+                    other => panic!("{other:?}"),
+                };
+                if kind == SearchKind::Astar && hk.is_admissible() {
+                    prop_assert_eq!(*optimal.get_or_insert(cost), cost, "{} disagrees", hk);
+                } else if let Some(opt) = optimal {
+                    // Completeness: satisficing searches solve exactly the solvable tasks.
+                    prop_assert_eq!(opt.is_some(), cost.is_some(), "{} {}", kind, hk);
+                }
+            }
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+mod bench;
 mod plan;
 mod validate;
 
@@ -12,6 +13,7 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
     match cli.command {
         Command::Plan(args) => plan::run(&args),
         Command::Validate(args) => validate::run(&args),
+        Command::Bench(cmd) => bench::run(&cmd),
     }
 }
 

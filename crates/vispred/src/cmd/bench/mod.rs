@@ -1,0 +1,13 @@
+//! `vispred bench ...`: measured comparisons whose results go into `docs/benchmarks.md`.
+
+mod plan;
+mod report;
+
+use crate::Exit;
+use crate::cli::BenchCommand;
+
+pub fn run(cmd: &BenchCommand) -> Result<u8, Exit> {
+    match cmd {
+        BenchCommand::Plan(args) => plan::run(args),
+    }
+}

@@ -1,0 +1,276 @@
+//! `vispred bench plan`: vispred, Fast Downward and pyperplan side by side on the shared
+//! planning sets, each run a whole process with a timeout; writes a markdown report.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use crate::Exit;
+use crate::cli::BenchPlanArgs;
+
+/// One planner configuration.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub enum Planner {
+    Vispred,
+    FastDownward,
+    Pyperplan,
+}
+
+impl Planner {
+    pub fn label(self) -> &'static str {
+        match self {
+            Planner::Vispred => "vispred lazy-gbfs ff",
+            Planner::FastDownward => "FD lazy_greedy ff pref",
+            Planner::Pyperplan => "pyperplan gbf hff",
+        }
+    }
+}
+
+/// The FD configuration the issue names: one shared ff, lazy greedy with preferred operators.
+const FD_SEARCH: &str = "let(h, ff(), lazy_greedy([h], preferred=[h]))";
+
+pub struct Set {
+    pub name: String,
+    pub dir: PathBuf,
+    /// pyperplan reads STRIPS with typing only.
+    pub strips: bool,
+}
+
+pub struct Run {
+    pub set: String,
+    pub problem: String,
+    pub planner: Planner,
+    pub solved: bool,
+    pub wall_s: f64,
+    pub expansions: Option<u64>,
+    pub plan_length: Option<usize>,
+    pub note: String,
+}
+
+pub fn sets(shared: &Path, which: &[String]) -> Vec<Set> {
+    let mut out = Vec::new();
+    for (name, sub, strips) in [
+        ("a", "pddl/generated/a", true),
+        ("b", "pddl/generated/b", false),
+        ("c", "pddl/generated/c", false),
+        ("c_strips", "pddl/generated/c_strips", true),
+        ("ipc/blocks", "pddl/ipc/blocks", true),
+        ("ipc/gripper", "pddl/ipc/gripper", true),
+        ("ipc/logistics00", "pddl/ipc/logistics00", true),
+    ] {
+        let group = if name.starts_with("ipc/") { "ipc" } else { "generated" };
+        if which.iter().any(|w| w == group || w == name) {
+            out.push(Set { name: name.to_string(), dir: shared.join(sub), strips });
+        }
+    }
+    out
+}
+
+pub fn problems(dir: &Path) -> Result<Vec<PathBuf>, Exit> {
+    let rd = std::fs::read_dir(dir).map_err(|e| Exit::input(format!("cannot read {}: {e}", dir.display())))?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "pddl") && p.file_name().is_some_and(|n| n != "domain.pddl"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Where the external planners live.
+pub struct Tools {
+    pub python: PathBuf,
+    pub fd_driver: PathBuf,
+    pub pyperplan_runner: PathBuf,
+}
+
+/// Installs (first run) and locates Fast Downward and pyperplan with the shared scripts.
+pub fn tools(args: &BenchPlanArgs, shared: &Path) -> Result<Tools, Exit> {
+    let venv = &args.venv;
+    let python = venv.join("bin/python");
+    if !python.exists() {
+        eprintln!("installing Fast Downward and pyperplan into {} (first run only)...", venv.display());
+        let root = venv.parent().unwrap_or(Path::new("/tmp"));
+        let status = Command::new("bash")
+            .arg(shared.join("bench/setup.sh"))
+            .env("ROOT", root)
+            .stdout(Stdio::null())
+            .status()
+            .map_err(|e| Exit::input(format!("cannot run {}: {e}", shared.join("bench/setup.sh").display())))?;
+        if !status.success() || !python.exists() {
+            return Err(Exit::input(format!(
+                "{} failed (needs python3.11 and PyPI access)",
+                shared.join("bench/setup.sh").display()
+            )));
+        }
+    }
+    let site = Command::new(&python)
+        .args(["-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"])
+        .output()
+        .map_err(|e| Exit::input(format!("cannot run {}: {e}", python.display())))?;
+    let site = PathBuf::from(String::from_utf8_lossy(&site.stdout).trim());
+    let fd_driver = site.join("up_fast_downward/downward/fast-downward.py");
+    if !fd_driver.exists() {
+        return Err(Exit::input(format!("Fast Downward driver not found at {}", fd_driver.display())));
+    }
+    Ok(Tools { python, fd_driver, pyperplan_runner: shared.join("bench/pyperplan_run.py") })
+}
+
+/// Runs `cmd` to completion or kills its process group after `timeout`.
+fn timed(mut cmd: Command, timeout: Duration) -> (Option<i32>, String, f64, bool) {
+    use std::os::unix::process::CommandExt;
+    cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0).env("PYTHONHASHSEED", "0");
+    let t0 = Instant::now();
+    let child = match cmd.spawn() {
+        Ok(c) => c,
+        Err(e) => return (None, format!("spawn failed: {e}"), 0.0, false),
+    };
+    let pid = child.id() as i32;
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let out = child.wait_with_output();
+        let _ = tx.send((out, t0.elapsed().as_secs_f64()));
+    });
+    match rx.recv_timeout(timeout) {
+        Ok((Ok(out), wall)) => {
+            let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
+            text.push_str(&String::from_utf8_lossy(&out.stderr));
+            (out.status.code(), text, wall, false)
+        }
+        Ok((Err(e), wall)) => (None, e.to_string(), wall, false),
+        Err(_) => {
+            // SAFETY: kill(2) on our own child's process group; no memory is touched.
+            unsafe {
+                libc::kill(-pid, libc::SIGKILL);
+            }
+            let wall = rx.recv().map(|(_, w)| w).unwrap_or(timeout.as_secs_f64());
+            (None, String::new(), wall, true)
+        }
+    }
+}
+
+fn grab_u64(text: &str, prefix: &str, suffix: &str) -> Option<u64> {
+    text.lines().rev().find_map(|l| {
+        let i = l.find(prefix)?;
+        let rest = &l[i + prefix.len()..];
+        let end = rest.find(suffix)?;
+        rest[..end].trim().parse().ok()
+    })
+}
+
+fn plan_length(path: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(path).ok()?;
+    Some(text.lines().filter(|l| l.trim_start().starts_with('(')).count())
+}
+
+/// Runs one planner on one problem and checks its plan with vispred's validator.
+pub fn run_one(planner: Planner, set: &Set, problem: &Path, tools: &Tools, timeout: Duration) -> Run {
+    let work = std::env::temp_dir().join(format!("vispred-bench-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&work);
+    let plan_file = work.join("plan");
+    let _ = std::fs::remove_file(&plan_file);
+    let domain = set.dir.join("domain.pddl");
+    let mut cmd;
+    match planner {
+        Planner::Vispred => {
+            cmd = Command::new(std::env::current_exe().unwrap_or_else(|_| PathBuf::from("vispred")));
+            cmd.arg("plan").arg(&domain).arg(problem).arg("--plan-file").arg(&plan_file);
+        }
+        Planner::FastDownward => {
+            cmd = Command::new(&tools.python);
+            cmd.arg(&tools.fd_driver).arg("--plan-file").arg(&plan_file).arg(&domain).arg(problem);
+            cmd.args(["--search", FD_SEARCH]);
+        }
+        Planner::Pyperplan => {
+            cmd = Command::new(&tools.python);
+            cmd.arg(&tools.pyperplan_runner).args(["-s", "gbf", "-H", "hff"]).arg(&domain).arg(problem);
+            cmd.arg("--plan-file").arg(&plan_file);
+        }
+    }
+    cmd.current_dir(&work);
+    let (code, out, wall, timed_out) = timed(cmd, timeout);
+    let expansions = match planner {
+        Planner::Vispred => grab_u64(&out, "expanded ", ","),
+        Planner::FastDownward => grab_u64(&out, "Expanded ", " state(s)"),
+        Planner::Pyperplan => grab_u64(&out, "expansions=", " "),
+    };
+    let mut note = String::new();
+    let produced = code == Some(0) && plan_file.exists();
+    let valid = produced && validate_file(&domain, problem, &plan_file, &mut note);
+    if timed_out {
+        note = "timeout".into();
+    } else if !produced {
+        note = format!("exit code {}", code.map_or("signal".into(), |c| c.to_string()));
+    }
+    Run {
+        set: set.name.clone(),
+        problem: problem.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        planner,
+        solved: valid,
+        wall_s: wall,
+        expansions,
+        plan_length: if valid { plan_length(&plan_file) } else { None },
+        note,
+    }
+}
+
+fn validate_file(domain: &Path, problem: &Path, plan: &Path, note: &mut String) -> bool {
+    let check = || -> Result<(), String> {
+        let (d, p) = super::super::read_pddl(domain, problem).map_err(|e| e.message)?;
+        let text = std::fs::read_to_string(plan).map_err(|e| e.to_string())?;
+        let steps =
+            vispred_plan::plan::parse_plan(&text, &plan.display().to_string(), &d, &p).map_err(|e| e.to_string())?;
+        vispred_plan::validate::validate(&d, &p, &steps).map(|_| ()).map_err(|e| e.to_string())
+    };
+    match check() {
+        Ok(()) => true,
+        Err(e) => {
+            *note = format!("invalid plan: {e}");
+            false
+        }
+    }
+}
+
+pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
+    if !args.shared.join("pddl").is_dir() {
+        return Err(Exit::input(format!("{}: no pddl/ folder here (pass --shared DIR)", args.shared.display())));
+    }
+    // Planners run in a scratch directory, so every path they get must be absolute.
+    let shared = &args.shared.canonicalize().map_err(|e| Exit::input(format!("{}: {e}", args.shared.display())))?;
+    let tools = tools(args, shared)?;
+    let sets = sets(shared, &args.sets);
+    if sets.is_empty() {
+        return Err(Exit::input(
+            "no benchmark sets selected (use --sets generated,ipc or set names like a,c,ipc/blocks)",
+        ));
+    }
+    let timeout = Duration::from_secs_f64(args.timeout);
+    let mut runs = Vec::new();
+    for set in &sets {
+        let mut ps = problems(&set.dir)?;
+        if let Some(n) = args.limit {
+            ps.truncate(n);
+        }
+        for planner in [Planner::Vispred, Planner::FastDownward, Planner::Pyperplan] {
+            if planner == Planner::Pyperplan && !set.strips {
+                continue;
+            }
+            let t0 = Instant::now();
+            for p in &ps {
+                runs.push(run_one(planner, set, p, &tools, timeout));
+            }
+            eprintln!(
+                "{:<16} {:<24} {:>3} runs {:>7.1} s",
+                set.name,
+                planner.label(),
+                ps.len(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+    let report = super::report::plan_report(&runs, &sets, args);
+    super::report::write_section(&args.out, "plan", &report)?;
+    println!("{report}");
+    println!("results: {}", args.out.display());
+    Ok(0)
+}

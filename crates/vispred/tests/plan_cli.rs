@@ -1,0 +1,248 @@
+//! End-to-end tests of `vispred plan` and `vispred validate`: the bundled example, the shared
+//! benchmark sets (when `../shared` is present), exit codes, and bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn vispred(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).output().expect("run vispred")
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The shared benchmark folder: `$VISPRED_SHARED`, or `../shared` beside the repository.
+fn shared() -> Option<PathBuf> {
+    let dir = std::env::var_os("VISPRED_SHARED").map(PathBuf::from).unwrap_or_else(|| root().join("../shared"));
+    if dir.join("pddl").is_dir() {
+        Some(dir)
+    } else {
+        eprintln!("note: {} not found; shared-set checks skipped", dir.display());
+        None
+    }
+}
+
+fn temp_path(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let dir = std::env::temp_dir().join(format!("vispred-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(format!("{}-{name}", N.fetch_add(1, Ordering::Relaxed)))
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let p = temp_path(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Plans with the default configuration (lazy GBFS, hFF) and validates the plan.
+fn solve_and_validate(domain: &Path, problem: &Path) -> usize {
+    let plan = temp_path("plan");
+    let o = vispred(&["plan", s(domain), s(problem), "--timeout", "60", "--plan-file", s(&plan)]);
+    assert_eq!(o.status.code(), Some(0), "{}: {}{}", problem.display(), stdout(&o), stderr(&o));
+    let v = vispred(&["validate", s(domain), s(problem), s(&plan)]);
+    assert_eq!(v.status.code(), Some(0), "{}: {}", problem.display(), stdout(&v));
+    std::fs::read_to_string(&plan).unwrap().lines().filter(|l| l.starts_with('(')).count()
+}
+
+#[test]
+fn the_bundled_example_solves_and_validates() {
+    let d = root().join("examples/balance/domain.pddl");
+    let p = root().join("examples/balance/problem.pddl");
+    assert_eq!(solve_and_validate(&d, &p), 3);
+    let o = vispred(&["plan", s(&d), s(&p)]);
+    let out = stdout(&o);
+    assert!(out.contains("; search: lazy-gbfs with ff; expanded"), "{out}");
+    assert!(out.contains("; cost = 3 (unit cost)"));
+}
+
+fn problems(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pddl") && p.file_name().unwrap() != "domain.pddl")
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn solves_and_validates_every_shared_problem() {
+    let Some(shared) = shared() else { return };
+    let mut dirs: Vec<PathBuf> =
+        ["a", "b", "c", "c_strips"].iter().map(|v| shared.join("pddl/generated").join(v)).collect();
+    dirs.extend(["blocks", "gripper", "logistics00"].iter().map(|v| shared.join("pddl/ipc").join(v)));
+    for dir in dirs {
+        let ps = problems(&dir);
+        assert!(!ps.is_empty(), "{}", dir.display());
+        for p in ps {
+            solve_and_validate(&dir.join("domain.pddl"), &p);
+        }
+    }
+}
+
+fn optimal_cost(domain: &Path, problem: &Path, heuristic: &str) -> u32 {
+    let o = vispred(&["plan", s(domain), s(problem), "--search", "astar", "--heuristic", heuristic, "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    let line = out.lines().find(|l| l.starts_with("; cost = ")).unwrap();
+    line["; cost = ".len()..].split_whitespace().next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn optimal_lengths_agree_across_strips_and_derived_twins() {
+    let Some(shared) = shared() else { return };
+    let g = shared.join("pddl/generated");
+    for (strips, derived) in [("a", "b"), ("c_strips", "c")] {
+        let (sd, dd) = (g.join(strips).join("domain.pddl"), g.join(derived).join("domain.pddl"));
+        let mut total = 0;
+        for p in problems(&g.join(strips)) {
+            let twin = g.join(derived).join(p.file_name().unwrap());
+            let a = optimal_cost(&sd, &p, "lmcut");
+            let b = optimal_cost(&dd, &twin, "blind");
+            assert_eq!(a, b, "{}", p.display());
+            total += a;
+        }
+        // The anchors measured with Fast Downward: mean optimal length 10.80 (Blocks), 3.68 (Balance).
+        let want = if strips == "a" { 540 } else { 184 };
+        assert_eq!(total, want, "{strips}");
+    }
+}
+
+#[test]
+fn several_plans_come_cheapest_first() {
+    let d = root().join("examples/balance/domain.pddl");
+    let p = root().join("examples/balance/problem.pddl");
+    let o = vispred(&["plan", s(&d), s(&p), "--plans", "6", "--heuristic", "max"]);
+    assert_eq!(o.status.code(), Some(0));
+    let out = stdout(&o);
+    let costs: Vec<u32> = out
+        .lines()
+        .filter_map(|l| l.strip_prefix("; cost = "))
+        .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(costs.len(), 6, "{out}");
+    assert!(costs.windows(2).all(|w| w[0] <= w[1]), "{costs:?}");
+    assert_eq!(costs[0], 3);
+}
+
+const TINY_DOMAIN: &str = "(define (domain t) (:requirements :strips :negative-preconditions)
+  (:predicates (p) (q))
+  (:action make-p :parameters () :precondition (not (q)) :effect (p)))";
+
+#[test]
+fn exit_codes_follow_fast_downward() {
+    let d = write("d.pddl", TINY_DOMAIN);
+    let unsolvable = write("u.pddl", "(define (problem u) (:domain t) (:init) (:goal (q)))");
+    let o = vispred(&["plan", s(&d), s(&unsolvable)]);
+    assert_eq!(o.status.code(), Some(12), "{}", stdout(&o));
+    assert!(stdout(&o).contains("unsolvable"));
+    // A 12-block tower inversion with A* and no heuristic takes far longer than 50 ms.
+    let blocks: Vec<String> = (0..12).map(|i| format!("b{i}")).collect();
+    let mut init = String::from("(handempty) (ontable b0) (clear b11)");
+    let mut goal = String::from("(and");
+    for i in 1..12 {
+        init.push_str(&format!(" (on b{i} b{})", i - 1));
+        goal.push_str(&format!(" (on b{} b{i})", i - 1));
+    }
+    goal.push(')');
+    let bd = write(
+        "blocks.pddl",
+        "(define (domain bw) (:predicates (on ?x ?y) (ontable ?x) (clear ?x) (handempty) (holding ?x))
+          (:action pick-up :parameters (?x) :precondition (and (clear ?x) (ontable ?x) (handempty))
+            :effect (and (not (ontable ?x)) (not (clear ?x)) (not (handempty)) (holding ?x)))
+          (:action put-down :parameters (?x) :precondition (holding ?x)
+            :effect (and (not (holding ?x)) (clear ?x) (handempty) (ontable ?x)))
+          (:action stack :parameters (?x ?y) :precondition (and (holding ?x) (clear ?y))
+            :effect (and (not (holding ?x)) (not (clear ?y)) (clear ?x) (handempty) (on ?x ?y)))
+          (:action unstack :parameters (?x ?y) :precondition (and (on ?x ?y) (clear ?x) (handempty))
+            :effect (and (holding ?x) (clear ?y) (not (clear ?x)) (not (handempty)) (not (on ?x ?y)))))",
+    );
+    let bp = write(
+        "bp.pddl",
+        &format!("(define (problem p) (:domain bw) (:objects {}) (:init {init}) (:goal {goal}))", blocks.join(" ")),
+    );
+    let o = vispred(&["plan", s(&bd), s(&bp), "--search", "astar", "--heuristic", "blind", "--timeout", "0.05"]);
+    assert_eq!(o.status.code(), Some(23), "{}", stdout(&o));
+    assert!(stdout(&o).contains("time limit"));
+}
+
+/// Bad input: exit code 2, exactly one line on stderr, no panic.
+fn assert_bad_input(args: &[&str], needle: &str) {
+    let o = vispred(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "{args:?}: one line wanted, got:\n{err}");
+    assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+    assert!(err.contains(needle), "{args:?}: `{needle}` not in: {err}");
+}
+
+#[test]
+fn bad_input_gets_one_clear_line_and_exit_code_2() {
+    let d = write("d.pddl", TINY_DOMAIN);
+    let p = write("p.pddl", "(define (problem p) (:domain t) (:init) (:goal (p)))");
+    let unbalanced = write("bad.pddl", "(define (domain t)\n  (:predicates (p)\n");
+    assert_bad_input(&["plan", s(&unbalanced), s(&p)], &format!("{}:2:3: unclosed `(`", s(&unbalanced)));
+    let when = write(
+        "when.pddl",
+        "(define (domain t) (:predicates (p) (q))\n (:action a :parameters () :precondition ()\n  :effect (when (p) (q))))",
+    );
+    assert_bad_input(&["plan", s(&when), s(&p)], &format!("{}:3:11: unsupported: conditional effects", s(&when)));
+    let cyc = write(
+        "cyc.pddl",
+        "(define (domain t) (:requirements :derived-predicates) (:predicates (p) (q) (r))\n (:derived (p) (not (q)))\n (:derived (q) (p)))",
+    );
+    assert_bad_input(&["plan", s(&cyc), s(&p)], "not stratifiable: p -(negated)-> q -> p");
+    let bad_problem = write("bp.pddl", "(define (problem p) (:domain t) (:init (nope)) (:goal (p)))");
+    assert_bad_input(&["plan", s(&d), s(&bad_problem)], &format!("{}:1:41: unknown predicate `nope`", s(&bad_problem)));
+    assert_bad_input(&["plan", s(&d), s(&p), "--heuristic", "hmm"], "unknown heuristic `hmm`");
+    assert_bad_input(&["plan", s(&d), s(&p), "--search", "dfs"], "unknown search `dfs`");
+    assert_bad_input(&["plan", s(&d), s(&p), "--timeout", "-1"], "not a positive number");
+    assert_bad_input(
+        &["plan", s(&d), "/nonexistent/problem.pddl"],
+        "cannot read /nonexistent/problem.pddl: no such file",
+    );
+    let derived = write(
+        "der.pddl",
+        "(define (domain t) (:requirements :derived-predicates) (:predicates (p) (q)) (:derived (q) (p))\n (:action a :parameters () :precondition () :effect (p)))",
+    );
+    let pq = write("pq.pddl", "(define (problem p) (:domain t) (:init) (:goal (q)))");
+    assert_bad_input(
+        &["plan", s(&derived), s(&pq), "--heuristic", "lmcut"],
+        "lmcut heuristic does not support derived predicates",
+    );
+    assert_bad_input(&["plan", s(&d)], "required");
+    let plan = write("plan.txt", "(make-p)\n(fly)\n");
+    assert_bad_input(&["validate", s(&d), s(&p), s(&plan)], &format!("{}:2:2: unknown action `fly`", s(&plan)));
+}
+
+#[test]
+fn validate_names_the_failing_step() {
+    let d = write("d.pddl", TINY_DOMAIN);
+    let p = write("p.pddl", "(define (problem p) (:domain t) (:init (q)) (:goal (p)))");
+    let plan = write("plan.txt", "; a comment\n(make-p)\n");
+    let o = vispred(&["validate", s(&d), s(&p), s(&plan)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stdout(&o).contains("step 1 (make-p) is not applicable: (q) is true"), "{}", stdout(&o));
+    let p2 = write("p2.pddl", "(define (problem p) (:domain t) (:init) (:goal (p)))");
+    let empty = write("empty.txt", "");
+    let o = vispred(&["validate", s(&d), s(&p2), s(&empty)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stdout(&o).contains("goal does not hold after all 0 steps"));
+    let o = vispred(&["validate", s(&d), s(&p2), s(&plan)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+}
