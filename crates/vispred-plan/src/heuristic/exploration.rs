@@ -8,6 +8,64 @@ use std::collections::BinaryHeap;
 use super::relaxed::{NO_ACTION, RelaxedTask};
 
 pub const INF: u32 = u32::MAX;
+/// Costs below this go to first-in first-out buckets; larger hadd values go to a heap. (FIFO
+/// ties gave Fast Downward's expansion counts on derived-predicate tasks, which matter most here.)
+const BUCKETS: usize = 1024;
+
+/// A monotone priority queue: pops never go below the last popped cost.
+struct CostQueue {
+    buckets: Vec<std::collections::VecDeque<u32>>,
+    current: usize,
+    /// One past the highest bucket used since the last clear.
+    used: usize,
+    len: usize,
+    overflow: BinaryHeap<Reverse<(u32, u32)>>,
+}
+
+impl CostQueue {
+    fn new() -> Self {
+        CostQueue {
+            buckets: vec![std::collections::VecDeque::new(); BUCKETS],
+            current: 0,
+            used: 0,
+            len: 0,
+            overflow: BinaryHeap::new(),
+        }
+    }
+
+    fn clear(&mut self) {
+        for b in &mut self.buckets[..self.used] {
+            b.clear();
+        }
+        self.used = 0;
+        self.current = 0;
+        self.len = 0;
+        self.overflow.clear();
+    }
+
+    fn push(&mut self, cost: u32, fact: u32) {
+        if (cost as usize) < BUCKETS {
+            self.buckets[cost as usize].push_back(fact);
+            self.current = self.current.min(cost as usize);
+            self.used = self.used.max(cost as usize + 1);
+            self.len += 1;
+        } else {
+            self.overflow.push(Reverse((cost, fact)));
+        }
+    }
+
+    fn pop(&mut self) -> Option<(u32, u32)> {
+        if self.len > 0 {
+            while self.buckets[self.current].is_empty() {
+                self.current += 1;
+            }
+            self.len -= 1;
+            let f = self.buckets[self.current].pop_front().expect("non-empty bucket");
+            return Some((self.current as u32, f));
+        }
+        self.overflow.pop().map(|Reverse(x)| x)
+    }
+}
 /// Costs saturate here (FD does the same) so hadd cannot overflow.
 const MAX_COST: u32 = 100_000_000;
 
@@ -22,7 +80,7 @@ pub struct Exploration {
     pub supporter: Vec<u32>,
     unsat: Vec<u32>,
     op_acc: Vec<u32>,
-    heap: BinaryHeap<Reverse<(u32, u32)>>,
+    heap: CostQueue,
     marked_op: Vec<bool>,
     marked_fact: Vec<bool>,
     stack: Vec<u32>,
@@ -38,7 +96,7 @@ impl Exploration {
             supporter: vec![u32::MAX; rt.n],
             unsat: vec![0; rt.ops.len()],
             op_acc: vec![0; rt.ops.len()],
-            heap: BinaryHeap::new(),
+            heap: CostQueue::new(),
             marked_op: vec![false; rt.ops.len()],
             marked_fact: vec![false; rt.n],
             stack: Vec::new(),
@@ -69,7 +127,7 @@ impl Exploration {
         rt.true_facts(bits, |f| {
             cost[f as usize] = 0;
             supporter[f as usize] = u32::MAX;
-            heap.push(Reverse((0, f)));
+            heap.push(0, f);
         });
         for &o in &rt.no_pre_ops {
             self.fire(rt, o as usize, 0);
@@ -77,7 +135,7 @@ impl Exploration {
         // A fact's valid pop (cost equal to its final cost) happens exactly once, since a
         // fact is only pushed again with a strictly lower cost.
         let mut goals_left = self.n_goals;
-        while let Some(Reverse((c, f))) = self.heap.pop() {
+        while let Some((c, f)) = self.heap.pop() {
             if c > self.cost[f as usize] {
                 continue;
             }
@@ -120,7 +178,7 @@ impl Exploration {
             if c < self.cost[e as usize] {
                 self.cost[e as usize] = c;
                 self.supporter[e as usize] = o as u32;
-                self.heap.push(Reverse((c, e)));
+                self.heap.push(c, e);
             }
         }
     }

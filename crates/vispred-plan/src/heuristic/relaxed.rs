@@ -196,7 +196,10 @@ impl RelaxedTask {
         for &f in &needed {
             b.neg(f);
         }
-        let mut ops = std::mem::take(&mut b.ops);
+        // Operators, then axioms, then negated axioms (Fast Downward's order; ties between
+        // equally cheap supporters follow it).
+        let duals = std::mem::take(&mut b.ops);
+        let mut ops = Vec::with_capacity(task.actions.len() + duals.len());
         for (i, a) in task.actions.iter().enumerate() {
             let mut pre: Vec<u32> = a.pre_pos.clone();
             pre.extend(a.pre_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
@@ -211,6 +214,7 @@ impl RelaxedTask {
                 ops.push((pre, vec![r.head], 0, NO_ACTION));
             }
         }
+        ops.extend(duals);
         let mut goal: Vec<u32> = task.goal_pos.clone();
         goal.extend(task.goal_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
         let n = task.n_facts() + b.neg_base.len();
