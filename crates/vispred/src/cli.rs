@@ -30,6 +30,10 @@ pub enum Command {
     /// Measure vispred against reference tools; results go into docs/benchmarks.md.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Internal: serve perception-program evaluations over stdin/stdout for a sandboxed
+    /// worker pool (the binary re-executes itself with this).
+    #[command(name = "__nsp-worker", hide = true)]
+    NspWorker,
 }
 
 #[derive(Subcommand, Debug)]

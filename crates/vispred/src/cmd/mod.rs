@@ -14,6 +14,11 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         Command::Plan(args) => plan::run(&args),
         Command::Validate(args) => validate::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
+        Command::NspWorker => {
+            // stdout carries the worker protocol: nothing else may be printed here.
+            vispred_nsp::worker::serve_stdio().map_err(|e| Exit::input(format!("worker: {e}")))?;
+            Ok(0)
+        }
     }
 }
 

@@ -1,0 +1,13 @@
+//! Errors of the learning crate.
+
+#[derive(Debug, thiserror::Error)]
+pub enum LearnError {
+    #[error("model: {0}")]
+    Model(String),
+    #[error("perception: {0}")]
+    Perception(String),
+    #[error("environment: {0}")]
+    Env(#[from] vispred_core::EnvError),
+    #[error("planner: {0}")]
+    Plan(#[from] vispred_plan::PlanError),
+}

@@ -1,0 +1,221 @@
+//! The execution loop: abstract a task's initial state with a model, stream plans from the
+//! planner, run each plan's skills in the environment (open loop) until one fails, and count
+//! the task solved only when the goal holds in the true final state.
+
+use std::time::{Duration, Instant};
+
+use vispred_core::{
+    AbstractState, Domain, EnvError, Environment, Episode, Goal, GroundAtom, GroundSkill, PredicateKind, Problem,
+    SkillOutcome, State, Task,
+};
+use vispred_plan::{HeuristicKind, Limits, PlanStream, Space, StreamItem, ground, heuristic};
+
+use crate::error::LearnError;
+
+/// How a model sees a state: the true atoms of its predicates (derived ones included).
+pub trait Abstractor {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError>;
+}
+
+#[derive(Clone, Debug)]
+pub struct ExecConfig {
+    /// The planning budget `n_abstract`: distinct plans tried per task.
+    pub max_plans: usize,
+    /// Guides the plan stream (A* over plan prefixes): `max` keeps plans in exact cost order.
+    pub heuristic: HeuristicKind,
+    /// Wall-clock limit on planning for one task.
+    pub plan_timeout: Duration,
+    /// Render states (perception programs that look at images need it).
+    pub observe: bool,
+}
+
+impl Default for ExecConfig {
+    fn default() -> Self {
+        ExecConfig {
+            max_plans: 8,
+            heuristic: HeuristicKind::Max,
+            plan_timeout: Duration::from_secs(300),
+            observe: true,
+        }
+    }
+}
+
+/// One plan tried on a task.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlanAttempt {
+    /// The ground skills, as `Pick(robot1:robot, block3:block)`.
+    pub skills: Vec<String>,
+    /// Index of the skill that failed, if one did.
+    pub failed_at: Option<usize>,
+    pub failure: Option<String>,
+    /// All skills ran and the goal held at the end.
+    pub reached_goal: bool,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TaskOutcome {
+    pub solved: bool,
+    /// Plans tried (the last one is the successful one when solved).
+    pub plans_tried: usize,
+    /// The model proved the goal unreachable (in the delete relaxation) before any plan.
+    pub proved_unreachable: bool,
+    pub nodes_expanded: u64,
+    pub nodes_generated: u64,
+    pub skills_executed: usize,
+    pub time_s: f64,
+    pub attempts: Vec<PlanAttempt>,
+    /// Why the task could not even be planned (bad model, perception failure).
+    pub error: Option<String>,
+}
+
+impl TaskOutcome {
+    /// Plans tried that did not reach the goal (the paper's ν for this task).
+    pub fn failed_plans(&self) -> usize {
+        self.attempts.iter().filter(|a| !a.reached_goal).count()
+    }
+}
+
+/// The goal atoms of `task` (over the environment's goal predicates) in `domain`'s predicates.
+pub fn goal_in_model(env: &dyn Environment, task: &Task, domain: &Domain) -> Result<Vec<GroundAtom>, LearnError> {
+    let env_preds = env.goal_predicates();
+    task.goal
+        .iter()
+        .map(|a| {
+            let name = env_preds.name(a.pred);
+            let id = domain
+                .predicates
+                .get(name)
+                .ok_or_else(|| LearnError::Model(format!("the model has no goal predicate `{name}`")))?;
+            if domain.predicates.pred(id).arity() != a.args.len() {
+                return Err(LearnError::Model(format!("the model's `{name}` has the wrong arity")));
+            }
+            Ok(GroundAtom { pred: id, args: a.args })
+        })
+        .collect()
+}
+
+/// The ground skill an HLA instance runs.
+fn skill_of(domain: &Domain, action: &vispred_plan::task::GroundAction) -> GroundSkill {
+    let hla = &domain.hlas[action.hla];
+    GroundSkill {
+        name: hla.skill.name.clone(),
+        args: hla.skill.args.iter().map(|&s| action.args[s as usize]).collect(),
+    }
+}
+
+/// Checks that the model's HLAs run skills the environment has, with the right arity.
+pub fn check_skills(env: &dyn Environment, domain: &Domain) -> Result<(), LearnError> {
+    for h in &domain.hlas {
+        match env.skills().iter().find(|s| s.name == h.skill.name) {
+            None => {
+                return Err(LearnError::Model(format!(
+                    "HLA `{}` runs skill `{}`, which environment `{}` does not have",
+                    h.name,
+                    h.skill.name,
+                    env.name()
+                )));
+            }
+            Some(s) if s.params.len() != h.skill.args.len() => {
+                return Err(LearnError::Model(format!(
+                    "HLA `{}` passes {} argument(s) to skill `{}`, which takes {}",
+                    h.name,
+                    h.skill.args.len(),
+                    s.name,
+                    s.params.len()
+                )));
+            }
+            Some(_) => {}
+        }
+    }
+    if !domain.constants.is_empty() {
+        return Err(LearnError::Model("a model for an environment cannot declare constants".into()));
+    }
+    Ok(())
+}
+
+/// Plans for `task` with `domain` and executes the plans in `env`.
+pub fn run_task(
+    env: &dyn Environment,
+    task: &Task,
+    domain: &Domain,
+    abstractor: &dyn Abstractor,
+    cfg: &ExecConfig,
+) -> TaskOutcome {
+    let t0 = Instant::now();
+    let mut out = TaskOutcome::default();
+    if let Err(e) = plan_and_execute(env, task, domain, abstractor, cfg, &mut out) {
+        out.error = Some(e.to_string());
+        out.solved = false;
+    }
+    out.time_s = t0.elapsed().as_secs_f64();
+    out
+}
+
+fn plan_and_execute(
+    env: &dyn Environment,
+    task: &Task,
+    domain: &Domain,
+    abstractor: &dyn Abstractor,
+    cfg: &ExecConfig,
+    out: &mut TaskOutcome,
+) -> Result<(), LearnError> {
+    let start = Episode::new(env, &task.init, cfg.observe)?;
+    let init = start.state().clone();
+    let abs = abstractor.abstract_state(&init)?;
+    let goal = goal_in_model(env, task, domain)?;
+    let problem = Problem {
+        name: "task".into(),
+        domain_name: domain.name.clone(),
+        objects: (*init.objects).clone(),
+        init: abs.restricted(|p| domain.predicates.pred(p).kind == PredicateKind::Primitive),
+        goal: Goal::atoms(&goal),
+    };
+    let space = Space::new(ground(domain, &problem)?);
+    if space.task.goal_unreachable {
+        out.proved_unreachable = true;
+        return Ok(());
+    }
+    let h = heuristic::make(cfg.heuristic, &space)?;
+    let mut stream = PlanStream::new(
+        &space,
+        h,
+        cfg.max_plans,
+        Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: None },
+    );
+    loop {
+        let item = stream.next_plan();
+        out.nodes_expanded = stream.stats().expanded;
+        out.nodes_generated = stream.stats().generated;
+        let StreamItem::Plan(plan) = item else { break };
+        out.plans_tried += 1;
+        let mut episode = Episode::new(env, &init, cfg.observe)?;
+        let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
+        for (i, &a) in plan.actions.iter().enumerate() {
+            let skill = skill_of(domain, &space.task.actions[a as usize]);
+            attempt.skills.push(skill.label(episode.state()));
+            match episode.step(&skill) {
+                Ok(SkillOutcome::Success(_)) => out.skills_executed += 1,
+                Ok(SkillOutcome::Failure { reason }) => {
+                    out.skills_executed += 1;
+                    attempt.failed_at = Some(i);
+                    attempt.failure = Some(reason);
+                    break;
+                }
+                Err(EnvError::SkillCap { cap }) => {
+                    attempt.failed_at = Some(i);
+                    attempt.failure = Some(format!("skill-call cap of {cap} reached"));
+                    break;
+                }
+                Err(e) => return Err(e.into()),
+            }
+        }
+        if attempt.failed_at.is_none() && env.goal_holds(episode.state(), &task.goal) {
+            attempt.reached_goal = true;
+            out.attempts.push(attempt);
+            out.solved = true;
+            return Ok(());
+        }
+        out.attempts.push(attempt);
+    }
+    Ok(())
+}

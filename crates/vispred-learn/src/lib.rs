@@ -1,0 +1,15 @@
+//! Running and (with its issue) learning abstract world models in environments.
+//!
+//! Today: the execution loop ([`execute::run_task`]): abstract a task's initial state with a
+//! model, stream plans, execute their skills open-loop in the environment, and check the goal
+//! on the true state; and evaluation over a task set ([`eval`]). Environments are seen only
+//! through `vispred_core::Environment`.
+
+pub mod error;
+pub mod eval;
+pub mod execute;
+pub mod vila;
+
+pub use error::LearnError;
+pub use eval::{EvalReport, TaskRecord, evaluate};
+pub use execute::{Abstractor, ExecConfig, PlanAttempt, TaskOutcome, run_task};

@@ -1,0 +1,78 @@
+//! What predicate programs can use: the Starlark dialect, the globals (the state API's value
+//! types, `math`, `sum`, `round`, `pow`, `evaluate_simple_assertion`) and a prelude of the
+//! annotation names VLM code writes (`Sequence`, `List`, `Set`, `RawState`, ...).
+
+pub(crate) mod math;
+pub(crate) mod state;
+pub(crate) mod values;
+
+use starlark::environment::{FrozenModule, Globals, GlobalsBuilder, LibraryExtension, Module};
+use starlark::eval::Evaluator;
+use starlark::starlark_module;
+use starlark::syntax::{AstModule, Dialect, DialectTypes};
+use starlark::values::Value;
+
+use self::state::StateValue;
+use self::values::{ImageValue, ObjectValue, TypeValue};
+
+/// Python-like Starlark: types checked at run time, f-strings, top-level statements.
+pub(crate) fn dialect() -> Dialect {
+    Dialect {
+        enable_types: DialectTypes::Enable,
+        enable_f_strings: true,
+        enable_top_level_stmt: true,
+        enable_keyword_only_arguments: true,
+        enable_positional_only_arguments: true,
+        ..Dialect::Standard
+    }
+}
+
+#[starlark_module]
+#[starlark_types(StateValue as State, ObjectValue as Object, TypeValue as Type, ImageValue as Image)]
+fn api_globals(builder: &mut GlobalsBuilder) {
+    /// `evaluate_simple_assertion(text, image)`, the same as the state method.
+    fn evaluate_simple_assertion<'v>(
+        #[starlark(require = pos)] assertion: &str,
+        #[starlark(require = pos)] image: Value<'v>,
+        eval: &mut Evaluator<'v, '_, '_>,
+    ) -> anyhow::Result<bool> {
+        state::assert_simple(assertion, image, eval)
+    }
+}
+
+/// Annotation names as the typing module would provide them.
+const PRELUDE: &str = "\
+RawState = State
+Sequence = list
+List = list
+Collection = list
+Iterable = list
+Set = set
+Dict = dict
+Tuple = tuple
+Any = typing.Any
+Callable = typing.Callable
+";
+
+/// The globals and prelude every program is compiled against (built once per engine).
+pub(crate) struct Environment {
+    pub globals: Globals,
+    pub prelude: FrozenModule,
+}
+
+impl Environment {
+    pub fn new() -> Result<Self, String> {
+        use LibraryExtension::*;
+        let globals = GlobalsBuilder::extended_by(&[Typing, Print, StructType, SetType, Map, Filter])
+            .with(math::builtins)
+            .with_namespace("math", math::math_module)
+            .with(api_globals)
+            .build();
+        let ast = AstModule::parse("<prelude>", PRELUDE.to_string(), &dialect()).map_err(|e| e.to_string())?;
+        let prelude = Module::with_temp_heap(|module| {
+            Evaluator::new(&module).eval_module(ast, &globals).map_err(|e| e.to_string())?;
+            module.freeze().map_err(|e| e.err_msg)
+        })?;
+        Ok(Environment { globals, prelude })
+    }
+}

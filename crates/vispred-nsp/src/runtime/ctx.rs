@@ -1,0 +1,125 @@
+//! The context native functions see during one call: the state, its objects, the answers
+//! known so far, the other predicates of the set, and where a deferred assertion is recorded.
+//! It travels in `Evaluator::extra`, so programs cannot reach it except through the API.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use starlark::any::ProvidesStaticType;
+use starlark::eval::Evaluator;
+use vispred_core::State;
+
+use super::compile::Compiled;
+use crate::api::values::{ImageValue, ObjectInfo};
+use crate::limits::Limits;
+use crate::query::{Answers, AssertionQuery, QueryKey};
+
+/// Everything shared by the calls on one state.
+pub(crate) struct BatchEnv<'a> {
+    pub state: &'a State,
+    pub objects: Vec<Arc<ObjectInfo>>,
+    pub answers: &'a Answers,
+    /// The set's programs by name, for `_<Name>_NSP_holds`; an `Err` says why one is unusable.
+    pub programs: HashMap<&'a str, Result<&'a Compiled, String>>,
+    pub limits: &'a Limits,
+}
+
+impl<'a> BatchEnv<'a> {
+    pub fn new(
+        state: &'a State,
+        answers: &'a Answers,
+        programs: HashMap<&'a str, Result<&'a Compiled, String>>,
+        limits: &'a Limits,
+    ) -> Self {
+        let type_names: Vec<Arc<str>> = state.types.ids().map(|t| Arc::from(state.types.name(t))).collect();
+        let objects = state
+            .objects
+            .iter()
+            .map(|(id, o)| {
+                Arc::new(ObjectInfo {
+                    id,
+                    name: o.name.clone(),
+                    id_name: o.id_name(&state.types),
+                    number: o.id,
+                    ty: o.ty,
+                    type_name: type_names[o.ty.index()].clone(),
+                })
+            })
+            .collect();
+        BatchEnv { state, objects, answers, programs, limits }
+    }
+}
+
+/// Where a call stopped because it needs an answer, or why an answer it got was an error.
+#[derive(Default)]
+pub(crate) struct Interrupt {
+    pub pending: Option<AssertionQuery>,
+    pub failed: Option<(String, String)>,
+}
+
+#[derive(ProvidesStaticType)]
+pub(crate) struct CallCtx<'a> {
+    env: &'a BatchEnv<'a>,
+    pub interrupt: RefCell<Interrupt>,
+}
+
+impl<'a> CallCtx<'a> {
+    pub fn new(env: &'a BatchEnv<'a>) -> Self {
+        CallCtx { env, interrupt: RefCell::new(Interrupt::default()) }
+    }
+
+    pub fn state(&self) -> &State {
+        self.env.state
+    }
+
+    pub fn objects_of_type(&self, name: &str) -> anyhow::Result<Vec<Arc<ObjectInfo>>> {
+        let types = &self.env.state.types;
+        let Some(ty) = types.get(name) else {
+            let known: Vec<&str> = types.ids().skip(1).map(|t| types.name(t)).collect();
+            anyhow::bail!("there is no type `{name}`; the types are: {}", known.join(", "))
+        };
+        Ok(self.env.state.objects.of_type(types, ty).into_iter().map(|o| self.env.objects[o.index()].clone()).collect())
+    }
+
+    pub fn object(&self, id: vispred_core::ObjectId) -> &Arc<ObjectInfo> {
+        &self.env.objects[id.index()]
+    }
+
+    /// The known answer, or a recorded query and an error that stops the program here.
+    pub fn assertion(&self, text: &str, image: &ImageValue) -> anyhow::Result<bool> {
+        let max = self.env.limits.max_assertion_chars;
+        if text.chars().count() > max {
+            anyhow::bail!("assertion text is longer than {max} characters");
+        }
+        let key = QueryKey { text: text.to_string(), crop: image.crop };
+        match self.env.answers.get(&key) {
+            Some(Ok(b)) => Ok(*b),
+            Some(Err(why)) => {
+                self.interrupt.borrow_mut().failed = Some((text.to_string(), why.clone()));
+                anyhow::bail!("assertion `{text}` could not be answered: {why}")
+            }
+            None => {
+                let query = AssertionQuery { text: key.text, crop: key.crop, objects: image.objects.clone() };
+                self.interrupt.borrow_mut().pending = Some(query);
+                anyhow::bail!("waiting for the answer to `{text}`")
+            }
+        }
+    }
+
+    /// Another predicate of the set, for `_<Name>_NSP_holds`.
+    pub fn reference(&self, name: &str) -> anyhow::Result<&'a Compiled> {
+        match self.env.programs.get(name) {
+            Some(Ok(c)) => Ok(c),
+            Some(Err(why)) => anyhow::bail!("predicate `{name}` cannot be used: {why}"),
+            None => anyhow::bail!("`_{name}_NSP_holds` names no predicate of this set"),
+        }
+    }
+}
+
+/// The call context of the evaluation, available only while `holds` runs.
+pub(crate) fn call_ctx<'a, 'e>(eval: &'a Evaluator<'_, '_, 'e>) -> anyhow::Result<&'a CallCtx<'e>> {
+    eval.extra
+        .and_then(|x| x.downcast_ref::<CallCtx<'e>>())
+        .ok_or_else(|| anyhow::anyhow!("the state API is only available inside holds(state, objects)"))
+}

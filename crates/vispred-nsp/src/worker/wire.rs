@@ -1,0 +1,203 @@
+//! The worker protocol: JSON lines on the child's stdin (requests) and stdout (replies).
+//! States cross as what programs may see — types, objects, visible feature values (as bit
+//! patterns, so every float survives), image size and mask boxes; hidden features are sent as
+//! zero and still refused by the worker, pixels are not sent at all.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+use vispred_core::{BBox, Feature, Objects, Observation, State, TypeId, TypeTable};
+
+use crate::engine::CallOutcome;
+use crate::error::LoadError;
+use crate::limits::Limits;
+use crate::program::{NspProgram, Param};
+use crate::query::{Answer, QueryKey};
+
+/// Bumped whenever a message changes shape.
+pub(crate) const PROTOCOL_VERSION: u32 = 1;
+
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) enum Request {
+    Init { limits: Limits },
+    Load { key: u32, program: ProgramWire, types: TypesWire },
+    Eval(EvalWire),
+    Exit,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) struct EvalWire {
+    pub state: StateWire,
+    pub answers: Vec<(QueryKey, Answer)>,
+    /// The batch's programs in order: a loaded key, or `None` for one that did not load
+    /// (calls to it then fail), with its name.
+    pub programs: Vec<(String, Option<u32>)>,
+    /// `(index into programs, object indices)`.
+    pub jobs: Vec<(usize, Vec<u32>)>,
+    /// Seconds of CPU time this batch may use on top of what the worker has used so far (0:
+    /// leave the process's CPU limit alone).
+    pub cpu_budget_s: u64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) enum Reply {
+    Ready { version: u32 },
+    Loaded { key: u32, error: Option<LoadError> },
+    Outcome { index: usize, outcome: CallOutcome },
+    Done { cpu_ms: u64 },
+    Fatal { message: String },
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct TypeWire {
+    name: String,
+    parent: Option<u32>,
+    /// `(name, visible)`.
+    features: Vec<(String, bool)>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct TypesWire(Vec<TypeWire>);
+
+impl TypesWire {
+    pub fn from_table(t: &TypeTable) -> Self {
+        TypesWire(
+            t.ids()
+                .map(|id| {
+                    let ty = t.ty(id);
+                    let features = ty.features.iter().map(|f| (f.name.clone(), f.visible)).collect();
+                    TypeWire { name: ty.name.clone(), parent: ty.parent.map(|p| p.0), features }
+                })
+                .collect(),
+        )
+    }
+
+    pub fn to_table(&self) -> Result<TypeTable, String> {
+        let mut t = TypeTable::new();
+        for ty in self.0.iter().skip(1) {
+            let features = ty.features.iter().map(|(n, v)| Feature { name: n.clone(), visible: *v }).collect();
+            t.add_with_features(&ty.name, None, features).map_err(|e| e.to_string())?;
+        }
+        for (i, ty) in self.0.iter().enumerate().skip(1) {
+            if let Some(p) = ty.parent.filter(|&p| p != 0) {
+                t.set_parent(TypeId(i as u32), TypeId(p)).map_err(|e| e.to_string())?;
+            }
+        }
+        Ok(t)
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct StateWire {
+    types: TypesWire,
+    objects: Vec<(String, u32, u32)>,
+    values: Vec<Vec<u64>>,
+    image: Option<ImageWire>,
+}
+
+/// The observation's geometry: size and per-object mask boxes.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub(crate) struct ImageWire {
+    width: u32,
+    height: u32,
+    boxes: Vec<Option<[u32; 4]>>,
+}
+
+impl StateWire {
+    pub fn from_state(s: &State) -> Self {
+        let objects = s.objects.iter().map(|(_, o)| (o.name.clone(), o.ty.0, o.id)).collect();
+        let values = s
+            .objects
+            .iter()
+            .map(|(id, o)| {
+                let feats = &s.types.ty(o.ty).features;
+                s.values(id).iter().zip(feats).map(|(v, f)| if f.visible { v.to_bits() } else { 0 }).collect()
+            })
+            .collect();
+        let image = s.observation.as_ref().map(|obs| {
+            let boxes = obs.bboxes.iter().map(|b| b.map(|b| [b.left, b.lower, b.right, b.upper])).collect();
+            ImageWire { width: obs.width, height: obs.height, boxes }
+        });
+        StateWire { types: TypesWire::from_table(&s.types), objects, values, image }
+    }
+
+    pub fn to_state(&self) -> Result<State, String> {
+        let types = Arc::new(self.types.to_table()?);
+        let mut objects = Objects::new();
+        for (name, ty, id) in &self.objects {
+            if *ty as usize >= types.len() {
+                return Err(format!("object {name} has unknown type #{ty}"));
+            }
+            objects.add(name, TypeId(*ty), *id).map_err(|e| e.to_string())?;
+        }
+        let values = self.values.iter().map(|vs| vs.iter().map(|b| f64::from_bits(*b)).collect()).collect();
+        let mut state = State::from_values(types, Arc::new(objects), values).map_err(|e| e.to_string())?;
+        state.observation = self.image.as_ref().map(|img| {
+            let bboxes = img
+                .boxes
+                .iter()
+                .map(|b| b.map(|[left, lower, right, upper]| BBox { left, lower, right, upper }))
+                .collect();
+            // Programs never read pixels; only the geometry crosses the pipe.
+            Arc::new(Observation {
+                width: img.width,
+                height: img.height,
+                rgb: vec![],
+                labelled: vec![],
+                mask: vec![],
+                bboxes,
+            })
+        });
+        Ok(state)
+    }
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) struct ProgramWire {
+    origin: String,
+    name: String,
+    params: Vec<(String, u32)>,
+    meaning: String,
+    source: String,
+    entry: String,
+    references: Vec<String>,
+    hash: Vec<u8>,
+}
+
+impl ProgramWire {
+    pub fn from_program(p: &NspProgram) -> Self {
+        ProgramWire {
+            origin: p.origin.clone(),
+            name: p.name.clone(),
+            params: p.params.iter().map(|q| (q.var.clone(), q.ty.0)).collect(),
+            meaning: p.meaning.clone(),
+            source: p.source.clone(),
+            entry: p.entry.clone(),
+            references: p.references.clone(),
+            hash: p.hash.to_vec(),
+        }
+    }
+
+    /// The program, trusted as checked by the parent.
+    pub fn to_program(&self, types: Arc<TypeTable>) -> Result<NspProgram, String> {
+        let hash: [u8; 32] =
+            self.hash.as_slice().try_into().map_err(|_| "program hash must be 32 bytes".to_string())?;
+        if let Some((_, ty)) = self.params.iter().find(|(_, t)| *t as usize >= types.len()) {
+            return Err(format!("parameter type #{ty} does not exist"));
+        }
+        let params = self.params.iter().map(|(var, ty)| Param { var: var.clone(), ty: TypeId(*ty) }).collect();
+        Ok(NspProgram {
+            origin: self.origin.clone(),
+            name: self.name.clone(),
+            params,
+            meaning: self.meaning.clone(),
+            source: self.source.clone(),
+            original: self.source.clone(),
+            rewritten_lines: Vec::new(),
+            entry: self.entry.clone(),
+            references: self.references.clone(),
+            hash,
+            types,
+        })
+    }
+}

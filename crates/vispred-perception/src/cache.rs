@@ -1,0 +1,273 @@
+//! The perception cache: one SQLite file shared by all runs, so a rerun asks nothing twice and
+//! replays bit-identically. Assertion answers are keyed by (backend namespace, state
+//! fingerprint, crop, text); VLM request/response pairs (used by the VLM client) by a hash of
+//! (provider, model, messages, parameters).
+//!
+//! WAL mode lets readers run while another process writes; every write is one transaction, so
+//! a crash leaves either the whole entry or none of it. Rows carry no timestamps: the same
+//! answers give the same file contents.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Duration;
+
+use rusqlite::{Connection, OptionalExtension, TransactionBehavior, params};
+use vispred_core::BBox;
+
+/// The schema this code reads and writes (`PRAGMA user_version`).
+pub const SCHEMA_VERSION: i64 = 1;
+
+const SCHEMA_V1: &str = "
+CREATE TABLE assertion (
+    namespace TEXT NOT NULL,
+    state BLOB NOT NULL CHECK (length(state) = 32),
+    crop_left INTEGER NOT NULL,
+    crop_lower INTEGER NOT NULL,
+    crop_right INTEGER NOT NULL,
+    crop_upper INTEGER NOT NULL,
+    text TEXT NOT NULL,
+    answer INTEGER NOT NULL CHECK (answer IN (0, 1)),
+    PRIMARY KEY (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text)
+) WITHOUT ROWID;
+CREATE TABLE vlm_response (
+    key BLOB PRIMARY KEY CHECK (length(key) = 32),
+    provider TEXT NOT NULL,
+    model TEXT NOT NULL,
+    request TEXT NOT NULL,
+    response TEXT NOT NULL
+) WITHOUT ROWID;
+";
+
+#[derive(Debug, thiserror::Error)]
+pub enum CacheError {
+    #[error("{path}: {source}")]
+    Sqlite { path: String, source: rusqlite::Error },
+    #[error("{path}: cache schema version {found} is not the one this program reads ({SCHEMA_VERSION})")]
+    Version { path: String, found: i64 },
+    #[error("{path}: cannot create the cache directory: {source}")]
+    Dir { path: String, source: std::io::Error },
+}
+
+/// The key of one cached assertion answer.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct AssertionKey {
+    /// The backend's namespace (`sim:cover:seed=1:error_rate=0`, a model id, ...).
+    pub namespace: String,
+    pub state: [u8; 32],
+    pub crop: BBox,
+    pub text: String,
+}
+
+/// The key of a cached VLM exchange.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ResponseKey(pub [u8; 32]);
+
+impl ResponseKey {
+    /// Hashes the parts that determine a reply. Each part is length-prefixed, so no two
+    /// different part lists hash alike.
+    pub fn new(provider: &str, model: &str, messages_json: &str, params_json: &str) -> Self {
+        let mut h = blake3::Hasher::new();
+        for part in [provider, model, messages_json, params_json] {
+            h.update(&(part.len() as u64).to_le_bytes());
+            h.update(part.as_bytes());
+        }
+        ResponseKey(*h.finalize().as_bytes())
+    }
+}
+
+/// A cached VLM exchange.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CachedResponse {
+    pub provider: String,
+    pub model: String,
+    pub request: String,
+    pub response: String,
+}
+
+/// One cached assertion, as stored.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AssertionRow {
+    pub key: AssertionKey,
+    pub answer: bool,
+}
+
+pub struct Cache {
+    conn: Mutex<Connection>,
+    path: String,
+}
+
+impl Cache {
+    /// Opens (creating if needed) the cache at `path`.
+    pub fn open(path: &Path) -> Result<Cache, CacheError> {
+        let name = path.display().to_string();
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| CacheError::Dir { path: name.clone(), source })?;
+        }
+        let conn = Connection::open(path).map_err(|source| CacheError::Sqlite { path: name.clone(), source })?;
+        Self::init(conn, name, true)
+    }
+
+    /// A cache that lives in memory only (tests, one-off runs).
+    pub fn in_memory() -> Result<Cache, CacheError> {
+        let name = ":memory:".to_string();
+        let conn = Connection::open_in_memory().map_err(|source| CacheError::Sqlite { path: name.clone(), source })?;
+        Self::init(conn, name, false)
+    }
+
+    /// `$VISPRED_CACHE_DIR/perception.sqlite`, else the user's cache directory.
+    pub fn default_path() -> PathBuf {
+        let dir = std::env::var_os("VISPRED_CACHE_DIR").map(PathBuf::from).unwrap_or_else(|| {
+            let base = std::env::var_os("XDG_CACHE_HOME")
+                .map(PathBuf::from)
+                .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))
+                .unwrap_or_else(std::env::temp_dir);
+            base.join("vispred")
+        });
+        dir.join("perception.sqlite")
+    }
+
+    fn init(mut conn: Connection, path: String, wal: bool) -> Result<Cache, CacheError> {
+        let sql = |source| CacheError::Sqlite { path: path.clone(), source };
+        conn.busy_timeout(Duration::from_secs(30)).map_err(sql)?;
+        if wal {
+            conn.pragma_update(None, "journal_mode", "WAL").map_err(sql)?;
+            conn.pragma_update(None, "synchronous", "NORMAL").map_err(sql)?;
+        }
+        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(sql)?;
+        let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(sql)?;
+        match version {
+            0 => {
+                tx.execute_batch(SCHEMA_V1).map_err(sql)?;
+                tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(sql)?;
+            }
+            SCHEMA_VERSION => {}
+            found => return Err(CacheError::Version { path, found }),
+        }
+        tx.commit().map_err(sql)?;
+        Ok(Cache { conn: Mutex::new(conn), path })
+    }
+
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    fn with<R>(&self, f: impl FnOnce(&mut Connection) -> rusqlite::Result<R>) -> Result<R, CacheError> {
+        // A panic while holding the lock cannot leave a half-written row (SQLite rolls back an
+        // unfinished transaction), so a poisoned lock is safe to reuse.
+        let mut conn = self.conn.lock().unwrap_or_else(|p| p.into_inner());
+        f(&mut conn).map_err(|source| CacheError::Sqlite { path: self.path.clone(), source })
+    }
+
+    /// The cached answers for `keys`, in order.
+    pub fn get_assertions(&self, keys: &[AssertionKey]) -> Result<Vec<Option<bool>>, CacheError> {
+        if keys.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.with(|conn| {
+            let tx = conn.transaction()?;
+            let mut out = Vec::with_capacity(keys.len());
+            {
+                let mut stmt = tx.prepare_cached(
+                    "SELECT answer FROM assertion WHERE namespace = ?1 AND state = ?2 AND crop_left = ?3 \
+                     AND crop_lower = ?4 AND crop_right = ?5 AND crop_upper = ?6 AND text = ?7",
+                )?;
+                for k in keys {
+                    let c = &k.crop;
+                    let a: Option<i64> = stmt
+                        .query_row(params![k.namespace, &k.state[..], c.left, c.lower, c.right, c.upper, k.text], |r| {
+                            r.get(0)
+                        })
+                        .optional()?;
+                    out.push(a.map(|a| a == 1));
+                }
+            }
+            tx.commit()?;
+            Ok(out)
+        })
+    }
+
+    /// Stores answers in one transaction. An answer already stored is kept (the first answer
+    /// to a question is the answer).
+    pub fn put_assertions(&self, entries: &[(AssertionKey, bool)]) -> Result<(), CacheError> {
+        if entries.is_empty() {
+            return Ok(());
+        }
+        self.with(|conn| {
+            let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            {
+                let mut stmt = tx.prepare_cached(
+                    "INSERT OR IGNORE INTO assertion \
+                     (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, answer) \
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                )?;
+                for (k, answer) in entries {
+                    let c = &k.crop;
+                    stmt.execute(params![
+                        k.namespace,
+                        &k.state[..],
+                        c.left,
+                        c.lower,
+                        c.right,
+                        c.upper,
+                        k.text,
+                        *answer as i64
+                    ])?;
+                }
+            }
+            tx.commit()
+        })
+    }
+
+    /// Every cached assertion, in key order.
+    pub fn assertion_rows(&self) -> Result<Vec<AssertionRow>, CacheError> {
+        self.with(|conn| {
+            let mut stmt = conn.prepare(
+                "SELECT namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, answer FROM assertion \
+                 ORDER BY namespace, state, crop_left, crop_lower, crop_right, crop_upper, text",
+            )?;
+            let rows = stmt.query_map([], |r| {
+                let state: Vec<u8> = r.get(1)?;
+                Ok(AssertionRow {
+                    key: AssertionKey {
+                        namespace: r.get(0)?,
+                        state: state.try_into().unwrap_or([0; 32]),
+                        crop: BBox { left: r.get(2)?, lower: r.get(3)?, right: r.get(4)?, upper: r.get(5)? },
+                        text: r.get(6)?,
+                    },
+                    answer: r.get::<_, i64>(7)? == 1,
+                })
+            })?;
+            rows.collect()
+        })
+    }
+
+    pub fn get_response(&self, key: &ResponseKey) -> Result<Option<CachedResponse>, CacheError> {
+        self.with(|conn| {
+            conn.query_row(
+                "SELECT provider, model, request, response FROM vlm_response WHERE key = ?1",
+                params![&key.0[..]],
+                |r| {
+                    Ok(CachedResponse {
+                        provider: r.get(0)?,
+                        model: r.get(1)?,
+                        request: r.get(2)?,
+                        response: r.get(3)?,
+                    })
+                },
+            )
+            .optional()
+        })
+    }
+
+    /// Stores a VLM exchange (kept if already present), in one transaction.
+    pub fn put_response(&self, key: &ResponseKey, response: &CachedResponse) -> Result<(), CacheError> {
+        self.with(|conn| {
+            let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            tx.execute(
+                "INSERT OR IGNORE INTO vlm_response (key, provider, model, request, response) VALUES (?1, ?2, ?3, ?4, ?5)",
+                params![&key.0[..], response.provider, response.model, response.request, response.response],
+            )?;
+            tx.commit()
+        })
+    }
+}

@@ -1,0 +1,43 @@
+//! Plain-text reports of an abstraction: the atoms that hold, the assertions asked with their
+//! answers and where the answers came from, and the predicates that failed.
+
+use std::fmt::Write;
+
+use vispred_core::{AbstractState, PredicateTable, State};
+
+use crate::perceiver::{Abstraction, AnswerSource};
+
+/// The report `vispred predicate eval` prints.
+pub fn format_abstraction(a: &Abstraction, preds: &PredicateTable, state: &State, backend: &str) -> String {
+    let mut out = String::new();
+    let atoms = AbstractState::from_atoms(a.evaluation.atoms.clone());
+    let _ = writeln!(out, "atoms that hold ({}):", atoms.len());
+    for atom in atoms.iter() {
+        let _ = writeln!(out, "  {}", atom.display(preds, &state.objects));
+    }
+    let _ = writeln!(out, "assertions asked ({}, {} request(s) to {backend}):", a.assertions.len(), a.requests);
+    for q in &a.assertions {
+        let c = &q.query.crop;
+        let answer = match &q.answer {
+            Some(Ok(b)) => b.to_string(),
+            Some(Err(e)) => format!("error: {e}"),
+            None => "unanswered".to_string(),
+        };
+        let source = match q.source {
+            AnswerSource::Cache => " (cached)",
+            AnswerSource::Backend | AnswerSource::None => "",
+        };
+        let _ = writeln!(
+            out,
+            "  \"{}\" [crop {},{} to {},{}] -> {answer}{source}",
+            q.query.text, c.left, c.lower, c.right, c.upper
+        );
+    }
+    if !a.evaluation.errors.is_empty() {
+        let _ = writeln!(out, "errors ({}):", a.evaluation.errors.len());
+        for e in &a.evaluation.errors {
+            let _ = writeln!(out, "  {e}");
+        }
+    }
+    out
+}

@@ -1,0 +1,70 @@
+//! What a perception backend is asked: a batch of assertions about one state, with the
+//! context the paper gives a VLM (appendix B.1) — the previous action, the previous image, and
+//! each assertion's truth value before that action.
+
+use vispred_core::{BBox, ObjectId, State};
+use vispred_nsp::Answer;
+
+/// One assertion of a request.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Assertion {
+    pub text: String,
+    /// The attention crop the program made for it.
+    pub crop: BBox,
+    /// The objects the crop is about.
+    pub objects: Vec<ObjectId>,
+    /// The truth value of the atom that asked it, in the previous state (when known).
+    pub prev_value: Option<bool>,
+}
+
+/// A batch of at most `max_per_request` assertions about one state.
+#[derive(Clone, Debug)]
+pub struct AssertionRequest<'a> {
+    /// The state, with its observation (a VLM looks at the labelled image; the simulated
+    /// backend reads the true state).
+    pub state: &'a State,
+    /// The state before the last executed skill, if any.
+    pub prev_state: Option<&'a State>,
+    /// The last executed skill (`Pick(robot1:robot, block3:block)`); `None` at the start of a task.
+    pub prev_action: Option<&'a str>,
+    /// The smallest box holding every assertion's crop: the part of the image to show.
+    pub image_box: Option<BBox>,
+    /// The attention objects' box in the previous image.
+    pub prev_image_box: Option<BBox>,
+    pub assertions: Vec<Assertion>,
+}
+
+/// A failure of a whole request (the backend is unreachable, misconfigured, ...). A problem
+/// with one assertion is an `Err` answer for it instead.
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+#[error("{0}")]
+pub struct BackendError(pub String);
+
+/// Who answers assertions.
+pub trait Backend: Send + Sync {
+    /// Identifies the answers this backend gives, for the cache: two backends with the same
+    /// namespace must give the same answers.
+    fn namespace(&self) -> String;
+
+    /// A human-readable name for reports.
+    fn describe(&self) -> String;
+
+    /// Whether requests should carry the previous state's truth values (abstracting the
+    /// previous state costs requests of its own).
+    fn wants_context(&self) -> bool {
+        true
+    }
+
+    /// One answer per assertion, in order.
+    fn answer(&self, request: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError>;
+}
+
+/// The smallest box holding all of `boxes`.
+pub fn union(boxes: impl IntoIterator<Item = BBox>) -> Option<BBox> {
+    boxes.into_iter().reduce(|u, b| BBox {
+        left: u.left.min(b.left),
+        lower: u.lower.min(b.lower),
+        right: u.right.max(b.right),
+        upper: u.upper.max(b.upper),
+    })
+}
