@@ -18,6 +18,7 @@ pub mod replay;
 pub mod report;
 pub mod request;
 pub mod sim;
+pub mod vlm;
 
 pub use cache::{AssertionKey, AssertionRow, Cache, CacheError, CachedResponse, ResponseKey, SCHEMA_VERSION};
 pub use error::PerceptionError;

@@ -1,0 +1,384 @@
+//! The blocking client: one `ureq` agent per model, a counting semaphore for the concurrency
+//! cap, bounded retries with exponential backoff and jitter (honouring `Retry-After`), and a
+//! reply cache consulted before any request is made.
+
+use std::fmt;
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use super::wire::{self, ParseError};
+use super::{Part, Provider, Reply, Request, Role, Usage, VlmError, VlmSpec};
+
+#[derive(Clone, Debug)]
+pub struct ClientConfig {
+    /// Overrides the provider's URL (e.g. `http://localhost:8000/v1` for vLLM).
+    pub base_url: Option<String>,
+    pub connect_timeout: Duration,
+    /// How long to wait for the response (headers and body) once the request is sent.
+    pub read_timeout: Duration,
+    /// Attempts per request, the first included.
+    pub max_attempts: u32,
+    pub initial_backoff: Duration,
+    pub max_backoff: Duration,
+    /// Requests in flight at once, across all threads using this client.
+    pub max_concurrent: usize,
+}
+
+impl Default for ClientConfig {
+    fn default() -> Self {
+        ClientConfig {
+            base_url: None,
+            connect_timeout: Duration::from_secs(10),
+            read_timeout: Duration::from_secs(180),
+            max_attempts: 8,
+            initial_backoff: Duration::from_secs(1),
+            max_backoff: Duration::from_secs(60),
+            max_concurrent: 4,
+        }
+    }
+}
+
+/// A cached reply: what a request returned the first time it was made.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CachedReply {
+    pub text: String,
+    pub usage: Usage,
+}
+
+/// Where replies are kept between runs (the SQLite cache implements it).
+pub trait ReplyCache: Send + Sync {
+    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, String>;
+    /// Stores `reply` for `request` (whose key is `key`).
+    fn put(&self, key: &[u8; 32], request: &Request, reply: &CachedReply) -> Result<(), String>;
+}
+
+/// Counts for reports and `results.json`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Accounting {
+    /// HTTP requests sent (retries included).
+    pub http_requests: u64,
+    /// Logical requests answered from the network.
+    pub answered: u64,
+    pub cache_hits: u64,
+    pub retries: u64,
+    pub failures: u64,
+    pub input_tokens: u64,
+    pub output_tokens: u64,
+    pub latency: Duration,
+}
+
+/// The API key: never printed.
+struct Secret(String);
+
+impl fmt::Debug for Secret {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("<redacted>")
+    }
+}
+
+pub struct VlmClient {
+    spec: VlmSpec,
+    base_url: String,
+    key: Secret,
+    agent: ureq::Agent,
+    config: ClientConfig,
+    in_flight: Mutex<usize>,
+    slot_free: Condvar,
+    accounting: Mutex<Accounting>,
+    cache: Option<Arc<dyn ReplyCache>>,
+}
+
+impl fmt::Debug for VlmClient {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("VlmClient").field("spec", &self.spec).field("base_url", &self.base_url).finish_non_exhaustive()
+    }
+}
+
+/// Ring as the TLS crypto provider: half the build time of the default aws-lc-rs.
+#[allow(deprecated)] // rustls deprecates ring's provider only for lacking post-quantum key exchange
+fn crypto_provider() -> Arc<rustls::crypto::CryptoProvider> {
+    Arc::new(rustls::crypto::ring::default_provider())
+}
+
+impl VlmClient {
+    /// A client for `spec`. `key` of `None` reads the provider's environment variable; a key
+    /// is optional only with a custom base URL (local OpenAI-compatible servers need none).
+    pub fn new(
+        spec: VlmSpec,
+        config: ClientConfig,
+        key: Option<String>,
+        cache: Option<Arc<dyn ReplyCache>>,
+    ) -> Result<Self, VlmError> {
+        let provider = spec.provider;
+        let key = key.or_else(|| std::env::var(provider.key_var()).ok()).filter(|k| !k.trim().is_empty());
+        let key = match (key, &config.base_url) {
+            (Some(k), _) => k,
+            (None, Some(_)) if provider == Provider::OpenAi => String::new(),
+            (None, _) => return Err(VlmError::NoKey { provider, var: provider.key_var() }),
+        };
+        let base_url = config.base_url.clone().unwrap_or_else(|| provider.default_base_url().to_string());
+        let tls = ureq::tls::TlsConfig::builder()
+            .provider(ureq::tls::TlsProvider::Rustls)
+            .unversioned_rustls_crypto_provider(crypto_provider())
+            .build();
+        let agent: ureq::Agent = ureq::Agent::config_builder()
+            .http_status_as_error(false)
+            .timeout_connect(Some(config.connect_timeout))
+            .timeout_recv_response(Some(config.read_timeout))
+            .timeout_recv_body(Some(config.read_timeout))
+            .tls_config(tls)
+            .user_agent(concat!("vispred/", env!("CARGO_PKG_VERSION")))
+            .build()
+            .into();
+        Ok(VlmClient {
+            spec,
+            base_url,
+            key: Secret(key),
+            agent,
+            config,
+            in_flight: Mutex::new(0),
+            slot_free: Condvar::new(),
+            accounting: Mutex::new(Accounting::default()),
+            cache,
+        })
+    }
+
+    pub fn spec(&self) -> &VlmSpec {
+        &self.spec
+    }
+
+    pub fn accounting(&self) -> Accounting {
+        self.accounting.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    /// The cache key: provider, model, every message (image bytes by content hash) and the
+    /// sampling parameters. The base URL is not part of it, so a rerun anywhere hits.
+    pub fn cache_key(&self, req: &Request) -> [u8; 32] {
+        let mut h = blake3::Hasher::new();
+        h.update(b"vispred-vlm-request-v1\0");
+        h.update(self.spec.provider.name().as_bytes());
+        h.update(b"\0");
+        h.update(self.spec.model.as_bytes());
+        h.update(b"\0");
+        h.update(&req.temperature.to_bits().to_le_bytes());
+        h.update(&req.max_tokens.to_le_bytes());
+        h.update(&req.seed.map_or([0xff; 9], |s| {
+            let mut b = [0u8; 9];
+            b[1..].copy_from_slice(&s.to_le_bytes());
+            b
+        }));
+        for m in &req.messages {
+            h.update(&[match m.role {
+                Role::System => b's',
+                Role::User => b'u',
+                Role::Assistant => b'a',
+            }]);
+            for p in &m.parts {
+                match p {
+                    Part::Text(t) => {
+                        h.update(b"t");
+                        h.update(&(t.len() as u64).to_le_bytes());
+                        h.update(t.as_bytes());
+                    }
+                    Part::Png(png) => {
+                        h.update(b"i");
+                        h.update(blake3::hash(png).as_bytes());
+                    }
+                }
+            }
+            h.update(b"\x1e");
+        }
+        *h.finalize().as_bytes()
+    }
+
+    /// Answers `req` from the cache, or asks the model (and caches what it says).
+    pub fn complete(&self, req: &Request) -> Result<Reply, VlmError> {
+        let key = self.cache_key(req);
+        if let Some(cache) = &self.cache
+            && let Some(hit) = cache.get(&key).map_err(VlmError::Cache)?
+        {
+            self.account(|a| a.cache_hits += 1);
+            return Ok(Reply { text: hit.text, usage: hit.usage, latency: Duration::ZERO, cached: true, attempts: 0 });
+        }
+        let reply = {
+            let _slot = self.acquire();
+            self.send_with_retries(req)
+        };
+        match &reply {
+            Ok(r) => {
+                self.account(|a| {
+                    a.answered += 1;
+                    a.input_tokens += r.usage.input_tokens;
+                    a.output_tokens += r.usage.output_tokens;
+                    a.latency += r.latency;
+                });
+                if let Some(cache) = &self.cache {
+                    cache
+                        .put(&key, req, &CachedReply { text: r.text.clone(), usage: r.usage })
+                        .map_err(VlmError::Cache)?;
+                }
+            }
+            Err(_) => self.account(|a| a.failures += 1),
+        }
+        reply
+    }
+
+    fn account(&self, f: impl FnOnce(&mut Accounting)) {
+        f(&mut self.accounting.lock().unwrap_or_else(|e| e.into_inner()));
+    }
+
+    fn acquire(&self) -> SlotGuard<'_> {
+        let mut n = self.in_flight.lock().unwrap_or_else(|e| e.into_inner());
+        while *n >= self.config.max_concurrent.max(1) {
+            n = self.slot_free.wait(n).unwrap_or_else(|e| e.into_inner());
+        }
+        *n += 1;
+        SlotGuard { client: self }
+    }
+
+    fn redact(&self, s: &str) -> String {
+        if self.key.0.len() >= 4 { s.replace(&self.key.0, "<redacted>") } else { s.to_string() }
+    }
+
+    fn send_with_retries(&self, req: &Request) -> Result<Reply, VlmError> {
+        let provider = self.spec.provider;
+        let wire = wire::build(provider, &self.base_url, &self.spec.model, &self.key.0, req);
+        let url = wire.url.clone();
+        let mut last_transport = String::new();
+        for attempt in 1..=self.config.max_attempts.max(1) {
+            if attempt > 1 {
+                self.account(|a| a.retries += 1);
+            }
+            self.account(|a| a.http_requests += 1);
+            let t0 = Instant::now();
+            let mut builder = self.agent.post(&wire.url);
+            for (k, v) in &wire.headers {
+                if !(k.eq_ignore_ascii_case("authorization") && self.key.0.is_empty()) {
+                    builder = builder.header(*k, v.as_str());
+                }
+            }
+            let outcome = builder.send(wire.body.as_str());
+            let wait = match outcome {
+                Ok(mut resp) => {
+                    let status = resp.status().as_u16();
+                    let retry_after =
+                        resp.headers().get("retry-after").and_then(|v| v.to_str().ok()).and_then(parse_retry_after);
+                    let body = resp.body_mut().with_config().limit(64 << 20).read_to_string();
+                    match (status, body) {
+                        (200..=299, Ok(body)) => match wire::parse(provider, &body) {
+                            Ok((text, usage)) => {
+                                return Ok(Reply {
+                                    text,
+                                    usage,
+                                    latency: t0.elapsed(),
+                                    cached: false,
+                                    attempts: attempt,
+                                });
+                            }
+                            Err(ParseError::Empty(detail)) => return Err(VlmError::Empty { provider, url, detail }),
+                            // A cut-off body is usually the connection's fault: try again.
+                            Err(ParseError::Malformed(detail)) => {
+                                last_transport = format!("malformed reply ({detail})");
+                                if attempt == self.config.max_attempts.max(1) {
+                                    return Err(VlmError::Malformed { provider, url, detail: self.redact(&detail) });
+                                }
+                                self.backoff(attempt, None)
+                            }
+                        },
+                        (200..=299, Err(e)) => {
+                            last_transport = format!("reading the reply failed ({e})");
+                            self.backoff(attempt, None)
+                        }
+                        (429 | 500 | 502 | 503 | 504 | 529, body) => {
+                            let detail = body.map(|b| wire::error_detail(&b)).unwrap_or_default();
+                            if attempt == self.config.max_attempts.max(1) {
+                                return Err(VlmError::Http { provider, status, url, detail: self.redact(&detail) });
+                            }
+                            last_transport = format!("HTTP {status}");
+                            self.backoff(attempt, retry_after)
+                        }
+                        (_, body) => {
+                            let detail = body.map(|b| wire::error_detail(&b)).unwrap_or_else(|e| e.to_string());
+                            return Err(VlmError::Http { provider, status, url, detail: self.redact(&detail) });
+                        }
+                    }
+                }
+                Err(e) => {
+                    let retryable = matches!(
+                        e,
+                        ureq::Error::Timeout(_)
+                            | ureq::Error::Io(_)
+                            | ureq::Error::ConnectionFailed
+                            | ureq::Error::Protocol(_)
+                    );
+                    last_transport = transport_what(&e);
+                    if !retryable {
+                        return Err(VlmError::Transport {
+                            provider,
+                            what: self.redact(&last_transport),
+                            url,
+                            attempts: attempt,
+                        });
+                    }
+                    self.backoff(attempt, None)
+                }
+            };
+            if attempt < self.config.max_attempts.max(1) {
+                std::thread::sleep(wait);
+            }
+        }
+        Err(VlmError::Transport {
+            provider,
+            what: self.redact(&last_transport),
+            url,
+            attempts: self.config.max_attempts.max(1),
+        })
+    }
+
+    /// Exponential backoff with jitter in [50 %, 100 %], or the server's `Retry-After`.
+    fn backoff(&self, attempt: u32, retry_after: Option<Duration>) -> Duration {
+        if let Some(d) = retry_after {
+            return d.min(self.config.max_backoff);
+        }
+        let exp = self.config.initial_backoff.saturating_mul(1u32 << (attempt - 1).min(16));
+        let capped = exp.min(self.config.max_backoff);
+        // Jitter only spreads retries in time; it never affects a result.
+        let clock = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+        let noise = clock as u64 ^ (std::process::id() as u64).rotate_left(17) ^ (attempt as u64 * 0x9E37_79B9);
+        let frac = 0.5 + (noise % 1000) as f64 / 2000.0;
+        capped.mul_f64(frac)
+    }
+}
+
+struct SlotGuard<'a> {
+    client: &'a VlmClient,
+}
+
+impl Drop for SlotGuard<'_> {
+    fn drop(&mut self) {
+        let mut n = self.client.in_flight.lock().unwrap_or_else(|e| e.into_inner());
+        *n -= 1;
+        self.client.slot_free.notify_one();
+    }
+}
+
+/// `Retry-After`: seconds (possibly fractional) or an HTTP date we do not parse (then none).
+fn parse_retry_after(v: &str) -> Option<Duration> {
+    let secs: f64 = v.trim().parse().ok()?;
+    (secs.is_finite() && secs >= 0.0).then(|| Duration::from_secs_f64(secs))
+}
+
+fn transport_what(e: &ureq::Error) -> String {
+    match e {
+        ureq::Error::Timeout(t) => format!("timed out ({t})"),
+        ureq::Error::Io(io) => match io.kind() {
+            std::io::ErrorKind::ConnectionReset => "connection reset by the server".into(),
+            std::io::ErrorKind::ConnectionRefused => "connection refused".into(),
+            std::io::ErrorKind::UnexpectedEof => "the server closed the connection".into(),
+            _ => format!("I/O error ({io})"),
+        },
+        ureq::Error::ConnectionFailed => "connection failed".into(),
+        ureq::Error::HostNotFound => "host not found".into(),
+        other => other.to_string(),
+    }
+}

@@ -1,0 +1,54 @@
+//! Images for VLM requests: crops of a state's labelled image, captioned as the paper's
+//! interpretation prompt shows them ("prev. state" / "curr. state" in red at the bottom
+//! right), encoded as PNG.
+
+use ab_glyph::{FontRef, PxScale};
+use image::{ImageBuffer, Rgb, RgbImage};
+use vispred_core::{BBox, Observation};
+
+/// The labelled image of `obs`, cropped to `bbox` (bottom-left origin, as bbox features are)
+/// or whole when `None`.
+pub fn crop(obs: &Observation, bbox: Option<BBox>) -> Result<RgbImage, String> {
+    let (w, h) = (obs.width, obs.height);
+    if obs.labelled.len() != (w * h * 3) as usize {
+        return Err(format!(
+            "the observation's labelled image has {} bytes, expected {}",
+            obs.labelled.len(),
+            w * h * 3
+        ));
+    }
+    let full: RgbImage =
+        ImageBuffer::from_raw(w, h, obs.labelled.clone()).ok_or("the labelled image does not fit its size")?;
+    let Some(b) = bbox else { return Ok(full) };
+    let left = b.left.min(w - 1);
+    let right = b.right.clamp(left, w - 1);
+    let lower = b.lower.min(h - 1);
+    let upper = b.upper.clamp(lower, h - 1);
+    // Rows grow downwards in the image; boxes count up from the bottom.
+    let top_row = h - 1 - upper;
+    let bottom_row = h - 1 - lower;
+    Ok(image::imageops::crop_imm(&full, left, top_row, right - left + 1, bottom_row - top_row + 1).to_image())
+}
+
+/// Writes `text` in red at the bottom right of `img` (font size max(h / 20, 30), shrunk to fit).
+pub fn caption(img: &mut RgbImage, text: &str) {
+    let font = FontRef::try_from_slice(dejavu::sans::regular()).expect("the embedded DejaVu font parses");
+    let mut size = (img.height() as f32 / 20.0).max(30.0);
+    loop {
+        let (tw, th) = imageproc::drawing::text_size(PxScale::from(size), &font, text);
+        if (tw + 8 <= img.width() && th + 8 <= img.height()) || size <= 8.0 {
+            let x = img.width().saturating_sub(tw + 4) as i32;
+            let y = img.height().saturating_sub(th + 4) as i32;
+            imageproc::drawing::draw_text_mut(img, Rgb([230, 20, 20]), x, y, PxScale::from(size), &font, text);
+            return;
+        }
+        size *= 0.8;
+    }
+}
+
+pub fn png(img: &RgbImage) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .map_err(|e| format!("PNG encoding failed: {e}"))?;
+    Ok(out)
+}

@@ -1,0 +1,168 @@
+//! Clients for vision-language models over their real wire protocols: OpenAI-compatible chat
+//! completions (OpenAI, Gemini's compatible endpoint, vLLM, Ollama, llama.cpp, LM Studio),
+//! Anthropic Messages, and Gemini's native `generateContent`. Blocking I/O; retries with
+//! backoff; a concurrency cap; request, token and latency accounting; every reply cached.
+
+pub mod answers;
+mod backend;
+mod client;
+pub mod images;
+mod stored;
+pub mod template;
+mod wire;
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::Arc;
+use std::time::Duration;
+
+pub use backend::{VlmBackend, VlmBackendConfig};
+pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, VlmClient};
+pub use stored::StoredReplies;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Provider {
+    /// Any server speaking OpenAI's chat-completions API.
+    OpenAi,
+    Anthropic,
+    /// Google's native `generateContent` API.
+    Gemini,
+}
+
+impl Provider {
+    pub fn name(self) -> &'static str {
+        match self {
+            Provider::OpenAi => "openai",
+            Provider::Anthropic => "anthropic",
+            Provider::Gemini => "gemini",
+        }
+    }
+
+    /// The environment variable holding the API key.
+    pub fn key_var(self) -> &'static str {
+        match self {
+            Provider::OpenAi => "OPENAI_API_KEY",
+            Provider::Anthropic => "ANTHROPIC_API_KEY",
+            Provider::Gemini => "GEMINI_API_KEY",
+        }
+    }
+
+    pub fn default_base_url(self) -> &'static str {
+        match self {
+            Provider::OpenAi => "https://api.openai.com/v1",
+            Provider::Anthropic => "https://api.anthropic.com",
+            Provider::Gemini => "https://generativelanguage.googleapis.com",
+        }
+    }
+}
+
+impl fmt::Display for Provider {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// `PROVIDER:MODEL`, e.g. `openai:gpt-4o`, `anthropic:claude-sonnet-4-5`, `gemini:gemini-1.5-pro`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct VlmSpec {
+    pub provider: Provider,
+    pub model: String,
+}
+
+impl FromStr for VlmSpec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (p, m) = s.split_once(':').ok_or_else(|| {
+            format!("`{s}` is not PROVIDER:MODEL (for example openai:gpt-4o, anthropic:claude-sonnet-4-5, gemini:gemini-1.5-pro)")
+        })?;
+        let provider = match p.to_ascii_lowercase().as_str() {
+            "openai" => Provider::OpenAi,
+            "anthropic" => Provider::Anthropic,
+            "gemini" | "google" => Provider::Gemini,
+            other => return Err(format!("unknown VLM provider `{other}` (expected openai, anthropic or gemini)")),
+        };
+        if m.trim().is_empty() {
+            return Err(format!("`{s}` names no model after the colon"));
+        }
+        Ok(VlmSpec { provider, model: m.trim().to_string() })
+    }
+}
+
+impl fmt::Display for VlmSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.provider, self.model)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Role {
+    System,
+    User,
+    Assistant,
+}
+
+/// A piece of a message: text, or a PNG image (encoded bytes).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Part {
+    Text(String),
+    Png(Arc<Vec<u8>>),
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Message {
+    pub role: Role,
+    pub parts: Vec<Part>,
+}
+
+impl Message {
+    pub fn system(text: impl Into<String>) -> Self {
+        Message { role: Role::System, parts: vec![Part::Text(text.into())] }
+    }
+
+    pub fn user(parts: Vec<Part>) -> Self {
+        Message { role: Role::User, parts }
+    }
+}
+
+/// What to send. Sampling parameters are part of the cache key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    pub messages: Vec<Message>,
+    pub temperature: f64,
+    pub max_tokens: u32,
+    /// Sent where the API accepts one (OpenAI-compatible, Gemini); always part of the cache key.
+    pub seed: Option<u64>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Usage {
+    pub input_tokens: u64,
+    pub output_tokens: u64,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reply {
+    pub text: String,
+    pub usage: Usage,
+    /// Wall time of the successful HTTP exchange (zero for a cache hit).
+    pub latency: Duration,
+    pub cached: bool,
+    /// HTTP attempts made (0 for a cache hit).
+    pub attempts: u32,
+}
+
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+pub enum VlmError {
+    #[error("{provider}: no API key: set {var}")]
+    NoKey { provider: Provider, var: &'static str },
+    #[error("{provider}: HTTP {status} from {url}: {detail}")]
+    Http { provider: Provider, status: u16, url: String, detail: String },
+    #[error("{provider}: {what} after {attempts} attempt(s) to {url}")]
+    Transport { provider: Provider, what: String, url: String, attempts: u32 },
+    #[error("{provider}: malformed reply from {url}: {detail}")]
+    Malformed { provider: Provider, url: String, detail: String },
+    #[error("{provider}: the reply from {url} has no text ({detail})")]
+    Empty { provider: Provider, url: String, detail: String },
+    #[error("reply cache: {0}")]
+    Cache(String),
+}

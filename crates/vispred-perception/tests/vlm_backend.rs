@@ -1,0 +1,151 @@
+//! The `vlm` backend end to end at the perceiver: programs ask assertions, the backend sends
+//! batched interpretation requests to a local server speaking the OpenAI API, and the numbered
+//! answers come back per assertion — including replies with the wrong number of answers or
+//! prose, and reruns that make no requests at all.
+
+mod common;
+
+use std::sync::{Arc, Mutex};
+
+use common::*;
+use serde_json::{Value, json};
+use vispred_nsp::{Limits, LocalEngine, NspProgram, NspSet};
+use vispred_perception::vlm::{ClientConfig, StoredReplies, VlmBackend, VlmBackendConfig, VlmClient};
+use vispred_perception::{Backend, Cache, Perceiver, PerceiverConfig};
+
+const KEY: &str = "sk-vlm-backend-test-KEY-42";
+
+fn on() -> Arc<NspProgram> {
+    program(
+        "On",
+        "# On(?a: block, ?b: block) — a rests on b\n\
+         def holds(state, objects):\n    a, b = objects\n    if a == b:\n        return False\n    \
+         return state.evaluate_simple_assertion(f\"{a.id_name} is on {b.id_name}\", state.crop_to_objects([a, b]))\n",
+    )
+}
+
+/// The user text and image count of every request; answers by `reply(n_assertions, text)`.
+type Log = Arc<Mutex<Vec<(String, usize)>>>;
+
+fn server(reply: impl Fn(usize, &str) -> String + Send + 'static) -> (String, Log) {
+    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
+    let base = format!("http://{}/v1", server.server_addr().to_ip().unwrap());
+    let log: Log = Arc::new(Mutex::new(Vec::new()));
+    let log2 = log.clone();
+    std::thread::spawn(move || {
+        for mut rq in server.incoming_requests() {
+            let mut body = String::new();
+            rq.as_reader().read_to_string(&mut body).unwrap();
+            let v: Value = serde_json::from_str(&body).unwrap();
+            let parts = v["messages"][1]["content"].as_array().unwrap().clone();
+            let text = parts.iter().filter_map(|p| p["text"].as_str()).collect::<Vec<_>>().join("");
+            let images = parts.iter().filter(|p| p["type"] == "image_url").count();
+            let n = text.lines().filter(|l| l.split('.').next().is_some_and(|d| d.parse::<usize>().is_ok())).count();
+            log2.lock().unwrap().push((text.clone(), images));
+            let answer = reply(n, &text);
+            let resp = json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 5, "completion_tokens": 2}});
+            let _ = rq.respond(tiny_http::Response::from_string(resp.to_string()));
+        }
+    });
+    (base, log)
+}
+
+/// True exactly for `block0 is on block1` (block3 on block4 by id_name).
+fn judge_lines(_n: usize, text: &str) -> String {
+    text.lines()
+        .filter_map(|l| {
+            let (idx, rest) = l.split_once(". ")?;
+            idx.parse::<usize>().ok()?;
+            let verdict = if rest.starts_with("block3 is on block4") { "True" } else { "False" };
+            Some(format!("{idx}. {rest}: {verdict}"))
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn perceiver(base: &str, cache: Arc<Cache>, n: usize) -> (Perceiver, Arc<VlmClient>) {
+    let config = ClientConfig { base_url: Some(base.to_string()), max_attempts: 2, ..ClientConfig::default() };
+    let stored = Arc::new(StoredReplies { cache: cache.clone(), provider: "openai".into(), model: "test-vlm".into() });
+    let client =
+        Arc::new(VlmClient::new("openai:test-vlm".parse().unwrap(), config, Some(KEY.into()), Some(stored)).unwrap());
+    let backend: Arc<dyn Backend> = Arc::new(VlmBackend::new(client.clone(), VlmBackendConfig::default()));
+    let (set, _) = NspSet::from_programs(types(), [on()]).unwrap();
+    let engine = Box::new(LocalEngine::new(Limits::default()).unwrap());
+    let config = PerceiverConfig { max_per_request: n, ..PerceiverConfig::default() };
+    (Perceiver::new(set, engine, backend, Some(cache), config).unwrap(), client)
+}
+
+#[test]
+fn batched_requests_answer_the_programs_and_reruns_cost_nothing() {
+    let (base, log) = server(judge_lines);
+    let dir = std::env::temp_dir().join(format!("vispred-vlm-backend-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("cache.sqlite");
+    let _ = std::fs::remove_file(&path);
+    let s = state(3, &[]);
+    {
+        let cache = Arc::new(Cache::open(&path).unwrap());
+        let (p, client) = perceiver(&base, cache, 4);
+        let a = p.abstract_state(&s).unwrap();
+        // 3 blocks: 6 ordered pairs, in requests of at most 4.
+        let names: Vec<String> = a.atoms().iter().map(|x| format!("{x:?}")).collect();
+        assert_eq!(a.atoms().len(), 1, "{names:?}");
+        let requests = log.lock().unwrap().clone();
+        assert_eq!(requests.len(), 2);
+        assert!(requests.iter().all(|(text, images)| *images == 1 && text.contains("beginning of the task")));
+        assert_eq!(client.accounting().http_requests, 2);
+    }
+    // A fresh process over the same cache file: no request at all, the same atoms.
+    let cache = Arc::new(Cache::open(&path).unwrap());
+    let (p, client) = perceiver(&base, cache, 4);
+    let again = p.abstract_state(&s).unwrap();
+    assert_eq!(again.atoms().len(), 1);
+    assert_eq!(log.lock().unwrap().len(), 2);
+    assert_eq!(client.accounting().http_requests, 0);
+    // The key is nowhere in the cache file.
+    drop(p);
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(!bytes.windows(KEY.len()).any(|w| w == KEY.as_bytes()));
+}
+
+#[test]
+fn context_carries_the_previous_action_image_and_values() {
+    let (base, log) = server(judge_lines);
+    let prev = state(2, &[]);
+    // A different state (answers are cached per state, as in the reference).
+    let s = with_history(state(2, &[("robby", "x", 0.5)]), prev, "Pick(robot1:robot, block3:block)");
+    let (p, _) = perceiver(&base, Arc::new(Cache::in_memory().unwrap()), 10);
+    p.abstract_state(&s).unwrap();
+    let requests = log.lock().unwrap().clone();
+    let last = requests.last().unwrap();
+    assert_eq!(last.1, 2, "previous and current image");
+    assert!(
+        last.0.contains("right after the robot has successfully executed the action Pick(robot1:robot, block3:block)")
+    );
+    assert!(last.0.contains("(which was True before the successful execution of the previous action)"), "{}", last.0);
+}
+
+#[test]
+fn wrong_numbers_of_answers_and_prose_are_per_assertion_errors() {
+    // Two answers for a request of four, then prose.
+    let calls = Arc::new(Mutex::new(0));
+    let c2 = calls.clone();
+    let (base, _) = server(move |_, text| {
+        let mut n = c2.lock().unwrap();
+        *n += 1;
+        if *n == 1 {
+            let lines: Vec<&str> = text.lines().filter(|l| l.starts_with("1. ") || l.starts_with("2. ")).collect();
+            lines.iter().map(|l| format!("{l}: False")).collect::<Vec<_>>().join("\n")
+        } else {
+            "I am not sure what the image shows.".into()
+        }
+    });
+    let (p, _) = perceiver(&base, Arc::new(Cache::in_memory().unwrap()), 4);
+    let s = state(3, &[]);
+    let a = p.abstract_state(&s).unwrap();
+    // Every unanswered assertion is an error the caller sees, naming the model; none is false.
+    assert_eq!(a.errors().len(), 4, "{:?}", a.errors());
+    let text = a.errors().iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n");
+    assert!(text.contains("openai:test-vlm") && text.contains("no answer"), "{text}");
+    assert!(a.atoms().is_empty());
+}
