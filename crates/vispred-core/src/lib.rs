@@ -31,7 +31,10 @@ pub mod vocab;
 pub use abstraction::{Classifier, abstract_state};
 pub use atom::{AbstractState, Args, GroundAtom, MAX_ARITY};
 pub use derived::{DerivedRule, DerivedSet, FxHashMap, FxHashSet};
-pub use env::{EnvError, Environment, GroundSkill, SkillOutcome, SkillSpec, Split, Task};
+pub use env::{
+    BBOX_FEATURES, EnvDescription, EnvError, Environment, Episode, GroundSkill, SettingInfo, SkillOutcome, SkillSpec,
+    Split, Task, fill_bbox_features,
+};
 pub use error::{CoreError, Span, SyntaxError};
 pub use formula::{CmpOp, CountExpr, Formula, LiftedAtom, Literal, Slot, Term, VarDecl};
 pub use model::{Domain, Goal, Hla, Problem, SkillCall};

@@ -30,10 +30,37 @@ pub enum Command {
     /// Measure vispred against reference tools; results go into docs/benchmarks.md.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Vision-language model utilities.
+    #[command(subcommand)]
+    Vlm(VlmCommand),
     /// Internal: serve perception-program evaluations over stdin/stdout for a sandboxed
     /// worker pool (the binary re-executes itself with this).
     #[command(name = "__nsp-worker", hide = true)]
     NspWorker,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum VlmCommand {
+    /// Send one tiny text + image request and print the reply, latency and token counts: a
+    /// quick test of a key or a local server before a long run. Nothing is cached.
+    Check(VlmArgs),
+}
+
+/// Which model answers, and where.
+#[derive(Args, Debug, Clone)]
+pub struct VlmArgs {
+    /// PROVIDER:MODEL, e.g. openai:gpt-4o, anthropic:claude-sonnet-4-5, gemini:gemini-1.5-pro.
+    /// Keys come from OPENAI_API_KEY, ANTHROPIC_API_KEY or GEMINI_API_KEY.
+    #[arg(long, value_name = "PROVIDER:MODEL", value_parser = parse_vlm)]
+    pub vlm: vispred_perception::vlm::VlmSpec,
+    /// The API's base URL (default: the provider's; also $VISPRED_VLM_BASE_URL), e.g.
+    /// http://localhost:8000/v1 for vLLM, http://localhost:11434/v1 for Ollama.
+    #[arg(long, value_name = "URL")]
+    pub vlm_base_url: Option<String>,
+}
+
+fn parse_vlm(s: &str) -> Result<vispred_perception::vlm::VlmSpec, String> {
+    s.parse()
 }
 
 #[derive(Subcommand, Debug)]

@@ -3,6 +3,7 @@
 mod bench;
 mod plan;
 mod validate;
+mod vlm;
 
 use std::path::Path;
 
@@ -14,6 +15,7 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         Command::Plan(args) => plan::run(&args),
         Command::Validate(args) => validate::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
+        Command::Vlm(cmd) => vlm::run(&cmd),
         Command::NspWorker => {
             // stdout carries the worker protocol: nothing else may be printed here.
             vispred_nsp::worker::serve_stdio().map_err(|e| Exit::input(format!("worker: {e}")))?;
