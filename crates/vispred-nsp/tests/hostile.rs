@@ -275,7 +275,9 @@ fn the_deepest_allowed_recursion_fits_the_evaluation_stack() {
 fn a_worker_command_that_does_not_speak_the_protocol_is_reported() {
     // `/bin/true` exits at once: depending on timing the pool sees its output end or its
     // stdin closed; both must be reported as an unavailable worker.
-    for (cmd, expect) in [("/bin/true", "its output ended|did not accept input"), ("/nonexistent/worker", "cannot start")] {
+    for (cmd, expect) in
+        [("/bin/true", "its output ended|did not accept input"), ("/nonexistent/worker", "cannot start")]
+    {
         let mut p = WorkerPool::new(WorkerConfig::new(WorkerCommand::new(cmd))).unwrap();
         let (e, took) = run(&mut p, "Any", "    return True");
         assert!(took < Duration::from_secs(2));

@@ -15,7 +15,8 @@ pub fn run(cmd: &VlmCommand) -> Result<u8, Exit> {
 
 /// The client for `args` (no cache), with the base URL from the flag or $VISPRED_VLM_BASE_URL.
 pub fn client(args: &VlmArgs, cache: Option<Arc<dyn vispred_perception::vlm::ReplyCache>>) -> Result<VlmClient, Exit> {
-    let base_url = args.vlm_base_url.clone().or_else(|| std::env::var("VISPRED_VLM_BASE_URL").ok()).filter(|u| !u.is_empty());
+    let base_url =
+        args.vlm_base_url.clone().or_else(|| std::env::var("VISPRED_VLM_BASE_URL").ok()).filter(|u| !u.is_empty());
     let config = ClientConfig { base_url, ..ClientConfig::default() };
     VlmClient::new(args.vlm.clone(), config, None, cache).map_err(|e| Exit::input(e.to_string()))
 }
@@ -23,7 +24,11 @@ pub fn client(args: &VlmArgs, cache: Option<Arc<dyn vispred_perception::vlm::Rep
 /// A 48x48 PNG: a red square on white.
 fn test_image() -> Vec<u8> {
     let img = image::RgbImage::from_fn(48, 48, |x, y| {
-        if (12..36).contains(&x) && (12..36).contains(&y) { image::Rgb([220, 20, 20]) } else { image::Rgb([255, 255, 255]) }
+        if (12..36).contains(&x) && (12..36).contains(&y) {
+            image::Rgb([220, 20, 20])
+        } else {
+            image::Rgb([255, 255, 255])
+        }
     });
     let mut out = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png).expect("encoding a small PNG in memory");
