@@ -44,37 +44,41 @@ pub fn counts_as_solved(outcome: &TaskOutcome, solvable: bool) -> bool {
     if solvable { outcome.solved } else { outcome.proved_unreachable }
 }
 
-/// Runs every task; `solvable(task)` says whether a task has a solution at all.
+/// Runs every task; `solvable[i]` says whether task `i` has a solution at all.
 pub fn evaluate(
     env: &dyn Environment,
     tasks: &[Task],
     domain: &Domain,
     abstractor: &dyn Abstractor,
     cfg: &ExecConfig,
-    solvable: &dyn Fn(&Task) -> bool,
+    solvable: &[bool],
     mut progress: impl FnMut(usize, &TaskRecord),
 ) -> EvalReport {
     let mut records = Vec::with_capacity(tasks.len());
     for (i, task) in tasks.iter().enumerate() {
         let out = run_task(env, task, domain, abstractor, cfg);
-        let ok = solvable(task);
-        let rec = TaskRecord {
-            index: i,
-            solved: counts_as_solved(&out, ok),
-            plans_tried: out.plans_tried,
-            failed_plans: out.failed_plans(),
-            nodes: out.nodes_expanded,
-            nodes_generated: out.nodes_generated,
-            skills_executed: out.skills_executed,
-            time_s: out.time_s,
-            proved_unreachable: out.proved_unreachable,
-            solvable: ok,
-            error: out.error.clone(),
-        };
+        let rec = record(i, &out, solvable.get(i).copied().unwrap_or(true));
         progress(i, &rec);
         records.push(rec);
     }
     summarize(records, cfg.max_plans)
+}
+
+/// The results line of one task.
+pub fn record(index: usize, out: &TaskOutcome, solvable: bool) -> TaskRecord {
+    TaskRecord {
+        index,
+        solved: counts_as_solved(out, solvable),
+        plans_tried: out.plans_tried,
+        failed_plans: out.failed_plans(),
+        nodes: out.nodes_expanded,
+        nodes_generated: out.nodes_generated,
+        skills_executed: out.skills_executed,
+        time_s: out.time_s,
+        proved_unreachable: out.proved_unreachable,
+        solvable,
+        error: out.error.clone(),
+    }
 }
 
 pub fn summarize(tasks: Vec<TaskRecord>, budget: usize) -> EvalReport {

@@ -8,7 +8,10 @@ use vispred_core::{
     AbstractState, Domain, EnvError, Environment, Episode, Goal, GroundAtom, GroundSkill, PredicateKind, Problem,
     SkillOutcome, State, Task,
 };
-use vispred_plan::{HeuristicKind, Limits, PlanStream, Space, StreamItem, ground, heuristic};
+use vispred_plan::search::search;
+use vispred_plan::{
+    HeuristicKind, Limits, Outcome, Plan, PlanStream, SearchKind, Space, StreamItem, ground, heuristic,
+};
 
 use crate::error::LearnError;
 
@@ -23,6 +26,10 @@ pub struct ExecConfig {
     pub max_plans: usize,
     /// Guides the plan stream (A* over plan prefixes): `max` keeps plans in exact cost order.
     pub heuristic: HeuristicKind,
+    /// Try a satisficing search's plan first (fast on large tasks), then the stream's plans
+    /// (skipping that one). `None`: the stream only, cheapest plans first — what exploration
+    /// wants.
+    pub first_plan: Option<(SearchKind, HeuristicKind)>,
     /// Wall-clock limit on planning for one task.
     pub plan_timeout: Duration,
     /// Render states (perception programs that look at images need it).
@@ -34,6 +41,7 @@ impl Default for ExecConfig {
         ExecConfig {
             max_plans: 8,
             heuristic: HeuristicKind::Max,
+            first_plan: None,
             plan_timeout: Duration::from_secs(300),
             observe: true,
         }
@@ -175,18 +183,38 @@ fn plan_and_execute(
         out.proved_unreachable = true;
         return Ok(());
     }
+    let limits = Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: None };
+    let mut first: Option<Plan> = None;
+    if let Some((kind, hk)) = cfg.first_plan {
+        let mut h = heuristic::make(hk, &space)?;
+        let (outcome, stats) = search(&space, kind, h.as_mut(), &limits);
+        out.nodes_expanded += stats.expanded;
+        out.nodes_generated += stats.generated;
+        match outcome {
+            Outcome::Solved(plan) => first = Some(plan),
+            // A complete search proved the model has no plan: the stream cannot find one either.
+            Outcome::Unsolvable => return Ok(()),
+            Outcome::Timeout | Outcome::LimitReached => {}
+        }
+    }
+    let (base_expanded, base_generated) = (out.nodes_expanded, out.nodes_generated);
     let h = heuristic::make(cfg.heuristic, &space)?;
-    let mut stream = PlanStream::new(
-        &space,
-        h,
-        cfg.max_plans,
-        Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: None },
-    );
-    loop {
-        let item = stream.next_plan();
-        out.nodes_expanded = stream.stats().expanded;
-        out.nodes_generated = stream.stats().generated;
-        let StreamItem::Plan(plan) = item else { break };
+    let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
+    let mut pending_first = first.clone();
+    while out.plans_tried < cfg.max_plans {
+        let plan = match pending_first.take() {
+            Some(p) => p,
+            None => {
+                let item = stream.next_plan();
+                out.nodes_expanded = base_expanded + stream.stats().expanded;
+                out.nodes_generated = base_generated + stream.stats().generated;
+                let StreamItem::Plan(plan) = item else { break };
+                if first.as_ref().is_some_and(|f| f.actions == plan.actions) {
+                    continue; // already tried
+                }
+                plan
+            }
+        };
         out.plans_tried += 1;
         let mut episode = Episode::new(env, &init, cfg.observe)?;
         let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
@@ -218,4 +246,16 @@ fn plan_and_execute(
         out.attempts.push(attempt);
     }
     Ok(())
+}
+
+/// The goal atoms of `task` as text for prompts: `Covers(block3, target6)`, objects by `id_name`.
+pub fn goal_in_model_names(env: &dyn Environment, task: &Task, state: &State) -> Vec<String> {
+    let preds = env.goal_predicates();
+    task.goal
+        .iter()
+        .map(|a| {
+            let args: Vec<String> = a.args.iter().map(|o| state.objects.object(o).id_name(&state.types)).collect();
+            format!("{}({})", preds.name(a.pred), args.join(", "))
+        })
+        .collect()
 }

@@ -5,11 +5,13 @@
 //! on the true state; and evaluation over a task set ([`eval`]). Environments are seen only
 //! through `vispred_core::Environment`.
 
+pub mod abstraction;
 pub mod error;
 pub mod eval;
 pub mod execute;
 pub mod vila;
 
+pub use abstraction::{ModelAbstractor, ProgramClassifier};
 pub use error::LearnError;
 pub use eval::{EvalReport, TaskRecord, evaluate};
 pub use execute::{Abstractor, ExecConfig, PlanAttempt, TaskOutcome, run_task};

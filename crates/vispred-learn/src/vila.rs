@@ -3,7 +3,15 @@
 //! name a real skill and real objects of the right types makes the whole plan invalid, as in
 //! the paper's baseline; the error says which line and why.
 
-use vispred_core::{GroundSkill, SkillSpec, State};
+use std::sync::Arc;
+use std::time::Instant;
+
+use vispred_core::{EnvError, Environment, Episode, GroundSkill, SkillOutcome, SkillSpec, State, Task};
+use vispred_perception::vlm::{Message, Part, Request, VILA_PROMPT, VlmClient, images, template};
+
+use crate::error::LearnError;
+use crate::eval::{EvalReport, TaskRecord, record, summarize};
+use crate::execute::{PlanAttempt, TaskOutcome, goal_in_model_names};
 
 /// The plan in `reply`, or why it is not one.
 pub fn parse_vila_plan(reply: &str, skills: &[SkillSpec], state: &State) -> Result<Vec<GroundSkill>, String> {
@@ -73,6 +81,126 @@ fn parse_step(line: &str, skills: &[SkillSpec], state: &State) -> Result<GroundS
         objs.push(id);
     }
     Ok(GroundSkill { name: spec.name.clone(), args: objs })
+}
+
+/// The ViLa request for a task's (rendered) initial state: objects by `id_name`, the type
+/// hierarchy, the skills, the goal, and the labelled image.
+pub fn vila_request(env: &dyn Environment, state: &State, task: &Task) -> Result<Request, LearnError> {
+    let obs = state
+        .observation
+        .as_ref()
+        .ok_or_else(|| LearnError::Perception("ViLa needs a rendered initial state".into()))?;
+    let types = &state.types;
+    let objects: Vec<String> =
+        state.objects.iter().map(|(_, o)| format!("{}:{}", o.id_name(types), types.name(o.ty))).collect();
+    let type_lines: Vec<String> = types
+        .ids()
+        .skip(1)
+        .map(|t| format!("{} - {}", types.name(t), types.ty(t).parent.map_or("object", |p| types.name(p))))
+        .collect();
+    let skills: Vec<String> = env
+        .skills()
+        .iter()
+        .map(|s| format!("{}({})", s.name, s.params.iter().map(|&p| types.name(p)).collect::<Vec<_>>().join(", ")))
+        .collect();
+    let goal = goal_in_model_names(env, task, state);
+    let text = template::render(
+        VILA_PROMPT,
+        &[
+            ("objects", &objects.join("\n")),
+            ("types", &type_lines.join("\n")),
+            ("skills", &skills.join("\n")),
+            ("goal", &goal.join("\n")),
+        ],
+    )
+    .map_err(LearnError::Model)?;
+    let img = images::crop(obs, None).map_err(LearnError::Perception)?;
+    let png = images::png(&img).map_err(LearnError::Perception)?;
+    Ok(Request {
+        messages: vec![Message::user(vec![Part::Png(Arc::new(png)), Part::Text(text)])],
+        temperature: 0.0,
+        max_tokens: 2048,
+        seed: Some(0),
+    })
+}
+
+/// ViLa on one task: one zero-shot plan from the VLM, executed open loop. An unreadable plan
+/// is a failed plan, as in the paper's baseline.
+pub fn run_vila_task(env: &dyn Environment, task: &Task, client: &VlmClient) -> TaskOutcome {
+    let t0 = Instant::now();
+    let mut out = TaskOutcome::default();
+    if let Err(e) = vila_attempt(env, task, client, &mut out) {
+        out.error = Some(e.to_string());
+    }
+    out.time_s = t0.elapsed().as_secs_f64();
+    out
+}
+
+fn vila_attempt(
+    env: &dyn Environment,
+    task: &Task,
+    client: &VlmClient,
+    out: &mut TaskOutcome,
+) -> Result<(), LearnError> {
+    let mut episode = Episode::new(env, &task.init, true)?;
+    let request = vila_request(env, episode.state(), task)?;
+    let reply = client.complete(&request).map_err(|e| LearnError::Perception(e.to_string()))?;
+    out.plans_tried = 1;
+    let plan = match parse_vila_plan(&reply.text, env.skills(), episode.state()) {
+        Ok(p) => p,
+        Err(why) => {
+            out.attempts.push(PlanAttempt {
+                skills: Vec::new(),
+                failed_at: Some(0),
+                failure: Some(why),
+                reached_goal: false,
+            });
+            return Ok(());
+        }
+    };
+    let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
+    for (i, skill) in plan.iter().enumerate() {
+        attempt.skills.push(skill.label(episode.state()));
+        match episode.step(skill) {
+            Ok(SkillOutcome::Success(_)) => out.skills_executed += 1,
+            Ok(SkillOutcome::Failure { reason }) => {
+                out.skills_executed += 1;
+                attempt.failed_at = Some(i);
+                attempt.failure = Some(reason);
+                break;
+            }
+            Err(EnvError::SkillCap { cap }) => {
+                attempt.failed_at = Some(i);
+                attempt.failure = Some(format!("skill-call cap of {cap} reached"));
+                break;
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+    if attempt.failed_at.is_none() && env.goal_holds(episode.state(), &task.goal) {
+        attempt.reached_goal = true;
+        out.solved = true;
+    }
+    out.attempts.push(attempt);
+    Ok(())
+}
+
+/// ViLa over a task set.
+pub fn evaluate_vila(
+    env: &dyn Environment,
+    tasks: &[Task],
+    solvable: &[bool],
+    client: &VlmClient,
+    mut progress: impl FnMut(usize, &TaskRecord),
+) -> EvalReport {
+    let mut records = Vec::with_capacity(tasks.len());
+    for (i, task) in tasks.iter().enumerate() {
+        let out = run_vila_task(env, task, client);
+        let rec = record(i, &out, solvable.get(i).copied().unwrap_or(true));
+        progress(i, &rec);
+        records.push(rec);
+    }
+    summarize(records, 1)
 }
 
 #[cfg(test)]

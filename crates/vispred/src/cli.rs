@@ -27,6 +27,19 @@ pub enum Command {
     ///
     /// Exit codes: 0 valid, 1 invalid (the failing step and condition are named), 2 bad input.
     Validate(ValidateArgs),
+    /// The simulated environments: list them, or describe one (types, learner-visible and
+    /// hidden features, skills, settings).
+    #[command(subcommand)]
+    Envs(EnvsCommand),
+    /// Render a task's initial state to PNG (with set-of-marks labels).
+    Render(RenderArgs),
+    /// Perception programs (Starlark NSPs).
+    #[command(subcommand)]
+    Predicate(PredicateCommand),
+    /// Evaluate an approach on an environment's test tasks: plan with its model, execute the
+    /// plans' skills, count the tasks whose goal holds at the end. Prints a results table and,
+    /// last, where results.json is.
+    Eval(EvalArgs),
     /// Measure vispred against reference tools; results go into docs/benchmarks.md.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -37,6 +50,115 @@ pub enum Command {
     /// worker pool (the binary re-executes itself with this).
     #[command(name = "__nsp-worker", hide = true)]
     NspWorker,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum EnvsCommand {
+    /// The environments and their default object counts.
+    List,
+    /// Types, features (hidden ones in brackets), skills and settings of one environment.
+    Describe {
+        /// cover, cover-heavy, blocks, coffee or balance.
+        env: String,
+        /// Environment settings, e.g. `--set env.test_objects=[10,12]`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+/// Which task of which environment.
+#[derive(Args, Debug, Clone)]
+pub struct TaskArgs {
+    /// cover, cover-heavy, blocks, coffee or balance.
+    #[arg(long)]
+    pub env: String,
+    /// Which task distribution.
+    #[arg(long, default_value = "test", value_parser = ["train", "test"])]
+    pub split: String,
+    /// Index of the task in its split.
+    #[arg(long, default_value_t = 0)]
+    pub task: usize,
+    /// Seed of the task generator (tasks of seed S: train rng S, test rng S + 10000).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Settings, `env.*` for the environment (see `vispred envs describe ENV`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub task: TaskArgs,
+    /// Draw the image without set-of-marks labels.
+    #[arg(long)]
+    pub no_labels: bool,
+    /// Where to write the PNG.
+    #[arg(long, value_name = "FILE.png")]
+    pub out: PathBuf,
+}
+
+/// Who answers the assertions of perception programs.
+#[derive(Args, Debug, Clone)]
+pub struct PerceptionArgs {
+    /// sim: simulated perception (the environment judges a generic visual vocabulary);
+    /// replay: answers from the cache only; vlm: a vision-language model (needs --vlm);
+    /// truth: skip perception programs, classify with the environment's ground truth.
+    #[arg(long, default_value = "sim", value_parser = ["sim", "replay", "vlm", "truth"])]
+    pub perception: String,
+    /// Simulated perception: probability of flipping an answer (deterministic in the seed).
+    #[arg(long, default_value_t = 0.0)]
+    pub error_rate: f64,
+    /// PROVIDER:MODEL for --perception vlm (and ViLa), e.g. openai:gpt-4o.
+    #[arg(long, value_name = "PROVIDER:MODEL", value_parser = parse_vlm)]
+    pub vlm: Option<vispred_perception::vlm::VlmSpec>,
+    /// The VLM API's base URL (default: the provider's, or $VISPRED_VLM_BASE_URL).
+    #[arg(long, value_name = "URL")]
+    pub vlm_base_url: Option<String>,
+    /// At most this many assertions per perception request.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_per_request: u32,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum PredicateCommand {
+    /// Evaluate one perception program on a task's initial state: prints the ground atoms that
+    /// hold, the assertions asked and their answers. Programs run sandboxed in a worker process.
+    Eval {
+        /// The program (`# Name(?x: type, ...) — meaning` header, `def holds(state, objects)`).
+        program: PathBuf,
+        #[command(flatten)]
+        task: TaskArgs,
+        #[command(flatten)]
+        perception: PerceptionArgs,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// cover, cover-heavy, blocks, coffee or balance.
+    #[arg(long)]
+    pub env: String,
+    /// oracle: the hand-written model (its perception programs answered by --perception);
+    /// no-invent: the paper's initial predicates and HLAs (ground-truth classifiers);
+    /// vila: open-loop plans from a VLM shown the labelled image (needs --vlm).
+    #[arg(long, value_parser = ["oracle", "no-invent", "vila"])]
+    pub approach: String,
+    /// Seed: the test tasks of seed S come from rng S + 10000.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// How many test tasks (default: the environment's, 50).
+    #[arg(long)]
+    pub num_tasks: Option<usize>,
+    /// Settings: `env.*` (see `vispred envs describe ENV`), `plan.budget` (plans tried per task;
+    /// default 8, Coffee 100), `plan.heuristic`, `plan.timeout` (seconds per task).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    #[command(flatten)]
+    pub perception: PerceptionArgs,
+    /// The run directory (default runs/eval-ENV-APPROACH-sSEED).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]

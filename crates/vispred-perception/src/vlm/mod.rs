@@ -17,6 +17,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 pub use backend::{VlmBackend, VlmBackendConfig};
+
+/// The ViLa planning prompt (objects, types, skills, goal; the labelled image goes with it).
+pub const VILA_PROMPT: &str = include_str!("../../prompts/vila.txt");
 pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, VlmClient};
 pub use stored::StoredReplies;
 

@@ -1,7 +1,12 @@
 //! One module per subcommand.
 
 mod bench;
+mod envs;
+mod eval;
 mod plan;
+mod predicate;
+mod render;
+mod setup;
 mod validate;
 mod vlm;
 
@@ -16,6 +21,10 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         Command::Validate(args) => validate::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
         Command::Vlm(cmd) => vlm::run(&cmd),
+        Command::Envs(cmd) => envs::run(&cmd),
+        Command::Render(args) => render::run(&args),
+        Command::Predicate(cmd) => predicate::run(&cmd),
+        Command::Eval(args) => eval::run(&args),
         Command::NspWorker => {
             // stdout carries the worker protocol: nothing else may be printed here.
             vispred_nsp::worker::serve_stdio().map_err(|e| Exit::input(format!("worker: {e}")))?;

@@ -1,0 +1,36 @@
+//! `vispred envs list|describe`.
+
+use vispred_core::Split;
+
+use super::setup::{make_env, settings};
+use crate::Exit;
+use crate::cli::EnvsCommand;
+
+pub fn run(cmd: &EnvsCommand) -> Result<u8, Exit> {
+    match cmd {
+        EnvsCommand::List => {
+            println!("{:<12} {:<7} {:<7} {:<8} summary", "env", "train", "test", "skills");
+            for (name, summary) in vispred_sim::env_summaries() {
+                let env = make_env(name, &vispred_sim::EnvConfig::new())?;
+                let counts = |s: Split| env.default_num_tasks(s).to_string();
+                println!(
+                    "{:<12} {:<7} {:<7} {:<8} {summary}",
+                    name,
+                    counts(Split::Train),
+                    counts(Split::Test),
+                    env.skills().len()
+                );
+            }
+            println!(
+                "\n(train/test: tasks per split; `vispred envs describe ENV` for types, features, skills and settings)"
+            );
+            Ok(0)
+        }
+        EnvsCommand::Describe { env, set } => {
+            let (config, _) = settings(set)?;
+            let e = make_env(env, &config)?;
+            print!("{}", vispred_sim::describe_text(e.as_ref()));
+            Ok(0)
+        }
+    }
+}

@@ -1,0 +1,245 @@
+//! `vispred eval`: an approach on an environment's test tasks, with a results table and
+//! `results.json` in the run directory.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde_json::{Value, json};
+use vispred_core::{Domain, Environment, Problem, Split, Task};
+use vispred_learn::eval::{EvalReport, TaskRecord};
+use vispred_learn::{Abstractor, ExecConfig, ModelAbstractor, ProgramClassifier, evaluate};
+use vispred_perception::vlm::VlmClient;
+use vispred_plan::{HeuristicKind, SearchKind, ground};
+use vispred_sim::{SimEnvironment, TruthClassifier};
+
+use super::setup::{self, RunSettings};
+use crate::Exit;
+use crate::cli::EvalArgs;
+
+/// Which model an approach plans with, read from the environment's model files.
+fn model(env: &dyn SimEnvironment, which: &str) -> Result<Domain, Exit> {
+    let models = env.models();
+    let (text, name) = match which {
+        "oracle" => (models.oracle, "oracle"),
+        _ => (models.initial, "initial"),
+    };
+    let source = format!("{}/{name}/domain.pddl", env.name());
+    vispred_plan::pddl::parse_domain(text, &source).map_err(|e| Exit::input(e.to_string()))
+}
+
+/// Whether a task has a solution at all: the oracle model on the true state does not prove
+/// its goal unreachable (Cover Heavy's tasks naming a heavy block have none).
+fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
+    let Ok(classifier) = TruthClassifier::new(env.name(), env.ground_truth(), &oracle.predicates, &oracle.types) else {
+        return true;
+    };
+    let abs = ModelAbstractor { domain: oracle, classifier };
+    let (Ok(init), Ok(goal)) =
+        (abs.abstract_state(&task.init), vispred_learn::execute::goal_in_model(env, task, oracle))
+    else {
+        return true;
+    };
+    let problem = Problem {
+        name: "check".into(),
+        domain_name: oracle.name.clone(),
+        objects: (*task.init.objects).clone(),
+        init: init.restricted(|p| oracle.predicates.pred(p).kind == vispred_core::PredicateKind::Primitive),
+        goal: vispred_core::Goal::atoms(&goal),
+    };
+    ground(oracle, &problem).map(|t| !t.goal_unreachable).unwrap_or(true)
+}
+
+fn exec_config(env: &dyn Environment, run: &RunSettings, observe: bool) -> ExecConfig {
+    ExecConfig {
+        max_plans: run.budget.unwrap_or(if env.name() == "coffee" { 100 } else { 8 }),
+        heuristic: run.heuristic.unwrap_or(HeuristicKind::Ff),
+        first_plan: Some((SearchKind::LazyGbfs, HeuristicKind::Ff)),
+        plan_timeout: run.timeout.unwrap_or(std::time::Duration::from_secs(300)),
+        observe,
+    }
+}
+
+pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
+    let t0 = Instant::now();
+    let (env_config, run) = setup::settings(&args.set)?;
+    let env = setup::make_env(&args.env, &env_config)?;
+    let n = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
+    let tasks = env.tasks(Split::Test, n, args.seed).map_err(|e| Exit::input(e.to_string()))?;
+    let oracle = model(env.as_ref(), "oracle")?;
+    let solvable_flags: Vec<bool> = tasks.iter().map(|t| solvable(env.as_ref(), &oracle, t)).collect();
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-{}-s{}", args.env, args.approach, args.seed)));
+    std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+
+    let mut client: Option<Arc<VlmClient>> = None;
+    let (report, model_note) = match args.approach.as_str() {
+        "vila" => {
+            let cache = setup::open_cache()?;
+            let c = setup::vlm_client(&args.perception, &cache)?;
+            client = Some(c.clone());
+            let report = vispred_learn::vila::evaluate_vila(env.as_ref(), &tasks, &solvable_flags, &c, print_task);
+            (report, "open-loop VLM plans".to_string())
+        }
+        approach => {
+            let domain = if approach == "oracle" { oracle.clone() } else { model(env.as_ref(), "initial")? };
+            vispred_learn::execute::check_skills(env.as_ref(), &domain).map_err(|e| Exit::input(e.to_string()))?;
+            write_model(&out_dir, &domain, &[])?;
+            let truth_only = approach == "no-invent" || args.perception.perception == "truth";
+            if approach == "no-invent" && args.perception.perception != "sim" {
+                eprintln!(
+                    "note: no-invent's initial predicates are classified by the environment's ground truth; --perception is not used"
+                );
+            }
+            let report = if truth_only {
+                let classifier =
+                    TruthClassifier::new(env.name(), env.ground_truth(), &domain.predicates, &domain.types)
+                        .map_err(|e| Exit::input(e.to_string()))?;
+                let abs = ModelAbstractor { domain: &domain, classifier };
+                evaluate(
+                    env.as_ref(),
+                    &tasks,
+                    &domain,
+                    &abs,
+                    &exec_config(env.as_ref(), &run, false),
+                    &solvable_flags,
+                    print_task,
+                )
+            } else {
+                let sources = oracle_programs(env.as_ref())?;
+                let cache = setup::open_cache()?;
+                let (backend, c) = setup::backend(&args.perception, &env, args.seed, &cache)?;
+                client = c;
+                let programs = setup::load_programs(env.as_ref(), &sources)?;
+                // The oracle's programs are hand-written and trusted: they run in process.
+                let (perceiver, table) = setup::perceiver(
+                    env.as_ref(),
+                    programs,
+                    backend,
+                    cache,
+                    args.perception.max_per_request as usize,
+                    true,
+                )?;
+                write_model(&out_dir, &domain, &sources)?;
+                let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates)
+                    .map_err(|e| Exit::input(e.to_string()))?;
+                let abs = ModelAbstractor { domain: &domain, classifier };
+                evaluate(
+                    env.as_ref(),
+                    &tasks,
+                    &domain,
+                    &abs,
+                    &exec_config(env.as_ref(), &run, true),
+                    &solvable_flags,
+                    print_task,
+                )
+            };
+            let note = if truth_only { "ground-truth classifiers" } else { "perception programs" };
+            (report, format!("{} model ({note})", if approach == "oracle" { "oracle" } else { "initial" }))
+        }
+    };
+    print_summary(args, &report, &model_note);
+    let results = results_json(args, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
+    let path = out_dir.join("results.json");
+    write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
+    println!("results: {}", path.display());
+    Ok(0)
+}
+
+fn print_task(i: usize, r: &TaskRecord) {
+    let status = match (r.solved, r.proved_unreachable, r.solvable) {
+        (true, true, false) => "proved impossible",
+        (true, _, _) => "solved",
+        (false, _, _) if r.error.is_some() => "error",
+        _ => "failed",
+    };
+    let mut line = format!(
+        "task {i:>3}  {status:<17} plans {:>3}  nodes {:>7}  skills {:>4}  {:>8.3} s",
+        r.plans_tried, r.nodes, r.skills_executed, r.time_s
+    );
+    if let Some(e) = &r.error {
+        line.push_str(&format!("  ({e})"));
+    }
+    println!("{line}");
+}
+
+fn print_summary(args: &EvalArgs, r: &EvalReport, model: &str) {
+    println!();
+    println!("| env | approach | seed | model | solved | success | budget used | mean nodes | mean time s |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {} | {} | {} | {}/{} | {:.1}% | {:.1}% | {:.1} | {:.3} |",
+        args.env,
+        args.approach,
+        args.seed,
+        model,
+        r.solved,
+        r.num_tasks,
+        100.0 * r.success_rate,
+        r.budget_used_pct,
+        r.mean_nodes,
+        r.mean_time_s
+    );
+}
+
+fn results_json(args: &EvalArgs, r: &EvalReport, client: Option<&VlmClient>, out: &Path, wall_s: f64) -> Value {
+    let mut v = json!({
+        "env": args.env,
+        "approach": args.approach,
+        "seed": args.seed,
+        "split": "test",
+        "num_tasks": r.num_tasks,
+        "solved": r.solved,
+        "success_rate": r.success_rate,
+        "budget_used_pct": r.budget_used_pct,
+        "mean_nodes": r.mean_nodes,
+        "mean_time_s": r.mean_time_s,
+        "wall_s": wall_s,
+        "perception": args.perception.perception,
+        "settings": args.set,
+        "model": out.join("model").display().to_string(),
+        "tasks": serde_json::to_value(&r.tasks).expect("task records serialise"),
+    });
+    if let Some(c) = client {
+        let a = c.accounting();
+        v["vlm"] = json!({
+            "model": c.spec().to_string(),
+            "requests": a.http_requests,
+            "answered": a.answered,
+            "cache_hits": a.cache_hits,
+            "retries": a.retries,
+            "failures": a.failures,
+            "input_tokens": a.input_tokens,
+            "output_tokens": a.output_tokens,
+            "latency_s": a.latency.as_secs_f64(),
+        });
+    }
+    v
+}
+
+/// The model a run used: `model/domain.pddl` and its perception programs.
+fn write_model(out: &Path, domain: &Domain, programs: &[(String, String)]) -> Result<(), Exit> {
+    let dir = out.join("model");
+    std::fs::create_dir_all(dir.join("predicates"))
+        .map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+    write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(domain))?;
+    for (name, text) in programs {
+        write_atomic(&dir.join("predicates").join(name), text)?;
+    }
+    Ok(())
+}
+
+/// Writes via a temporary file and a rename, so a crash never leaves half a file.
+pub fn write_atomic(path: &Path, text: &str) -> Result<(), Exit> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).map_err(|e| Exit::input(format!("cannot write {}: {e}", tmp.display())))?;
+    std::fs::rename(&tmp, path).map_err(|e| Exit::input(format!("cannot write {}: {e}", path.display())))
+}
+
+/// The oracle model's perception programs, as (file name, source).
+fn oracle_programs(env: &dyn SimEnvironment) -> Result<Vec<(String, String)>, Exit> {
+    let _ = env;
+    Err(Exit::input("the oracle perception programs are not in this build yet; use --perception truth"))
+}

@@ -1,0 +1,203 @@
+//! What several commands build the same way: environments from `--set` settings, tasks,
+//! the perception stack (programs, engine, backend, cache), and run settings.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use vispred_core::{Environment, Judge, JudgeError, Split, State, Task, VisualQuery};
+use vispred_nsp::worker::{WorkerCommand, WorkerConfig, WorkerPool};
+use vispred_nsp::{Engine, Limits, LocalEngine, NspProgram, NspSet};
+use vispred_perception::vlm::{ClientConfig, StoredReplies, VlmBackend, VlmBackendConfig, VlmClient};
+use vispred_perception::{Backend, Cache, Perceiver, PerceiverConfig, ReplayBackend, SimBackend, SimConfig};
+use vispred_plan::HeuristicKind;
+use vispred_sim::{EnvConfig, SimEnvironment};
+
+use crate::Exit;
+use crate::cli::{PerceptionArgs, TaskArgs};
+
+/// Settings that are not the environment's.
+#[derive(Clone, Debug)]
+pub struct RunSettings {
+    pub budget: Option<usize>,
+    pub heuristic: Option<HeuristicKind>,
+    pub timeout: Option<Duration>,
+}
+
+const RUN_KEYS: &str = "plan.budget, plan.heuristic, plan.timeout";
+
+/// Splits `--set` assignments into the environment's (`env.*`) and the run's.
+pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
+    let mut env = EnvConfig::new();
+    let mut run = RunSettings { budget: None, heuristic: None, timeout: None };
+    for a in set {
+        let (key, value) = a
+            .split_once('=')
+            .map(|(k, v)| (k.trim(), v.trim()))
+            .ok_or_else(|| Exit::input(format!("--set {a}: expected KEY=VALUE")))?;
+        match key {
+            k if k.starts_with("env.") => env.assign(a).map_err(|e| Exit::input(format!("--set {a}: {e}")))?,
+            "plan.budget" => {
+                let n: usize = value.parse().ok().filter(|&n| n > 0).ok_or_else(|| {
+                    Exit::input(format!("--set {a}: plan.budget must be a positive whole number of plans"))
+                })?;
+                run.budget = Some(n);
+            }
+            "plan.heuristic" => {
+                run.heuristic = Some(value.parse().map_err(|e| Exit::input(format!("--set {a}: {e}")))?)
+            }
+            "plan.timeout" => {
+                let s: f64 = value.parse().ok().filter(|s: &f64| *s > 0.0 && s.is_finite()).ok_or_else(|| {
+                    Exit::input(format!("--set {a}: plan.timeout must be a positive number of seconds"))
+                })?;
+                run.timeout = Some(Duration::from_secs_f64(s));
+            }
+            _ => {
+                return Err(Exit::input(format!(
+                    "--set {a}: unknown setting `{key}` (settings: env.* — see `vispred envs describe ENV` — and {RUN_KEYS})"
+                )));
+            }
+        }
+    }
+    Ok((env, run))
+}
+
+pub fn make_env(name: &str, config: &EnvConfig) -> Result<Arc<dyn SimEnvironment>, Exit> {
+    vispred_sim::make_env(name, config).map(Arc::from).map_err(|e| Exit::input(e.to_string()))
+}
+
+pub fn split(name: &str) -> Split {
+    if name == "train" { Split::Train } else { Split::Test }
+}
+
+/// Task `index` of a split.
+pub fn task(env: &dyn Environment, split: Split, index: usize, seed: u64) -> Result<Task, Exit> {
+    let n = env.default_num_tasks(split);
+    if index >= n {
+        return Err(Exit::input(format!(
+            "--task {index} is out of range: the {} split of {} has {n} tasks (0..{})",
+            split.name(),
+            env.name(),
+            n - 1
+        )));
+    }
+    let mut tasks = env.tasks(split, index + 1, seed).map_err(|e| Exit::input(e.to_string()))?;
+    Ok(tasks.swap_remove(index))
+}
+
+pub fn env_and_task(args: &TaskArgs) -> Result<(Arc<dyn SimEnvironment>, Task), Exit> {
+    let (config, _) = settings(&args.set)?;
+    let env = make_env(&args.env, &config)?;
+    let t = task(env.as_ref(), split(&args.split), args.task, args.seed)?;
+    Ok((env, t))
+}
+
+/// An environment's judge, owned (the simulated backend keeps it across threads).
+pub struct EnvJudge(pub Arc<dyn SimEnvironment>);
+
+impl Judge for EnvJudge {
+    fn judge(&self, state: &State, query: &VisualQuery) -> Result<bool, JudgeError> {
+        match self.0.judge() {
+            Some(j) => j.judge(state, query),
+            None => Err(JudgeError(format!("environment `{}` has no judge", self.0.name()))),
+        }
+    }
+}
+
+/// The shared cache file ($VISPRED_CACHE_DIR, default ~/.cache/vispred).
+pub fn open_cache() -> Result<Arc<Cache>, Exit> {
+    let path = Cache::default_path();
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+    }
+    Cache::open(&path).map(Arc::new).map_err(|e| Exit::input(e.to_string()))
+}
+
+/// The VLM client of `--vlm` (replies cached in `cache`).
+pub fn vlm_client(args: &PerceptionArgs, cache: &Arc<Cache>) -> Result<Arc<VlmClient>, Exit> {
+    let spec =
+        args.vlm.clone().ok_or_else(|| Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"))?;
+    let base_url =
+        args.vlm_base_url.clone().or_else(|| std::env::var("VISPRED_VLM_BASE_URL").ok()).filter(|u| !u.is_empty());
+    let stored = Arc::new(StoredReplies {
+        cache: cache.clone(),
+        provider: spec.provider.to_string(),
+        model: spec.model.clone(),
+    });
+    let config = ClientConfig { base_url, ..ClientConfig::default() };
+    VlmClient::new(spec, config, None, Some(stored)).map(Arc::new).map_err(|e| Exit::input(e.to_string()))
+}
+
+/// A perception backend, and the VLM client behind it if there is one (for accounting).
+pub type Answerer = (Arc<dyn Backend>, Option<Arc<VlmClient>>);
+
+/// The backend of `--perception` (not `truth`, which uses no programs).
+pub fn backend(
+    args: &PerceptionArgs,
+    env: &Arc<dyn SimEnvironment>,
+    seed: u64,
+    cache: &Arc<Cache>,
+) -> Result<Answerer, Exit> {
+    match args.perception.as_str() {
+        "sim" => {
+            if !(0.0..=1.0).contains(&args.error_rate) {
+                return Err(Exit::input(format!("--error-rate {} must be between 0 and 1", args.error_rate)));
+            }
+            let judge = Arc::new(EnvJudge(env.clone()));
+            let b = SimBackend::new(env.name(), judge, SimConfig { seed, error_rate: args.error_rate })
+                .map_err(|e| Exit::input(e.to_string()))?;
+            Ok((Arc::new(b), None))
+        }
+        "replay" => {
+            // Replays what the simulated backend with these settings answered before.
+            let judge = Arc::new(EnvJudge(env.clone()));
+            let sim = SimBackend::new(env.name(), judge, SimConfig { seed, error_rate: args.error_rate })
+                .map_err(|e| Exit::input(e.to_string()))?;
+            let ns = match &args.vlm {
+                Some(_) => VlmBackend::new(vlm_client(args, cache)?, VlmBackendConfig::default()).namespace(),
+                None => sim.namespace(),
+            };
+            Ok((Arc::new(ReplayBackend::new(cache.clone(), &ns)), None))
+        }
+        "vlm" => {
+            let client = vlm_client(args, cache)?;
+            Ok((Arc::new(VlmBackend::new(client.clone(), VlmBackendConfig::default())), Some(client)))
+        }
+        other => Err(Exit::input(format!("--perception {other} does not run perception programs"))),
+    }
+}
+
+/// Loads perception programs (`(file name, source)` pairs) for `env`'s types.
+pub fn load_programs(env: &dyn Environment, sources: &[(String, String)]) -> Result<Vec<Arc<NspProgram>>, Exit> {
+    let types = env.types();
+    sources
+        .iter()
+        .map(|(name, text)| {
+            NspProgram::parse(name, text, &types, &Limits::default())
+                .map(Arc::new)
+                .map_err(|e| Exit::input(e.to_string()))
+        })
+        .collect()
+}
+
+/// A perceiver for `programs`: trusted programs run in process, untrusted ones in sandboxed
+/// worker processes (this binary re-executed).
+pub fn perceiver(
+    env: &dyn Environment,
+    programs: Vec<Arc<NspProgram>>,
+    backend: Arc<dyn Backend>,
+    cache: Arc<Cache>,
+    max_per_request: usize,
+    trusted: bool,
+) -> Result<(Perceiver, vispred_core::PredicateTable), Exit> {
+    let (set, table) = NspSet::from_programs(env.types(), programs).map_err(|e| Exit::input(e.to_string()))?;
+    let engine: Box<dyn Engine> = if trusted {
+        Box::new(LocalEngine::new(Limits::default()).map_err(|e| Exit::input(e.to_string()))?)
+    } else {
+        let exe = std::env::current_exe().map_err(|e| Exit::input(format!("cannot find this program's path: {e}")))?;
+        let config = WorkerConfig::new(WorkerCommand::new(exe).arg("__nsp-worker"));
+        Box::new(WorkerPool::new(config).map_err(|e| Exit::input(e.to_string()))?)
+    };
+    let config = PerceiverConfig { max_per_request, ..PerceiverConfig::default() };
+    let p = Perceiver::new(set, engine, backend, Some(cache), config).map_err(|e| Exit::input(e.to_string()))?;
+    Ok((p, table))
+}

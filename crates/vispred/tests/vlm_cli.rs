@@ -1,0 +1,259 @@
+//! End-to-end tests of the VLM paths of the CLI against local servers speaking each API:
+//! `vlm check`, ViLa, `eval --perception vlm`; reruns make no requests; keys never leak.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use serde_json::{Value, json};
+
+const KEY: &str = "sk-cli-test-DO-NOT-LEAK-7c1f";
+
+fn temp_dir(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "vispred-vlm-cli-{}-{}-{name}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn vispred(args: &[&str], cache: &Path, key_var: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vispred"))
+        .args(args)
+        .env("VISPRED_CACHE_DIR", cache)
+        .env_remove("OPENAI_API_KEY")
+        .env_remove("ANTHROPIC_API_KEY")
+        .env_remove("GEMINI_API_KEY")
+        .env_remove("VISPRED_VLM_BASE_URL")
+        .env(key_var, KEY)
+        .output()
+        .unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Api {
+    OpenAi,
+    Anthropic,
+    Gemini,
+}
+
+/// The user text of a request, in any of the three formats.
+fn user_text(api: Api, body: &Value) -> String {
+    let parts = match api {
+        Api::OpenAi => body["messages"].as_array().and_then(|m| m.last()).map(|m| m["content"].clone()),
+        Api::Anthropic => body["messages"].as_array().and_then(|m| m.last()).map(|m| m["content"].clone()),
+        Api::Gemini => body["contents"].as_array().and_then(|m| m.last()).map(|m| m["parts"].clone()),
+    };
+    parts
+        .and_then(|p| p.as_array().cloned())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|p| p["text"].as_str().map(str::to_string))
+        .collect()
+}
+
+fn reply(api: Api, answer: &str) -> String {
+    match api {
+        Api::OpenAi => json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 100, "completion_tokens": 10}}),
+        Api::Anthropic => json!({"type": "message", "role": "assistant", "content": [{"type": "text", "text": answer}], "usage": {"input_tokens": 100, "output_tokens": 10}}),
+        Api::Gemini => json!({"candidates": [{"content": {"role": "model", "parts": [{"text": answer}]}}], "usageMetadata": {"promptTokenCount": 100, "candidatesTokenCount": 10}}),
+    }
+    .to_string()
+}
+
+/// A server for `api` that checks auth and answers with `answer(user_text)`. Returns the base
+/// URL to pass and the request log.
+fn server(api: Api, answer: impl Fn(&str) -> String + Send + 'static) -> (String, Arc<Mutex<Vec<String>>>) {
+    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
+    let addr = format!("http://{}", server.server_addr().to_ip().unwrap());
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let log2 = log.clone();
+    std::thread::spawn(move || {
+        for mut rq in server.incoming_requests() {
+            let header = |name: &'static str| {
+                rq.headers()
+                    .iter()
+                    .find(|h| h.field.as_str().as_str().eq_ignore_ascii_case(name))
+                    .map(|h| h.value.to_string())
+            };
+            let authorised = match api {
+                Api::OpenAi => header("Authorization") == Some(format!("Bearer {KEY}")),
+                Api::Anthropic => header("x-api-key").as_deref() == Some(KEY) && header("anthropic-version").is_some(),
+                Api::Gemini => header("x-goog-api-key").as_deref() == Some(KEY),
+            };
+            let path_ok = match api {
+                Api::OpenAi => rq.url().ends_with("/chat/completions"),
+                Api::Anthropic => rq.url() == "/v1/messages",
+                Api::Gemini => rq.url().ends_with(":generateContent"),
+            };
+            let mut body = String::new();
+            rq.as_reader().read_to_string(&mut body).unwrap();
+            let v: Value = serde_json::from_str(&body).unwrap_or(Value::Null);
+            let user = user_text(api, &v);
+            log2.lock().unwrap().push(user.clone());
+            let resp = if !authorised || !path_ok {
+                tiny_http::Response::from_string(json!({"error": {"message": "bad request"}}).to_string())
+                    .with_status_code(401)
+            } else {
+                tiny_http::Response::from_string(reply(api, &answer(&user)))
+            };
+            let _ = rq.respond(resp);
+        }
+    });
+    let base = match api {
+        Api::OpenAi => format!("{addr}/v1"),
+        _ => addr,
+    };
+    (base, log)
+}
+
+fn key_var(api: Api) -> &'static str {
+    match api {
+        Api::OpenAi => "OPENAI_API_KEY",
+        Api::Anthropic => "ANTHROPIC_API_KEY",
+        Api::Gemini => "GEMINI_API_KEY",
+    }
+}
+
+fn spec(api: Api) -> &'static str {
+    match api {
+        Api::OpenAi => "openai:test-model",
+        Api::Anthropic => "anthropic:test-model",
+        Api::Gemini => "gemini:test-model",
+    }
+}
+
+/// No file under `dir` contains the key.
+fn assert_no_key(dir: &Path) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_dir() {
+            assert_no_key(&p);
+        } else {
+            let bytes = std::fs::read(&p).unwrap();
+            assert!(!bytes.windows(KEY.len()).any(|w| w == KEY.as_bytes()), "the key is in {}", p.display());
+        }
+    }
+}
+
+#[test]
+fn vlm_check_prints_reply_latency_and_tokens() {
+    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+        let (base, log) = server(api, |_| "Red".into());
+        let cache = temp_dir("check");
+        let o = vispred(&["vlm", "check", "--vlm", spec(api), "--vlm-base-url", &base], &cache, key_var(api));
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(0), "{t}");
+        assert!(t.contains("reply:    Red") && t.contains("tokens:   100 in, 10 out") && t.contains("latency:"), "{t}");
+        assert_eq!(log.lock().unwrap().len(), 1);
+        assert!(!t.contains(KEY));
+    }
+}
+
+/// A ViLa "model" for Cover: covers each goal target with its block.
+fn vila_cover(user: &str) -> String {
+    let mut plan = String::from("The blocks are on the table.\nPlan:\n");
+    for line in user.lines().filter(|l| l.starts_with("Covers(")) {
+        let inner = &line["Covers(".len()..line.len() - 1];
+        let (block, target) = inner.split_once(", ").unwrap();
+        plan.push_str(&format!("Pick({block}:block)\nPlace({block}:block, {target}:target)\n"));
+    }
+    plan
+}
+
+#[test]
+fn vila_plans_run_end_to_end_and_reruns_make_no_requests() {
+    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+        let (base, log) = server(api, vila_cover);
+        let cache = temp_dir("vila-cache");
+        let out = temp_dir("vila-run");
+        let args = [
+            "eval",
+            "--env",
+            "cover",
+            "--approach",
+            "vila",
+            "--num-tasks",
+            "6",
+            "--vlm",
+            spec(api),
+            "--vlm-base-url",
+            &base,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let o = vispred(&args, &cache, key_var(api));
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(0), "{t}");
+        let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+        assert_eq!(results["success_rate"].as_f64(), Some(1.0), "{t}");
+        assert_eq!(results["vlm"]["requests"].as_u64(), Some(6));
+        assert_eq!(log.lock().unwrap().len(), 6);
+        // The prompt names the goal with id_names and lists the skills.
+        assert!(log.lock().unwrap()[0].contains("Place(block, target)"));
+        let o = vispred(&args, &cache, key_var(api));
+        assert_eq!(o.status.code(), Some(0));
+        assert_eq!(log.lock().unwrap().len(), 6, "a rerun makes zero requests");
+        let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+        assert_eq!(results["vlm"]["requests"].as_u64(), Some(0));
+        assert_eq!(results["vlm"]["cache_hits"].as_u64(), Some(6));
+        assert_no_key(&out);
+        assert_no_key(&cache);
+        assert!(!text(&o).contains(KEY));
+    }
+}
+
+#[test]
+fn an_unreadable_vila_plan_is_a_failed_plan_not_a_crash() {
+    let (base, _) = server(Api::OpenAi, |_| "Plan:\nTeleport(block3:block)\n".into());
+    let cache = temp_dir("bad-vila");
+    let out = temp_dir("bad-vila-run");
+    let o = vispred(
+        &[
+            "eval",
+            "--env",
+            "cover",
+            "--approach",
+            "vila",
+            "--num-tasks",
+            "2",
+            "--vlm",
+            "openai:m",
+            "--vlm-base-url",
+            &base,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &cache,
+        "OPENAI_API_KEY",
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["success_rate"].as_f64(), Some(0.0));
+    assert_eq!(results["tasks"][0]["plans_tried"].as_u64(), Some(1));
+}
+
+#[test]
+fn vlm_modes_need_a_model_and_a_key() {
+    let cache = temp_dir("nokey");
+    let o = vispred(&["eval", "--env", "cover", "--approach", "vila"], &cache, "UNRELATED_VAR");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("needs --vlm PROVIDER:MODEL"), "{}", text(&o));
+    let o = Command::new(env!("CARGO_BIN_EXE_vispred"))
+        .args(["eval", "--env", "cover", "--approach", "vila", "--vlm", "anthropic:m"])
+        .env("VISPRED_CACHE_DIR", &cache)
+        .env_remove("ANTHROPIC_API_KEY")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("no API key: set ANTHROPIC_API_KEY"), "{}", text(&o));
+}
