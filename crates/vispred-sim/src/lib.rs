@@ -9,8 +9,9 @@
 //!   atomic transitions with the reference's success and failure rules and quirks, train/test
 //!   task generators, a judge of the generic visual vocabulary, and ground truth ([`truth`])
 //!   for every oracle predicate;
-//! * the oracle and the paper's initial models as PDDL files (`models/<env>/{oracle,initial}`,
-//!   served by [`SimEnvironment::models`]);
+//! * the oracle and the paper's initial models as PDDL files (`models/<env>/{oracle,initial}`)
+//!   and the oracle's perception programs (`models/<env>/oracle/predicates/*.star`), served as
+//!   text by [`SimEnvironment::models`];
 //! * [`make_env`]: the registry, configured by `env.*` settings ([`EnvConfig`]).
 //!
 //! Everything is deterministic: task generators and samplers draw from a seeded [`rng::Rng`],

@@ -30,9 +30,26 @@ pub const TEST_SEED_OFFSET: u64 = 10_000;
 /// The model files of an environment, as text: the oracle and the paper's initial model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Models {
+    /// `models/<env>/oracle/domain.pddl`.
     pub oracle: &'static str,
+    /// `models/<env>/initial/domain.pddl`.
     pub initial: &'static str,
+    /// The oracle's perception programs, `models/<env>/oracle/predicates/*.star`, as (file name,
+    /// source) in file-name order: one per primitive predicate of the oracle domain. They are
+    /// text to this crate; the NSP runtime parses and runs them.
+    pub oracle_predicates: &'static [(&'static str, &'static str)],
 }
+
+/// `(file name, source)` of the named `.star` files in `models/<env>/oracle/predicates/`.
+macro_rules! oracle_predicates {
+    ($env:literal, [$($name:literal),+ $(,)?]) => {
+        &[$((
+            concat!($name, ".star"),
+            include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/models/", $env, "/oracle/predicates/", $name, ".star")),
+        )),+]
+    };
+}
+pub(crate) use oracle_predicates;
 
 /// What every environment shares: identity, vocabulary, settings and the renderer.
 pub struct Base {

@@ -13,7 +13,9 @@ use glam::Vec3;
 use vispred_core::{EnvError, JudgeError, ObjectId, Objects, SkillOutcome, Split, State, Task, VisualQuery};
 
 use super::piles::{self, Piles};
-use super::{Base, Models, World, build_types, failure, feat, predicate_table, set_feat, skill_specs};
+use super::{
+    Base, Models, World, build_types, failure, feat, oracle_predicates, predicate_table, set_feat, skill_specs,
+};
 use crate::config::{CommonDefaults, CommonSettings, ConfigError, CountRule, EnvConfig, SettingsReader};
 use crate::render::{Renderer, TABLE_VIEW, View};
 use crate::rng::Rng;
@@ -177,6 +179,10 @@ impl World for Balance {
         Models {
             oracle: include_str!("../../../models/balance/oracle/domain.pddl"),
             initial: include_str!("../../../models/balance/initial/domain.pddl"),
+            oracle_predicates: oracle_predicates!(
+                "balance",
+                ["Clear", "ClearPlate", "DirectlyOn", "DirectlyOnPlate", "GripperOpen", "Holding", "MachineOn"]
+            ),
         }
     }
 

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use vispred_core::{EnvError, JudgeError, ObjectId, Objects, SkillOutcome, Split, State, Task, VisualQuery};
 
 use super::piles::{self, Piles, X_LB, X_UB, Y_LB, Y_UB};
-use super::{Base, Models, World, build_types, failure, predicate_table, skill_specs};
+use super::{Base, Models, World, build_types, failure, oracle_predicates, predicate_table, skill_specs};
 use crate::config::{CommonDefaults, CommonSettings, ConfigError, CountRule, EnvConfig, SettingsReader};
 use crate::render::{Renderer, TABLE_VIEW, View};
 use crate::rng::{Rng, SeedHasher};
@@ -210,6 +210,7 @@ impl World for BlocksWorld {
         Models {
             oracle: include_str!("../../../models/blocks/oracle/domain.pddl"),
             initial: include_str!("../../../models/blocks/initial/domain.pddl"),
+            oracle_predicates: oracle_predicates!("blocks", ["GripperOpen", "Holding", "On", "OnTable"]),
         }
     }
 

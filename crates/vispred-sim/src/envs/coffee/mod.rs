@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use vispred_core::{EnvError, JudgeError, ObjectId, Objects, SkillOutcome, Split, State, Task, VisualQuery};
 
-use super::{Base, Models, World, build_types, predicate_table, skill_specs};
+use super::{Base, Models, World, build_types, oracle_predicates, predicate_table, skill_specs};
 use crate::config::{CommonDefaults, CommonSettings, ConfigError, CountRule, EnvConfig, SettingsReader};
 use crate::render::{COFFEE_VIEW, Renderer, View};
 use crate::rng::Rng;
@@ -199,6 +199,25 @@ impl World for Coffee {
         Models {
             oracle: include_str!("../../../models/coffee/oracle/domain.pddl"),
             initial: include_str!("../../../models/coffee/initial/domain.pddl"),
+            oracle_predicates: oracle_predicates!(
+                "coffee",
+                [
+                    "CupFilled",
+                    "HandEmpty",
+                    "Holding",
+                    "JugAboveCup",
+                    "JugFilled",
+                    "JugInMachine",
+                    "JugPickable",
+                    "MachineOn",
+                    "NotAboveCup",
+                    "NotSameCup",
+                    "OnTable",
+                    "PressingButton",
+                    "RobotAboveCup",
+                    "Twisting"
+                ]
+            ),
         }
     }
 

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use vispred_core::{EnvError, JudgeError, ObjectId, Objects, SkillOutcome, Split, State, Task, VisualQuery};
 
-use super::{Base, Models, World, build_types, predicate_table, skill_specs};
+use super::{Base, Models, World, build_types, oracle_predicates, predicate_table, skill_specs};
 use crate::config::{CommonDefaults, CommonSettings, ConfigError, CountRule, EnvConfig, SettingsReader};
 use crate::render::{Renderer, TABLE_VIEW, View};
 use crate::rng::Rng;
@@ -183,10 +183,18 @@ impl World for Cover {
             Variant::Cover => Models {
                 oracle: include_str!("../../../models/cover/oracle/domain.pddl"),
                 initial: include_str!("../../../models/cover/initial/domain.pddl"),
+                oracle_predicates: oracle_predicates!(
+                    "cover",
+                    ["Covers", "HandEmpty", "Holding", "IsBlock", "IsTarget"]
+                ),
             },
             Variant::Heavy => Models {
                 oracle: include_str!("../../../models/cover-heavy/oracle/domain.pddl"),
                 initial: include_str!("../../../models/cover-heavy/initial/domain.pddl"),
+                oracle_predicates: oracle_predicates!(
+                    "cover-heavy",
+                    ["Covers", "HandEmpty", "Holding", "IsBlock", "IsLight", "IsTarget"]
+                ),
             },
         }
     }
