@@ -151,7 +151,9 @@ pub struct EvalArgs {
     #[arg(long)]
     pub num_tasks: Option<usize>,
     /// Settings: `env.*` (see `vispred envs describe ENV`), `plan.budget` (plans tried per task;
-    /// default 8, Coffee 100), `plan.heuristic`, `plan.timeout` (seconds per task).
+    /// default 8, Coffee 100), `plan.heuristic` (default ff), `plan.timeout` (seconds per task),
+    /// `vlm.max_attempts` (8), `vlm.backoff` (first retry delay, 1 s), `vlm.timeout` (reply
+    /// timeout, 180 s), `vlm.max_concurrent` (4).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     #[command(flatten)]

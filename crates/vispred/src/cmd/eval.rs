@@ -57,6 +57,7 @@ fn exec_config(env: &dyn Environment, run: &RunSettings, observe: bool) -> ExecC
         first_plan: Some((SearchKind::LazyGbfs, HeuristicKind::Ff)),
         plan_timeout: run.timeout.unwrap_or(std::time::Duration::from_secs(300)),
         observe,
+        observe_steps: false,
     }
 }
 
@@ -78,7 +79,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     let (report, model_note) = match args.approach.as_str() {
         "vila" => {
             let cache = setup::open_cache()?;
-            let c = setup::vlm_client(&args.perception, &cache)?;
+            let c = setup::vlm_client(&args.perception, &run, &cache)?;
             client = Some(c.clone());
             let report = vispred_learn::vila::evaluate_vila(env.as_ref(), &tasks, &solvable_flags, &c, print_task);
             (report, "open-loop VLM plans".to_string())
@@ -110,7 +111,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
             } else {
                 let sources = oracle_programs(env.as_ref())?;
                 let cache = setup::open_cache()?;
-                let (backend, c) = setup::backend(&args.perception, &env, args.seed, &cache)?;
+                let (backend, c) = setup::backend(&args.perception, &run, &env, args.seed, &cache)?;
                 client = c;
                 let programs = setup::load_programs(env.as_ref(), &sources)?;
                 // The oracle's programs are hand-written and trusted: they run in process.
@@ -240,6 +241,5 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<(), Exit> {
 
 /// The oracle model's perception programs, as (file name, source).
 fn oracle_programs(env: &dyn SimEnvironment) -> Result<Vec<(String, String)>, Exit> {
-    let _ = env;
-    Err(Exit::input("the oracle perception programs are not in this build yet; use --perception truth"))
+    Ok(env.models().oracle_predicates.iter().map(|(n, s)| (n.to_string(), s.to_string())).collect())
 }

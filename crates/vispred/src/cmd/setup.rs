@@ -16,19 +16,41 @@ use crate::Exit;
 use crate::cli::{PerceptionArgs, TaskArgs};
 
 /// Settings that are not the environment's.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct RunSettings {
     pub budget: Option<usize>,
     pub heuristic: Option<HeuristicKind>,
     pub timeout: Option<Duration>,
+    pub vlm_max_attempts: Option<u32>,
+    pub vlm_backoff: Option<Duration>,
+    pub vlm_timeout: Option<Duration>,
+    pub vlm_max_concurrent: Option<usize>,
 }
 
-const RUN_KEYS: &str = "plan.budget, plan.heuristic, plan.timeout";
+const RUN_KEYS: &str =
+    "plan.budget, plan.heuristic, plan.timeout, vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent";
+
+fn positive_secs(a: &str, value: &str, key: &str) -> Result<Duration, Exit> {
+    value
+        .parse::<f64>()
+        .ok()
+        .filter(|s| *s > 0.0 && s.is_finite())
+        .map(Duration::from_secs_f64)
+        .ok_or_else(|| Exit::input(format!("--set {a}: {key} must be a positive number of seconds")))
+}
+
+fn positive_int(a: &str, value: &str, key: &str) -> Result<usize, Exit> {
+    value
+        .parse::<usize>()
+        .ok()
+        .filter(|&n| n > 0)
+        .ok_or_else(|| Exit::input(format!("--set {a}: {key} must be a positive whole number")))
+}
 
 /// Splits `--set` assignments into the environment's (`env.*`) and the run's.
 pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
     let mut env = EnvConfig::new();
-    let mut run = RunSettings { budget: None, heuristic: None, timeout: None };
+    let mut run = RunSettings::default();
     for a in set {
         let (key, value) = a
             .split_once('=')
@@ -36,21 +58,15 @@ pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
             .ok_or_else(|| Exit::input(format!("--set {a}: expected KEY=VALUE")))?;
         match key {
             k if k.starts_with("env.") => env.assign(a).map_err(|e| Exit::input(format!("--set {a}: {e}")))?,
-            "plan.budget" => {
-                let n: usize = value.parse().ok().filter(|&n| n > 0).ok_or_else(|| {
-                    Exit::input(format!("--set {a}: plan.budget must be a positive whole number of plans"))
-                })?;
-                run.budget = Some(n);
-            }
+            "plan.budget" => run.budget = Some(positive_int(a, value, key)?),
             "plan.heuristic" => {
                 run.heuristic = Some(value.parse().map_err(|e| Exit::input(format!("--set {a}: {e}")))?)
             }
-            "plan.timeout" => {
-                let s: f64 = value.parse().ok().filter(|s: &f64| *s > 0.0 && s.is_finite()).ok_or_else(|| {
-                    Exit::input(format!("--set {a}: plan.timeout must be a positive number of seconds"))
-                })?;
-                run.timeout = Some(Duration::from_secs_f64(s));
-            }
+            "plan.timeout" => run.timeout = Some(positive_secs(a, value, key)?),
+            "vlm.max_attempts" => run.vlm_max_attempts = Some(positive_int(a, value, key)? as u32),
+            "vlm.backoff" => run.vlm_backoff = Some(positive_secs(a, value, key)?),
+            "vlm.timeout" => run.vlm_timeout = Some(positive_secs(a, value, key)?),
+            "vlm.max_concurrent" => run.vlm_max_concurrent = Some(positive_int(a, value, key)?),
             _ => {
                 return Err(Exit::input(format!(
                     "--set {a}: unknown setting `{key}` (settings: env.* — see `vispred envs describe ENV` — and {RUN_KEYS})"
@@ -113,7 +129,7 @@ pub fn open_cache() -> Result<Arc<Cache>, Exit> {
 }
 
 /// The VLM client of `--vlm` (replies cached in `cache`).
-pub fn vlm_client(args: &PerceptionArgs, cache: &Arc<Cache>) -> Result<Arc<VlmClient>, Exit> {
+pub fn vlm_client(args: &PerceptionArgs, run: &RunSettings, cache: &Arc<Cache>) -> Result<Arc<VlmClient>, Exit> {
     let spec =
         args.vlm.clone().ok_or_else(|| Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"))?;
     let base_url =
@@ -123,7 +139,15 @@ pub fn vlm_client(args: &PerceptionArgs, cache: &Arc<Cache>) -> Result<Arc<VlmCl
         provider: spec.provider.to_string(),
         model: spec.model.clone(),
     });
-    let config = ClientConfig { base_url, ..ClientConfig::default() };
+    let d = ClientConfig::default();
+    let config = ClientConfig {
+        base_url,
+        max_attempts: run.vlm_max_attempts.unwrap_or(d.max_attempts),
+        initial_backoff: run.vlm_backoff.unwrap_or(d.initial_backoff),
+        read_timeout: run.vlm_timeout.unwrap_or(d.read_timeout),
+        max_concurrent: run.vlm_max_concurrent.unwrap_or(d.max_concurrent),
+        ..d
+    };
     VlmClient::new(spec, config, None, Some(stored)).map(Arc::new).map_err(|e| Exit::input(e.to_string()))
 }
 
@@ -133,6 +157,7 @@ pub type Answerer = (Arc<dyn Backend>, Option<Arc<VlmClient>>);
 /// The backend of `--perception` (not `truth`, which uses no programs).
 pub fn backend(
     args: &PerceptionArgs,
+    run: &RunSettings,
     env: &Arc<dyn SimEnvironment>,
     seed: u64,
     cache: &Arc<Cache>,
@@ -153,13 +178,13 @@ pub fn backend(
             let sim = SimBackend::new(env.name(), judge, SimConfig { seed, error_rate: args.error_rate })
                 .map_err(|e| Exit::input(e.to_string()))?;
             let ns = match &args.vlm {
-                Some(_) => VlmBackend::new(vlm_client(args, cache)?, VlmBackendConfig::default()).namespace(),
+                Some(_) => VlmBackend::new(vlm_client(args, run, cache)?, VlmBackendConfig::default()).namespace(),
                 None => sim.namespace(),
             };
             Ok((Arc::new(ReplayBackend::new(cache.clone(), &ns)), None))
         }
         "vlm" => {
-            let client = vlm_client(args, cache)?;
+            let client = vlm_client(args, run, cache)?;
             Ok((Arc::new(VlmBackend::new(client.clone(), VlmBackendConfig::default())), Some(client)))
         }
         other => Err(Exit::input(format!("--perception {other} does not run perception programs"))),

@@ -1,0 +1,274 @@
+//! `vispred eval --approach oracle --perception vlm` end to end: the oracle's image-based
+//! predicates are answered by local servers speaking each provider's API. The servers really
+//! look at what they are sent: they decode the "curr. state" crop and judge colours from its
+//! pixels, so a wrong crop or a broken image would show up as wrong answers.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use base64::Engine;
+use serde_json::{Value, json};
+
+const KEY: &str = "sk-eval-test-NEVER-WRITTEN-913";
+
+fn temp_dir(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "vispred-vlm-eval-{}-{}-{name}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Api {
+    OpenAi,
+    Anthropic,
+    Gemini,
+}
+
+impl Api {
+    fn spec(self) -> &'static str {
+        match self {
+            Api::OpenAi => "openai:vision-test",
+            Api::Anthropic => "anthropic:vision-test",
+            Api::Gemini => "gemini:vision-test",
+        }
+    }
+    fn key_var(self) -> &'static str {
+        match self {
+            Api::OpenAi => "OPENAI_API_KEY",
+            Api::Anthropic => "ANTHROPIC_API_KEY",
+            Api::Gemini => "GEMINI_API_KEY",
+        }
+    }
+}
+
+/// The texts and decoded images of a request.
+fn contents(api: Api, body: &Value) -> (String, Vec<image::RgbImage>) {
+    let parts = match api {
+        Api::Gemini => body["contents"][0]["parts"].as_array().cloned(),
+        _ => body["messages"].as_array().and_then(|m| m.last()).and_then(|m| m["content"].as_array().cloned()),
+    }
+    .unwrap_or_default();
+    let mut text = String::new();
+    let mut images = Vec::new();
+    for p in parts {
+        if let Some(t) = p["text"].as_str() {
+            text.push_str(t);
+        }
+        let data = match api {
+            Api::OpenAi => p["image_url"]["url"]
+                .as_str()
+                .and_then(|u| u.strip_prefix("data:image/png;base64,"))
+                .map(str::to_string),
+            Api::Anthropic => p["source"]["data"].as_str().map(str::to_string),
+            Api::Gemini => p["inlineData"]["data"].as_str().map(str::to_string),
+        };
+        if let Some(d) = data {
+            let bytes = base64::engine::general_purpose::STANDARD.decode(d).expect("images are base64");
+            images.push(image::load_from_memory(&bytes).expect("images are PNG").to_rgb8());
+        }
+    }
+    (text, images)
+}
+
+/// A vision stand-in: "X is green" is true when the middle of the crop (the object, inside
+/// the 30-pixel margins) has more green than red pixels; "robot1 is holding X" is true
+/// (programs only ask it when the hand is closed on X).
+fn judge(text: &str, image: &image::RgbImage) -> Vec<String> {
+    let (w, h) = image.dimensions();
+    let middle =
+        image.enumerate_pixels().filter(|(x, y, _)| (w / 3..2 * w / 3).contains(x) && (h / 3..2 * h / 3).contains(y));
+    let (mut green, mut red) = (0, 0);
+    for (_, _, p) in middle {
+        green += usize::from(p[1] > 150 && p[0] < 100 && p[2] < 100);
+        red += usize::from(p[0] > 150 && p[1] < 100 && p[2] < 100);
+    }
+    text.lines()
+        .filter_map(|l| {
+            let (idx, rest) = l.split_once(". ")?;
+            idx.parse::<usize>().ok()?;
+            let assertion = rest.split(" (which was").next().unwrap_or(rest);
+            let verdict = if assertion.ends_with("is green") { green > red } else { assertion.contains("is holding") };
+            Some(format!("{idx}. {assertion}: {}", if verdict { "True" } else { "False" }))
+        })
+        .collect()
+}
+
+fn reply(api: Api, answer: &str) -> String {
+    match api {
+        Api::OpenAi => json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 50, "completion_tokens": 8}}),
+        Api::Anthropic => json!({"type": "message", "content": [{"type": "text", "text": answer}], "usage": {"input_tokens": 50, "output_tokens": 8}}),
+        Api::Gemini => json!({"candidates": [{"content": {"parts": [{"text": answer}]}}], "usageMetadata": {"promptTokenCount": 50, "candidatesTokenCount": 8}}),
+    }
+    .to_string()
+}
+
+/// (assertions asked, images sent) per request.
+type Log = Arc<Mutex<Vec<(usize, usize)>>>;
+
+/// `mode`: "ok" judges the image; "500" always fails; "prose" answers without numbers.
+fn server(api: Api, mode: &'static str) -> (String, Log) {
+    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
+    let addr = format!("http://{}", server.server_addr().to_ip().unwrap());
+    let log: Log = Arc::new(Mutex::new(Vec::new()));
+    let log2 = log.clone();
+    std::thread::spawn(move || {
+        for mut rq in server.incoming_requests() {
+            let mut body = String::new();
+            rq.as_reader().read_to_string(&mut body).unwrap();
+            let v: Value = serde_json::from_str(&body).unwrap();
+            let (text, images) = contents(api, &v);
+            let asked =
+                text.lines().filter(|l| l.split_once(". ").is_some_and(|(i, _)| i.parse::<usize>().is_ok())).count();
+            log2.lock().unwrap().push((asked, images.len()));
+            let resp = match mode {
+                "500" => tiny_http::Response::from_string(json!({"error": {"message": "model crashed"}}).to_string())
+                    .with_status_code(500),
+                "prose" => tiny_http::Response::from_string(reply(api, "The picture shows some blocks on a table.")),
+                _ => {
+                    // The current state is the last image (the previous one, if any, comes first).
+                    let answers = judge(&text, images.last().expect("a current-state image"));
+                    tiny_http::Response::from_string(reply(api, &answers.join("\n")))
+                }
+            };
+            let _ = rq.respond(resp);
+        }
+    });
+    (if api == Api::OpenAi { format!("{addr}/v1") } else { addr }, log)
+}
+
+fn eval(api: Api, base: &str, env: &str, extra: &[&str], cache: &Path, out: &Path) -> (Output, Value) {
+    let mut args = vec![
+        "eval",
+        "--env",
+        env,
+        "--approach",
+        "oracle",
+        "--perception",
+        "vlm",
+        "--vlm",
+        api.spec(),
+        "--vlm-base-url",
+        base,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = Command::new(env!("CARGO_BIN_EXE_vispred"))
+        .args(&args)
+        .env("VISPRED_CACHE_DIR", cache)
+        .env(api.key_var(), KEY)
+        .output()
+        .unwrap();
+    let results = std::fs::read_to_string(out.join("results.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(Value::Null);
+    (o, results)
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn assert_no_key(dir: &Path) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_dir() {
+            assert_no_key(&p);
+        } else {
+            let bytes = std::fs::read(&p).unwrap();
+            assert!(!bytes.windows(KEY.len()).any(|w| w == KEY.as_bytes()), "key written to {}", p.display());
+        }
+    }
+}
+
+#[test]
+fn cover_oracle_with_a_vlm_answering_holding_assertions() {
+    // Half the tasks start with a block in the hand, so Holding is asked about.
+    let (base, log) = server(Api::OpenAi, "ok");
+    let (cache, out) = (temp_dir("cache"), temp_dir("run"));
+    let extra = ["--num-tasks", "12", "--set", "env.initial_holding_prob=0.5"];
+    let (o, r) = eval(Api::OpenAi, &base, "cover", &extra, &cache, &out);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(r["success_rate"].as_f64(), Some(1.0), "{}", text(&o));
+    let requests = log.lock().unwrap().clone();
+    assert!(!requests.is_empty(), "some initial states hold a block");
+    assert!(requests.iter().all(|&(asked, images)| (1..=10).contains(&asked) && images == 1), "{requests:?}");
+    assert_eq!(r["vlm"]["requests"].as_u64(), Some(requests.len() as u64));
+    // A rerun makes zero requests and gives the same results.
+    let out2 = temp_dir("rerun");
+    let (o, r2) = eval(Api::OpenAi, &base, "cover", &extra, &cache, &out2);
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(log.lock().unwrap().len(), requests.len());
+    assert_eq!(r2["vlm"]["requests"].as_u64(), Some(0));
+    assert_eq!(
+        r["tasks"].as_array().map(|t| t.iter().map(|x| x["solved"].clone()).collect::<Vec<_>>()),
+        r2["tasks"].as_array().map(|t| t.iter().map(|x| x["solved"].clone()).collect::<Vec<_>>())
+    );
+    assert_no_key(&out);
+    assert_no_key(&cache);
+}
+
+#[test]
+fn cover_heavy_colours_are_read_from_the_crops_by_each_provider() {
+    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+        let (base, log) = server(api, "ok");
+        let (cache, out) = (temp_dir("cache"), temp_dir("run"));
+        // One assertion per request, so each image shows one block (this stand-in cannot read
+        // the labels a real model uses to tell blocks apart in a shared crop).
+        let extra = ["--num-tasks", "8", "--max-per-request", "1"];
+        let (o, r) = eval(api, &base, "cover-heavy", &extra, &cache, &out);
+        assert_eq!(o.status.code(), Some(0), "{api:?}: {}", text(&o));
+        // Solved, or (a heavy block in the goal) proved impossible: all of them, as with the
+        // simulated perception.
+        assert_eq!(r["success_rate"].as_f64(), Some(1.0), "{api:?}: {}", text(&o));
+        let requests = log.lock().unwrap().clone();
+        assert_eq!(requests.len(), 24, "{api:?}: three blocks, one request each: {requests:?}");
+        assert!(requests.iter().all(|&(asked, _)| asked == 1));
+        assert_no_key(&out);
+        assert_no_key(&cache);
+    }
+}
+
+#[test]
+fn server_failures_and_prose_finish_the_run_with_clear_errors() {
+    let quick =
+        ["--num-tasks", "2", "--max-per-request", "1", "--set", "vlm.max_attempts=2", "--set", "vlm.backoff=0.01"];
+    for mode in ["500", "prose"] {
+        let (base, log) = server(Api::OpenAi, mode);
+        let (cache, out) = (temp_dir("cache"), temp_dir("run"));
+        let (o, r) = eval(Api::OpenAi, &base, "cover-heavy", &quick, &cache, &out);
+        assert_eq!(o.status.code(), Some(0), "{mode}: the run finishes: {}", text(&o));
+        assert!(!text(&o).contains("panicked"));
+        let err = r["tasks"][0]["error"].as_str().unwrap_or_default().to_string();
+        if mode == "500" {
+            assert!(err.contains("openai: HTTP 500") && err.contains("model crashed"), "{err}");
+        } else {
+            assert!(err.contains("openai:vision-test") && err.contains("no answer"), "{err}");
+        }
+        let made = log.lock().unwrap().len();
+        // The cache is consistent afterwards: reopened by a second run over it.
+        let (good, good_log) = server(Api::OpenAi, "ok");
+        let out2 = temp_dir("rerun");
+        let (o, r2) = eval(Api::OpenAi, &good, "cover-heavy", &quick, &cache, &out2);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        if mode == "500" {
+            // Failed requests were not cached: the healthy server answers them now.
+            assert_eq!(r2["success_rate"].as_f64(), Some(1.0), "{}", text(&o));
+            assert!(!good_log.lock().unwrap().is_empty());
+        } else {
+            // A reply the model did give is cached like any other: the rerun repeats it
+            // without a request, and the same assertions are unanswered.
+            assert!(made > 0 && good_log.lock().unwrap().is_empty());
+            assert_eq!(r2["tasks"][0]["error"], r["tasks"][0]["error"]);
+        }
+    }
+}
