@@ -32,8 +32,11 @@ pub struct ExecConfig {
     pub first_plan: Option<(SearchKind, HeuristicKind)>,
     /// Wall-clock limit on planning for one task.
     pub plan_timeout: Duration,
-    /// Render states (perception programs that look at images need it).
+    /// Render the initial state (perception programs that look at images need it).
     pub observe: bool,
+    /// Also render every state a plan's execution reaches (for data collection; evaluation
+    /// runs plans open loop and checks the goal on the true state, so it needs none).
+    pub observe_steps: bool,
 }
 
 impl Default for ExecConfig {
@@ -44,6 +47,7 @@ impl Default for ExecConfig {
             first_plan: None,
             plan_timeout: Duration::from_secs(300),
             observe: true,
+            observe_steps: false,
         }
     }
 }
@@ -141,6 +145,35 @@ pub fn check_skills(env: &dyn Environment, domain: &Domain) -> Result<(), LearnE
     Ok(())
 }
 
+/// Runs `skills` one by one until one fails (or the episode's skill cap is reached). The
+/// attempt's goal is not checked here.
+pub fn execute_skills(
+    episode: &mut Episode<'_>,
+    skills: impl IntoIterator<Item = GroundSkill>,
+    executed: &mut usize,
+) -> Result<PlanAttempt, LearnError> {
+    let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
+    for (i, skill) in skills.into_iter().enumerate() {
+        attempt.skills.push(skill.label(episode.state()));
+        match episode.step(&skill) {
+            Ok(SkillOutcome::Success(_)) => *executed += 1,
+            Ok(SkillOutcome::Failure { reason }) => {
+                *executed += 1;
+                attempt.failed_at = Some(i);
+                attempt.failure = Some(reason);
+                break;
+            }
+            Err(EnvError::SkillCap { cap }) => {
+                attempt.failed_at = Some(i);
+                attempt.failure = Some(format!("skill-call cap of {cap} reached"));
+                break;
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Ok(attempt)
+}
+
 /// Plans for `task` with `domain` and executes the plans in `env`.
 pub fn run_task(
     env: &dyn Environment,
@@ -216,27 +249,9 @@ fn plan_and_execute(
             }
         };
         out.plans_tried += 1;
-        let mut episode = Episode::new(env, &init, cfg.observe)?;
-        let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
-        for (i, &a) in plan.actions.iter().enumerate() {
-            let skill = skill_of(domain, &space.task.actions[a as usize]);
-            attempt.skills.push(skill.label(episode.state()));
-            match episode.step(&skill) {
-                Ok(SkillOutcome::Success(_)) => out.skills_executed += 1,
-                Ok(SkillOutcome::Failure { reason }) => {
-                    out.skills_executed += 1;
-                    attempt.failed_at = Some(i);
-                    attempt.failure = Some(reason);
-                    break;
-                }
-                Err(EnvError::SkillCap { cap }) => {
-                    attempt.failed_at = Some(i);
-                    attempt.failure = Some(format!("skill-call cap of {cap} reached"));
-                    break;
-                }
-                Err(e) => return Err(e.into()),
-            }
-        }
+        let mut episode = Episode::new(env, &init, cfg.observe_steps)?;
+        let skills = plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize]));
+        let mut attempt = execute_skills(&mut episode, skills, &mut out.skills_executed)?;
         if attempt.failed_at.is_none() && env.goal_holds(episode.state(), &task.goal) {
             attempt.reached_goal = true;
             out.attempts.push(attempt);

@@ -6,12 +6,12 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use vispred_core::{EnvError, Environment, Episode, GroundSkill, SkillOutcome, SkillSpec, State, Task};
+use vispred_core::{Environment, Episode, GroundSkill, SkillSpec, State, Task};
 use vispred_perception::vlm::{Message, Part, Request, VILA_PROMPT, VlmClient, images, template};
 
 use crate::error::LearnError;
 use crate::eval::{EvalReport, TaskRecord, record, summarize};
-use crate::execute::{PlanAttempt, TaskOutcome, goal_in_model_names};
+use crate::execute::{PlanAttempt, TaskOutcome, execute_skills, goal_in_model_names};
 
 /// The plan in `reply`, or why it is not one.
 pub fn parse_vila_plan(reply: &str, skills: &[SkillSpec], state: &State) -> Result<Vec<GroundSkill>, String> {
@@ -158,25 +158,7 @@ fn vila_attempt(
             return Ok(());
         }
     };
-    let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
-    for (i, skill) in plan.iter().enumerate() {
-        attempt.skills.push(skill.label(episode.state()));
-        match episode.step(skill) {
-            Ok(SkillOutcome::Success(_)) => out.skills_executed += 1,
-            Ok(SkillOutcome::Failure { reason }) => {
-                out.skills_executed += 1;
-                attempt.failed_at = Some(i);
-                attempt.failure = Some(reason);
-                break;
-            }
-            Err(EnvError::SkillCap { cap }) => {
-                attempt.failed_at = Some(i);
-                attempt.failure = Some(format!("skill-call cap of {cap} reached"));
-                break;
-            }
-            Err(e) => return Err(e.into()),
-        }
-    }
+    let mut attempt = execute_skills(&mut episode, plan, &mut out.skills_executed)?;
     if attempt.failed_at.is_none() && env.goal_holds(episode.state(), &task.goal) {
         attempt.reached_goal = true;
         out.solved = true;

@@ -192,29 +192,32 @@ fn assert_no_key(dir: &Path) {
 
 #[test]
 fn cover_oracle_with_a_vlm_answering_holding_assertions() {
-    // Half the tasks start with a block in the hand, so Holding is asked about.
-    let (base, log) = server(Api::OpenAi, "ok");
-    let (cache, out) = (temp_dir("cache"), temp_dir("run"));
-    let extra = ["--num-tasks", "12", "--set", "env.initial_holding_prob=0.5"];
-    let (o, r) = eval(Api::OpenAi, &base, "cover", &extra, &cache, &out);
-    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    assert_eq!(r["success_rate"].as_f64(), Some(1.0), "{}", text(&o));
-    let requests = log.lock().unwrap().clone();
-    assert!(!requests.is_empty(), "some initial states hold a block");
-    assert!(requests.iter().all(|&(asked, images)| (1..=10).contains(&asked) && images == 1), "{requests:?}");
-    assert_eq!(r["vlm"]["requests"].as_u64(), Some(requests.len() as u64));
-    // A rerun makes zero requests and gives the same results.
-    let out2 = temp_dir("rerun");
-    let (o, r2) = eval(Api::OpenAi, &base, "cover", &extra, &cache, &out2);
-    assert_eq!(o.status.code(), Some(0));
-    assert_eq!(log.lock().unwrap().len(), requests.len());
-    assert_eq!(r2["vlm"]["requests"].as_u64(), Some(0));
-    assert_eq!(
-        r["tasks"].as_array().map(|t| t.iter().map(|x| x["solved"].clone()).collect::<Vec<_>>()),
-        r2["tasks"].as_array().map(|t| t.iter().map(|x| x["solved"].clone()).collect::<Vec<_>>())
-    );
-    assert_no_key(&out);
-    assert_no_key(&cache);
+    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+        // Half the tasks start with a block in the hand, so Holding is asked about.
+        let (base, log) = server(api, "ok");
+        let (cache, out) = (temp_dir("cache"), temp_dir("run"));
+        let extra = ["--num-tasks", "12", "--set", "env.initial_holding_prob=0.5"];
+        let (o, r) = eval(api, &base, "cover", &extra, &cache, &out);
+        assert_eq!(o.status.code(), Some(0), "{api:?}: {}", text(&o));
+        assert_eq!(r["success_rate"].as_f64(), Some(1.0), "{api:?}: {}", text(&o));
+        let requests = log.lock().unwrap().clone();
+        assert!(!requests.is_empty(), "some initial states hold a block");
+        assert!(requests.iter().all(|&(asked, images)| (1..=10).contains(&asked) && images == 1), "{requests:?}");
+        assert_eq!(r["vlm"]["requests"].as_u64(), Some(requests.len() as u64));
+        assert!(r["vlm"]["input_tokens"].as_u64().unwrap() > 0);
+        // A rerun makes zero requests and gives the same results.
+        let out2 = temp_dir("rerun");
+        let (o, r2) = eval(api, &base, "cover", &extra, &cache, &out2);
+        assert_eq!(o.status.code(), Some(0));
+        assert_eq!(log.lock().unwrap().len(), requests.len());
+        assert_eq!(r2["vlm"]["requests"].as_u64(), Some(0));
+        let solved =
+            |r: &Value| r["tasks"].as_array().map(|t| t.iter().map(|x| x["solved"].clone()).collect::<Vec<_>>());
+        assert_eq!(solved(&r), solved(&r2));
+        assert_no_key(&out);
+        assert_no_key(&cache);
+        assert!(!text(&o).contains(KEY));
+    }
 }
 
 #[test]

@@ -94,20 +94,11 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
                     "note: no-invent's initial predicates are classified by the environment's ground truth; --perception is not used"
                 );
             }
-            let report = if truth_only {
+            let abstractor: Box<dyn Abstractor + '_> = if truth_only {
                 let classifier =
                     TruthClassifier::new(env.name(), env.ground_truth(), &domain.predicates, &domain.types)
                         .map_err(|e| Exit::input(e.to_string()))?;
-                let abs = ModelAbstractor { domain: &domain, classifier };
-                evaluate(
-                    env.as_ref(),
-                    &tasks,
-                    &domain,
-                    &abs,
-                    &exec_config(env.as_ref(), &run, false),
-                    &solvable_flags,
-                    print_task,
-                )
+                Box::new(ModelAbstractor { domain: &domain, classifier })
             } else {
                 let sources = oracle_programs(env.as_ref())?;
                 let cache = setup::open_cache()?;
@@ -115,28 +106,17 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
                 client = c;
                 let programs = setup::load_programs(env.as_ref(), &sources)?;
                 // The oracle's programs are hand-written and trusted: they run in process.
-                let (perceiver, table) = setup::perceiver(
-                    env.as_ref(),
-                    programs,
-                    backend,
-                    cache,
-                    args.perception.max_per_request as usize,
-                    true,
-                )?;
+                let max = args.perception.max_per_request as usize;
+                let (perceiver, table) = setup::perceiver(env.as_ref(), programs, backend, cache, max, true)?;
                 write_model(&out_dir, &domain, &sources)?;
                 let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates)
                     .map_err(|e| Exit::input(e.to_string()))?;
-                let abs = ModelAbstractor { domain: &domain, classifier };
-                evaluate(
-                    env.as_ref(),
-                    &tasks,
-                    &domain,
-                    &abs,
-                    &exec_config(env.as_ref(), &run, true),
-                    &solvable_flags,
-                    print_task,
-                )
+                Box::new(ModelAbstractor { domain: &domain, classifier })
             };
+            // Perception programs look at the image; ground truth needs no render.
+            let cfg = exec_config(env.as_ref(), &run, !truth_only);
+            let report =
+                evaluate(env.as_ref(), &tasks, &domain, abstractor.as_ref(), &cfg, &solvable_flags, print_task);
             let note = if truth_only { "ground-truth classifiers" } else { "perception programs" };
             (report, format!("{} model ({note})", if approach == "oracle" { "oracle" } else { "initial" }))
         }
