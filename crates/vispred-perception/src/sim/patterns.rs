@@ -155,7 +155,7 @@ fn expand(pattern: &str) -> Vec<Vec<String>> {
     out
 }
 
-/// Replaces the slots `A`/`B` by the placeholders in the order they occur; returns whether B
+/// Replaces the slots `A`/`B` by the marker words in the order they occur; returns whether B
 /// came first.
 fn place(words: &[String]) -> (String, bool) {
     let first_slot = words.iter().find(|w| *w == "A" || *w == "B");

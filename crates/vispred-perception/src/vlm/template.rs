@@ -1,6 +1,6 @@
-//! Prompt templates: text files under version control with `{{name}}` placeholders.
+//! Prompt templates: text files under version control with `{{name}}` fields.
 
-/// Fills `{{name}}` placeholders. Every placeholder must be given a value and every value must
+/// Fills `{{name}}` fields. Every field must be given a value and every value must
 /// be used, so a template and its caller cannot drift apart silently.
 pub fn render(template: &str, values: &[(&str, &str)]) -> Result<String, String> {
     let mut out = String::with_capacity(template.len() + 256);
@@ -11,20 +11,20 @@ pub fn render(template: &str, values: &[(&str, &str)]) -> Result<String, String>
         let after = &rest[start + 2..];
         let end = after
             .find("}}")
-            .ok_or_else(|| format!("unclosed placeholder near `{}`", &rest[start..(start + 20).min(rest.len())]))?;
+            .ok_or_else(|| format!("unclosed field near `{}`", &rest[start..(start + 20).min(rest.len())]))?;
         let name = after[..end].trim();
         let (i, (_, v)) = values
             .iter()
             .enumerate()
             .find(|(_, (k, _))| *k == name)
-            .ok_or_else(|| format!("no value for placeholder `{{{{{name}}}}}`"))?;
+            .ok_or_else(|| format!("no value for field `{{{{{name}}}}}`"))?;
         used[i] = true;
         out.push_str(v);
         rest = &after[end + 2..];
     }
     out.push_str(rest);
     if let Some(i) = used.iter().position(|u| !u) {
-        return Err(format!("the template has no placeholder `{{{{{}}}}}`", values[i].0));
+        return Err(format!("the template has no field `{{{{{}}}}}`", values[i].0));
     }
     Ok(out)
 }
@@ -34,10 +34,10 @@ mod tests {
     use super::render;
 
     #[test]
-    fn fills_and_checks_placeholders() {
+    fn fills_and_checks_fields() {
         assert_eq!(render("a {{x}} b {{ y }}", &[("x", "1"), ("y", "2")]).unwrap(), "a 1 b 2");
-        assert!(render("a {{x}}", &[]).unwrap_err().contains("no value for placeholder `{{x}}`"));
-        assert!(render("a", &[("x", "1")]).unwrap_err().contains("no placeholder `{{x}}`"));
+        assert!(render("a {{x}}", &[]).unwrap_err().contains("no value for field `{{x}}`"));
+        assert!(render("a", &[("x", "1")]).unwrap_err().contains("no field `{{x}}`"));
         assert!(render("a {{x", &[("x", "1")]).unwrap_err().contains("unclosed"));
     }
 }
