@@ -1,26 +1,16 @@
 //! End-to-end tests of the VLM paths of the CLI against local servers speaking each API:
 //! `vlm check`, ViLa, `eval --perception vlm`; reruns make no requests; keys never leak.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
+mod common;
+
+use common::{Api, assert_no_key, temp_dir};
 use serde_json::{Value, json};
 
 const KEY: &str = "sk-cli-test-DO-NOT-LEAK-7c1f";
-
-fn temp_dir(name: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "vispred-vlm-cli-{}-{}-{name}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn vispred(args: &[&str], cache: &Path, key_var: &str) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vispred"))
@@ -39,13 +29,6 @@ fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
-#[derive(Clone, Copy, PartialEq)]
-enum Api {
-    OpenAi,
-    Anthropic,
-    Gemini,
-}
-
 /// The user text of a request, in any of the three formats.
 fn user_text(api: Api, body: &Value) -> String {
     let parts = match api {
@@ -59,15 +42,6 @@ fn user_text(api: Api, body: &Value) -> String {
         .iter()
         .filter_map(|p| p["text"].as_str().map(str::to_string))
         .collect()
-}
-
-fn reply(api: Api, answer: &str) -> String {
-    match api {
-        Api::OpenAi => json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 100, "completion_tokens": 10}}),
-        Api::Anthropic => json!({"type": "message", "role": "assistant", "content": [{"type": "text", "text": answer}], "usage": {"input_tokens": 100, "output_tokens": 10}}),
-        Api::Gemini => json!({"candidates": [{"content": {"role": "model", "parts": [{"text": answer}]}}], "usageMetadata": {"promptTokenCount": 100, "candidatesTokenCount": 10}}),
-    }
-    .to_string()
 }
 
 /// A server for `api` that checks auth and answers with `answer(user_text)`. Returns the base
@@ -104,7 +78,7 @@ fn server(api: Api, answer: impl Fn(&str) -> String + Send + 'static) -> (String
                 tiny_http::Response::from_string(json!({"error": {"message": "bad request"}}).to_string())
                     .with_status_code(401)
             } else {
-                tiny_http::Response::from_string(reply(api, &answer(&user)))
+                tiny_http::Response::from_string(api.reply(&answer(&user)))
             };
             let _ = rq.respond(resp);
         }
@@ -116,41 +90,12 @@ fn server(api: Api, answer: impl Fn(&str) -> String + Send + 'static) -> (String
     (base, log)
 }
 
-fn key_var(api: Api) -> &'static str {
-    match api {
-        Api::OpenAi => "OPENAI_API_KEY",
-        Api::Anthropic => "ANTHROPIC_API_KEY",
-        Api::Gemini => "GEMINI_API_KEY",
-    }
-}
-
-fn spec(api: Api) -> &'static str {
-    match api {
-        Api::OpenAi => "openai:test-model",
-        Api::Anthropic => "anthropic:test-model",
-        Api::Gemini => "gemini:test-model",
-    }
-}
-
-/// No file under `dir` contains the key.
-fn assert_no_key(dir: &Path) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let p = entry.unwrap().path();
-        if p.is_dir() {
-            assert_no_key(&p);
-        } else {
-            let bytes = std::fs::read(&p).unwrap();
-            assert!(!bytes.windows(KEY.len()).any(|w| w == KEY.as_bytes()), "the key is in {}", p.display());
-        }
-    }
-}
-
 #[test]
 fn vlm_check_prints_reply_latency_and_tokens() {
-    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+    for api in Api::ALL {
         let (base, log) = server(api, |_| "Red".into());
         let cache = temp_dir("check");
-        let o = vispred(&["vlm", "check", "--vlm", spec(api), "--vlm-base-url", &base], &cache, key_var(api));
+        let o = vispred(&["vlm", "check", "--vlm", api.spec(), "--vlm-base-url", &base], &cache, api.key_var());
         let t = text(&o);
         assert_eq!(o.status.code(), Some(0), "{t}");
         assert!(t.contains("reply:    Red") && t.contains("tokens:   100 in, 10 out") && t.contains("latency:"), "{t}");
@@ -172,7 +117,7 @@ fn vila_cover(user: &str) -> String {
 
 #[test]
 fn vila_plans_run_end_to_end_and_reruns_make_no_requests() {
-    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+    for api in Api::ALL {
         let (base, log) = server(api, vila_cover);
         let cache = temp_dir("vila-cache");
         let out = temp_dir("vila-run");
@@ -185,13 +130,13 @@ fn vila_plans_run_end_to_end_and_reruns_make_no_requests() {
             "--num-tasks",
             "6",
             "--vlm",
-            spec(api),
+            api.spec(),
             "--vlm-base-url",
             &base,
             "--out",
             out.to_str().unwrap(),
         ];
-        let o = vispred(&args, &cache, key_var(api));
+        let o = vispred(&args, &cache, api.key_var());
         let t = text(&o);
         assert_eq!(o.status.code(), Some(0), "{t}");
         let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
@@ -200,14 +145,14 @@ fn vila_plans_run_end_to_end_and_reruns_make_no_requests() {
         assert_eq!(log.lock().unwrap().len(), 6);
         // The prompt names the goal with id_names and lists the skills.
         assert!(log.lock().unwrap()[0].contains("Place(block, target)"));
-        let o = vispred(&args, &cache, key_var(api));
+        let o = vispred(&args, &cache, api.key_var());
         assert_eq!(o.status.code(), Some(0));
         assert_eq!(log.lock().unwrap().len(), 6, "a rerun makes zero requests");
         let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
         assert_eq!(results["vlm"]["requests"].as_u64(), Some(0));
         assert_eq!(results["vlm"]["cache_hits"].as_u64(), Some(6));
-        assert_no_key(&out);
-        assert_no_key(&cache);
+        assert_no_key(&out, KEY);
+        assert_no_key(&cache, KEY);
         assert!(!text(&o).contains(KEY));
     }
 }

@@ -3,51 +3,17 @@
 //! look at what they are sent: they decode the "curr. state" crop and judge colours from its
 //! pixels, so a wrong crop or a broken image would show up as wrong answers.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use base64::Engine;
+mod common;
+
+use common::{Api, assert_no_key, temp_dir};
 use serde_json::{Value, json};
 
 const KEY: &str = "sk-eval-test-NEVER-WRITTEN-913";
-
-fn temp_dir(name: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "vispred-vlm-eval-{}-{}-{name}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-#[derive(Clone, Copy, PartialEq, Debug)]
-enum Api {
-    OpenAi,
-    Anthropic,
-    Gemini,
-}
-
-impl Api {
-    fn spec(self) -> &'static str {
-        match self {
-            Api::OpenAi => "openai:vision-test",
-            Api::Anthropic => "anthropic:vision-test",
-            Api::Gemini => "gemini:vision-test",
-        }
-    }
-    fn key_var(self) -> &'static str {
-        match self {
-            Api::OpenAi => "OPENAI_API_KEY",
-            Api::Anthropic => "ANTHROPIC_API_KEY",
-            Api::Gemini => "GEMINI_API_KEY",
-        }
-    }
-}
 
 /// The texts and decoded images of a request.
 fn contents(api: Api, body: &Value) -> (String, Vec<image::RgbImage>) {
@@ -101,15 +67,6 @@ fn judge(text: &str, image: &image::RgbImage) -> Vec<String> {
         .collect()
 }
 
-fn reply(api: Api, answer: &str) -> String {
-    match api {
-        Api::OpenAi => json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 50, "completion_tokens": 8}}),
-        Api::Anthropic => json!({"type": "message", "content": [{"type": "text", "text": answer}], "usage": {"input_tokens": 50, "output_tokens": 8}}),
-        Api::Gemini => json!({"candidates": [{"content": {"parts": [{"text": answer}]}}], "usageMetadata": {"promptTokenCount": 50, "candidatesTokenCount": 8}}),
-    }
-    .to_string()
-}
-
 /// (assertions asked, images sent) per request.
 type Log = Arc<Mutex<Vec<(usize, usize)>>>;
 
@@ -131,11 +88,11 @@ fn server(api: Api, mode: &'static str) -> (String, Log) {
             let resp = match mode {
                 "500" => tiny_http::Response::from_string(json!({"error": {"message": "model crashed"}}).to_string())
                     .with_status_code(500),
-                "prose" => tiny_http::Response::from_string(reply(api, "The picture shows some blocks on a table.")),
+                "prose" => tiny_http::Response::from_string(api.reply("The picture shows some blocks on a table.")),
                 _ => {
                     // The current state is the last image (the previous one, if any, comes first).
                     let answers = judge(&text, images.last().expect("a current-state image"));
-                    tiny_http::Response::from_string(reply(api, &answers.join("\n")))
+                    tiny_http::Response::from_string(api.reply(&answers.join("\n")))
                 }
             };
             let _ = rq.respond(resp);
@@ -178,21 +135,9 @@ fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
-fn assert_no_key(dir: &Path) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let p = entry.unwrap().path();
-        if p.is_dir() {
-            assert_no_key(&p);
-        } else {
-            let bytes = std::fs::read(&p).unwrap();
-            assert!(!bytes.windows(KEY.len()).any(|w| w == KEY.as_bytes()), "key written to {}", p.display());
-        }
-    }
-}
-
 #[test]
 fn cover_oracle_with_a_vlm_answering_holding_assertions() {
-    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+    for api in Api::ALL {
         // Half the tasks start with a block in the hand, so Holding is asked about.
         let (base, log) = server(api, "ok");
         let (cache, out) = (temp_dir("cache"), temp_dir("run"));
@@ -214,15 +159,15 @@ fn cover_oracle_with_a_vlm_answering_holding_assertions() {
         let solved =
             |r: &Value| r["tasks"].as_array().map(|t| t.iter().map(|x| x["solved"].clone()).collect::<Vec<_>>());
         assert_eq!(solved(&r), solved(&r2));
-        assert_no_key(&out);
-        assert_no_key(&cache);
+        assert_no_key(&out, KEY);
+        assert_no_key(&cache, KEY);
         assert!(!text(&o).contains(KEY));
     }
 }
 
 #[test]
 fn cover_heavy_colours_are_read_from_the_crops_by_each_provider() {
-    for api in [Api::OpenAi, Api::Anthropic, Api::Gemini] {
+    for api in Api::ALL {
         let (base, log) = server(api, "ok");
         let (cache, out) = (temp_dir("cache"), temp_dir("run"));
         // One assertion per request, so each image shows one block (this stand-in cannot read
@@ -236,8 +181,8 @@ fn cover_heavy_colours_are_read_from_the_crops_by_each_provider() {
         let requests = log.lock().unwrap().clone();
         assert_eq!(requests.len(), 24, "{api:?}: three blocks, one request each: {requests:?}");
         assert!(requests.iter().all(|&(asked, _)| asked == 1));
-        assert_no_key(&out);
-        assert_no_key(&cache);
+        assert_no_key(&out, KEY);
+        assert_no_key(&cache, KEY);
     }
 }
 
@@ -255,7 +200,7 @@ fn server_failures_and_prose_finish_the_run_with_clear_errors() {
         if mode == "500" {
             assert!(err.contains("openai: HTTP 500") && err.contains("model crashed"), "{err}");
         } else {
-            assert!(err.contains("openai:vision-test") && err.contains("no answer"), "{err}");
+            assert!(err.contains("openai:test-model") && err.contains("no answer"), "{err}");
         }
         let made = log.lock().unwrap().len();
         // The cache is consistent afterwards: reopened by a second run over it.

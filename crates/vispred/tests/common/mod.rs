@@ -1,0 +1,71 @@
+//! Helpers shared by the CLI tests: scratch directories, the three VLM APIs' reply formats,
+//! and a check that no file holds an API key.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde_json::json;
+
+/// A fresh, empty directory under the system's temporary folder.
+pub fn temp_dir(name: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "vispred-cli-{}-{}-{name}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub enum Api {
+    OpenAi,
+    Anthropic,
+    Gemini,
+}
+
+impl Api {
+    pub const ALL: [Api; 3] = [Api::OpenAi, Api::Anthropic, Api::Gemini];
+
+    pub fn spec(self) -> &'static str {
+        match self {
+            Api::OpenAi => "openai:test-model",
+            Api::Anthropic => "anthropic:test-model",
+            Api::Gemini => "gemini:test-model",
+        }
+    }
+
+    pub fn key_var(self) -> &'static str {
+        match self {
+            Api::OpenAi => "OPENAI_API_KEY",
+            Api::Anthropic => "ANTHROPIC_API_KEY",
+            Api::Gemini => "GEMINI_API_KEY",
+        }
+    }
+
+    /// A successful reply carrying `answer`, in this API's format.
+    pub fn reply(self, answer: &str) -> String {
+        match self {
+            Api::OpenAi => json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 100, "completion_tokens": 10}}),
+            Api::Anthropic => json!({"type": "message", "role": "assistant", "content": [{"type": "text", "text": answer}], "usage": {"input_tokens": 100, "output_tokens": 10}}),
+            Api::Gemini => json!({"candidates": [{"content": {"role": "model", "parts": [{"text": answer}]}}], "usageMetadata": {"promptTokenCount": 100, "candidatesTokenCount": 10}}),
+        }
+        .to_string()
+    }
+}
+
+/// No file below `dir` contains `key`.
+pub fn assert_no_key(dir: &Path, key: &str) {
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.is_dir() {
+            assert_no_key(&p, key);
+        } else {
+            let bytes = std::fs::read(&p).unwrap();
+            assert!(!bytes.windows(key.len()).any(|w| w == key.as_bytes()), "the key is in {}", p.display());
+        }
+    }
+}
