@@ -204,14 +204,14 @@ proptest! {
             let again = parse_domain(&write_domain(&d), "rewritten.pddl");
             prop_assert!(again.is_ok(), "{:?}", again.err());
             // And whatever reads can be grounded and searched without a panic.
-            if let Ok(p) = parse_problem(TYPED_PROBLEM, "p.pddl", &d) {
-                if let Ok(task) = crate::ground(&d, &p) {
-                    let space = crate::Space::new(task);
-                    for kind in [crate::HeuristicKind::Ff, crate::HeuristicKind::Max] {
-                        let mut h = crate::heuristic::make(kind, &space).unwrap();
-                        let limits = crate::Limits { deadline: None, max_expansions: Some(200) };
-                        let _ = crate::search::search(&space, crate::SearchKind::LazyGbfs, h.as_mut(), &limits);
-                    }
+            if let Ok(p) = parse_problem(TYPED_PROBLEM, "p.pddl", &d)
+                && let Ok(task) = crate::ground(&d, &p)
+            {
+                let space = crate::Space::new(task);
+                for kind in [crate::HeuristicKind::Ff, crate::HeuristicKind::Max] {
+                    let mut h = crate::heuristic::make(kind, &space).unwrap();
+                    let limits = crate::Limits { deadline: None, max_expansions: Some(200) };
+                    let _ = crate::search::search(&space, crate::SearchKind::LazyGbfs, h.as_mut(), &limits);
                 }
             }
         }
