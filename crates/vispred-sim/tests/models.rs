@@ -4,10 +4,8 @@
 
 mod common;
 
-use common::{env, tasks};
-use vispred_core::{
-    AbstractState, Domain, GroundAtom, GroundSkill, ObjectId, PredicateKind, SkillOutcome, Split, State, abstract_state,
-};
+use common::{env, random_walk, tasks};
+use vispred_core::{AbstractState, Domain, GroundAtom, ObjectId, PredicateKind, Split, State, abstract_state};
 use vispred_plan::pddl::parse_domain;
 use vispred_sim::rng::Rng;
 use vispred_sim::{ENV_NAMES, SimEnvironment, TruthClassifier};
@@ -90,25 +88,8 @@ fn random_walk_states(e: &dyn SimEnvironment, n_tasks: usize, steps: usize) -> V
     let mut rng = Rng::new(99);
     let mut out = Vec::new();
     for t in tasks(e, Split::Test, n_tasks, 1) {
-        let mut s = t.init;
-        let objects: Vec<ObjectId> = s.objects.iter().map(|(id, _)| id).collect();
-        out.push(s.clone());
-        for _ in 0..steps {
-            let spec = &e.skills()[rng.below(e.skills().len())];
-            let args: Vec<ObjectId> = spec
-                .params
-                .iter()
-                .map(|&ty| {
-                    let of: Vec<ObjectId> =
-                        objects.iter().copied().filter(|&o| s.types.is_subtype(s.objects.object(o).ty, ty)).collect();
-                    of[rng.below(of.len())]
-                })
-                .collect();
-            if let SkillOutcome::Success(n) = e.execute(&s, &GroundSkill::new(spec.name.clone(), &args)).unwrap() {
-                s = n;
-                out.push(s.clone());
-            }
-        }
+        out.push(t.init.clone());
+        out.extend(random_walk(e, &t.init, steps, &mut rng));
     }
     out
 }

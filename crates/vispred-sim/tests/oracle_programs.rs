@@ -4,13 +4,13 @@
 //! random skill walks — the programs, their assertions answered by the simulated perception at
 //! error rate 0, agree with the ground truth on every type-consistent tuple.
 
+mod common;
+
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::sync::Arc;
 
-use vispred_core::{
-    Domain, GroundAtom, GroundSkill, Judge, JudgeError, ObjectId, PredicateKind, SkillOutcome, Split, State,
-    VisualQuery,
-};
+use common::random_walk;
+use vispred_core::{Domain, GroundAtom, Judge, JudgeError, PredicateKind, Split, State, VisualQuery};
 use vispred_nsp::{Limits, LocalEngine, NspProgram, NspSet, tuples};
 use vispred_perception::{Perceiver, PerceiverConfig, SimBackend, SimConfig};
 use vispred_sim::rng::Rng;
@@ -112,30 +112,6 @@ fn states(e: &dyn SimEnvironment, walks_per_split: usize, steps: usize) -> Vec<S
                     }
                 }
             }
-        }
-    }
-    out
-}
-
-/// The successors of `steps` random ground skills (failures leave the state as it was).
-fn random_walk(e: &dyn SimEnvironment, start: &State, steps: usize, rng: &mut Rng) -> Vec<State> {
-    let objects: Vec<ObjectId> = start.objects.iter().map(|(id, _)| id).collect();
-    let mut s = start.clone();
-    let mut out = Vec::new();
-    for _ in 0..steps {
-        let spec = &e.skills()[rng.below(e.skills().len())];
-        let args: Vec<ObjectId> = spec
-            .params
-            .iter()
-            .map(|&ty| {
-                let of: Vec<ObjectId> =
-                    objects.iter().copied().filter(|&o| s.types.is_subtype(s.objects.object(o).ty, ty)).collect();
-                of[rng.below(of.len())]
-            })
-            .collect();
-        if let SkillOutcome::Success(next) = e.execute(&s, &GroundSkill::new(spec.name.clone(), &args)).unwrap() {
-            s = next;
-            out.push(s.clone());
         }
     }
     out

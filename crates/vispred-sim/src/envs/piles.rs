@@ -81,6 +81,20 @@ pub fn clear(state: &State, p: &Piles, b: ObjectId) -> bool {
     held_block(state, p) != Some(b) && !p.blocks.iter().any(|&o| on(state, o, b))
 }
 
+/// `a` rests on `b` directly or through a tower of blocks (what "a is on top of b" means to
+/// the visual judges).
+pub fn above_in_tower(state: &State, p: &Piles, a: ObjectId, b: ObjectId) -> bool {
+    let mut cur = a;
+    for _ in 0..p.blocks.len() {
+        let Some(&below) = p.blocks.iter().find(|&&o| on(state, cur, o)) else { return false };
+        if below == b {
+            return true;
+        }
+        cur = below;
+    }
+    false
+}
+
 /// The block nearest (x, y, z) within the pick tolerance.
 fn block_at(state: &State, p: &Piles, x: f64, y: f64, z: f64) -> Option<ObjectId> {
     p.blocks

@@ -5,11 +5,12 @@
 #![allow(dead_code)]
 
 use vispred_core::{
-    Domain, Episode, Goal, GroundSkill, Objects, Problem, SkillOutcome, Split, State, Task, abstract_state,
+    Domain, Episode, Goal, GroundSkill, ObjectId, Objects, Problem, SkillOutcome, Split, State, Task, abstract_state,
 };
 use vispred_plan::heuristic::{self, HeuristicKind};
 use vispred_plan::search::{self, SearchKind};
 use vispred_plan::{Limits, PlanStream, Space, StreamItem};
+use vispred_sim::rng::Rng;
 use vispred_sim::{EnvConfig, SimEnvironment, TruthClassifier, make_env};
 
 pub fn env(name: &str) -> Box<dyn SimEnvironment> {
@@ -44,6 +45,30 @@ pub fn fails(env: &dyn SimEnvironment, state: &State, name: &str, args: &[&str])
         SkillOutcome::Success(_) => panic!("{name}{args:?} succeeded but should fail"),
         SkillOutcome::Failure { reason } => reason,
     }
+}
+
+/// The successors of `steps` random ground skills (failures leave the state as it was).
+pub fn random_walk(e: &dyn SimEnvironment, start: &State, steps: usize, rng: &mut Rng) -> Vec<State> {
+    let objects: Vec<ObjectId> = start.objects.iter().map(|(id, _)| id).collect();
+    let mut s = start.clone();
+    let mut out = Vec::new();
+    for _ in 0..steps {
+        let spec = &e.skills()[rng.below(e.skills().len())];
+        let args: Vec<ObjectId> = spec
+            .params
+            .iter()
+            .map(|&ty| {
+                let of: Vec<ObjectId> =
+                    objects.iter().copied().filter(|&o| s.types.is_subtype(s.objects.object(o).ty, ty)).collect();
+                of[rng.below(of.len())]
+            })
+            .collect();
+        if let SkillOutcome::Success(next) = e.execute(&s, &GroundSkill::new(spec.name.clone(), &args)).unwrap() {
+            s = next;
+            out.push(s.clone());
+        }
+    }
+    out
 }
 
 pub fn get(state: &State, obj: &str, feature: &str) -> f64 {

@@ -93,7 +93,7 @@ pub fn judge(env: &Balance, state: &State, q: &VisualQuery) -> Result<bool, Judg
                 (Relation::Holding, _, _) => false,
                 (Relation::DirectlyOnTop, "block", "block") => piles::on(state, a, b),
                 (Relation::DirectlyOnTop, "block", "plate") => directly_on_plate(state, a, b),
-                (Relation::OnTop, "block", "block") => a != b && on_plate_through(state, &p, a, b),
+                (Relation::OnTop, "block", "block") => a != b && piles::above_in_tower(state, &p, a, b),
                 (Relation::OnTop | Relation::Inside, "block", "plate") => on_plate(state, &p, a, b),
                 (Relation::OnTop | Relation::DirectlyOnTop | Relation::Inside, _, _) => false,
                 _ => return Err(cannot(state, q, "not a relation of this world")),
@@ -122,17 +122,4 @@ pub fn judge(env: &Balance, state: &State, q: &VisualQuery) -> Result<bool, Judg
             })
         }
     }
-}
-
-/// `a` is somewhere above block `b` in the same tower.
-fn on_plate_through(state: &State, p: &Piles, a: ObjectId, b: ObjectId) -> bool {
-    let mut cur = a;
-    for _ in 0..p.blocks.len() {
-        let Some(&below) = p.blocks.iter().find(|&&o| piles::on(state, cur, o)) else { return false };
-        if below == b {
-            return true;
-        }
-        cur = below;
-    }
-    false
 }

@@ -35,19 +35,6 @@ impl GroundTruth for BlocksTruth {
     }
 }
 
-/// `a` rests on `b` directly or through a tower of blocks.
-fn above_in_tower(state: &State, p: &Piles, a: ObjectId, b: ObjectId) -> bool {
-    let mut cur = a;
-    for _ in 0..p.blocks.len() {
-        let Some(&below) = p.blocks.iter().find(|&&o| piles::on(state, cur, o)) else { return false };
-        if below == b {
-            return true;
-        }
-        cur = below;
-    }
-    false
-}
-
 pub fn judge(env: &BlocksWorld, state: &State, q: &VisualQuery) -> Result<bool, JudgeError> {
     if let Some(r) = spatial(&env.scene(state), env.view(), state, q) {
         return r;
@@ -60,7 +47,7 @@ pub fn judge(env: &BlocksWorld, state: &State, q: &VisualQuery) -> Result<bool, 
                 (Relation::Holding, "robot", "block") => piles::is_held(state, b),
                 (Relation::Holding, _, _) => false,
                 (Relation::DirectlyOnTop, "block", "block") => piles::on(state, a, b),
-                (Relation::OnTop, "block", "block") => above_in_tower(state, &p, a, b),
+                (Relation::OnTop, "block", "block") => piles::above_in_tower(state, &p, a, b),
                 (Relation::DirectlyOnTop, "block", "table") => piles::at_table_height(state, a),
                 (Relation::OnTop, "block", "table") => !piles::is_held(state, a),
                 (Relation::OnTop | Relation::DirectlyOnTop, _, _) => false,
