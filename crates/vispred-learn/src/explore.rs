@@ -28,6 +28,10 @@ pub struct ExploreConfig {
     /// Most nodes the plan stream expands for one task.
     pub max_expansions: Option<u64>,
     pub ground: GroundConfig,
+    /// Explore a task the model finds no plan for with the model's preconditions over
+    /// invented predicates dropped (see [`explore`]). Off by default: on seeds 1–5 it cost
+    /// Cover Heavy more than it gained (docs/results.md).
+    pub relaxed_when_stuck: bool,
 }
 
 impl Default for ExploreConfig {
@@ -38,6 +42,7 @@ impl Default for ExploreConfig {
             plan_timeout: Duration::from_secs(10),
             max_expansions: Some(50_000),
             ground: GroundConfig { distinct_objects: true },
+            relaxed_when_stuck: false,
         }
     }
 }
@@ -53,6 +58,8 @@ pub struct ExploreOutcome {
     pub interactions: usize,
     /// The plans tried, per task, in order.
     pub plans: Vec<Vec<Vec<GroundSkill>>>,
+    /// The tasks whose plans came from the relaxed model (the model itself found none).
+    pub relaxed: Vec<usize>,
 }
 
 /// Renders states once each.
@@ -172,11 +179,18 @@ pub fn record_run(data: &mut Dataset, task: usize, run: &Run) {
 
 /// Explores every task once with `domain`; `abstract_init` gives the model's atoms of a
 /// (rendered) initial state, which is added to `data` first.
+///
+/// A task `domain` finds no plan for is explored with `relaxed` (the same model with fewer
+/// preconditions) if given: a learned precondition can make a solvable task look impossible,
+/// and a model that plans nothing gathers no data against itself. The model did not solve
+/// such a task, so it is never counted solved; each relaxed plan counts as a failed plan
+/// (a relaxed plan that reaches the goal shows the model wrong to find none).
 #[allow(clippy::too_many_arguments)]
 pub fn explore(
     env: &dyn Environment,
     tasks: &[Task],
     domain: &Domain,
+    relaxed: Option<&Domain>,
     abstract_init: &mut dyn FnMut(&mut Dataset, StateIx) -> Result<AbstractState, LearnError>,
     data: &mut Dataset,
     renders: &mut Renders,
@@ -188,29 +202,14 @@ pub fn explore(
         let init = initial_state(env, renders, task)?;
         let ix = data.add_state(&init);
         let atoms = abstract_init(data, ix)?;
-        let problem = problem_for(env, task, domain, &init, &atoms)?;
-        let space = Space::new(ground_with(domain, &problem, &cfg.ground)?);
         let mut plans = Vec::new();
-        let mut solved = false;
-        if !space.task.goal_unreachable {
-            let h = heuristic::make(cfg.heuristic, &space)?;
-            let limits =
-                Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: cfg.max_expansions };
-            let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
-            while plans.len() < cfg.max_plans {
-                let StreamItem::Plan(plan) = stream.next_plan() else { break };
-                let skills: Vec<GroundSkill> =
-                    plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize])).collect();
-                let run = run_plan(env, renders, &init, &skills, &task.goal)?;
-                out.interactions += run.executed;
-                record_run(data, t, &run);
-                data.task_mut(t).plans_seen.insert(skills.clone());
-                plans.push(skills);
-                if run.reached_goal {
-                    solved = true;
-                    break;
-                }
+        let solved = try_plans(env, task, t, domain, false, &init, &atoms, data, renders, cfg, &mut plans, &mut out)?;
+        if let (true, Some(relaxed)) = (plans.is_empty(), relaxed) {
+            if try_plans(env, task, t, relaxed, true, &init, &atoms, data, renders, cfg, &mut plans, &mut out)? {
                 out.failed_plans += 1;
+            }
+            if !plans.is_empty() {
+                out.relaxed.push(t);
             }
         }
         out.solved += solved as usize;
@@ -220,15 +219,65 @@ pub fn explore(
     Ok(out)
 }
 
+/// Streams plans for task `t` from `domain` and runs them until one reaches the goal or the
+/// budget is spent, recording every run; whether one reached the goal. With `novel_only`,
+/// plans tried before (in any exploration) are passed over: they would teach nothing new.
+#[allow(clippy::too_many_arguments)]
+fn try_plans(
+    env: &dyn Environment,
+    task: &Task,
+    t: usize,
+    domain: &Domain,
+    novel_only: bool,
+    init: &State,
+    atoms: &AbstractState,
+    data: &mut Dataset,
+    renders: &mut Renders,
+    cfg: &ExploreConfig,
+    plans: &mut Vec<Vec<GroundSkill>>,
+    out: &mut ExploreOutcome,
+) -> Result<bool, LearnError> {
+    let problem = problem_for(env, task, domain, init, atoms)?;
+    let space = Space::new(ground_with(domain, &problem, &cfg.ground)?);
+    if space.task.goal_unreachable {
+        return Ok(false);
+    }
+    let h = heuristic::make(cfg.heuristic, &space)?;
+    let limits = Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: cfg.max_expansions };
+    let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
+    let mut tried = 0;
+    while tried < cfg.max_plans {
+        let StreamItem::Plan(plan) = stream.next_plan() else { break };
+        let skills: Vec<GroundSkill> =
+            plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize])).collect();
+        tried += 1;
+        if novel_only && data.tasks()[t].plans_seen.contains(&skills) {
+            continue;
+        }
+        let run = run_plan(env, renders, init, &skills, &task.goal)?;
+        out.interactions += run.executed;
+        record_run(data, t, &run);
+        data.task_mut(t).plans_seen.insert(skills.clone());
+        plans.push(skills);
+        if run.reached_goal {
+            return Ok(true);
+        }
+        out.failed_plans += 1;
+    }
+    Ok(false)
+}
+
 /// Re-executes recorded plans (for resuming a run): the same data as exploring gave.
+/// `relaxed` are the tasks whose plans came from the relaxed model.
 pub fn replay(
     env: &dyn Environment,
     tasks: &[Task],
     plans: &[Vec<Vec<GroundSkill>>],
+    relaxed: &[usize],
     data: &mut Dataset,
     renders: &mut Renders,
 ) -> Result<ExploreOutcome, LearnError> {
-    let mut out = ExploreOutcome::default();
+    let mut out = ExploreOutcome { relaxed: relaxed.to_vec(), ..ExploreOutcome::default() };
     for (t, (task, task_plans)) in tasks.iter().zip(plans).enumerate() {
         let init = initial_state(env, renders, task)?;
         data.add_state(&init);
@@ -244,7 +293,11 @@ pub fn replay(
                 out.failed_plans += 1;
             }
         }
-        out.solved += solved as usize;
+        if solved && relaxed.contains(&t) {
+            out.failed_plans += 1;
+        } else {
+            out.solved += solved as usize;
+        }
         out.plans.push(task_plans.clone());
     }
     Ok(out)

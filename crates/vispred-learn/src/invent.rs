@@ -92,6 +92,9 @@ pub struct Iteration {
 /// A ground skill as it is written in a checkpoint: its name and its objects' ids.
 pub type WireSkill = (String, Vec<u32>);
 
+/// A finished exploration to replay: its plans per task, and the tasks explored relaxed.
+type Recorded<'a> = (&'a [Vec<Vec<GroundSkill>>], &'a [usize]);
+
 /// The plans of one exploration, per task.
 pub type WirePlans = Vec<Vec<Vec<WireSkill>>>;
 
@@ -101,6 +104,9 @@ pub type WirePlans = Vec<Vec<Vec<WireSkill>>>;
 pub struct Checkpoint {
     /// Plans executed by each exploration (index 0: before learning), per task.
     pub explorations: Vec<WirePlans>,
+    /// Per exploration, the tasks explored with the relaxed model.
+    #[serde(default)]
+    pub relaxed: Vec<Vec<usize>>,
     pub curve: Vec<Iteration>,
     pub done: bool,
 }
@@ -240,15 +246,16 @@ impl<'a> Invention<'a> {
     /// Explores with the current model, or (resuming) replays recorded plans.
     fn explore(
         &mut self,
-        recorded: Option<&[Vec<Vec<GroundSkill>>]>,
+        recorded: Option<Recorded<'_>>,
         obs: &mut dyn Observer,
     ) -> Result<ExploreOutcome, LearnError> {
         obs.phase("exploration", self.tasks.len());
         let out = match recorded {
-            Some(plans) => replay(self.env, &self.tasks, plans, &mut self.data, &mut self.renders)?,
+            Some((plans, relaxed)) => replay(self.env, &self.tasks, plans, relaxed, &mut self.data, &mut self.renders)?,
             None => {
                 let (domain, to_model) = model_domain(&self.pool, &self.set, &self.hlas)?;
                 let preds = crate::model::model_predicates(&self.pool, &self.set, &self.hlas);
+                let relaxed = if self.cfg.explore.relaxed_when_stuck { self.relaxed_domain(&preds)? } else { None };
                 let (pool, env, perception, programs) = (&self.pool, self.env, &self.perception, self.programs);
                 let truths = &mut self.truths;
                 let mut abstract_init = |data: &mut Dataset, s: StateIx| -> Result<AbstractState, LearnError> {
@@ -264,6 +271,7 @@ impl<'a> Invention<'a> {
                     self.env,
                     &self.tasks,
                     &domain,
+                    relaxed.as_ref(),
                     &mut abstract_init,
                     &mut self.data,
                     &mut self.renders,
@@ -274,15 +282,35 @@ impl<'a> Invention<'a> {
         };
         self.interactions += out.interactions;
         self.checkpoint.explorations.push(to_wire(&out.plans));
+        self.checkpoint.relaxed.push(out.relaxed.clone());
         Ok(out)
+    }
+
+    /// The current model with the preconditions over invented predicates dropped (those
+    /// over the given predicates Ψ0 kept), over the same predicates `preds`; `None` when no
+    /// precondition would be dropped.
+    fn relaxed_domain(&self, preds: &[CandId]) -> Result<Option<vispred_core::Domain>, LearnError> {
+        let mut hlas = self.hlas.clone();
+        let mut dropped = false;
+        for h in &mut hlas {
+            let n = h.pre.len();
+            h.pre.retain(|a| self.given.contains(&a.pred.0));
+            dropped |= h.pre.len() < n;
+        }
+        if !dropped {
+            return Ok(None);
+        }
+        Ok(Some(model_domain(&self.pool, preds, &hlas)?.0))
     }
 
     /// Runs the loop; `resume` replays a checkpoint's finished iterations first.
     pub fn run(&mut self, resume: Option<Checkpoint>, obs: &mut dyn Observer) -> Result<Learned, LearnError> {
         let recorded: Vec<Vec<Vec<Vec<GroundSkill>>>> =
             resume.as_ref().map(|c| c.explorations.iter().map(|e| from_wire(e)).collect()).unwrap_or_default();
+        let relaxed: Vec<Vec<usize>> = resume.as_ref().map(|c| c.relaxed.clone()).unwrap_or_default();
+        let recorded_at = |i: usize| recorded.get(i).map(|p| (&p[..], relaxed.get(i).map_or(&[][..], |r| &r[..])));
         let n = self.tasks.len().max(1) as f64;
-        let first = self.explore(recorded.first().map(|v| &v[..]), obs)?;
+        let first = self.explore(recorded_at(0), obs)?;
         let (mut rho_prev, mut nu_prev) = (first.solved as f64 / n, first.failed_plans);
         self.best = Learned {
             set: self.set.clone(),
@@ -314,8 +342,7 @@ impl<'a> Invention<'a> {
                 self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, None);
             }
             let (score_kind, score) = self.select_and_learn(strategy, obs);
-            let replayed = recorded.get(ite).map(|v| &v[..]);
-            let out = self.explore(replayed, obs)?;
+            let out = self.explore(recorded_at(ite), obs)?;
             let (rho, nu) = (out.solved as f64 / n, out.failed_plans);
             no_improvement = rho < rho_prev || (rho == rho_prev && nu >= nu_prev);
             if rho > self.best.solve_rate || (rho == self.best.solve_rate && nu < self.best.failed_plans) {

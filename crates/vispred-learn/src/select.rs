@@ -16,7 +16,7 @@ use vispred_core::{
 };
 use vispred_plan::{GroundConfig, HeuristicKind, Limits, PlanStream, Space, StreamItem, ground_with, heuristic};
 
-use crate::candidate::{CandId, Pool};
+use crate::candidate::{CandId, Pool, Template};
 use crate::data::{Dataset, StateIx};
 use crate::hla::{LearnedHla, SearchPlan};
 use crate::model::model_domain;
@@ -44,6 +44,10 @@ pub struct SelectConfig {
     /// Weight of the HLAs' size (parameters, preconditions and effects, summed over HLAs): predicates
     /// whose truth changes for objects a skill does not touch make HLAs large.
     pub hla_weight: f64,
+    /// Classification: how many records each invented predicate in the set must set right to
+    /// pay for itself. A predicate that fixes a single record in a small dataset fits it by
+    /// accident as often as it describes the world.
+    pub support: f64,
     /// Expected nodes: plans tried per demonstration and the planning timeout.
     pub max_plans: usize,
     pub plan_timeout: Duration,
@@ -59,6 +63,7 @@ impl Default for SelectConfig {
             refine_evals: 500,
             alpha: 1e-4,
             hla_weight: 0.05,
+            support: 1.0,
             max_plans: 8,
             plan_timeout: Duration::from_secs(1),
             heuristic: HeuristicKind::GoalCount,
@@ -239,7 +244,9 @@ impl<'a> Scorer<'a> {
         match self.kind {
             ScoreKind::Classification => {
                 let (right, total) = self.accuracy_of(&hlas, &mut abs, &classes);
-                -100.0 * right as f64 / total.max(1) as f64 + penalty
+                let invented = set.iter().filter(|&&c| !matches!(self.pool.get(c).template, Template::Given)).count();
+                let owed = self.config.support * invented as f64;
+                -100.0 * (right as f64 - owed) / total.max(1) as f64 + penalty
             }
             ScoreKind::ExpectedNodes => self.expected_nodes(&full, &hlas, &mut abs) + penalty,
         }

@@ -8,7 +8,8 @@ use common::{Gates, perception};
 use vispred_core::{AbstractState, Environment, GroundAtom, Split};
 use vispred_learn::candidate::Pool;
 use vispred_learn::data::Dataset;
-use vispred_learn::explore::{ExploreConfig, Renders, explore};
+use vispred_learn::explore::{ExploreConfig, Renders, explore, replay};
+use vispred_learn::hla::LAtom;
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
 use vispred_learn::invent::{InventConfig, Invention, Quiet};
 use vispred_learn::model::{build_model, model_domain};
@@ -16,6 +17,25 @@ use vispred_learn::operators::{Abstracted, SegmentSource, accepts, clusters, lea
 use vispred_learn::propose::{GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible};
 use vispred_learn::select::{ScoreKind, Scorer, SelectConfig, classify_records, select};
 use vispred_learn::truth::Truths;
+
+/// The model's atoms of state `s` over the given predicates (what exploration plans from).
+fn given_atoms(
+    truths: &mut Truths,
+    pool: &Pool,
+    data: &Dataset,
+    env: &Gates,
+    given: &[u32],
+    to_model: &dyn Fn(vispred_core::PredicateId) -> Option<vispred_core::PredicateId>,
+    s: u32,
+) -> AbstractState {
+    truths.update(pool, data, env, &perception(), None, None);
+    let atoms: Vec<GroundAtom> = truths
+        .state_atoms(given, s)
+        .into_iter()
+        .filter_map(|a| to_model(a.pred).map(|q| GroundAtom { pred: q, args: a.args }))
+        .collect();
+    AbstractState::from_atoms(atoms)
+}
 
 /// Explores the gate tasks once with the initial model and proposes feature candidates.
 fn setup(env: &Gates, n: usize) -> (Pool, Truths, Dataset, Vec<u32>) {
@@ -28,19 +48,54 @@ fn setup(env: &Gates, n: usize) -> (Pool, Truths, Dataset, Vec<u32>) {
     let mut truths = Truths::new();
     let given: Vec<u32> = vec![0];
     let (domain, to_model) = model_domain(&pool, &given, &hlas).unwrap();
-    let p = perception();
-    let mut abstract_init = |d: &mut Dataset, s: u32| {
-        truths.update(&pool, d, env, &p, None, None);
-        let atoms: Vec<GroundAtom> = truths
-            .state_atoms(&given, s)
-            .into_iter()
-            .filter_map(|a| to_model(a.pred).map(|q| GroundAtom { pred: q, args: a.args }))
-            .collect();
-        Ok(AbstractState::from_atoms(atoms))
-    };
+    let mut abstract_init = |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, env, &given, &to_model, s));
     let cfg = ExploreConfig::default();
-    explore(env, &tasks, &domain, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
+    explore(env, &tasks, &domain, None, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
     (pool, truths, data, given)
+}
+
+/// A model that makes every gate task look impossible (Open needs the gate open already)
+/// plans nothing; explored with its relaxed form (the initial model), the tasks are tried:
+/// the model is never credited with them, every relaxed plan counts as failed, and replaying
+/// the recorded plans gives the same outcome.
+#[test]
+fn a_stuck_model_is_explored_relaxed_and_replay_agrees() {
+    let env = Gates::new(2);
+    let initial = initial_domain(&env).unwrap();
+    let pool = Pool::new(env.types(), &given_predicates(&initial, &env.types()).unwrap());
+    let relaxed_hlas = initial_hlas(&initial, &pool).unwrap();
+    let mut stuck_hlas = relaxed_hlas.clone();
+    let open = stuck_hlas.iter_mut().find(|h| h.skill == "Open").unwrap();
+    let gate = open.skill_args[1];
+    open.pre.push(LAtom { pred: vispred_core::PredicateId(0), args: vec![gate] });
+    let given: Vec<u32> = vec![0];
+    let (stuck, to_model) = model_domain(&pool, &given, &stuck_hlas).unwrap();
+    let (relaxed, _) = model_domain(&pool, &given, &relaxed_hlas).unwrap();
+    let tasks = env.tasks(Split::Train, 6, 1).unwrap();
+    let cfg = ExploreConfig::default();
+    let run = |relax: Option<&vispred_core::Domain>| {
+        let mut truths = Truths::new();
+        let mut data = Dataset::new(tasks.iter().map(|t| t.goal.clone()).collect());
+        let mut abstract_init =
+            |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, &env, &given, &to_model, s));
+        let out =
+            explore(&env, &tasks, &stuck, relax, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {})
+                .unwrap();
+        (out, data)
+    };
+    let (plain, plain_data) = run(None);
+    assert!(plain.plans.iter().all(|p| p.is_empty()) && plain.failed_plans == 0 && plain.solved == 0);
+    assert_eq!(plain_data.num_transitions(), 0);
+    let (out, data) = run(Some(&relaxed));
+    assert_eq!(out.relaxed, (0..tasks.len()).collect::<Vec<_>>(), "every task was tried relaxed");
+    assert_eq!(out.solved, 0, "the stuck model solved nothing itself");
+    let tried: usize = out.plans.iter().map(|p| p.len()).sum();
+    assert_eq!(out.failed_plans, tried, "each relaxed plan is a failure of the model (solved ones included)");
+    assert!(data.num_transitions() > 0 && data.tasks().iter().any(|t| !t.demos.is_empty()), "gates opened");
+    let mut replayed_data = Dataset::new(tasks.iter().map(|t| t.goal.clone()).collect());
+    let again = replay(&env, &tasks, &out.plans, &out.relaxed, &mut replayed_data, &mut Renders::default()).unwrap();
+    assert_eq!(again, out);
+    assert_eq!(replayed_data.num_transitions(), data.num_transitions());
 }
 
 /// One round of the grammar's feature candidates (no vocabulary assertions, no rules).
@@ -90,6 +145,28 @@ fn classification_score_of_the_initial_model_by_hand() {
     let mut weighted = Scorer::new(&data, &truths, &pool, ScoreKind::Classification, SelectConfig::default());
     let w = SelectConfig::default().hla_weight;
     assert!((weighted.score(&given) - (want + w * size as f64)).abs() < 1e-9);
+}
+
+/// Each invented predicate in a set owes `support` records of accuracy; the given ones owe
+/// nothing. So a predicate that sets right a single record does not pay for itself.
+#[test]
+fn invented_predicates_owe_their_support_in_records() {
+    let env = Gates::new(2);
+    let (mut pool, mut truths, data, given) = setup(&env, 6);
+    propose_features(&env, &mut pool, &mut truths, &data, &given, &[], Strategy::Discrimination);
+    let c = eligible(&pool, &truths, &data).into_iter().find(|c| !given.contains(c)).expect("a feature candidate");
+    let with = |support: f64| SelectConfig { hla_weight: 0.0, support, ..SelectConfig::default() };
+    let total = (data.num_transitions() + data.num_failures()) as f64;
+    let set = {
+        let mut s = given.clone();
+        s.push(c);
+        s
+    };
+    let mut free = Scorer::new(&data, &truths, &pool, ScoreKind::Classification, with(0.0));
+    let mut owing = Scorer::new(&data, &truths, &pool, ScoreKind::Classification, with(1.0));
+    assert!((owing.score(&given) - free.score(&given)).abs() < 1e-12, "Ψ0 owes nothing");
+    let d = owing.score(&set) - free.score(&set);
+    assert!((d - 100.0 / total).abs() < 1e-9, "one record's worth: {d} vs {}", 100.0 / total);
 }
 
 #[test]

@@ -222,7 +222,10 @@ pub struct LearnArgs {
     /// `learn.iterations` (10; Cover Heavy 5), `learn.pool_cap` (candidates entering selection,
     /// 200), `learn.max_evals` (score evaluations per selection, 1000), `learn.alpha` (weight
     /// of predicate complexity in the score, 1e-4), `learn.hla_weight` (weight of the HLAs'
-    /// size, 0.05), `learn.expected_nodes_after` (switch to the expected-nodes score once the
+    /// size, 0.05), `learn.support` (records each invented predicate must set right to be
+    /// selected, 1), `learn.relaxed_exploration` (explore a training task the model finds no
+    /// plan for with its learned preconditions dropped; default false),
+    /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
     /// solve rate exceeds this; default `never`; the paper: 0).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,

@@ -146,10 +146,11 @@ fn features_raw(types: &TypeTable, data: &Dataset, caps: &PrimitiveCaps, iterati
                         name: format!("{f}_{}_{}_{}", if above { "gt" } else { "lt" }, name_number(v), types.name(t)),
                         params: vec![t],
                         template: Template::Threshold { feature: f.clone(), above, value: v },
-                        // Arity + 1, 1 for the constant it carries, and up to 0.5 more for a
-                        // narrow margin: of two thresholds that split the data alike, the one
-                        // in the wider gap wins.
-                        cost: 3.0 + feature_cost(&f) + 0.5 * (1.0 - margin),
+                        // Arity + 1, 2 for the constant it carries (a number read off the
+                        // data, so a vocabulary assertion that splits the data alike wins), and
+                        // up to 0.5 more for a narrow margin: of two thresholds that split the
+                        // data alike, the one in the wider gap wins.
+                        cost: 4.0 + feature_cost(&f) + 0.5 * (1.0 - margin),
                         provenance: prov("grammar:threshold", iteration),
                     });
                 }

@@ -69,6 +69,12 @@ fn invent_config(env: &str, approach: &str, run: &RunSettings) -> InventConfig {
     if let Some(a) = run.learn_alpha {
         cfg.select.alpha = a;
     }
+    if let Some(s) = run.learn_support {
+        cfg.select.support = s;
+    }
+    if let Some(r) = run.learn_relaxed {
+        cfg.explore.relaxed_when_stuck = r;
+    }
     cfg
 }
 

@@ -38,11 +38,13 @@ pub struct RunSettings {
     pub learn_switch: Option<Option<f64>>,
     pub learn_hla_weight: Option<f64>,
     pub learn_alpha: Option<f64>,
+    pub learn_support: Option<f64>,
+    pub learn_relaxed: Option<bool>,
 }
 
 const RUN_KEYS: &str = "plan.protocol, plan.distinct_objects, plan.budget, plan.heuristic, plan.timeout, \
      vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent, learn.train_tasks, learn.iterations, \
-     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha";
+     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration";
 
 fn positive_secs(a: &str, value: &str, key: &str) -> Result<Duration, Exit> {
     value
@@ -117,6 +119,20 @@ pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
                         .filter(|x| *x >= 0.0 && x.is_finite())
                         .ok_or_else(|| Exit::input(format!("--set {a}: learn.alpha is a number >= 0")))?,
                 )
+            }
+            "learn.relaxed_exploration" => {
+                run.learn_relaxed =
+                    Some(value.parse::<bool>().map_err(|_| {
+                        Exit::input(format!("--set {a}: learn.relaxed_exploration is `true` or `false`"))
+                    })?)
+            }
+            "learn.support" => {
+                run.learn_support =
+                    Some(
+                        value.parse::<f64>().ok().filter(|x| *x >= 0.0 && x.is_finite()).ok_or_else(|| {
+                            Exit::input(format!("--set {a}: learn.support is a number of records >= 0"))
+                        })?,
+                    )
             }
             "learn.hla_weight" => {
                 run.learn_hla_weight = Some(
