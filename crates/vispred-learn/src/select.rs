@@ -1,9 +1,11 @@
 //! Predicate selection (spec §5): greedy best-first search over predicate sets, from the given
 //! predicates Ψ0 adding one candidate at a time, capped at a number of score evaluations.
 //! Scores are minimised:
-//! * classification: `−100·acc + α·Σcost`, where `acc` is how well the set's HLAs (learned by
-//!   cluster-and-intersect) tell the recorded successes from the failures — used until some
-//!   training task has been solved;
+//! * classification: `−100·(right − support·k)/records + α·Σcost + w·|HLAs|`, where `right` is
+//!   how many records the set's HLAs (learned by cluster-and-intersect) classify right, `k`
+//!   the invented predicates in the set (each must set `support` records right to pay for
+//!   itself) and `|HLAs|` their size — the spec's `−acc + α·complexity` with two terms for
+//!   small data;
 //! * expected nodes (Silver et al. 2023): how many search nodes the set's HLAs would need to
 //!   find each demonstration's plan, with a large penalty when they would not find one.
 
@@ -244,6 +246,9 @@ impl<'a> Scorer<'a> {
         match self.kind {
             ScoreKind::Classification => {
                 let (right, total) = self.accuracy_of(&hlas, &mut abs, &classes);
+                // Counted over the set the search chose (a rule's parts come with it free): a
+                // rule over a selected primitive costs one record, not two. Measured on seeds
+                // 1–5, counting the closure (or only primitives) lost more than it gained.
                 let invented = set.iter().filter(|&&c| !matches!(self.pool.get(c).template, Template::Given)).count();
                 let owed = self.config.support * invented as f64;
                 -100.0 * (right as f64 - owed) / total.max(1) as f64 + penalty
