@@ -1,11 +1,11 @@
 //! Predicate selection (spec §5): greedy best-first search over predicate sets, from the given
 //! predicates Ψ0 adding one candidate at a time, capped at a number of score evaluations.
 //! Scores are minimised:
-//! * classification: `−100·(right − support·k)/records + α·Σcost + w·|HLAs|`, where `right` is
-//!   how many records the set's HLAs (learned by cluster-and-intersect) classify right, `k`
-//!   the invented predicates in the set (each must set `support` records right to pay for
-//!   itself) and `|HLAs|` their size — the spec's `−acc + α·complexity` with two terms for
-//!   small data;
+//! * classification: `−100·(right − support·k)/records + α·Σcost + w·|HLAs| + w_x·extra`,
+//!   where `right` is how many records the set's HLAs (learned by cluster-and-intersect)
+//!   classify right, `k` the invented predicates in the set (each must set `support` records
+//!   right; off by default), `|HLAs|` their size and `extra` their parameters that are not
+//!   skill arguments — the spec's `−acc + α·complexity` with terms for small data;
 //! * expected nodes (Silver et al. 2023): how many search nodes the set's HLAs would need to
 //!   find each demonstration's plan, with a large penalty when they would not find one.
 
@@ -47,9 +47,14 @@ pub struct SelectConfig {
     /// whose truth changes for objects a skill does not touch make HLAs large.
     pub hla_weight: f64,
     /// Classification: how many records each invented predicate in the set must set right to
-    /// pay for itself. A predicate that fixes a single record in a small dataset fits it by
-    /// accident as often as it describes the world.
+    /// pay for itself (0 by default: measured on seeds 1–5, 1 record kept Coffee from
+    /// learning that the jug must be turned, which one record shows).
     pub support: f64,
+    /// Weight of each HLA parameter that is not a skill argument, on top of `hla_weight`:
+    /// such a parameter is an object the HLA must find in the state, and a predicate that
+    /// needs one to explain a record or two (a target "left of" the table) usually fits
+    /// where the training tasks put things rather than what the skill needs.
+    pub extra_param_weight: f64,
     /// Expected nodes: plans tried per demonstration and the planning timeout.
     pub max_plans: usize,
     pub plan_timeout: Duration,
@@ -65,7 +70,8 @@ impl Default for SelectConfig {
             refine_evals: 500,
             alpha: 1e-4,
             hla_weight: 0.05,
-            support: 1.0,
+            support: 0.0,
+            extra_param_weight: 1.0,
             max_plans: 8,
             plan_timeout: Duration::from_secs(1),
             heuristic: HeuristicKind::GoalCount,
@@ -242,7 +248,10 @@ impl<'a> Scorer<'a> {
         let classes = self.classes(&abs);
         let hlas = self.hlas_of(&mut abs, &classes);
         let size: usize = hlas.iter().map(|h| h.params.len() + h.pre.len() + h.add.len() + h.del.len()).sum();
-        let penalty = self.config.alpha * self.complexity(&full) + self.config.hla_weight * size as f64;
+        let extra: usize = hlas.iter().map(|h| h.params.len() - distinct(&h.skill_args)).sum();
+        let penalty = self.config.alpha * self.complexity(&full)
+            + self.config.hla_weight * size as f64
+            + self.config.extra_param_weight * extra as f64;
         match self.kind {
             ScoreKind::Classification => {
                 let (right, total) = self.accuracy_of(&hlas, &mut abs, &classes);
@@ -287,6 +296,14 @@ impl<'a> Scorer<'a> {
         }
         total
     }
+}
+
+/// How many distinct variables `args` names.
+fn distinct(args: &[u16]) -> usize {
+    let mut v = args.to_vec();
+    v.sort_unstable();
+    v.dedup();
+    v.len()
 }
 
 fn expected_for_demo(domain: &Domain, problem: &Problem, demo_len: usize, cfg: &SelectConfig, q: f64) -> f64 {

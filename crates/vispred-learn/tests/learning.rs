@@ -169,6 +169,37 @@ fn invented_predicates_owe_their_support_in_records() {
     assert!((d - 100.0 / total).abs() < 1e-9, "one record's worth: {d} vs {}", 100.0 / total);
 }
 
+/// Each HLA parameter that is not a skill argument adds `extra_param_weight`: a comparison
+/// between two gates makes Open name a second gate.
+#[test]
+fn hla_parameters_beyond_the_skill_arguments_cost_their_weight() {
+    let env = Gates::new(3);
+    let (mut pool, mut truths, data, given) = setup(&env, 8);
+    propose_features(&env, &mut pool, &mut truths, &data, &given, &[], Strategy::Discrimination);
+    let with = |w: f64| SelectConfig { extra_param_weight: w, ..SelectConfig::default() };
+    let mut found = false;
+    for c in eligible(&pool, &truths, &data).into_iter().filter(|&c| pool.get(c).params.len() == 2) {
+        let set = vec![given[0], c];
+        let mut plain = Scorer::new(&data, &truths, &pool, ScoreKind::Classification, with(0.0));
+        let mut weighted = Scorer::new(&data, &truths, &pool, ScoreKind::Classification, with(2.5));
+        let mut abs = Abstracted::new(&truths, &pool.closure(&set));
+        let extra: usize = plain
+            .hlas(&mut abs)
+            .iter()
+            .map(|h| {
+                let mut args = h.skill_args.clone();
+                args.sort_unstable();
+                args.dedup();
+                h.params.len() - args.len()
+            })
+            .sum();
+        let d = weighted.score(&set) - plain.score(&set);
+        assert!((d - 2.5 * extra as f64).abs() < 1e-9, "{}: {d} vs {extra} extra", pool.get(c).name);
+        found |= extra > 0;
+    }
+    assert!(found, "some comparison needs a parameter beyond the skill's arguments");
+}
+
 #[test]
 fn expected_nodes_of_one_step_demos_by_hand() {
     // One gate, never locked: Open solves every task in one step. Grounded with distinct

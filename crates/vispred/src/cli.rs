@@ -223,7 +223,8 @@ pub struct LearnArgs {
     /// 200), `learn.max_evals` (score evaluations per selection, 1000), `learn.alpha` (weight
     /// of predicate complexity in the score, 1e-4), `learn.hla_weight` (weight of the HLAs'
     /// size, 0.05), `learn.support` (records each invented predicate must set right to be
-    /// selected, 1), `learn.relaxed_exploration` (explore a training task the model finds no
+    /// selected, 0), `learn.extra_param_weight` (score weight of each HLA parameter that is
+    /// not a skill argument, 1), `learn.relaxed_exploration` (explore a training task the model finds no
     /// plan for with its learned preconditions dropped; default false),
     /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
     /// solve rate exceeds this; default `never`; the paper: 0).

@@ -72,6 +72,9 @@ fn invent_config(env: &str, approach: &str, run: &RunSettings) -> InventConfig {
     if let Some(s) = run.learn_support {
         cfg.select.support = s;
     }
+    if let Some(w) = run.learn_extra_param_weight {
+        cfg.select.extra_param_weight = w;
+    }
     if let Some(r) = run.learn_relaxed {
         cfg.explore.relaxed_when_stuck = r;
     }

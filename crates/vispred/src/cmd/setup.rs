@@ -40,11 +40,21 @@ pub struct RunSettings {
     pub learn_alpha: Option<f64>,
     pub learn_support: Option<f64>,
     pub learn_relaxed: Option<bool>,
+    pub learn_extra_param_weight: Option<f64>,
 }
 
 const RUN_KEYS: &str = "plan.protocol, plan.distinct_objects, plan.budget, plan.heuristic, plan.timeout, \
      vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent, learn.train_tasks, learn.iterations, \
-     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration";
+     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration, learn.extra_param_weight";
+
+/// A finite number >= 0, or the error `what` for setting `a`.
+fn non_negative(a: &str, value: &str, what: &str) -> Result<f64, Exit> {
+    value
+        .parse::<f64>()
+        .ok()
+        .filter(|x| *x >= 0.0 && x.is_finite())
+        .ok_or_else(|| Exit::input(format!("--set {a}: {what}")))
+}
 
 fn positive_secs(a: &str, value: &str, key: &str) -> Result<Duration, Exit> {
     value
@@ -111,37 +121,22 @@ pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
                     })?),
                 })
             }
-            "learn.alpha" => {
-                run.learn_alpha = Some(
-                    value
-                        .parse::<f64>()
-                        .ok()
-                        .filter(|x| *x >= 0.0 && x.is_finite())
-                        .ok_or_else(|| Exit::input(format!("--set {a}: learn.alpha is a number >= 0")))?,
-                )
-            }
+            "learn.alpha" => run.learn_alpha = Some(non_negative(a, value, "learn.alpha is a number >= 0")?),
             "learn.relaxed_exploration" => {
                 run.learn_relaxed =
                     Some(value.parse::<bool>().map_err(|_| {
                         Exit::input(format!("--set {a}: learn.relaxed_exploration is `true` or `false`"))
                     })?)
             }
+            "learn.extra_param_weight" => {
+                run.learn_extra_param_weight =
+                    Some(non_negative(a, value, "learn.extra_param_weight is a number >= 0")?)
+            }
             "learn.support" => {
-                run.learn_support =
-                    Some(
-                        value.parse::<f64>().ok().filter(|x| *x >= 0.0 && x.is_finite()).ok_or_else(|| {
-                            Exit::input(format!("--set {a}: learn.support is a number of records >= 0"))
-                        })?,
-                    )
+                run.learn_support = Some(non_negative(a, value, "learn.support is a number of records >= 0")?)
             }
             "learn.hla_weight" => {
-                run.learn_hla_weight = Some(
-                    value
-                        .parse::<f64>()
-                        .ok()
-                        .filter(|x| *x >= 0.0 && x.is_finite())
-                        .ok_or_else(|| Exit::input(format!("--set {a}: learn.hla_weight is a number >= 0")))?,
-                )
+                run.learn_hla_weight = Some(non_negative(a, value, "learn.hla_weight is a number >= 0")?)
             }
             _ => {
                 return Err(Exit::input(format!(
