@@ -35,7 +35,7 @@ pub enum SegmentSource {
 pub struct Abstracted<'a> {
     truths: &'a Truths,
     set: Vec<CandId>,
-    atoms: FxHashMap<StateIx, Vec<GroundAtom>>,
+    atoms: FxHashMap<StateIx, std::sync::Arc<[GroundAtom]>>,
 }
 
 impl<'a> Abstracted<'a> {
@@ -49,15 +49,19 @@ impl<'a> Abstracted<'a> {
 
     /// The sorted atoms of the set in state `s`.
     pub fn of(&mut self, s: StateIx) -> &[GroundAtom] {
-        let (truths, set) = (self.truths, &self.set);
-        self.atoms.entry(s).or_insert_with(|| truths.state_atoms(set, s))
+        self.shared(s)
     }
 
-    /// The atoms of two states at once (each computed if needed).
-    pub fn pair(&mut self, a: StateIx, b: StateIx) -> (&[GroundAtom], &[GroundAtom]) {
-        self.of(a);
-        self.of(b);
-        (&self.atoms[&a], &self.atoms[&b])
+    /// The same atoms, as a shared list.
+    fn shared(&mut self, s: StateIx) -> &std::sync::Arc<[GroundAtom]> {
+        let (truths, set) = (self.truths, &self.set);
+        self.atoms.entry(s).or_insert_with(|| truths.state_atoms(set, s).into())
+    }
+
+    /// The atoms of two states at once (each computed if needed), the first shared.
+    fn pair(&mut self, a: StateIx, b: StateIx) -> (std::sync::Arc<[GroundAtom]>, &[GroundAtom]) {
+        let first = self.shared(a).clone();
+        (first, self.shared(b))
     }
 }
 
@@ -89,10 +93,11 @@ pub fn segments_of(steps: &[(StateIx, GroundSkill, StateIx)], abs: &mut Abstract
     let mut out = Vec::new();
     for (s0, skill, s1) in steps {
         let (init, fin) = abs.pair(*s0, *s1);
+        let init_ref: &[GroundAtom] = &init;
         // Derived atoms never appear in effects: the planner recomputes them.
-        let add = fin.iter().filter(|a| !derived(a) && init.binary_search(a).is_err()).copied().collect();
-        let del = init.iter().filter(|a| !derived(a) && fin.binary_search(a).is_err()).copied().collect();
-        out.push(Segment { skill: skill.clone(), init: init.to_vec(), add, del, state: *s0 });
+        let add = fin.iter().filter(|a| !derived(a) && init_ref.binary_search(a).is_err()).copied().collect();
+        let del = init_ref.iter().filter(|a| !derived(a) && fin.binary_search(a).is_err()).copied().collect();
+        out.push(Segment { skill: skill.clone(), init, add, del, state: *s0 });
     }
     out
 }
@@ -174,7 +179,7 @@ pub fn learn_hlas(
                 for (j, other) in clusters.iter().enumerate() {
                     if j != k && other.hla.skill == c.hla.skill {
                         for (s, _) in &other.members {
-                            v.push((segs[*s].state, segs[*s].init.clone(), segs[*s].skill.args.clone()));
+                            v.push((segs[*s].state, segs[*s].init.to_vec(), segs[*s].skill.args.clone()));
                         }
                     }
                 }

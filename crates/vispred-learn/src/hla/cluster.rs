@@ -219,7 +219,7 @@ mod tests {
         init.sort();
         Segment {
             skill: GroundSkill::new(skill, &args.iter().map(|&a| ObjectId(a)).collect::<Vec<_>>()),
-            init,
+            init: init.into(),
             add,
             del,
             state: 0,

@@ -257,7 +257,9 @@ fn var_prefix(ty: &str) -> String {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Segment {
     pub skill: GroundSkill,
-    pub init: Vec<GroundAtom>,
+    /// The atoms before, shared with the state's abstraction (segments of one state are many
+    /// while scoring, and copying its atoms for each was a large share of the time).
+    pub init: std::sync::Arc<[GroundAtom]>,
     pub add: Vec<GroundAtom>,
     pub del: Vec<GroundAtom>,
     /// The dataset state before the skill (for negatives and reports).
