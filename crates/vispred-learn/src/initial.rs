@@ -47,7 +47,7 @@ pub fn initial_hlas(domain: &Domain, pool: &Pool) -> Result<Vec<LearnedHla>, Lea
                 Term::Const(_) => Err(LearnError::Model("initial HLAs cannot name constants".into())),
             })
             .collect::<Result<Vec<u16>, _>>()?;
-        Ok(LAtom { pred: Pool::pred_id(pred), args })
+        Ok(LAtom { pred: Pool::pred_id(pred), args: args.into() })
     };
     let mut out = Vec::new();
     for h in &domain.hlas {

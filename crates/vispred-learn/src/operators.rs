@@ -88,7 +88,11 @@ pub fn learning_steps(data: &Dataset, source: SegmentSource) -> Vec<(StateIx, Gr
 }
 
 /// One segment per step: the set's atoms before, and what the skill added and deleted.
-pub fn segments_of(steps: &[(StateIx, GroundSkill, StateIx)], abs: &mut Abstracted<'_>, pool: &Pool) -> Vec<Segment> {
+pub fn segments_of<'s>(
+    steps: impl IntoIterator<Item = &'s (StateIx, GroundSkill, StateIx)>,
+    abs: &mut Abstracted<'_>,
+    pool: &Pool,
+) -> Vec<Segment> {
     let derived = |a: &GroundAtom| pool.table().pred(a.pred).kind == PredicateKind::Derived;
     let mut out = Vec::new();
     for (s0, skill, s1) in steps {
@@ -138,7 +142,7 @@ type NegativeDatum = (StateIx, Vec<GroundAtom>, Vec<ObjectId>);
 fn corresponds(q: &crate::hla::LAtom, old: &LearnedHla, a: &crate::hla::LAtom, new: &LearnedHla) -> bool {
     q.pred == a.pred
         && q.args.len() == a.args.len()
-        && q.args.iter().zip(&a.args).all(|(&x, &y)| {
+        && q.args.iter().zip(a.args.iter()).all(|(&x, &y)| {
             match (old.skill_args.iter().position(|&v| v == x), new.skill_args.iter().position(|&v| v == y)) {
                 (Some(i), Some(j)) => i == j,
                 (None, None) => true,

@@ -193,14 +193,13 @@ impl<'a> Scorer<'a> {
     /// of their first segment, so the HLAs are those of all steps.
     fn hlas_of(&self, abs: &mut Abstracted<'_>, classes: &[u32]) -> Vec<LearnedHla> {
         let mut seen: FxHashSet<(u32, u32, u32)> = FxHashSet::default();
-        let distinct: Vec<(StateIx, GroundSkill, StateIx)> = self
+        let distinct = self
             .steps
             .iter()
             .zip(&self.step_skills)
             .filter(|((b, _, a), k)| seen.insert((classes[*b as usize], classes[*a as usize], **k)))
-            .map(|(step, _)| step.clone())
-            .collect();
-        let segs = segments_of(&distinct, abs, self.pool);
+            .map(|(step, _)| step);
+        let segs = segments_of(distinct, abs, self.pool);
         clusters(self.data, &segs).into_iter().map(|c| c.hla).collect()
     }
 

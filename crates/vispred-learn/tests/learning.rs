@@ -67,7 +67,7 @@ fn a_stuck_model_is_explored_relaxed_and_replay_agrees() {
     let mut stuck_hlas = relaxed_hlas.clone();
     let open = stuck_hlas.iter_mut().find(|h| h.skill == "Open").unwrap();
     let gate = open.skill_args[1];
-    open.pre.push(LAtom { pred: vispred_core::PredicateId(0), args: vec![gate] });
+    open.pre.push(LAtom { pred: vispred_core::PredicateId(0), args: vec![gate].into() });
     let given: Vec<u32> = vec![0];
     let (stuck, to_model) = model_domain(&pool, &given, &stuck_hlas).unwrap();
     let (relaxed, _) = model_domain(&pool, &given, &relaxed_hlas).unwrap();

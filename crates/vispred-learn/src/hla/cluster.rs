@@ -145,7 +145,7 @@ fn lift_all(atoms: &[GroundAtom], vars: &[ObjectId]) -> Vec<LAtom> {
 pub fn lift_bound(init: &[GroundAtom], binding: &[ObjectId]) -> Vec<LAtom> {
     let mut out = Vec::new();
     'atoms: for a in init {
-        let mut args = Vec::with_capacity(a.args.len());
+        let mut args = super::Vars::default();
         for o in a.args.iter() {
             match binding.iter().position(|&v| v == o) {
                 Some(i) => args.push(i as u16),
@@ -249,7 +249,7 @@ mod tests {
         assert_eq!(cl[1].members[1].1, vec![ObjectId(0), ObjectId(5), ObjectId(4)]);
         // Intersection: OnTable(?b) and Clear(?b) for PickFromTable; On(?b, ?o), Clear(?b) for
         // Unstack (Clear(2) of the first and OnTable(4) of the second are not shared).
-        let pre = |c: &Cluster| c.hla.pre.iter().map(|a| (a.pred.0, a.args.clone())).collect::<Vec<_>>();
+        let pre = |c: &Cluster| c.hla.pre.iter().map(|a| (a.pred.0, a.args.to_vec())).collect::<Vec<_>>();
         assert_eq!(pre(&cl[0]), [(1, vec![1]), (3, vec![1])]);
         assert_eq!(pre(&cl[1]), [(2, vec![1, 2]), (3, vec![1])]);
     }

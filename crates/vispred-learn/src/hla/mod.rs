@@ -21,7 +21,91 @@ pub use optimistic::{Negative, PreSearch, learn_preconditions, learn_preconditio
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct LAtom {
     pub pred: PredicateId,
-    pub args: Vec<u16>,
+    pub args: Vars,
+}
+
+/// The variables of an [`LAtom`], stored inline: scoring makes and compares such atoms by the
+/// million, and an allocation each was a large share of its time. Compared, ordered and
+/// hashed exactly as the slice of variables (so as the `Vec<u16>` it replaces).
+#[derive(Clone, Copy, Default)]
+pub struct Vars {
+    len: u8,
+    v: [u16; vispred_core::MAX_ARITY],
+}
+
+impl Vars {
+    /// Panics past the core's maximum arity, which predicate tables refuse up front.
+    pub fn push(&mut self, x: u16) {
+        self.v[self.len as usize] = x;
+        self.len += 1;
+    }
+}
+
+impl std::ops::Deref for Vars {
+    type Target = [u16];
+    fn deref(&self) -> &[u16] {
+        &self.v[..self.len as usize]
+    }
+}
+
+impl std::ops::DerefMut for Vars {
+    fn deref_mut(&mut self) -> &mut [u16] {
+        &mut self.v[..self.len as usize]
+    }
+}
+
+impl PartialEq for Vars {
+    fn eq(&self, other: &Self) -> bool {
+        **self == **other
+    }
+}
+
+impl Eq for Vars {}
+
+impl PartialOrd for Vars {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Vars {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (**self).cmp(&**other)
+    }
+}
+
+impl std::hash::Hash for Vars {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        (**self).hash(state)
+    }
+}
+
+impl std::fmt::Debug for Vars {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        (**self).fmt(f)
+    }
+}
+
+impl FromIterator<u16> for Vars {
+    fn from_iter<I: IntoIterator<Item = u16>>(iter: I) -> Self {
+        let mut out = Vars::default();
+        for x in iter {
+            out.push(x);
+        }
+        out
+    }
+}
+
+impl From<Vec<u16>> for Vars {
+    fn from(v: Vec<u16>) -> Self {
+        v.into_iter().collect()
+    }
+}
+
+impl From<&[u16]> for Vars {
+    fn from(v: &[u16]) -> Self {
+        v.iter().copied().collect()
+    }
 }
 
 impl LAtom {
@@ -189,7 +273,7 @@ impl LearnedHla {
         let Some(mut cur) = self.fixed(skill_args) else { return false };
         let ground = |a: &LAtom, cur: &[Option<ObjectId>]| -> GroundAtom {
             let mut ids = [ObjectId(0); vispred_core::MAX_ARITY];
-            for (slot, &v) in ids.iter_mut().zip(&a.args) {
+            for (slot, &v) in ids.iter_mut().zip(a.args.iter()) {
                 *slot = cur[v as usize].expect("bound");
             }
             GroundAtom::new(a.pred, &ids[..a.args.len()])

@@ -222,7 +222,10 @@ mod tests {
             skill: "Pour".into(),
             params: vec![TypeId(1), TypeId(2), TypeId(3)],
             skill_args: vec![0, 1, 2],
-            pre: vec![LAtom { pred: has_coffee, args: vec![1] }, LAtom { pred: cup_on_table, args: vec![2] }],
+            pre: vec![
+                LAtom { pred: has_coffee, args: vec![1].into() },
+                LAtom { pred: cup_on_table, args: vec![2].into() },
+            ],
             add: vec![],
             del: vec![],
         };
@@ -236,7 +239,7 @@ mod tests {
             (0..2).map(|_| Negative { atoms: &bad, skill_args: &binding, objects_of: &objects }).collect();
         for search in [PreSearch::default(), PreSearch::HillClimbing { depth: 5 }] {
             let pre = learn_preconditions(&hla, &positives, &negatives, 1e-4, search);
-            assert_eq!(pre, vec![LAtom { pred: has_coffee, args: vec![1] }], "{search:?}");
+            assert_eq!(pre, vec![LAtom { pred: has_coffee, args: vec![1].into() }], "{search:?}");
         }
         // Without negatives nothing is needed: the learner drops everything.
         let pre = learn_preconditions(&hla, &positives, &[], 1e-4, PreSearch::default());
@@ -253,7 +256,7 @@ mod tests {
             skill: "S".into(),
             params: vec![TypeId(1), TypeId(1)],
             skill_args: vec![0],
-            pre: vec![LAtom { pred: p, args: vec![0, 1] }, LAtom { pred: q, args: vec![1] }],
+            pre: vec![LAtom { pred: p, args: vec![0, 1].into() }, LAtom { pred: q, args: vec![1].into() }],
             add: vec![],
             del: vec![],
         };
