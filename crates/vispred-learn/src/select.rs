@@ -206,12 +206,12 @@ impl<'a> Scorer<'a> {
     /// How many records the HLAs classify right, of how many.
     pub fn accuracy(&self, hlas: &[LearnedHla], abs: &mut Abstracted<'_>) -> (usize, usize) {
         let classes = self.classes(abs);
-        self.accuracy_of(hlas, abs, &classes)
+        self.accuracy_of(hlas, &classes)
     }
 
     /// Each (class, skill) is tested once: acceptance depends only on the state's objects and
     /// atoms.
-    fn accuracy_of(&self, hlas: &[LearnedHla], abs: &mut Abstracted<'_>, classes: &[u32]) -> (usize, usize) {
+    fn accuracy_of(&self, hlas: &[LearnedHla], classes: &[u32]) -> (usize, usize) {
         let plans: Vec<SearchPlan> = hlas.iter().map(LearnedHla::search_plan).collect();
         let mut memo: FxHashMap<(u32, u32), bool> = FxHashMap::default();
         let mut right = 0;
@@ -219,8 +219,10 @@ impl<'a> Scorer<'a> {
         for (r, &k) in self.records.iter().zip(&self.record_skills) {
             let accepted = *memo.entry((classes[r.state as usize], k)).or_insert_with(|| {
                 let sig = &self.objects_by_type[self.objects_sig[r.state as usize] as usize];
-                let atoms = abs.of(r.state);
-                let holds = |a: &GroundAtom| atoms.binary_search(a).is_ok();
+                // An HLA's atoms are over the set's candidates (a predicate id is its
+                // candidate id), so each is looked up in its candidate's own sorted truths:
+                // the state's whole atom list need not be built for a test.
+                let holds = |a: &GroundAtom| self.truths.atoms(a.pred.0, r.state).binary_search(a).is_ok();
                 hlas.iter().zip(&plans).filter(|(h, _)| h.skill == r.skill.name).any(|(h, plan)| {
                     objects.clear();
                     objects.extend(plan.order.iter().map(|&v| &sig[h.params[v].0 as usize][..]));
@@ -253,7 +255,7 @@ impl<'a> Scorer<'a> {
             + self.config.extra_param_weight * extra as f64;
         match self.kind {
             ScoreKind::Classification => {
-                let (right, total) = self.accuracy_of(&hlas, &mut abs, &classes);
+                let (right, total) = self.accuracy_of(&hlas, &classes);
                 // Counted over the set the search chose (a rule's parts come with it free): a
                 // rule over a selected primitive costs one record, not two. Measured on seeds
                 // 1–5, counting the closure (or only primitives) lost more than it gained.
