@@ -48,12 +48,6 @@ impl std::ops::Deref for Vars {
     }
 }
 
-impl std::ops::DerefMut for Vars {
-    fn deref_mut(&mut self) -> &mut [u16] {
-        &mut self.v[..self.len as usize]
-    }
-}
-
 impl PartialEq for Vars {
     fn eq(&self, other: &Self) -> bool {
         **self == **other
