@@ -32,6 +32,9 @@ pub struct ExploreConfig {
     /// invented predicates dropped (see [`explore`]). Off by default: on seeds 1–5 it cost
     /// Cover Heavy more than it gained (docs/results.md).
     pub relaxed_when_stuck: bool,
+    /// Most probes of dropped preconditions per exploration (see [`crate::probe`]); 0: none.
+    /// Probes run only after an exploration in which no plan failed.
+    pub probes: usize,
 }
 
 impl Default for ExploreConfig {
@@ -43,6 +46,7 @@ impl Default for ExploreConfig {
             max_expansions: Some(50_000),
             ground: GroundConfig { distinct_objects: true },
             relaxed_when_stuck: false,
+            probes: 4,
         }
     }
 }
@@ -60,6 +64,10 @@ pub struct ExploreOutcome {
     pub plans: Vec<Vec<Vec<GroundSkill>>>,
     /// The tasks whose plans came from the relaxed model (the model itself found none).
     pub relaxed: Vec<usize>,
+    /// Probes of dropped preconditions run after the plans, and those that failed (also
+    /// counted in `failed_plans`).
+    pub probes: usize,
+    pub failed_probes: usize,
 }
 
 /// Renders states once each.

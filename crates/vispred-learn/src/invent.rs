@@ -15,7 +15,8 @@ use crate::explore::{ExploreConfig, ExploreOutcome, Renders, explore, replay};
 use crate::hla::LearnedHla;
 use crate::initial::{given_predicates, initial_domain, initial_hlas};
 use crate::model::model_domain;
-use crate::operators::{Abstracted, FinalLearner, learn_hlas};
+use crate::operators::{Abstracted, FinalLearner, Intersected, learn_hlas};
+use crate::probe::{Probe, plan_probes, run_probes};
 use crate::propose::{Focus, GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible, rank};
 use crate::select::{ScoreKind, Scorer, SelectConfig, classify_records, select};
 use crate::truth::{Perception, ProgramRunner, Truths};
@@ -78,9 +79,15 @@ pub struct Iteration {
     /// The selected predicates (given ones included) and the HLAs learned.
     pub selected: Vec<String>,
     pub hlas: usize,
-    /// Solve rate ρ and failed plans ν of the exploration that ended the iteration.
+    /// Solve rate ρ and failed plans ν of the exploration that ended the iteration (ν
+    /// counts failed probes too: each is a prediction of the model that failed).
     pub solve_rate: f64,
     pub failed_plans: usize,
+    /// Probes of dropped preconditions run by that exploration, and those that failed.
+    #[serde(default)]
+    pub probes: usize,
+    #[serde(default)]
+    pub failed_probes: usize,
     /// Skills executed in training so far.
     pub interactions: usize,
     pub states: usize,
@@ -92,11 +99,15 @@ pub struct Iteration {
 /// A ground skill as it is written in a checkpoint: its name and its objects' ids.
 pub type WireSkill = (String, Vec<u32>);
 
-/// A finished exploration to replay: its plans per task, and the tasks explored relaxed.
-type Recorded<'a> = (&'a [Vec<Vec<GroundSkill>>], &'a [usize]);
+/// A finished exploration to replay: its plans per task, the tasks explored relaxed, and
+/// the probes run after the plans.
+type Recorded<'a> = (&'a [Vec<Vec<GroundSkill>>], &'a [usize], &'a [Probe]);
 
 /// The plans of one exploration, per task.
 pub type WirePlans = Vec<Vec<Vec<WireSkill>>>;
+
+/// A probe as it is written in a checkpoint: its task, the skills replayed, the skill tried.
+pub type WireProbe = (usize, Vec<WireSkill>, WireSkill);
 
 /// What a run recorded so that it can be resumed: per finished iteration, the decisions made
 /// (whether it proposed, with which strategy), and the plans exploration executed.
@@ -107,6 +118,9 @@ pub struct Checkpoint {
     /// Per exploration, the tasks explored with the relaxed model.
     #[serde(default)]
     pub relaxed: Vec<Vec<usize>>,
+    /// Per exploration, the probes run after its plans.
+    #[serde(default)]
+    pub probes: Vec<Vec<WireProbe>>,
     pub curve: Vec<Iteration>,
     pub done: bool,
 }
@@ -154,6 +168,8 @@ pub struct Invention<'a> {
     given: Vec<CandId>,
     set: Vec<CandId>,
     hlas: Vec<LearnedHla>,
+    /// The intersection HLAs `hlas` were learned from (empty before any learning).
+    intersection: Vec<Intersected>,
     best: Learned,
     pub curve: Vec<Iteration>,
     pub checkpoint: Checkpoint,
@@ -162,33 +178,33 @@ pub struct Invention<'a> {
     started: Instant,
 }
 
+fn skill_to_wire(s: &GroundSkill) -> WireSkill {
+    (s.name.clone(), s.args.iter().map(|o| o.0).collect())
+}
+
+fn skill_from_wire((n, a): &WireSkill) -> GroundSkill {
+    GroundSkill::new(n.clone(), &a.iter().map(|&o| vispred_core::ObjectId(o)).collect::<Vec<_>>())
+}
+
 fn to_wire(plans: &[Vec<Vec<GroundSkill>>]) -> WirePlans {
-    plans
-        .iter()
-        .map(|t| {
-            t.iter()
-                .map(|p| p.iter().map(|s| (s.name.clone(), s.args.iter().map(|o| o.0).collect())).collect())
-                .collect()
-        })
-        .collect()
+    plans.iter().map(|t| t.iter().map(|p| p.iter().map(skill_to_wire).collect()).collect()).collect()
 }
 
 fn from_wire(plans: &[Vec<Vec<WireSkill>>]) -> Vec<Vec<Vec<GroundSkill>>> {
-    plans
+    plans.iter().map(|t| t.iter().map(|p| p.iter().map(skill_from_wire).collect()).collect()).collect()
+}
+
+fn probes_to_wire(probes: &[Probe]) -> Vec<WireProbe> {
+    probes.iter().map(|p| (p.task, p.prefix.iter().map(skill_to_wire).collect(), skill_to_wire(&p.skill))).collect()
+}
+
+fn probes_from_wire(probes: &[WireProbe]) -> Vec<Probe> {
+    probes
         .iter()
-        .map(|t| {
-            t.iter()
-                .map(|p| {
-                    p.iter()
-                        .map(|(n, a)| {
-                            GroundSkill::new(
-                                n.clone(),
-                                &a.iter().map(|&o| vispred_core::ObjectId(o)).collect::<Vec<_>>(),
-                            )
-                        })
-                        .collect()
-                })
-                .collect()
+        .map(|(task, prefix, skill)| Probe {
+            task: *task,
+            prefix: prefix.iter().map(skill_from_wire).collect(),
+            skill: skill_from_wire(skill),
         })
         .collect()
 }
@@ -224,6 +240,7 @@ impl<'a> Invention<'a> {
             set: given.clone(),
             given,
             hlas,
+            intersection: Vec::new(),
             cfg,
             perception,
             programs,
@@ -250,8 +267,11 @@ impl<'a> Invention<'a> {
         obs: &mut dyn Observer,
     ) -> Result<ExploreOutcome, LearnError> {
         obs.phase("exploration", self.tasks.len());
-        let out = match recorded {
-            Some((plans, relaxed)) => replay(self.env, &self.tasks, plans, relaxed, &mut self.data, &mut self.renders)?,
+        let replayed_probes = recorded.map(|r| r.2);
+        let mut out = match recorded {
+            Some((plans, relaxed, _)) => {
+                replay(self.env, &self.tasks, plans, relaxed, &mut self.data, &mut self.renders)?
+            }
             None => {
                 let (domain, to_model) = model_domain(&self.pool, &self.set, &self.hlas)?;
                 let preds = crate::model::model_predicates(&self.pool, &self.set, &self.hlas);
@@ -280,10 +300,34 @@ impl<'a> Invention<'a> {
                 )?
             }
         };
+        // Probes test a model that looks done (the loop would stop on it): before that, the
+        // failed plans are evidence enough, and probe failures in mid-learning only shifted
+        // the selection (Coffee, seeds 1–3, lost every test task).
+        let probes = match replayed_probes {
+            Some(p) => p.to_vec(),
+            None if out.failed_plans == 0 => self.plan_probes(),
+            None => Vec::new(),
+        };
+        let probed = run_probes(self.env, &self.tasks, &probes, &mut self.data, &mut self.renders)?;
+        out.interactions += probed.interactions;
+        out.failed_plans += probed.failed;
+        (out.probes, out.failed_probes) = (probes.len(), probed.failed);
         self.interactions += out.interactions;
         self.checkpoint.explorations.push(to_wire(&out.plans));
         self.checkpoint.relaxed.push(out.relaxed.clone());
+        self.checkpoint.probes.push(probes_to_wire(&probes));
         Ok(out)
+    }
+
+    /// The probes of the current HLAs' dropped preconditions, on the data so far.
+    fn plan_probes(&mut self) -> Vec<Probe> {
+        if self.cfg.explore.probes == 0 || self.intersection.is_empty() {
+            return Vec::new();
+        }
+        let preds = crate::model::model_predicates(&self.pool, &self.set, &self.hlas);
+        self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, Some(&preds));
+        let mut abs = Abstracted::new(&self.truths, &preds);
+        plan_probes(&self.data, &mut abs, &self.hlas, &self.intersection, self.cfg.explore.probes)
     }
 
     /// The current model with the preconditions over invented predicates dropped (those
@@ -308,7 +352,13 @@ impl<'a> Invention<'a> {
         let recorded: Vec<Vec<Vec<Vec<GroundSkill>>>> =
             resume.as_ref().map(|c| c.explorations.iter().map(|e| from_wire(e)).collect()).unwrap_or_default();
         let relaxed: Vec<Vec<usize>> = resume.as_ref().map(|c| c.relaxed.clone()).unwrap_or_default();
-        let recorded_at = |i: usize| recorded.get(i).map(|p| (&p[..], relaxed.get(i).map_or(&[][..], |r| &r[..])));
+        let probes: Vec<Vec<Probe>> =
+            resume.as_ref().map(|c| c.probes.iter().map(|p| probes_from_wire(p)).collect()).unwrap_or_default();
+        let recorded_at = |i: usize| {
+            recorded.get(i).map(|p| {
+                (&p[..], relaxed.get(i).map_or(&[][..], |r| &r[..]), probes.get(i).map_or(&[][..], |r| &r[..]))
+            })
+        };
         let n = self.tasks.len().max(1) as f64;
         let first = self.explore(recorded_at(0), obs)?;
         let (mut rho_prev, mut nu_prev) = (first.solved as f64 / n, first.failed_plans);
@@ -542,7 +592,7 @@ impl<'a> Invention<'a> {
         // optimistic learner would drop preconditions no failure has needed yet, because the
         // current model never let the planner try the skill where it fails.
         let conservative = if self.cfg.keep_perfect_hlas { self.perfect_skills() } else { Vec::new() };
-        self.hlas = learn_hlas(
+        (self.hlas, self.intersection) = learn_hlas(
             &self.data,
             &self.truths,
             &self.pool,
@@ -597,6 +647,8 @@ impl<'a> Invention<'a> {
             hlas: self.hlas.len(),
             solve_rate: out.solved as f64 / n,
             failed_plans: out.failed_plans,
+            probes: out.probes,
+            failed_probes: out.failed_probes,
             interactions: self.interactions,
             states: self.data.num_states(),
             transitions: self.data.num_transitions(),

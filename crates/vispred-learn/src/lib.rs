@@ -1,8 +1,9 @@
-//! Running and (with its issue) learning abstract world models in environments.
-//!
-//! Today: the execution loop ([`execute::run_task`]): abstract a task's initial state with a
-//! model, stream plans, execute their skills open-loop in the environment, and check the goal
-//! on the true state; and evaluation over a task set ([`eval`]). Environments are seen only
+//! Running and learning abstract world models in environments. Running: the execution loop
+//! ([`execute::run_task`]) abstracts a task's initial state with a model, streams plans,
+//! executes their skills open-loop and checks the goal on the true state; [`eval`] does it
+//! over a task set. Learning: online invention ([`invent::Invention`], paper Alg. 1) —
+//! exploration, the grammar proposer, predicate selection, HLA learning and probing of
+//! dropped preconditions — and the ViLa baseline ([`vila`]). Environments are seen only
 //! through `vispred_core::Environment`.
 
 pub mod abstraction;
@@ -17,6 +18,7 @@ pub mod initial;
 pub mod invent;
 pub mod model;
 pub mod operators;
+pub mod probe;
 pub mod problem;
 pub mod propose;
 pub mod select;

@@ -137,6 +137,24 @@ pub fn accepts(hlas: &[&LearnedHla], rec: &Record, state: &State, atoms: &[Groun
 /// A negative for precondition learning: the state, its atoms and the skill's objects.
 type NegativeDatum = (StateIx, Vec<GroundAtom>, Vec<ObjectId>);
 
+/// A cluster's HLA with intersection preconditions, and what its positives looked like: per
+/// member, the lifted atoms over the member's objects (sorted, distinct).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Intersected {
+    pub hla: LearnedHla,
+    pub contexts: Vec<Vec<crate::hla::LAtom>>,
+}
+
+impl Intersected {
+    fn of(c: &Cluster, segs: &[Segment]) -> Self {
+        let mut contexts: Vec<Vec<crate::hla::LAtom>> =
+            c.members.iter().map(|(s, b)| crate::hla::cluster::lift_bound(&segs[*s].init, b)).collect();
+        contexts.sort();
+        contexts.dedup();
+        Intersected { hla: c.hla.clone(), contexts }
+    }
+}
+
 /// Whether precondition `q` of old HLA `old` says what atom `a` of new HLA `new` says: the
 /// same predicate, each skill argument in the same place, other variables free.
 fn corresponds(q: &crate::hla::LAtom, old: &LearnedHla, a: &crate::hla::LAtom, new: &LearnedHla) -> bool {
@@ -153,8 +171,11 @@ fn corresponds(q: &crate::hla::LAtom, old: &LearnedHla, a: &crate::hla::LAtom, n
 
 /// The final HLAs of a set: clusters of the learning trajectories, preconditions by `learner`;
 /// for the skills in `conservative`, the preconditions the `previous` HLAs had are kept.
+/// Skills without data keep the HLAs of `previous` (spec §6.4), appended last.
+///
+/// Also returns the clusters' intersection HLAs: the `k`-th is the one the `k`-th final HLA
+/// was learned from (what probing compares them with).
 #[allow(clippy::too_many_arguments)]
-/// Skills without data keep the HLAs of `previous` (spec §6.4).
 pub fn learn_hlas(
     data: &Dataset,
     truths: &Truths,
@@ -165,10 +186,11 @@ pub fn learn_hlas(
     source: SegmentSource,
     previous: &[LearnedHla],
     conservative: &[String],
-) -> Vec<LearnedHla> {
+) -> (Vec<LearnedHla>, Vec<Intersected>) {
     let mut abs = Abstracted::new(truths, set);
     let segs = learning_segments(data, source, &mut abs, pool);
     let clusters = clusters(data, &segs);
+    let intersection: Vec<Intersected> = clusters.iter().map(|c| Intersected::of(c, &segs)).collect();
     let mut out: Vec<LearnedHla> = clusters.iter().map(|c| c.hla.clone()).collect();
     if let FinalLearner::Optimistic(search) = learner {
         // Negatives per cluster: failures of its skill, and the other clusters' segments of it.
@@ -243,5 +265,5 @@ pub fn learn_hlas(
             out.push(p.clone());
         }
     }
-    out
+    (out, intersection)
 }

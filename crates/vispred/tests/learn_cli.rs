@@ -147,6 +147,14 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_model() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert_eq!(model_files(&whole.join("model")), model_files(&killed.join("model")));
     assert_eq!(json(&whole.join("results.json"))["success_rate"], json(&killed.join("results.json"))["success_rate"]);
+    // The whole run probed a dropped precondition; resuming it from its finished record
+    // replays every exploration, probes included, to the same model.
+    let probes = json(&whole.join("checkpoint.json"))["probes"].clone();
+    assert!(probes.as_array().unwrap().iter().any(|p| !p.as_array().unwrap().is_empty()), "{probes}");
+    let model = model_files(&whole.join("model"));
+    let o = learn("blocks", &whole, &cache, &["--set", "learn.iterations=4", "--resume"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(model, model_files(&whole.join("model")));
 }
 
 #[test]
@@ -166,6 +174,7 @@ fn learn_refuses_bad_input_with_one_line() {
     bad(&["learn", "--env", "cover", "--set", "learn.support=-1"], "learn.support is a number of records >= 0");
     bad(&["learn", "--env", "cover", "--set", "learn.relaxed_exploration=yes"], "`true` or `false`");
     bad(&["learn", "--env", "cover", "--set", "learn.extra_param_weight=inf"], "learn.extra_param_weight");
+    bad(&["learn", "--env", "cover", "--set", "learn.probes=-1"], "learn.probes is a number");
     bad(&["learn", "--env", "cover", "--approach", "magic"], "magic");
     std::fs::create_dir_all(&run).unwrap();
     std::fs::write(run.join("checkpoint.json"), "{ not json").unwrap();

@@ -78,6 +78,9 @@ fn invent_config(env: &str, approach: &str, run: &RunSettings) -> InventConfig {
     if let Some(r) = run.learn_relaxed {
         cfg.explore.relaxed_when_stuck = r;
     }
+    if let Some(n) = run.learn_probes {
+        cfg.explore.probes = n;
+    }
     cfg
 }
 

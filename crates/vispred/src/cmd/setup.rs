@@ -41,11 +41,12 @@ pub struct RunSettings {
     pub learn_support: Option<f64>,
     pub learn_relaxed: Option<bool>,
     pub learn_extra_param_weight: Option<f64>,
+    pub learn_probes: Option<usize>,
 }
 
 const RUN_KEYS: &str = "plan.protocol, plan.distinct_objects, plan.budget, plan.heuristic, plan.timeout, \
      vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent, learn.train_tasks, learn.iterations, \
-     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration, learn.extra_param_weight";
+     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration, learn.extra_param_weight, learn.probes";
 
 /// A finite number >= 0, or the error `what` for setting `a`.
 fn non_negative(a: &str, value: &str, what: &str) -> Result<f64, Exit> {
@@ -131,6 +132,11 @@ pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
             "learn.extra_param_weight" => {
                 run.learn_extra_param_weight =
                     Some(non_negative(a, value, "learn.extra_param_weight is a number >= 0")?)
+            }
+            "learn.probes" => {
+                run.learn_probes = Some(value.parse::<usize>().map_err(|_| {
+                    Exit::input(format!("--set {a}: learn.probes is a number of probes >= 0 per exploration"))
+                })?)
             }
             "learn.support" => {
                 run.learn_support = Some(non_negative(a, value, "learn.support is a number of records >= 0")?)

@@ -1,0 +1,249 @@
+//! Probing dropped preconditions (ours; not in the paper or the reference). The optimistic
+//! learner (spec §6.3) drops a precondition every positive had when no recorded failure needs
+//! it — but the failures recorded are only those the planner happened to try, and a model
+//! that never planned a skill where it fails has no data against the shortcut. Blocks shows
+//! it: with three or four blocks the planner never stacked onto a covered block, so Stack lost
+//! "the block below is clear", and on ten blocks the learned model plans exactly that.
+//!
+//! A probe is the experiment that settles one dropped precondition `d` of an HLA: find a state
+//! the robot has already reached where the skill's objects look exactly as in one of the
+//! HLA's positives — the same atoms of the model over them — except that `d` is false, and
+//! which no intersection HLA of the skill accepts (so the outcome speaks for `d` alone); walk
+//! there again by replaying the recorded skills from the task's initial state, and run the
+//! skill. (Matching only the other preconditions was not enough: in Coffee a Pour probed for
+//! "the jug is upright" went to a cup already filled, failed for that, and taught the wrong
+//! lesson.) A failure is a negative the next learning step must explain; a
+//! success is a positive that shows `d` is not needed. A probe's outcome is recorded like any
+//! skill's, never as a plan's (a probe has no goal to miss).
+
+use std::collections::BTreeSet;
+
+use vispred_core::{Environment, GroundAtom, GroundSkill, ObjectId, Task, TypeId};
+
+use crate::data::{Dataset, Failure, StateIx, Transition};
+use crate::error::LearnError;
+use crate::explore::{Renders, initial_state, run_plan};
+use crate::hla::cluster::lift_bound;
+use crate::hla::{LAtom, LearnedHla};
+use crate::operators::{Abstracted, Intersected, objects_of};
+
+/// Bindings tried per (state, HLA, dropped precondition): bounds the search on states with
+/// many objects; the first bindings found are as good an experiment as any.
+const MAX_BINDINGS: usize = 4_096;
+
+/// A skill to try in a state reached by replaying `prefix` from task `task`'s initial state.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Probe {
+    pub task: usize,
+    pub prefix: Vec<GroundSkill>,
+    pub skill: GroundSkill,
+}
+
+/// What running probes did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ProbeOutcome {
+    /// The probes whose skill failed.
+    pub failed: usize,
+    /// Skills executed (the replayed prefixes included).
+    pub interactions: usize,
+}
+
+/// Up to `max` probes of the dropped preconditions of `hlas` (the final HLAs), each against
+/// `intersection[k]`, the intersection HLA `hlas[k]` was learned from and its positives (HLAs
+/// past the end of `intersection` were inherited, not learned, and are not probed). `abs` gives the
+/// model's atoms. States are taken in the order the learning trajectories reached them, and
+/// a (state, skill) pair already recorded is never probed again.
+pub fn plan_probes(
+    data: &Dataset,
+    abs: &mut Abstracted<'_>,
+    hlas: &[LearnedHla],
+    intersection: &[Intersected],
+    max: usize,
+) -> Vec<Probe> {
+    let mut out: Vec<Probe> = Vec::new();
+    if max == 0 {
+        return out;
+    }
+    let reached = reached_states(data);
+    let mut tried: BTreeSet<(StateIx, GroundSkill)> = data.transitions().map(|t| (t.before, t.skill.clone())).collect();
+    tried.extend(data.failures().map(|f| (f.state, f.skill.clone())));
+    for (h, ix) in hlas.iter().zip(intersection) {
+        let ih = &ix.hla;
+        let siblings: Vec<&LearnedHla> = intersection.iter().map(|o| &o.hla).filter(|o| o.skill == h.skill).collect();
+        for (i, d) in ih.pre.iter().enumerate() {
+            if out.len() >= max {
+                return out;
+            }
+            if h.pre.contains(d) {
+                continue;
+            }
+            let rest: Vec<LAtom> = ih.pre.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, a)| a.clone()).collect();
+            if let Some(p) = find_probe(data, abs, &reached, &mut tried, ix, &rest, d, &siblings) {
+                if std::env::var_os("VISPRED_DEBUG_PROBES").is_some() {
+                    eprintln!(
+                        "   probe {:?} at prefix {} of task {}: drops {d:?} of {ih:?}",
+                        p.skill,
+                        p.prefix.len(),
+                        p.task
+                    );
+                }
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Every state some learning trajectory or failed plan's prefix reached, with the task and
+/// skills that reach it (the first recorded path), in the order they were recorded.
+fn reached_states(data: &Dataset) -> Vec<(StateIx, usize, Vec<GroundSkill>)> {
+    let mut seen: BTreeSet<StateIx> = BTreeSet::new();
+    let mut out = Vec::new();
+    for td in data.tasks() {
+        for traj in td.demos.iter().chain(&td.prefixes) {
+            for (i, &s) in traj.states.iter().enumerate() {
+                if seen.insert(s) {
+                    out.push((s, traj.task, traj.skills[..i].to_vec()));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The first reached state and binding of `ix`'s HLA under which the atoms over the bound
+/// objects are one of its positives' less `d` (so `rest` holds and `d` does not), whose skill
+/// no HLA in `siblings` accepts and which was not tried; marks it tried.
+#[allow(clippy::too_many_arguments)]
+fn find_probe(
+    data: &Dataset,
+    abs: &mut Abstracted<'_>,
+    reached: &[(StateIx, usize, Vec<GroundSkill>)],
+    tried: &mut BTreeSet<(StateIx, GroundSkill)>,
+    ix: &Intersected,
+    rest: &[LAtom],
+    d: &LAtom,
+    siblings: &[&LearnedHla],
+) -> Option<Probe> {
+    let ih = &ix.hla;
+    for (s, task, prefix) in reached {
+        let state = data.state(*s);
+        let atoms = abs.of(*s);
+        let holds = |a: &GroundAtom| atoms.binary_search(a).is_ok();
+        let objects = |t: TypeId| objects_of(state, t);
+        let mut found: Option<GroundSkill> = None;
+        let mut budget = MAX_BINDINGS;
+        for_each_binding(ih, rest, &objects, &holds, &mut |binding| {
+            budget -= 1;
+            if holds(&d.ground(binding)) {
+                return budget == 0;
+            }
+            let mut context = lift_bound(atoms, binding);
+            context.push(d.clone());
+            context.sort();
+            if ix.contexts.binary_search(&context).is_err() {
+                return budget == 0;
+            }
+            let args: Vec<ObjectId> = ih.skill_args.iter().map(|&v| binding[v as usize]).collect();
+            let skill = GroundSkill::new(ih.skill.clone(), &args);
+            let explained = siblings.iter().any(|o| o.applicable(&args, &objects, &holds));
+            if !explained && !tried.contains(&(*s, skill.clone())) {
+                found = Some(skill);
+                return true;
+            }
+            budget == 0
+        });
+        if let Some(skill) = found {
+            tried.insert((*s, skill.clone()));
+            return Some(Probe { task: *task, prefix: prefix.clone(), skill });
+        }
+    }
+    None
+}
+
+/// Calls `visit` with every binding of `ih`'s variables (distinct objects of their types)
+/// under which `rest` holds; stops when `visit` returns true.
+fn for_each_binding(
+    ih: &LearnedHla,
+    rest: &[LAtom],
+    objects: &dyn Fn(TypeId) -> Vec<ObjectId>,
+    holds: &dyn Fn(&GroundAtom) -> bool,
+    visit: &mut dyn FnMut(&[ObjectId]) -> bool,
+) {
+    let n = ih.params.len();
+    let order: Vec<usize> = (0..n).collect();
+    // The atoms of `rest` checked as soon as their last variable is bound.
+    let mut at: Vec<Vec<&LAtom>> = vec![Vec::new(); order.len() + 1];
+    for a in rest {
+        let depth = a.args.iter().map(|&v| order.iter().position(|&x| x == v as usize).map_or(0, |p| p + 1)).max();
+        at[depth.unwrap_or(0)].push(a);
+    }
+    let unbound = ObjectId(u32::MAX);
+    let mut cur = vec![unbound; n];
+    if !at[0].iter().all(|a| holds(&a.ground(&cur))) {
+        return;
+    }
+    let domains: Vec<Vec<ObjectId>> = order.iter().map(|&v| objects(ih.params[v])).collect();
+    #[allow(clippy::too_many_arguments)]
+    fn rec(
+        depth: usize,
+        order: &[usize],
+        domains: &[Vec<ObjectId>],
+        at: &[Vec<&LAtom>],
+        cur: &mut Vec<ObjectId>,
+        holds: &dyn Fn(&GroundAtom) -> bool,
+        visit: &mut dyn FnMut(&[ObjectId]) -> bool,
+    ) -> bool {
+        if depth == order.len() {
+            return visit(cur);
+        }
+        let v = order[depth];
+        for &o in &domains[depth] {
+            if cur.contains(&o) {
+                continue;
+            }
+            cur[v] = o;
+            if at[depth + 1].iter().all(|a| holds(&a.ground(cur)))
+                && rec(depth + 1, order, domains, at, cur, holds, visit)
+            {
+                cur[v] = ObjectId(u32::MAX);
+                return true;
+            }
+            cur[v] = ObjectId(u32::MAX);
+        }
+        false
+    }
+    rec(0, &order, &domains, &at, &mut cur, holds, visit);
+}
+
+/// Runs `probes` (replaying each prefix from its task's initial state) and records each
+/// outcome in `data`: the replayed skills as the positives they were, the probed skill as a
+/// positive transition or a failure.
+pub fn run_probes(
+    env: &dyn Environment,
+    tasks: &[Task],
+    probes: &[Probe],
+    data: &mut Dataset,
+    renders: &mut Renders,
+) -> Result<ProbeOutcome, LearnError> {
+    let mut out = ProbeOutcome::default();
+    for p in probes {
+        let task = tasks.get(p.task).ok_or_else(|| LearnError::Model(format!("probe of unknown task {}", p.task)))?;
+        let init = initial_state(env, renders, task)?;
+        let mut skills = p.prefix.clone();
+        skills.push(p.skill.clone());
+        let run = run_plan(env, renders, &init, &skills, &[])?;
+        out.interactions += run.executed;
+        let ids: Vec<StateIx> = run.states.iter().map(|s| data.add_state(s)).collect();
+        let ran = run.failed_at.unwrap_or(skills.len());
+        for i in 0..ran {
+            data.add_transition(Transition { before: ids[i], skill: skills[i].clone(), after: ids[i + 1] });
+        }
+        if ran < skills.len() {
+            // A replayed skill failing would be the simulator's nondeterminism, not an answer.
+            out.failed += (ran == p.prefix.len()) as usize;
+            data.add_failure(Failure { state: ids[ran], skill: skills[ran].clone() });
+        }
+    }
+    Ok(out)
+}
