@@ -21,6 +21,7 @@ pub struct Args {
 
 impl Args {
     /// Panics if `ids` is longer than [`MAX_ARITY`]; tables refuse such predicates up front.
+    #[inline]
     pub fn new(ids: &[ObjectId]) -> Self {
         assert!(ids.len() <= MAX_ARITY, "arity {} exceeds MAX_ARITY", ids.len());
         let mut a = Args { len: ids.len() as u8, ids: [0; MAX_ARITY] };
@@ -30,23 +31,28 @@ impl Args {
         a
     }
 
+    #[inline]
     pub fn len(&self) -> usize {
         self.len as usize
     }
 
+    #[inline]
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
 
+    #[inline]
     pub fn get(&self, i: usize) -> ObjectId {
         debug_assert!(i < self.len());
         ObjectId(self.ids[i])
     }
 
+    #[inline]
     pub fn iter(&self) -> impl Iterator<Item = ObjectId> + '_ {
         self.ids[..self.len()].iter().map(|&i| ObjectId(i))
     }
 
+    #[inline]
     pub fn to_vec(&self) -> Vec<ObjectId> {
         self.iter().collect()
     }
@@ -65,6 +71,7 @@ pub struct GroundAtom {
 }
 
 impl GroundAtom {
+    #[inline]
     pub fn new(pred: PredicateId, args: &[ObjectId]) -> Self {
         GroundAtom { pred, args: Args::new(args) }
     }

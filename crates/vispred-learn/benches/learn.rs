@@ -4,7 +4,9 @@
 //! (through the learner's view, rendered, failures recorded too), runs one grammar proposal
 //! round over them (timed apart: it includes computing truth values), then times the loop's
 //! selection step — ranking, greedy search capped at 1 000 score evaluations plus refinement,
-//! and the final optimistic HLA learner — with the pool cap at 200. Single-threaded.
+//! and the final optimistic HLA learner — with the pool cap at 200. Single-threaded. The step
+//! runs five times from the same model (each must learn the same model); the fastest run is
+//! reported, with the thread's CPU time and the median.
 //!
 //! `cargo bench -p vispred-learn -- ENV...` limits the run to the environments named.
 
@@ -22,6 +24,7 @@ use vispred_sim::{ENV_NAMES, EnvConfig, LearnerView, SimEnvironment, make_env, r
 
 const TRANSITIONS: usize = 2000;
 const POOL_CAP: usize = 200;
+const REPEATS: usize = 5;
 
 struct EnvJudge(Arc<dyn SimEnvironment>);
 
@@ -78,19 +81,47 @@ fn bench(name: &str) {
     let propose_s = t.elapsed().as_secs_f64();
     let eligible = eligible(&inv.pool, &inv.truths, &inv.data).len();
 
-    let t = Instant::now();
-    let (kind, score) = inv.select_and_learn(Strategy::Transitions, &mut Quiet);
-    let step_s = t.elapsed().as_secs_f64();
+    // The step is repeated from the same model and the fastest run reported: on a shared
+    // machine one run varies by ±20 %, and the work is the same each time.
+    let (set, hlas) = inv.model();
+    let mut runs: Vec<(f64, Option<f64>)> = Vec::new();
+    let mut outcome = None;
+    for _ in 0..REPEATS {
+        inv.set_model(set.clone(), hlas.clone());
+        let t = Instant::now();
+        let cpu = thread_cpu_s();
+        let (kind, score) = inv.select_and_learn(Strategy::Transitions, &mut Quiet);
+        runs.push((t.elapsed().as_secs_f64(), thread_cpu_s().zip(cpu).map(|(b, a)| b - a)));
+        let o = (kind, score, inv.model());
+        assert!(outcome.as_ref().is_none_or(|p| *p == o), "a repeated step learned the same model");
+        outcome = Some(o);
+    }
+    let (kind, score, _) = outcome.expect("one run");
+    runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (step_s, step_cpu) = runs[0];
+    let median_s = runs[runs.len() / 2].0;
     println!(
         "{name:<12} transitions {:>5}  failures {:>5}  states {:>5}  pool {:>5}  eligible {:>5}  entering selection {:>3}  \
-         collect {collect_s:>6.2} s  propose {propose_s:>6.2} s  select+HLAs {step_s:>6.3} s  ({kind:?} score {score:.4})",
+         collect {collect_s:>6.2} s  propose {propose_s:>6.2} s  select+HLAs {step_s:>6.3} s (cpu {}; median of {REPEATS} {median_s:.3} s) ({kind:?} score {score:.4})",
         inv.data.num_transitions(),
         inv.data.num_failures(),
         inv.data.num_states(),
         inv.pool.len(),
         eligible,
         eligible.min(POOL_CAP),
+        step_cpu.map_or("unknown".to_string(), |c| format!("{c:.2} s")),
     );
+}
+
+/// The CPU time this thread has used (user and system), from `/proc/thread-self/stat`: on a
+/// shared or virtual machine, wall time also counts the time the thread waited for a core.
+fn thread_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 14th and 15th.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
 }
 
 fn main() {

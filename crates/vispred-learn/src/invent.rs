@@ -440,6 +440,17 @@ impl<'a> Invention<'a> {
         obs.tick();
     }
 
+    /// The current model: the selected set and its HLAs.
+    pub fn model(&self) -> (Vec<CandId>, Vec<LearnedHla>) {
+        (self.set.clone(), self.hlas.clone())
+    }
+
+    /// Makes `set` and `hlas` the current model (benchmarks repeat a step from one model).
+    pub fn set_model(&mut self, set: Vec<CandId>, hlas: Vec<LearnedHla>) {
+        (self.set, self.hlas) = (set, hlas);
+        self.intersection.clear();
+    }
+
     /// Selects a set and learns its HLAs; the score used and the best score. The step the
     /// performance target of one selection plus HLA learning measures.
     pub fn select_and_learn(&mut self, strategy: Strategy, obs: &mut dyn Observer) -> (ScoreKind, f64) {

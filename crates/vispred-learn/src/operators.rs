@@ -2,6 +2,8 @@
 //! with the set, clustered, and given preconditions by intersection (cheap, used inside
 //! predicate scoring) or by the optimistic learner (the final step, spec §6.4).
 
+use std::sync::Arc;
+
 use vispred_core::{FxHashMap, GroundAtom, GroundSkill, ObjectId, PredicateKind, State, TypeId};
 
 use crate::candidate::{CandId, Pool};
@@ -55,7 +57,7 @@ impl<'a> Abstracted<'a> {
     /// The same atoms, as a shared list.
     fn shared(&mut self, s: StateIx) -> &std::sync::Arc<[GroundAtom]> {
         let (truths, set) = (self.truths, &self.set);
-        self.atoms.entry(s).or_insert_with(|| truths.state_atoms(set, s).into())
+        self.atoms.entry(s).or_insert_with(|| truths.shared_state_atoms(set, s))
     }
 
     /// The atoms of two states at once (each computed if needed), the first shared.
@@ -76,20 +78,25 @@ pub fn learning_segments(data: &Dataset, source: SegmentSource, abs: &mut Abstra
 }
 
 /// The (state before, skill, state after) steps `source` names, in a fixed order.
-pub fn learning_steps(data: &Dataset, source: SegmentSource) -> Vec<(StateIx, GroundSkill, StateIx)> {
+pub fn learning_steps(data: &Dataset, source: SegmentSource) -> Vec<Step> {
     match source {
         SegmentSource::Trajectories => data
             .learning_trajectories()
             .iter()
-            .flat_map(|t| t.skills.iter().enumerate().map(|(i, k)| (t.states[i], k.clone(), t.states[i + 1])))
+            .flat_map(|t| t.skills.iter().enumerate().map(|(i, k)| (t.states[i], Arc::new(k.clone()), t.states[i + 1])))
             .collect(),
-        SegmentSource::Transitions => data.transitions().map(|t| (t.before, t.skill.clone(), t.after)).collect(),
+        SegmentSource::Transitions => {
+            data.transitions().map(|t| (t.before, Arc::new(t.skill.clone()), t.after)).collect()
+        }
     }
 }
 
+/// A step HLAs are learned from: the state before, the skill, the state after.
+pub type Step = (StateIx, Arc<GroundSkill>, StateIx);
+
 /// One segment per step: the set's atoms before, and what the skill added and deleted.
 pub fn segments_of<'s>(
-    steps: impl IntoIterator<Item = &'s (StateIx, GroundSkill, StateIx)>,
+    steps: impl IntoIterator<Item = &'s Step>,
     abs: &mut Abstracted<'_>,
     pool: &Pool,
 ) -> Vec<Segment> {
@@ -97,10 +104,30 @@ pub fn segments_of<'s>(
     let mut out = Vec::new();
     for (s0, skill, s1) in steps {
         let (init, fin) = abs.pair(*s0, *s1);
-        let init_ref: &[GroundAtom] = &init;
+        let (mut add, mut del) = (Vec::new(), Vec::new());
+        // Both lists are sorted: one merge finds what only one of them has.
+        let (mut i, mut j) = (0, 0);
+        while i < init.len() || j < fin.len() {
+            match (init.get(i), fin.get(j)) {
+                (Some(a), Some(b)) if a == b => (i, j) = (i + 1, j + 1),
+                (Some(a), Some(b)) if a < b => {
+                    del.push(*a);
+                    i += 1;
+                }
+                (Some(_), Some(b)) | (None, Some(b)) => {
+                    add.push(*b);
+                    j += 1;
+                }
+                (Some(a), None) => {
+                    del.push(*a);
+                    i += 1;
+                }
+                (None, None) => unreachable!("the loop stops when both are done"),
+            }
+        }
         // Derived atoms never appear in effects: the planner recomputes them.
-        let add = fin.iter().filter(|a| !derived(a) && init_ref.binary_search(a).is_err()).copied().collect();
-        let del = init_ref.iter().filter(|a| !derived(a) && fin.binary_search(a).is_err()).copied().collect();
+        add.retain(|a| !derived(a));
+        del.retain(|a| !derived(a));
         out.push(Segment { skill: skill.clone(), init, add, del, state: *s0 });
     }
     out

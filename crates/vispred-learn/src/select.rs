@@ -20,12 +20,16 @@ use vispred_plan::{GroundConfig, HeuristicKind, Limits, PlanStream, Space, Strea
 
 use crate::candidate::{CandId, Pool, Template};
 use crate::data::{Dataset, StateIx};
-use crate::hla::{LearnedHla, SearchPlan};
+use crate::hla::LearnedHla;
 use crate::model::model_domain;
 use crate::operators::{
     Abstracted, Record, SegmentSource, accepts, clusters, learning_steps, objects_of, records, segments_of,
 };
 use crate::truth::Truths;
+
+/// What decides whether an HLA accepts a record: its skill, its variables' types, the
+/// variables passed as skill arguments and its preconditions (not its effects).
+type AcceptKey = (String, Vec<TypeId>, Vec<u16>, Vec<crate::hla::LAtom>);
 
 /// Which score.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,7 +93,7 @@ pub struct Scorer<'a> {
     pub config: SelectConfig,
     records: Vec<Record>,
     /// The steps HLAs are learned from (the data do not change while scoring).
-    steps: Vec<(StateIx, GroundSkill, StateIx)>,
+    steps: Vec<crate::operators::Step>,
     /// The ground skill of each record and of each step, as a small number.
     record_skills: Vec<u32>,
     step_skills: Vec<u32>,
@@ -100,6 +104,14 @@ pub struct Scorer<'a> {
     /// Per candidate, per state, which atoms it has there, as a small number (filled on
     /// first use: a candidate's truths do not change while scoring).
     atom_classes: std::cell::RefCell<FxHashMap<CandId, std::rc::Rc<Vec<u32>>>>,
+    /// Per skill name, the indices of its records, in order.
+    records_by_skill: FxHashMap<String, Vec<usize>>,
+    /// Per HLA (what decides acceptance: see [`AcceptKey`]), whether it accepts each record
+    /// of its skill: sets that differ by a predicate share most HLAs, and an HLA accepts a
+    /// record or not whatever else the set holds.
+    acceptance: std::cell::RefCell<FxHashMap<AcceptKey, std::rc::Rc<Vec<bool>>>>,
+    /// Per list of predicates, each state's class under them alone.
+    pred_classes: std::cell::RefCell<FxHashMap<Vec<CandId>, std::rc::Rc<Vec<u32>>>>,
     /// Score evaluations made.
     pub evals: usize,
 }
@@ -128,6 +140,10 @@ impl<'a> Scorer<'a> {
             *skills.entry(k).or_insert(n)
         };
         let record_skills = records.iter().map(|r| skill_id(&r.skill)).collect();
+        let mut records_by_skill: FxHashMap<String, Vec<usize>> = FxHashMap::default();
+        for (i, r) in records.iter().enumerate() {
+            records_by_skill.entry(r.skill.name.clone()).or_default().push(i);
+        }
         let step_skills = steps.iter().map(|(_, k, _)| skill_id(k)).collect();
         drop(skills);
         Scorer {
@@ -143,6 +159,9 @@ impl<'a> Scorer<'a> {
             objects_sig,
             objects_by_type,
             atom_classes: Default::default(),
+            records_by_skill,
+            acceptance: Default::default(),
+            pred_classes: Default::default(),
             evals: 0,
         }
     }
@@ -209,31 +228,77 @@ impl<'a> Scorer<'a> {
         self.accuracy_of(hlas, &classes)
     }
 
-    /// Each (class, skill) is tested once: acceptance depends only on the state's objects and
-    /// atoms.
-    fn accuracy_of(&self, hlas: &[LearnedHla], classes: &[u32]) -> (usize, usize) {
-        let plans: Vec<SearchPlan> = hlas.iter().map(LearnedHla::search_plan).collect();
-        let mut memo: FxHashMap<(u32, u32), bool> = FxHashMap::default();
-        let mut right = 0;
-        let mut objects: Vec<&[ObjectId]> = Vec::new();
-        for (r, &k) in self.records.iter().zip(&self.record_skills) {
-            let accepted = *memo.entry((classes[r.state as usize], k)).or_insert_with(|| {
-                let sig = &self.objects_by_type[self.objects_sig[r.state as usize] as usize];
-                // An HLA's atoms are over the set's candidates (a predicate id is its
-                // candidate id), so each is looked up in its candidate's own sorted truths:
-                // the state's whole atom list need not be built for a test.
-                let holds = |a: &GroundAtom| self.truths.atoms(a.pred.0, r.state).binary_search(a).is_ok();
-                hlas.iter().zip(&plans).filter(|(h, _)| h.skill == r.skill.name).any(|(h, plan)| {
-                    objects.clear();
-                    objects.extend(plan.order.iter().map(|&v| &sig[h.params[v].0 as usize][..]));
-                    h.applicable_with(plan, &r.skill.args, &objects, &holds)
-                })
-            });
-            if accepted == r.positive {
-                right += 1;
+    /// A record is accepted when some HLA of its skill accepts it. An HLA met in an earlier
+    /// evaluation answers from its cached acceptance; a new one is tested once per group of
+    /// its skill's records that it cannot tell apart (see [`Scorer::test_hla`]).
+    fn accuracy_of(&self, hlas: &[LearnedHla], _classes: &[u32]) -> (usize, usize) {
+        let mut accepted = vec![false; self.records.len()];
+        for h in hlas {
+            let Some(mine) = self.records_by_skill.get(&h.skill) else { continue };
+            let key: AcceptKey = (h.skill.clone(), h.params.clone(), h.skill_args.clone(), h.pre.clone());
+            let cached = self.acceptance.borrow().get(&key).cloned();
+            let by_h = match cached {
+                Some(v) => v,
+                None => {
+                    let v = std::rc::Rc::new(self.test_hla(h, mine));
+                    self.acceptance.borrow_mut().insert(key, v.clone());
+                    v
+                }
+            };
+            for (&r, &ok) in mine.iter().zip(by_h.iter()) {
+                accepted[r] |= ok;
             }
         }
+        let right = self.records.iter().zip(&accepted).filter(|(r, a)| r.positive == **a).count();
         (right, self.records.len())
+    }
+
+    /// Per state, its class under the predicates `preds` alone (sorted): the same objects and
+    /// the same atoms of each. Computed once per list of predicates.
+    fn classes_under(&self, preds: &[CandId]) -> std::rc::Rc<Vec<u32>> {
+        if let Some(v) = self.pred_classes.borrow().get(preds) {
+            return v.clone();
+        }
+        let mut classes = self.objects_sig.clone();
+        let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();
+        for &c in preds {
+            let of_c = self.atom_classes_of(c);
+            index.clear();
+            for (k, &a) in classes.iter_mut().zip(of_c.iter()) {
+                let n = index.len() as u32;
+                *k = *index.entry((*k, a)).or_insert(n);
+            }
+        }
+        let v = std::rc::Rc::new(classes);
+        self.pred_classes.borrow_mut().insert(preds.to_vec(), v.clone());
+        v
+    }
+
+    /// Whether `h` accepts each of the records `mine` (indices). Whether it accepts a record
+    /// depends only on the ground skill, the state's objects and the atoms of the predicates
+    /// `h` tests, so one record per such group is tested.
+    fn test_hla(&self, h: &LearnedHla, mine: &[usize]) -> Vec<bool> {
+        let mut preds: Vec<CandId> = h.pre.iter().map(|a| a.pred.0).collect();
+        preds.sort_unstable();
+        preds.dedup();
+        let classes = self.classes_under(&preds);
+        let plan = h.search_plan();
+        let mut memo: FxHashMap<(u32, u32), bool> = FxHashMap::default();
+        let mut objects: Vec<&[ObjectId]> = Vec::new();
+        mine.iter()
+            .map(|&i| {
+                let r = &self.records[i];
+                *memo.entry((classes[r.state as usize], self.record_skills[i])).or_insert_with(|| {
+                    let sig = &self.objects_by_type[self.objects_sig[r.state as usize] as usize];
+                    // An HLA's atoms are over the set's candidates (a predicate id is its
+                    // candidate id), so each is looked up in its candidate's own sorted truths.
+                    let holds = |a: &GroundAtom| self.truths.atoms(a.pred.0, r.state).binary_search(a).is_ok();
+                    objects.clear();
+                    objects.extend(plan.order.iter().map(|&v| &sig[h.params[v].0 as usize][..]));
+                    h.applicable_with(&plan, &r.skill.args, &objects, &holds)
+                })
+            })
+            .collect()
     }
 
     /// The complexity of a set: the sum of its candidates' costs.

@@ -60,6 +60,7 @@ impl Truths {
     }
 
     /// The candidate's true atoms in state `s` (empty for an invalid candidate).
+    #[inline]
     pub fn atoms(&self, c: CandId, s: StateIx) -> &[GroundAtom] {
         match self.rows.get(c as usize) {
             Some(r) if r.invalid.is_none() => r.atoms.get(s as usize).map_or(&[][..], |a| a),
@@ -74,6 +75,15 @@ impl Truths {
             out.extend_from_slice(self.atoms(c, s));
         }
         out
+    }
+
+    /// [`Truths::state_atoms`] as a shared list, allocated once (scoring builds these for
+    /// every state of every set it evaluates): collecting an iterator of known length into
+    /// an `Arc` writes it in place, where a `Vec` would be copied.
+    pub fn shared_state_atoms(&self, set: &[CandId], s: StateIx) -> std::sync::Arc<[GroundAtom]> {
+        let n: usize = set.iter().map(|&c| self.atoms(c, s).len()).sum();
+        let mut atoms = set.iter().flat_map(|&c| self.atoms(c, s).iter().copied());
+        (0..n).map(|_| atoms.next().expect("as many atoms as counted")).collect()
     }
 
     /// Brings every candidate of `pool` up to date on every state of `data`.

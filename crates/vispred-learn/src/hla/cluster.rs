@@ -159,24 +159,28 @@ pub fn lift_bound(init: &[GroundAtom], binding: &[ObjectId]) -> Vec<LAtom> {
     out
 }
 
-/// The intersection of the members' lifted initial atoms.
+/// The intersection of the members' lifted initial atoms. After the first member, an atom
+/// stays if it holds, grounded by the member's binding, in the member's (sorted) atoms: a
+/// binding names distinct objects, so that is membership in the member's lifted atoms, and
+/// it costs a lookup per remaining atom instead of lifting every atom of the state.
 pub fn intersect(segments: &[Segment], members: &[(usize, Vec<ObjectId>)]) -> Vec<LAtom> {
-    let mut pre: Option<Vec<LAtom>> = None;
-    for (s, binding) in members {
-        let lifted = lift_bound(&segments[*s].init, binding);
-        pre = Some(match pre {
-            None => lifted,
-            Some(p) => p.into_iter().filter(|a| lifted.binary_search(a).is_ok()).collect(),
-        });
+    let Some(((first, binding), rest)) = members.split_first() else { return Vec::new() };
+    let mut pre = lift_bound(&segments[*first].init, binding);
+    for (s, binding) in rest {
+        if pre.is_empty() {
+            break;
+        }
+        let init = &segments[*s].init;
+        pre.retain(|a| init.binary_search(&a.ground(binding)).is_ok());
     }
-    pre.unwrap_or_default()
+    pre
 }
 
 /// Clusters `segments` and gives each cluster its intersection preconditions. `type_of`
 /// types objects; clusters come in the order their first segment does.
 pub fn cluster_and_intersect(segments: &[Segment], type_of: &dyn Fn(usize, ObjectId) -> TypeId) -> Vec<Cluster> {
-    type Key = (String, Vec<TypeId>, Vec<u16>, Vec<LAtom>, Vec<LAtom>);
-    let mut index: FxHashMap<Key, usize> = FxHashMap::default();
+    type Key<'s> = (&'s str, Vec<TypeId>, Vec<u16>, Vec<LAtom>, Vec<LAtom>);
+    let mut index: FxHashMap<Key<'_>, usize> = FxHashMap::default();
     let mut clusters: Vec<Cluster> = Vec::new();
     for (i, seg) in segments.iter().enumerate() {
         let (vars, add, del) = lift_effects(seg);
@@ -187,15 +191,21 @@ pub fn cluster_and_intersect(segments: &[Segment], type_of: &dyn Fn(usize, Objec
             .iter()
             .map(|o| vars.iter().position(|v| v == o).expect("skill objects are variables") as u16)
             .collect();
-        let key = (seg.skill.name.clone(), params.clone(), skill_args.clone(), add.clone(), del.clone());
+        // Most segments join a cluster: the key is built once and copied only for a new one.
+        let key = (seg.skill.name.as_str(), params, skill_args, add, del);
         match index.get(&key) {
             Some(&c) => clusters[c].members.push((i, vars)),
             None => {
+                let hla = LearnedHla {
+                    skill: seg.skill.name.clone(),
+                    params: key.1.clone(),
+                    skill_args: key.2.clone(),
+                    pre: Vec::new(),
+                    add: key.3.clone(),
+                    del: key.4.clone(),
+                };
                 index.insert(key, clusters.len());
-                clusters.push(Cluster {
-                    hla: LearnedHla { skill: seg.skill.name.clone(), params, skill_args, pre: Vec::new(), add, del },
-                    members: vec![(i, vars)],
-                });
+                clusters.push(Cluster { hla, members: vec![(i, vars)] });
             }
         }
     }
@@ -218,7 +228,7 @@ mod tests {
         let mut init = init;
         init.sort();
         Segment {
-            skill: GroundSkill::new(skill, &args.iter().map(|&a| ObjectId(a)).collect::<Vec<_>>()),
+            skill: GroundSkill::new(skill, &args.iter().map(|&a| ObjectId(a)).collect::<Vec<_>>()).into(),
             init: init.into(),
             add,
             del,

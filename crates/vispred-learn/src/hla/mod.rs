@@ -35,6 +35,7 @@ pub struct Vars {
 
 impl Vars {
     /// Panics past the core's maximum arity, which predicate tables refuse up front.
+    #[inline]
     pub fn push(&mut self, x: u16) {
         self.v[self.len as usize] = x;
         self.len += 1;
@@ -43,6 +44,7 @@ impl Vars {
 
 impl std::ops::Deref for Vars {
     type Target = [u16];
+    #[inline]
     fn deref(&self) -> &[u16] {
         &self.v[..self.len as usize]
     }
@@ -104,8 +106,11 @@ impl From<&[u16]> for Vars {
 
 impl LAtom {
     pub fn ground(&self, binding: &[ObjectId]) -> GroundAtom {
-        let ids: Vec<ObjectId> = self.args.iter().map(|&v| binding[v as usize]).collect();
-        GroundAtom::new(self.pred, &ids)
+        let mut ids = [ObjectId(0); vispred_core::MAX_ARITY];
+        for (slot, &v) in ids.iter_mut().zip(self.args.iter()) {
+            *slot = binding[v as usize];
+        }
+        GroundAtom::new(self.pred, &ids[..self.args.len()])
     }
 }
 
@@ -164,15 +169,20 @@ impl LearnedHla {
     /// variable, two objects) or repeat an object.
     fn fixed(&self, skill_args: &[ObjectId]) -> Option<Vec<Option<ObjectId>>> {
         let mut fixed: Vec<Option<ObjectId>> = vec![None; self.params.len()];
+        self.fix_into(skill_args, &mut fixed).then_some(fixed)
+    }
+
+    /// [`Self::fixed`] into `fixed` (one slot per variable, all `None`); whether it is
+    /// consistent.
+    fn fix_into(&self, skill_args: &[ObjectId], fixed: &mut [Option<ObjectId>]) -> bool {
         for (k, &v) in self.skill_args.iter().enumerate() {
-            let &o = skill_args.get(k)?;
+            let Some(&o) = skill_args.get(k) else { return false };
             match fixed[v as usize] {
-                Some(prev) if prev != o => return None,
+                Some(prev) if prev != o => return false,
                 _ => fixed[v as usize] = Some(o),
             }
         }
-        let distinct = fixed.iter().enumerate().all(|(i, o)| o.is_none() || !fixed[..i].contains(o));
-        distinct.then_some(fixed)
+        fixed.iter().enumerate().all(|(i, o)| o.is_none() || !fixed[..i].contains(o))
     }
 
     /// Every binding of the variables the preconditions mention, with the skill variables
@@ -264,7 +274,19 @@ impl LearnedHla {
         objects: &[&[ObjectId]],
         holds: &dyn Fn(&GroundAtom) -> bool,
     ) -> bool {
-        let Some(mut cur) = self.fixed(skill_args) else { return false };
+        // Scoring tests HLAs by the million: the binding lives on the stack when it fits.
+        const INLINE: usize = 16;
+        let n = self.params.len();
+        let (mut inline, mut heap) = ([None; INLINE], Vec::new());
+        let cur: &mut [Option<ObjectId>] = if n <= INLINE {
+            &mut inline[..n]
+        } else {
+            heap.resize(n, None);
+            &mut heap[..]
+        };
+        if !self.fix_into(skill_args, cur) {
+            return false;
+        }
         let ground = |a: &LAtom, cur: &[Option<ObjectId>]| -> GroundAtom {
             let mut ids = [ObjectId(0); vispred_core::MAX_ARITY];
             for (slot, &v) in ids.iter_mut().zip(a.args.iter()) {
@@ -272,7 +294,7 @@ impl LearnedHla {
             }
             GroundAtom::new(a.pred, &ids[..a.args.len()])
         };
-        if !plan.at[0].iter().all(|&i| holds(&ground(&self.pre[i], &cur))) {
+        if !plan.at[0].iter().all(|&i| holds(&ground(&self.pre[i], cur))) {
             return false;
         }
         fn rec(
@@ -280,7 +302,7 @@ impl LearnedHla {
             hla: &LearnedHla,
             plan: &SearchPlan,
             objects: &[&[ObjectId]],
-            cur: &mut Vec<Option<ObjectId>>,
+            cur: &mut [Option<ObjectId>],
             holds: &dyn Fn(&GroundAtom) -> bool,
             ground: &dyn Fn(&LAtom, &[Option<ObjectId>]) -> GroundAtom,
         ) -> bool {
@@ -302,7 +324,7 @@ impl LearnedHla {
             }
             false
         }
-        rec(0, self, plan, objects, &mut cur, holds, &ground)
+        rec(0, self, plan, objects, cur, holds, &ground)
     }
 
     /// A readable one-line form, for logs.
@@ -334,7 +356,8 @@ fn var_prefix(ty: &str) -> String {
 /// added and deleted.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Segment {
-    pub skill: GroundSkill,
+    /// Shared with the step it came from: scoring builds segments by the million.
+    pub skill: std::sync::Arc<GroundSkill>,
     /// The atoms before, shared with the state's abstraction (segments of one state are many
     /// while scoring, and copying its atoms for each was a large share of the time).
     pub init: std::sync::Arc<[GroundAtom]>,

@@ -10,7 +10,7 @@ pub mod derived;
 pub mod focus;
 pub mod primitive;
 
-use vispred_core::{Environment, FxHashMap};
+use vispred_core::{Environment, FxHashMap, TypeId};
 
 use crate::candidate::{CandId, Candidate, Pool};
 use crate::data::Dataset;
@@ -154,6 +154,13 @@ pub fn classes(pool: &Pool, truths: &Truths, data: &Dataset) -> (Vec<CandId>, Fx
     let mut signature: FxHashMap<CandId, [u8; 32]> = FxHashMap::default();
     let mut out = Vec::new();
     let n = data.num_states() as u32;
+    // Objects of each type per state, counted once: every candidate needs them.
+    let counts: Vec<Vec<usize>> = data
+        .states()
+        .iter()
+        .map(|st| (0..st.types.len()).map(|t| st.objects.of_type(&st.types, TypeId(t as u32)).len()).collect())
+        .collect();
+    let mut bytes: Vec<u8> = Vec::new();
     for (c, cand) in pool.iter() {
         if cand.template == crate::candidate::Template::Given {
             out.push(c);
@@ -179,19 +186,21 @@ pub fn classes(pool: &Pool, truths: &Truths, data: &Dataset) -> (Vec<CandId>, Fx
             h.update(&t.0.to_le_bytes());
         }
         let (mut any, mut all) = (false, true);
+        // Hashed in one update: many small ones cost more than the hashing.
+        bytes.clear();
         for s in 0..n {
             let atoms = truths.atoms(c, s);
             any |= !atoms.is_empty();
-            let st = data.state(s);
-            let full: usize = cand.params.iter().map(|&t| st.objects.of_type(&st.types, t).len()).product();
+            let full: usize = cand.params.iter().map(|&t| counts[s as usize][t.0 as usize]).product();
             all &= atoms.len() == full;
-            h.update(&(atoms.len() as u32).to_le_bytes());
+            bytes.extend_from_slice(&(atoms.len() as u32).to_le_bytes());
             for a in atoms {
                 for o in a.args.iter() {
-                    h.update(&o.0.to_le_bytes());
+                    bytes.extend_from_slice(&o.0.to_le_bytes());
                 }
             }
         }
+        h.update(&bytes);
         if !any || all {
             continue;
         }
