@@ -300,12 +300,15 @@ impl<'a> Invention<'a> {
                 )?
             }
         };
-        // Probes test a model that looks done (the loop would stop on it): before that, the
-        // failed plans are evidence enough, and probe failures in mid-learning only shifted
-        // the selection (Coffee, seeds 1–3, lost every test task).
+        // Probes test a model that looks done — no plan failed, at the best solve rate so
+        // far, so the loop would stop on it: before that, the failed plans are evidence
+        // enough, and probe failures in mid-learning only shifted the selection (Coffee,
+        // seeds 1–3, lost every test task).
+        let n = self.tasks.len().max(1) as f64;
+        let looks_done = out.failed_plans == 0 && out.solved as f64 / n >= self.best.solve_rate;
         let probes = match replayed_probes {
             Some(p) => p.to_vec(),
-            None if out.failed_plans == 0 => self.plan_probes(),
+            None if looks_done => self.plan_probes(),
             None => Vec::new(),
         };
         let probed = run_probes(self.env, &self.tasks, &probes, &mut self.data, &mut self.renders)?;

@@ -51,8 +51,9 @@ pub struct ProbeOutcome {
 /// Up to `max` probes of the dropped preconditions of `hlas` (the final HLAs), each against
 /// `intersection[k]`, the intersection HLA `hlas[k]` was learned from and its positives (HLAs
 /// past the end of `intersection` were inherited, not learned, and are not probed). `abs` gives the
-/// model's atoms. States are taken in the order the learning trajectories reached them, and
-/// a (state, skill) pair already recorded is never probed again.
+/// model's atoms. States are taken in the order the tasks' satisficing trajectories and
+/// failed plans' prefixes reached them, and a (state, skill) pair already recorded is never
+/// probed again.
 pub fn plan_probes(
     data: &Dataset,
     abs: &mut Abstracted<'_>,
@@ -239,9 +240,11 @@ pub fn run_probes(
         for i in 0..ran {
             data.add_transition(Transition { before: ids[i], skill: skills[i].clone(), after: ids[i + 1] });
         }
-        if ran < skills.len() {
-            // A replayed skill failing would be the simulator's nondeterminism, not an answer.
-            out.failed += (ran == p.prefix.len()) as usize;
+        // Only the probed skill's own failure is an answer: a replayed skill failing would
+        // be the simulator's nondeterminism, and a probe stopped by the skill-call cap never
+        // ran its skill.
+        if ran == p.prefix.len() && run.executed == skills.len() {
+            out.failed += 1;
             data.add_failure(Failure { state: ids[ran], skill: skills[ran].clone() });
         }
     }
