@@ -33,7 +33,7 @@ pub struct ExploreConfig {
     /// Cover Heavy more than it gained (docs/results.md).
     pub relaxed_when_stuck: bool,
     /// Most probes of dropped preconditions per exploration (see [`crate::probe`]); 0: none.
-    /// Probes run only after an exploration in which no plan failed.
+    /// Probes run only after an exploration in which no plan failed, at the best solve rate.
     pub probes: usize,
 }
 

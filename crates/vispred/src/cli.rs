@@ -227,7 +227,7 @@ pub struct LearnArgs {
     /// not a skill argument, 1), `learn.relaxed_exploration` (explore a training task the model finds no
     /// plan for with its learned preconditions dropped; default false), `learn.probes` (most
     /// probes per exploration of a precondition the optimistic learner dropped, run once no
-    /// plan fails: the skill is tried where only that precondition is false; 4, 0 for none),
+    /// plan fails at the best solve rate: the skill is tried where only that precondition is false; 4, 0 for none),
     /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
     /// solve rate exceeds this; default `never`; the paper: 0).
     #[arg(long = "set", value_name = "KEY=VALUE")]
