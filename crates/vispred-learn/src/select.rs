@@ -172,9 +172,14 @@ impl<'a> Scorer<'a> {
     /// Built by refining the objects' classes by each candidate's atom classes in turn, so no
     /// atom list is copied or hashed per evaluation.
     fn classes(&self, abs: &Abstracted<'_>) -> Vec<u32> {
+        self.refined_by(abs.set())
+    }
+
+    /// Each state's class under `preds`: its objects' class refined by each one's atom class.
+    fn refined_by(&self, preds: &[CandId]) -> Vec<u32> {
         let mut classes = self.objects_sig.clone();
         let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();
-        for &c in abs.set() {
+        for &c in preds {
             let of_c = self.atom_classes_of(c);
             index.clear();
             for (k, &a) in classes.iter_mut().zip(of_c.iter()) {
@@ -223,15 +228,14 @@ impl<'a> Scorer<'a> {
     }
 
     /// How many records the HLAs classify right, of how many.
-    pub fn accuracy(&self, hlas: &[LearnedHla], abs: &mut Abstracted<'_>) -> (usize, usize) {
-        let classes = self.classes(abs);
-        self.accuracy_of(hlas, &classes)
+    pub fn accuracy(&self, hlas: &[LearnedHla], _abs: &mut Abstracted<'_>) -> (usize, usize) {
+        self.accuracy_of(hlas)
     }
 
     /// A record is accepted when some HLA of its skill accepts it. An HLA met in an earlier
     /// evaluation answers from its cached acceptance; a new one is tested once per group of
     /// its skill's records that it cannot tell apart (see [`Scorer::test_hla`]).
-    fn accuracy_of(&self, hlas: &[LearnedHla], _classes: &[u32]) -> (usize, usize) {
+    fn accuracy_of(&self, hlas: &[LearnedHla]) -> (usize, usize) {
         let mut accepted = vec![false; self.records.len()];
         for h in hlas {
             let Some(mine) = self.records_by_skill.get(&h.skill) else { continue };
@@ -259,17 +263,7 @@ impl<'a> Scorer<'a> {
         if let Some(v) = self.pred_classes.borrow().get(preds) {
             return v.clone();
         }
-        let mut classes = self.objects_sig.clone();
-        let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();
-        for &c in preds {
-            let of_c = self.atom_classes_of(c);
-            index.clear();
-            for (k, &a) in classes.iter_mut().zip(of_c.iter()) {
-                let n = index.len() as u32;
-                *k = *index.entry((*k, a)).or_insert(n);
-            }
-        }
-        let v = std::rc::Rc::new(classes);
+        let v = std::rc::Rc::new(self.refined_by(preds));
         self.pred_classes.borrow_mut().insert(preds.to_vec(), v.clone());
         v
     }
@@ -320,7 +314,7 @@ impl<'a> Scorer<'a> {
             + self.config.extra_param_weight * extra as f64;
         match self.kind {
             ScoreKind::Classification => {
-                let (right, total) = self.accuracy_of(&hlas, &classes);
+                let (right, total) = self.accuracy_of(&hlas);
                 // Counted over the set the search chose (a rule's parts come with it free): a
                 // rule over a selected primitive costs one record, not two. Measured on seeds
                 // 1–5, counting the closure (or only primitives) lost more than it gained.
