@@ -175,7 +175,7 @@ pub struct Intersected {
 impl Intersected {
     fn of(c: &Cluster, segs: &[Segment]) -> Self {
         let mut contexts: Vec<Vec<crate::hla::LAtom>> =
-            c.members.iter().map(|(s, b)| crate::hla::cluster::lift_bound(&segs[*s].init, b)).collect();
+            c.members.iter().map(|(s, b)| crate::hla::cluster::lift_bound(segs[*s].init.iter(), b)).collect();
         contexts.sort();
         contexts.dedup();
         Intersected { hla: c.hla.clone(), contexts }

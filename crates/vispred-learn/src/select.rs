@@ -21,10 +21,9 @@ use vispred_plan::{GroundConfig, HeuristicKind, Limits, PlanStream, Space, Strea
 use crate::candidate::{CandId, Pool, Template};
 use crate::data::{Dataset, StateIx};
 use crate::hla::LearnedHla;
+use crate::hla::cluster::{Effects, Lifted, cluster_lifted, intersect_with, lift_bound, lift_effects};
 use crate::model::model_domain;
-use crate::operators::{
-    Abstracted, Record, SegmentSource, accepts, clusters, learning_steps, objects_of, records, segments_of,
-};
+use crate::operators::{Abstracted, Record, SegmentSource, accepts, learning_steps, objects_of, records};
 use crate::truth::Truths;
 
 /// What decides whether an HLA accepts a record: its skill, its variables' types, the
@@ -110,11 +109,18 @@ pub struct Scorer<'a> {
     /// of its skill: sets that differ by a predicate share most HLAs, and an HLA accepts a
     /// record or not whatever else the set holds.
     acceptance: std::cell::RefCell<FxHashMap<AcceptKey, std::rc::Rc<Vec<bool>>>>,
-    /// Per list of predicates, each state's class under them alone.
+    /// Per list of predicates (a scored set, or the predicates an HLA tests), each state's
+    /// class under them alone: a few megabytes per thousand lists on the benchmark's data.
     pred_classes: std::cell::RefCell<FxHashMap<Vec<CandId>, std::rc::Rc<Vec<u32>>>>,
+    /// Per (skill arguments, effects) met, its lifting: a step's effects under a set are
+    /// mostly those it had under the set's parent in the search.
+    lifted: std::cell::RefCell<FxHashMap<LiftKey, std::rc::Rc<Lifted>>>,
     /// Score evaluations made.
     pub evals: usize,
 }
+
+/// A segment as lifting reads it: the skill's arguments, what it added and deleted.
+type LiftKey = (Vec<ObjectId>, Vec<GroundAtom>, Vec<GroundAtom>);
 
 impl<'a> Scorer<'a> {
     pub fn new(data: &'a Dataset, truths: &'a Truths, pool: &'a Pool, kind: ScoreKind, config: SelectConfig) -> Self {
@@ -162,6 +168,7 @@ impl<'a> Scorer<'a> {
             records_by_skill,
             acceptance: Default::default(),
             pred_classes: Default::default(),
+            lifted: Default::default(),
             evals: 0,
         }
     }
@@ -171,13 +178,14 @@ impl<'a> Scorer<'a> {
     /// and every test below, so each is computed once per class.
     /// Built by refining the objects' classes by each candidate's atom classes in turn, so no
     /// atom list is copied or hashed per evaluation.
-    fn classes(&self, abs: &Abstracted<'_>) -> Vec<u32> {
-        self.refined_by(abs.set())
+    fn classes(&self, abs: &Abstracted<'_>) -> std::rc::Rc<Vec<u32>> {
+        self.classes_under(abs.set())
     }
 
-    /// Each state's class under `preds`: its objects' class refined by each one's atom class.
-    fn refined_by(&self, preds: &[CandId]) -> Vec<u32> {
-        let mut classes = self.objects_sig.clone();
+    /// `base` (each state's class) refined by each of `preds`' atom classes: two states
+    /// share a class when they shared one and have the same atoms of each.
+    fn refined_by(&self, base: &[u32], preds: &[CandId]) -> Vec<u32> {
+        let mut classes = base.to_vec();
         let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();
         for &c in preds {
             let of_c = self.atom_classes_of(c);
@@ -209,22 +217,61 @@ impl<'a> Scorer<'a> {
     /// The HLAs cluster-and-intersect learns for `set` (sorted, dependencies included).
     pub fn hlas(&self, abs: &mut Abstracted<'_>) -> Vec<LearnedHla> {
         let classes = self.classes(abs);
-        self.hlas_of(abs, &classes)
+        self.hlas_of(abs.set(), &classes)
     }
 
     /// Cluster-and-intersect over the distinct steps: a repeated (class before, skill, class
     /// after) step changes no cluster's effects or intersection, and clusters keep the order
     /// of their first segment, so the HLAs are those of all steps.
-    fn hlas_of(&self, abs: &mut Abstracted<'_>, classes: &[u32]) -> Vec<LearnedHla> {
-        let mut seen: FxHashSet<(u32, u32, u32)> = FxHashSet::default();
-        let distinct = self
-            .steps
+    ///
+    /// The same HLAs as [`crate::operators::clusters`] over [`crate::operators::segments_of`],
+    /// without building any state's atom list: a step's effects are the changes of the
+    /// predicates whose atoms differ before and after (each predicate's atoms sort after the
+    /// previous one's, so they come out sorted), liftings are cached by effects, and
+    /// intersection reads each predicate's own sorted truths.
+    fn hlas_of(&self, set: &[CandId], classes: &[u32]) -> Vec<LearnedHla> {
+        let table = self.pool.table();
+        // Derived atoms never appear in effects: the planner recomputes them.
+        let primitive: Vec<(CandId, std::rc::Rc<Vec<u32>>)> = set
             .iter()
-            .zip(&self.step_skills)
-            .filter(|((b, _, a), k)| seen.insert((classes[*b as usize], classes[*a as usize], **k)))
-            .map(|(step, _)| step);
-        let segs = segments_of(distinct, abs, self.pool);
-        clusters(self.data, &segs).into_iter().map(|c| c.hla).collect()
+            .filter(|&&c| table.pred(Pool::pred_id(c)).kind == PredicateKind::Primitive)
+            .map(|&c| (c, self.atom_classes_of(c)))
+            .collect();
+        let mut seen: FxHashSet<(u32, u32, u32)> = FxHashSet::default();
+        let mut segs: Vec<(StateIx, &str, std::rc::Rc<Lifted>)> = Vec::new();
+        let mut lifted = self.lifted.borrow_mut();
+        for ((b, skill, a), k) in self.steps.iter().zip(&self.step_skills) {
+            if !seen.insert((classes[*b as usize], classes[*a as usize], *k)) {
+                continue;
+            }
+            let (mut add, mut del) = (Vec::new(), Vec::new());
+            for (c, of_c) in &primitive {
+                if of_c[*b as usize] != of_c[*a as usize] {
+                    diff_sorted(self.truths.atoms(*c, *b), self.truths.atoms(*c, *a), &mut add, &mut del);
+                }
+            }
+            let key = (skill.args.clone(), add, del);
+            let l = match lifted.get(&key) {
+                Some(l) => l.clone(),
+                None => {
+                    let l = std::rc::Rc::new(lift_effects(Effects { skill, add: &key.1, del: &key.2 }));
+                    lifted.insert(key, l.clone());
+                    l
+                }
+            };
+            segs.push((*b, skill.name.as_str(), l));
+        }
+        drop(lifted);
+        let type_of = |i: usize, o: ObjectId| self.data.state(segs[i].0).objects.object(o).ty;
+        let mut clusters = cluster_lifted(segs.iter().map(|(_, name, l)| (*name, &**l)), &type_of);
+        for c in &mut clusters {
+            c.hla.pre = intersect_with(
+                &c.members,
+                |i, binding| lift_bound(set.iter().flat_map(|&p| self.truths.atoms(p, segs[i].0)), binding),
+                |i, a| self.truths.atoms(a.pred.0, segs[i].0).binary_search(a).is_ok(),
+            );
+        }
+        clusters.into_iter().map(|c| c.hla).collect()
     }
 
     /// How many records the HLAs classify right, of how many.
@@ -244,7 +291,8 @@ impl<'a> Scorer<'a> {
             let by_h = match cached {
                 Some(v) => v,
                 None => {
-                    let v = std::rc::Rc::new(self.test_hla(h, mine));
+                    let bound = self.acceptance_bound(h, mine.len());
+                    let v = std::rc::Rc::new(self.test_hla(h, mine, bound.as_deref()));
                     self.acceptance.borrow_mut().insert(key, v.clone());
                     v
                 }
@@ -257,13 +305,55 @@ impl<'a> Scorer<'a> {
         (right, self.records.len())
     }
 
+    /// A bound on what `h` accepts, from cached HLAs that are `h` without one predicate's
+    /// preconditions: more preconditions accept no more records, so `h` can accept only what
+    /// all of them accept. `None` when none is cached. Sibling sets differ by a predicate, so
+    /// most new HLAs have such a cached ancestor, and it rules out most of the records.
+    fn acceptance_bound(&self, h: &LearnedHla, n: usize) -> Option<Vec<bool>> {
+        let cache = self.acceptance.borrow();
+        let mut bound: Option<Vec<bool>> = None;
+        let mut key: AcceptKey = (h.skill.clone(), h.params.clone(), h.skill_args.clone(), Vec::new());
+        // The preconditions are sorted, so each predicate's atoms are one run.
+        let mut start = 0;
+        while start < h.pre.len() {
+            let p = h.pre[start].pred;
+            let end = start + h.pre[start..].iter().take_while(|a| a.pred == p).count();
+            key.3.clear();
+            key.3.extend_from_slice(&h.pre[..start]);
+            key.3.extend_from_slice(&h.pre[end..]);
+            if let Some(v) = cache.get(&key) {
+                match &mut bound {
+                    None => bound = Some(v.to_vec()),
+                    Some(b) => b.iter_mut().zip(v.iter()).for_each(|(x, &y)| *x &= y),
+                }
+            }
+            start = end;
+        }
+        debug_assert!(bound.as_ref().is_none_or(|b| b.len() == n));
+        bound
+    }
+
     /// Per state, its class under the predicates `preds` alone (sorted): the same objects and
     /// the same atoms of each. Computed once per list of predicates.
+    /// A list one predicate short of a cached one (a set's child in the search, an HLA with
+    /// one more precondition) is that list's classes refined once.
     fn classes_under(&self, preds: &[CandId]) -> std::rc::Rc<Vec<u32>> {
-        if let Some(v) = self.pred_classes.borrow().get(preds) {
+        let cache = self.pred_classes.borrow();
+        if let Some(v) = cache.get(preds) {
             return v.clone();
         }
-        let v = std::rc::Rc::new(self.refined_by(preds));
+        let mut sub: Vec<CandId> = Vec::with_capacity(preds.len());
+        let parent = (0..preds.len()).rev().find_map(|i| {
+            sub.clear();
+            sub.extend_from_slice(&preds[..i]);
+            sub.extend_from_slice(&preds[i + 1..]);
+            cache.get(&sub).map(|v| (v.clone(), preds[i]))
+        });
+        drop(cache);
+        let v = std::rc::Rc::new(match parent {
+            Some((base, c)) => self.refined_by(&base, &[c]),
+            None => self.refined_by(&self.objects_sig, preds),
+        });
         self.pred_classes.borrow_mut().insert(preds.to_vec(), v.clone());
         v
     }
@@ -271,7 +361,8 @@ impl<'a> Scorer<'a> {
     /// Whether `h` accepts each of the records `mine` (indices). Whether it accepts a record
     /// depends only on the ground skill, the state's objects and the atoms of the predicates
     /// `h` tests, so one record per such group is tested.
-    fn test_hla(&self, h: &LearnedHla, mine: &[usize]) -> Vec<bool> {
+    /// Records `bound` rules out are not tested.
+    fn test_hla(&self, h: &LearnedHla, mine: &[usize], bound: Option<&[bool]>) -> Vec<bool> {
         let mut preds: Vec<CandId> = h.pre.iter().map(|a| a.pred.0).collect();
         preds.sort_unstable();
         preds.dedup();
@@ -280,7 +371,11 @@ impl<'a> Scorer<'a> {
         let mut memo: FxHashMap<(u32, u32), bool> = FxHashMap::default();
         let mut objects: Vec<&[ObjectId]> = Vec::new();
         mine.iter()
-            .map(|&i| {
+            .enumerate()
+            .map(|(k, &i)| {
+                if bound.is_some_and(|b| !b[k]) {
+                    return false;
+                }
                 let r = &self.records[i];
                 *memo.entry((classes[r.state as usize], self.record_skills[i])).or_insert_with(|| {
                     let sig = &self.objects_by_type[self.objects_sig[r.state as usize] as usize];
@@ -306,7 +401,7 @@ impl<'a> Scorer<'a> {
         let full = self.pool.closure(set);
         let mut abs = Abstracted::new(self.truths, &full);
         let classes = self.classes(&abs);
-        let hlas = self.hlas_of(&mut abs, &classes);
+        let hlas = self.hlas_of(&full, &classes);
         let size: usize = hlas.iter().map(|h| h.params.len() + h.pre.len() + h.add.len() + h.del.len()).sum();
         let extra: usize = hlas.iter().map(|h| h.params.len() - distinct(&h.skill_args)).sum();
         let penalty = self.config.alpha * self.complexity(&full)
@@ -356,6 +451,26 @@ impl<'a> Scorer<'a> {
         }
         total
     }
+}
+
+/// Appends to `add` what only `after` has and to `del` what only `before` has (both sorted).
+fn diff_sorted(before: &[GroundAtom], after: &[GroundAtom], add: &mut Vec<GroundAtom>, del: &mut Vec<GroundAtom>) {
+    let (mut i, mut j) = (0, 0);
+    while i < before.len() && j < after.len() {
+        match before[i].cmp(&after[j]) {
+            Ordering::Equal => (i, j) = (i + 1, j + 1),
+            Ordering::Less => {
+                del.push(before[i]);
+                i += 1;
+            }
+            Ordering::Greater => {
+                add.push(after[j]);
+                j += 1;
+            }
+        }
+    }
+    del.extend_from_slice(&before[i..]);
+    add.extend_from_slice(&after[j..]);
 }
 
 /// How many distinct variables `args` names.

@@ -242,8 +242,11 @@ fn selection_finds_the_lock_among_distractors() {
 }
 
 /// The scorer groups states by their objects and atoms and scores each distinct segment and
-/// record once; on every pair of candidates it must give what cluster-and-intersect over all
-/// segments and a test of every record give.
+/// record once, reads effects and intersections from each candidate's truths, reuses
+/// liftings and classes, and tests an HLA only where its cached HLAs with one predicate less
+/// accept; on every candidate and pair of candidates (singles first, so the pairs find such
+/// HLAs cached) it must give what cluster-and-intersect over all segments and a test of every
+/// record give.
 #[test]
 fn grouped_scoring_equals_scoring_every_segment_and_record() {
     let env = Gates::new(3);
@@ -253,28 +256,32 @@ fn grouped_scoring_equals_scoring_every_segment_and_record() {
     assert!(cands.len() >= 4, "{} candidates", cands.len());
     let scorer = Scorer::new(&data, &truths, &pool, ScoreKind::Classification, SelectConfig::default());
     let mut sets = 0;
-    for (i, &a) in cands.iter().enumerate().take(12) {
-        for &b in cands.iter().skip(i + 1).take(12) {
-            let mut set = given.clone();
-            set.extend([a, b]);
-            set.sort_unstable();
-            let full = pool.closure(&set);
-            let mut abs = Abstracted::new(&truths, &full);
-            let grouped = scorer.hlas(&mut abs);
-            let segs = learning_segments(&data, SegmentSource::Transitions, &mut abs, &pool);
-            let plain: Vec<_> = clusters(&data, &segs).into_iter().map(|c| c.hla).collect();
-            assert_eq!(grouped, plain, "HLAs of {set:?}");
-            let (right, total) = scorer.accuracy(&grouped, &mut abs);
-            let refs: Vec<_> = plain.iter().collect();
-            let plain_right = records(&data)
-                .iter()
-                .filter(|r| accepts(&refs, r, data.state(r.state), abs.of(r.state)) == r.positive)
-                .count();
-            assert_eq!((right, total), (plain_right, records(&data).len()), "accuracy of {set:?}");
-            sets += 1;
-        }
+    let singles = cands.iter().take(12).map(|&a| vec![a]);
+    let pairs = cands
+        .iter()
+        .enumerate()
+        .take(12)
+        .flat_map(|(i, &a)| cands.iter().skip(i + 1).take(12).map(move |&b| vec![a, b]));
+    for added in singles.chain(pairs) {
+        let mut set = given.clone();
+        set.extend(added);
+        set.sort_unstable();
+        let full = pool.closure(&set);
+        let mut abs = Abstracted::new(&truths, &full);
+        let grouped = scorer.hlas(&mut abs);
+        let segs = learning_segments(&data, SegmentSource::Transitions, &mut abs, &pool);
+        let plain: Vec<_> = clusters(&data, &segs).into_iter().map(|c| c.hla).collect();
+        assert_eq!(grouped, plain, "HLAs of {set:?}");
+        let (right, total) = scorer.accuracy(&grouped, &mut abs);
+        let refs: Vec<_> = plain.iter().collect();
+        let plain_right = records(&data)
+            .iter()
+            .filter(|r| accepts(&refs, r, data.state(r.state), abs.of(r.state)) == r.positive)
+            .count();
+        assert_eq!((right, total), (plain_right, records(&data).len()), "accuracy of {set:?}");
+        sets += 1;
     }
-    assert!(sets >= 6);
+    assert!(sets >= 10);
 }
 
 fn learn_gates() -> (vispred_learn::invent::Learned, String, Vec<(String, String)>) {

@@ -8,7 +8,7 @@
 //! effects (ties resolved by trying their permutations), so equal lifted effects mean a
 //! consistent injective map exists.
 
-use vispred_core::{FxHashMap, GroundAtom, ObjectId, TypeId};
+use vispred_core::{FxHashMap, GroundAtom, GroundSkill, ObjectId, TypeId};
 
 use super::{LAtom, LearnedHla, Segment};
 
@@ -24,9 +24,44 @@ pub struct Cluster {
 /// atom's arguments with skill objects named and others not).
 type Role = Vec<(u8, u32, usize, Vec<u32>)>;
 
-/// The variable order of one segment: skill objects first, then the other objects of its
-/// effects; and the lifted effects under it.
-fn lift_effects(seg: &Segment) -> (Vec<ObjectId>, Vec<LAtom>, Vec<LAtom>) {
+/// What clustering reads of a segment: its ground skill and effects (sorted).
+#[derive(Clone, Copy, Debug)]
+pub struct Effects<'s> {
+    pub skill: &'s GroundSkill,
+    pub add: &'s [GroundAtom],
+    pub del: &'s [GroundAtom],
+}
+
+impl<'s> From<&'s Segment> for Effects<'s> {
+    fn from(seg: &'s Segment) -> Self {
+        Effects { skill: &seg.skill, add: &seg.add, del: &seg.del }
+    }
+}
+
+/// A segment's effects lifted: its variables (the objects bound to them), the variable of
+/// each skill argument, and the lifted effects.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lifted {
+    pub vars: Vec<ObjectId>,
+    pub skill_args: Vec<u16>,
+    pub add: Vec<LAtom>,
+    pub del: Vec<LAtom>,
+}
+
+/// The variable order of one segment (skill objects first, then the other objects of its
+/// effects) and its effects lifted under it. It reads the skill's arguments, not its name.
+pub fn lift_effects(seg: Effects<'_>) -> Lifted {
+    let (vars, add, del) = lift_variables(seg);
+    let skill_args: Vec<u16> = seg
+        .skill
+        .args
+        .iter()
+        .map(|o| vars.iter().position(|v| v == o).expect("skill objects are variables") as u16)
+        .collect();
+    Lifted { vars, skill_args, add, del }
+}
+
+fn lift_variables(seg: Effects<'_>) -> (Vec<ObjectId>, Vec<LAtom>, Vec<LAtom>) {
     let mut vars: Vec<ObjectId> = Vec::new();
     for &o in &seg.skill.args {
         if !vars.contains(&o) {
@@ -35,17 +70,23 @@ fn lift_effects(seg: &Segment) -> (Vec<ObjectId>, Vec<LAtom>, Vec<LAtom>) {
     }
     let fixed = vars.len();
     let mut others: Vec<ObjectId> = Vec::new();
-    for a in seg.add.iter().chain(&seg.del) {
+    for a in seg.add.iter().chain(seg.del) {
         for o in a.args.iter() {
             if !vars.contains(&o) && !others.contains(&o) {
                 others.push(o);
             }
         }
     }
+    // With at most one other object there is one order (most skills' segments): no roles.
+    if others.len() <= 1 {
+        vars.extend_from_slice(&others);
+        let (add, del) = (lift_all(seg.add, &vars), lift_all(seg.del, &vars));
+        return (vars, add, del);
+    }
     // The role of an object: where it appears, with skill objects named and others not.
     let role = |o: ObjectId| -> Role {
         let mut r = Vec::new();
-        for (kind, atoms) in [(0u8, &seg.add), (1u8, &seg.del)] {
+        for (kind, atoms) in [(0u8, seg.add), (1u8, seg.del)] {
             for a in atoms.iter() {
                 for (pos, x) in a.args.iter().enumerate() {
                     if x == o {
@@ -84,7 +125,7 @@ fn lift_effects(seg: &Segment) -> (Vec<ObjectId>, Vec<LAtom>, Vec<LAtom>) {
     let try_order = |order: &[ObjectId], best: &mut Option<(Vec<LAtom>, Vec<LAtom>, Vec<ObjectId>)>| {
         let mut all = vars.clone();
         all.extend_from_slice(order);
-        let (add, del) = (lift_all(&seg.add, &all), lift_all(&seg.del, &all));
+        let (add, del) = (lift_all(seg.add, &all), lift_all(seg.del, &all));
         if best.as_ref().is_none_or(|b| (&add, &del) < (&b.0, &b.1)) {
             *best = Some((add, del, all));
         }
@@ -142,7 +183,7 @@ fn lift_all(atoms: &[GroundAtom], vars: &[ObjectId]) -> Vec<LAtom> {
 }
 
 /// Lifts the atoms of `init` whose objects are all bound by `binding` (variable → object).
-pub fn lift_bound(init: &[GroundAtom], binding: &[ObjectId]) -> Vec<LAtom> {
+pub fn lift_bound<'a>(init: impl IntoIterator<Item = &'a GroundAtom>, binding: &[ObjectId]) -> Vec<LAtom> {
     let mut out = Vec::new();
     'atoms: for a in init {
         let mut args = super::Vars::default();
@@ -164,14 +205,28 @@ pub fn lift_bound(init: &[GroundAtom], binding: &[ObjectId]) -> Vec<LAtom> {
 /// binding names distinct objects, so that is membership in the member's lifted atoms, and
 /// it costs a lookup per remaining atom instead of lifting every atom of the state.
 pub fn intersect(segments: &[Segment], members: &[(usize, Vec<ObjectId>)]) -> Vec<LAtom> {
+    intersect_with(
+        members,
+        |s, binding| lift_bound(segments[s].init.iter(), binding),
+        |s, a| segments[s].init.binary_search(a).is_ok(),
+    )
+}
+
+/// [`intersect`] over segments known only through `lift_first` (a segment's lifted initial
+/// atoms under a binding, sorted and distinct) and `holds` (whether a ground atom is among a
+/// segment's initial atoms): scoring answers both from each predicate's own truths.
+pub fn intersect_with(
+    members: &[(usize, Vec<ObjectId>)],
+    lift_first: impl FnOnce(usize, &[ObjectId]) -> Vec<LAtom>,
+    holds: impl Fn(usize, &GroundAtom) -> bool,
+) -> Vec<LAtom> {
     let Some(((first, binding), rest)) = members.split_first() else { return Vec::new() };
-    let mut pre = lift_bound(&segments[*first].init, binding);
+    let mut pre = lift_first(*first, binding);
     for (s, binding) in rest {
         if pre.is_empty() {
             break;
         }
-        let init = &segments[*s].init;
-        pre.retain(|a| init.binary_search(&a.ground(binding)).is_ok());
+        pre.retain(|a| holds(*s, &a.ground(binding)));
     }
     pre
 }
@@ -179,38 +234,49 @@ pub fn intersect(segments: &[Segment], members: &[(usize, Vec<ObjectId>)]) -> Ve
 /// Clusters `segments` and gives each cluster its intersection preconditions. `type_of`
 /// types objects; clusters come in the order their first segment does.
 pub fn cluster_and_intersect(segments: &[Segment], type_of: &dyn Fn(usize, ObjectId) -> TypeId) -> Vec<Cluster> {
-    type Key<'s> = (&'s str, Vec<TypeId>, Vec<u16>, Vec<LAtom>, Vec<LAtom>);
-    let mut index: FxHashMap<Key<'_>, usize> = FxHashMap::default();
-    let mut clusters: Vec<Cluster> = Vec::new();
-    for (i, seg) in segments.iter().enumerate() {
-        let (vars, add, del) = lift_effects(seg);
-        let params: Vec<TypeId> = vars.iter().map(|&o| type_of(i, o)).collect();
-        let skill_args: Vec<u16> = seg
-            .skill
-            .args
-            .iter()
-            .map(|o| vars.iter().position(|v| v == o).expect("skill objects are variables") as u16)
-            .collect();
-        // Most segments join a cluster: the key is built once and copied only for a new one.
-        let key = (seg.skill.name.as_str(), params, skill_args, add, del);
-        match index.get(&key) {
-            Some(&c) => clusters[c].members.push((i, vars)),
-            None => {
-                let hla = LearnedHla {
-                    skill: seg.skill.name.clone(),
-                    params: key.1.clone(),
-                    skill_args: key.2.clone(),
-                    pre: Vec::new(),
-                    add: key.3.clone(),
-                    del: key.4.clone(),
-                };
-                index.insert(key, clusters.len());
-                clusters.push(Cluster { hla, members: vec![(i, vars)] });
-            }
-        }
-    }
+    let mut clusters = cluster_effects(segments.iter().map(Effects::from), type_of);
     for c in &mut clusters {
         c.hla.pre = intersect(segments, &c.members);
+    }
+    clusters
+}
+
+/// The clusters of segments by their effects alone, preconditions left empty: member
+/// indices count the segments in the order given.
+pub fn cluster_effects<'s>(
+    segments: impl IntoIterator<Item = Effects<'s>>,
+    type_of: &dyn Fn(usize, ObjectId) -> TypeId,
+) -> Vec<Cluster> {
+    let lifted: Vec<(&str, Lifted)> = segments.into_iter().map(|s| (s.skill.name.as_str(), lift_effects(s))).collect();
+    cluster_lifted(lifted.iter().map(|(name, l)| (*name, l)), type_of)
+}
+
+/// [`cluster_effects`] over segments already lifted, each with its skill's name.
+pub fn cluster_lifted<'s>(
+    segments: impl IntoIterator<Item = (&'s str, &'s Lifted)>,
+    type_of: &dyn Fn(usize, ObjectId) -> TypeId,
+) -> Vec<Cluster> {
+    type Key<'s> = (&'s str, Vec<TypeId>, &'s [u16], &'s [LAtom], &'s [LAtom]);
+    let mut index: FxHashMap<Key<'s>, usize> = FxHashMap::default();
+    let mut clusters: Vec<Cluster> = Vec::new();
+    for (i, (skill, l)) in segments.into_iter().enumerate() {
+        let params: Vec<TypeId> = l.vars.iter().map(|&o| type_of(i, o)).collect();
+        let key = (skill, params, &l.skill_args[..], &l.add[..], &l.del[..]);
+        match index.get(&key) {
+            Some(&c) => clusters[c].members.push((i, l.vars.clone())),
+            None => {
+                let hla = LearnedHla {
+                    skill: skill.to_string(),
+                    params: key.1.clone(),
+                    skill_args: l.skill_args.clone(),
+                    pre: Vec::new(),
+                    add: l.add.clone(),
+                    del: l.del.clone(),
+                };
+                index.insert(key, clusters.len());
+                clusters.push(Cluster { hla, members: vec![(i, l.vars.clone())] });
+            }
+        }
     }
     clusters
 }
