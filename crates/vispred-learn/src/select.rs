@@ -103,8 +103,10 @@ pub struct Scorer<'a> {
     /// Per candidate, per state, which atoms it has there, as a small number (filled on
     /// first use: a candidate's truths do not change while scoring).
     atom_classes: std::cell::RefCell<FxHashMap<CandId, std::rc::Rc<Vec<u32>>>>,
-    /// Per skill name, the indices of its records, in order.
-    records_by_skill: FxHashMap<String, Vec<usize>>,
+    /// Per skill name, its records.
+    records_by_skill: FxHashMap<String, SkillRecords>,
+    /// How many records are failures.
+    negatives: usize,
     /// Per HLA (what decides acceptance: see [`AcceptKey`]), whether it accepts each record
     /// of its skill: sets that differ by a predicate share most HLAs, and an HLA accepts a
     /// record or not whatever else the set holds.
@@ -112,15 +114,26 @@ pub struct Scorer<'a> {
     /// Per list of predicates (a scored set, or the predicates an HLA tests), each state's
     /// class under them alone: a few megabytes per thousand lists on the benchmark's data.
     pred_classes: std::cell::RefCell<FxHashMap<Vec<CandId>, std::rc::Rc<Vec<u32>>>>,
-    /// Per (skill arguments, effects) met, its lifting: a step's effects under a set are
+    /// Per (ground skill, effects) met, its lifting: a step's effects under a set are
     /// mostly those it had under the set's parent in the search.
     lifted: std::cell::RefCell<FxHashMap<LiftKey, std::rc::Rc<Lifted>>>,
     /// Score evaluations made.
     pub evals: usize,
 }
 
-/// A segment as lifting reads it: the skill's arguments, what it added and deleted.
-type LiftKey = (Vec<ObjectId>, Vec<GroundAtom>, Vec<GroundAtom>);
+/// The records of one skill.
+#[derive(Default)]
+struct SkillRecords {
+    /// Their indices, in order.
+    indices: Vec<usize>,
+    /// Whether each is positive.
+    positive: Vec<bool>,
+    /// How many are failures.
+    negatives: usize,
+}
+
+/// A segment as lifting reads it: the ground skill (as its number), what it added and deleted.
+type LiftKey = (u32, Vec<GroundAtom>, Vec<GroundAtom>);
 
 impl<'a> Scorer<'a> {
     pub fn new(data: &'a Dataset, truths: &'a Truths, pool: &'a Pool, kind: ScoreKind, config: SelectConfig) -> Self {
@@ -146,10 +159,14 @@ impl<'a> Scorer<'a> {
             *skills.entry(k).or_insert(n)
         };
         let record_skills = records.iter().map(|r| skill_id(&r.skill)).collect();
-        let mut records_by_skill: FxHashMap<String, Vec<usize>> = FxHashMap::default();
+        let mut records_by_skill: FxHashMap<String, SkillRecords> = FxHashMap::default();
         for (i, r) in records.iter().enumerate() {
-            records_by_skill.entry(r.skill.name.clone()).or_default().push(i);
+            let of = records_by_skill.entry(r.skill.name.clone()).or_default();
+            of.indices.push(i);
+            of.positive.push(r.positive);
+            of.negatives += usize::from(!r.positive);
         }
+        let negatives = records.iter().filter(|r| !r.positive).count();
         let step_skills = steps.iter().map(|(_, k, _)| skill_id(k)).collect();
         drop(skills);
         Scorer {
@@ -166,6 +183,7 @@ impl<'a> Scorer<'a> {
             objects_by_type,
             atom_classes: Default::default(),
             records_by_skill,
+            negatives,
             acceptance: Default::default(),
             pred_classes: Default::default(),
             lifted: Default::default(),
@@ -250,7 +268,7 @@ impl<'a> Scorer<'a> {
                     diff_sorted(self.truths.atoms(*c, *b), self.truths.atoms(*c, *a), &mut add, &mut del);
                 }
             }
-            let key = (skill.args.clone(), add, del);
+            let key = (*k, add, del);
             let l = match lifted.get(&key) {
                 Some(l) => l.clone(),
                 None => {
@@ -283,9 +301,11 @@ impl<'a> Scorer<'a> {
     /// evaluation answers from its cached acceptance; a new one is tested once per group of
     /// its skill's records that it cannot tell apart (see [`Scorer::test_hla`]).
     fn accuracy_of(&self, hlas: &[LearnedHla]) -> (usize, usize) {
-        let mut accepted = vec![false; self.records.len()];
+        // Per skill with HLAs, whether each of its records is accepted (in the skill's order,
+        // so merging an HLA's answers is one pass over two arrays).
+        let mut accepted: Vec<(&str, Vec<bool>)> = Vec::new();
         for h in hlas {
-            let Some(mine) = self.records_by_skill.get(&h.skill) else { continue };
+            let Some(SkillRecords { indices: mine, .. }) = self.records_by_skill.get(&h.skill) else { continue };
             let key: AcceptKey = (h.skill.clone(), h.params.clone(), h.skill_args.clone(), h.pre.clone());
             let cached = self.acceptance.borrow().get(&key).cloned();
             let by_h = match cached {
@@ -297,11 +317,21 @@ impl<'a> Scorer<'a> {
                     v
                 }
             };
-            for (&r, &ok) in mine.iter().zip(by_h.iter()) {
-                accepted[r] |= ok;
-            }
+            let slot = match accepted.iter().position(|(k, _)| *k == h.skill) {
+                Some(i) => i,
+                None => {
+                    accepted.push((h.skill.as_str(), vec![false; mine.len()]));
+                    accepted.len() - 1
+                }
+            };
+            accepted[slot].1.iter_mut().zip(by_h.iter()).for_each(|(a, &ok)| *a |= ok);
         }
-        let right = self.records.iter().zip(&accepted).filter(|(r, a)| r.positive == **a).count();
+        // A record of a skill without HLAs is rejected: right when it is a failure.
+        let mut right = self.negatives;
+        for (skill, acc) in &accepted {
+            let of = &self.records_by_skill[*skill];
+            right += of.positive.iter().zip(acc).filter(|(p, a)| p == a).count() - of.negatives;
+        }
         (right, self.records.len())
     }
 
