@@ -9,6 +9,7 @@
 pub mod derived;
 pub mod focus;
 pub mod primitive;
+pub mod vlm;
 
 use vispred_core::{Environment, FxHashMap, TypeId};
 

@@ -1,0 +1,161 @@
+//! Checking a proposed program or rule before it joins the pool. A rejection that the model
+//! can fix ([`Rejection::Repair`]) carries the message the repair prompt sends back — what is
+//! wrong, where (line and column) and, where known, what to write instead; a name the pool
+//! has already is a duplicate (the first definition wins, spec §3.4) and is not sent back.
+//! Running a program on the data's states is the caller's step: it needs the sandbox.
+
+use std::sync::Arc;
+
+use vispred_core::{PredicateId, TypeId, TypeTable};
+use vispred_nsp::{Limits, NspProgram};
+
+use crate::candidate::{CandId, Pool, Template};
+
+/// A piece that passed: what the pool needs to add it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Checked {
+    pub name: String,
+    pub params: Vec<TypeId>,
+    pub template: Template,
+}
+
+/// Why a piece was not taken.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Rejection {
+    /// Something the model can fix; the message says what and where.
+    Repair(String),
+    /// The pool has a predicate of this name already.
+    Duplicate(String),
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejection::Repair(m) => f.write_str(m),
+            Rejection::Duplicate(name) => write!(f, "a predicate named `{name}` exists already"),
+        }
+    }
+}
+
+/// Loads `source` as a program of our dialect (header, normalisation, syntax, `holds`, arity,
+/// type names: see [`NspProgram::parse`]), without running it.
+pub fn check_program(source: &str, pool: &Pool, limits: &Limits) -> Result<Checked, Rejection> {
+    let types: &Arc<TypeTable> = pool.types();
+    let program = NspProgram::parse("proposal", source, types, limits).map_err(|e| Rejection::Repair(e.to_string()))?;
+    if pool.find(&program.name).is_some() {
+        return Err(Rejection::Duplicate(program.name.clone()));
+    }
+    Ok(Checked {
+        name: program.name.clone(),
+        params: program.params.iter().map(|p| p.ty).collect(),
+        template: Template::Program { source: source.to_string() },
+    })
+}
+
+/// Parses `text` as one `(:derived (Head ?x - type …) body)` rule over the pool's
+/// predicates; its dependencies are the pool's candidates its body names.
+pub fn check_rule(text: &str, pool: &Pool) -> Result<Checked, Rejection> {
+    use vispred_core::derived::{declare_derived_head, parse_derived_form};
+    let repair = |e: vispred_core::SyntaxError| Rejection::Repair(e.to_string());
+    let (forms, _) = vispred_core::sexpr::parse_all(text, "rule").map_err(repair)?;
+    let form = match forms.as_slice() {
+        [form] => form,
+        [] => return Err(Rejection::Repair("an empty rule: write one `(:derived (Name ?x - type) body)`".into())),
+        _ => {
+            return Err(Rejection::Repair(format!("{} forms where one `(:derived …)` rule was expected", forms.len())));
+        }
+    };
+    let mut table = pool.table().clone();
+    let objects = Default::default();
+    let before = table.len();
+    let head = declare_derived_head(form, "rule", pool.types(), &mut table, &objects).map_err(repair)?;
+    let name = table.pred(head).name.clone();
+    if head.index() < before {
+        return Err(Rejection::Duplicate(name));
+    }
+    let rule = parse_derived_form(form, "rule", pool.types(), &table, &objects).map_err(repair)?;
+    let mut deps: Vec<CandId> = Vec::new();
+    let mut unknown = None;
+    rule.body.visit_predicates(&mut |p: PredicateId, _| {
+        if p == head {
+            return;
+        }
+        match pool.find(&table.pred(p).name) {
+            Some(c) if !deps.contains(&c) => deps.push(c),
+            Some(_) => {}
+            None => unknown = Some(table.pred(p).name.clone()),
+        }
+    });
+    if let Some(n) = unknown {
+        return Err(Rejection::Repair(format!("`{n}` is not a predicate of the model")));
+    }
+    deps.sort_unstable();
+    Ok(Checked {
+        name,
+        params: table.pred(head).params.clone(),
+        template: Template::Derived { rule: text.to_string(), deps },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pool() -> Pool {
+        let mut types = TypeTable::new();
+        types.add("robot", None).unwrap();
+        types.add("block", None).unwrap();
+        let types = Arc::new(types);
+        let block = types.get("block").unwrap();
+        let mut given = vispred_core::PredicateTable::new();
+        given
+            .add(vispred_core::Predicate {
+                name: "On".into(),
+                params: vec![block, block],
+                param_names: Vec::new(),
+                kind: vispred_core::PredicateKind::Primitive,
+            })
+            .unwrap();
+        Pool::new(types, &given)
+    }
+
+    const CLEAR: &str = "# Clear(?b: block) — nothing is on the block\n\
+                         def holds(state, objects):\n    b, = objects\n    return state.get(b, \"z\") > 0\n";
+
+    #[test]
+    fn a_good_program_passes_and_a_broken_one_says_where() {
+        let pool = pool();
+        let ok = check_program(CLEAR, &pool, &Limits::default()).unwrap();
+        assert_eq!((ok.name.as_str(), ok.params.len()), ("Clear", 1));
+        let broken = CLEAR.replace("return state.get(b, \"z\") > 0", "return state.get(b, \"z\") >");
+        let Err(Rejection::Repair(m)) = check_program(&broken, &pool, &Limits::default()) else { panic!() };
+        assert!(m.starts_with("proposal:4:"), "{m}");
+        let typed = CLEAR.replace("?b: block", "?b: cube");
+        let Err(Rejection::Repair(m)) = check_program(&typed, &pool, &Limits::default()) else { panic!() };
+        assert!(m.contains("cube") && m.contains("block"), "{m}");
+        let dup = CLEAR.replace("Clear", "On");
+        assert_eq!(check_program(&dup, &pool, &Limits::default()), Err(Rejection::Duplicate("On".into())));
+    }
+
+    #[test]
+    fn rules_name_their_dependencies_and_errors_their_place() {
+        let pool = pool();
+        let rule = "(:derived (Above ?a - block ?b - block)\n  (or (On ?a ?b) (exists (?c - block) (and (On ?a ?c) (Above ?c ?b)))))";
+        let ok = check_rule(rule, &pool).unwrap();
+        assert_eq!(ok.name, "Above");
+        assert!(matches!(&ok.template, Template::Derived { deps, .. } if deps == &vec![0]));
+        let Err(Rejection::Repair(m)) = check_rule("(:derived (Above ?a - block ?b - block)\n  (Under ?a ?b))", &pool)
+        else {
+            panic!()
+        };
+        assert!(m.contains("Under") && m.contains(":2:"), "{m}");
+        let Err(Rejection::Repair(m)) = check_rule("(:derived (Above ?a - block ?b - block) (On ?a ?b)", &pool) else {
+            panic!()
+        };
+        assert!(m.contains("rule:"), "{m}");
+        assert_eq!(
+            check_rule("(:derived (On ?a - block ?b - block) (On ?b ?a))", &pool),
+            Err(Rejection::Duplicate("On".into()))
+        );
+    }
+}
