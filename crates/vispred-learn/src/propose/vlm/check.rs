@@ -102,21 +102,7 @@ mod tests {
     use super::*;
 
     fn pool() -> Pool {
-        let mut types = TypeTable::new();
-        types.add("robot", None).unwrap();
-        types.add("block", None).unwrap();
-        let types = Arc::new(types);
-        let block = types.get("block").unwrap();
-        let mut given = vispred_core::PredicateTable::new();
-        given
-            .add(vispred_core::Predicate {
-                name: "On".into(),
-                params: vec![block, block],
-                param_names: Vec::new(),
-                kind: vispred_core::PredicateKind::Primitive,
-            })
-            .unwrap();
-        Pool::new(types, &given)
+        super::super::tests::blocks_pool()
     }
 
     const CLEAR: &str = "# Clear(?b: block) — nothing is on the block\n\

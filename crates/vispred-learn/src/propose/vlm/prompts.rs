@@ -129,13 +129,9 @@ fn ensure_newline(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use vispred_core::Feature;
 
     fn types() -> TypeTable {
-        let mut t = TypeTable::new();
-        t.add_with_features("robot", None, vec![Feature::visible("fingers")]).unwrap();
-        t.add_with_features("block", None, vec![Feature::visible("pose_z"), Feature::hidden("colour")]).unwrap();
-        t
+        super::super::tests::blocks_types()
     }
 
     #[test]
@@ -164,18 +160,7 @@ mod tests {
     #[test]
     fn the_prompts_examples_are_valid_programs_and_rules() {
         use crate::propose::vlm::reply::{Piece, extract};
-        let t = std::sync::Arc::new(types());
-        let block = t.get("block").unwrap();
-        let mut given = vispred_core::PredicateTable::new();
-        given
-            .add(vispred_core::Predicate {
-                name: "On".into(),
-                params: vec![block, block],
-                param_names: Vec::new(),
-                kind: vispred_core::PredicateKind::Primitive,
-            })
-            .unwrap();
-        let mut pool = crate::candidate::Pool::new(t.clone(), &given);
+        let mut pool = super::super::tests::blocks_pool();
         let code = extract(TEMPLATES[4].1);
         let [Piece::Program(program)] = &code.pieces[..] else { panic!("{:?}", code.pieces) };
         crate::propose::vlm::check::check_program(program, &pool, &vispred_nsp::Limits::default()).unwrap();

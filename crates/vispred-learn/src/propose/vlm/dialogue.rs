@@ -1,0 +1,335 @@
+//! A proposal dialogue with the model: prompts sent in one chat (a later step sees the earlier
+//! ones' images and answers, spec §3.3), every exchange kept for the transcript, and the
+//! repair loop — what a code reply held is checked, and what failed goes back with its errors
+//! for a bounded number of rounds; what still fails is dropped and reported, never fatal.
+
+use std::sync::Arc;
+
+use vispred_perception::vlm::{Message, Part, Reply, Request, Role, VlmClient, VlmError};
+
+use super::check::{Checked, Rejection, check_program, check_rule};
+use super::prompts::{self, Prompt};
+use super::reply::{Piece, extract};
+use crate::candidate::Pool;
+
+/// Why a dialogue stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum DialogueError {
+    #[error("the model: {0}")]
+    Model(#[from] VlmError),
+    #[error("{0}")]
+    Prompt(String),
+}
+
+/// What answers prompts: the VLM client, or a script in tests.
+pub trait Model {
+    fn complete(&self, request: &Request) -> Result<Reply, VlmError>;
+}
+
+impl Model for VlmClient {
+    fn complete(&self, request: &Request) -> Result<Reply, VlmError> {
+        VlmClient::complete(self, request)
+    }
+}
+
+/// One exchange, as the transcript shows it: images by name, never their bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Turn {
+    pub template: &'static str,
+    pub prompt: String,
+    pub images: Vec<String>,
+    pub reply: String,
+    /// blake3 of the reply text (hex, 16 digits): what a candidate's provenance names.
+    pub reply_hash: String,
+    pub cached: bool,
+    pub input_tokens: u64,
+    pub output_tokens: u64,
+}
+
+/// A chat: its messages so far and its turns.
+pub struct Chat<'m> {
+    model: &'m dyn Model,
+    messages: Vec<Message>,
+    pub turns: Vec<Turn>,
+    pub max_tokens: u32,
+    /// Fixed per call (the reference's `seed*100 + (ite+1)*10 + batch`): part of the cache key.
+    pub seed: Option<u64>,
+}
+
+impl<'m> Chat<'m> {
+    pub fn new(model: &'m dyn Model, max_tokens: u32, seed: Option<u64>) -> Self {
+        Chat { model, messages: Vec::new(), turns: Vec::new(), max_tokens, seed }
+    }
+
+    /// Sends `prompt` (with named PNG images, shown before the text) in this chat and keeps
+    /// the reply as the model's turn.
+    pub fn ask(
+        &mut self,
+        prompt: &Prompt,
+        images: &[(String, Arc<Vec<u8>>)],
+        temperature: f64,
+    ) -> Result<String, VlmError> {
+        let mut parts: Vec<Part> = images.iter().map(|(_, png)| Part::Png(png.clone())).collect();
+        parts.push(Part::Text(prompt.text.clone()));
+        self.messages.push(Message::user(parts));
+        let request =
+            Request { messages: self.messages.clone(), temperature, max_tokens: self.max_tokens, seed: self.seed };
+        let reply = match self.model.complete(&request) {
+            Ok(r) => r,
+            Err(e) => {
+                // The chat stays as it was before the failed question.
+                self.messages.pop();
+                return Err(e);
+            }
+        };
+        self.messages.push(Message { role: Role::Assistant, parts: vec![Part::Text(reply.text.clone())] });
+        self.turns.push(Turn {
+            template: prompt.template,
+            prompt: prompt.text.clone(),
+            images: images.iter().map(|(n, _)| n.clone()).collect(),
+            reply: reply.text.clone(),
+            reply_hash: reply_hash(&reply.text),
+            cached: reply.cached,
+            input_tokens: reply.usage.input_tokens,
+            output_tokens: reply.usage.output_tokens,
+        });
+        Ok(reply.text)
+    }
+}
+
+/// blake3 of a reply, hex, 16 digits.
+pub fn reply_hash(text: &str) -> String {
+    blake3::hash(text.as_bytes()).to_hex()[..16].to_string()
+}
+
+/// A candidate a dialogue produced, with where it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proposed {
+    pub checked: Checked,
+    /// The template of the prompt whose reply held it (`code`, `rules` or `repair`).
+    pub template: &'static str,
+    pub reply_hash: String,
+    /// Repair rounds it took (0: right the first time).
+    pub repairs: usize,
+}
+
+/// What a code dialogue gave.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Outcome {
+    pub proposed: Vec<Proposed>,
+    /// What was dropped, and why (still failing after the last round, or a duplicate name).
+    pub dropped: Vec<(String, String)>,
+}
+
+/// How a code dialogue checks and repairs.
+pub struct RepairConfig<'a> {
+    /// Repair rounds after the first answer.
+    pub rounds: usize,
+    pub limits: &'a vispred_nsp::Limits,
+    /// Runs a checked program or rule on the data's states (in the sandbox); `Err` says how
+    /// it failed, with the objects and state where it can.
+    pub run: &'a dyn Fn(&Checked) -> Result<(), String>,
+}
+
+/// Asks `prompt` (a code or rules prompt) in `chat` and repairs what fails: each piece is
+/// checked ([`check_program`], [`check_rule`]) and run; the errors go back in a repair prompt
+/// while rounds remain. Candidates accepted in a round are visible (as names taken) to the
+/// checks of later rounds through `pool_names`; the pool itself is not changed here.
+pub fn code_dialogue(
+    chat: &mut Chat<'_>,
+    prompt: Prompt,
+    images: &[(String, Arc<Vec<u8>>)],
+    pool: &Pool,
+    cfg: &RepairConfig<'_>,
+) -> Result<Outcome, DialogueError> {
+    let mut out = Outcome::default();
+    let mut prompt = prompt;
+    let mut images = images;
+    for round in 0..=cfg.rounds {
+        let reply = chat.ask(&prompt, images, 0.0)?;
+        let hash = reply_hash(&reply);
+        let extracted = extract(&reply);
+        let mut errors: Vec<(String, String)> = Vec::new();
+        if extracted.pieces.is_empty() {
+            errors.push((
+                "the reply".into(),
+                "no program or rule was found: answer with one fenced code block per predicate".into(),
+            ));
+        }
+        if extracted.unterminated {
+            errors.push(("the reply".into(), "it was cut off inside a code block: keep each block short".into()));
+        }
+        for (k, piece) in extracted.pieces.iter().enumerate() {
+            let name = piece_name(piece, k);
+            let checked = match piece {
+                Piece::Program(src) => check_program(src, pool, cfg.limits),
+                Piece::Rule(rule) => check_rule(rule, pool),
+            };
+            match checked {
+                Ok(c) if out.proposed.iter().any(|p| p.checked.name.eq_ignore_ascii_case(&c.name)) => {
+                    out.dropped.push((c.name.clone(), "proposed twice; the first stands".into()));
+                }
+                Ok(c) => match (cfg.run)(&c) {
+                    Ok(()) => out.proposed.push(Proposed {
+                        checked: c,
+                        template: prompt.template,
+                        reply_hash: hash.clone(),
+                        repairs: round,
+                    }),
+                    Err(e) => errors.push((name, e)),
+                },
+                Err(Rejection::Duplicate(n)) => {
+                    out.dropped.push((n.clone(), format!("a predicate named `{n}` exists")))
+                }
+                Err(Rejection::Repair(e)) => errors.push((name, e)),
+            }
+        }
+        if errors.is_empty() {
+            break;
+        }
+        if round == cfg.rounds {
+            out.dropped.extend(errors);
+            break;
+        }
+        let list: Vec<String> = errors.iter().map(|(n, e)| format!("{n}: {e}")).collect();
+        prompt = prompts::repair(&list).map_err(DialogueError::Prompt)?;
+        images = &[];
+    }
+    Ok(out)
+}
+
+/// How errors name a piece: its header's or head's name, else its place in the reply.
+fn piece_name(piece: &Piece, k: usize) -> String {
+    let named = match piece {
+        Piece::Program(src) => vispred_nsp::header::find_header(src).ok().map(|h| h.name),
+        Piece::Rule(rule) => rule
+            .trim_start_matches('(')
+            .trim_start()
+            .strip_prefix(":derived")
+            .and_then(|r| r.trim_start().strip_prefix('('))
+            .and_then(|r| r.split(|c: char| c.is_whitespace() || c == ')').next())
+            .filter(|n| !n.is_empty())
+            .map(str::to_string),
+    };
+    named.map_or_else(|| format!("block {} of the reply", k + 1), |n| format!("`{n}`"))
+}
+
+#[cfg(test)]
+mod tests {
+    use std::cell::RefCell;
+    use std::time::Duration;
+
+    use vispred_perception::vlm::Usage;
+
+    use super::*;
+
+    /// Answers from a script, in order, and records what it was asked.
+    struct Script {
+        replies: RefCell<Vec<String>>,
+        asked: RefCell<Vec<Request>>,
+    }
+
+    impl Script {
+        fn new(replies: &[&str]) -> Self {
+            Script {
+                replies: RefCell::new(replies.iter().rev().map(|s| s.to_string()).collect()),
+                asked: Default::default(),
+            }
+        }
+    }
+
+    impl Model for Script {
+        fn complete(&self, request: &Request) -> Result<Reply, VlmError> {
+            self.asked.borrow_mut().push(request.clone());
+            let text = self.replies.borrow_mut().pop().ok_or_else(|| VlmError::Empty {
+                provider: vispred_perception::vlm::Provider::OpenAi,
+                url: "script".into(),
+                detail: "the script has no more replies".into(),
+            })?;
+            Ok(Reply {
+                text,
+                usage: Usage { input_tokens: 10, output_tokens: 5 },
+                latency: Duration::ZERO,
+                cached: false,
+                attempts: 1,
+            })
+        }
+    }
+
+    const CLEAR: &str = "# Clear(?b: block) — nothing is on the block\n\
+                         def holds(state, objects):\n    b, = objects\n    return state.get(b, \"z\") > 0\n";
+
+    fn prompt() -> Prompt {
+        Prompt { template: "code", text: "write Clear and Tall".into() }
+    }
+
+    fn run_all(_: &Checked) -> Result<(), String> {
+        Ok(())
+    }
+
+    #[test]
+    fn a_broken_program_is_sent_back_with_its_error_and_repaired() {
+        let pool = super::super::tests::blocks_pool();
+        let broken = CLEAR.replace("> 0\n", ">\n");
+        let first = format!("```python\n{broken}```\n```python\n{}```", CLEAR.replace("Clear", "Tall"));
+        let second = format!("Fixed:\n```python\n{CLEAR}```");
+        let model = Script::new(&[&first, &second]);
+        let mut chat = Chat::new(&model, 1000, Some(7));
+        let limits = vispred_nsp::Limits::default();
+        let cfg = RepairConfig { rounds: 2, limits: &limits, run: &run_all };
+        let out = code_dialogue(&mut chat, prompt(), &[], &pool, &cfg).unwrap();
+        let names: Vec<(&str, usize, &str)> =
+            out.proposed.iter().map(|p| (p.checked.name.as_str(), p.repairs, p.template)).collect();
+        assert_eq!(names, [("Tall", 0, "code"), ("Clear", 1, "repair")]);
+        assert!(out.dropped.is_empty(), "{:?}", out.dropped);
+        // The repair prompt names the predicate and the line, in the same chat.
+        let asked = model.asked.borrow();
+        assert_eq!(asked.len(), 2);
+        assert_eq!(asked[1].messages.len(), 3, "question, answer, repair");
+        assert_eq!(asked[1].messages[1].role, Role::Assistant);
+        let Part::Text(repair) = &asked[1].messages[2].parts[0] else { panic!() };
+        assert!(repair.contains("`Clear`: proposal:4:"), "{repair}");
+        assert_eq!(chat.turns.len(), 2);
+        assert_eq!(chat.turns[1].reply_hash, reply_hash(&second));
+    }
+
+    #[test]
+    fn prose_without_code_a_failing_run_and_exhausted_rounds_are_reported_not_fatal() {
+        let pool = super::super::tests::blocks_pool();
+        let model = Script::new(&["I think Clear means nothing is on top.", &format!("```python\n{CLEAR}```")]);
+        let mut chat = Chat::new(&model, 1000, None);
+        let limits = vispred_nsp::Limits::default();
+        let fails = |c: &Checked| Err(format!("{}(block3): state.get: no feature `z`", c.name));
+        let cfg = RepairConfig { rounds: 1, limits: &limits, run: &fails };
+        let out = code_dialogue(&mut chat, prompt(), &[], &pool, &cfg).unwrap();
+        assert!(out.proposed.is_empty());
+        assert_eq!(out.dropped, [("`Clear`".to_string(), "Clear(block3): state.get: no feature `z`".to_string())]);
+        let asked = model.asked.borrow();
+        let Part::Text(repair) = &asked[1].messages[2].parts[0] else { panic!() };
+        assert!(repair.contains("no program or rule was found"), "{repair}");
+        // A model error ends the dialogue with the error, and the chat is as before it.
+        let empty = Script::new(&[]);
+        let mut chat = Chat::new(&empty, 1000, None);
+        assert!(matches!(
+            code_dialogue(&mut chat, prompt(), &[], &pool, &cfg),
+            Err(DialogueError::Model(VlmError::Empty { .. }))
+        ));
+        assert!(chat.turns.is_empty() && chat.messages.is_empty());
+    }
+
+    #[test]
+    fn rules_names_taken_and_repeats_are_dropped_with_reasons() {
+        let pool = super::super::tests::blocks_pool();
+        let reply = "```pddl\n(:derived (On ?a - block ?b - block) (On ?b ?a))\n(:derived (Above ?a - block ?b - block) (On ?a ?b))\n(:derived (above ?a - block ?b - block) (On ?b ?a))\n```";
+        let model = Script::new(&[reply]);
+        let mut chat = Chat::new(&model, 1000, None);
+        let limits = vispred_nsp::Limits::default();
+        let cfg = RepairConfig { rounds: 0, limits: &limits, run: &run_all };
+        let out =
+            code_dialogue(&mut chat, Prompt { template: "rules", text: "rules".into() }, &[], &pool, &cfg).unwrap();
+        assert_eq!(out.proposed.len(), 1);
+        assert_eq!(out.proposed[0].checked.name, "Above");
+        let why: Vec<&str> = out.dropped.iter().map(|d| d.1.as_str()).collect();
+        assert_eq!(why, ["a predicate named `On` exists", "proposed twice; the first stands"]);
+    }
+}
