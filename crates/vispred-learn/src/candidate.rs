@@ -61,14 +61,18 @@ impl Template {
 }
 
 /// Where a candidate came from.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub struct Provenance {
-    /// `given`, `grammar:relation`, `grammar:threshold`, `grammar:derived:closure`, ...
+    /// `given`, `grammar:relation`, `grammar:threshold`, `grammar:derived:closure`, `vlm`, ...
     pub origin: String,
     /// The strategy whose round made it (`S1`, `S2`, `S3`), if any.
     pub strategy: Option<String>,
     /// The invention iteration that proposed it (0: before learning).
     pub iteration: usize,
+    /// For a model's proposal: the prompt template whose reply held it.
+    pub prompt: Option<String>,
+    /// For a model's proposal: the hash of that reply (its transcript entry).
+    pub reply: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -182,7 +186,7 @@ impl Pool {
                 params: p.params.clone(),
                 template: Template::Given,
                 cost: p.arity() as f64 + 1.0,
-                provenance: Provenance { origin: "given".into(), strategy: None, iteration: 0 },
+                provenance: Provenance { origin: "given".into(), ..Provenance::default() },
             };
             // Names of a parsed domain are distinct.
             pool.add(c).expect("given predicates have distinct names");

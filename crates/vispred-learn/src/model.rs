@@ -89,6 +89,11 @@ pub struct PredicateInfo {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub strategy: Option<String>,
     pub iteration: usize,
+    /// For a model's proposal: the prompt template and the reply's hash (its transcript entry).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prompt: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reply: Option<String>,
     pub cost: f64,
     /// The perception program's file under `predicates/`, for learned primitives.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -136,6 +141,8 @@ pub fn build_model(pool: &Pool, set: &[CandId], hlas: &[LearnedHla], name: &str)
             origin: cand.provenance.origin.clone(),
             strategy: cand.provenance.strategy.clone(),
             iteration: cand.provenance.iteration,
+            prompt: cand.provenance.prompt.clone(),
+            reply: cand.provenance.reply.clone(),
             cost: cand.cost,
             program,
             rule,

@@ -4,8 +4,8 @@
 
 mod common;
 
-use common::{Gates, perception};
-use vispred_core::{AbstractState, Environment, GroundAtom, Split};
+use common::{Gates, given_atoms, perception, setup};
+use vispred_core::{Environment, Split};
 use vispred_learn::candidate::Pool;
 use vispred_learn::data::Dataset;
 use vispred_learn::explore::{ExploreConfig, Renders, explore, replay};
@@ -17,42 +17,6 @@ use vispred_learn::operators::{Abstracted, SegmentSource, accepts, clusters, lea
 use vispred_learn::propose::{GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible};
 use vispred_learn::select::{ScoreKind, Scorer, SelectConfig, classify_records, select};
 use vispred_learn::truth::Truths;
-
-/// The model's atoms of state `s` over the given predicates (what exploration plans from).
-fn given_atoms(
-    truths: &mut Truths,
-    pool: &Pool,
-    data: &Dataset,
-    env: &Gates,
-    given: &[u32],
-    to_model: &dyn Fn(vispred_core::PredicateId) -> Option<vispred_core::PredicateId>,
-    s: u32,
-) -> AbstractState {
-    truths.update(pool, data, env, &perception(), None, None);
-    let atoms: Vec<GroundAtom> = truths
-        .state_atoms(given, s)
-        .into_iter()
-        .filter_map(|a| to_model(a.pred).map(|q| GroundAtom { pred: q, args: a.args }))
-        .collect();
-    AbstractState::from_atoms(atoms)
-}
-
-/// Explores the gate tasks once with the initial model and proposes feature candidates.
-fn setup(env: &Gates, n: usize) -> (Pool, Truths, Dataset, Vec<u32>) {
-    let initial = initial_domain(env).unwrap();
-    let pool = Pool::new(env.types(), &given_predicates(&initial, &env.types()).unwrap());
-    let hlas = initial_hlas(&initial, &pool).unwrap();
-    let tasks = env.tasks(Split::Train, n, 1).unwrap();
-    let goals = tasks.iter().map(|t| t.goal.clone()).collect();
-    let mut data = Dataset::new(goals);
-    let mut truths = Truths::new();
-    let given: Vec<u32> = vec![0];
-    let (domain, to_model) = model_domain(&pool, &given, &hlas).unwrap();
-    let mut abstract_init = |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, env, &given, &to_model, s));
-    let cfg = ExploreConfig::default();
-    explore(env, &tasks, &domain, None, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
-    (pool, truths, data, given)
-}
 
 /// A model that makes every gate task look impossible (Open needs the gate open already)
 /// plans nothing; explored with its relaxed form (the initial model), the tasks are tried:

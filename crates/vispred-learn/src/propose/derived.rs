@@ -59,6 +59,7 @@ impl Maker<'_> {
                 origin: origin.into(),
                 strategy: self.strategy.clone(),
                 iteration: self.iteration,
+                ..Provenance::default()
             },
         });
     }

@@ -32,7 +32,7 @@ fn object_types(types: &TypeTable) -> Vec<TypeId> {
 }
 
 fn prov(origin: &str, iteration: usize) -> Provenance {
-    Provenance { origin: origin.into(), strategy: None, iteration }
+    Provenance { origin: origin.into(), iteration, ..Provenance::default() }
 }
 
 /// The vocabulary candidates (they do not depend on data).

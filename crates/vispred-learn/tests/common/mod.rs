@@ -1,14 +1,21 @@
 //! A tiny world for the learner's tests: gates that open only when unlocked. The lock is a
 //! visible feature, so feature thresholds can explain the failures; a distractor feature
-//! (colour) varies at random. Nothing here needs perception.
+//! (colour) varies at random. Nothing here needs perception. `setup` explores the gate tasks
+//! once with the initial model.
 #![allow(dead_code)]
 
 use std::sync::Arc;
 
 use vispred_core::{
-    EnvError, Environment, Feature, GroundAtom, GroundSkill, ObjectId, Objects, Predicate, PredicateKind,
-    PredicateTable, SkillOutcome, SkillSpec, Split, State, Task, TypeTable,
+    AbstractState, EnvError, Environment, Feature, GroundAtom, GroundSkill, ObjectId, Objects, Predicate,
+    PredicateKind, PredicateTable, SkillOutcome, SkillSpec, Split, State, Task, TypeTable,
 };
+use vispred_learn::candidate::Pool;
+use vispred_learn::data::Dataset;
+use vispred_learn::explore::{ExploreConfig, Renders, explore};
+use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
+use vispred_learn::model::model_domain;
+use vispred_learn::truth::Truths;
 
 pub const INITIAL: &str = "(define (domain gates)
   (:requirements :strips :typing)
@@ -176,4 +183,40 @@ impl vispred_perception::Backend for NoPerception {
 
 pub fn perception() -> vispred_learn::truth::Perception {
     vispred_learn::truth::Perception { backend: Arc::new(NoPerception), cache: None, max_per_request: 10 }
+}
+
+/// The model's atoms of state `s` over the given predicates (what exploration plans from).
+pub fn given_atoms(
+    truths: &mut Truths,
+    pool: &Pool,
+    data: &Dataset,
+    env: &Gates,
+    given: &[u32],
+    to_model: &dyn Fn(vispred_core::PredicateId) -> Option<vispred_core::PredicateId>,
+    s: u32,
+) -> AbstractState {
+    truths.update(pool, data, env, &perception(), None, None);
+    let atoms: Vec<GroundAtom> = truths
+        .state_atoms(given, s)
+        .into_iter()
+        .filter_map(|a| to_model(a.pred).map(|q| GroundAtom { pred: q, args: a.args }))
+        .collect();
+    AbstractState::from_atoms(atoms)
+}
+
+/// Explores the gate tasks once with the initial model and proposes feature candidates.
+pub fn setup(env: &Gates, n: usize) -> (Pool, Truths, Dataset, Vec<u32>) {
+    let initial = initial_domain(env).unwrap();
+    let pool = Pool::new(env.types(), &given_predicates(&initial, &env.types()).unwrap());
+    let hlas = initial_hlas(&initial, &pool).unwrap();
+    let tasks = env.tasks(Split::Train, n, 1).unwrap();
+    let goals = tasks.iter().map(|t| t.goal.clone()).collect();
+    let mut data = Dataset::new(goals);
+    let mut truths = Truths::new();
+    let given: Vec<u32> = vec![0];
+    let (domain, to_model) = model_domain(&pool, &given, &hlas).unwrap();
+    let mut abstract_init = |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, env, &given, &to_model, s));
+    let cfg = ExploreConfig::default();
+    explore(env, &tasks, &domain, None, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
+    (pool, truths, data, given)
 }

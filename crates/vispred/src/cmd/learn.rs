@@ -233,6 +233,8 @@ fn run_oracle(
                 origin: "oracle".into(),
                 strategy: None,
                 iteration: 0,
+                prompt: None,
+                reply: None,
                 cost: p.arity() as f64 + 1.0,
                 program: has.then_some(file),
                 rule: None,

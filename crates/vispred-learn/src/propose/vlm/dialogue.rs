@@ -145,6 +145,9 @@ pub fn code_dialogue(
     let mut out = Outcome::default();
     let mut prompt = prompt;
     let mut images = images;
+    // What was sent back and has not come back right yet: dropped, with its last error, if
+    // the rounds end first (a repair reply may leave a piece out).
+    let mut open: Vec<(String, String)> = Vec::new();
     for round in 0..=cfg.rounds {
         let reply = chat.ask(&prompt, images, 0.0)?;
         let hash = reply_hash(&reply);
@@ -170,12 +173,15 @@ pub fn code_dialogue(
                     out.dropped.push((c.name.clone(), "proposed twice; the first stands".into()));
                 }
                 Ok(c) => match (cfg.run)(&c) {
-                    Ok(()) => out.proposed.push(Proposed {
-                        checked: c,
-                        template: prompt.template,
-                        reply_hash: hash.clone(),
-                        repairs: round,
-                    }),
+                    Ok(()) => {
+                        open.retain(|(n, _)| *n != name);
+                        out.proposed.push(Proposed {
+                            checked: c,
+                            template: prompt.template,
+                            reply_hash: hash.clone(),
+                            repairs: round,
+                        });
+                    }
                     Err(e) => errors.push((name, e)),
                 },
                 Err(Rejection::Duplicate(n)) => {
@@ -184,17 +190,21 @@ pub fn code_dialogue(
                 Err(Rejection::Repair(e)) => errors.push((name, e)),
             }
         }
-        if errors.is_empty() {
-            break;
+        for (n, e) in &errors {
+            match open.iter_mut().find(|(m, _)| m == n) {
+                Some(entry) => entry.1 = e.clone(),
+                None => open.push((n.clone(), e.clone())),
+            }
         }
-        if round == cfg.rounds {
-            out.dropped.extend(errors);
+        if errors.is_empty() || round == cfg.rounds {
             break;
         }
         let list: Vec<String> = errors.iter().map(|(n, e)| format!("{n}: {e}")).collect();
         prompt = prompts::repair(&list).map_err(DialogueError::Prompt)?;
         images = &[];
     }
+    // Whole-reply problems ("no program was found") are not pieces left open.
+    out.dropped.extend(open.into_iter().filter(|(n, _)| n != "the reply"));
     Ok(out)
 }
 

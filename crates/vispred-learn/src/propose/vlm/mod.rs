@@ -9,6 +9,7 @@ pub mod dialogue;
 pub mod performance;
 pub mod prompts;
 pub mod reply;
+pub mod round;
 pub mod specs;
 
 #[cfg(test)]

@@ -174,7 +174,7 @@ mod tests {
                 params: checked.params,
                 template: checked.template,
                 cost: 1.0,
-                provenance: crate::candidate::Provenance { origin: "test".into(), strategy: None, iteration: 0 },
+                provenance: crate::candidate::Provenance { origin: "test".into(), ..Default::default() },
             })
             .unwrap();
         }
