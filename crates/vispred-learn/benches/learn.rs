@@ -77,7 +77,7 @@ fn bench(name: &str) {
     let collect_s = t.elapsed().as_secs_f64();
 
     let t = Instant::now();
-    inv.propose(1, Strategy::Transitions, &mut Quiet);
+    inv.propose(1, Strategy::Transitions, &mut Quiet).expect("the grammar proposes");
     let propose_s = t.elapsed().as_secs_f64();
     let eligible = eligible(&inv.pool, &inv.truths, &inv.data).len();
 

@@ -17,6 +17,8 @@ use crate::initial::{given_predicates, initial_domain, initial_hlas};
 use crate::model::model_domain;
 use crate::operators::{Abstracted, FinalLearner, Intersected, learn_hlas};
 use crate::probe::{Probe, plan_probes, run_probes};
+use crate::propose::vlm::dialogue::Model;
+use crate::propose::vlm::round::{VlmConfig, VlmProposer};
 use crate::propose::{Focus, GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible, rank};
 use crate::select::{ScoreKind, Scorer, SelectConfig, classify_records, select};
 use crate::truth::{Perception, ProgramRunner, Truths};
@@ -44,6 +46,11 @@ pub struct InventConfig {
     /// Learn the HLAs of a skill the current ones already classify perfectly with
     /// intersection preconditions (no optimistic dropping).
     pub keep_perfect_hlas: bool,
+    /// Propose with a vision-language model instead of the grammar (`--proposer vlm`); the
+    /// model itself is given with [`Invention::with_vlm`].
+    pub vlm: Option<VlmConfig>,
+    /// Batches per VLM proposal round (spec §3.1: 1, Cover Heavy 2, Balance 3).
+    pub vlm_batches: usize,
 }
 
 impl Default for InventConfig {
@@ -59,6 +66,8 @@ impl Default for InventConfig {
             expected_nodes_after: None,
             learn: true,
             keep_perfect_hlas: true,
+            vlm: None,
+            vlm_batches: 1,
         }
     }
 }
@@ -165,6 +174,8 @@ pub struct Invention<'a> {
     pub data: Dataset,
     renders: Renders,
     proposer: GrammarProposer,
+    /// The VLM proposer and the model it asks, when proposing with one.
+    vlm: Option<(VlmProposer, &'a dyn Model)>,
     given: Vec<CandId>,
     set: Vec<CandId>,
     hlas: Vec<LearnedHla>,
@@ -248,6 +259,7 @@ impl<'a> Invention<'a> {
             truths: Truths::new(),
             renders: Renders::default(),
             proposer,
+            vlm: None,
             curve: Vec::new(),
             checkpoint: Checkpoint::default(),
             interactions: 0,
@@ -258,6 +270,19 @@ impl<'a> Invention<'a> {
 
     pub fn config(&self) -> &InventConfig {
         &self.cfg
+    }
+
+    /// Proposes with `model` (the config's `vlm` settings, defaults if unset) instead of the
+    /// grammar.
+    pub fn with_vlm(mut self, model: &'a dyn Model) -> Self {
+        let cfg = self.cfg.vlm.clone().unwrap_or_default();
+        self.vlm = Some((VlmProposer::new(cfg), model));
+        self
+    }
+
+    /// The VLM proposer's record (transcript, dropped proposals), when it is used.
+    pub fn vlm_proposer(&self) -> Option<&VlmProposer> {
+        self.vlm.as_ref().map(|(p, _)| p)
     }
 
     /// Explores with the current model, or (resuming) replays recorded plans.
@@ -390,7 +415,7 @@ impl<'a> Invention<'a> {
                     other(self.cfg.first_strategy)
                 };
                 propose_round += 1;
-                self.propose(ite, strategy, obs);
+                self.propose(ite, strategy, obs)?;
             } else {
                 self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, None);
             }
@@ -421,9 +446,11 @@ impl<'a> Invention<'a> {
         Ok(self.best.clone())
     }
 
-    /// One proposal round of the loop: the grammar adds candidates focused by `strategy` on
-    /// the data so far. Public so that benchmarks and tools can run the loop's steps alone.
-    pub fn propose(&mut self, ite: usize, strategy: Strategy, obs: &mut dyn Observer) {
+    /// One proposal round of the loop: the grammar (or the VLM) adds candidates focused by
+    /// `strategy` on the data so far. Public so that benchmarks and tools can run the loop's
+    /// steps alone. A VLM that cannot be reached ends the run with the error; the checkpoint
+    /// of the last finished iteration stays, for `--resume`.
+    pub fn propose(&mut self, ite: usize, strategy: Strategy, obs: &mut dyn Observer) -> Result<(), LearnError> {
         obs.phase("proposal", 1);
         self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, None);
         let mut abs = Abstracted::new(&self.truths, &self.pool.closure(&self.set));
@@ -439,8 +466,23 @@ impl<'a> Invention<'a> {
             iteration: ite,
             strategy,
         };
-        self.proposer.propose(&mut self.pool, &mut self.truths, &input);
+        match &mut self.vlm {
+            None => {
+                self.proposer.propose(&mut self.pool, &mut self.truths, &input);
+            }
+            Some((vlm, model)) => {
+                let mut added = Vec::new();
+                for batch in 0..self.cfg.vlm_batches.max(1) {
+                    let new = vlm
+                        .propose(*model, &mut self.pool, &input, batch)
+                        .map_err(|e| LearnError::Perception(format!("proposing predicates: {e}")))?;
+                    added.extend(new);
+                }
+                self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, Some(&added));
+            }
+        }
         obs.tick();
+        Ok(())
     }
 
     /// The current model: the selected set and its HLAs.

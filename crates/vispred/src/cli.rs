@@ -206,8 +206,10 @@ pub struct LearnArgs {
     #[arg(long, default_value = "ours", value_parser = ["ours", "sym-pred", "ablate-op", "no-invent", "oracle"])]
     pub approach: String,
     /// Who proposes candidate predicates: grammar (offline; types, visible features, the
-    /// visual vocabulary and the data).
-    #[arg(long, default_value = "grammar", value_parser = ["grammar"])]
+    /// visual vocabulary and the data), or vlm (the model of --vlm writes them: strategies
+    /// S1/S2 and S3, programs checked in the sandbox and repaired; every prompt and reply is
+    /// written to transcript.md in the run directory).
+    #[arg(long, default_value = "grammar", value_parser = ["grammar", "vlm"])]
     pub proposer: String,
     #[command(flatten)]
     pub perception: PerceptionArgs,

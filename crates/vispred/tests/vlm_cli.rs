@@ -202,3 +202,88 @@ fn vlm_modes_need_a_model_and_a_key() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("no API key: set ANTHROPIC_API_KEY"), "{}", text(&o));
 }
+
+/// A proposing "model" for Cover: S2 and S1 ask for specs (one predicate over features), code
+/// synthesis gets a broken program first and its repair next, S3 and the rule step a
+/// derived concept over it. Perception stays simulated, so every request is a proposal.
+fn proposer_cover(user: &str) -> String {
+    const OVER: &str = "# Over(?b: block, ?t: target) — the block is over the target\n\
+                        def holds(state, objects):\n    b, t = objects\n    \
+                        return abs(state.get(b, \"pose_y_norm\") - state.get(t, \"pose_y_norm\")) < 0.02\n";
+    if user.contains("could not be used") {
+        format!("Here it is again.\n```python\n{OVER}```")
+    } else if user.contains("Write a program for each predicate") {
+        format!("```python\n{}```", OVER.replace("< 0.02", "<"))
+    } else if user.contains("Rewrite each specification below as a derived predicate") {
+        "```pddl\n(:derived (Free ?t - target) (not (exists (?b - block) (Over ?b ?t))))\n```".into()
+    } else if user.contains("logical concepts") {
+        "# Predicate Proposals\nFree(?t: target): no block is Over the target\n".into()
+    } else if user.contains("List as many relational or visual properties") {
+        "1. whether the block lies over the target".into()
+    } else {
+        "# Predicate Proposals\nOver(?b: block, ?t: target): the block is over the target\n".into()
+    }
+}
+
+#[test]
+fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cache() {
+    let api = Api::OpenAi;
+    let (base, log) = server(api, proposer_cover);
+    let cache = temp_dir("learn-vlm-cache");
+    let run = |out: &Path| {
+        let args = [
+            "learn",
+            "--env",
+            "cover",
+            "--proposer",
+            "vlm",
+            "--vlm",
+            api.spec(),
+            "--vlm-base-url",
+            &base,
+            "--num-tasks",
+            "10",
+            "--set",
+            "learn.iterations=2",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        vispred(&args, &cache, api.key_var())
+    };
+    let out = temp_dir("learn-vlm-1");
+    let o = run(&out);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    let asked = log.lock().unwrap().len();
+    assert!(asked >= 5, "specs, code, repair, concepts, rules: {asked} requests");
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(asked as u64));
+    assert!(results["learning"]["vlm_input_tokens"].as_u64().unwrap() > 0);
+    let transcript = std::fs::read_to_string(out.join("transcript.md")).unwrap();
+    for part in
+        ["template `s2_specs`", "template `code`", "template `repair`", "template `s3_specs`", "template `rules`"]
+    {
+        assert!(transcript.contains(part), "{part} in the transcript");
+    }
+    assert!(transcript.contains("`Over`: proposal:4:"), "the repair names the error's place");
+    // The repaired predicate is in the pool with its provenance; where it is part of the
+    // model, model.json names its prompt and reply.
+    let model: Value = serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap()).unwrap();
+    for p in model["predicates"].as_array().unwrap().iter().filter(|p| p["origin"] == "vlm") {
+        assert!(p["prompt"].is_string() && p["reply"].is_string(), "{p}");
+    }
+    // A rerun with the same cache asks nothing and learns the same model.
+    let again = temp_dir("learn-vlm-2");
+    let o = run(&again);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(log.lock().unwrap().len(), asked, "the rerun made no requests");
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(again.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(0));
+    assert!(results["learning"]["vlm_cache_hits"].as_u64().unwrap() >= asked as u64);
+    for f in ["model/domain.pddl", "model/model.json"] {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(again.join(f)).unwrap(), "{f} differs");
+    }
+    assert_no_key(&out, KEY);
+    assert_no_key(&again, KEY);
+    assert_no_key(&cache, KEY);
+}

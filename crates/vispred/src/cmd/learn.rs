@@ -119,7 +119,17 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
-    let cfg = invent_config(&args.env, &args.approach, &run);
+    let mut cfg = invent_config(&args.env, &args.approach, &run);
+    if args.proposer == "vlm" {
+        let vlm = vispred_learn::propose::vlm::round::VlmConfig { seed: args.seed, ..Default::default() };
+        cfg.vlm = Some(vlm);
+        // Spec §3.1: batches per proposal round.
+        cfg.vlm_batches = match args.env.as_str() {
+            "cover-heavy" => 2,
+            "balance" => 3,
+            _ => 1,
+        };
+    }
     let (backend, _) = setup::backend(&args.perception, &run, &sim, args.seed, &setup::open_cache()?)?;
     let perception =
         Perception { backend: backend.clone(), cache: None, max_per_request: args.perception.max_per_request as usize };
@@ -141,11 +151,29 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     if args.approach == "oracle" {
         return run_oracle(args, &sim, env, &out_dir, backend, &run, t0);
     }
-    let mut inv = Invention::new(env, train, cfg.clone(), perception, None).map_err(|e| Exit::input(e.to_string()))?;
+    // With a VLM proposer, its programs run in the sandbox, and its client is the one of --vlm.
+    let vlm = if args.proposer == "vlm" {
+        let cache = setup::open_cache()?;
+        let client = setup::vlm_client(&args.perception, &run, &cache)?;
+        let max = args.perception.max_per_request as usize;
+        let (runner, _) = setup::perceiver(env, Vec::new(), backend.clone(), cache, max, false)?;
+        Some((client, runner))
+    } else {
+        None
+    };
+    let mut inv = Invention::new(env, train, cfg.clone(), perception, vlm.as_ref().map(|(_, r)| r))
+        .map_err(|e| Exit::input(e.to_string()))?;
+    if let Some((client, _)) = &vlm {
+        inv = inv.with_vlm(client.as_ref());
+    }
     let mut printer = Printer { progress: Progress::new() };
     let learned = {
         let mut obs = CheckpointingObserver { inner: &mut printer, path: &checkpoint_path, error: None };
         let result = inv.run(resume, &mut obs);
+        // What the model was asked is kept whether or not the run finished.
+        if let Some(p) = inv.vlm_proposer() {
+            write_atomic(&out_dir.join("transcript.md"), &transcript(p))?;
+        }
         if let Some(e) = obs.error {
             return Err(e);
         }
@@ -186,11 +214,15 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         None,
         &mut printer.progress,
     )?;
+    let spent = vlm.as_ref().map(|(c, _)| c.accounting());
     let learning = json!({
         "iterations": learned.iterations,
         "interactions": learned.interactions,
         "wall_s": learn_wall,
-        "vlm_requests": 0,
+        "vlm_requests": spent.as_ref().map_or(0, |a| a.http_requests),
+        "vlm_cache_hits": spent.as_ref().map_or(0, |a| a.cache_hits),
+        "vlm_input_tokens": spent.as_ref().map_or(0, |a| a.input_tokens),
+        "vlm_output_tokens": spent.as_ref().map_or(0, |a| a.output_tokens),
         "train_tasks": n_train,
         "solve_rate": learned.solve_rate,
         "failed_plans": learned.failed_plans,
@@ -198,6 +230,37 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         "perception_requests": inv.truths.requests,
     });
     finish(args, &report, &model_dir, learning, t0)
+}
+
+/// The VLM proposer's transcript: every exchange (images by name), then what was dropped.
+fn transcript(p: &vispred_learn::propose::vlm::round::VlmProposer) -> String {
+    let mut out = String::from("# Proposal transcript\n");
+    for (k, e) in p.transcript.iter().enumerate() {
+        let t = &e.turn;
+        out.push_str(&format!(
+            "\n## {} · iteration {} · {} · template `{}` · reply {}{}\n\n",
+            k + 1,
+            e.iteration,
+            e.strategy,
+            t.template,
+            t.reply_hash,
+            if t.cached { " (cached)" } else { "" }
+        ));
+        if !t.images.is_empty() {
+            out.push_str(&format!("Images: {}\n\n", t.images.join(", ")));
+        }
+        out.push_str(&format!(
+            "### Prompt\n\n````text\n{}\n````\n\n### Reply\n\n````text\n{}\n````\n",
+            t.prompt, t.reply
+        ));
+    }
+    if !p.dropped.is_empty() {
+        out.push_str("\n## Dropped\n\n");
+        for (ite, what, why) in &p.dropped {
+            out.push_str(&format!("- iteration {ite}: {what}: {}\n", why.replace('\n', "\n  ")));
+        }
+    }
+    out
 }
 
 /// `learn --approach oracle`: nothing is learned; the hand-written model (its perception

@@ -185,7 +185,8 @@ pub fn code_dialogue(
                     Err(e) => errors.push((name, e)),
                 },
                 Err(Rejection::Duplicate(n)) => {
-                    out.dropped.push((n.clone(), format!("a predicate named `{n}` exists")))
+                    open.retain(|(m, _)| *m != name);
+                    out.dropped.push((n.clone(), format!("a predicate named `{n}` exists")));
                 }
                 Err(Rejection::Repair(e)) => errors.push((name, e)),
             }

@@ -131,7 +131,7 @@ impl VlmProposer {
             }
         };
         let result = asked.and_then(|reply| {
-            let specs = self.specs_of(&reply, &types, input.iteration);
+            let specs = self.specs_of(&reply, pool, input.iteration);
             if specs.is_empty() {
                 return Ok(());
             }
@@ -177,7 +177,7 @@ impl VlmProposer {
         let result = (|| {
             let p = prompts::s3_specs(&types, &described).map_err(DialogueError::Prompt)?;
             let reply = chat.ask(&p, &[], 0.0)?;
-            let specs = self.specs_of(&reply, &types, input.iteration);
+            let specs = self.specs_of(&reply, pool, input.iteration);
             if specs.is_empty() {
                 return Ok(());
             }
@@ -192,10 +192,18 @@ impl VlmProposer {
         result
     }
 
-    /// The specs in a reply; the lines that could not be used are recorded as dropped.
-    fn specs_of(&mut self, reply: &str, types: &vispred_core::TypeTable, iteration: usize) -> Vec<Spec> {
-        let (specs, problems) = parse_specs(reply, types);
+    /// The specs in a reply that name no predicate the pool has; the lines that could not be
+    /// used, and the names taken, are recorded as dropped.
+    fn specs_of(&mut self, reply: &str, pool: &Pool, iteration: usize) -> Vec<Spec> {
+        let (mut specs, problems) = parse_specs(reply, pool.types());
         self.dropped.extend(problems.into_iter().map(|p| (iteration, p.text.clone(), p.message)));
+        specs.retain(|s| {
+            let taken = pool.find(&s.name).is_some();
+            if taken {
+                self.dropped.push((iteration, s.signature(), format!("a predicate named `{}` exists", s.name)));
+            }
+            !taken
+        });
         specs
     }
 
