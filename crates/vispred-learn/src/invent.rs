@@ -17,7 +17,7 @@ use crate::initial::{given_predicates, initial_domain, initial_hlas};
 use crate::model::model_domain;
 use crate::operators::{Abstracted, FinalLearner, Intersected, learn_hlas};
 use crate::probe::{Probe, plan_probes, run_probes};
-use crate::propose::vlm::dialogue::Model;
+use crate::propose::vlm::dialogue::{DialogueError, Model};
 use crate::propose::vlm::round::{VlmConfig, VlmProposer};
 use crate::propose::{Focus, GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible, rank};
 use crate::select::{ScoreKind, Scorer, SelectConfig, classify_records, select};
@@ -439,6 +439,9 @@ impl<'a> Invention<'a> {
             if nu == 0 && rho == self.best.solve_rate {
                 break;
             }
+            if self.vlm.as_ref().is_some_and(|(p, _)| p.spent.is_some()) {
+                break;
+            }
         }
         self.best.interactions = self.interactions;
         self.best.iterations = self.curve.len() - 1;
@@ -473,10 +476,16 @@ impl<'a> Invention<'a> {
             Some((vlm, model)) => {
                 let mut added = Vec::new();
                 for batch in 0..self.cfg.vlm_batches.max(1) {
-                    let new = vlm
-                        .propose(*model, &mut self.pool, &input, batch)
-                        .map_err(|e| LearnError::Perception(format!("proposing predicates: {e}")))?;
-                    added.extend(new);
+                    match vlm.propose(*model, &mut self.pool, &input, batch) {
+                        Ok(new) => added.extend(new),
+                        // A spent budget ends proposing, not the run: this iteration goes on with
+                        // what was proposed, and the loop stops after it.
+                        Err(DialogueError::Budget(why)) => {
+                            vlm.spent = Some(why);
+                            break;
+                        }
+                        Err(e) => return Err(LearnError::Perception(format!("proposing predicates: {e}"))),
+                    }
                 }
                 self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, Some(&added));
             }

@@ -231,7 +231,9 @@ pub struct LearnArgs {
     /// probes per exploration of a precondition the optimistic learner dropped, run once no
     /// plan fails at the best solve rate: the skill is tried where only that precondition is false; 4, 0 for none),
     /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
-    /// solve rate exceeds this; default `never`; the paper: 0).
+    /// solve rate exceeds this; default `never`; the paper: 0); with `--proposer vlm`,
+    /// `vlm.max_requests` and `vlm.max_tokens` (what proposing may spend; when spent, the
+    /// iteration finishes, the loop stops and the model so far is saved and evaluated).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// The run directory (default runs/learn-ENV-APPROACH-sSEED).

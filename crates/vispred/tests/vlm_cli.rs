@@ -225,30 +225,21 @@ fn proposer_cover(user: &str) -> String {
     }
 }
 
+/// `vispred learn --env cover --proposer vlm` against the server at `base`, writing to `out`.
+fn learn_cover_with_vlm(api: Api, base: &str, cache: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["learn", "--env", "cover", "--proposer", "vlm", "--vlm", api.spec(), "--vlm-base-url", base];
+    args.extend_from_slice(extra);
+    args.extend(["--out", out.to_str().unwrap()]);
+    vispred(&args, cache, api.key_var())
+}
+
 #[test]
 fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cache() {
     let api = Api::OpenAi;
     let (base, log) = server(api, proposer_cover);
     let cache = temp_dir("learn-vlm-cache");
     let run = |out: &Path| {
-        let args = [
-            "learn",
-            "--env",
-            "cover",
-            "--proposer",
-            "vlm",
-            "--vlm",
-            api.spec(),
-            "--vlm-base-url",
-            &base,
-            "--num-tasks",
-            "10",
-            "--set",
-            "learn.iterations=2",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        vispred(&args, &cache, api.key_var())
+        learn_cover_with_vlm(api, &base, &cache, out, &["--num-tasks", "10", "--set", "learn.iterations=2"])
     };
     let out = temp_dir("learn-vlm-1");
     let o = run(&out);
@@ -286,4 +277,25 @@ fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cac
     assert_no_key(&out, KEY);
     assert_no_key(&again, KEY);
     assert_no_key(&cache, KEY);
+}
+
+#[test]
+fn a_spent_vlm_budget_stops_proposing_and_keeps_the_model() {
+    let api = Api::OpenAi;
+    let (base, log) = server(api, proposer_cover);
+    let cache = temp_dir("learn-vlm-budget-cache");
+    let out = temp_dir("learn-vlm-budget");
+    let learn = |budget: &str| learn_cover_with_vlm(api, &base, &cache, &out, &["--num-tasks", "5", "--set", budget]);
+    let o = learn("vlm.max_requests=2");
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(t.contains("proposing stopped: the VLM request budget is spent (2 of vlm.max_requests=2)"), "{t}");
+    assert_eq!(log.lock().unwrap().len(), 2);
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(2));
+    assert!(results["learning"]["vlm_budget_spent"].as_str().unwrap().contains("vlm.max_requests=2"));
+    assert!(out.join("model/domain.pddl").exists() && out.join("transcript.md").exists());
+    let o = learn("vlm.max_tokens=0");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("vlm.max_tokens"), "{}", text(&o));
 }

@@ -121,7 +121,14 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
     let mut cfg = invent_config(&args.env, &args.approach, &run);
     if args.proposer == "vlm" {
-        let vlm = vispred_learn::propose::vlm::round::VlmConfig { seed: args.seed, ..Default::default() };
+        let vlm = vispred_learn::propose::vlm::round::VlmConfig {
+            seed: args.seed,
+            budget: vispred_learn::propose::vlm::dialogue::Budget {
+                max_requests: run.vlm_max_requests,
+                max_tokens: run.vlm_max_tokens,
+            },
+            ..Default::default()
+        };
         cfg.vlm = Some(vlm);
         // Spec §3.1: batches per proposal round.
         cfg.vlm_batches = match args.env.as_str() {
@@ -215,6 +222,10 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         &mut printer.progress,
     )?;
     let spent = vlm.as_ref().map(|(c, _)| c.accounting());
+    let budget_spent = inv.vlm_proposer().and_then(|p| p.spent.clone());
+    if let Some(why) = &budget_spent {
+        println!("note: proposing stopped: {why}; the model learned so far was saved");
+    }
     let learning = json!({
         "iterations": learned.iterations,
         "interactions": learned.interactions,
@@ -223,6 +234,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         "vlm_cache_hits": spent.as_ref().map_or(0, |a| a.cache_hits),
         "vlm_input_tokens": spent.as_ref().map_or(0, |a| a.input_tokens),
         "vlm_output_tokens": spent.as_ref().map_or(0, |a| a.output_tokens),
+        "vlm_budget_spent": budget_spent,
         "train_tasks": n_train,
         "solve_rate": learned.solve_rate,
         "failed_plans": learned.failed_plans,

@@ -19,16 +19,36 @@ pub enum DialogueError {
     Model(#[from] VlmError),
     #[error("{0}")]
     Prompt(String),
+    /// The run's request or token budget is spent (`vlm.max_requests`, `vlm.max_tokens`).
+    #[error("{0}")]
+    Budget(String),
+}
+
+/// What a run may spend on the model: requests sent and tokens (in plus out).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Budget {
+    pub max_requests: Option<u64>,
+    pub max_tokens: Option<u64>,
 }
 
 /// What answers prompts: the VLM client, or a script in tests.
 pub trait Model {
     fn complete(&self, request: &Request) -> Result<Reply, VlmError>;
+
+    /// Requests sent and tokens spent so far (cache hits cost nothing).
+    fn spent(&self) -> (u64, u64) {
+        (0, 0)
+    }
 }
 
 impl Model for VlmClient {
     fn complete(&self, request: &Request) -> Result<Reply, VlmError> {
         VlmClient::complete(self, request)
+    }
+
+    fn spent(&self) -> (u64, u64) {
+        let a = self.accounting();
+        (a.http_requests, a.input_tokens + a.output_tokens)
     }
 }
 
@@ -54,11 +74,30 @@ pub struct Chat<'m> {
     pub max_tokens: u32,
     /// Fixed per call (the reference's `seed*100 + (ite+1)*10 + batch`): part of the cache key.
     pub seed: Option<u64>,
+    /// Checked before each question.
+    pub budget: Budget,
 }
 
 impl<'m> Chat<'m> {
     pub fn new(model: &'m dyn Model, max_tokens: u32, seed: Option<u64>) -> Self {
-        Chat { model, messages: Vec::new(), turns: Vec::new(), max_tokens, seed }
+        Chat { model, messages: Vec::new(), turns: Vec::new(), max_tokens, seed, budget: Budget::default() }
+    }
+
+    /// Whether the budget allows another request: a reply from the cache costs nothing, but
+    /// whether it is cached is only known by asking, so a spent budget stops the question.
+    fn check_budget(&self) -> Result<(), DialogueError> {
+        let (requests, tokens) = self.model.spent();
+        if let Some(max) = self.budget.max_requests.filter(|&m| requests >= m) {
+            return Err(DialogueError::Budget(format!(
+                "the VLM request budget is spent ({requests} of vlm.max_requests={max})"
+            )));
+        }
+        if let Some(max) = self.budget.max_tokens.filter(|&m| tokens >= m) {
+            return Err(DialogueError::Budget(format!(
+                "the VLM token budget is spent ({tokens} of vlm.max_tokens={max})"
+            )));
+        }
+        Ok(())
     }
 
     /// Sends `prompt` (with named PNG images, shown before the text) in this chat and keeps
@@ -68,7 +107,8 @@ impl<'m> Chat<'m> {
         prompt: &Prompt,
         images: &[(String, Arc<Vec<u8>>)],
         temperature: f64,
-    ) -> Result<String, VlmError> {
+    ) -> Result<String, DialogueError> {
+        self.check_budget()?;
         let mut parts: Vec<Part> = images.iter().map(|(_, png)| Part::Png(png.clone())).collect();
         parts.push(Part::Text(prompt.text.clone()));
         self.messages.push(Message::user(parts));
@@ -79,7 +119,7 @@ impl<'m> Chat<'m> {
             Err(e) => {
                 // The chat stays as it was before the failed question.
                 self.messages.pop();
-                return Err(e);
+                return Err(e.into());
             }
         };
         self.messages.push(Message { role: Role::Assistant, parts: vec![Part::Text(reply.text.clone())] });

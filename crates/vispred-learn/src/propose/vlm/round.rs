@@ -11,7 +11,7 @@ use vispred_nsp::{Limits, NspProgram, NspSet};
 use vispred_perception::vlm::images;
 
 use super::check::Checked;
-use super::dialogue::{Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue};
+use super::dialogue::{Budget, Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue};
 use super::performance::{BlockConfig, Purpose, examples, performance_block, state_dict};
 use super::prompts::{self, CodeContext};
 use super::specs::{Spec, parse_specs};
@@ -34,6 +34,8 @@ pub struct VlmConfig {
     pub seed: u64,
     /// Whether S3 (derived concepts) follows every S1/S2 batch.
     pub concepts: bool,
+    /// What the run may spend (`vlm.max_requests`, `vlm.max_tokens`); no limit by default.
+    pub budget: Budget,
 }
 
 impl Default for VlmConfig {
@@ -45,6 +47,7 @@ impl Default for VlmConfig {
             checked_states: 3,
             seed: 0,
             concepts: true,
+            budget: Budget::default(),
         }
     }
 }
@@ -64,6 +67,8 @@ pub struct VlmProposer {
     pub transcript: Vec<Exchange>,
     /// (iteration, what, why) for every proposal not taken.
     pub dropped: Vec<(usize, String, String)>,
+    /// Why proposing stopped for good (the budget was spent), once it has.
+    pub spent: Option<String>,
 }
 
 impl VlmProposer {
@@ -115,19 +120,19 @@ impl VlmProposer {
         };
         let block = performance_block(&examples(data, input.classified), purpose, &block_cfg, &describe);
         let pictures = labelled_images(input, &block.images);
-        let mut chat = Chat::new(model, self.cfg.max_tokens, Some(seed));
+        let mut chat = self.chat(model, seed);
         let asked = match purpose {
             Purpose::Discrimination => prompts::s1_properties(&types, &block.text)
                 .and_then(|p| Ok((p, prompts::s1_specs(&types)?)))
                 .map_err(DialogueError::Prompt)
                 .and_then(|(properties, specs)| {
                     chat.ask(&properties, &pictures, 0.5)?;
-                    Ok(chat.ask(&specs, &[], 0.0)?)
+                    chat.ask(&specs, &[], 0.0)
                 }),
             Purpose::Transitions => {
                 let sigs = signatures(pool, input.selection);
                 let p = prompts::s2_specs(&types, &sigs, &block.text).map_err(DialogueError::Prompt)?;
-                chat.ask(&p, &pictures, 0.0).map_err(DialogueError::from)
+                chat.ask(&p, &pictures, 0.0)
             }
         };
         let result = asked.and_then(|reply| {
@@ -173,7 +178,7 @@ impl VlmProposer {
             }
         }
         let described: Vec<String> = over.iter().map(|&c| described(pool, c)).collect();
-        let mut chat = Chat::new(model, self.cfg.max_tokens, Some(seed + 5));
+        let mut chat = self.chat(model, seed + 5);
         let result = (|| {
             let p = prompts::s3_specs(&types, &described).map_err(DialogueError::Prompt)?;
             let reply = chat.ask(&p, &[], 0.0)?;
@@ -190,6 +195,12 @@ impl VlmProposer {
         })();
         self.keep(&chat, "S3", input.iteration);
         result
+    }
+
+    fn chat<'m>(&self, model: &'m dyn Model, seed: u64) -> Chat<'m> {
+        let mut chat = Chat::new(model, self.cfg.max_tokens, Some(seed));
+        chat.budget = self.cfg.budget;
+        chat
     }
 
     /// The specs in a reply that name no predicate the pool has; the lines that could not be
