@@ -203,25 +203,31 @@ fn vlm_modes_need_a_model_and_a_key() {
     assert!(text(&o).contains("no API key: set ANTHROPIC_API_KEY"), "{}", text(&o));
 }
 
-/// A proposing "model" for Cover: S2 and S1 ask for specs (one predicate over features), code
-/// synthesis gets a broken program first and its repair next, S3 and the rule step a
-/// derived concept over it. Perception stays simulated, so every request is a proposal.
+/// A proposing "model" for Cover: S2 and S1 ask for specs (whether the hand is empty, which
+/// block it holds), code synthesis gets a broken program first and its repair next, S3 and the
+/// rule step a derived concept. Perception stays simulated, so every request is a proposal.
 fn proposer_cover(user: &str) -> String {
-    const OVER: &str = "# Over(?b: block, ?t: target) — the block is over the target\n\
-                        def holds(state, objects):\n    b, t = objects\n    \
-                        return abs(state.get(b, \"pose_y_norm\") - state.get(t, \"pose_y_norm\")) < 0.02\n";
+    const HAND_EMPTY: &str = "# HandEmpty(?r: robot) — the robot's fingers are open\n\
+                              def holds(state, objects):\n    r, = objects\n    \
+                              return state.get(r, \"fingers\") > 0.5\n";
+    const HOLDING: &str = "# Holding(?b: block) — the closed hand is over the block\n\
+                           def holds(state, objects):\n    b, = objects\n    \
+                           robot = state.get_objects(\"robot\")[0]\n    \
+                           if state.get(robot, \"fingers\") > 0.5:\n        return False\n    \
+                           return abs(state.get(robot, \"pose_y_norm\") - state.get(b, \"pose_y_norm\")) < 0.03\n";
     if user.contains("could not be used") {
-        format!("Here it is again.\n```python\n{OVER}```")
+        format!("Here it is again.\n```python\n{HOLDING}```")
     } else if user.contains("Write a program for each predicate") {
-        format!("```python\n{}```", OVER.replace("< 0.02", "<"))
+        format!("```python\n{HAND_EMPTY}```\n```python\n{}```", HOLDING.replace("< 0.03", "<"))
     } else if user.contains("Rewrite each specification below as a derived predicate") {
-        "```pddl\n(:derived (Free ?t - target) (not (exists (?b - block) (Over ?b ?t))))\n```".into()
+        "```pddl\n(:derived (Busy ?r - robot) (not (HandEmpty ?r)))\n```".into()
     } else if user.contains("logical concepts") {
-        "# Predicate Proposals\nFree(?t: target): no block is Over the target\n".into()
+        "# Predicate Proposals\nBusy(?r: robot): not HandEmpty\n".into()
     } else if user.contains("List as many relational or visual properties") {
-        "1. whether the block lies over the target".into()
+        "1. whether the hand is empty\n2. which block the hand holds".into()
     } else {
-        "# Predicate Proposals\nOver(?b: block, ?t: target): the block is over the target\n".into()
+        "# Predicate Proposals\nHandEmpty(?r: robot): the fingers are open\nHolding(?b: block): the hand holds the block\n"
+            .into()
     }
 }
 
@@ -235,7 +241,12 @@ fn learn_cover_with_vlm(api: Api, base: &str, cache: &Path, out: &Path, extra: &
 
 #[test]
 fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cache() {
-    let api = Api::OpenAi;
+    for api in Api::ALL {
+        learn_with_vlm_proposer(api);
+    }
+}
+
+fn learn_with_vlm_proposer(api: Api) {
     let (base, log) = server(api, proposer_cover);
     let cache = temp_dir("learn-vlm-cache");
     let run = |out: &Path| {
@@ -249,6 +260,8 @@ fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cac
     assert!(asked >= 5, "specs, code, repair, concepts, rules: {asked} requests");
     let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(asked as u64));
+    // The oracle's test success in Cover: the proposed hand predicates are what it lacked.
+    assert_eq!(results["success_rate"].as_f64(), Some(1.0), "{t}");
     assert!(results["learning"]["vlm_input_tokens"].as_u64().unwrap() > 0);
     let transcript = std::fs::read_to_string(out.join("transcript.md")).unwrap();
     for part in
@@ -256,7 +269,7 @@ fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cac
     {
         assert!(transcript.contains(part), "{part} in the transcript");
     }
-    assert!(transcript.contains("`Over`: proposal:4:"), "the repair names the error's place");
+    assert!(transcript.contains("`Holding`: proposal:7:"), "the repair names the error's place");
     // The repaired predicate is in the pool with its provenance; where it is part of the
     // model, model.json names its prompt and reply.
     let model: Value = serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap()).unwrap();
@@ -298,4 +311,54 @@ fn a_spent_vlm_budget_stops_proposing_and_keeps_the_model() {
     let o = learn("vlm.max_tokens=0");
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("vlm.max_tokens"), "{}", text(&o));
+}
+
+/// A server that answers every request with `status` (and `Retry-After: 0` on 429).
+fn failing_server(status: u16) -> (String, Arc<Mutex<usize>>) {
+    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
+    let base = format!("http://{}/v1", server.server_addr().to_ip().unwrap());
+    let count = Arc::new(Mutex::new(0));
+    let count2 = count.clone();
+    std::thread::spawn(move || {
+        for rq in server.incoming_requests() {
+            *count2.lock().unwrap() += 1;
+            let mut resp =
+                tiny_http::Response::from_string("{\"error\": {\"message\": \"overloaded\"}}").with_status_code(status);
+            if status == 429 {
+                resp = resp.with_header(tiny_http::Header::from_bytes("Retry-After", "0").unwrap());
+            }
+            let _ = rq.respond(resp);
+        }
+    });
+    (base, count)
+}
+
+#[test]
+fn a_failing_vlm_stops_learning_with_a_clear_error_and_the_run_resumes() {
+    let api = Api::OpenAi;
+    let cache = temp_dir("learn-vlm-fail-cache");
+    let out = temp_dir("learn-vlm-fail");
+    for status in [500, 429] {
+        let (bad, count) = failing_server(status);
+        let o = learn_cover_with_vlm(
+            api,
+            &bad,
+            &cache,
+            &out,
+            &["--num-tasks", "5", "--set", "vlm.max_attempts=2", "--set", "vlm.backoff=0.01"],
+        );
+        let t = text(&o);
+        assert_ne!(o.status.code(), Some(0), "{t}");
+        assert!(t.contains("proposing predicates") && t.contains(&format!("HTTP {status}")), "{t}");
+        assert_eq!(*count.lock().unwrap(), 2, "two attempts, then the error");
+        assert!(!out.join("results.json").exists());
+        assert!(out.join("checkpoint.json").exists(), "the exploration before proposing is kept");
+    }
+    // With the model back, --resume finishes the run.
+    let (base, _) = server(api, proposer_cover);
+    let o = learn_cover_with_vlm(api, &base, &cache, &out, &["--num-tasks", "5", "--resume"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(out.join("results.json").exists());
+    assert_no_key(&out, KEY);
+    assert_no_key(&cache, KEY);
 }
