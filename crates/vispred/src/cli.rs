@@ -233,7 +233,8 @@ pub struct LearnArgs {
     /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
     /// solve rate exceeds this; default `never`; the paper: 0); with `--proposer vlm`,
     /// `vlm.max_requests` and `vlm.max_tokens` (what proposing may spend; when spent, the
-    /// iteration finishes, the loop stops and the model so far is saved and evaluated).
+    /// iteration finishes, the loop stops and the model so far is saved and evaluated) and
+    /// `vlm.repair_rounds` (how often failing code is sent back with its errors, 2).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// The run directory (default runs/learn-ENV-APPROACH-sSEED).

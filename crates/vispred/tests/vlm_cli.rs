@@ -218,7 +218,13 @@ fn proposer_cover(user: &str) -> String {
     if user.contains("could not be used") {
         format!("Here it is again.\n```python\n{HOLDING}```")
     } else if user.contains("Write a program for each predicate") {
-        format!("```python\n{HAND_EMPTY}```\n```python\n{}```", HOLDING.replace("< 0.03", "<"))
+        // Holding has a syntax error; Gripping raises wherever the hand is closed.
+        let gripping = "# Gripping(?r: robot) — the hand grips\ndef holds(state, objects):\n    r, = objects\n    \
+                        if state.get(r, \"fingers\") < 0.5:\n        return state.get(r, \"grip\") > 0\n    return False\n";
+        format!(
+            "```python\n{HAND_EMPTY}```\n```python\n{}```\n```python\n{gripping}```",
+            HOLDING.replace("< 0.03", "<")
+        )
     } else if user.contains("Rewrite each specification below as a derived predicate") {
         "```pddl\n(:derived (Busy ?r - robot) (not (HandEmpty ?r)))\n```".into()
     } else if user.contains("logical concepts") {
@@ -249,9 +255,10 @@ fn learn_with_a_vlm_proposer_repairs_keeps_a_transcript_and_replays_from_the_cac
 fn learn_with_vlm_proposer(api: Api) {
     let (base, log) = server(api, proposer_cover);
     let cache = temp_dir("learn-vlm-cache");
-    let run = |out: &Path| {
-        learn_cover_with_vlm(api, &base, &cache, out, &["--num-tasks", "10", "--set", "learn.iterations=2"])
-    };
+    // Perception by the VLM too: the given predicate is ground truth and the proposed
+    // programs read features, so it is never asked.
+    let extra = ["--num-tasks", "10", "--set", "learn.iterations=2", "--perception", "vlm"];
+    let run = |out: &Path| learn_cover_with_vlm(api, &base, &cache, out, &extra);
     let out = temp_dir("learn-vlm-1");
     let o = run(&out);
     let t = text(&o);
@@ -308,9 +315,11 @@ fn a_spent_vlm_budget_stops_proposing_and_keeps_the_model() {
     assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(2));
     assert!(results["learning"]["vlm_budget_spent"].as_str().unwrap().contains("vlm.max_requests=2"));
     assert!(out.join("model/domain.pddl").exists() && out.join("transcript.md").exists());
-    let o = learn("vlm.max_tokens=0");
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(text(&o).contains("vlm.max_tokens"), "{}", text(&o));
+    for bad in ["vlm.max_tokens=0", "vlm.repair_rounds=-1"] {
+        let o = learn(bad);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains(bad.split('=').next().unwrap()), "{}", text(&o));
+    }
 }
 
 /// A server that answers every request with `status` (and `Retry-After: 0` on 429).

@@ -121,13 +121,15 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
     let mut cfg = invent_config(&args.env, &args.approach, &run);
     if args.proposer == "vlm" {
+        let d = vispred_learn::propose::vlm::round::VlmConfig::default();
         let vlm = vispred_learn::propose::vlm::round::VlmConfig {
             seed: args.seed,
+            repair_rounds: run.vlm_repair_rounds.unwrap_or(d.repair_rounds),
             budget: vispred_learn::propose::vlm::dialogue::Budget {
                 max_requests: run.vlm_max_requests,
                 max_tokens: run.vlm_max_tokens,
             },
-            ..Default::default()
+            ..d
         };
         cfg.vlm = Some(vlm);
         // Spec §3.1: batches per proposal round.

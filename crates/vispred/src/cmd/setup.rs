@@ -34,6 +34,8 @@ pub struct RunSettings {
     /// `vlm.max_requests` / `vlm.max_tokens`: what the VLM proposer may spend in a run.
     pub vlm_max_requests: Option<u64>,
     pub vlm_max_tokens: Option<u64>,
+    /// `vlm.repair_rounds`: repair rounds after a code reply (default 2).
+    pub vlm_repair_rounds: Option<usize>,
     pub train_tasks: Option<usize>,
     pub learn_iterations: Option<usize>,
     pub learn_pool_cap: Option<usize>,
@@ -48,7 +50,7 @@ pub struct RunSettings {
 }
 
 const RUN_KEYS: &str = "plan.protocol, plan.distinct_objects, plan.budget, plan.heuristic, plan.timeout, \
-     vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent, vlm.max_requests, vlm.max_tokens, learn.train_tasks, learn.iterations, \
+     vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent, vlm.max_requests, vlm.max_tokens, vlm.repair_rounds, learn.train_tasks, learn.iterations, \
      learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration, learn.extra_param_weight, learn.probes";
 
 /// A finite number >= 0, or the error `what` for setting `a`.
@@ -113,6 +115,13 @@ pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
             "vlm.max_concurrent" => run.vlm_max_concurrent = Some(positive_int(a, value, key)?),
             "vlm.max_requests" => run.vlm_max_requests = Some(positive_int(a, value, key)? as u64),
             "vlm.max_tokens" => run.vlm_max_tokens = Some(positive_int(a, value, key)? as u64),
+            "vlm.repair_rounds" => {
+                run.vlm_repair_rounds = Some(
+                    value
+                        .parse::<usize>()
+                        .map_err(|_| Exit::input(format!("--set {a}: vlm.repair_rounds is a whole number >= 0")))?,
+                )
+            }
             "learn.train_tasks" => run.train_tasks = Some(positive_int(a, value, key)?),
             "learn.iterations" => run.learn_iterations = Some(positive_int(a, value, key)?),
             "learn.pool_cap" => run.learn_pool_cap = Some(positive_int(a, value, key)?),
