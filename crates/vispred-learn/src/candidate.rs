@@ -92,7 +92,8 @@ impl Candidate {
 
     /// The candidate's perception program, for primitives other than given predicates.
     pub fn star_source(&self, types: &TypeTable) -> Option<String> {
-        let vars = ["a", "b", "c", "d"];
+        // One name per parameter up to the core's maximum arity (a model's program may use all).
+        let vars = ["a", "b", "c", "d", "e", "f", "g", "h"];
         let header = |meaning: &str| {
             let params: Vec<String> =
                 self.params.iter().enumerate().map(|(i, &t)| format!("?{}: {}", vars[i], types.name(t))).collect();

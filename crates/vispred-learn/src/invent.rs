@@ -477,7 +477,12 @@ impl<'a> Invention<'a> {
                 let mut added = Vec::new();
                 for batch in 0..self.cfg.vlm_batches.max(1) {
                     match vlm.propose(*model, &mut self.pool, &input, batch) {
-                        Ok(new) => added.extend(new),
+                        Ok(new) => {
+                            added.extend(new);
+                            if vlm.spent.is_some() {
+                                break;
+                            }
+                        }
                         // A spent budget ends proposing, not the run: this iteration goes on with
                         // what was proposed, and the loop stops after it.
                         Err(DialogueError::Budget(why)) => {

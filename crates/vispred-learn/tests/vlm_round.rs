@@ -46,6 +46,19 @@ impl Model for Script {
     }
 }
 
+/// A model whose replies have no text.
+struct Empty;
+
+impl Model for Empty {
+    fn complete(&self, _: &Request) -> Result<Reply, VlmError> {
+        Err(VlmError::Empty {
+            provider: vispred_perception::vlm::Provider::OpenAi,
+            url: "test".into(),
+            detail: "finish_reason content_filter".into(),
+        })
+    }
+}
+
 const SPECS: &str = "# Predicate Proposals\n\
     Unlocked(?g: gate): the gate is not locked\n\
     Painted(?g: gate, ?c: colour): the gate has the colour\n\
@@ -131,4 +144,8 @@ fn a_scripted_round_repairs_drops_and_adds_with_provenance() {
     let silent = Script { replies: RefCell::default(), asked: RefCell::default() };
     let err = proposer.propose(&silent, &mut pool, &input, 1).unwrap_err();
     assert!(matches!(err, DialogueError::Model(_)), "{err}");
+    // A reply without text (a refusal, a filtered answer) ends the batch, not the run.
+    let added = proposer.propose(&Empty, &mut pool, &input, 1).unwrap();
+    assert!(added.is_empty());
+    assert!(proposer.dropped.last().unwrap().2.contains("gave no text"), "{:?}", proposer.dropped.last());
 }

@@ -89,6 +89,11 @@ pub fn check_rule(text: &str, pool: &Pool) -> Result<Checked, Rejection> {
     if let Some(n) = unknown {
         return Err(Rejection::Repair(format!("`{n}` is not a predicate of the model")));
     }
+    // The pool's rules do not name the new head, so a cycle through negation, `forall` or
+    // `count` can only be the rule's own: one that would invalidate every derived candidate.
+    if let Err(e) = vispred_core::derived::DerivedSet::new(vec![rule], &table) {
+        return Err(Rejection::Repair(format!("`{name}`: {e}; a rule may use itself only positively")));
+    }
     deps.sort_unstable();
     Ok(Checked {
         name,
@@ -143,5 +148,10 @@ mod tests {
             check_rule("(:derived (On ?a - block ?b - block) (On ?b ?a))", &pool),
             Err(Rejection::Duplicate("On".into()))
         );
+        // A rule through its own negation would make every derived candidate invalid.
+        let Err(Rejection::Repair(m)) = check_rule("(:derived (Odd ?b - block) (not (Odd ?b)))", &pool) else {
+            panic!()
+        };
+        assert!(m.contains("only positively"), "{m}");
     }
 }

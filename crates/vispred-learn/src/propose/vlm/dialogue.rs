@@ -159,6 +159,8 @@ pub struct Outcome {
     pub proposed: Vec<Proposed>,
     /// What was dropped, and why (still failing after the last round, or a duplicate name).
     pub dropped: Vec<(String, String)>,
+    /// Set when the budget ran out before a repair question: what was accepted stays.
+    pub spent: Option<String>,
 }
 
 /// How a code dialogue checks and repairs.
@@ -189,7 +191,14 @@ pub fn code_dialogue(
     // the rounds end first (a repair reply may leave a piece out).
     let mut open: Vec<(String, String)> = Vec::new();
     for round in 0..=cfg.rounds {
-        let reply = chat.ask(&prompt, images, 0.0)?;
+        let reply = match chat.ask(&prompt, images, 0.0) {
+            Ok(r) => r,
+            Err(DialogueError::Budget(why)) if round > 0 => {
+                out.spent = Some(why);
+                break;
+            }
+            Err(e) => return Err(e),
+        };
         let hash = reply_hash(&reply);
         let extracted = extract(&reply);
         let mut errors: Vec<(String, String)> = Vec::new();

@@ -96,7 +96,7 @@ impl Counts<'_> {
 }
 
 /// The block for `examples`; `describe` writes a state as the compact object description
-/// that follows its line (states with the same description are shown once per category).
+/// that follows its line (a state is shown once per category).
 pub fn performance_block(
     examples: &[Example],
     purpose: Purpose,
@@ -212,15 +212,15 @@ fn render(
             let ran: Vec<&Example> =
                 if shown.all { c.tp.iter().chain(&c.fn_).copied().collect() } else { c.tp.clone() };
             for (examples_of, verb) in [(ran, "successfully executed on"), (failures, "failed to execute on")] {
-                let mut seen: Vec<String> = Vec::new();
+                let mut seen: Vec<StateIx> = Vec::new();
                 for e in examples_of {
                     if seen.len() >= shown.examples {
                         break;
                     }
-                    let text = describe(e.state);
-                    if seen.contains(&text) {
+                    if seen.contains(&e.state) {
                         continue;
                     }
+                    let text = describe(e.state);
                     let label = add_image(&mut block, e.state);
                     lines.push(format!("    Action `{key}` {verb} {label}."));
                     lines.push(format!("    {label}: {text}"));
@@ -231,7 +231,7 @@ fn render(
                         lines.push(format!("    This action results in {after}."));
                         lines.push(format!("    {after}: {}", describe(next)));
                     }
-                    seen.push(text);
+                    seen.push(e.state);
                 }
             }
         }

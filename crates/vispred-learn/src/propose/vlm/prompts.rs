@@ -57,7 +57,7 @@ pub fn s3_specs(types: &TypeTable, predicates: &[String]) -> Result<Prompt, Stri
 pub struct CodeContext<'a> {
     /// Signatures of the predicates the robot has.
     pub predicates: &'a [String],
-    /// Full programs of some of them, as examples and helpers to reuse.
+    /// Full programs of some of them, as examples (a program cannot call another).
     pub examples: &'a [String],
     /// The states the block showed, as written there.
     pub states: &'a [String],
@@ -69,7 +69,7 @@ pub fn code(types: &TypeTable, ctx: &CodeContext<'_>, specs: &[String]) -> Resul
         String::new()
     } else {
         let blocks: Vec<String> = ctx.examples.iter().map(|p| format!("```python\n{}```", ensure_newline(p))).collect();
-        format!("Programs the robot already has:\n\n{}", blocks.join("\n\n"))
+        format!("Programs the robot already has, as examples:\n\n{}", blocks.join("\n\n"))
     };
     fill(
         "code",

@@ -193,7 +193,8 @@ fn split_programs(block: &str) -> Vec<String> {
     let mut has_holds = false;
     for (i, line) in block.lines().enumerate() {
         let t = line.trim();
-        if is_header(t, i) && has_holds {
+        // A comment inside `holds` may look like a signature; a header starts at the margin.
+        if has_holds && line.starts_with('#') && is_header(t, i) {
             programs.push(current.join("\n"));
             current.clear();
             has_holds = false;
@@ -270,6 +271,13 @@ mod tests {
         let p = programs(&e);
         assert_eq!(p.len(), 1);
         assert!(p[0].starts_with("_MARGIN = 10\n") && p[0].contains("def holds"));
+    }
+
+    #[test]
+    fn a_comment_inside_holds_that_reads_like_a_header_does_not_split_the_program() {
+        let program = "# Clear(?b: block) — nothing on it\ndef holds(state, objects):\n    b, = objects\n    # Clear(?b: block) must hold when nothing is above\n    return True\n";
+        let e = extract(&format!("```python\n{program}```"));
+        assert_eq!(programs(&e), [program]);
     }
 
     #[test]

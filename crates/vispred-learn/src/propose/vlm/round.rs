@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use vispred_nsp::{Limits, NspProgram, NspSet};
-use vispred_perception::vlm::images;
+use vispred_perception::vlm::{VlmError, images};
 
 use super::check::Checked;
 use super::dialogue::{Budget, Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue};
@@ -77,7 +77,9 @@ impl VlmProposer {
     }
 
     /// One batch of the round of `input`: adds what it accepts to `pool` and returns their
-    /// ids. A model error ends the batch with the error (what was added before stays).
+    /// ids. S3 follows the first batch of a round. A spent budget ([`VlmProposer::spent`]) or a
+    /// reply without text ends the batch with what it added; another model error ends it with
+    /// the error (what was added before stays in the pool).
     pub fn propose(
         &mut self,
         model: &dyn Model,
@@ -91,12 +93,23 @@ impl VlmProposer {
             Strategy::Transitions => ("S2", Purpose::Transitions),
         };
         let mut added = Vec::new();
-        let result = self.primitives(model, pool, input, seed, tag, purpose, &mut added);
-        if result.is_ok() && self.cfg.concepts {
-            let r = self.concepts(model, pool, input, seed, &mut added);
-            return r.map(|_| added);
+        let mut result = self.primitives(model, pool, input, seed, tag, purpose, &mut added);
+        if result.is_ok() && self.spent.is_none() && self.cfg.concepts && batch == 0 {
+            result = self.concepts(model, pool, input, seed, &mut added);
         }
-        result.map(|_| added)
+        match result {
+            Ok(()) => Ok(added),
+            Err(DialogueError::Budget(why)) => {
+                self.spent = Some(why);
+                Ok(added)
+            }
+            Err(DialogueError::Model(VlmError::Empty { detail, .. })) => {
+                let why = format!("the model gave no text ({detail}); the batch ends");
+                self.dropped.push((input.iteration, "a reply".into(), why));
+                Ok(added)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -232,7 +245,8 @@ impl VlmProposer {
         code_dialogue(chat, prompt, &[], pool, &cfg)
     }
 
-    /// Adds a dialogue's proposals to the pool (a name taken meanwhile is dropped).
+    /// Adds a dialogue's proposals to the pool (a name taken meanwhile is dropped), and notes
+    /// a budget the dialogue found spent.
     fn take(
         &mut self,
         pool: &mut Pool,
@@ -241,6 +255,9 @@ impl VlmProposer {
         iteration: usize,
         added: &mut Vec<CandId>,
     ) {
+        if let Some(why) = outcome.spent {
+            self.spent.get_or_insert(why);
+        }
         for (what, why) in outcome.dropped {
             self.dropped.push((iteration, what, why));
         }
