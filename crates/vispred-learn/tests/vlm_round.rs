@@ -64,6 +64,9 @@ const SPECS: &str = "# Predicate Proposals\n\
     Painted(?g: gate, ?c: colour): the gate has the colour\n\
     Wobbly(?g: gate): the gate wobbles\n";
 
+const SPECS_AGAIN: &str =
+    "# Predicate Proposals\nPaintedRed(?g: gate): the gate is red\nHue(?c: colour): still a colour\n";
+
 const UNLOCKED_BROKEN: &str = "```python\n# Unlocked(?g: gate) — the gate is not locked\ndef holds(state, objects):\n    g, = objects\n    return state.get(g, \"locked\") <\n```\n\
     ```python\n# Wobbly(?g: gate) — the gate wobbles\ndef holds(state, objects):\n    g, = objects\n    return state.get(g, \"wobble\") > 0.5\n```";
 
@@ -107,7 +110,11 @@ fn a_scripted_round_repairs_drops_and_adds_with_provenance() {
     };
     let script = Script {
         replies: RefCell::new(
-            [SPECS, UNLOCKED_BROKEN, UNLOCKED, CONCEPTS, RULES].iter().rev().map(|s| s.to_string()).collect(),
+            [SPECS, SPECS_AGAIN, UNLOCKED_BROKEN, UNLOCKED, CONCEPTS, RULES]
+                .iter()
+                .rev()
+                .map(|s| s.to_string())
+                .collect(),
         ),
         asked: RefCell::default(),
     };
@@ -121,7 +128,7 @@ fn a_scripted_round_repairs_drops_and_adds_with_provenance() {
     let prov = &unlocked.provenance;
     assert_eq!((prov.origin.as_str(), prov.strategy.as_deref(), prov.iteration), ("vlm", Some("S2"), 2));
     assert_eq!(prov.prompt.as_deref(), Some("repair"));
-    assert_eq!(prov.reply.as_deref(), Some(proposer.transcript[2].turn.reply_hash.as_str()));
+    assert_eq!(prov.reply.as_deref(), Some(proposer.transcript[3].turn.reply_hash.as_str()));
     let still = pool.get(added[1]);
     assert!(matches!(&still.template, Template::Derived { deps, .. } if deps == &vec![added[0]]));
     assert_eq!(still.provenance.strategy.as_deref(), Some("S3"));
@@ -129,16 +136,18 @@ fn a_scripted_round_repairs_drops_and_adds_with_provenance() {
     // The repair prompt carried the syntax error's place and the run's fault; the type the
     // world lacks and the program that never ran are dropped with their reasons.
     let asked = script.asked.borrow();
-    assert_eq!(asked.len(), 5);
-    assert!(asked[2].contains("`Unlocked`: proposal:4:"), "{}", asked[2]);
-    assert!(asked[2].contains("`Wobbly`: ") && asked[2].contains("wobble"), "{}", asked[2]);
+    assert_eq!(asked.len(), 6);
+    assert!(asked[1].contains("`colour` does not exist"), "the spec line goes back: {}", asked[1]);
+    assert!(asked[2].contains("PaintedRed(?g: gate): the gate is red"), "the repaired spec is coded: {}", asked[2]);
+    assert!(asked[3].contains("`Unlocked`: proposal:4:"), "{}", asked[3]);
+    assert!(asked[3].contains("`Wobbly`: ") && asked[3].contains("wobble"), "{}", asked[3]);
     let dropped: Vec<String> = proposer.dropped.iter().map(|(_, what, why)| format!("{what}: {why}")).collect();
-    assert!(dropped.iter().any(|d| d.contains("Painted") && d.contains("`colour` does not exist")), "{dropped:?}");
+    assert!(dropped.iter().any(|d| d.contains("Hue") && d.contains("`colour` does not exist")), "{dropped:?}");
     assert!(dropped.iter().any(|d| d.starts_with("`Wobbly`") && d.contains("wobble")), "{dropped:?}");
     let strategies: Vec<&str> = proposer.transcript.iter().map(|e| e.strategy).collect();
-    assert_eq!(strategies, ["S2", "S2", "S2", "S3", "S3"]);
+    assert_eq!(strategies, ["S2", "S2", "S2", "S2", "S3", "S3"]);
     let templates: Vec<&str> = proposer.transcript.iter().map(|e| e.turn.template).collect();
-    assert_eq!(templates, ["s2_specs", "code", "repair", "s3_specs", "rules"]);
+    assert_eq!(templates, ["s2_specs", "repair_specs", "code", "repair", "s3_specs", "rules"]);
 
     // A model that fails ends the batch with its error, not a panic.
     let silent = Script { replies: RefCell::default(), asked: RefCell::default() };

@@ -13,7 +13,7 @@ pub struct Prompt {
 }
 
 /// Each template: its name and text.
-pub const TEMPLATES: [(&str, &str); 7] = [
+pub const TEMPLATES: [(&str, &str); 8] = [
     ("s1_properties", include_str!("../../../prompts/s1_properties.txt")),
     ("s1_specs", include_str!("../../../prompts/s1_specs.txt")),
     ("s2_specs", include_str!("../../../prompts/s2_specs.txt")),
@@ -21,6 +21,7 @@ pub const TEMPLATES: [(&str, &str); 7] = [
     ("code", include_str!("../../../prompts/code.txt")),
     ("rules", include_str!("../../../prompts/rules.txt")),
     ("repair", include_str!("../../../prompts/repair.txt")),
+    ("repair_specs", include_str!("../../../prompts/repair_specs.txt")),
 ];
 
 fn fill(name: &'static str, values: &[(&str, &str)]) -> Result<Prompt, String> {
@@ -97,6 +98,12 @@ pub fn repair(errors: &[String]) -> Result<Prompt, String> {
     fill("repair", &[("errors", &list.join("\n"))])
 }
 
+/// The spec repair round: each unusable spec line with why.
+pub fn repair_specs(problems: &[String]) -> Result<Prompt, String> {
+    let list: Vec<String> = problems.iter().map(|e| format!("- {e}")).collect();
+    fill("repair_specs", &[("errors", &list.join("\n"))])
+}
+
 /// The type names, comma-separated (`object` left out).
 pub fn type_names(types: &TypeTable) -> String {
     types.ids().map(|t| types.name(t)).filter(|n| *n != "object").collect::<Vec<_>>().join(", ")
@@ -147,6 +154,7 @@ mod tests {
                 .unwrap(),
             rules(&t, &sigs, &["Above(?a: block, ?b: block): on, or above what a is on".into()]).unwrap(),
             repair(&["proposal:3:5: syntax error".into()]).unwrap(),
+            repair_specs(&["line 2 `IsRed(?c: colour)`: type `colour` does not exist".into()]).unwrap(),
         ];
         let names: Vec<&str> = prompts.iter().map(|p| p.template).collect();
         assert_eq!(names, TEMPLATES.map(|(n, _)| n));

@@ -149,7 +149,7 @@ impl VlmProposer {
             }
         };
         let result = asked.and_then(|reply| {
-            let specs = self.specs_of(&reply, pool, input.iteration);
+            let specs = self.specs_of(&mut chat, &reply, pool, input.iteration)?;
             if specs.is_empty() {
                 return Ok(());
             }
@@ -195,7 +195,7 @@ impl VlmProposer {
         let result = (|| {
             let p = prompts::s3_specs(&types, &described).map_err(DialogueError::Prompt)?;
             let reply = chat.ask(&p, &[], 0.0)?;
-            let specs = self.specs_of(&reply, pool, input.iteration);
+            let specs = self.specs_of(&mut chat, &reply, pool, input.iteration)?;
             if specs.is_empty() {
                 return Ok(());
             }
@@ -216,10 +216,29 @@ impl VlmProposer {
         chat
     }
 
-    /// The specs in a reply that name no predicate the pool has; the lines that could not be
-    /// used, and the names taken, are recorded as dropped.
-    fn specs_of(&mut self, reply: &str, pool: &Pool, iteration: usize) -> Vec<Spec> {
-        let (mut specs, problems) = parse_specs(reply, pool.types());
+    /// The specs in a reply that name no predicate the pool has. Lines that could not be used
+    /// go back once (when repairs are on) in the same chat; what is still unusable, and the
+    /// names taken, are recorded as dropped.
+    fn specs_of(
+        &mut self,
+        chat: &mut Chat<'_>,
+        reply: &str,
+        pool: &Pool,
+        iteration: usize,
+    ) -> Result<Vec<Spec>, DialogueError> {
+        let (mut specs, mut problems) = parse_specs(reply, pool.types());
+        if !problems.is_empty() && self.cfg.repair_rounds > 0 {
+            let list: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
+            let prompt = prompts::repair_specs(&list).map_err(DialogueError::Prompt)?;
+            let again = chat.ask(&prompt, &[], 0.0)?;
+            let (more, still) = parse_specs(&again, pool.types());
+            for s in more {
+                if !specs.iter().any(|k| k.name.eq_ignore_ascii_case(&s.name)) {
+                    specs.push(s);
+                }
+            }
+            problems = still;
+        }
         self.dropped.extend(problems.into_iter().map(|p| (iteration, p.text.clone(), p.message)));
         specs.retain(|s| {
             let taken = pool.find(&s.name).is_some();
@@ -228,7 +247,7 @@ impl VlmProposer {
             }
             !taken
         });
-        specs
+        Ok(specs)
     }
 
     fn dialogue(
