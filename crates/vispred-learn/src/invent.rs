@@ -51,6 +51,9 @@ pub struct InventConfig {
     pub vlm: Option<VlmConfig>,
     /// Batches per VLM proposal round (spec §3.1: 1, Cover Heavy 2, Balance 3).
     pub vlm_batches: usize,
+    /// After the VLM's round, the grammar proposes too, as `grammar` configures it (for
+    /// `--proposer grammar+vlm`: its derived templates over the VLM's primitives).
+    pub vlm_then_grammar: bool,
 }
 
 impl Default for InventConfig {
@@ -68,6 +71,7 @@ impl Default for InventConfig {
             keep_perfect_hlas: true,
             vlm: None,
             vlm_batches: 1,
+            vlm_then_grammar: false,
         }
     }
 }
@@ -493,6 +497,9 @@ impl<'a> Invention<'a> {
                     }
                 }
                 self.truths.update(&self.pool, &self.data, self.env, &self.perception, self.programs, Some(&added));
+                if self.cfg.vlm_then_grammar {
+                    self.proposer.propose(&mut self.pool, &mut self.truths, &input);
+                }
             }
         }
         obs.tick();

@@ -208,8 +208,9 @@ pub struct LearnArgs {
     /// Who proposes candidate predicates: grammar (offline; types, visible features, the
     /// visual vocabulary and the data), or vlm (the model of --vlm writes them: strategies
     /// S1/S2 and S3, programs checked in the sandbox and repaired; every prompt and reply is
-    /// written to transcript.md in the run directory).
-    #[arg(long, default_value = "grammar", value_parser = ["grammar", "vlm"])]
+    /// written to transcript.md in the run directory), or grammar+vlm (the VLM's candidates,
+    /// then the grammar's derived templates over them).
+    #[arg(long, default_value = "grammar", value_parser = ["grammar", "vlm", "grammar+vlm"])]
     pub proposer: String,
     #[command(flatten)]
     pub perception: PerceptionArgs,

@@ -371,3 +371,25 @@ fn a_failing_vlm_stops_learning_with_a_clear_error_and_the_run_resumes() {
     assert_no_key(&out, KEY);
     assert_no_key(&cache, KEY);
 }
+
+#[test]
+fn grammar_and_vlm_adds_the_grammars_rules_over_the_vlms_predicates() {
+    let api = Api::OpenAi;
+    let (base, _) = server(api, proposer_cover);
+    let cache = temp_dir("learn-gv-cache");
+    let (vlm_only, both) = (temp_dir("learn-gv-vlm"), temp_dir("learn-gv-both"));
+    let extra = ["--num-tasks", "5", "--set", "learn.iterations=1"];
+    let o = learn_cover_with_vlm(api, &base, &cache, &vlm_only, &extra);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let mut args = vec!["learn", "--env", "cover", "--proposer", "grammar+vlm", "--vlm", api.spec()];
+    args.extend(["--vlm-base-url", &base, "--out", both.to_str().unwrap()]);
+    args.extend(extra);
+    let o = vispred(&args, &cache, api.key_var());
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let candidates = |dir: &Path| {
+        let r: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+        r["learning"]["candidates"].as_u64().unwrap()
+    };
+    // The same VLM replies (from the cache), plus rules (negations, quantifiers) over them.
+    assert!(candidates(&both) > candidates(&vlm_only) + 3, "{} vs {}", candidates(&both), candidates(&vlm_only));
+}

@@ -29,6 +29,9 @@ pub struct GrammarConfig {
     pub vocabulary: bool,
     /// Propose derived candidates (off for the sym-pred baseline).
     pub derived_rules: bool,
+    /// Propose feature thresholds and comparisons (off when a VLM proposes the primitives
+    /// and the grammar only adds rules over them, `--proposer grammar+vlm`).
+    pub features: bool,
     /// How many of the best-ranked primitives join the given and selected predicates as the
     /// base of derived candidates.
     pub derived_base: usize,
@@ -41,6 +44,7 @@ impl Default for GrammarConfig {
             derived: DerivedCaps::default(),
             vocabulary: true,
             derived_rules: true,
+            features: true,
             derived_base: 30,
         }
     }
@@ -86,7 +90,9 @@ impl GrammarProposer {
             new.extend(primitive::vocabulary(pool.types(), input.iteration));
             self.vocabulary_done = true;
         }
-        new.extend(primitive::from_features(pool.types(), input.data, &self.config.primitive, input.iteration));
+        if self.config.features {
+            new.extend(primitive::from_features(pool.types(), input.data, &self.config.primitive, input.iteration));
+        }
         let mut stats = RoundStats::default();
         for mut c in new {
             c.provenance.strategy = tag.clone();

@@ -120,7 +120,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
     let mut cfg = invent_config(&args.env, &args.approach, &run);
-    if args.proposer == "vlm" {
+    let with_vlm = args.proposer != "grammar";
+    if with_vlm {
         let d = vispred_learn::propose::vlm::round::VlmConfig::default();
         let vlm = vispred_learn::propose::vlm::round::VlmConfig {
             seed: args.seed,
@@ -138,6 +139,11 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
             "balance" => 3,
             _ => 1,
         };
+        if args.proposer == "grammar+vlm" {
+            cfg.vlm_then_grammar = true;
+            cfg.grammar.vocabulary = false;
+            cfg.grammar.features = false;
+        }
     }
     let (backend, _) = setup::backend(&args.perception, &run, &sim, args.seed, &setup::open_cache()?)?;
     let perception =
@@ -161,7 +167,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         return run_oracle(args, &sim, env, &out_dir, backend, &run, t0);
     }
     // With a VLM proposer, its programs run in the sandbox, and its client is the one of --vlm.
-    let vlm = if args.proposer == "vlm" {
+    let vlm = if with_vlm {
         let cache = setup::open_cache()?;
         let client = setup::vlm_client(&args.perception, &run, &cache)?;
         let max = args.perception.max_per_request as usize;
