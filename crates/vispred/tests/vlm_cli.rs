@@ -277,6 +277,12 @@ fn learn_with_vlm_proposer(api: Api) {
         assert!(transcript.contains(part), "{part} in the transcript");
     }
     assert!(transcript.contains("`Holding`: proposal:7:"), "the repair names the error's place");
+    // The images the prompts carried are kept beside the transcript, as it names them.
+    let named = transcript.lines().find(|l| l.starts_with("Images: ")).expect("a prompt with images");
+    for file in named["Images: ".len()..].split(", ") {
+        let png = std::fs::read(out.join(file)).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{file}");
+    }
     // The repaired predicate is in the pool with its provenance; where it is part of the
     // model, model.json names its prompt and reply.
     let model: Value = serde_json::from_str(&std::fs::read_to_string(out.join("model/model.json")).unwrap()).unwrap();

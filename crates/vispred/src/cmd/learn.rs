@@ -187,7 +187,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         let result = inv.run(resume, &mut obs);
         // What the model was asked is kept whether or not the run finished.
         if let Some(p) = inv.vlm_proposer() {
-            write_atomic(&out_dir.join("transcript.md"), &transcript(p))?;
+            write_transcript(&out_dir, p)?;
         }
         if let Some(e) = obs.error {
             return Err(e);
@@ -252,7 +252,22 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     finish(args, &report, &model_dir, learning, t0)
 }
 
-/// The VLM proposer's transcript: every exchange (images by name), then what was dropped.
+/// `transcript.md` and, under `transcript/`, the images it names.
+fn write_transcript(out_dir: &Path, p: &vispred_learn::propose::vlm::round::VlmProposer) -> Result<(), Exit> {
+    let dir = out_dir.join("transcript");
+    for (k, e) in p.transcript.iter().enumerate() {
+        for (name, png) in e.turn.images.iter().zip(&e.turn.pngs) {
+            std::fs::create_dir_all(&dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+            let path = dir.join(format!("{}-{name}", k + 1));
+            std::fs::write(&path, png.as_slice())
+                .map_err(|e| Exit::input(format!("cannot write {}: {e}", path.display())))?;
+        }
+    }
+    Ok(write_atomic(&out_dir.join("transcript.md"), &transcript(p))?)
+}
+
+/// The VLM proposer's transcript: every exchange (images by their files under `transcript/`),
+/// then what was dropped.
 fn transcript(p: &vispred_learn::propose::vlm::round::VlmProposer) -> String {
     let mut out = String::from("# Proposal transcript\n");
     for (k, e) in p.transcript.iter().enumerate() {
@@ -267,7 +282,8 @@ fn transcript(p: &vispred_learn::propose::vlm::round::VlmProposer) -> String {
             if t.cached { " (cached)" } else { "" }
         ));
         if !t.images.is_empty() {
-            out.push_str(&format!("Images: {}\n\n", t.images.join(", ")));
+            let files: Vec<String> = t.images.iter().map(|n| format!("transcript/{}-{n}", k + 1)).collect();
+            out.push_str(&format!("Images: {}\n\n", files.join(", ")));
         }
         out.push_str(&format!(
             "### Prompt\n\n````text\n{}\n````\n\n### Reply\n\n````text\n{}\n````\n",

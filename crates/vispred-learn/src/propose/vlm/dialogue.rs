@@ -58,6 +58,8 @@ pub struct Turn {
     pub template: &'static str,
     pub prompt: String,
     pub images: Vec<String>,
+    /// The images' PNG bytes, in the order of `images` (for the run directory's copies).
+    pub pngs: Vec<Arc<Vec<u8>>>,
     pub reply: String,
     /// blake3 of the reply text (hex, 16 digits): what a candidate's provenance names.
     pub reply_hash: String,
@@ -127,6 +129,7 @@ impl<'m> Chat<'m> {
             template: prompt.template,
             prompt: prompt.text.clone(),
             images: images.iter().map(|(n, _)| n.clone()).collect(),
+            pngs: images.iter().map(|(_, png)| png.clone()).collect(),
             reply: reply.text.clone(),
             reply_hash: reply_hash(&reply.text),
             cached: reply.cached,
