@@ -110,28 +110,28 @@ mod tests {
         super::super::tests::blocks_pool()
     }
 
-    const CLEAR: &str = "# Clear(?b: block) — nothing is on the block\n\
+    const BARE: &str = "# Bare(?b: block) — nothing is on the block\n\
                          def holds(state, objects):\n    b, = objects\n    return state.get(b, \"z\") > 0\n";
 
     #[test]
     fn a_good_program_passes_and_a_broken_one_says_where() {
         let pool = pool();
-        let ok = check_program(CLEAR, &pool, &Limits::default()).unwrap();
-        assert_eq!((ok.name.as_str(), ok.params.len()), ("Clear", 1));
-        let broken = CLEAR.replace("return state.get(b, \"z\") > 0", "return state.get(b, \"z\") >");
+        let ok = check_program(BARE, &pool, &Limits::default()).unwrap();
+        assert_eq!((ok.name.as_str(), ok.params.len()), ("Bare", 1));
+        let broken = BARE.replace("return state.get(b, \"z\") > 0", "return state.get(b, \"z\") >");
         let Err(Rejection::Repair(m)) = check_program(&broken, &pool, &Limits::default()) else { panic!() };
         assert!(m.starts_with("proposal:4:"), "{m}");
-        let typed = CLEAR.replace("?b: block", "?b: cube");
+        let typed = BARE.replace("?b: block", "?b: cube");
         let Err(Rejection::Repair(m)) = check_program(&typed, &pool, &Limits::default()) else { panic!() };
         assert!(m.contains("cube") && m.contains("block"), "{m}");
-        let dup = CLEAR.replace("Clear", "On");
-        assert_eq!(check_program(&dup, &pool, &Limits::default()), Err(Rejection::Duplicate("On".into())));
+        let dup = BARE.replace("Bare", "Atop");
+        assert_eq!(check_program(&dup, &pool, &Limits::default()), Err(Rejection::Duplicate("Atop".into())));
     }
 
     #[test]
     fn rules_name_their_dependencies_and_errors_their_place() {
         let pool = pool();
-        let rule = "(:derived (Above ?a - block ?b - block)\n  (or (On ?a ?b) (exists (?c - block) (and (On ?a ?c) (Above ?c ?b)))))";
+        let rule = "(:derived (Above ?a - block ?b - block)\n  (or (Atop ?a ?b) (exists (?c - block) (and (Atop ?a ?c) (Above ?c ?b)))))";
         let ok = check_rule(rule, &pool).unwrap();
         assert_eq!(ok.name, "Above");
         assert!(matches!(&ok.template, Template::Derived { deps, .. } if deps == &vec![0]));
@@ -140,13 +140,14 @@ mod tests {
             panic!()
         };
         assert!(m.contains("Under") && m.contains(":2:"), "{m}");
-        let Err(Rejection::Repair(m)) = check_rule("(:derived (Above ?a - block ?b - block) (On ?a ?b)", &pool) else {
+        let Err(Rejection::Repair(m)) = check_rule("(:derived (Above ?a - block ?b - block) (Atop ?a ?b)", &pool)
+        else {
             panic!()
         };
         assert!(m.contains("rule:"), "{m}");
         assert_eq!(
-            check_rule("(:derived (On ?a - block ?b - block) (On ?b ?a))", &pool),
-            Err(Rejection::Duplicate("On".into()))
+            check_rule("(:derived (Atop ?a - block ?b - block) (Atop ?b ?a))", &pool),
+            Err(Rejection::Duplicate("Atop".into()))
         );
         // A rule through its own negation would make every derived candidate invalid.
         let Err(Rejection::Repair(m)) = check_rule("(:derived (Odd ?b - block) (not (Odd ?b)))", &pool) else {

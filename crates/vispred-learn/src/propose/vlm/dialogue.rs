@@ -319,11 +319,11 @@ mod tests {
         }
     }
 
-    const CLEAR: &str = "# Clear(?b: block) — nothing is on the block\n\
+    const BARE: &str = "# Bare(?b: block) — nothing is on the block\n\
                          def holds(state, objects):\n    b, = objects\n    return state.get(b, \"z\") > 0\n";
 
     fn prompt() -> Prompt {
-        Prompt { template: "code", text: "write Clear and Tall".into() }
+        Prompt { template: "code", text: "write Bare and Tall".into() }
     }
 
     fn run_all(_: &Checked) -> Result<(), String> {
@@ -333,9 +333,9 @@ mod tests {
     #[test]
     fn a_broken_program_is_sent_back_with_its_error_and_repaired() {
         let pool = super::super::tests::blocks_pool();
-        let broken = CLEAR.replace("> 0\n", ">\n");
-        let first = format!("```python\n{broken}```\n```python\n{}```", CLEAR.replace("Clear", "Tall"));
-        let second = format!("Fixed:\n```python\n{CLEAR}```");
+        let broken = BARE.replace("> 0\n", ">\n");
+        let first = format!("```python\n{broken}```\n```python\n{}```", BARE.replace("Bare", "Tall"));
+        let second = format!("Fixed:\n```python\n{BARE}```");
         let model = Script::new(&[&first, &second]);
         let mut chat = Chat::new(&model, 1000, Some(7));
         let limits = vispred_nsp::Limits::default();
@@ -343,7 +343,7 @@ mod tests {
         let out = code_dialogue(&mut chat, prompt(), &[], &pool, &cfg).unwrap();
         let names: Vec<(&str, usize, &str)> =
             out.proposed.iter().map(|p| (p.checked.name.as_str(), p.repairs, p.template)).collect();
-        assert_eq!(names, [("Tall", 0, "code"), ("Clear", 1, "repair")]);
+        assert_eq!(names, [("Tall", 0, "code"), ("Bare", 1, "repair")]);
         assert!(out.dropped.is_empty(), "{:?}", out.dropped);
         // The repair prompt names the predicate and the line, in the same chat.
         let asked = model.asked.borrow();
@@ -351,7 +351,7 @@ mod tests {
         assert_eq!(asked[1].messages.len(), 3, "question, answer, repair");
         assert_eq!(asked[1].messages[1].role, Role::Assistant);
         let Part::Text(repair) = &asked[1].messages[2].parts[0] else { panic!() };
-        assert!(repair.contains("`Clear`: proposal:4:"), "{repair}");
+        assert!(repair.contains("`Bare`: proposal:4:"), "{repair}");
         assert_eq!(chat.turns.len(), 2);
         assert_eq!(chat.turns[1].reply_hash, reply_hash(&second));
     }
@@ -359,14 +359,14 @@ mod tests {
     #[test]
     fn prose_without_code_a_failing_run_and_exhausted_rounds_are_reported_not_fatal() {
         let pool = super::super::tests::blocks_pool();
-        let model = Script::new(&["I think Clear means nothing is on top.", &format!("```python\n{CLEAR}```")]);
+        let model = Script::new(&["I think Bare means nothing is on top.", &format!("```python\n{BARE}```")]);
         let mut chat = Chat::new(&model, 1000, None);
         let limits = vispred_nsp::Limits::default();
         let fails = |c: &Checked| Err(format!("{}(block3): state.get: no feature `z`", c.name));
         let cfg = RepairConfig { rounds: 1, limits: &limits, run: &fails };
         let out = code_dialogue(&mut chat, prompt(), &[], &pool, &cfg).unwrap();
         assert!(out.proposed.is_empty());
-        assert_eq!(out.dropped, [("`Clear`".to_string(), "Clear(block3): state.get: no feature `z`".to_string())]);
+        assert_eq!(out.dropped, [("`Bare`".to_string(), "Bare(block3): state.get: no feature `z`".to_string())]);
         let asked = model.asked.borrow();
         let Part::Text(repair) = &asked[1].messages[2].parts[0] else { panic!() };
         assert!(repair.contains("no program or rule was found"), "{repair}");
@@ -383,7 +383,7 @@ mod tests {
     #[test]
     fn rules_names_taken_and_repeats_are_dropped_with_reasons() {
         let pool = super::super::tests::blocks_pool();
-        let reply = "```pddl\n(:derived (On ?a - block ?b - block) (On ?b ?a))\n(:derived (Above ?a - block ?b - block) (On ?a ?b))\n(:derived (above ?a - block ?b - block) (On ?b ?a))\n```";
+        let reply = "```pddl\n(:derived (Atop ?a - block ?b - block) (Atop ?b ?a))\n(:derived (Above ?a - block ?b - block) (Atop ?a ?b))\n(:derived (above ?a - block ?b - block) (Atop ?b ?a))\n```";
         let model = Script::new(&[reply]);
         let mut chat = Chat::new(&model, 1000, None);
         let limits = vispred_nsp::Limits::default();
@@ -393,6 +393,6 @@ mod tests {
         assert_eq!(out.proposed.len(), 1);
         assert_eq!(out.proposed[0].checked.name, "Above");
         let why: Vec<&str> = out.dropped.iter().map(|d| d.1.as_str()).collect();
-        assert_eq!(why, ["a predicate named `On` exists", "proposed twice; the first stands"]);
+        assert_eq!(why, ["a predicate named `Atop` exists", "proposed twice; the first stands"]);
     }
 }

@@ -28,13 +28,13 @@ pub(crate) mod tests {
         t
     }
 
-    /// A pool over [`blocks_types`] with the given predicate `On(block, block)`.
+    /// A pool over [`blocks_types`] with the given predicate `Atop(block, block)`.
     pub(crate) fn blocks_pool() -> Pool {
         let types = Arc::new(blocks_types());
         let block = types.get("block").unwrap();
         let mut given = PredicateTable::new();
         let on = Predicate {
-            name: "On".into(),
+            name: "Atop".into(),
             params: vec![block, block],
             param_names: Vec::new(),
             kind: PredicateKind::Primitive,

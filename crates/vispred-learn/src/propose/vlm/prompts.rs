@@ -144,13 +144,13 @@ mod tests {
     #[test]
     fn every_template_fills_and_keeps_its_name() {
         let t = types();
-        let sigs = vec!["On(?a: block, ?b: block)".to_string()];
+        let sigs = vec!["Atop(?a: block, ?b: block)".to_string()];
         let prompts = [
             s1_properties(&t, "Skill Pick: ...").unwrap(),
             s1_specs(&t).unwrap(),
             s2_specs(&t, &sigs, "Skill Pick: ...").unwrap(),
-            s3_specs(&t, &["On(?a: block, ?b: block): a is directly on b".into()]).unwrap(),
-            code(&t, &CodeContext { predicates: &sigs, examples: &[], states: &[] }, &["Clear(?b: block): x".into()])
+            s3_specs(&t, &["Atop(?a: block, ?b: block): a is directly on b".into()]).unwrap(),
+            code(&t, &CodeContext { predicates: &sigs, examples: &[], states: &[] }, &["Bare(?b: block): x".into()])
                 .unwrap(),
             rules(&t, &sigs, &["Above(?a: block, ?b: block): on, or above what a is on".into()]).unwrap(),
             repair(&["proposal:3:5: syntax error".into()]).unwrap(),
@@ -168,7 +168,18 @@ mod tests {
     #[test]
     fn the_prompts_examples_are_valid_programs_and_rules() {
         use crate::propose::vlm::reply::{Piece, extract};
-        let mut pool = super::super::tests::blocks_pool();
+        let mut types = TypeTable::new();
+        types.add_with_features("crane", None, vec![vispred_core::Feature::visible("hook_height")]).unwrap();
+        let crate_ty = types.add_with_features("crate", None, vec![]).unwrap();
+        let mut given = vispred_core::PredicateTable::new();
+        let resting = vispred_core::Predicate {
+            name: "Resting".into(),
+            params: vec![crate_ty, crate_ty],
+            param_names: Vec::new(),
+            kind: vispred_core::PredicateKind::Primitive,
+        };
+        given.add(resting).unwrap();
+        let mut pool = crate::candidate::Pool::new(std::sync::Arc::new(types), &given);
         let code = extract(TEMPLATES[4].1);
         let [Piece::Program(program)] = &code.pieces[..] else { panic!("{:?}", code.pieces) };
         crate::propose::vlm::check::check_program(program, &pool, &vispred_nsp::Limits::default()).unwrap();
@@ -191,18 +202,22 @@ mod tests {
     #[test]
     fn code_synthesis_documents_the_api_and_shows_only_visible_features() {
         let t = types();
-        let example = "# On(?a: block, ?b: block) — a on b\ndef holds(state, objects):\n    return True";
+        let example = "# Atop(?a: block, ?b: block) — a on b\ndef holds(state, objects):\n    return True";
         let p = code(
             &t,
-            &CodeContext { predicates: &["On(?a: block, ?b: block)".into()], examples: &[example.into()], states: &[] },
-            &["Clear(?b: block): nothing is on the block".into()],
+            &CodeContext {
+                predicates: &["Atop(?a: block, ?b: block)".into()],
+                examples: &[example.into()],
+                states: &[],
+            },
+            &["Bare(?b: block): nothing is on the block".into()],
         )
         .unwrap();
         for api in ["state.get(", "state.get_objects(", "state.crop_to_objects(", "state.evaluate_simple_assertion("] {
             assert!(p.text.contains(api), "{api} is documented");
         }
         assert!(p.text.contains("- block: pose_z") && !p.text.contains("colour"), "{}", p.text);
-        assert!(p.text.contains("```python\n# On(?a: block, ?b: block) — a on b\n"), "{}", p.text);
-        assert!(p.text.contains("Clear(?b: block): nothing is on the block"));
+        assert!(p.text.contains("```python\n# Atop(?a: block, ?b: block) — a on b\n"), "{}", p.text);
+        assert!(p.text.contains("Bare(?b: block): nothing is on the block"));
     }
 }

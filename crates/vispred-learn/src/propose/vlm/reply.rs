@@ -221,7 +221,7 @@ fn is_header(line: &str, index: usize) -> bool {
 mod tests {
     use super::*;
 
-    const HOLDING: &str = "# Holding(?r: robot, ?b: block) — the robot holds the block\n\
+    const GRASPED: &str = "# Grasped(?r: robot, ?b: block) — the robot holds the block\n\
                            def holds(state, objects):\n    r, b = objects\n    return state.get(r, \"fingers\") < 0.5\n";
 
     fn programs(e: &Extracted) -> Vec<&str> {
@@ -231,36 +231,36 @@ mod tests {
     #[test]
     fn fenced_blocks_with_two_programs_and_prose_between() {
         let reply = format!(
-            "Here are the predicates.\n\n```python\n{HOLDING}\n# Clear(?b: block) — nothing is on it\ndef holds(state, objects):\n    return True\n```\n\nAnd a rule:\n```pddl\n(:derived (Above ?a - block ?b - block)\n  (On ?a ?b)) ; direct\n(:derived (Free ?b - block) (not (Holding ?r ?b)))\n```\nThat is all."
+            "Here are the predicates.\n\n```python\n{GRASPED}\n# Bare(?b: block) — nothing is on it\ndef holds(state, objects):\n    return True\n```\n\nAnd a rule:\n```pddl\n(:derived (Above ?a - block ?b - block)\n  (Atop ?a ?b)) ; direct\n(:derived (Free ?b - block) (not (Grasped ?r ?b)))\n```\nThat is all."
         );
         let e = extract(&reply);
         assert!(e.fenced && !e.unterminated);
         assert_eq!(programs(&e).len(), 2);
-        assert_eq!(programs(&e)[0], HOLDING);
-        assert!(programs(&e)[1].starts_with("# Clear(?b: block)"));
+        assert_eq!(programs(&e)[0], GRASPED);
+        assert!(programs(&e)[1].starts_with("# Bare(?b: block)"));
         let rules: Vec<&Piece> = e.pieces.iter().filter(|p| matches!(p, Piece::Rule(_))).collect();
         assert_eq!(rules.len(), 2);
-        assert_eq!(rules[0], &Piece::Rule("(:derived (Above ?a - block ?b - block)\n  (On ?a ?b))".into()));
+        assert_eq!(rules[0], &Piece::Rule("(:derived (Above ?a - block ?b - block)\n  (Atop ?a ?b))".into()));
     }
 
     #[test]
     fn prose_without_a_code_block_keeps_the_code_lines() {
         let reply = format!(
-            "Sure! The predicate below checks the gripper.\n{HOLDING}This works because closed fingers mean a grasp.\n"
+            "Sure! The predicate below checks the gripper.\n{GRASPED}This works because closed fingers mean a grasp.\n"
         );
         let e = extract(&reply);
         assert!(!e.fenced);
-        assert_eq!(programs(&e), [HOLDING]);
+        assert_eq!(programs(&e), [GRASPED]);
     }
 
     #[test]
     fn a_cut_off_reply_keeps_its_open_block() {
-        let reply = format!("```python\n{HOLDING}\n# Clear(?b: block) — nothing is on it\ndef holds(state, obj");
+        let reply = format!("```python\n{GRASPED}\n# Bare(?b: block) — nothing is on it\ndef holds(state, obj");
         let e = extract(&reply);
         assert!(e.unterminated);
         assert_eq!(programs(&e).len(), 2, "the cut program is kept, to be sent back with its error");
-        let rule = extract("```\n(:derived (Above ?a - block ?b - block) (or (On ?a ?b)");
-        assert_eq!(rule.pieces, [Piece::Rule("(:derived (Above ?a - block ?b - block) (or (On ?a ?b)".into())]);
+        let rule = extract("```\n(:derived (Above ?a - block ?b - block) (or (Atop ?a ?b)");
+        assert_eq!(rule.pieces, [Piece::Rule("(:derived (Above ?a - block ?b - block) (or (Atop ?a ?b)".into())]);
     }
 
     #[test]
@@ -275,14 +275,14 @@ mod tests {
 
     #[test]
     fn a_comment_inside_holds_that_reads_like_a_header_does_not_split_the_program() {
-        let program = "# Clear(?b: block) — nothing on it\ndef holds(state, objects):\n    b, = objects\n    # Clear(?b: block) must hold when nothing is above\n    return True\n";
+        let program = "# Bare(?b: block) — nothing on it\ndef holds(state, objects):\n    b, = objects\n    # Bare(?b: block) must hold when nothing is above\n    return True\n";
         let e = extract(&format!("```python\n{program}```"));
         assert_eq!(programs(&e), [program]);
     }
 
     #[test]
     fn a_bare_rule_among_prose_spans_its_lines() {
-        let reply = "The concept is:\n(:derived (Above ?a - block ?b - block)\n(or (On ?a ?b)\n(exists (?c - block) (and (On ?a ?c) (Above ?c ?b)))))\nIt is transitive.";
+        let reply = "The concept is:\n(:derived (Above ?a - block ?b - block)\n(or (Atop ?a ?b)\n(exists (?c - block) (and (Atop ?a ?c) (Above ?c ?b)))))\nIt is transitive.";
         let e = extract(reply);
         assert_eq!(e.pieces.len(), 1);
         let Piece::Rule(r) = &e.pieces[0] else { panic!("{e:?}") };

@@ -115,14 +115,14 @@ mod tests {
     #[test]
     fn decorated_lines_parse_and_prose_is_passed_over() {
         let reply = "# Predicate Proposals\nProperty 1: whether the gripper holds a block.\n\
-                     1. **Holding(?r: robot, ?b: block)**: the robot is holding the block.\n\
-                     - `Clear(?b:block)`: nothing is on top of the block.\n\n\
-                     * HandEmpty(?r - robot) — the gripper is empty\n\
-                     Holding(?x: robot, ?y: block): a repeated name is ignored\n";
+                     1. **Grasped(?r: robot, ?b: block)**: the robot is holding the block.\n\
+                     - `Bare(?b:block)`: nothing is on top of the block.\n\n\
+                     * PalmOpen(?r - robot) — the gripper is empty\n\
+                     Grasped(?x: robot, ?y: block): a repeated name is ignored\n";
         let (specs, problems) = parse_specs(reply, &types());
         assert!(problems.is_empty(), "{problems:?}");
         let sigs: Vec<String> = specs.iter().map(Spec::signature).collect();
-        assert_eq!(sigs, ["Holding(?r: robot, ?b: block)", "Clear(?b: block)", "HandEmpty(?r: robot)"]);
+        assert_eq!(sigs, ["Grasped(?r: robot, ?b: block)", "Bare(?b: block)", "PalmOpen(?r: robot)"]);
         assert_eq!(specs[1].assertion, "nothing is on top of the block.");
     }
 
