@@ -207,28 +207,25 @@ fn vlm_modes_need_a_model_and_a_key() {
 /// block it holds), code synthesis gets a broken program first and its repair next, S3 and the
 /// rule step a derived concept. Perception stays simulated, so every request is a proposal.
 fn proposer_cover(user: &str) -> String {
-    const HAND_EMPTY: &str = "# HandEmpty(?r: robot) — the robot's fingers are open\n\
+    const PALM_OPEN: &str = "# PalmOpen(?r: robot) — the robot's fingers are open\n\
                               def holds(state, objects):\n    r, = objects\n    \
                               return state.get(r, \"fingers\") > 0.5\n";
-    const HOLDING: &str = "# Holding(?b: block) — the closed hand is over the block\n\
+    const GRASPED: &str = "# Grasped(?b: block) — the closed hand is over the block\n\
                            def holds(state, objects):\n    b, = objects\n    \
                            robot = state.get_objects(\"robot\")[0]\n    \
                            if state.get(robot, \"fingers\") > 0.5:\n        return False\n    \
                            return abs(state.get(robot, \"pose_y_norm\") - state.get(b, \"pose_y_norm\")) < 0.03\n";
     if user.contains("could not be used") {
-        format!("Here it is again.\n```python\n{HOLDING}```")
+        format!("Here it is again.\n```python\n{GRASPED}```")
     } else if user.contains("Write a program for each predicate") {
-        // Holding has a syntax error; Gripping raises wherever the hand is closed.
+        // Grasped has a syntax error; Gripping raises wherever the hand is closed.
         let gripping = "# Gripping(?r: robot) — the hand grips\ndef holds(state, objects):\n    r, = objects\n    \
                         if state.get(r, \"fingers\") < 0.5:\n        return state.get(r, \"grip\") > 0\n    return False\n";
-        format!(
-            "```python\n{HAND_EMPTY}```\n```python\n{}```\n```python\n{gripping}```",
-            HOLDING.replace("< 0.03", "<")
-        )
+        format!("```python\n{PALM_OPEN}```\n```python\n{}```\n```python\n{gripping}```", GRASPED.replace("< 0.03", "<"))
     } else if user.contains("Rewrite each specification below as a derived predicate") {
-        "```pddl\n(:derived (Busy ?r - robot) (not (HandEmpty ?r)))\n```".into()
+        "```pddl\n(:derived (Busy ?r - robot) (not (PalmOpen ?r)))\n```".into()
     } else if user.contains("logical concepts") {
-        "# Predicate Proposals\nBusy(?r: robot): not HandEmpty\n".into()
+        "# Predicate Proposals\nBusy(?r: robot): not PalmOpen\n".into()
     } else if user.contains("List as many relational or visual properties") {
         "1. whether the hand is empty\n2. which block the hand holds".into()
     } else {
@@ -239,7 +236,12 @@ fn proposer_cover(user: &str) -> String {
 
 /// `vispred learn --env cover --proposer vlm` against the server at `base`, writing to `out`.
 fn learn_cover_with_vlm(api: Api, base: &str, cache: &Path, out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["learn", "--env", "cover", "--proposer", "vlm", "--vlm", api.spec(), "--vlm-base-url", base];
+    learn_cover_with(api, "vlm", base, cache, out, extra)
+}
+
+/// `vispred learn --env cover --proposer PROPOSER` with the model at `base`.
+fn learn_cover_with(api: Api, proposer: &str, base: &str, cache: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["learn", "--env", "cover", "--proposer", proposer, "--vlm", api.spec(), "--vlm-base-url", base];
     args.extend_from_slice(extra);
     args.extend(["--out", out.to_str().unwrap()]);
     vispred(&args, cache, api.key_var())
@@ -276,7 +278,7 @@ fn learn_with_vlm_proposer(api: Api) {
     {
         assert!(transcript.contains(part), "{part} in the transcript");
     }
-    assert!(transcript.contains("`Holding`: proposal:7:"), "the repair names the error's place");
+    assert!(transcript.contains("`Grasped`: proposal:7:"), "the repair names the error's place");
     // The images the prompts carried are kept beside the transcript, as it names them.
     let named = transcript.lines().find(|l| l.starts_with("Images: ")).expect("a prompt with images");
     for file in named["Images: ".len()..].split(", ") {
@@ -387,10 +389,7 @@ fn grammar_and_vlm_adds_the_grammars_rules_over_the_vlms_predicates() {
     let extra = ["--num-tasks", "5", "--set", "learn.iterations=1"];
     let o = learn_cover_with_vlm(api, &base, &cache, &vlm_only, &extra);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let mut args = vec!["learn", "--env", "cover", "--proposer", "grammar+vlm", "--vlm", api.spec()];
-    args.extend(["--vlm-base-url", &base, "--out", both.to_str().unwrap()]);
-    args.extend(extra);
-    let o = vispred(&args, &cache, api.key_var());
+    let o = learn_cover_with(api, "grammar+vlm", &base, &cache, &both, &extra);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let candidates = |dir: &Path| {
         let r: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();

@@ -157,22 +157,8 @@ fn render(
     // Skills in a seeded order, each with its ground skills in the order first met.
     let mut skills: Vec<(&str, Vec<(&str, Counts<'_>)>)> = Vec::new();
     for e in examples {
-        let s = match skills.iter().position(|(k, _)| *k == e.skill) {
-            Some(s) => s,
-            None => {
-                skills.push((&e.skill, Vec::new()));
-                skills.len() - 1
-            }
-        };
-        let keys = &mut skills[s].1;
-        let k = match keys.iter().position(|(k, _)| *k == e.key) {
-            Some(k) => k,
-            None => {
-                keys.push((&e.key, Counts::default()));
-                keys.len() - 1
-            }
-        };
-        let c = &mut keys[k].1;
+        let keys = &mut slot(&mut skills, &e.skill).1;
+        let c = &mut slot(keys, &e.key).1;
         match (e.positive, e.accepted) {
             (true, true) => c.tp.push(e),
             (true, false) => c.fn_.push(e),
@@ -295,6 +281,18 @@ fn round3(v: f64) -> String {
     let r = (v * 1000.0).round() / 1000.0;
     let r = if r == 0.0 { 0.0 } else { r };
     format!("{r}")
+}
+
+/// The entry named `name` of a list kept in the order names are first met, added if new.
+fn slot<'a, 'n, T: Default>(list: &'a mut Vec<(&'n str, T)>, name: &'n str) -> &'a mut (&'n str, T) {
+    let i = match list.iter().position(|(k, _)| *k == name) {
+        Some(i) => i,
+        None => {
+            list.push((name, T::default()));
+            list.len() - 1
+        }
+    };
+    &mut list[i]
 }
 
 /// The label of `state`'s image, adding it if it is new.
