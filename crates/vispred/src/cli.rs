@@ -233,8 +233,10 @@ pub struct LearnArgs {
     /// plan fails at the best solve rate: the skill is tried where only that precondition is false; 4, 0 for none),
     /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
     /// solve rate exceeds this; default `never`; the paper: 0); with `--proposer vlm`,
-    /// `vlm.max_requests` and `vlm.max_tokens` (what proposing may spend; when spent, the
-    /// iteration finishes, the loop stops and the model so far is saved and evaluated) and
+    /// `vlm.max_requests` and `vlm.max_tokens` (what proposing may spend, in replies and
+    /// tokens; replies from the cache count too, so a rerun stops where the first run did;
+    /// when spent, the iteration finishes, the loop stops and the model so far is saved and
+    /// evaluated) and
     /// `vlm.repair_rounds` (how often failing code is sent back with its errors, 2).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,

@@ -44,15 +44,38 @@ fn user_text(api: Api, body: &Value) -> String {
         .collect()
 }
 
+/// What a server does to a request instead of answering it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Fault {
+    /// Answers this HTTP status (with `Retry-After: 0` on 429).
+    Status(u16),
+    /// Reads the request and never answers (the connection is held open).
+    Hang,
+    /// Answers 200 with the first half of the JSON body.
+    Truncate,
+    /// Answers 200 with a reply that holds no text.
+    Empty,
+}
+
 /// A server for `api` that checks auth and answers with `answer(user_text)`. Returns the base
 /// URL to pass and the request log.
 fn server(api: Api, answer: impl Fn(&str) -> String + Send + 'static) -> (String, Arc<Mutex<Vec<String>>>) {
+    faulty_server(api, answer, |_| None)
+}
+
+/// [`server`], where request `k` (from 0, every HTTP request counted) gets `fault(k)` when it
+/// says so.
+fn faulty_server(
+    api: Api,
+    answer: impl Fn(&str) -> String + Send + 'static,
+    fault: impl Fn(usize) -> Option<Fault> + Send + 'static,
+) -> (String, Arc<Mutex<Vec<String>>>) {
     let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
     let addr = format!("http://{}", server.server_addr().to_ip().unwrap());
     let log = Arc::new(Mutex::new(Vec::new()));
     let log2 = log.clone();
     std::thread::spawn(move || {
-        for mut rq in server.incoming_requests() {
+        for (k, mut rq) in server.incoming_requests().enumerate() {
             let header = |name: &'static str| {
                 rq.headers()
                     .iter()
@@ -73,12 +96,41 @@ fn server(api: Api, answer: impl Fn(&str) -> String + Send + 'static) -> (String
             rq.as_reader().read_to_string(&mut body).unwrap();
             let v: Value = serde_json::from_str(&body).unwrap_or(Value::Null);
             let user = user_text(api, &v);
-            log2.lock().unwrap().push(user.clone());
-            let resp = if !authorised || !path_ok {
-                tiny_http::Response::from_string(json!({"error": {"message": "bad request"}}).to_string())
-                    .with_status_code(401)
-            } else {
-                tiny_http::Response::from_string(api.reply(&answer(&user)))
+            let fault = fault(k);
+            if fault.is_none() {
+                log2.lock().unwrap().push(user.clone());
+            }
+            let resp = match fault {
+                Some(Fault::Hang) => {
+                    std::thread::spawn(move || {
+                        std::thread::sleep(std::time::Duration::from_secs(60));
+                        drop(rq);
+                    });
+                    continue;
+                }
+                Some(Fault::Status(status)) => {
+                    let mut resp =
+                        tiny_http::Response::from_string(json!({"error": {"message": "overloaded"}}).to_string())
+                            .with_status_code(status);
+                    if status == 429 {
+                        resp = resp.with_header(tiny_http::Header::from_bytes("Retry-After", "0").unwrap());
+                    }
+                    resp
+                }
+                Some(Fault::Truncate) => {
+                    let full = api.reply(&answer(&user));
+                    tiny_http::Response::from_string(&full[..full.len() / 2])
+                }
+                Some(Fault::Empty) => {
+                    assert_eq!(api, Api::OpenAi, "an empty reply is scripted for OpenAI");
+                    let empty = json!({"choices": [{"message": {"role": "assistant", "content": null}, "finish_reason": "content_filter"}]});
+                    tiny_http::Response::from_string(empty.to_string())
+                }
+                None if !authorised || !path_ok => {
+                    tiny_http::Response::from_string(json!({"error": {"message": "bad request"}}).to_string())
+                        .with_status_code(401)
+                }
+                None => tiny_http::Response::from_string(api.reply(&answer(&user))),
             };
             let _ = rq.respond(resp);
         }
@@ -313,41 +365,34 @@ fn a_spent_vlm_budget_stops_proposing_and_keeps_the_model() {
     let (base, log) = server(api, proposer_cover);
     let cache = temp_dir("learn-vlm-budget-cache");
     let out = temp_dir("learn-vlm-budget");
-    let learn = |budget: &str| learn_cover_with_vlm(api, &base, &cache, &out, &["--num-tasks", "5", "--set", budget]);
+    let learn_to = |out: &Path, budget: &str| {
+        learn_cover_with_vlm(api, &base, &cache, out, &["--num-tasks", "5", "--set", budget])
+    };
+    let learn = |budget: &str| learn_to(&out, budget);
     let o = learn("vlm.max_requests=2");
     let t = text(&o);
     assert_eq!(o.status.code(), Some(0), "{t}");
-    assert!(t.contains("proposing stopped: the VLM request budget is spent (2 of vlm.max_requests=2)"), "{t}");
+    assert!(t.contains("proposing stopped: the VLM request budget is spent (2 replies of vlm.max_requests=2)"), "{t}");
     assert_eq!(log.lock().unwrap().len(), 2);
     let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(2));
     assert!(results["learning"]["vlm_budget_spent"].as_str().unwrap().contains("vlm.max_requests=2"));
     assert!(out.join("model/domain.pddl").exists() && out.join("transcript.md").exists());
+    // Cached replies count against the budget too: a rerun stops at the same question, asks
+    // nothing new and learns the same model.
+    let again = temp_dir("learn-vlm-budget-2");
+    let o = learn_to(&again, "vlm.max_requests=2");
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(text(&o).contains("budget is spent (2 replies"), "{}", text(&o));
+    assert_eq!(log.lock().unwrap().len(), 2, "the rerun made no requests");
+    for f in ["model/domain.pddl", "model/model.json"] {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), std::fs::read(again.join(f)).unwrap(), "{f} differs");
+    }
     for bad in ["vlm.max_tokens=0", "vlm.repair_rounds=-1"] {
         let o = learn(bad);
         assert_eq!(o.status.code(), Some(2), "{}", text(&o));
         assert!(text(&o).contains(bad.split('=').next().unwrap()), "{}", text(&o));
     }
-}
-
-/// A server that answers every request with `status` (and `Retry-After: 0` on 429).
-fn failing_server(status: u16) -> (String, Arc<Mutex<usize>>) {
-    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
-    let base = format!("http://{}/v1", server.server_addr().to_ip().unwrap());
-    let count = Arc::new(Mutex::new(0));
-    let count2 = count.clone();
-    std::thread::spawn(move || {
-        for rq in server.incoming_requests() {
-            *count2.lock().unwrap() += 1;
-            let mut resp =
-                tiny_http::Response::from_string("{\"error\": {\"message\": \"overloaded\"}}").with_status_code(status);
-            if status == 429 {
-                resp = resp.with_header(tiny_http::Header::from_bytes("Retry-After", "0").unwrap());
-            }
-            let _ = rq.respond(resp);
-        }
-    });
-    (base, count)
 }
 
 #[test]
@@ -356,7 +401,12 @@ fn a_failing_vlm_stops_learning_with_a_clear_error_and_the_run_resumes() {
     let cache = temp_dir("learn-vlm-fail-cache");
     let out = temp_dir("learn-vlm-fail");
     for status in [500, 429] {
-        let (bad, count) = failing_server(status);
+        let count = Arc::new(Mutex::new(0));
+        let count2 = count.clone();
+        let (bad, _) = faulty_server(api, proposer_cover, move |_| {
+            *count2.lock().unwrap() += 1;
+            Some(Fault::Status(status))
+        });
         let o = learn_cover_with_vlm(
             api,
             &bad,
@@ -397,4 +447,66 @@ fn grammar_and_vlm_adds_the_grammars_rules_over_the_vlms_predicates() {
     };
     // The same VLM replies (from the cache), plus rules (negations, quantifiers) over them.
     assert!(candidates(&both) > candidates(&vlm_only) + 3, "{} vs {}", candidates(&both), candidates(&vlm_only));
+}
+
+/// The model file of a run.
+fn model_bytes(out: &Path) -> Vec<u8> {
+    std::fs::read(out.join("model/model.json")).unwrap()
+}
+
+#[test]
+fn faults_during_proposal_stop_or_finish_the_run_and_the_cache_stays_consistent() {
+    let api = Api::OpenAi;
+    let extra = ["--num-tasks", "5", "--set", "learn.iterations=2"];
+    let fast = ["--set", "vlm.max_attempts=2", "--set", "vlm.backoff=0.01", "--set", "vlm.timeout=0.5"];
+    // The run the faults must not change.
+    let (base, reference_log) = server(api, proposer_cover);
+    let reference = temp_dir("learn-fault-ref");
+    let o = learn_cover_with_vlm(api, &base, &temp_dir("learn-fault-ref-cache"), &reference, &extra);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+
+    // A server that never answers: each attempt times out, and the run stops with the error and
+    // its checkpoint.
+    let cache = temp_dir("learn-fault-cache");
+    let out = temp_dir("learn-fault");
+    let (hung, _) = faulty_server(api, proposer_cover, |_| Some(Fault::Hang));
+    let args: Vec<&str> = extra.iter().chain(&fast).copied().collect();
+    let o = learn_cover_with_vlm(api, &hung, &cache, &out, &args);
+    let t = text(&o);
+    assert_ne!(o.status.code(), Some(0), "{t}");
+    assert!(t.contains("proposing predicates") && t.contains("timed out") && t.contains("2 attempt"), "{t}");
+    assert!(out.join("checkpoint.json").exists() && !out.join("results.json").exists());
+
+    // Resumed against a server whose first reply is cut off and whose third holds no text: the
+    // cut-off reply is retried, the empty one ends its batch, and the run finishes.
+    let (flaky, log) = faulty_server(api, proposer_cover, |k| match k {
+        0 => Some(Fault::Truncate),
+        3 => Some(Fault::Empty),
+        _ => None,
+    });
+    let resumed: Vec<&str> = args.iter().copied().chain(["--resume"]).collect();
+    let o = learn_cover_with_vlm(api, &flaky, &cache, &out, &resumed);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    let transcript = std::fs::read_to_string(out.join("transcript.md")).unwrap();
+    assert!(transcript.contains("the model gave no text"), "the empty reply is reported");
+    let answered = log.lock().unwrap().len();
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results["learning"]["vlm_requests"].as_u64(), Some(answered as u64 + 2), "two faulty attempts");
+
+    // The cache holds exactly the answered replies: a fresh rerun takes what it can from the
+    // cache, asks only what the faulty run never got answered (the question that got no text,
+    // and what its batch would have asked next), and learns what the fault-free run learned.
+    let (replay, log) = server(api, proposer_cover);
+    let again = temp_dir("learn-fault-again");
+    let o = learn_cover_with_vlm(api, &replay, &cache, &again, &extra);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let asked_again = log.lock().unwrap().len();
+    assert!(asked_again >= 1, "the question that got no text is asked again");
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(again.join("results.json")).unwrap()).unwrap();
+    let hits = results["learning"]["vlm_cache_hits"].as_u64().unwrap() as usize;
+    assert_eq!(hits + asked_again, reference_log.lock().unwrap().len(), "the same questions as the reference");
+    assert_eq!(model_bytes(&again), model_bytes(&reference));
+    assert_no_key(&out, KEY);
+    assert_no_key(&cache, KEY);
 }

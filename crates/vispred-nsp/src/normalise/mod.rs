@@ -24,7 +24,8 @@ pub struct Normalised {
 
 /// Rewrites `source` into Starlark, or reports every construct that cannot be rewritten.
 pub fn normalise(source: &str) -> Result<Normalised, Vec<SourceProblem>> {
-    let toks = lexer::lex(source).map_err(|p| vec![p])?;
+    let expanded = expand_leading_tabs(source);
+    let toks = lexer::lex(&expanded).map_err(|p| vec![p])?;
     let (toks, mut problems) = imports::rewrite_imports(toks);
     problems.extend(unsupported::find_unsupported(&toks));
     if !problems.is_empty() {
@@ -41,6 +42,24 @@ pub fn normalise(source: &str) -> Result<Normalised, Vec<SourceProblem>> {
     let text = lexer::render(&toks);
     let rewritten_lines = changed_lines(source, &text);
     Ok(Normalised { text, rewritten_lines })
+}
+
+/// Each tab in a line's indentation as four spaces: Starlark refuses tabs, and models indent
+/// with them now and then (sometimes mixed with spaces, which Python reads the same way when
+/// a tab stands for one level).
+fn expand_leading_tabs(source: &str) -> std::borrow::Cow<'_, str> {
+    if !source.contains('\t') {
+        return source.into();
+    }
+    let lines: Vec<String> = source
+        .split('\n')
+        .map(|line| {
+            let indent = line.len() - line.trim_start_matches([' ', '\t']).len();
+            let (lead, rest) = line.split_at(indent);
+            format!("{}{rest}", lead.replace('\t', "    "))
+        })
+        .collect();
+    lines.join("\n").into()
 }
 
 fn changed_lines(before: &str, after: &str) -> Vec<u32> {

@@ -113,3 +113,10 @@ fn one_element_target_tuples_get_parentheses() {
     assert_eq!(norm("    robot, = objects\n"), "    (robot,) = objects\n");
     assert_eq!(norm("a, b = objects\nx = f(a, b)\n"), "a, b = objects\nx = f(a, b)\n");
 }
+
+#[test]
+fn indenting_tabs_become_four_spaces_and_other_tabs_stay() {
+    let n = normalise("def f(x):\n\tif x:\n\t    return 'a\\tb'\n    return 1\n").unwrap();
+    assert_eq!(n.text, "def f(x):\n    if x:\n        return 'a\\tb'\n    return 1\n");
+    assert_eq!(n.rewritten_lines, vec![2, 3]);
+}

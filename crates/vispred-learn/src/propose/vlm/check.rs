@@ -41,7 +41,22 @@ impl std::fmt::Display for Rejection {
 /// type names: see [`NspProgram::parse`]), without running it.
 pub fn check_program(source: &str, pool: &Pool, limits: &Limits) -> Result<Checked, Rejection> {
     let types: &Arc<TypeTable> = pool.types();
-    let program = NspProgram::parse("proposal", source, types, limits).map_err(|e| Rejection::Repair(e.to_string()))?;
+    // The reference's concept predicates are Python over a set of atoms (spec §3.5); ours are
+    // rules, so such a program goes back asking for the rule.
+    const AS_RULE: &str = "a predicate defined over other predicates' atoms is written as one \
+                           `(:derived (Name ?x - type) body)` rule in a ```pddl block, not as a program";
+    let over_atoms = source.lines().position(|l| {
+        let l = l.trim_start();
+        l.starts_with("def ") && l.split_once('(').is_some_and(|(_, args)| args.contains("atoms"))
+    });
+    let program = NspProgram::parse("proposal", source, types, limits)
+        .map_err(|e| Rejection::Repair(if over_atoms.is_some() { format!("{e}; {AS_RULE}") } else { e.to_string() }))?;
+    if let Some(line) = over_atoms {
+        return Err(Rejection::Repair(format!(
+            "proposal:{}: a program reads the state (`def holds(state, objects)`), not atoms; {AS_RULE}",
+            line + 1
+        )));
+    }
     if pool.find(&program.name).is_some() {
         return Err(Rejection::Duplicate(program.name.clone()));
     }

@@ -24,7 +24,10 @@ pub enum DialogueError {
     Budget(String),
 }
 
-/// What a run may spend on the model: requests sent and tokens (in plus out).
+/// What a run may spend on the model: replies and tokens (in plus out). A reply from the cache
+/// counts as much as a fresh one, so a budgeted rerun or a resumed run stops at the same
+/// question as the first run did and learns the same model; retried attempts of one question
+/// are not counted (providers do not bill failed requests).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Budget {
     pub max_requests: Option<u64>,
@@ -34,21 +37,11 @@ pub struct Budget {
 /// What answers prompts: the VLM client, or a script in tests.
 pub trait Model {
     fn complete(&self, request: &Request) -> Result<Reply, VlmError>;
-
-    /// Requests sent and tokens spent so far (cache hits cost nothing).
-    fn spent(&self) -> (u64, u64) {
-        (0, 0)
-    }
 }
 
 impl Model for VlmClient {
     fn complete(&self, request: &Request) -> Result<Reply, VlmError> {
         VlmClient::complete(self, request)
-    }
-
-    fn spent(&self) -> (u64, u64) {
-        let a = self.accounting();
-        (a.http_requests, a.input_tokens + a.output_tokens)
     }
 }
 
@@ -78,20 +71,34 @@ pub struct Chat<'m> {
     pub seed: Option<u64>,
     /// Checked before each question.
     pub budget: Budget,
+    /// Replies and tokens the run used before this chat (its earlier chats).
+    pub used_before: (u64, u64),
 }
 
 impl<'m> Chat<'m> {
     pub fn new(model: &'m dyn Model, max_tokens: u32, seed: Option<u64>) -> Self {
-        Chat { model, messages: Vec::new(), turns: Vec::new(), max_tokens, seed, budget: Budget::default() }
+        Chat {
+            model,
+            messages: Vec::new(),
+            turns: Vec::new(),
+            max_tokens,
+            seed,
+            budget: Budget::default(),
+            used_before: (0, 0),
+        }
     }
 
-    /// Whether the budget allows another request: a reply from the cache costs nothing, but
-    /// whether it is cached is only known by asking, so a spent budget stops the question.
+    /// Replies and tokens used so far by the run, this chat included.
+    pub fn used(&self) -> (u64, u64) {
+        used_by(&self.turns, self.used_before)
+    }
+
+    /// Whether the budget allows another question.
     fn check_budget(&self) -> Result<(), DialogueError> {
-        let (requests, tokens) = self.model.spent();
+        let (requests, tokens) = self.used();
         if let Some(max) = self.budget.max_requests.filter(|&m| requests >= m) {
             return Err(DialogueError::Budget(format!(
-                "the VLM request budget is spent ({requests} of vlm.max_requests={max})"
+                "the VLM request budget is spent ({requests} replies of vlm.max_requests={max})"
             )));
         }
         if let Some(max) = self.budget.max_tokens.filter(|&m| tokens >= m) {
@@ -138,6 +145,11 @@ impl<'m> Chat<'m> {
         });
         Ok(reply.text)
     }
+}
+
+/// `before` plus the replies and tokens of `turns`.
+pub fn used_by<'t>(turns: impl IntoIterator<Item = &'t Turn>, before: (u64, u64)) -> (u64, u64) {
+    turns.into_iter().fold(before, |(r, t), turn| (r + 1, t + turn.input_tokens + turn.output_tokens))
 }
 
 /// blake3 of a reply, hex, 16 digits.
@@ -394,5 +406,28 @@ mod tests {
         assert_eq!(out.proposed[0].checked.name, "Above");
         let why: Vec<&str> = out.dropped.iter().map(|d| d.1.as_str()).collect();
         assert_eq!(why, ["a predicate named `Atop` exists", "proposed twice; the first stands"]);
+    }
+
+    /// Spec §3.5: a code reply that writes a concept as Python over atoms is asked for it as a
+    /// rule, and the rule the repair gives joins with the code round's programs.
+    #[test]
+    fn a_concept_written_over_atoms_comes_back_as_a_rule() {
+        let pool = super::super::tests::blocks_pool();
+        let over_atoms = "# Covered(?b: block) — something is on the block\n\
+                          def holds(atoms, objects):\n    b, = objects\n    \
+                          return any([a.predicate == \"Atop\" and a.objects[1] == b for a in atoms])\n";
+        let first = format!("```python\n{BARE}```\n```python\n{over_atoms}```");
+        let second = "```pddl\n(:derived (Covered ?b - block) (exists (?x - block) (Atop ?x ?b)))\n```";
+        let model = Script::new(&[&first, second]);
+        let mut chat = Chat::new(&model, 1000, None);
+        let limits = vispred_nsp::Limits::default();
+        let cfg = RepairConfig { rounds: 1, limits: &limits, run: &run_all };
+        let out = code_dialogue(&mut chat, prompt(), &[], &pool, &cfg).unwrap();
+        let names: Vec<(&str, &str)> = out.proposed.iter().map(|p| (p.checked.name.as_str(), p.template)).collect();
+        assert_eq!(names, [("Bare", "code"), ("Covered", "repair")]);
+        assert!(matches!(out.proposed[1].checked.template, crate::candidate::Template::Derived { .. }));
+        let asked = model.asked.borrow();
+        let Part::Text(repair) = &asked[1].messages[2].parts[0] else { panic!() };
+        assert!(repair.contains("`Covered`") && repair.contains("(:derived"), "{repair}");
     }
 }

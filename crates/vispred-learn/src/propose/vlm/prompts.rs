@@ -181,8 +181,9 @@ mod tests {
         given.add(resting).unwrap();
         let mut pool = crate::candidate::Pool::new(std::sync::Arc::new(types), &given);
         let code = extract(TEMPLATES[4].1);
-        let [Piece::Program(program)] = &code.pieces[..] else { panic!("{:?}", code.pieces) };
+        let [Piece::Program(program), Piece::Rule(rule)] = &code.pieces[..] else { panic!("{:?}", code.pieces) };
         crate::propose::vlm::check::check_program(program, &pool, &vispred_nsp::Limits::default()).unwrap();
+        crate::propose::vlm::check::check_rule(rule, &pool).unwrap();
         let rules = extract(TEMPLATES[5].1);
         assert_eq!(rules.pieces.len(), 2, "{:?}", rules.pieces);
         for piece in &rules.pieces {

@@ -11,7 +11,7 @@ use vispred_nsp::{Limits, NspProgram, NspSet};
 use vispred_perception::vlm::{VlmError, images};
 
 use super::check::Checked;
-use super::dialogue::{Budget, Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue};
+use super::dialogue::{Budget, Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue, used_by};
 use super::performance::{BlockConfig, Purpose, examples, performance_block, state_dict};
 use super::prompts::{self, CodeContext};
 use super::specs::{Spec, parse_specs};
@@ -213,6 +213,7 @@ impl VlmProposer {
     fn chat<'m>(&self, model: &'m dyn Model, seed: u64) -> Chat<'m> {
         let mut chat = Chat::new(model, self.cfg.max_tokens, Some(seed));
         chat.budget = self.cfg.budget;
+        chat.used_before = used_by(self.transcript.iter().map(|e| &e.turn), (0, 0));
         chat
     }
 
