@@ -256,8 +256,9 @@ fn vlm_modes_need_a_model_and_a_key() {
 }
 
 /// A proposing "model" for Cover: S2 and S1 ask for specs (whether the hand is empty, which
-/// block it holds), code synthesis gets a broken program first and its repair next, S3 and the
-/// rule step a derived concept. Perception stays simulated, so every request is a proposal.
+/// block it holds), code synthesis gets a broken program first and its repair next (as prose
+/// without a code block), S3 and the rule step a derived concept. Perception stays simulated,
+/// so every request is a proposal.
 fn proposer_cover(user: &str) -> String {
     const PALM_OPEN: &str = "# PalmOpen(?r: robot) — the robot's fingers are open\n\
                               def holds(state, objects):\n    r, = objects\n    \
@@ -268,7 +269,8 @@ fn proposer_cover(user: &str) -> String {
                            if state.get(robot, \"fingers\") > 0.5:\n        return False\n    \
                            return abs(state.get(robot, \"pose_y_norm\") - state.get(b, \"pose_y_norm\")) < 0.03\n";
     if user.contains("could not be used") {
-        format!("Here it is again.\n```python\n{GRASPED}```")
+        // Prose with the program but no code block.
+        format!("Here it is again, with the comparison completed:\n\n{GRASPED}\nThis should work now.")
     } else if user.contains("Write a program for each predicate") {
         // Grasped has a syntax error; Gripping raises wherever the hand is closed.
         let gripping = "# Gripping(?r: robot) — the hand grips\ndef holds(state, objects):\n    r, = objects\n    \
