@@ -9,7 +9,8 @@
 //! * the derived-predicate language ([`derived`]): PDDL `:derived` syntax with `count`,
 //!   stratification and a fixed-point evaluator;
 //! * the [`Environment`] trait, [`abstract_state`], and the generic visual vocabulary
-//!   ([`vocab`]) that simulated perception parses assertions into and environments judge.
+//!   ([`vocab`]) that simulated perception parses assertions into and environments judge;
+//! * [`rng::Rng`], the seeded PRNG that task generators, skill samplers and learners share.
 //!
 //! Nothing here knows about planning, perception programs or a particular simulator.
 
@@ -23,6 +24,7 @@ pub mod model;
 pub mod object;
 pub mod parse;
 pub mod predicate;
+pub mod rng;
 pub mod sexpr;
 pub mod state;
 pub mod types;

@@ -12,4 +12,7 @@ pub enum LearnError {
     Plan(#[from] vispred_plan::PlanError),
     #[error("{0}")]
     Io(String),
+    /// Settings that cannot work (no training tasks, a skill with no groundings).
+    #[error("{0}")]
+    Config(String),
 }

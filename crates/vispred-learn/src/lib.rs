@@ -16,6 +16,7 @@ pub mod explore;
 pub mod hla;
 pub mod initial;
 pub mod invent;
+pub mod maple;
 pub mod model;
 pub mod operators;
 pub mod probe;

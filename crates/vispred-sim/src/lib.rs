@@ -22,7 +22,7 @@
 pub mod config;
 pub mod envs;
 pub mod render;
-pub mod rng;
+pub use vispred_core::rng;
 pub mod truth;
 pub mod view;
 pub mod world;

@@ -153,11 +153,13 @@ pub struct EvalArgs {
     pub env: String,
     /// oracle: the hand-written model (its perception programs answered by --perception);
     /// no-invent: the paper's initial predicates and HLAs (ground-truth classifiers);
-    /// vila: open-loop plans from a VLM shown the labelled image (needs --vlm).
-    #[arg(long, value_parser = ["oracle", "no-invent", "vila"], required_unless_present = "model", conflicts_with = "model")]
+    /// vila: open-loop plans from a VLM shown the labelled image (needs --vlm). A MAPLE
+    /// policy is trained by `learn --approach maple` and evaluated with `--model RUN/model`.
+    #[arg(long, value_parser = ["oracle", "no-invent", "vila", "maple"], required_unless_present = "model", conflicts_with = "model")]
     pub approach: Option<String>,
     /// Evaluate a saved model instead: a folder `vispred learn` wrote (`RUN/model`), with
-    /// `domain.pddl`, `model.json` and `predicates/*.star`.
+    /// `domain.pddl`, `model.json` and `predicates/*.star` (or MAPLE's `maple.json`, run on
+    /// test tasks at the training object counts).
     #[arg(long, value_name = "DIR")]
     pub model: Option<PathBuf>,
     /// Also write each test task as a PDDL problem over the model's predicates (the abstracted
@@ -202,8 +204,10 @@ pub struct LearnArgs {
     /// ours (the paper's approach), sym-pred (feature-only candidates: no perception
     /// assertions, no derived predicates), ablate-op (intersection preconditions as the final
     /// HLA learner), no-invent (explore with the initial model, learn nothing), oracle (the
-    /// hand-written model, evaluated the same way).
-    #[arg(long, default_value = "ours", value_parser = ["ours", "sym-pred", "ablate-op", "no-invent", "oracle"])]
+    /// hand-written model, evaluated the same way), maple (goal-conditioned Q-learning over
+    /// the skills, no predicates or planning; 1000 training tasks, evaluated on test tasks at
+    /// the training object counts, as in the paper).
+    #[arg(long, default_value = "ours", value_parser = ["ours", "sym-pred", "ablate-op", "no-invent", "oracle", "maple"])]
     pub approach: String,
     /// Who proposes candidate predicates: grammar (offline; types, visible features, the
     /// visual vocabulary and the data), or vlm (the model of --vlm writes them: strategies
@@ -237,7 +241,13 @@ pub struct LearnArgs {
     /// tokens; replies from the cache count too, so a rerun stops where the first run did;
     /// when spent, the iteration finishes, the loop stops and the model so far is saved and
     /// evaluated) and
-    /// `vlm.repair_rounds` (how often failing code is sent back with its errors, 2).
+    /// `vlm.repair_rounds` (how often failing code is sent back with its errors, 2); with
+    /// `--approach maple`, `maple.cycles` (20), `maple.episodes` (per cycle: Cover and Cover
+    /// Heavy 40, Blocks 400, Coffee 500, Balance 100), `maple.max_episode_steps` (an episode
+    /// of cycle c runs at most min(2^(c+1), this) skills; 1000), `maple.fit_iters` (most Adam
+    /// steps per refit), `maple.no_change` (stop a refit after this many steps without a
+    /// lower minibatch loss), `maple.batch` (512) and `maple.horizon` (skills per test task,
+    /// 1000); `learn.train_tasks` defaults to 1000 for maple.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// The run directory (default runs/learn-ENV-APPROACH-sSEED).

@@ -154,6 +154,19 @@ pub fn exec_config(env: &dyn Environment, run: &RunSettings, observe: bool, seed
 }
 
 pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
+    if args.approach.as_deref() == Some("maple") {
+        return Err(Exit::input(
+            "maple learns its policy: run `vispred learn --approach maple --env ENV`, then `vispred eval --model RUN/model`"
+                .to_string(),
+        ));
+    }
+    if let Some(dir) = args.model.as_deref().filter(|d| super::maple::is_maple_model(d)) {
+        let out_dir =
+            args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-maple-s{}", args.env, args.seed)));
+        std::fs::create_dir_all(&out_dir)
+            .map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+        return super::maple::eval_saved(args, dir, &out_dir);
+    }
     let t0 = Instant::now();
     let (env_config, run) = setup::settings(&args.set)?;
     let sim = setup::make_env(&args.env, &env_config)?;

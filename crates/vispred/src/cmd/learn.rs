@@ -117,6 +117,9 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
     std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+    if args.approach == "maple" {
+        return super::maple::learn(args, &out_dir, t0);
+    }
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
     let mut cfg = invent_config(&args.env, &args.approach, &run);

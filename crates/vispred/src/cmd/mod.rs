@@ -4,6 +4,7 @@ mod bench;
 mod envs;
 mod eval;
 mod learn;
+mod maple;
 mod plan;
 mod predicate;
 mod render;

@@ -47,11 +47,26 @@ pub struct RunSettings {
     pub learn_relaxed: Option<bool>,
     pub learn_extra_param_weight: Option<f64>,
     pub learn_probes: Option<usize>,
+    /// `maple.*`: the MAPLE baseline's schedule and fit (see `learn --help`).
+    pub maple: MapleSettings,
+}
+
+/// `maple.*` settings; unset ones take [`vispred_learn::maple::MapleConfig`]'s defaults.
+#[derive(Clone, Debug, Default)]
+pub struct MapleSettings {
+    pub cycles: Option<usize>,
+    pub episodes: Option<usize>,
+    pub max_episode_steps: Option<usize>,
+    pub fit_iters: Option<usize>,
+    pub no_change: Option<usize>,
+    pub batch: Option<usize>,
+    pub horizon: Option<usize>,
 }
 
 const RUN_KEYS: &str = "plan.protocol, plan.distinct_objects, plan.budget, plan.heuristic, plan.timeout, \
      vlm.max_attempts, vlm.backoff, vlm.timeout, vlm.max_concurrent, vlm.max_requests, vlm.max_tokens, vlm.repair_rounds, learn.train_tasks, learn.iterations, \
-     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration, learn.extra_param_weight, learn.probes";
+     learn.pool_cap, learn.max_evals, learn.expected_nodes_after, learn.hla_weight, learn.alpha, learn.support, learn.relaxed_exploration, learn.extra_param_weight, learn.probes, \
+     maple.cycles, maple.episodes, maple.max_episode_steps, maple.fit_iters, maple.no_change, maple.batch, maple.horizon";
 
 /// A finite number >= 0, or the error `what` for setting `a`.
 fn non_negative(a: &str, value: &str, what: &str) -> Result<f64, Exit> {
@@ -158,6 +173,13 @@ pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
             "learn.hla_weight" => {
                 run.learn_hla_weight = Some(non_negative(a, value, "learn.hla_weight is a number >= 0")?)
             }
+            "maple.cycles" => run.maple.cycles = Some(positive_int(a, value, key)?),
+            "maple.episodes" => run.maple.episodes = Some(positive_int(a, value, key)?),
+            "maple.max_episode_steps" => run.maple.max_episode_steps = Some(positive_int(a, value, key)?),
+            "maple.fit_iters" => run.maple.fit_iters = Some(positive_int(a, value, key)?),
+            "maple.no_change" => run.maple.no_change = Some(positive_int(a, value, key)?),
+            "maple.batch" => run.maple.batch = Some(positive_int(a, value, key)?),
+            "maple.horizon" => run.maple.horizon = Some(positive_int(a, value, key)?),
             _ => {
                 return Err(Exit::input(format!(
                     "--set {a}: unknown setting `{key}` (settings: env.* — see `vispred envs describe ENV` — and {RUN_KEYS})"

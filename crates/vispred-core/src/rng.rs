@@ -1,5 +1,6 @@
-//! A small deterministic PRNG (SplitMix64). Task generation and skill samplers draw from it, so
-//! the same seed gives the same tasks on every machine, without a dependency or global state.
+//! A small deterministic PRNG (SplitMix64). Task generation, skill samplers and learners draw
+//! from it, so the same seed gives the same tasks and the same learned weights on every
+//! machine, without a dependency or global state.
 
 /// SplitMix64 (Steele, Lea and Flood 2014): 64 bits of state, passes BigCrush, and any seed,
 /// including 0, is fine.
