@@ -51,6 +51,10 @@ pub enum Command {
     /// Vision-language model utilities.
     #[command(subcommand)]
     Vlm(VlmCommand),
+    /// Experiment configuration: `vispred config keys` lists every setting a config file or
+    /// `--set` may give, with its type, default and meaning.
+    #[command(subcommand)]
+    Config(ConfigCommand),
     /// Internal: serve perception-program evaluations over stdin/stdout for a sandboxed
     /// worker pool (the binary re-executes itself with this).
     #[command(name = "__nsp-worker", hide = true)]
@@ -146,7 +150,7 @@ pub enum PredicateCommand {
     },
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct EvalArgs {
     /// cover, cover-heavy, blocks, coffee or balance.
     #[arg(long)]
@@ -179,14 +183,23 @@ pub struct EvalArgs {
     /// as the reference does; default true), `plan.budget` (plans tried per task; default 8,
     /// Coffee 100), `plan.heuristic`, `plan.timeout` (seconds per task), `vlm.max_attempts`
     /// (8), `vlm.backoff` (first retry delay, 1 s), `vlm.timeout` (reply timeout, 180 s),
-    /// `vlm.max_concurrent` (4).
+    /// `vlm.max_concurrent` (4). `vispred config keys` lists every setting.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// An experiment's TOML file (see `vispred config keys`); `--set` overrides its keys.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
     #[command(flatten)]
     pub perception: PerceptionArgs,
     /// The run directory (default runs/eval-ENV-APPROACH-sSEED).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ConfigCommand {
+    /// Every setting: key, type, default, meaning (a Markdown table).
+    Keys,
 }
 
 #[derive(Subcommand, Debug)]
@@ -196,7 +209,7 @@ pub enum VlmCommand {
     Check(VlmArgs),
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct LearnArgs {
     /// cover, cover-heavy, blocks, coffee or balance.
     #[arg(long)]
@@ -247,9 +260,15 @@ pub struct LearnArgs {
     /// of cycle c runs at most min(2^(c+1), this) skills; 1000), `maple.fit_iters` (most Adam
     /// steps per refit), `maple.no_change` (stop a refit after this many steps without a
     /// lower minibatch loss), `maple.batch` (512) and `maple.horizon` (skills per test task,
-    /// 1000); `learn.train_tasks` defaults to 1000 for maple.
+    /// 1000); `learn.train_tasks` defaults to 1000 for maple. `vispred config keys` lists
+    /// every setting.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// An experiment's TOML file (see `vispred config keys`; `configs/` has the paper's
+    /// protocol and a quick one); `--set` overrides its keys. The resolved configuration is
+    /// written to the run directory as `config.toml`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// The run directory (default runs/learn-ENV-APPROACH-sSEED).
     #[arg(long)]
     pub out: Option<PathBuf>,

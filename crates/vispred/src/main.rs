@@ -6,6 +6,7 @@
 
 mod cli;
 mod cmd;
+mod config;
 mod progress;
 
 use std::process::ExitCode;

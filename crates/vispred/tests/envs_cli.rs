@@ -238,7 +238,7 @@ fn eval_takes_perception_profiles_and_records_them() {
         "bad.toml:2: `rates.left_of` = 2: a rate must be between 0 and 1",
     );
     assert_bad(&run_with("no-such-preset", "ours"), "presets are: perfect, uniform-5, uniform-10, vlm-like");
-    assert_bad(&run_with("perfect", "fast"), "plan.protocol is `ours` or `paper`");
+    assert_bad(&run_with("perfect", "fast"), "`plan.protocol` must be `ours` or `paper`");
     let o = vispred(&["eval", "--env", "cover", "--error-rate", "0.1", "--perception-profile", "perfect"], &cache);
     assert_eq!(o.status.code(), Some(2), "--error-rate and --perception-profile conflict");
 }

@@ -168,8 +168,10 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         return super::maple::eval_saved(args, dir, &out_dir);
     }
     let t0 = Instant::now();
-    let (env_config, run) = setup::settings(&args.set)?;
-    let sim = setup::make_env(&args.env, &env_config)?;
+    let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
+    let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.experiment.num_tasks), ..args.clone() };
+    let (env_config, run) = (loaded.env.clone(), loaded.run.clone());
+    let sim = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     // Every approach acts through the learner's view: visible features, images, skills.
     let view = LearnerView::new(sim.clone());
     let env: &dyn Environment = &view;
@@ -182,6 +184,14 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-{}-s{}", args.env, approach_name(args), args.seed)));
     std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+    let facts = [
+        ("command", "eval".to_string()),
+        ("env", args.env.clone()),
+        ("approach", approach_name(args)),
+        ("seed", args.seed.to_string()),
+        ("perception", args.perception.perception.clone()),
+    ];
+    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(&loaded, &facts))?;
 
     let mut client: Option<Arc<VlmClient>> = None;
     let (report, model_note) = match approach_name(args).as_str() {
@@ -256,7 +266,8 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         }
     };
     print_summary(args, &report, &model_note);
-    let results = results_json(args, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
+    let results =
+        results_json(args, run.paper_protocol, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
     let path = out_dir.join("results.json");
     write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
     println!("results: {}", path.display());
@@ -290,7 +301,14 @@ fn print_summary(args: &EvalArgs, r: &EvalReport, model: &str) {
     println!("{}", summary_line(&args.env, &approach_name(args), args.seed, model, r, true));
 }
 
-fn results_json(args: &EvalArgs, r: &EvalReport, client: Option<&VlmClient>, out: &Path, wall_s: f64) -> Value {
+fn results_json(
+    args: &EvalArgs,
+    paper_protocol: bool,
+    r: &EvalReport,
+    client: Option<&VlmClient>,
+    out: &Path,
+    wall_s: f64,
+) -> Value {
     let mut v = json!({
         "env": args.env,
         "approach": approach_name(args),
@@ -304,7 +322,7 @@ fn results_json(args: &EvalArgs, r: &EvalReport, client: Option<&VlmClient>, out
         "mean_time_s": r.mean_time_s,
         "wall_s": wall_s,
         "perception": args.perception.perception,
-        "protocol": if setup::settings(&args.set).map(|(_, r)| r.paper_protocol).unwrap_or(false) { "paper" } else { "ours" },
+        "protocol": if paper_protocol { "paper" } else { "ours" },
         "settings": args.set,
         "model": out.join("model").display().to_string(),
         "tasks": serde_json::to_value(&r.tasks).expect("task records serialise"),

@@ -108,8 +108,10 @@ impl Printer {
 
 pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
-    let (env_config, run) = setup::settings(&args.set)?;
-    let sim: Arc<dyn SimEnvironment> = setup::make_env(&args.env, &env_config)?;
+    let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
+    let args = &LearnArgs { num_tasks: args.num_tasks.or(loaded.experiment.num_tasks), ..args.clone() };
+    let (env_config, run) = (loaded.env.clone(), loaded.run.clone());
+    let sim: Arc<dyn SimEnvironment> = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     let view = LearnerView::new(sim.clone());
     let env: &dyn Environment = &view;
     let out_dir = args
@@ -117,8 +119,17 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
     std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+    let facts = [
+        ("command", "learn".to_string()),
+        ("env", args.env.clone()),
+        ("approach", args.approach.clone()),
+        ("seed", args.seed.to_string()),
+        ("proposer", args.proposer.clone()),
+        ("perception", args.perception.perception.clone()),
+    ];
+    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(&loaded, &facts))?;
     if args.approach == "maple" {
-        return super::maple::learn(args, &out_dir, t0);
+        return super::maple::learn(args, &loaded, &out_dir, t0);
     }
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;

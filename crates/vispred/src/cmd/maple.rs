@@ -16,6 +16,7 @@ use super::eval::{solvable_flags, write_atomic};
 use super::setup::{self, RunSettings};
 use crate::Exit;
 use crate::cli::{EvalArgs, LearnArgs};
+use crate::config::Loaded;
 use crate::progress::Progress;
 
 /// What `model/maple.json` holds: the trained agent and what it was trained with.
@@ -88,13 +89,13 @@ impl MapleObserver for Printer {
 }
 
 /// `learn --approach maple`.
-pub fn learn(args: &LearnArgs, out_dir: &Path, t0: Instant) -> Result<u8, Exit> {
-    let (env_config, run) = setup::settings(&args.set)?;
-    let sim = setup::make_env(&args.env, &env_config)?;
+pub fn learn(args: &LearnArgs, loaded: &Loaded, out_dir: &Path, t0: Instant) -> Result<u8, Exit> {
+    let (env_config, run) = (&loaded.env, &loaded.run);
+    let sim = setup::make_env(&args.env, env_config).map_err(|e| loaded.locate(e))?;
     let view = LearnerView::new(sim.clone());
     let n_train = run.train_tasks.unwrap_or(1000);
     let train = view.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
-    let cfg = config(&args.env, &run, args.seed);
+    let cfg = config(&args.env, run, args.seed);
     println!(
         "learning on {} ({} training tasks, approach maple, seed {}: {} cycles of {} episodes)",
         args.env,
@@ -124,7 +125,7 @@ pub fn learn(args: &LearnArgs, out_dir: &Path, t0: Instant) -> Result<u8, Exit> 
         "vlm_requests": 0,
         "curve": trained.cycles,
     });
-    let test_env = in_distribution(&args.env, &env_config, &args.set)?;
+    let test_env = in_distribution(&args.env, env_config, &args.set)?;
     let n_test = args.num_tasks.unwrap_or_else(|| view.default_num_tasks(Split::Test));
     let tasks = LearnerView::new(test_env.clone())
         .tasks(Split::Test, n_test, args.seed)
@@ -168,10 +169,10 @@ pub fn eval_saved(args: &EvalArgs, model_dir: &Path, out_dir: &Path) -> Result<u
     let model: MapleModel = serde_json::from_value(saved["model"].clone())
         .map_err(|e| Exit::input(format!("{}: field `model`: {e}", path.display())))?;
     let horizon = saved["horizon"].as_u64().map_or(MapleConfig::default().horizon, |h| h as usize);
-    let (env_config, _) = setup::settings(set)?;
-    let test_env = in_distribution(env_name, &env_config, set)?;
+    let loaded = crate::config::load(args.config.as_deref(), set, Some(env_name))?;
+    let test_env = in_distribution(env_name, &loaded.env, set)?;
     let view = LearnerView::new(test_env.clone());
-    let n = args.num_tasks.unwrap_or_else(|| view.default_num_tasks(Split::Test));
+    let n = args.num_tasks.or(loaded.experiment.num_tasks).unwrap_or_else(|| view.default_num_tasks(Split::Test));
     let tasks = view.tasks(Split::Test, n, seed).map_err(|e| Exit::input(e.to_string()))?;
     let report = evaluate(test_env, &model, &tasks, horizon)?;
     finish(env_name, seed, model_dir, out_dir, report, json!(null), set, t0)

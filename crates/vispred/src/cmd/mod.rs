@@ -8,7 +8,7 @@ mod maple;
 mod plan;
 mod predicate;
 mod render;
-mod setup;
+pub mod setup;
 mod validate;
 mod vlm;
 
@@ -28,6 +28,10 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         Command::Predicate(cmd) => predicate::run(&cmd),
         Command::Eval(args) => eval::run(&args),
         Command::Learn(args) => learn::run(&args),
+        Command::Config(crate::cli::ConfigCommand::Keys) => {
+            print!("{}", crate::config::print_keys());
+            Ok(0)
+        }
         Command::NspWorker => {
             // stdout carries the worker protocol: nothing else may be printed here.
             vispred_nsp::worker::serve_stdio().map_err(|e| Exit::input(format!("worker: {e}")))?;

@@ -1,0 +1,444 @@
+//! Experiment configuration: a TOML file (`--config F`) and `--set KEY=VALUE` overrides,
+//! checked against the list of settings in [`keys`] — an unknown key or a value of the wrong
+//! type is an error naming the file, line and key — and resolved into the environment's
+//! settings, the run's settings and the experiment grid. Every run directory gets the
+//! resolved configuration as `config.toml`, which `--config` reads back.
+//!
+//! In a file, `[plan]`, `[learn]`, `[vlm]`, `[maple]` and `[experiment]` hold their keys
+//! (`plan.budget = 8` as a dotted key works too); `[env]` holds environment settings for
+//! every environment and `[env.NAME]` for one (`[env.blocks] train_objects = [3, 4]`).
+
+pub mod keys;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+use vispred_sim::EnvConfig;
+
+use crate::Exit;
+use crate::cmd::setup::RunSettings;
+
+/// The environments a config may name in `[env.NAME]` and `experiment.envs`.
+pub const ENVS: [&str; 5] = ["cover", "blocks", "coffee", "cover-heavy", "balance"];
+
+/// The approaches `experiment.approaches` may name.
+pub const APPROACHES: [&str; 6] = ["ours", "sym-pred", "ablate-op", "no-invent", "oracle", "maple"];
+
+/// Where a setting came from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Origin {
+    File { path: PathBuf, line: usize },
+    Set,
+}
+
+/// One assignment, in the order given (a later one of a key wins).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Entry {
+    pub key: String,
+    /// The value as text (a list as `[a, b]`, strings unquoted).
+    pub value: String,
+    /// The TOML type it was written as (`None` for `--set`).
+    pub toml_type: Option<&'static str>,
+    pub origin: Origin,
+}
+
+impl Entry {
+    /// `F:LINE: key = value` or `--set key=value`, for messages.
+    fn place(&self) -> String {
+        match &self.origin {
+            Origin::File { path, line } => format!("{}:{line}: {} = {}", path.display(), self.key, self.value),
+            Origin::Set => format!("--set {}={}", self.key, self.value),
+        }
+    }
+}
+
+/// The grid a sweep runs, and per-run defaults.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Experiment {
+    pub envs: Vec<String>,
+    pub approaches: Vec<String>,
+    pub seeds: Vec<u64>,
+    pub num_tasks: Option<usize>,
+    pub proposer: String,
+    pub perception: String,
+    pub perception_profile: String,
+    pub vlm: Option<String>,
+}
+
+impl Default for Experiment {
+    fn default() -> Self {
+        Experiment {
+            envs: ENVS.iter().map(|s| s.to_string()).collect(),
+            approaches: vec!["ours".into()],
+            seeds: (1..=5).collect(),
+            num_tasks: None,
+            proposer: "grammar".into(),
+            perception: "sim".into(),
+            perception_profile: "perfect".into(),
+            vlm: None,
+        }
+    }
+}
+
+/// A resolved configuration.
+#[derive(Clone, Debug, Default)]
+pub struct Loaded {
+    pub env: EnvConfig,
+    pub run: RunSettings,
+    pub experiment: Experiment,
+    /// What was set, file first, then `--set`, with environment tables of other
+    /// environments left out.
+    pub entries: Vec<Entry>,
+}
+
+impl Loaded {
+    /// `e` with the place of the setting it names (a value the environment refused when it
+    /// was built: only the environment knows its own settings' rules).
+    pub fn locate(&self, e: Exit) -> Exit {
+        let named = self.entries.iter().rev().find(|x| e.message.contains(&format!("`{}`", x.key)));
+        match named {
+            Some(x) if !e.message.contains(&x.place()) => {
+                Exit { message: format!("{}: {}", x.place(), e.message), ..e }
+            }
+            _ => e,
+        }
+    }
+}
+
+/// Reads `file` (if any), then `set`, for the environment `env` (which `[env.NAME]` tables
+/// apply; `None`: only `[env]`).
+pub fn load(file: Option<&Path>, set: &[String], env: Option<&str>) -> Result<Loaded, Exit> {
+    let mut entries = match file {
+        Some(path) => read_file(path, env)?,
+        None => Vec::new(),
+    };
+    for a in set {
+        let (key, value) = a
+            .split_once('=')
+            .map(|(k, v)| (k.trim(), v.trim()))
+            .ok_or_else(|| Exit::input(format!("--set {a}: expected KEY=VALUE")))?;
+        entries.push(Entry { key: key.into(), value: value.into(), toml_type: None, origin: Origin::Set });
+    }
+    resolve(entries)
+}
+
+/// Applies `entries` in order.
+fn resolve(entries: Vec<Entry>) -> Result<Loaded, Exit> {
+    let mut out = Loaded::default();
+    for e in &entries {
+        let fail = |msg: String| Exit::input(format!("{}: {msg}", e.place()));
+        if e.key.starts_with("env.") {
+            out.env.set(&e.key, &e.value).map_err(|err| fail(err.to_string()))?;
+            continue;
+        }
+        let Some(k) = keys::find(&e.key) else {
+            let hint = keys::nearest(&e.key).map(|n| format!(" (did you mean `{n}`?)")).unwrap_or_default();
+            return Err(fail(format!(
+                "unknown setting `{}`{hint}; `vispred config keys` lists the settings, `vispred envs describe ENV` the env.* ones",
+                e.key
+            )));
+        };
+        if let Some(written) = e.toml_type {
+            let expected = expected_types(k);
+            if !expected.contains(&written) {
+                return Err(fail(format!("`{}` is {}, written as a TOML {written}", e.key, k.kind)));
+            }
+        }
+        if let Some(field) = e.key.strip_prefix("experiment.") {
+            experiment(&mut out.experiment, field, &e.value).map_err(fail)?;
+        } else {
+            keys::apply(&mut out.run, &e.key, &e.value).map_err(|m| fail(format!("`{}` {m}", e.key)))?;
+        }
+    }
+    out.entries = entries;
+    Ok(out)
+}
+
+/// The TOML types a key's values may be written as.
+fn expected_types(k: &keys::Key) -> &'static [&'static str] {
+    if k.kind.starts_with("list") {
+        &["array"]
+    } else if k.kind.starts_with("integer") {
+        &["integer"]
+    } else if k.kind.starts_with("seconds") || k.kind.starts_with("number") {
+        &["integer", "float"]
+    } else if k.kind == "true | false" {
+        &["boolean"]
+    } else if k.kind.starts_with("solve rate") {
+        &["integer", "float", "string"]
+    } else {
+        &["string"]
+    }
+}
+
+fn experiment(x: &mut Experiment, field: &str, value: &str) -> Result<(), String> {
+    let one_of = |v: &str, allowed: &[&str], what: &str| {
+        if allowed.contains(&v) {
+            Ok(v.to_string())
+        } else {
+            Err(format!("unknown {what} `{v}` (one of {})", allowed.join(", ")))
+        }
+    };
+    match field {
+        "envs" => x.envs = list(value).iter().map(|v| one_of(v, &ENVS, "environment")).collect::<Result<_, _>>()?,
+        "approaches" => {
+            x.approaches = list(value).iter().map(|v| one_of(v, &APPROACHES, "approach")).collect::<Result<_, _>>()?
+        }
+        "seeds" => {
+            x.seeds = list(value)
+                .iter()
+                .map(|v| v.parse::<u64>().map_err(|_| format!("seed `{v}` is not a whole number >= 0")))
+                .collect::<Result<_, _>>()?
+        }
+        "num_tasks" => {
+            x.num_tasks = Some(value.parse::<usize>().ok().filter(|&n| n > 0).ok_or("must be a positive whole number")?)
+        }
+        "proposer" => x.proposer = one_of(value, &["grammar", "vlm", "grammar+vlm"], "proposer")?,
+        "perception" => x.perception = one_of(value, &["sim", "vlm", "replay"], "perception")?,
+        "perception_profile" => x.perception_profile = value.to_string(),
+        "vlm" => {
+            if !value.contains(':') {
+                return Err("is PROVIDER:MODEL, e.g. `openai:gpt-4o`".into());
+            }
+            x.vlm = Some(value.to_string())
+        }
+        _ => return Err(format!("`experiment.{field}` is not a setting")),
+    }
+    for (name, v) in [("envs", x.envs.len()), ("approaches", x.approaches.len()), ("seeds", x.seeds.len())] {
+        if v == 0 && field == name {
+            return Err("must not be empty".into());
+        }
+    }
+    Ok(())
+}
+
+/// The items of `[a, b]`, `a,b` or `a`, unquoted.
+fn list(value: &str) -> Vec<String> {
+    let inner = value.trim().trim_start_matches('[').trim_end_matches(']');
+    inner
+        .split(',')
+        .map(|s| s.trim().trim_matches('"').trim_matches('\'').to_string())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// The 1-based line of byte `offset` in `text`.
+fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+fn read_file(path: &Path, env: Option<&str>) -> Result<Vec<Entry>, Exit> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Exit::input(format!("cannot read {}: {e}", path.display())))?;
+    let table = DeTable::parse(&text).map_err(|e| {
+        let at = e.span().map(|s| format!("{}:", line_of(&text, s.start))).unwrap_or_default();
+        Exit::input(format!("{}:{at} {}", path.display(), e.message().trim()))
+    })?;
+    let mut out = Vec::new();
+    let mut walk = Walk { path, text: &text, env, out: &mut out };
+    walk.table(table.get_ref(), "")?;
+    Ok(out)
+}
+
+struct Walk<'a> {
+    path: &'a Path,
+    text: &'a str,
+    env: Option<&'a str>,
+    out: &'a mut Vec<Entry>,
+}
+
+impl Walk<'_> {
+    fn table(&mut self, table: &DeTable<'_>, prefix: &str) -> Result<(), Exit> {
+        for (k, v) in table.iter() {
+            let name = k.get_ref().as_ref();
+            let full = if prefix.is_empty() { name.to_string() } else { format!("{prefix}.{name}") };
+            let line = line_of(self.text, k.span().start);
+            match v.get_ref() {
+                DeValue::Table(sub) => {
+                    if prefix == "env" {
+                        // `[env.NAME]`: one environment's settings.
+                        if !ENVS.contains(&name) {
+                            return Err(Exit::input(format!(
+                                "{}:{line}: `[env.{name}]`: unknown environment (one of {})",
+                                self.path.display(),
+                                ENVS.join(", ")
+                            )));
+                        }
+                        if self.env == Some(name) {
+                            self.table(sub, "env")?;
+                        }
+                    } else {
+                        self.table(sub, &full)?;
+                    }
+                }
+                value => {
+                    let (text, ty) = render(value);
+                    self.out.push(Entry {
+                        key: full,
+                        value: text,
+                        toml_type: Some(ty),
+                        origin: Origin::File { path: self.path.to_path_buf(), line },
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A value as setting text, and its TOML type.
+fn render(v: &DeValue<'_>) -> (String, &'static str) {
+    match v {
+        DeValue::String(s) => (s.to_string(), "string"),
+        DeValue::Integer(i) => (i.as_str().replace('_', ""), "integer"),
+        DeValue::Float(f) => (f.as_str().replace('_', ""), "float"),
+        DeValue::Boolean(b) => (b.to_string(), "boolean"),
+        DeValue::Datetime(d) => (d.to_string(), "datetime"),
+        DeValue::Array(items) => {
+            let parts: Vec<String> = items.iter().map(|i: &Spanned<DeValue<'_>>| render(i.get_ref()).0).collect();
+            (format!("[{}]", parts.join(", ")), "array")
+        }
+        DeValue::Table(_) => (String::new(), "table"),
+    }
+}
+
+/// The resolved configuration as a TOML file `--config` reads back: what was set, with where
+/// it came from, then every other setting as a comment with its default. `facts` (the
+/// command, environment, approach, seed) head the file as comments.
+pub fn resolved_toml(loaded: &Loaded, facts: &[(&str, String)]) -> String {
+    let mut out = String::from("# The resolved configuration of this run (vispred reads it back with --config).\n");
+    for (k, v) in facts {
+        let _ = writeln!(out, "# {k}: {v}");
+    }
+    out.push('\n');
+    // The last assignment of each key wins.
+    let mut last: Vec<&Entry> = Vec::new();
+    for e in &loaded.entries {
+        last.retain(|x| x.key != e.key);
+        last.push(e);
+    }
+    last.sort_by(|a, b| a.key.cmp(&b.key));
+    for e in &last {
+        let from = match &e.origin {
+            Origin::File { path, line } => format!("{}:{line}", path.display()),
+            Origin::Set => "--set".into(),
+        };
+        let _ = writeln!(out, "{} = {}  # {from}", e.key, toml_value(e));
+    }
+    out.push('\n');
+    for k in keys::KEYS.iter().filter(|k| !last.iter().any(|e| e.key == k.name)) {
+        let _ = writeln!(out, "# {} = … (default: {})", k.name, k.default);
+    }
+    out
+}
+
+/// An entry's value written as TOML of the type its key takes.
+fn toml_value(e: &Entry) -> String {
+    let ty = e.toml_type.unwrap_or_else(|| match keys::find(&e.key).map(expected_types) {
+        Some(t) if t.contains(&"array") => "array",
+        Some(t) if t.contains(&"integer") && e.value.parse::<f64>().is_ok() => "integer",
+        Some(t) if t.contains(&"boolean") => "boolean",
+        // Environment settings: numbers and lists stay as written.
+        None if e.value.starts_with('[')
+            || e.value.parse::<f64>().is_ok()
+            || e.value == "true"
+            || e.value == "false" =>
+        {
+            "integer"
+        }
+        _ => "string",
+    });
+    match ty {
+        "string" => format!("{:?}", e.value),
+        "array" => {
+            let items: Vec<String> = list(&e.value)
+                .into_iter()
+                .map(|i| if i.parse::<f64>().is_ok() { i } else { format!("{i:?}") })
+                .collect();
+            format!("[{}]", items.join(", "))
+        }
+        _ => e.value.clone(),
+    }
+}
+
+/// `vispred config keys`.
+pub fn print_keys() -> String {
+    let mut out = String::from("| key | type | default | meaning |\n|---|---|---|---|\n");
+    for k in keys::KEYS {
+        let cell = |t: &str| t.replace('|', "\\|");
+        let _ = writeln!(out, "| {} | {} | {} | {} |", k.name, cell(k.kind), cell(k.default), cell(k.doc));
+    }
+    out.push_str(
+        "\nEnvironment settings (env.*) are listed by `vispred envs describe ENV`. In a config file, [env] sets them \
+         for every environment and [env.NAME] for one; --set KEY=VALUE overrides any key.\n",
+    );
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file(text: &str) -> PathBuf {
+        static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("vispred-config-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("exp.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn error(r: Result<Loaded, Exit>) -> String {
+        match r {
+            Err(e) => e.message,
+            Ok(_) => panic!("expected an error"),
+        }
+    }
+
+    #[test]
+    fn tables_dotted_keys_env_tables_and_set_overrides() {
+        let p = file(
+            "learn.iterations = 3\n[experiment]\nenvs = [\"cover\", \"blocks\"]\nseeds = [1, 2]\n\n[plan]\nbudget = 4\n\n\
+             [env]\ntest_objects = [3]\n\n[env.blocks]\ntrain_objects = [3]\n",
+        );
+        let l = load(Some(&p), &["plan.budget=6".into()], Some("blocks")).unwrap();
+        assert_eq!(l.experiment.envs, ["cover", "blocks"]);
+        assert_eq!(l.experiment.seeds, [1, 2]);
+        assert_eq!(l.run.budget, Some(6), "--set wins over the file");
+        assert_eq!(l.run.learn_iterations, Some(3));
+        assert!(l.env.get("env.train_objects").is_some() && l.env.get("env.test_objects").is_some());
+        // [env.blocks] is for Blocks only.
+        let cover = load(Some(&p), &[], Some("cover")).unwrap();
+        assert!(cover.env.get("env.train_objects").is_none());
+        // The resolved file reads back to the same settings.
+        let again = file(&resolved_toml(&l, &[("command", "learn".into())]));
+        let back = load(Some(&again), &[], Some("blocks")).unwrap();
+        assert_eq!(back.run.budget, Some(6));
+        assert_eq!(back.experiment, l.experiment);
+        assert_eq!(back.env.get("env.train_objects"), l.env.get("env.train_objects"));
+    }
+
+    #[test]
+    fn unknown_keys_wrong_types_and_bad_values_name_the_file_and_line() {
+        let e = error(load(Some(&file("[plan]\nbudget = 4\nbudgte = 5\n")), &[], None));
+        assert!(e.contains("exp.toml:3: plan.budgte = 5") && e.contains("did you mean `plan.budget`"), "{e}");
+        let e = error(load(Some(&file("[plan]\n\nbudget = \"eight\"\n")), &[], None));
+        assert!(
+            e.contains("exp.toml:3:") && e.contains("`plan.budget` is integer >= 1, written as a TOML string"),
+            "{e}"
+        );
+        let e = error(load(Some(&file("plan.budget = 0\n")), &[], None));
+        assert!(e.contains("exp.toml:1: plan.budget = 0: `plan.budget` must be a positive whole number"), "{e}");
+        let e = error(load(Some(&file("[experiment]\nenvs = [\"cover\", \"kitchen\"]\n")), &[], None));
+        assert!(e.contains("exp.toml:2:") && e.contains("unknown environment `kitchen`"), "{e}");
+        let e = error(load(Some(&file("[env.kitchen]\ntrain_objects = [1]\n")), &[], None));
+        assert!(e.contains("exp.toml:1:") && e.contains("unknown environment"), "{e}");
+        let e = error(load(Some(&file("[plan\nbudget = 4\n")), &[], None));
+        assert!(e.contains("exp.toml:1:"), "{e}");
+        let e = error(load(None, &["maple.cycles=0".into()], None));
+        assert!(e.contains("--set maple.cycles=0: `maple.cycles` must be a positive whole number"), "{e}");
+    }
+}

@@ -1,0 +1,110 @@
+//! End-to-end tests of experiment configs: `learn --config F` with `--set` overrides, the
+//! resolved `config.toml` of a run read back by `--config`, the shipped configs load, bad
+//! files are one clear line naming the file, line and key (exit 2), and `config keys`.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+mod common;
+
+use common::temp_dir;
+use serde_json::Value;
+
+fn vispred(args: &[&str]) -> Output {
+    let cache = temp_dir("config-cache");
+    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", &cache).output().unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn results(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+}
+
+fn learn(config: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args =
+        vec!["learn", "--env", "cover", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    vispred(&args)
+}
+
+#[test]
+fn a_config_file_sets_a_run_and_its_resolved_copy_reproduces_it() {
+    let dir = temp_dir("config-file");
+    let file = dir.join("exp.toml");
+    std::fs::write(&file, "[experiment]\nnum_tasks = 4\n\n[learn]\niterations = 1\n\n[env.cover]\ntest_objects = [2]\n[env.blocks]\ntest_objects = [9]\n")
+        .unwrap();
+    let out = temp_dir("config-run");
+    let o = learn(&file, &out, &["--set", "plan.budget=2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let r = results(&out);
+    assert_eq!(r["num_tasks"], 4, "experiment.num_tasks");
+    assert_eq!(r["learning"]["iterations"], 1, "learn.iterations");
+    let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(resolved.contains("plan.budget = 2  # --set"), "{resolved}");
+    assert!(resolved.contains("env.test_objects = [2]"), "only Cover's table applies: {resolved}");
+    assert!(!resolved.contains("[9]"), "{resolved}");
+    // The resolved file alone gives the same run.
+    let again = temp_dir("config-again");
+    let o = learn(&out.join("config.toml"), &again, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(
+        std::fs::read(out.join("model/model.json")).unwrap(),
+        std::fs::read(again.join("model/model.json")).unwrap()
+    );
+    assert_eq!(results(&again)["num_tasks"], 4);
+}
+
+#[test]
+fn the_shipped_configs_load() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    for name in ["paper.toml", "quick.toml"] {
+        let out = temp_dir("config-shipped");
+        // One iteration on three tasks: the file loads and the run goes through.
+        let o = learn(&root.join(name), &out, &["--set", "learn.iterations=1", "--num-tasks", "3"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", text(&o));
+    }
+}
+
+#[test]
+fn bad_config_files_are_one_line_naming_the_file_line_and_key() {
+    let dir = temp_dir("config-bad");
+    let cases = [
+        (
+            "[plan]\nbudget = 4\nbudgte = 5\n",
+            "bad.toml:3: plan.budgte = 5: unknown setting `plan.budgte` (did you mean `plan.budget`?)",
+        ),
+        (
+            "[learn]\niterations = \"three\"\n",
+            "bad.toml:2: learn.iterations = three: `learn.iterations` is integer >= 1, written as a TOML string",
+        ),
+        ("[experiment]\napproaches = [\"ours\", \"magic\"]\n", "bad.toml:2:"),
+        ("[env]\ntrain_objects = [0]\n", "bad.toml:2:"),
+        ("[plan\n", "bad.toml:1:"),
+    ];
+    for (body, want) in cases {
+        let file = dir.join("bad.toml");
+        std::fs::write(&file, body).unwrap();
+        let o = learn(&file, &temp_dir("config-bad-run"), &[]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{body}: {t}");
+        assert!(t.contains(want), "{body}: {t}");
+        assert_eq!(t.trim().lines().count(), 1, "one line: {t}");
+    }
+    let o = learn(&dir.join("missing.toml"), &temp_dir("config-bad-run"), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("cannot read") && text(&o).contains("missing.toml"), "{}", text(&o));
+}
+
+#[test]
+fn config_keys_lists_every_setting_with_type_and_default() {
+    let o = vispred(&["config", "keys"]);
+    assert_eq!(o.status.code(), Some(0));
+    let t = text(&o);
+    for key in ["plan.budget", "learn.iterations", "vlm.max_requests", "maple.cycles", "experiment.seeds"] {
+        let line = t.lines().find(|l| l.starts_with(&format!("| {key} |"))).unwrap_or_else(|| panic!("{key}: {t}"));
+        assert_eq!(line.matches(" | ").count(), 3, "four cells: {line}");
+    }
+}
