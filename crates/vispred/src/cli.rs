@@ -51,6 +51,14 @@ pub enum Command {
     /// Vision-language model utilities.
     #[command(subcommand)]
     Vlm(VlmCommand),
+    /// Run an experiment's environment × approach × seed grid (`vispred learn` per cell) on
+    /// a local pool of workers, storing finished runs in a results database. Cells already
+    /// stored are skipped, so a repeated or interrupted sweep does only what is left.
+    Sweep(SweepArgs),
+    /// The paper's tables from a results database: success per environment × approach (mean ±
+    /// std over seeds), planning budget used, nodes, time, interactions; Markdown and CSV with
+    /// `--out DIR`.
+    Report(ReportArgs),
     /// Experiment configuration: `vispred config keys` lists every setting a config file or
     /// `--set` may give, with its type, default and meaning.
     #[command(subcommand)]
@@ -192,6 +200,49 @@ pub struct EvalArgs {
     #[command(flatten)]
     pub perception: PerceptionArgs,
     /// The run directory (default runs/eval-ENV-APPROACH-sSEED).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The experiment (`[experiment]` envs, approaches, seeds, num_tasks, proposer,
+    /// perception; every other table applies to each run). `configs/paper.toml` is the
+    /// paper's protocol, `configs/quick.toml` a quick look.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Environments, comma-separated (overrides experiment.envs).
+    #[arg(long, value_name = "A,B")]
+    pub envs: Option<String>,
+    /// Approaches, comma-separated (overrides experiment.approaches).
+    #[arg(long, value_name = "X,Y")]
+    pub approaches: Option<String>,
+    /// Seeds: `1..5`, `1,2,7` or one (overrides experiment.seeds).
+    #[arg(long, value_name = "SEEDS")]
+    pub seeds: Option<String>,
+    /// Settings for every run (see `vispred config keys`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Runs at once (each a `vispred learn` process).
+    #[arg(long, default_value_t = 1)]
+    pub workers: usize,
+    /// The results database (SQLite; created if missing).
+    #[arg(long, value_name = "FILE")]
+    pub db: PathBuf,
+    /// Where the runs' directories go.
+    #[arg(long, value_name = "DIR", default_value = "runs/sweep")]
+    pub runs: PathBuf,
+    /// Print the runs that would be made, and make none.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// The results database a sweep wrote.
+    #[arg(long, value_name = "FILE")]
+    pub db: PathBuf,
+    /// Also write report.md, summary.csv and runs.csv here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }

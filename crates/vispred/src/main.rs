@@ -8,6 +8,7 @@ mod cli;
 mod cmd;
 mod config;
 mod progress;
+mod results;
 
 use std::process::ExitCode;
 

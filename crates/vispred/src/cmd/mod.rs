@@ -8,7 +8,9 @@ mod maple;
 mod plan;
 mod predicate;
 mod render;
+mod report;
 pub mod setup;
+mod sweep;
 mod validate;
 mod vlm;
 
@@ -28,6 +30,8 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         Command::Predicate(cmd) => predicate::run(&cmd),
         Command::Eval(args) => eval::run(&args),
         Command::Learn(args) => learn::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
+        Command::Report(args) => report::run(&args),
         Command::Config(crate::cli::ConfigCommand::Keys) => {
             print!("{}", crate::config::print_keys());
             Ok(0)

@@ -1,0 +1,257 @@
+//! `vispred sweep`: the environment × approach × seed grid of an experiment, each cell one
+//! `vispred learn` child process (its own run directory and log), on a local pool of workers;
+//! finished runs go into the results database, one transaction each. A cell whose key (the
+//! hash of its resolved configuration) is in the database is skipped, so a repeated or
+//! interrupted sweep does only what is left; an interrupted cell resumes from its checkpoint.
+
+use std::collections::VecDeque;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use crate::Exit;
+use crate::cli::SweepArgs;
+use crate::config::{self, Experiment, Loaded};
+use crate::results::{Db, RunRecord};
+
+/// One cell of the grid.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Cell {
+    pub env: String,
+    pub approach: String,
+    pub seed: u64,
+    /// The hash of the cell's resolved configuration.
+    pub key: String,
+    pub dir: PathBuf,
+}
+
+/// The grid of `args`: the config's experiment, with `--envs`, `--approaches`, `--seeds`
+/// overriding it.
+fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
+    let base = config::load(args.config.as_deref(), &args.set, None)?;
+    let mut x = base.experiment.clone();
+    let split = |s: &str| s.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect::<Vec<_>>();
+    if let Some(e) = &args.envs {
+        x.envs = split(e);
+        if let Some(bad) = x.envs.iter().find(|e| !config::ENVS.contains(&e.as_str())) {
+            return Err(Exit::input(format!(
+                "--envs: unknown environment `{bad}` (one of {})",
+                config::ENVS.join(", ")
+            )));
+        }
+    }
+    if let Some(a) = &args.approaches {
+        x.approaches = split(a);
+        if let Some(bad) = x.approaches.iter().find(|a| !config::APPROACHES.contains(&a.as_str())) {
+            return Err(Exit::input(format!(
+                "--approaches: unknown approach `{bad}` (one of {})",
+                config::APPROACHES.join(", ")
+            )));
+        }
+    }
+    if let Some(s) = &args.seeds {
+        x.seeds = parse_seeds(s)?;
+    }
+    let mut cells = Vec::new();
+    for env in &x.envs {
+        // Each environment's own `[env.NAME]` table applies to its cells.
+        let loaded = config::load(args.config.as_deref(), &args.set, Some(env))?;
+        for approach in &x.approaches {
+            for &seed in &x.seeds {
+                let key = cell_key(&loaded, env, approach, seed);
+                let dir = args.runs.join(format!("{env}-{approach}-s{seed}-{}", &key[..8]));
+                cells.push(Cell { env: env.clone(), approach: approach.clone(), seed, key, dir });
+            }
+        }
+    }
+    Ok((x, cells))
+}
+
+/// `1..5`, `1,2,7` or `3`.
+fn parse_seeds(s: &str) -> Result<Vec<u64>, Exit> {
+    let bad = || Exit::input(format!("--seeds {s}: expected a range `1..5`, a list `1,2,7` or one seed"));
+    if let Some((a, b)) = s.split_once("..") {
+        let (a, b): (u64, u64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+        if a > b {
+            return Err(bad());
+        }
+        return Ok((a..=b).collect());
+    }
+    s.split(',').map(|v| v.trim().parse::<u64>().map_err(|_| bad())).collect()
+}
+
+/// The hash of what decides a cell's result: its environment, approach and seed, and every
+/// setting that applies to it (the grid's own lists excepted).
+pub fn cell_key(loaded: &Loaded, env: &str, approach: &str, seed: u64) -> String {
+    let mut last: Vec<(&str, &str)> = Vec::new();
+    for e in &loaded.entries {
+        if matches!(e.key.as_str(), "experiment.envs" | "experiment.approaches" | "experiment.seeds") {
+            continue;
+        }
+        last.retain(|(k, _)| *k != e.key);
+        last.push((&e.key, &e.value));
+    }
+    last.sort();
+    let mut text = format!("vispred run\nenv={env}\napproach={approach}\nseed={seed}\n");
+    for (k, v) in last {
+        let _ = writeln!(text, "{k}={v}");
+    }
+    blake3::hash(text.as_bytes()).to_hex()[..16].to_string()
+}
+
+/// The `vispred learn` arguments of a cell.
+fn learn_args(args: &SweepArgs, x: &Experiment, cell: &Cell) -> Vec<String> {
+    let mut a: Vec<String> =
+        ["learn", "--env", &cell.env, "--approach", &cell.approach, "--seed", &cell.seed.to_string()]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    a.extend(["--out".into(), cell.dir.display().to_string()]);
+    if let Some(c) = &args.config {
+        a.extend(["--config".into(), c.display().to_string()]);
+    }
+    for s in &args.set {
+        a.extend(["--set".into(), s.clone()]);
+    }
+    a.extend(["--proposer".into(), x.proposer.clone(), "--perception".into(), x.perception.clone()]);
+    if x.perception == "sim" {
+        a.extend(["--perception-profile".into(), x.perception_profile.clone()]);
+    }
+    if let Some(v) = &x.vlm {
+        a.extend(["--vlm".into(), v.clone()]);
+    }
+    if cell.dir.join("checkpoint.json").is_file() && !cell.dir.join("results.json").is_file() {
+        a.push("--resume".into());
+    }
+    a
+}
+
+pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
+    let (x, cells) = grid(args)?;
+    let mut db = Db::open(&args.db)?;
+    let mut todo = VecDeque::new();
+    for c in cells.iter() {
+        if db.has(&c.key)? {
+            continue;
+        }
+        // A cell that finished but was not stored (the sweep stopped in between) is stored now.
+        if c.dir.join("results.json").is_file() && c.dir.join("config.toml").is_file() {
+            db.insert(&RunRecord::from_dir(&c.dir, &c.key)?)?;
+            continue;
+        }
+        todo.push_back(c.clone());
+    }
+    let total = todo.len();
+    println!(
+        "sweep: {} cells ({} environments × {} approaches × {} seeds), {} done, {total} to run on {} worker(s); results in {}",
+        cells.len(),
+        x.envs.len(),
+        x.approaches.len(),
+        x.seeds.len(),
+        cells.len() - total,
+        args.workers,
+        args.db.display()
+    );
+    if args.dry_run {
+        for c in &todo {
+            println!("vispred {}", learn_args(args, &x, c).join(" "));
+        }
+        return Ok(0);
+    }
+    let exe = std::env::current_exe().map_err(|e| Exit::input(format!("cannot find the vispred binary: {e}")))?;
+    let queue = Mutex::new(todo);
+    let db = Mutex::new(db);
+    let failed = Mutex::new(Vec::new());
+    let done = Mutex::new(0usize);
+    let t0 = Instant::now();
+    std::thread::scope(|s| {
+        for worker in 0..args.workers.max(1) {
+            let (queue, db, failed, done, exe, x) = (&queue, &db, &failed, &done, &exe, &x);
+            s.spawn(move || {
+                loop {
+                    let Some(cell) = queue.lock().unwrap_or_else(|e| e.into_inner()).pop_front() else { break };
+                    let started = Instant::now();
+                    let outcome = run_cell(exe, &learn_args(args, x, &cell), &cell.dir).and_then(|()| {
+                        let record = RunRecord::from_dir(&cell.dir, &cell.key)?;
+                        db.lock().unwrap_or_else(|e| e.into_inner()).insert(&record)?;
+                        Ok(record.results["success_rate"].as_f64().unwrap_or(0.0))
+                    });
+                    let mut n = done.lock().unwrap_or_else(|e| e.into_inner());
+                    *n += 1;
+                    let what = format!("{} {} seed {}", cell.env, cell.approach, cell.seed);
+                    match outcome {
+                        Ok(rate) => println!(
+                            "[{n}/{total}] worker {worker}: {what}: {:.1}% in {:.1} s (elapsed {:.0} s)",
+                            100.0 * rate,
+                            started.elapsed().as_secs_f64(),
+                            t0.elapsed().as_secs_f64()
+                        ),
+                        Err(e) => {
+                            println!("[{n}/{total}] worker {worker}: {what}: FAILED: {}", e.message);
+                            failed.lock().unwrap_or_else(|e| e.into_inner()).push(what);
+                        }
+                    }
+                }
+            });
+        }
+    });
+    let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
+    if failed.is_empty() {
+        println!("sweep: done; `vispred report --db {}` prints the tables", args.db.display());
+        Ok(0)
+    } else {
+        Err(Exit {
+            code: 1,
+            message: format!("sweep: {} run(s) failed (see their log.txt): {}", failed.len(), failed.join(", ")),
+        })
+    }
+}
+
+/// Runs `vispred ARGS` with its output in `dir/log.txt`.
+fn run_cell(exe: &Path, args: &[String], dir: &Path) -> Result<(), Exit> {
+    std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+    let log_path = dir.join("log.txt");
+    let log = std::fs::File::create(&log_path)
+        .map_err(|e| Exit::input(format!("cannot write {}: {e}", log_path.display())))?;
+    let err = log.try_clone().map_err(|e| Exit::input(format!("{}: {e}", log_path.display())))?;
+    let status = Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(log)
+        .stderr(err)
+        .status()
+        .map_err(|e| Exit::input(format!("cannot run {}: {e}", exe.display())))?;
+    if status.success() {
+        Ok(())
+    } else {
+        let tail = std::fs::read_to_string(&log_path).unwrap_or_default();
+        let last = tail.lines().last().unwrap_or("no output").to_string();
+        Err(Exit::input(format!("exit {}: {last}", status.code().map_or("by signal".into(), |c| c.to_string()))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse_as_ranges_lists_and_single_seeds() {
+        assert_eq!(parse_seeds("1..5").unwrap(), vec![1, 2, 3, 4, 5]);
+        assert_eq!(parse_seeds("1, 2,7").unwrap(), vec![1, 2, 7]);
+        assert_eq!(parse_seeds("3").unwrap(), vec![3]);
+        assert!(parse_seeds("5..1").is_err() && parse_seeds("a").is_err());
+    }
+
+    #[test]
+    fn a_cell_key_follows_the_settings_that_change_its_result() {
+        let load =
+            |set: &[&str]| config::load(None, &set.iter().map(|s| s.to_string()).collect::<Vec<_>>(), None).unwrap();
+        let a = cell_key(&load(&["plan.budget=4"]), "cover", "ours", 1);
+        assert_eq!(a, cell_key(&load(&["plan.budget=4", "experiment.seeds=[1,2]"]), "cover", "ours", 1));
+        assert_ne!(a, cell_key(&load(&["plan.budget=5"]), "cover", "ours", 1));
+        assert_ne!(a, cell_key(&load(&["plan.budget=4"]), "cover", "ours", 2));
+        assert_ne!(a, cell_key(&load(&["plan.budget=4", "experiment.num_tasks=3"]), "cover", "ours", 1));
+    }
+}

@@ -1,0 +1,362 @@
+//! The results database: one SQLite file holding many runs — a row per run (its resolved
+//! configuration, success, nodes, time, training interactions, VLM use), a row per (run, test
+//! task), and a row per learning iteration. A run is written in one transaction, so a crash
+//! leaves no partial run, and runs are keyed by a hash of their resolved configuration, so a
+//! repeated sweep finds what is done. The schema is versioned (`PRAGMA user_version`), with
+//! a migration per version.
+
+use std::path::Path;
+use std::time::Duration;
+
+use rusqlite::{Connection, OptionalExtension, TransactionBehavior, params};
+use serde_json::Value;
+
+use crate::Exit;
+
+/// The schema this code writes; older files are migrated on open.
+const SCHEMA_VERSION: i64 = 1;
+
+const SCHEMA_V1: &str = "
+CREATE TABLE runs (
+    id INTEGER PRIMARY KEY,
+    key TEXT NOT NULL UNIQUE,
+    env TEXT NOT NULL,
+    approach TEXT NOT NULL,
+    seed INTEGER NOT NULL,
+    config TEXT NOT NULL,
+    num_tasks INTEGER NOT NULL,
+    solved INTEGER NOT NULL,
+    success_rate REAL NOT NULL,
+    budget_used_pct REAL,
+    mean_nodes REAL,
+    mean_time_s REAL,
+    wall_s REAL,
+    learn_wall_s REAL,
+    iterations INTEGER,
+    interactions INTEGER,
+    vlm_requests INTEGER,
+    vlm_input_tokens INTEGER,
+    vlm_output_tokens INTEGER,
+    run_dir TEXT NOT NULL
+);
+CREATE TABLE tasks (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    task INTEGER NOT NULL,
+    solved INTEGER NOT NULL,
+    plans_tried INTEGER,
+    nodes INTEGER,
+    nodes_generated INTEGER,
+    skills_executed INTEGER,
+    time_s REAL,
+    error TEXT,
+    PRIMARY KEY (run_id, task)
+);
+CREATE TABLE curve (
+    run_id INTEGER NOT NULL REFERENCES runs(id),
+    iteration INTEGER NOT NULL,
+    solve_rate REAL,
+    failed_plans INTEGER,
+    selected INTEGER,
+    candidates INTEGER,
+    interactions INTEGER,
+    wall_s REAL,
+    PRIMARY KEY (run_id, iteration)
+);
+";
+
+/// One finished run, as the database stores it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRecord {
+    pub key: String,
+    pub env: String,
+    pub approach: String,
+    pub seed: u64,
+    /// The resolved configuration (the run directory's `config.toml`).
+    pub config: String,
+    pub results: Value,
+    /// The learning curve's iterations (`learning_curve.json`, or MAPLE's cycles).
+    pub curve: Vec<Value>,
+    pub run_dir: String,
+}
+
+impl RunRecord {
+    /// The record of the run in `dir` (its `results.json`, `config.toml` and curve).
+    pub fn from_dir(dir: &Path, key: &str) -> Result<RunRecord, Exit> {
+        let read = |name: &str| {
+            std::fs::read_to_string(dir.join(name))
+                .map_err(|e| Exit::input(format!("cannot read {}: {e}", dir.join(name).display())))
+        };
+        let results: Value = serde_json::from_str(&read("results.json")?)
+            .map_err(|e| Exit::input(format!("{}: {e}", dir.join("results.json").display())))?;
+        let config = read("config.toml").unwrap_or_default();
+        let curve = match std::fs::read_to_string(dir.join("learning_curve.json")) {
+            Ok(text) => serde_json::from_str::<Vec<Value>>(&text)
+                .map_err(|e| Exit::input(format!("{}: {e}", dir.join("learning_curve.json").display())))?,
+            Err(_) => maple_curve(&results),
+        };
+        let text = |k: &str| results[k].as_str().map(str::to_string).unwrap_or_default();
+        Ok(RunRecord {
+            key: key.to_string(),
+            env: text("env"),
+            approach: text("approach"),
+            seed: results["seed"].as_u64().unwrap_or(0),
+            config,
+            results,
+            curve,
+            run_dir: dir.display().to_string(),
+        })
+    }
+}
+
+/// MAPLE's cycles as curve rows: the share of training episodes that reached their goal.
+fn maple_curve(results: &Value) -> Vec<Value> {
+    let Some(cycles) = results["learning"]["curve"].as_array() else { return Vec::new() };
+    cycles
+        .iter()
+        .map(|c| {
+            let episodes = c["episodes"].as_f64().unwrap_or(0.0).max(1.0);
+            serde_json::json!({
+                "iteration": c["cycle"],
+                "solve_rate": c["reached"].as_f64().unwrap_or(0.0) / episodes,
+                "interactions": c["interactions"],
+                "wall_s": c["wall_s"],
+            })
+        })
+        .collect()
+}
+
+/// An open results database.
+pub struct Db {
+    conn: Connection,
+    path: String,
+}
+
+/// A run's row, as `report` reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRow {
+    pub id: i64,
+    pub env: String,
+    pub approach: String,
+    pub seed: u64,
+    pub num_tasks: u64,
+    pub success_rate: f64,
+    pub budget_used_pct: Option<f64>,
+    pub mean_nodes: Option<f64>,
+    pub mean_time_s: Option<f64>,
+    pub learn_wall_s: Option<f64>,
+    pub interactions: Option<u64>,
+    pub iterations: Option<u64>,
+}
+
+impl Db {
+    /// Opens (creating if needed) the database at `path`, migrating an older schema.
+    pub fn open(path: &Path) -> Result<Db, Exit> {
+        let name = path.display().to_string();
+        let fail = |e: rusqlite::Error| Exit::input(format!("results database {name}: {e}"));
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| Exit::input(format!("results database {name}: cannot create {}: {e}", dir.display())))?;
+        }
+        let mut conn = Connection::open(path).map_err(fail)?;
+        conn.busy_timeout(Duration::from_secs(60)).map_err(fail)?;
+        conn.pragma_update(None, "journal_mode", "WAL").map_err(fail)?;
+        conn.pragma_update(None, "foreign_keys", "ON").map_err(fail)?;
+        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
+        let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(fail)?;
+        match version {
+            0 => {
+                tx.execute_batch(SCHEMA_V1).map_err(fail)?;
+                tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(fail)?;
+            }
+            SCHEMA_VERSION => {}
+            v => {
+                return Err(Exit::input(format!(
+                    "results database {name}: schema version {v} is newer than this vispred's ({SCHEMA_VERSION})"
+                )));
+            }
+        }
+        tx.commit().map_err(fail)?;
+        Ok(Db { conn, path: name })
+    }
+
+    fn fail(&self, e: rusqlite::Error) -> Exit {
+        Exit::input(format!("results database {}: {e}", self.path))
+    }
+
+    /// Whether a run with this key is stored.
+    pub fn has(&self, key: &str) -> Result<bool, Exit> {
+        self.conn
+            .query_row("SELECT 1 FROM runs WHERE key = ?1", [key], |_| Ok(()))
+            .optional()
+            .map(|r| r.is_some())
+            .map_err(|e| self.fail(e))
+    }
+
+    /// Stores a run with its tasks and curve in one transaction; a key already stored is left
+    /// as it is (returns false).
+    pub fn insert(&mut self, r: &RunRecord) -> Result<bool, Exit> {
+        let path = self.path.clone();
+        let fail = |e: rusqlite::Error| Exit::input(format!("results database {path}: {e}"));
+        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
+        let exists =
+            tx.query_row("SELECT 1 FROM runs WHERE key = ?1", [&r.key], |_| Ok(())).optional().map_err(fail)?;
+        if exists.is_some() {
+            return Ok(false);
+        }
+        let v = &r.results;
+        let l = &v["learning"];
+        tx.execute(
+            "INSERT INTO runs (key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
+             mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
+             vlm_output_tokens, run_dir) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, \
+             ?17, ?18, ?19)",
+            params![
+                r.key,
+                r.env,
+                r.approach,
+                r.seed as i64,
+                r.config,
+                v["num_tasks"].as_i64().unwrap_or(0),
+                v["solved"].as_i64().unwrap_or(0),
+                v["success_rate"].as_f64().unwrap_or(0.0),
+                v["budget_used_pct"].as_f64(),
+                v["mean_nodes"].as_f64(),
+                v["mean_time_s"].as_f64(),
+                v["wall_s"].as_f64(),
+                l["wall_s"].as_f64(),
+                l["iterations"].as_i64().or_else(|| l["cycles"].as_i64()),
+                l["interactions"].as_i64(),
+                l["vlm_requests"].as_i64(),
+                l["vlm_input_tokens"].as_i64(),
+                l["vlm_output_tokens"].as_i64(),
+                r.run_dir,
+            ],
+        )
+        .map_err(fail)?;
+        let id = tx.last_insert_rowid();
+        for (i, t) in v["tasks"].as_array().map(Vec::as_slice).unwrap_or(&[]).iter().enumerate() {
+            tx.execute(
+                "INSERT INTO tasks (run_id, task, solved, plans_tried, nodes, nodes_generated, skills_executed, time_s, \
+                 error) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+                params![
+                    id,
+                    t["index"].as_i64().unwrap_or(i as i64),
+                    t["solved"].as_bool().unwrap_or(false),
+                    t["plans_tried"].as_i64(),
+                    t["nodes"].as_i64(),
+                    t["nodes_generated"].as_i64(),
+                    t["skills_executed"].as_i64(),
+                    t["time_s"].as_f64(),
+                    t["error"].as_str(),
+                ],
+            )
+            .map_err(fail)?;
+        }
+        for c in &r.curve {
+            tx.execute(
+                "INSERT INTO curve (run_id, iteration, solve_rate, failed_plans, selected, candidates, interactions, \
+                 wall_s) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                params![
+                    id,
+                    c["iteration"].as_i64().unwrap_or(0),
+                    c["solve_rate"].as_f64(),
+                    c["failed_plans"].as_i64(),
+                    c["selected"].as_array().map(|s| s.len() as i64),
+                    c["candidates"].as_i64(),
+                    c["interactions"].as_i64(),
+                    c["wall_s"].as_f64(),
+                ],
+            )
+            .map_err(fail)?;
+        }
+        tx.commit().map_err(fail)?;
+        Ok(true)
+    }
+
+    /// Every run, ordered by environment, approach and seed.
+    pub fn runs(&self) -> Result<Vec<RunRow>, Exit> {
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT id, env, approach, seed, num_tasks, success_rate, budget_used_pct, mean_nodes, mean_time_s, \
+                 learn_wall_s, interactions, iterations FROM runs ORDER BY env, approach, seed, id",
+            )
+            .map_err(|e| self.fail(e))?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok(RunRow {
+                    id: r.get(0)?,
+                    env: r.get(1)?,
+                    approach: r.get(2)?,
+                    seed: r.get::<_, i64>(3)? as u64,
+                    num_tasks: r.get::<_, i64>(4)? as u64,
+                    success_rate: r.get(5)?,
+                    budget_used_pct: r.get(6)?,
+                    mean_nodes: r.get(7)?,
+                    mean_time_s: r.get(8)?,
+                    learn_wall_s: r.get(9)?,
+                    interactions: r.get::<_, Option<i64>>(10)?.map(|x| x as u64),
+                    iterations: r.get::<_, Option<i64>>(11)?.map(|x| x as u64),
+                })
+            })
+            .map_err(|e| self.fail(e))?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(|e| self.fail(e))
+    }
+
+    /// The number of rows of a table.
+    #[cfg(test)]
+    pub fn count(&self, table: &str) -> Result<u64, Exit> {
+        let sql = match table {
+            "runs" => "SELECT COUNT(*) FROM runs",
+            "tasks" => "SELECT COUNT(*) FROM tasks",
+            _ => "SELECT COUNT(*) FROM curve",
+        };
+        self.conn.query_row(sql, [], |r| r.get::<_, i64>(0)).map(|n| n as u64).map_err(|e| self.fail(e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(key: &str) -> RunRecord {
+        RunRecord {
+            key: key.into(),
+            env: "cover".into(),
+            approach: "ours".into(),
+            seed: 1,
+            config: "plan.budget = 8\n".into(),
+            results: serde_json::json!({
+                "num_tasks": 2, "solved": 1, "success_rate": 0.5, "budget_used_pct": 60.0,
+                "mean_nodes": 3.0, "mean_time_s": 0.1, "wall_s": 2.0,
+                "learning": {"iterations": 1, "interactions": 40, "wall_s": 1.0, "vlm_requests": 0},
+                "tasks": [{"index": 0, "solved": true, "plans_tried": 1}, {"index": 1, "solved": false}],
+            }),
+            curve: vec![serde_json::json!({"iteration": 0, "solve_rate": 0.4, "selected": ["A", "B"]})],
+            run_dir: "runs/x".into(),
+        }
+    }
+
+    #[test]
+    fn a_run_is_stored_once_with_its_tasks_and_curve() {
+        let dir = std::env::temp_dir().join(format!("vispred-db-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let path = dir.join("r.sqlite");
+        let mut db = Db::open(&path).unwrap();
+        assert!(db.insert(&record("k1")).unwrap());
+        assert!(!db.insert(&record("k1")).unwrap(), "a key already stored is left alone");
+        assert!(db.has("k1").unwrap() && !db.has("k2").unwrap());
+        assert_eq!((db.count("runs").unwrap(), db.count("tasks").unwrap(), db.count("curve").unwrap()), (1, 2, 1));
+        let rows = db.runs().unwrap();
+        assert_eq!(rows[0].interactions, Some(40));
+        assert_eq!(rows[0].budget_used_pct, Some(60.0));
+        // Reopening finds the schema in place.
+        drop(db);
+        let db = Db::open(&path).unwrap();
+        assert_eq!(db.count("runs").unwrap(), 1);
+        // A newer schema is refused, not overwritten.
+        db.conn.pragma_update(None, "user_version", 9).unwrap();
+        drop(db);
+        assert!(Db::open(&path).err().unwrap().message.contains("schema version 9 is newer"));
+    }
+}
