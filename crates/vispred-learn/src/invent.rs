@@ -138,6 +138,13 @@ pub struct Checkpoint {
     pub done: bool,
 }
 
+impl Checkpoint {
+    /// The plans of exploration `i` (0: before learning), per task.
+    pub fn plans(&self, i: usize) -> Option<Vec<Vec<Vec<GroundSkill>>>> {
+        self.explorations.get(i).map(|e| from_wire(e))
+    }
+}
+
 /// Told about progress (the binary draws bars).
 pub trait Observer {
     fn phase(&mut self, name: &str, total: usize);

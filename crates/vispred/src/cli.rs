@@ -232,9 +232,22 @@ pub struct SweepArgs {
     /// Where the runs' directories go.
     #[arg(long, value_name = "DIR", default_value = "runs/sweep")]
     pub runs: PathBuf,
-    /// Print the runs that would be made, and make none.
+    /// Print the runs that would be made (with `--backend slurm`, the sbatch scripts), and
+    /// make none.
     #[arg(long)]
     pub dry_run: bool,
+    /// local: run on this machine with `--workers`; slurm: write an sbatch job array (one
+    /// element per run, each into a database of its own under RUNS/slurm/db) and a merge job
+    /// that folds them into `--db` when the array ends, and submit both with `sbatch`.
+    #[arg(long, default_value = "local", value_parser = ["local", "slurm"])]
+    pub backend: String,
+    /// An extra `#SBATCH` line for the Slurm scripts, e.g. `--sbatch-arg=--partition=long`
+    /// or `--sbatch-arg=--time=04:00:00` (repeatable).
+    #[arg(long = "sbatch-arg", value_name = "ARG", allow_hyphen_values = true)]
+    pub sbatch_arg: Vec<String>,
+    /// Run only grid cell N (what each Slurm array element does).
+    #[arg(long, value_name = "N", hide = true)]
+    pub cell: Option<usize>,
 }
 
 #[derive(Args, Debug)]
@@ -242,9 +255,14 @@ pub struct ReportArgs {
     /// The results database a sweep wrote.
     #[arg(long, value_name = "FILE")]
     pub db: PathBuf,
-    /// Also write report.md, summary.csv and runs.csv here.
+    /// Also write report.md, summary.csv, runs.csv, the figures (PNG and SVG) and an HTML
+    /// page per learned model here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// First fold these databases' runs into `--db` (created if missing), skipping runs it
+    /// holds already: how a Slurm sweep's per-run databases are gathered.
+    #[arg(long, value_name = "DB", num_args = 1..)]
+    pub merge: Vec<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]

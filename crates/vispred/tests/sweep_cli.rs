@@ -95,6 +95,12 @@ fn a_sweep_fills_the_database_once_and_the_report_reads_it() {
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
     assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count(), 5);
+    for fig in ["success", "budget_used"] {
+        assert!(out.join(format!("{fig}.png")).is_file(), "{fig}.png");
+        let svg = std::fs::read_to_string(out.join(format!("{fig}.svg"))).unwrap();
+        assert!(svg.contains("environment") && svg.contains("cover") && svg.contains("oracle"), "{fig}.svg");
+        assert!(md.contains(&format!("({fig}.png)")), "{md}");
+    }
 }
 
 #[test]
@@ -126,6 +132,156 @@ fn a_sweep_killed_midway_completes_on_rerun_without_duplicates() {
     let o = cmd(&cache, &args).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert_eq!(db_counts(&db), (4, 12, 0, 0));
+
+    // The report draws learning curves and a page per learned model (ours).
+    let out = dir.join("report");
+    let o = cmd(&cache, &["report", "--db", d, "--out", out.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let svg = std::fs::read_to_string(out.join("learning_cover.svg")).unwrap();
+    for label in ["iteration", "failed plans", "selected predicates", "ours"] {
+        assert!(svg.contains(label), "learning curve lacks {label}");
+    }
+    let pages: Vec<PathBuf> = std::fs::read_dir(out.join("models"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "html"))
+        .collect();
+    assert_eq!(pages.len(), 2, "one page per ours run: {pages:?}");
+    for page in &pages {
+        check_page(page);
+    }
+}
+
+/// A model page is well-formed HTML whose images exist, shows the model's parts, and (where
+/// Chromium is installed) loads in a headless browser.
+fn check_page(page: &Path) {
+    let html = std::fs::read_to_string(page).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    for part in [
+        "<h2>Predicates</h2>",
+        "<h2>High-level actions</h2>",
+        "(:action ",
+        "Covers(",
+        "is <b>true</b>",
+        "is <b>false</b>",
+    ] {
+        assert!(html.contains(part), "{} lacks {part}", page.display());
+    }
+    // Every element but the void ones is closed, in order.
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = html.as_str();
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i + 1..];
+        let end = rest.find('>').expect("an unclosed tag");
+        let tag = &rest[..end];
+        rest = &rest[end + 1..];
+        if tag.starts_with('!') {
+            continue;
+        }
+        let name: String = tag.trim_start_matches('/').chars().take_while(|c| c.is_ascii_alphanumeric()).collect();
+        if ["meta", "img", "br", "link"].contains(&name.as_str()) {
+            continue;
+        }
+        if tag.starts_with('/') {
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.as_str()),
+                "{}: </{name}> closes the wrong element",
+                page.display()
+            );
+        } else {
+            stack.push(name);
+        }
+    }
+    assert!(stack.is_empty(), "{}: unclosed {stack:?}", page.display());
+    let dir = page.parent().unwrap();
+    for src in html.split("src=\"").skip(1).map(|s| &s[..s.find('"').unwrap()]) {
+        assert!(dir.join(src).is_file(), "{src} is missing");
+    }
+    let chromium = Path::new("/usr/bin/chromium");
+    if !chromium.is_file() {
+        assert!(
+            std::env::var_os("VISPRED_REQUIRE_BROWSER").is_none(),
+            "VISPRED_REQUIRE_BROWSER is set but Chromium is missing"
+        );
+        eprintln!("note: Chromium is not installed; the page was checked as HTML only");
+        return;
+    }
+    let profile = temp_dir("chromium-profile");
+    let o = Command::new(chromium)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run"])
+        .args(["--disable-background-networking", "--disable-component-update", "--disable-sync"])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("--dump-dom")
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&o.stdout);
+    assert!(dom.contains("High-level actions") && dom.contains("<img"), "Chromium did not render {}", page.display());
+}
+
+#[test]
+fn a_slurm_sweep_dry_run_prints_the_array_and_merge_scripts() {
+    let dir = temp_dir("sweep-slurm-dry");
+    let cache = dir.join("cache");
+    let db = dir.join("r.sqlite");
+    let runs = dir.join("runs");
+    let mut args = sweep_args(db.to_str().unwrap(), runs.to_str().unwrap(), "oracle", "1");
+    args.extend(["--backend", "slurm", "--dry-run", "--sbatch-arg=--time=00:10:00"]);
+    let o = cmd(&cache, &args).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let t = text(&o);
+    for part in [
+        "#SBATCH --array=0,1",
+        "#SBATCH --time=00:10:00",
+        "--cell \"$SLURM_ARRAY_TASK_ID\"",
+        "cell-\"$SLURM_ARRAY_TASK_ID\".sqlite",
+        "report --db",
+        "--merge",
+        "--set experiment.num_tasks=3",
+    ] {
+        assert!(t.contains(part), "{part} missing from:\n{t}");
+    }
+    assert!(!db.exists() || db_counts(&db).0 == 0, "a dry run makes no run");
+    assert!(!runs.join("slurm").exists(), "a dry run writes no script");
+}
+
+/// Needs a Slurm cluster (`scripts/slurm-single-node.sh` starts one on this machine; `.ci/run`
+/// does so and sets VISPRED_REQUIRE_SLURM, so that there the test cannot be skipped).
+#[test]
+fn a_slurm_sweep_runs_a_two_run_array_and_merges_the_results() {
+    let up = Command::new("sinfo").args(["-h", "-o", "%t"]).output().is_ok_and(|o| {
+        o.status.success()
+            && String::from_utf8_lossy(&o.stdout).lines().any(|l| ["idle", "mix", "alloc"].contains(&l.trim()))
+    });
+    if !up {
+        assert!(
+            std::env::var_os("VISPRED_REQUIRE_SLURM").is_none(),
+            "VISPRED_REQUIRE_SLURM is set but no Slurm node is up"
+        );
+        eprintln!("note: no Slurm cluster here (scripts/slurm-single-node.sh starts one); skipped");
+        return;
+    }
+    let dir = temp_dir("sweep-slurm");
+    let cache = dir.join("cache");
+    let db = dir.join("r.sqlite");
+    let runs = dir.join("runs");
+    let mut args = sweep_args(db.to_str().unwrap(), runs.to_str().unwrap(), "oracle", "1");
+    args.extend(["--backend", "slurm"]);
+    let o = cmd(&cache, &args).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(text(&o).contains("2 to submit"), "{}", text(&o));
+    // The merge job runs after the array: wait for it (the cluster's queue decides when).
+    let t0 = Instant::now();
+    while !(db.is_file() && db_counts(&db).0 == 2) {
+        assert!(t0.elapsed() < Duration::from_secs(900), "the Slurm jobs did not finish: {}", text(&o));
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    assert_eq!(db_counts(&db), (2, 6, 0, 0));
+    assert!(runs.join("slurm/cell-0.out").is_file() && runs.join("slurm/cell-1.out").is_file());
+    // Submitting again finds nothing left to do.
+    let o = cmd(&cache, &args).output().unwrap();
+    assert!(text(&o).contains("2 done, 0 to submit"), "{}", text(&o));
 }
 
 #[test]

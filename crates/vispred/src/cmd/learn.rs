@@ -492,22 +492,14 @@ fn write_curve(dir: &Path, curve: &[Iteration]) -> Result<(), Exit> {
     Ok(())
 }
 
-/// Evaluates a learned model on `tasks`: given predicates by ground truth, learned primitives
-/// by their perception programs, derived ones by their rules. Optionally exports the tasks as
-/// PDDL problems over the model first.
-#[allow(clippy::too_many_arguments)]
-pub fn evaluate_model(
-    env: &dyn Environment,
-    model: &LearnedModel,
+/// How `model` sees states: its given predicates by the environment's ground truth, its
+/// learned primitives by their programs (sandboxed), its derived predicates by their rules.
+pub fn model_abstractor<'a>(
+    env: &'a dyn Environment,
+    model: &'a LearnedModel,
     backend: Arc<dyn vispred_perception::Backend>,
     perception: &crate::cli::PerceptionArgs,
-    run: &RunSettings,
-    tasks: &[vispred_core::Task],
-    solvable: &[bool],
-    seed: u64,
-    export: Option<&Path>,
-    progress: &mut Progress,
-) -> Result<vispred_learn::EvalReport, Exit> {
+) -> Result<ModelAbstractor<'a, ModelClassifier<'a>>, Exit> {
     let given: Vec<String> = model.predicates.iter().filter(|p| p.kind == "given").map(|p| p.name.clone()).collect();
     let programs = if model.programs.is_empty() {
         None
@@ -524,7 +516,26 @@ pub fn evaluate_model(
     };
     let classifier = ModelClassifier::new(env, &model.domain.predicates, &given, programs)
         .map_err(|e| Exit::input(e.to_string()))?;
-    let abstractor = ModelAbstractor { domain: &model.domain, classifier };
+    Ok(ModelAbstractor { domain: &model.domain, classifier })
+}
+
+/// Evaluates a learned model on `tasks`: given predicates by ground truth, learned primitives
+/// by their perception programs, derived ones by their rules. Optionally exports the tasks as
+/// PDDL problems over the model first.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_model(
+    env: &dyn Environment,
+    model: &LearnedModel,
+    backend: Arc<dyn vispred_perception::Backend>,
+    perception: &crate::cli::PerceptionArgs,
+    run: &RunSettings,
+    tasks: &[vispred_core::Task],
+    solvable: &[bool],
+    seed: u64,
+    export: Option<&Path>,
+    progress: &mut Progress,
+) -> Result<vispred_learn::EvalReport, Exit> {
+    let abstractor = model_abstractor(env, model, backend, perception)?;
     vispred_learn::execute::check_skills(env, &model.domain).map_err(|e| Exit::input(e.to_string()))?;
     if let Some(dir) = export {
         super::eval::export_problems(env, tasks, &model.domain, &abstractor, dir)?;

@@ -64,6 +64,11 @@ CREATE TABLE curve (
 );
 ";
 
+/// The columns of `runs` but its id (what a merge copies).
+const RUN_COLUMNS: &str = "key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
+    mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
+    vlm_output_tokens, run_dir";
+
 /// One finished run, as the database stores it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunRecord {
@@ -146,6 +151,19 @@ pub struct RunRow {
     pub learn_wall_s: Option<f64>,
     pub interactions: Option<u64>,
     pub iterations: Option<u64>,
+    pub run_dir: String,
+}
+
+/// One iteration of a run's learning curve, as `report` reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CurveRow {
+    pub env: String,
+    pub approach: String,
+    pub seed: u64,
+    pub iteration: u64,
+    pub solve_rate: Option<f64>,
+    pub failed_plans: Option<f64>,
+    pub selected: Option<f64>,
 }
 
 impl Db {
@@ -279,7 +297,7 @@ impl Db {
             .conn
             .prepare(
                 "SELECT id, env, approach, seed, num_tasks, success_rate, budget_used_pct, mean_nodes, mean_time_s, \
-                 learn_wall_s, interactions, iterations FROM runs ORDER BY env, approach, seed, id",
+                 learn_wall_s, interactions, iterations, run_dir FROM runs ORDER BY env, approach, seed, id",
             )
             .map_err(|e| self.fail(e))?;
         let rows = stmt
@@ -297,6 +315,65 @@ impl Db {
                     learn_wall_s: r.get(9)?,
                     interactions: r.get::<_, Option<i64>>(10)?.map(|x| x as u64),
                     iterations: r.get::<_, Option<i64>>(11)?.map(|x| x as u64),
+                    run_dir: r.get(12)?,
+                })
+            })
+            .map_err(|e| self.fail(e))?;
+        rows.collect::<Result<Vec<_>, _>>().map_err(|e| self.fail(e))
+    }
+
+    /// Copies the runs of the database at `src` that this one does not hold (by key), with
+    /// their tasks and curves, in one transaction; returns how many were new.
+    pub fn merge(&mut self, src: &Path) -> Result<usize, Exit> {
+        // Opening checks (or migrates) the source's schema first.
+        drop(Db::open(src)?);
+        let path = self.path.clone();
+        let fail = |e: rusqlite::Error| Exit::input(format!("results database {path}: merging {}: {e}", src.display()));
+        self.conn.execute("ATTACH DATABASE ?1 AS src", [src.display().to_string()]).map_err(fail)?;
+        let result = (|| {
+            let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            tx.execute_batch(&format!(
+                "CREATE TEMP TABLE new_keys AS SELECT key FROM src.runs WHERE key NOT IN (SELECT key FROM main.runs);
+                 INSERT INTO main.runs ({RUN_COLUMNS}) SELECT {RUN_COLUMNS} FROM src.runs WHERE key IN (SELECT key FROM new_keys);
+                 INSERT INTO main.tasks SELECT m.id, t.task, t.solved, t.plans_tried, t.nodes, t.nodes_generated,
+                     t.skills_executed, t.time_s, t.error
+                   FROM src.tasks t JOIN src.runs s ON s.id = t.run_id JOIN main.runs m ON m.key = s.key
+                   WHERE s.key IN (SELECT key FROM new_keys);
+                 INSERT INTO main.curve SELECT m.id, c.iteration, c.solve_rate, c.failed_plans, c.selected, c.candidates,
+                     c.interactions, c.wall_s
+                   FROM src.curve c JOIN src.runs s ON s.id = c.run_id JOIN main.runs m ON m.key = s.key
+                   WHERE s.key IN (SELECT key FROM new_keys);"
+            ))?;
+            let n: i64 = tx.query_row("SELECT COUNT(*) FROM new_keys", [], |r| r.get(0))?;
+            tx.execute_batch("DROP TABLE temp.new_keys")?;
+            tx.commit()?;
+            Ok(n as usize)
+        })();
+        let detached = self.conn.execute("DETACH DATABASE src", []);
+        let n = result.map_err(fail)?;
+        detached.map_err(fail)?;
+        Ok(n)
+    }
+
+    /// Every learning-curve row with its run's environment, approach and seed.
+    pub fn curves(&self) -> Result<Vec<CurveRow>, Exit> {
+        let mut stmt = self
+            .conn
+            .prepare(
+                "SELECT r.env, r.approach, r.seed, c.iteration, c.solve_rate, c.failed_plans, c.selected \
+                 FROM curve c JOIN runs r ON r.id = c.run_id ORDER BY r.env, r.approach, r.seed, c.iteration",
+            )
+            .map_err(|e| self.fail(e))?;
+        let rows = stmt
+            .query_map([], |r| {
+                Ok(CurveRow {
+                    env: r.get(0)?,
+                    approach: r.get(1)?,
+                    seed: r.get::<_, i64>(2)? as u64,
+                    iteration: r.get::<_, i64>(3)? as u64,
+                    solve_rate: r.get(4)?,
+                    failed_plans: r.get::<_, Option<i64>>(5)?.map(|x| x as f64),
+                    selected: r.get::<_, Option<i64>>(6)?.map(|x| x as f64),
                 })
             })
             .map_err(|e| self.fail(e))?;
@@ -350,10 +427,21 @@ mod tests {
         let rows = db.runs().unwrap();
         assert_eq!(rows[0].interactions, Some(40));
         assert_eq!(rows[0].budget_used_pct, Some(60.0));
+        let curve = db.curves().unwrap();
+        assert_eq!((curve.len(), curve[0].selected, curve[0].solve_rate), (1, Some(2.0), Some(0.4)));
         // Reopening finds the schema in place.
         drop(db);
         let db = Db::open(&path).unwrap();
         assert_eq!(db.count("runs").unwrap(), 1);
+        // Merging copies only the runs a database lacks.
+        let other = dir.join("o.sqlite");
+        let mut o = Db::open(&other).unwrap();
+        o.insert(&record("k1")).unwrap();
+        o.insert(&record("k2")).unwrap();
+        let mut db = db;
+        assert_eq!(db.merge(&other).unwrap(), 1);
+        assert_eq!(db.merge(&other).unwrap(), 0);
+        assert_eq!((db.count("runs").unwrap(), db.count("tasks").unwrap(), db.count("curve").unwrap()), (2, 4, 2));
         // A newer schema is refused, not overwritten.
         db.conn.pragma_update(None, "user_version", 9).unwrap();
         drop(db);

@@ -16,6 +16,9 @@ use crate::cli::SweepArgs;
 use crate::config::{self, Experiment, Loaded};
 use crate::results::{Db, RunRecord};
 
+mod board;
+mod slurm;
+
 /// One cell of the grid.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Cell {
@@ -129,10 +132,17 @@ fn learn_args(args: &SweepArgs, x: &Experiment, cell: &Cell) -> Vec<String> {
 }
 
 pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
-    let (x, cells) = grid(args)?;
+    let (x, mut cells) = grid(args)?;
+    if let Some(n) = args.cell {
+        if n >= cells.len() {
+            return Err(Exit::input(format!("--cell {n}: the grid has {} cells (0..{})", cells.len(), cells.len())));
+        }
+        cells = vec![cells.swap_remove(n)];
+    }
     let mut db = Db::open(&args.db)?;
     let mut todo = VecDeque::new();
-    for c in cells.iter() {
+    let mut todo_index = Vec::new();
+    for (i, c) in cells.iter().enumerate() {
         if db.has(&c.key)? {
             continue;
         }
@@ -142,6 +152,17 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
             continue;
         }
         todo.push_back(c.clone());
+        todo_index.push(i);
+    }
+    if args.backend == "slurm" && args.cell.is_none() {
+        println!(
+            "sweep: {} cells, {} done, {} to submit to Slurm; results in {}",
+            cells.len(),
+            cells.len() - todo.len(),
+            todo.len(),
+            args.db.display()
+        );
+        return slurm::submit(args, &todo_index);
     }
     let total = todo.len();
     println!(
@@ -164,39 +185,53 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
     let queue = Mutex::new(todo);
     let db = Mutex::new(db);
     let failed = Mutex::new(Vec::new());
-    let done = Mutex::new(0usize);
+    let workers = args.workers.clamp(1, total.max(1));
+    let board = board::Board::new(total, workers);
     let t0 = Instant::now();
+    let running = std::sync::atomic::AtomicUsize::new(workers);
     std::thread::scope(|s| {
-        for worker in 0..args.workers.max(1) {
-            let (queue, db, failed, done, exe, x) = (&queue, &db, &failed, &done, &exe, &x);
+        // Moves the board's clocks and log lines between runs' ends.
+        s.spawn(|| {
+            while running.load(std::sync::atomic::Ordering::Relaxed) > 0 {
+                std::thread::sleep(std::time::Duration::from_millis(250));
+                board.tick();
+            }
+        });
+        for worker in 0..workers {
+            let (queue, db, failed, exe, x, board, running) = (&queue, &db, &failed, &exe, &x, &board, &running);
             s.spawn(move || {
                 loop {
                     let Some(cell) = queue.lock().unwrap_or_else(|e| e.into_inner()).pop_front() else { break };
+                    let what = format!("{} {} seed {}", cell.env, cell.approach, cell.seed);
+                    board.start(worker, &what, &cell.dir.join("log.txt"));
                     let started = Instant::now();
                     let outcome = run_cell(exe, &learn_args(args, x, &cell), &cell.dir).and_then(|()| {
                         let record = RunRecord::from_dir(&cell.dir, &cell.key)?;
                         db.lock().unwrap_or_else(|e| e.into_inner()).insert(&record)?;
                         Ok(record.results["success_rate"].as_f64().unwrap_or(0.0))
                     });
-                    let mut n = done.lock().unwrap_or_else(|e| e.into_inner());
-                    *n += 1;
-                    let what = format!("{} {} seed {}", cell.env, cell.approach, cell.seed);
                     match outcome {
-                        Ok(rate) => println!(
-                            "[{n}/{total}] worker {worker}: {what}: {:.1}% in {:.1} s (elapsed {:.0} s)",
-                            100.0 * rate,
-                            started.elapsed().as_secs_f64(),
-                            t0.elapsed().as_secs_f64()
+                        Ok(rate) => board.finish(
+                            worker,
+                            true,
+                            &format!(
+                                "worker {worker}: {what}: {:.1}% in {:.1} s (elapsed {:.0} s)",
+                                100.0 * rate,
+                                started.elapsed().as_secs_f64(),
+                                t0.elapsed().as_secs_f64()
+                            ),
                         ),
                         Err(e) => {
-                            println!("[{n}/{total}] worker {worker}: {what}: FAILED: {}", e.message);
-                            failed.lock().unwrap_or_else(|e| e.into_inner()).push(what);
+                            failed.lock().unwrap_or_else(|e| e.into_inner()).push(what.clone());
+                            board.finish(worker, false, &format!("worker {worker}: {what}: FAILED: {}", e.message))
                         }
-                    }
+                    };
                 }
+                running.fetch_sub(1, std::sync::atomic::Ordering::Relaxed);
             });
         }
     });
+    board.clear();
     let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
     if failed.is_empty() {
         println!("sweep: done; `vispred report --db {}` prints the tables", args.db.display());
@@ -213,8 +248,13 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
 fn run_cell(exe: &Path, args: &[String], dir: &Path) -> Result<(), Exit> {
     std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
     let log_path = dir.join("log.txt");
-    let log = std::fs::File::create(&log_path)
+    // Appended to: a resumed run's log keeps what the interrupted one wrote.
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
         .map_err(|e| Exit::input(format!("cannot write {}: {e}", log_path.display())))?;
+    let _ = std::io::Write::write_all(&mut log, format!("$ vispred {}\n", args.join(" ")).as_bytes());
     let err = log.try_clone().map_err(|e| Exit::input(format!("{}: {e}", log_path.display())))?;
     let status = Command::new(exe)
         .args(args)

@@ -1,14 +1,19 @@
 //! `vispred report --db F [--out DIR]`: the paper's tables from a results database — success
 //! per environment × approach as mean ± std over seeds, planning budget used, nodes and time
 //! (appendix Table 3), training interactions and learning time — in the terminal, and as
-//! Markdown (`report.md`) and CSV (`summary.csv`, and `runs.csv` with one row per run).
+//! Markdown (`report.md`) and CSV (`summary.csv`, and `runs.csv` with one row per run); and
+//! the figures (`plots`) as PNG and SVG.
+
+mod model_page;
+mod plots;
 
 use std::fmt::Write as _;
 
 use crate::Exit;
 use crate::cli::ReportArgs;
 use crate::config::{APPROACHES, ENVS};
-use crate::results::{Db, RunRow};
+use crate::results::{CurveRow, Db, RunRow};
+use plots::{Bars, Curves, Figure};
 
 /// One environment × approach cell: its runs' values.
 #[derive(Clone, Debug, PartialEq)]
@@ -159,8 +164,129 @@ fn runs_csv(runs: &[RunRow]) -> String {
     out
 }
 
+/// Environments and approaches of `runs`, in the paper's order.
+fn axes(runs: &[RunRow]) -> (Vec<String>, Vec<String>) {
+    let mut envs: Vec<String> = runs.iter().map(|r| r.env.clone()).collect();
+    let mut approaches: Vec<String> = runs.iter().map(|r| r.approach.clone()).collect();
+    envs.sort_by(|a, b| (rank(&ENVS, a), a).cmp(&(rank(&ENVS, b), b)));
+    approaches.sort_by(|a, b| (rank(&APPROACHES, a), a).cmp(&(rank(&APPROACHES, b), b)));
+    envs.dedup();
+    approaches.dedup();
+    (envs, approaches)
+}
+
+/// Grouped bars of `value` (mean ± std over seeds); approaches without a value are left out.
+fn bars(runs: &[RunRow], title: &str, y_desc: &str, value: impl Fn(&RunRow) -> Option<f64>) -> Bars {
+    let (envs, all) = axes(runs);
+    let approaches: Vec<String> =
+        all.into_iter().filter(|a| runs.iter().any(|r| &r.approach == a && value(r).is_some())).collect();
+    let values = envs
+        .iter()
+        .map(|e| {
+            approaches
+                .iter()
+                .map(|a| {
+                    let xs: Vec<f64> =
+                        runs.iter().filter(|r| &r.env == e && &r.approach == a).filter_map(&value).collect();
+                    (!xs.is_empty()).then(|| mean_std(&xs))
+                })
+                .collect()
+        })
+        .collect();
+    Bars { title: title.into(), y_desc: y_desc.into(), y_max: 100.0, envs, approaches, values }
+}
+
+/// An environment's learning curves: each approach's mean over seeds per iteration. MAPLE's
+/// cycles are not learning iterations and are left out.
+fn curves(env: &str, rows: &[CurveRow]) -> Option<Curves> {
+    let rows: Vec<&CurveRow> = rows.iter().filter(|r| r.env == env && r.approach != "maple").collect();
+    if rows.is_empty() {
+        return None;
+    }
+    let mut approaches: Vec<&str> = rows.iter().map(|r| r.approach.as_str()).collect();
+    approaches.sort_by_key(|a| (rank(&APPROACHES, a), *a));
+    approaches.dedup();
+    let line = |a: &str, f: &dyn Fn(&CurveRow) -> Option<f64>| {
+        let mut its: Vec<u64> = rows.iter().filter(|r| r.approach == a).map(|r| r.iteration).collect();
+        its.dedup();
+        let pts: Vec<(f64, f64)> = its
+            .iter()
+            .filter_map(|&i| {
+                let xs: Vec<f64> =
+                    rows.iter().filter(|r| r.approach == a && r.iteration == i).filter_map(|r| f(r)).collect();
+                (!xs.is_empty()).then(|| (i as f64, mean_std(&xs).0))
+            })
+            .collect();
+        (a.to_string(), pts)
+    };
+    let panel = |label: &str, f: &dyn Fn(&CurveRow) -> Option<f64>| {
+        (label.to_string(), approaches.iter().map(|a| line(a, f)).filter(|l| !l.1.is_empty()).collect::<Vec<_>>())
+    };
+    Some(Curves {
+        title: format!("{env}: learning curves (mean over seeds)"),
+        panels: vec![
+            panel("failed plans", &|r| r.failed_plans),
+            panel("training solve rate (%)", &|r| r.solve_rate.map(|x| 100.0 * x)),
+            panel("selected predicates", &|r| r.selected),
+        ],
+    })
+}
+
+/// Writes the figures into `dir`; returns their Markdown.
+fn figures(dir: &std::path::Path, runs: &[RunRow], rows: &[CurveRow]) -> Result<String, Exit> {
+    let mut md = String::from("\n## Figures\n\n");
+    Figure::Bars(bars(runs, "Test success rate", "success rate (%)", |r| Some(100.0 * r.success_rate)))
+        .save(dir, "success")?;
+    md.push_str("![Test success rate per environment and approach, mean ± std over seeds](success.png)\n\n");
+    let budget = bars(runs, "Planning budget used", "budget used (%)", |r| r.budget_used_pct);
+    if !budget.approaches.is_empty() {
+        Figure::Bars(budget).save(dir, "budget_used")?;
+        md.push_str("![Share of the planning budget used on test tasks](budget_used.png)\n\n");
+    }
+    for env in axes(runs).0 {
+        if let Some(c) = curves(&env, rows) {
+            Figure::Curves(c).save(dir, &format!("learning_{env}"))?;
+            let _ = writeln!(md, "![{env}: learning curves](learning_{env}.png)\n");
+        }
+    }
+    Ok(md)
+}
+
+/// An HTML page per learned model (runs that plan with predicates and kept their model);
+/// returns their Markdown list. A page that cannot be made is reported and skipped.
+fn model_pages(dir: &std::path::Path, runs: &[RunRow]) -> String {
+    let mut md = String::new();
+    let pages = dir.join("models");
+    for r in runs {
+        let run_dir = std::path::Path::new(&r.run_dir);
+        if r.approach == "maple"
+            || !run_dir.join("model/model.json").is_file()
+            || !run_dir.join("checkpoint.json").is_file()
+        {
+            continue;
+        }
+        let name = run_dir.file_name().map_or_else(|| format!("run{}", r.id), |n| n.to_string_lossy().into_owned());
+        match model_page::write(run_dir, &pages, &name) {
+            Ok(_) => {
+                let _ = writeln!(md, "- [{} {} seed {}](models/{name}.html)", r.env, r.approach, r.seed);
+            }
+            Err(e) => eprintln!("report: no model page for {}: {}", run_dir.display(), e.message),
+        }
+    }
+    if md.is_empty() { md } else { format!("\n## Learned models\n\n{md}") }
+}
+
 pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
-    if !args.db.is_file() {
+    if !args.merge.is_empty() {
+        let mut db = Db::open(&args.db)?;
+        for src in &args.merge {
+            if !src.is_file() {
+                return Err(Exit::input(format!("--merge {}: no such results database", src.display())));
+            }
+            let n = db.merge(src)?;
+            println!("report: merged {n} new run(s) from {}", src.display());
+        }
+    } else if !args.db.is_file() {
         return Err(Exit::input(format!("{}: no such results database", args.db.display())));
     }
     let db = Db::open(&args.db)?;
@@ -179,7 +305,8 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
              executed in training.\n\n{table}",
             args.db.display(),
             runs.len()
-        );
+        ) + &figures(dir, &runs, &db.curves()?)?
+            + &model_pages(dir, &runs);
         for (name, text) in [("report.md", md), ("summary.csv", summary_csv(&cells)), ("runs.csv", runs_csv(&runs))] {
             super::eval::write_atomic(&dir.join(name), &text)?;
         }
@@ -206,6 +333,7 @@ mod tests {
             learn_wall_s: None,
             interactions: Some(100 * seed),
             iterations: Some(1),
+            run_dir: String::new(),
         }
     }
 

@@ -1,0 +1,346 @@
+//! An HTML page per learned model: its predicates (with their perception program or derived
+//! rule, origin and cost), its HLAs in PDDL, and for each predicate a labelled example image
+//! where it is true and one where it is false. The examples come from the run's own data —
+//! the plans its checkpoint recorded, replayed in the simulator — classified by the model
+//! itself, as a robot running it would see them.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use image::RgbImage;
+use serde_json::Value;
+use vispred_core::{AbstractState, Environment, ObjectId, PredicateId, Split, State};
+use vispred_learn::Abstractor;
+use vispred_learn::data::Dataset;
+use vispred_learn::explore::{Renders, replay};
+use vispred_learn::invent::Checkpoint;
+use vispred_learn::model::LearnedModel;
+use vispred_sim::{LearnerView, SimEnvironment};
+
+use crate::Exit;
+use crate::cli::PerceptionArgs;
+use crate::cmd::setup;
+
+/// HTML-escapes `s`.
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The `(:action …)` blocks of a PDDL domain text, each with the comment lines before it.
+pub fn action_blocks(pddl: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = pddl;
+    while let Some(at) = rest.find("(:action") {
+        let comments: String = rest[..at]
+            .trim_end()
+            .lines()
+            .rev()
+            .take_while(|l| l.trim_start().starts_with(";;"))
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+            .map(|l| format!("{}\n", l.trim()))
+            .collect();
+        let mut depth = 0i32;
+        let mut end = at;
+        for (i, ch) in rest[at..].char_indices() {
+            match ch {
+                '(' => depth += 1,
+                ')' => {
+                    depth -= 1;
+                    if depth == 0 {
+                        end = at + i + 1;
+                        break;
+                    }
+                }
+                _ => {}
+            }
+        }
+        if end == at {
+            break;
+        }
+        out.push(format!("{comments}{}", dedent(&rest[at..end])));
+        rest = &rest[end..];
+    }
+    out
+}
+
+/// Removes the common leading indentation of the lines after the first.
+fn dedent(block: &str) -> String {
+    let indent = block.lines().skip(1).filter(|l| !l.trim().is_empty()).map(|l| l.len() - l.trim_start().len()).min();
+    let cut = indent.unwrap_or(0).saturating_sub(2);
+    block
+        .lines()
+        .enumerate()
+        .map(|(i, l)| if i == 0 { l } else { &l[cut.min(l.len())..] })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// One example: a state and the atom's objects in it.
+struct Example {
+    state: usize,
+    args: Vec<ObjectId>,
+}
+
+/// For each predicate id: a state where an atom of it holds, and a state where the same atom
+/// (the same objects) does not; when it never holds, the first state as a false example.
+fn examples(states: &[State], abs: &[AbstractState], n_preds: usize) -> Vec<(Option<Example>, Option<Example>)> {
+    (0..n_preds)
+        .map(|p| {
+            let pred = PredicateId(p as u32);
+            let hit = abs.iter().enumerate().find_map(|(i, a)| a.iter().find(|g| g.pred == pred).map(|g| (i, *g)));
+            match hit {
+                Some((i, atom)) => {
+                    let args = atom.args.to_vec();
+                    let ok = |j: usize| {
+                        let objs = &states[j].objects;
+                        args.iter().all(|o| o.index() < objs.len()) && !abs[j].contains(&atom)
+                    };
+                    let f = (0..states.len()).find(|&j| ok(j)).map(|j| Example { state: j, args: args.clone() });
+                    (Some(Example { state: i, args }), f)
+                }
+                None => (None, (!states.is_empty()).then(|| Example { state: 0, args: Vec::new() })),
+            }
+        })
+        .collect()
+}
+
+const BOX_COLOURS: [[u8; 3]; 4] = [[230, 30, 30], [30, 90, 230], [240, 160, 0], [20, 170, 60]];
+
+/// The state's labelled image with a box around each of `args` (by argument position).
+fn example_image(state: &State, args: &[ObjectId]) -> Option<RgbImage> {
+    let obs = state.observation.as_ref()?;
+    let mut img = RgbImage::from_raw(obs.width, obs.height, obs.labelled.clone())?;
+    for (k, o) in args.iter().enumerate() {
+        let Some(Some(b)) = obs.bboxes.get(o.index()) else { continue };
+        let c = image::Rgb(BOX_COLOURS[k % BOX_COLOURS.len()]);
+        let (x0, x1) = (b.left.min(b.right), b.left.max(b.right).min(obs.width - 1));
+        // Boxes count up from the bottom; image rows grow downwards.
+        let (lo, hi) = (b.lower.min(b.upper).min(obs.height - 1), b.lower.max(b.upper).min(obs.height - 1));
+        let (y0, y1) = (obs.height - 1 - hi, obs.height - 1 - lo);
+        for t in 0..3u32 {
+            for x in x0..=x1 {
+                for y in [y0.saturating_add(t).min(y1), y1.saturating_sub(t).max(y0)] {
+                    img.put_pixel(x, y, c);
+                }
+            }
+            for y in y0..=y1 {
+                for x in [x0.saturating_add(t).min(x1), x1.saturating_sub(t).max(x0)] {
+                    img.put_pixel(x, y, c);
+                }
+            }
+        }
+    }
+    Some(img)
+}
+
+/// The states the run's learner saw: its first and last explorations replayed.
+fn run_states(env: &dyn Environment, run_dir: &Path, results: &Value, seed: u64) -> Result<Vec<State>, Exit> {
+    let path = run_dir.join("checkpoint.json");
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| Exit::input(format!("cannot read {}: {e}", path.display())))?;
+    let cp: Checkpoint = serde_json::from_str(&text)
+        .map_err(|e| Exit::input(format!("{}: not a learning checkpoint: {e}", path.display())))?;
+    let n_train =
+        results["learning"]["train_tasks"].as_u64().map_or_else(|| env.default_num_tasks(Split::Train), |n| n as usize);
+    let tasks = env.tasks(Split::Train, n_train, seed).map_err(|e| Exit::input(e.to_string()))?;
+    let mut data = Dataset::new(tasks.iter().map(|t| t.goal.clone()).collect());
+    let mut renders = Renders::default();
+    let last = cp.explorations.len().saturating_sub(1);
+    let mut picks = vec![0, last];
+    picks.dedup();
+    for i in picks {
+        let Some(plans) = cp.plans(i) else { continue };
+        let relaxed = cp.relaxed.get(i).cloned().unwrap_or_default();
+        replay(env, &tasks[..plans.len().min(tasks.len())], &plans, &relaxed, &mut data, &mut renders)
+            .map_err(|e| Exit::input(format!("replaying {}: {e}", path.display())))?;
+    }
+    Ok(data.states().to_vec())
+}
+
+/// The perception a page classifies with: the run's own (a VLM's answers from the cache only).
+fn perception_of(results: &Value) -> PerceptionArgs {
+    let perception = match results["perception"].as_str().unwrap_or("sim") {
+        "vlm" => "replay",
+        p => p,
+    };
+    let profile = &results["perception_profile"];
+    let spec = match profile["source"].as_str() {
+        Some("preset") | None => profile["name"].as_str().map(str::to_string),
+        Some(file) => Some(file.to_string()),
+    };
+    PerceptionArgs {
+        perception: perception.to_string(),
+        error_rate: None,
+        perception_profile: spec,
+        vlm: None,
+        vlm_base_url: None,
+        max_per_request: 10,
+    }
+}
+
+/// Writes `out/NAME.html` (and its images under `out/NAME/`) for the run in `run_dir`.
+pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
+    let read =
+        |p: PathBuf| std::fs::read_to_string(&p).map_err(|e| Exit::input(format!("cannot read {}: {e}", p.display())));
+    let results: Value = serde_json::from_str(&read(run_dir.join("results.json"))?)
+        .map_err(|e| Exit::input(format!("{}: {e}", run_dir.join("results.json").display())))?;
+    let env_name = results["env"].as_str().unwrap_or_default().to_string();
+    let seed = results["seed"].as_u64().unwrap_or(1);
+    let model_dir = run_dir.join("model");
+    let model = vispred_learn::model::load_model(&model_dir).map_err(|e| Exit::input(e.to_string()))?;
+    let loaded = crate::config::load(Some(&run_dir.join("config.toml")), &[], Some(&env_name))?;
+    let sim: std::sync::Arc<dyn SimEnvironment> = setup::make_env(&env_name, &loaded.env)?;
+    let view = LearnerView::new(sim.clone());
+    let env: &dyn Environment = &view;
+    let states = run_states(env, run_dir, &results, seed)?;
+    let perception = perception_of(&results);
+    let cache = setup::open_cache()?;
+    let (backend, _) = setup::backend(&perception, &loaded.run, &sim, seed, &cache)?;
+    let abstractor = super::super::learn::model_abstractor(env, &model, backend, &perception)?;
+    let abs: Vec<AbstractState> = states.iter().map(|s| abstractor.abstract_state(s).unwrap_or_default()).collect();
+    let img_dir = out.join(name);
+    std::fs::create_dir_all(&img_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", img_dir.display())))?;
+    let ex = examples(&states, &abs, model.domain.predicates.len());
+    let pddl = read(model_dir.join("domain.pddl"))?;
+    let html = page(&model, &results, &states, &ex, &pddl, name, &img_dir)?;
+    let path = out.join(format!("{name}.html"));
+    super::super::eval::write_atomic(&path, &html)?;
+    Ok(path)
+}
+
+fn atom_text(model: &LearnedModel, pred: usize, state: &State, args: &[ObjectId]) -> String {
+    let p = model.domain.predicates.pred(PredicateId(pred as u32));
+    let names: Vec<&str> = args.iter().map(|o| state.objects.name(*o)).collect();
+    format!("{}({})", p.name, names.join(", "))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn figure(
+    model: &LearnedModel,
+    pred: usize,
+    states: &[State],
+    e: &Example,
+    holds: bool,
+    name: &str,
+    img_dir: &Path,
+) -> Result<String, Exit> {
+    let state = &states[e.state];
+    let label = if holds { "true" } else { "false" };
+    let Some(img) = example_image(state, &e.args) else {
+        return Ok(format!("<figure><figcaption>{label}: no image</figcaption></figure>"));
+    };
+    let file = format!("p{pred}_{label}.png");
+    let path = img_dir.join(&file);
+    img.save(&path).map_err(|e| Exit::input(format!("cannot write {}: {e}", path.display())))?;
+    let atom = if e.args.is_empty() {
+        format!("no atom of {} holds here", esc(&model.domain.predicates.pred(PredicateId(pred as u32)).name))
+    } else {
+        format!("{} is <b>{label}</b>", esc(&atom_text(model, pred, state, &e.args)))
+    };
+    Ok(format!(
+        "<figure class=\"{label}\"><img src=\"{}/{file}\" alt=\"{} {label}\" width=\"{}\" height=\"{}\"><figcaption>{atom} (state {})</figcaption></figure>",
+        esc(name),
+        esc(&model.domain.predicates.pred(PredicateId(pred as u32)).name),
+        img.width(),
+        img.height(),
+        e.state
+    ))
+}
+
+fn page(
+    model: &LearnedModel,
+    results: &Value,
+    states: &[State],
+    ex: &[(Option<Example>, Option<Example>)],
+    pddl: &str,
+    name: &str,
+    img_dir: &Path,
+) -> Result<String, Exit> {
+    let env = results["env"].as_str().unwrap_or("?");
+    let approach = results["approach"].as_str().unwrap_or("?");
+    let seed = results["seed"].as_u64().unwrap_or(0);
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{t}</title>\n<style>\n\
+         body {{ font-family: sans-serif; margin: 2em; max-width: 70em; }}\n\
+         pre {{ background: #f4f4f4; padding: 0.6em; overflow-x: auto; }}\n\
+         figure {{ display: inline-block; margin: 0.5em; vertical-align: top; }}\n\
+         figure img {{ max-width: 26em; height: auto; }}\n\
+         figure.true figcaption {{ color: #176317; }} figure.false figcaption {{ color: #8a1b1b; }}\n\
+         table {{ border-collapse: collapse; }} td, th {{ border: 1px solid #ccc; padding: 0.2em 0.5em; }}\n\
+         </style>\n</head>\n<body>\n<h1>{t}</h1>\n<p>Success on {n} test tasks: {sr:.1}%. Examples are states from this run's \
+         own exploration ({ns} states), classified by the model.</p>\n",
+        t = esc(&format!("{env} · {approach} · seed {seed}")),
+        n = results["num_tasks"].as_u64().unwrap_or(0),
+        sr = 100.0 * results["success_rate"].as_f64().unwrap_or(0.0),
+        ns = states.len(),
+    );
+    h.push_str("<h2>Predicates</h2>\n<table>\n<tr><th>predicate</th><th>kind</th><th>origin</th><th>iteration</th><th>cost</th></tr>\n");
+    for p in &model.predicates {
+        let _ = writeln!(
+            h,
+            "<tr><td><a href=\"#{id}\">{n}</a>({a})</td><td>{k}</td><td>{o}</td><td>{i}</td><td>{c}</td></tr>",
+            id = esc(&p.name),
+            n = esc(&p.name),
+            a = esc(&p.params.join(", ")),
+            k = esc(&p.kind),
+            o = esc(&format!("{}{}", p.origin, p.strategy.as_deref().map(|s| format!(" ({s})")).unwrap_or_default())),
+            i = p.iteration,
+            c = p.cost
+        );
+    }
+    h.push_str("</table>\n");
+    for p in &model.predicates {
+        let Some(id) = model.domain.predicates.get(&p.name) else { continue };
+        let _ = writeln!(h, "<h3 id=\"{0}\">{0}({1})</h3>", esc(&p.name), esc(&p.params.join(", ")));
+        let source = match (&p.program, &p.rule) {
+            (Some(file), _) => model.programs.iter().find(|(f, _)| f == file).map(|(_, s)| s.clone()),
+            (None, Some(rule)) => Some(rule.clone()),
+            _ => None,
+        };
+        match source {
+            Some(s) => {
+                let _ = writeln!(h, "<pre><code>{}</code></pre>", esc(&s));
+            }
+            None if p.kind == "given" => {
+                h.push_str("<p>Given (a goal predicate, classified by the environment).</p>\n")
+            }
+            None => {}
+        }
+        let (t, f) = &ex[id.index()];
+        match t {
+            Some(e) => h.push_str(&figure(model, id.index(), states, e, true, name, img_dir)?),
+            None => h.push_str("<p>Never true in the data.</p>"),
+        }
+        match f {
+            Some(e) => h.push_str(&figure(model, id.index(), states, e, false, name, img_dir)?),
+            None => h.push_str("<p>Never false in the data.</p>"),
+        }
+        h.push('\n');
+    }
+    h.push_str("<h2>High-level actions</h2>\n");
+    for block in action_blocks(pddl) {
+        let _ = writeln!(h, "<pre><code>{}</code></pre>", esc(&block));
+    }
+    h.push_str("</body>\n</html>\n");
+    Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn action_blocks_keep_their_comments_and_balance_parentheses() {
+        let pddl = "(define (domain d)\n  (:predicates (p ?x))\n  ;; vispred: skill Pick ?b\n  (:action A\n    :parameters (?b)\n    :effect (and (p ?b)))\n  (:action B :parameters () :effect (and))\n)\n";
+        let blocks = action_blocks(pddl);
+        assert_eq!(blocks.len(), 2);
+        assert!(blocks[0].starts_with(";; vispred: skill Pick ?b\n(:action A"), "{}", blocks[0]);
+        assert!(blocks[0].ends_with("(p ?b)))"), "{}", blocks[0]);
+        assert_eq!(blocks[1], "(:action B :parameters () :effect (and))");
+        assert_eq!(esc("<a & \"b\">"), "&lt;a &amp; &quot;b&quot;&gt;");
+    }
+}

@@ -1,0 +1,160 @@
+//! The sweep's progress on a terminal: one overall bar (runs done of all, failures, elapsed)
+//! and one line per worker (its run, how long it has been going, the last line of its log),
+//! redrawn in place on standard error. Finished runs are printed above the board on standard
+//! output, so a log or a pipe gets those lines and nothing else.
+
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+struct Slot {
+    what: String,
+    log: PathBuf,
+    started: Instant,
+}
+
+struct State {
+    done: usize,
+    failed: usize,
+    workers: Vec<Option<Slot>>,
+    /// Lines of the board on the screen now.
+    drawn: usize,
+}
+
+pub struct Board {
+    total: usize,
+    tty: bool,
+    started: Instant,
+    state: Mutex<State>,
+}
+
+/// The last non-empty line of a log (its last 4 KiB read).
+fn last_line(path: &Path) -> String {
+    let Ok(mut f) = std::fs::File::open(path) else { return String::new() };
+    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+    let _ = f.seek(SeekFrom::Start(len.saturating_sub(4096)));
+    let mut buf = Vec::new();
+    let _ = f.read_to_end(&mut buf);
+    String::from_utf8_lossy(&buf).lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string()
+}
+
+fn clock(s: u64) -> String {
+    if s >= 3600 { format!("{}h{:02}m", s / 3600, s / 60 % 60) } else { format!("{}m{:02}s", s / 60, s % 60) }
+}
+
+/// `s` cut to `n` characters.
+fn cut(s: &str, n: usize) -> String {
+    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n.saturating_sub(1)).chain(['…']).collect() }
+}
+
+impl Board {
+    pub fn new(total: usize, workers: usize) -> Board {
+        // SAFETY: isatty only reads the descriptor's state.
+        let tty = unsafe { libc::isatty(2) } == 1;
+        let state = State { done: 0, failed: 0, workers: (0..workers).map(|_| None).collect(), drawn: 0 };
+        Board { total, tty, started: Instant::now(), state: Mutex::new(state) }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Worker `w` starts a run whose output goes to `log`.
+    pub fn start(&self, w: usize, what: &str, log: &Path) {
+        let mut s = self.lock();
+        s.workers[w] = Some(Slot { what: what.to_string(), log: log.to_path_buf(), started: Instant::now() });
+        self.redraw(&mut s);
+    }
+
+    /// Worker `w` finished its run; `line` says how (printed above the board). Returns the
+    /// number of runs done so far.
+    pub fn finish(&self, w: usize, ok: bool, line: &str) -> usize {
+        let mut s = self.lock();
+        s.workers[w] = None;
+        s.done += 1;
+        s.failed += usize::from(!ok);
+        self.erase(&mut s);
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "[{}/{}] {line}", s.done, self.total);
+        let _ = out.flush();
+        drop(out);
+        self.redraw(&mut s);
+        s.done
+    }
+
+    /// Redraws the board (called by a ticker so elapsed times and log lines move).
+    pub fn tick(&self) {
+        let mut s = self.lock();
+        self.redraw(&mut s);
+    }
+
+    /// Removes the board from the screen.
+    pub fn clear(&self) {
+        let mut s = self.lock();
+        self.erase(&mut s);
+    }
+
+    fn erase(&self, s: &mut State) {
+        if !self.tty || s.drawn == 0 {
+            return;
+        }
+        let mut err = std::io::stderr().lock();
+        let _ = write!(err, "\r\x1b[2K");
+        for _ in 1..s.drawn {
+            let _ = write!(err, "\x1b[1A\x1b[2K");
+        }
+        let _ = err.flush();
+        s.drawn = 0;
+    }
+
+    fn redraw(&self, s: &mut State) {
+        if !self.tty {
+            return;
+        }
+        self.erase(s);
+        let width = 30usize;
+        let filled = (width * s.done).checked_div(self.total).unwrap_or(width);
+        let mut lines = vec![format!(
+            "sweep [{}{}] {}/{} runs{}, {}",
+            "#".repeat(filled),
+            "-".repeat(width - filled),
+            s.done,
+            self.total,
+            if s.failed > 0 { format!(" ({} failed)", s.failed) } else { String::new() },
+            clock(self.started.elapsed().as_secs())
+        )];
+        for (w, slot) in s.workers.iter().enumerate() {
+            lines.push(match slot {
+                Some(slot) => format!(
+                    "  worker {w}: {} {} | {}",
+                    slot.what,
+                    clock(slot.started.elapsed().as_secs()),
+                    cut(&last_line(&slot.log), 70)
+                ),
+                None => format!("  worker {w}: idle"),
+            });
+        }
+        let mut err = std::io::stderr().lock();
+        let _ = write!(err, "{}", lines.join("\n"));
+        let _ = err.flush();
+        s.drawn = lines.len();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_s_last_line_and_short_clocks() {
+        let dir = std::env::temp_dir().join(format!("vispred-board-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("log.txt");
+        std::fs::write(&log, "first\niteration 2: solve rate 0.8\n\n").unwrap();
+        assert_eq!(last_line(&log), "iteration 2: solve rate 0.8");
+        assert_eq!(last_line(&dir.join("none")), "");
+        assert_eq!((clock(65), clock(3725)), ("1m05s".to_string(), "1h02m".to_string()));
+        assert_eq!(cut("abcdef", 4), "abc…");
+    }
+}
