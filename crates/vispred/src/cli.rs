@@ -369,6 +369,32 @@ pub enum BenchCommand {
     /// hFF) on the shared planning sets. Installs both from PyPI into --venv on first use
     /// (with the shared bench/setup.sh). Runs one whole process per (planner, problem).
     Plan(BenchPlanArgs),
+    /// Learning wall time and training interactions per environment and approach: one
+    /// `vispred learn` process per (environment, approach, seed), one at a time; the table
+    /// replaces the `bench:learn` section of --out.
+    Learn(BenchLearnArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchLearnArgs {
+    /// Environments, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "cover,blocks,coffee,cover-heavy,balance")]
+    pub envs: Vec<String>,
+    /// Approaches that learn (ours, sym-pred, ablate-op, no-invent, maple), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "ours")]
+    pub approaches: Vec<String>,
+    /// Seeds: `1..5`, `1,2,7` or one.
+    #[arg(long, default_value = "1..5")]
+    pub seeds: String,
+    /// Settings for every run (see `vispred config keys`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Where the runs' directories go (replaced on each run).
+    #[arg(long, value_name = "DIR", default_value_os_t = crate::cmd::bench_learn_runs())]
+    pub runs: PathBuf,
+    /// The markdown report to update (only its learn section is replaced).
+    #[arg(long, default_value = "docs/benchmarks.md")]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]

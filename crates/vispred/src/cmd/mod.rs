@@ -19,6 +19,11 @@ use std::path::Path;
 use crate::Exit;
 use crate::cli::{Cli, Command};
 
+/// Where `vispred bench learn` puts its runs by default.
+pub fn bench_learn_runs() -> std::path::PathBuf {
+    std::env::temp_dir().join("vispred-bench-learn")
+}
+
 pub fn run(cli: Cli) -> Result<u8, Exit> {
     match cli.command {
         Command::Plan(args) => plan::run(&args),

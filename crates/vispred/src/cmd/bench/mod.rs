@@ -1,5 +1,6 @@
 //! `vispred bench ...`: measured comparisons whose results go into `docs/benchmarks.md`.
 
+mod learn;
 mod plan;
 mod report;
 
@@ -9,5 +10,6 @@ use crate::cli::BenchCommand;
 pub fn run(cmd: &BenchCommand) -> Result<u8, Exit> {
     match cmd {
         BenchCommand::Plan(args) => plan::run(args),
+        BenchCommand::Learn(args) => learn::run(args),
     }
 }

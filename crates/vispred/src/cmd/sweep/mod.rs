@@ -73,7 +73,7 @@ fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
 }
 
 /// `1..5`, `1,2,7` or `3`.
-fn parse_seeds(s: &str) -> Result<Vec<u64>, Exit> {
+pub fn parse_seeds(s: &str) -> Result<Vec<u64>, Exit> {
     let bad = || Exit::input(format!("--seeds {s}: expected a range `1..5`, a list `1,2,7` or one seed"));
     if let Some((a, b)) = s.split_once("..") {
         let (a, b): (u64, u64) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
