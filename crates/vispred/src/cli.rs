@@ -328,8 +328,10 @@ pub struct LearnArgs {
     /// Heavy 40, Blocks 400, Coffee 500, Balance 100), `maple.max_episode_steps` (an episode
     /// of cycle c runs at most min(2^(c+1), this) skills; 1000), `maple.fit_iters` (most Adam
     /// steps per refit), `maple.no_change` (stop a refit after this many steps without a
-    /// lower minibatch loss), `maple.batch` (512) and `maple.horizon` (skills per test task,
-    /// 1000); `learn.train_tasks` defaults to 1000 for maple. `vispred config keys` lists
+    /// lower minibatch loss), `maple.batch` (512), `maple.horizon` (skills per test task,
+    /// 1000) and `maple.max_interactions` (stop training after this many executed skills, to
+    /// compare at another approach's interaction budget); `learn.train_tasks` defaults to 1000
+    /// for maple. `vispred config keys` lists
     /// every setting.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,

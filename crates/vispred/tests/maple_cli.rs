@@ -75,6 +75,43 @@ fn maple_learns_in_every_environment_and_is_evaluated_in_distribution() {
 }
 
 #[test]
+fn an_interaction_budget_stops_training_early() {
+    let out = temp_dir("maple-budget");
+    let o = vispred(&[
+        "learn",
+        "--env",
+        "cover",
+        "--approach",
+        "maple",
+        "--num-tasks",
+        "4",
+        "--set",
+        "learn.train_tasks=30",
+        "--set",
+        "maple.cycles=3",
+        "--set",
+        "maple.episodes=6",
+        "--set",
+        "maple.fit_iters=60",
+        "--set",
+        "maple.batch=32",
+        "--set",
+        "maple.horizon=40",
+        "--set",
+        "maple.max_interactions=9",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let r = json(&out.join("results.json"));
+    let used = r["learning"]["interactions"].as_u64().unwrap();
+    assert!(used > 0 && used <= 9, "{used} interactions for a budget of 9");
+    // Cycle 0's six episodes run at most 2 skills each (12 > 9): the budget ends training
+    // in cycle 0 or 1, not after the schedule's 3 cycles.
+    assert!(r["learning"]["cycles"].as_u64().unwrap() <= 2, "{}", r["learning"]);
+}
+
+#[test]
 fn the_same_seed_gives_the_same_weights_and_eval_reruns_the_saved_policy() {
     let (a, b, c) = (temp_dir("maple-a"), temp_dir("maple-b"), temp_dir("maple-c"));
     for (out, seed) in [(&a, "1"), (&b, "1"), (&c, "2")] {

@@ -27,6 +27,10 @@ fn text(o: &Output) -> String {
 
 /// A small grid: Cover, two baselines that learn nothing (fast) and `ours` for one seed.
 fn sweep_args<'a>(db: &'a str, runs: &'a str, approaches: &'a str, workers: &'a str) -> Vec<&'a str> {
+    seeds_args(db, runs, approaches, workers, "1,2")
+}
+
+fn seeds_args<'a>(db: &'a str, runs: &'a str, approaches: &'a str, workers: &'a str, seeds: &'a str) -> Vec<&'a str> {
     let cfg = Box::leak(quick().display().to_string().into_boxed_str());
     vec![
         "sweep",
@@ -37,7 +41,7 @@ fn sweep_args<'a>(db: &'a str, runs: &'a str, approaches: &'a str, workers: &'a 
         "--approaches",
         approaches,
         "--seeds",
-        "1,2",
+        seeds,
         "--set",
         "experiment.num_tasks=3",
         "--set",
@@ -87,14 +91,38 @@ fn a_sweep_fills_the_database_once_and_the_report_reads_it() {
     assert!(text(&o).contains("4 done, 0 to run"), "{}", text(&o));
     assert_eq!(db_counts(&db), (4, 12, 0, 0));
 
+    // MAPLE (a tiny schedule) joins the same database: its rows sit beside the others.
+    let mut maple = seeds_args(d, r, "maple", "1", "1");
+    for s in [
+        "learn.train_tasks=20",
+        "maple.cycles=2",
+        "maple.episodes=4",
+        "maple.fit_iters=40",
+        "maple.batch=16",
+        "maple.horizon=20",
+    ] {
+        maple.extend(["--set", s]);
+    }
+    let o = cmd(&cache, &maple).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(db_counts(&db), (5, 15, 0, 0));
+
     let out = dir.join("report");
     let o = cmd(&cache, &["report", "--db", d, "--out", out.to_str().unwrap()]).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("| cover | no-invent | 2 |") && md.contains("| cover | oracle | 2 |"), "{md}");
+    // MAPLE plans nothing: no budget used, no nodes.
+    assert!(
+        md.contains("| cover | maple | 1 |")
+            && md.lines().any(|l| l.starts_with("| cover | maple | 1 |") && l.contains("| — | — |")),
+        "{md}"
+    );
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 3, "{csv}");
-    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count(), 5);
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count(), 6);
+    assert!(std::fs::read_to_string(out.join("success.svg")).unwrap().contains("maple"));
+    assert!(!std::fs::read_to_string(out.join("budget_used.svg")).unwrap().contains("maple"));
     for fig in ["success", "budget_used"] {
         assert!(out.join(format!("{fig}.png")).is_file(), "{fig}.png");
         let svg = std::fs::read_to_string(out.join(format!("{fig}.svg"))).unwrap();

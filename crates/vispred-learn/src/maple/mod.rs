@@ -57,6 +57,9 @@ pub struct MapleConfig {
     pub fit: FitConfig,
     /// Most skills the greedy policy runs on a test task (1000).
     pub horizon: usize,
+    /// Stop training once this many skills have been executed (the last episode is cut
+    /// short; its cycle still refits): MAPLE on another approach's interaction budget.
+    pub max_interactions: Option<usize>,
     pub seed: u64,
 }
 
@@ -75,6 +78,7 @@ impl Default for MapleConfig {
             hidden: vec![32, 32],
             fit: FitConfig { learning_rate: 1e-3, batch: 512, max_iters: 10_000, n_iter_no_change: 5_000, seed: 0 },
             horizon: 1000,
+            max_interactions: None,
             seed: 0,
         }
     }
@@ -140,8 +144,14 @@ pub fn train(
     for c in 0..cfg.cycles {
         let t0 = Instant::now();
         let max_steps = cfg.explore_length_base.saturating_pow(c as u32 + 1).min(cfg.max_episode_steps).max(1);
-        let (mut reached, mut used) = (0, 0);
+        let (mut reached, mut used, mut episodes) = (0, 0, 0);
         for e in 0..cfg.episodes_per_cycle {
+            let left = cfg.max_interactions.map_or(usize::MAX, |cap| cap.saturating_sub(interactions + used));
+            if left == 0 {
+                break;
+            }
+            let max_steps = max_steps.min(left);
+            episodes += 1;
             let done = (c * cfg.episodes_per_cycle + e) as f64 / (total_episodes - 1).max(1) as f64;
             let epsilon = cfg.epsilon_start + (cfg.epsilon_end - cfg.epsilon_start) * done;
             let k = rng.below(train.len());
@@ -173,7 +183,7 @@ pub fn train(
         net = Some(fresh);
         let cycle = Cycle {
             cycle: c,
-            episodes: cfg.episodes_per_cycle,
+            episodes,
             reached,
             interactions: used,
             buffer: buffer.len(),
@@ -183,6 +193,9 @@ pub fn train(
         };
         obs.cycle(&cycle);
         cycles.push(cycle);
+        if cfg.max_interactions.is_some_and(|cap| interactions >= cap) {
+            break;
+        }
     }
     Ok(Trained { model: MapleModel { encoder, net }, cycles, interactions })
 }

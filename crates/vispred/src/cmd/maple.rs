@@ -46,6 +46,7 @@ pub fn config(env: &str, run: &RunSettings, seed: u64) -> MapleConfig {
         episodes_per_cycle: m.episodes.unwrap_or_else(|| episodes_per_cycle(env)),
         max_episode_steps: m.max_episode_steps.unwrap_or(d.max_episode_steps),
         horizon: m.horizon.unwrap_or(d.horizon),
+        max_interactions: m.max_interactions,
         fit: vispred_learn::maple::mlp::FitConfig {
             max_iters: m.fit_iters.unwrap_or(d.fit.max_iters),
             n_iter_no_change: m.no_change.unwrap_or(d.fit.n_iter_no_change),

@@ -61,6 +61,7 @@ pub struct MapleSettings {
     pub no_change: Option<usize>,
     pub batch: Option<usize>,
     pub horizon: Option<usize>,
+    pub max_interactions: Option<usize>,
 }
 
 /// Splits `--set` assignments into the environment's (`env.*`) and the run's (see

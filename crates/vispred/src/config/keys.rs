@@ -101,6 +101,12 @@ pub const KEYS: &[Key] = &[
     key("maple.no_change", POS_INT, "5000", "stop a refit after this many steps without a lower loss"),
     key("maple.batch", POS_INT, "512", "minibatch size of a refit"),
     key("maple.horizon", POS_INT, "1000", "most skills the greedy policy runs per test task"),
+    key(
+        "maple.max_interactions",
+        POS_INT,
+        "none",
+        "stop training after this many executed skills (MAPLE on another approach's interaction budget)",
+    ),
 ];
 
 /// The setting called `name`.
@@ -202,6 +208,7 @@ pub fn apply(run: &mut RunSettings, key: &str, value: &str) -> Result<(), String
         "maple.no_change" => run.maple.no_change = Some(positive_int(value)?),
         "maple.batch" => run.maple.batch = Some(positive_int(value)?),
         "maple.horizon" => run.maple.horizon = Some(positive_int(value)?),
+        "maple.max_interactions" => run.maple.max_interactions = Some(positive_int(value)?),
         other => return Err(format!("`{other}` is not a run setting")),
     }
     Ok(())

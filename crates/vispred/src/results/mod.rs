@@ -14,7 +14,7 @@ use serde_json::Value;
 use crate::Exit;
 
 /// The schema this code writes; older files are migrated on open.
-const SCHEMA_VERSION: i64 = 1;
+const SCHEMA_VERSION: i64 = 2;
 
 const SCHEMA_V1: &str = "
 CREATE TABLE runs (
@@ -67,7 +67,18 @@ CREATE TABLE curve (
 /// The columns of `runs` but its id (what a merge copies).
 const RUN_COLUMNS: &str = "key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
     mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
-    vlm_output_tokens, run_dir";
+    vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests";
+
+/// Version 2: runs gain the mean nodes generated (solved tasks, as `mean_nodes`), the VLM
+/// cache hits and the perception requests of training; version-1 runs get the nodes
+/// generated back from their task rows.
+const MIGRATE_V2: &str = "
+ALTER TABLE runs ADD COLUMN mean_nodes_generated REAL;
+ALTER TABLE runs ADD COLUMN vlm_cache_hits INTEGER;
+ALTER TABLE runs ADD COLUMN perception_requests INTEGER;
+UPDATE runs SET mean_nodes_generated =
+    (SELECT AVG(t.nodes_generated) FROM tasks t WHERE t.run_id = runs.id AND t.solved);
+";
 
 /// One finished run, as the database stores it.
 #[derive(Clone, Debug, PartialEq)]
@@ -113,6 +124,18 @@ impl RunRecord {
     }
 }
 
+/// The mean nodes generated over a run's solved tasks (as `mean_nodes` is over expanded);
+/// none when no task planned.
+fn mean_generated(results: &Value) -> Option<f64> {
+    let xs: Vec<f64> = results["tasks"]
+        .as_array()?
+        .iter()
+        .filter(|t| t["solved"].as_bool() == Some(true))
+        .filter_map(|t| t["nodes_generated"].as_f64())
+        .collect();
+    (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
+}
+
 /// MAPLE's cycles as curve rows: the share of training episodes that reached their goal.
 fn maple_curve(results: &Value) -> Vec<Value> {
     let Some(cycles) = results["learning"]["curve"].as_array() else { return Vec::new() };
@@ -147,6 +170,7 @@ pub struct RunRow {
     pub success_rate: f64,
     pub budget_used_pct: Option<f64>,
     pub mean_nodes: Option<f64>,
+    pub mean_nodes_generated: Option<f64>,
     pub mean_time_s: Option<f64>,
     pub learn_wall_s: Option<f64>,
     pub interactions: Option<u64>,
@@ -182,8 +206,11 @@ impl Db {
         let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
         let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(fail)?;
         match version {
-            0 => {
-                tx.execute_batch(SCHEMA_V1).map_err(fail)?;
+            0 | 1 => {
+                if version == 0 {
+                    tx.execute_batch(SCHEMA_V1).map_err(fail)?;
+                }
+                tx.execute_batch(MIGRATE_V2).map_err(fail)?;
                 tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(fail)?;
             }
             SCHEMA_VERSION => {}
@@ -226,8 +253,8 @@ impl Db {
         tx.execute(
             "INSERT INTO runs (key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
              mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
-             vlm_output_tokens, run_dir) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, \
-             ?17, ?18, ?19)",
+             vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests) VALUES (?1, ?2, ?3, \
+             ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22)",
             params![
                 r.key,
                 r.env,
@@ -248,6 +275,9 @@ impl Db {
                 l["vlm_input_tokens"].as_i64(),
                 l["vlm_output_tokens"].as_i64(),
                 r.run_dir,
+                mean_generated(v),
+                l["vlm_cache_hits"].as_i64(),
+                l["perception_requests"].as_i64(),
             ],
         )
         .map_err(fail)?;
@@ -297,7 +327,7 @@ impl Db {
             .conn
             .prepare(
                 "SELECT id, env, approach, seed, num_tasks, success_rate, budget_used_pct, mean_nodes, mean_time_s, \
-                 learn_wall_s, interactions, iterations, run_dir FROM runs ORDER BY env, approach, seed, id",
+                 learn_wall_s, interactions, iterations, run_dir, mean_nodes_generated FROM runs ORDER BY env, approach, seed, id",
             )
             .map_err(|e| self.fail(e))?;
         let rows = stmt
@@ -316,6 +346,7 @@ impl Db {
                     interactions: r.get::<_, Option<i64>>(10)?.map(|x| x as u64),
                     iterations: r.get::<_, Option<i64>>(11)?.map(|x| x as u64),
                     run_dir: r.get(12)?,
+                    mean_nodes_generated: r.get(13)?,
                 })
             })
             .map_err(|e| self.fail(e))?;
@@ -407,11 +438,35 @@ mod tests {
                 "num_tasks": 2, "solved": 1, "success_rate": 0.5, "budget_used_pct": 60.0,
                 "mean_nodes": 3.0, "mean_time_s": 0.1, "wall_s": 2.0,
                 "learning": {"iterations": 1, "interactions": 40, "wall_s": 1.0, "vlm_requests": 0},
-                "tasks": [{"index": 0, "solved": true, "plans_tried": 1}, {"index": 1, "solved": false}],
+                "tasks": [{"index": 0, "solved": true, "plans_tried": 1, "nodes_generated": 5}, {"index": 1, "solved": false}],
             }),
             curve: vec![serde_json::json!({"iteration": 0, "solve_rate": 0.4, "selected": ["A", "B"]})],
             run_dir: "runs/x".into(),
         }
+    }
+
+    #[test]
+    fn a_version_1_database_is_migrated_in_place() {
+        let dir = std::env::temp_dir().join(format!("vispred-db-v1-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("v1.sqlite");
+        {
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch(SCHEMA_V1).unwrap();
+            c.pragma_update(None, "user_version", 1).unwrap();
+            c.execute_batch(
+                "INSERT INTO runs (id, key, env, approach, seed, config, num_tasks, solved, success_rate, run_dir) \
+                 VALUES (1, 'k', 'cover', 'ours', 1, '', 2, 1, 0.5, 'runs/x');
+                 INSERT INTO tasks (run_id, task, solved, nodes, nodes_generated) VALUES (1, 0, 1, 3, 7), (1, 1, 0, 9, 40);",
+            )
+            .unwrap();
+        }
+        let db = Db::open(&path).unwrap();
+        let v: i64 = db.conn.pragma_query_value(None, "user_version", |r| r.get(0)).unwrap();
+        assert_eq!(v, SCHEMA_VERSION);
+        let rows = db.runs().unwrap();
+        assert_eq!((rows.len(), rows[0].mean_nodes_generated), (1, Some(7.0)), "backfilled from the solved task");
     }
 
     #[test]
@@ -427,6 +482,7 @@ mod tests {
         let rows = db.runs().unwrap();
         assert_eq!(rows[0].interactions, Some(40));
         assert_eq!(rows[0].budget_used_pct, Some(60.0));
+        assert_eq!(rows[0].mean_nodes_generated, Some(5.0));
         let curve = db.curves().unwrap();
         assert_eq!((curve.len(), curve[0].selected, curve[0].solve_rate), (1, Some(2.0), Some(0.4)));
         // Reopening finds the schema in place.

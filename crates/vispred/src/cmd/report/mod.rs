@@ -25,6 +25,7 @@ pub struct Summary {
     pub success: (f64, f64),
     pub budget_used: Option<f64>,
     pub nodes: Option<f64>,
+    pub generated: Option<f64>,
     pub time_s: Option<f64>,
     pub interactions: Option<f64>,
     pub learn_wall_s: Option<f64>,
@@ -70,6 +71,7 @@ pub fn summarise(runs: &[RunRow]) -> Vec<Summary> {
                 success: mean_std(&success),
                 budget_used: mean_of(rs.iter().map(|r| r.budget_used_pct)),
                 nodes: mean_of(rs.iter().map(|r| r.mean_nodes)),
+                generated: mean_of(rs.iter().map(|r| r.mean_nodes_generated)),
                 time_s: mean_of(rs.iter().map(|r| r.mean_time_s)),
                 interactions: mean_of(rs.iter().map(|r| r.interactions.map(|x| x as f64))),
                 learn_wall_s: mean_of(rs.iter().map(|r| r.learn_wall_s)),
@@ -87,13 +89,13 @@ fn opt(x: Option<f64>, digits: usize) -> String {
 /// The Markdown table of `cells`.
 pub fn markdown(cells: &[Summary]) -> String {
     let mut out = String::from(
-        "| environment | approach | seeds | success % | budget used % | nodes | time s | interactions | learning s |\n\
-         |---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        "| environment | approach | seeds | success % | budget used % | nodes expanded | nodes generated | time s | interactions | learning s |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
     );
     for c in cells {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {:.1} ± {:.1} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.1} ± {:.1} | {} | {} | {} | {} | {} | {} |",
             c.env,
             c.approach,
             c.seeds,
@@ -101,6 +103,7 @@ pub fn markdown(cells: &[Summary]) -> String {
             c.success.1,
             opt(c.budget_used, 1),
             opt(c.nodes, 1),
+            opt(c.generated, 1),
             opt(c.time_s, 3),
             opt(c.interactions, 0),
             opt(c.learn_wall_s, 1)
@@ -116,13 +119,13 @@ fn csv(s: &str) -> String {
 
 fn summary_csv(cells: &[Summary]) -> String {
     let mut out = String::from(
-        "env,approach,seeds,success_mean,success_std,budget_used_pct,nodes,time_s,interactions,learn_wall_s\n",
+        "env,approach,seeds,success_mean,success_std,budget_used_pct,nodes_expanded,nodes_generated,time_s,interactions,learn_wall_s\n",
     );
     let o = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     for c in cells {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{}",
             csv(&c.env),
             csv(&c.approach),
             c.seeds,
@@ -130,6 +133,7 @@ fn summary_csv(cells: &[Summary]) -> String {
             c.success.1,
             o(c.budget_used),
             o(c.nodes),
+            o(c.generated),
             o(c.time_s),
             o(c.interactions),
             o(c.learn_wall_s)
@@ -140,13 +144,13 @@ fn summary_csv(cells: &[Summary]) -> String {
 
 fn runs_csv(runs: &[RunRow]) -> String {
     let mut out = String::from(
-        "run,env,approach,seed,num_tasks,success_rate,budget_used_pct,mean_nodes,mean_time_s,interactions,iterations,learn_wall_s\n",
+        "run,env,approach,seed,num_tasks,success_rate,budget_used_pct,mean_nodes,mean_nodes_generated,mean_time_s,interactions,iterations,learn_wall_s\n",
     );
     let o = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
     for r in runs {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.id,
             csv(&r.env),
             csv(&r.approach),
@@ -155,6 +159,7 @@ fn runs_csv(runs: &[RunRow]) -> String {
             r.success_rate,
             o(r.budget_used_pct),
             o(r.mean_nodes),
+            o(r.mean_nodes_generated),
             o(r.mean_time_s),
             r.interactions.map_or(String::new(), |x| x.to_string()),
             r.iterations.map_or(String::new(), |x| x.to_string()),
@@ -329,6 +334,7 @@ mod tests {
             success_rate: rate,
             budget_used_pct: Some(50.0),
             mean_nodes: None,
+            mean_nodes_generated: None,
             mean_time_s: Some(0.5),
             learn_wall_s: None,
             interactions: Some(100 * seed),
@@ -352,7 +358,7 @@ mod tests {
         assert_eq!(cells[0].interactions, Some(150.0));
         assert_eq!(cells[0].nodes, None);
         let md = markdown(&cells);
-        assert!(md.contains("| cover | ours | 2 | 75.0 ± 25.0 | 50.0 | — | 0.500 | 150 | — |"), "{md}");
+        assert!(md.contains("| cover | ours | 2 | 75.0 ± 25.0 | 50.0 | — | — | 0.500 | 150 | — |"), "{md}");
         assert_eq!(csv("a,b"), "\"a,b\"");
     }
 }
