@@ -92,6 +92,7 @@ fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) -> Res
         .disable_x_mesh()
         .x_labels(0)
         .y_desc(&b.y_desc)
+        .y_label_formatter(&|y| format!("{y:.0}"))
         .x_desc("environment")
         .axis_desc_style(("sans-serif", 17))
         .label_style(("sans-serif", 15))
@@ -141,14 +142,16 @@ fn draw_curves<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Curves) ->
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(&c.title, ("sans-serif", 24)).map_err(err)?;
     let areas = root.split_evenly((1, c.panels.len().max(1)));
-    for (area, (label, lines)) in areas.iter().zip(&c.panels) {
+    for (k, (area, (label, lines))) in areas.iter().zip(&c.panels).enumerate() {
         let points = lines.iter().flat_map(|(_, p)| p.iter());
         let (x_max, y_max) = points.fold((1.0f64, 1.0f64), |(x, y), p| (x.max(p.0), y.max(p.1)));
         let mut chart = ChartBuilder::on(area)
             .margin(12)
             .x_label_area_size(44)
             .y_label_area_size(56)
-            .build_cartesian_2d(0f64..x_max, 0f64..y_max * 1.1)
+            // Headroom for the legend, which the first panel carries (failed plans fall, so
+            // its upper right is free).
+            .build_cartesian_2d(0f64..x_max, 0f64..y_max * 1.3)
             .map_err(err)?;
         chart
             .configure_mesh()
@@ -168,7 +171,9 @@ fn draw_curves<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Curves) ->
                 .label(approach.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
         }
-        legend(&mut chart, 14)?;
+        if k == 0 {
+            legend(&mut chart, 14)?;
+        }
     }
     root.present().map_err(err)
 }
