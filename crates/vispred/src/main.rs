@@ -33,7 +33,28 @@ impl<E: std::fmt::Display> From<E> for Exit {
     }
 }
 
+/// A closed standard output (`vispred ... | head`) ends the process quietly, as it ends
+/// other Unix tools. SIGPIPE stays ignored (Rust's default) because the sandbox talks to its
+/// worker processes through pipes, and a worker that dies must be an error, not the end of
+/// vispred; so the failed print's panic is caught here instead.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     let cli = match cli::Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => return clap_exit(e),

@@ -313,6 +313,23 @@ fn a_slurm_sweep_runs_a_two_run_array_and_merges_the_results() {
 }
 
 #[test]
+fn a_closed_standard_output_ends_the_process_quietly() {
+    let dir = temp_dir("sweep-pipe");
+    let db = dir.join("r.sqlite");
+    // A dry run of 1 500 cells prints far more than a pipe holds.
+    let mut child = cmd(&dir.join("cache"), &["sweep", "--seeds", "1..300", "--dry-run", "--db", db.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(o.status.code(), Some(141), "{err}");
+}
+
+#[test]
 fn bad_sweep_input_is_one_clear_error_with_exit_2() {
     let dir = temp_dir("sweep-bad");
     let cache = dir.join("cache");
