@@ -245,6 +245,14 @@ fn vlm_modes_need_a_model_and_a_key() {
     let o = vispred(&["eval", "--env", "cover", "--approach", "vila"], &cache, "UNRELATED_VAR");
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("needs --vlm PROVIDER:MODEL"), "{}", text(&o));
+    // The VLM proposer without a model stops before learning starts.
+    let o = vispred(
+        &["learn", "--env", "cover", "--proposer", "vlm", "--out", cache.join("run").to_str().unwrap()],
+        &cache,
+        "UNRELATED_VAR",
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).starts_with("error: --proposer vlm needs --vlm PROVIDER:MODEL"), "{}", text(&o));
     let o = Command::new(env!("CARGO_BIN_EXE_vispred"))
         .args(["eval", "--env", "cover", "--approach", "vila", "--vlm", "anthropic:m"])
         .env("VISPRED_CACHE_DIR", &cache)

@@ -135,6 +135,12 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
     let mut cfg = invent_config(&args.env, &args.approach, &run);
     let with_vlm = args.proposer != "grammar";
+    if with_vlm && args.perception.vlm.is_none() {
+        return Err(Exit::input(format!(
+            "--proposer {} needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)",
+            args.proposer
+        )));
+    }
     if with_vlm {
         let d = vispred_learn::propose::vlm::round::VlmConfig::default();
         let vlm = vispred_learn::propose::vlm::round::VlmConfig {
