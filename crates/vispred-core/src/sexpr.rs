@@ -167,7 +167,9 @@ impl Reader<'_> {
     fn symbol(&mut self) -> String {
         let mut s = String::new();
         while let Some(&(_, c)) = self.chars.peek() {
-            if c.is_whitespace() || c == '(' || c == ')' || c == ';' || c.is_control() {
+            // A `?` starts a variable even without a space before it (`(aircraft?a)` in
+            // IPC 2002's Zenotravel), as Fast Downward's tokenizer reads it.
+            if c.is_whitespace() || c == '(' || c == ')' || c == ';' || c.is_control() || (c == '?' && !s.is_empty()) {
                 break;
             }
             s.push(c);
@@ -190,6 +192,13 @@ mod tests {
         assert_eq!(items[1].as_list().unwrap()[1].as_atom(), Some("x"));
         assert_eq!(items[1].as_list().unwrap()[1].name(), Some("X"));
         assert_eq!(items[2].span(), Span { line: 3, col: 3 });
+    }
+
+    #[test]
+    fn a_question_mark_starts_a_new_symbol() {
+        let (top, _) = parse_all("(aircraft?a ??b)", "t").unwrap();
+        let names: Vec<&str> = top[0].as_list().unwrap().iter().filter_map(|e| e.as_atom()).collect();
+        assert_eq!(names, ["aircraft", "?a", "?", "?b"]);
     }
 
     #[test]
