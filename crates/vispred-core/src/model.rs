@@ -2,12 +2,35 @@
 //! abstract planning [`Problem`]s over it. A learned model is exactly a domain whose primitive
 //! predicates come with perception programs.
 
+use std::collections::BTreeMap;
+
 use crate::atom::{AbstractState, GroundAtom};
 use crate::derived::DerivedSet;
-use crate::formula::{Formula, LiftedAtom, Slot, VarDecl};
-use crate::object::Objects;
+use crate::formula::{Formula, LiftedAtom, Slot, Term, VarDecl};
+use crate::object::{ObjectId, Objects};
 use crate::predicate::{PredicateKind, PredicateTable};
-use crate::types::TypeTable;
+use crate::types::{TypeId, TypeTable};
+
+/// A numeric function of a domain's `:functions` other than `total-cost`. With
+/// `:action-costs` it is a static table of action costs, given by the problem's
+/// `(= (NAME o ...) N)`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct FunctionDecl {
+    pub name: String,
+    pub params: Vec<TypeId>,
+}
+
+/// What an action adds to `total-cost` (`(increase (total-cost) N)` or
+/// `(increase (total-cost) (f ?x ...))`, with `:action-costs`).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum CostTerm {
+    Const(u32),
+    /// Index into [`Domain::functions`], with the function's arguments.
+    Function {
+        function: usize,
+        args: Vec<Term>,
+    },
+}
 
 /// Which skill an HLA runs, and which of the HLA's parameters become the skill's arguments.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -28,6 +51,8 @@ pub struct Hla {
     pub add: Vec<LiftedAtom>,
     pub del: Vec<LiftedAtom>,
     pub skill: SkillCall,
+    /// Its `total-cost` increase, if any (`:action-costs`).
+    pub cost: Option<CostTerm>,
 }
 
 impl Hla {
@@ -48,6 +73,8 @@ pub struct Domain {
     pub predicates: PredicateTable,
     pub derived: DerivedSet,
     pub hlas: Vec<Hla>,
+    /// Numeric functions other than `total-cost` (`:action-costs`).
+    pub functions: Vec<FunctionDecl>,
 }
 
 impl Domain {
@@ -89,4 +116,9 @@ pub struct Problem {
     pub objects: Objects,
     pub init: AbstractState,
     pub goal: Goal,
+    /// `(= (f o ...) N)` of `:init`, by function index and arguments.
+    pub function_values: BTreeMap<(usize, Vec<ObjectId>), u32>,
+    /// `:metric minimize (total-cost)`: actions cost what they add to `total-cost` (0 when
+    /// they add nothing). Without it every action costs 1, as in Fast Downward.
+    pub metric: bool,
 }

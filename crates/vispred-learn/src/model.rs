@@ -73,6 +73,7 @@ pub fn model_domain(
         predicates: table,
         derived,
         hlas: out_hlas,
+        functions: Vec::new(),
     };
     domain.requirements = vispred_plan::pddl::needed_requirements(&domain);
     Ok((domain, to_model))

@@ -43,6 +43,8 @@ pub fn problem_for(
         objects: (*init.objects).clone(),
         init: atoms.restricted(|p| domain.predicates.pred(p).kind == PredicateKind::Primitive),
         goal: Goal::atoms(&goal),
+        function_values: Default::default(),
+        metric: false,
     })
 }
 

@@ -475,6 +475,8 @@ impl<'a> Scorer<'a> {
                     objects: (*init_state.objects).clone(),
                     init: vispred_core::AbstractState::from_atoms(init),
                     goal: Goal::atoms(&goal),
+                    function_values: Default::default(),
+                    metric: false,
                 };
                 total += expected_for_demo(&domain, &problem, demo.len(), &self.config, Q);
             }

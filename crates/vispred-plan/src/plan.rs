@@ -7,14 +7,16 @@ use vispred_core::{Domain, ObjectId, Problem, Span, SyntaxError};
 
 use crate::search::{Plan, Space};
 
-/// The plan as IPC text, ending with a `; cost = N (unit cost)` line.
+/// The plan as IPC text, ending with a `; cost = N (unit cost)` line (`general cost` when
+/// the problem's metric is `total-cost`), as Fast Downward writes it.
 pub fn format_plan(space: &Space, plan: &Plan) -> String {
     let mut s = String::new();
     for &a in &plan.actions {
         s.push_str(&space.task.actions[a as usize].name);
         s.push('\n');
     }
-    s.push_str(&format!("; cost = {} (unit cost)\n", plan.cost));
+    let kind = if space.task.metric { "general" } else { "unit" };
+    s.push_str(&format!("; cost = {} ({kind} cost)\n", plan.cost));
     s
 }
 

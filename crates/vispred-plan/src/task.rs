@@ -67,6 +67,9 @@ pub struct GroundTask {
     pub goal_unreachable: bool,
     /// Names of the domain's and the auxiliary predicates, by predicate id.
     pub pred_names: Vec<String>,
+    /// Actions cost what they add to `total-cost` (`:metric minimize (total-cost)`);
+    /// otherwise each costs 1.
+    pub metric: bool,
     pub(crate) fact_of: FxHashMap<GroundAtom, FactId>,
 }
 

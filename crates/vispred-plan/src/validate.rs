@@ -68,6 +68,17 @@ pub fn validate(domain: &Domain, problem: &Problem, steps: &[PlanStep]) -> Resul
     }
 }
 
+/// What `steps` cost: with `:metric minimize (total-cost)` the sum of their `total-cost`
+/// increases, otherwise one per step.
+pub fn plan_cost(domain: &Domain, problem: &Problem, steps: &[PlanStep]) -> Result<u64, crate::PlanError> {
+    let mut total = 0u64;
+    for step in steps {
+        let binding: Vec<u32> = step.args.iter().map(|o| o.0).collect();
+        total += u64::from(crate::ground::action_cost(domain, problem, step.hla, &binding)?);
+    }
+    Ok(total)
+}
+
 /// The first false literal of a conjunctive precondition, or the whole formula.
 fn failed_condition(
     domain: &Domain,

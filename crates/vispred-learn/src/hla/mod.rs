@@ -162,6 +162,7 @@ impl LearnedHla {
             add: self.add.iter().map(lift).collect::<Option<Vec<_>>>()?,
             del: self.del.iter().map(lift).collect::<Option<Vec<_>>>()?,
             skill: SkillCall { name: self.skill.clone(), args: self.skill_args.clone() },
+            cost: None,
         })
     }
 

@@ -5,7 +5,7 @@ mod normalize;
 mod reach;
 
 use vispred_core::derived::stratify_graph;
-use vispred_core::{Domain, FxHashMap, FxHashSet, GroundAtom, ObjectId, Problem, Slot, TypeId};
+use vispred_core::{CostTerm, Domain, FxHashMap, FxHashSet, GroundAtom, ObjectId, Problem, Slot, Term, TypeId};
 
 use crate::error::PlanError;
 use crate::task::{CountCond, CountSide, Fact, FactId, GroundAction, GroundRule, GroundTask};
@@ -19,6 +19,35 @@ pub struct GroundConfig {
     /// `sesame_filter_nsrts_with_repeated_objects`): a robot's skill never takes one object
     /// twice, so models run in environments want this; arbitrary PDDL does not.
     pub distinct_objects: bool,
+}
+
+/// What the instance of HLA `hla` with `binding` costs: with `:metric minimize
+/// (total-cost)`, its `total-cost` increase (0 without one); without a metric, 1 (Fast
+/// Downward's rule).
+pub(crate) fn action_cost(domain: &Domain, problem: &Problem, hla: usize, binding: &[u32]) -> Result<u32, PlanError> {
+    if !problem.metric {
+        return Ok(1);
+    }
+    match &domain.hlas[hla].cost {
+        None => Ok(0),
+        Some(CostTerm::Const(c)) => Ok(*c),
+        Some(CostTerm::Function { function, args }) => {
+            let objs: Vec<ObjectId> = args
+                .iter()
+                .map(|t| match t {
+                    Term::Var(v) => ObjectId(binding[*v as usize]),
+                    Term::Const(o) => *o,
+                })
+                .collect();
+            problem.function_values.get(&(*function, objs.clone())).copied().ok_or_else(|| {
+                let names: String = objs.iter().map(|o| format!(" {}", problem.objects.name(*o))).collect();
+                PlanError::Invalid(format!(
+                    "the problem gives no value for ({}{names}), which action `{}` costs",
+                    domain.functions[*function].name, domain.hlas[hla].name
+                ))
+            })
+        }
+    }
 }
 
 /// Grounds `problem` of `domain`. Atoms of derived predicates in the problem's initial state
@@ -74,7 +103,7 @@ pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) ->
             pre_neg: Vec::new(),
             add: Vec::new(),
             del: Vec::new(),
-            cost: 1,
+            cost: action_cost(domain, problem, na.hla, binding)?,
         };
         act.name = format!(
             "({}{})",
@@ -160,6 +189,7 @@ pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) ->
         goal_neg: Vec::new(),
         goal_unreachable: false,
         pred_names: norm.preds.iter().map(|p| p.name.clone()).collect(),
+        metric: problem.metric,
         fact_of,
     };
     task.init.sort_unstable();

@@ -77,7 +77,9 @@ pub trait Heuristic {
 /// Builds a heuristic for `space`.
 pub fn make(kind: HeuristicKind, space: &Space) -> Result<Box<dyn Heuristic>, PlanError> {
     Ok(match kind {
-        HeuristicKind::Blind => Box::new(Blind),
+        HeuristicKind::Blind => {
+            Box::new(Blind { min_cost: space.task.actions.iter().map(|a| a.cost).min().unwrap_or(0) })
+        }
         HeuristicKind::GoalCount => Box::new(GoalCount),
         HeuristicKind::Max | HeuristicKind::Add | HeuristicKind::Ff => {
             let rt = RelaxedTask::new(&space.task);
@@ -98,7 +100,11 @@ pub fn make(kind: HeuristicKind, space: &Space) -> Result<Box<dyn Heuristic>, Pl
 }
 
 /// 0 in goal states, else the cheapest action cost (1).
-struct Blind;
+/// 0 in goal states, otherwise the cheapest action's cost (Fast Downward's blind
+/// heuristic): admissible with zero-cost actions too.
+struct Blind {
+    min_cost: u32,
+}
 
 impl Heuristic for Blind {
     fn evaluate(&mut self, space: &Space, bits: &[u64], preferred: &mut Vec<u32>) -> Option<u32> {
@@ -106,7 +112,7 @@ impl Heuristic for Blind {
         if space.task.goal_unreachable {
             return None;
         }
-        Some(if space.is_goal(bits) { 0 } else { 1 })
+        Some(if space.is_goal(bits) { 0 } else { self.min_cost })
     }
 }
 

@@ -1,15 +1,17 @@
 //! PDDL domain and problem reader: STRIPS, typing with hierarchy, constants, negative,
 //! disjunctive and quantified preconditions, equality, `:derived-predicates` (with vispred's
-//! `count` extension). Anything else is refused with an `unsupported: ...` error at its position.
+//! `count` extension), `:action-costs` (`total-cost` increases by constants or by static
+//! cost functions, `:metric minimize (total-cost)`). Anything else is refused with an
+//! `unsupported: ...` error at its position.
 
 use vispred_core::derived::{declare_derived_head, parse_derived_form};
 use vispred_core::parse::{
-    ParseCtx, VarScope, parse_formula, parse_ground_atom, parse_typed_names, parse_var_decls, syntax_error,
+    ParseCtx, VarScope, parse_formula, parse_ground_atom, parse_term, parse_typed_names, parse_var_decls, syntax_error,
 };
 use vispred_core::sexpr::{Pragma, SExpr, parse_all};
 use vispred_core::{
-    AbstractState, CoreError, DerivedSet, Domain, Formula, Goal, Hla, LiftedAtom, Objects, Predicate, PredicateKind,
-    PredicateTable, Problem, SkillCall, Span, SyntaxError, TypeId, TypeTable,
+    AbstractState, CoreError, CostTerm, DerivedSet, Domain, Formula, FunctionDecl, Goal, Hla, LiftedAtom, ObjectId,
+    Objects, Predicate, PredicateKind, PredicateTable, Problem, SkillCall, Span, SyntaxError, TypeId, TypeTable,
 };
 
 /// Requirement flags whose features vispred implements. `:adl` is accepted for its
@@ -25,6 +27,7 @@ const SUPPORTED_REQUIREMENTS: &[&str] = &[
     ":quantified-preconditions",
     ":derived-predicates",
     ":adl",
+    ":action-costs",
 ];
 
 fn err(source: &str, span: Span, msg: impl Into<String>) -> SyntaxError {
@@ -97,7 +100,8 @@ pub fn parse_domain(text: &str, source: &str) -> Result<Domain, SyntaxError> {
             ":constants" => read_objects(section_items(s), &domain.types, &mut domain.constants, source)?,
             ":predicates" => read_predicates(section_items(s), &domain.types, &mut domain.predicates, source)?,
             ":derived" | ":action" => {}
-            ":functions" | ":durative-action" | ":constraints" | ":process" | ":event" => {
+            ":functions" => domain.functions = read_functions(section_items(s), &domain.types, source)?,
+            ":durative-action" | ":constraints" | ":process" | ":event" => {
                 return Err(err(source, s.span(), format!("unsupported: `{head}`")));
             }
             _ => return Err(err(source, s.span(), format!("unknown domain section `{head}`"))),
@@ -198,6 +202,85 @@ fn read_predicates(
     Ok(())
 }
 
+/// `(:functions (total-cost) - number (f ?x - t ...) - number ...)`: numeric functions, all
+/// but `total-cost` static cost tables (the only use `:action-costs` allows).
+fn read_functions(items: &[SExpr], types: &TypeTable, source: &str) -> Result<Vec<FunctionDecl>, SyntaxError> {
+    let none = Objects::new();
+    let ctx = ParseCtx { source, types, preds: &PredicateTable::new(), constants: &none };
+    let mut out: Vec<FunctionDecl> = Vec::new();
+    let mut i = 0;
+    while i < items.len() {
+        let item = &items[i];
+        if item.as_atom() == Some("-") {
+            match items.get(i + 1).and_then(|t| t.as_atom()) {
+                Some(t) if t.eq_ignore_ascii_case("number") => {}
+                Some(t) => {
+                    return Err(err(source, items[i + 1].span(), format!("unsupported: functions of type `{t}`")));
+                }
+                None => return Err(err(source, item.span(), "`-` must be followed by `number`")),
+            }
+            i += 2;
+            continue;
+        }
+        let parts = item.as_list().unwrap_or_default();
+        let Some(name) = parts.first().and_then(|h| h.name()) else {
+            return Err(err(source, item.span(), "expected a function declaration `(name ?x - type ...)`"));
+        };
+        let mut params = Vec::new();
+        for tn in parse_typed_names(&parts[1..], source)? {
+            if !tn.name.starts_with('?') {
+                return Err(err(source, tn.span, format!("expected a variable like `?x`, found `{}`", tn.name)));
+            }
+            params.push(vispred_core::parse::resolve_type(tn.ty.as_deref(), tn.type_span, &ctx)?);
+        }
+        if name.eq_ignore_ascii_case("total-cost") {
+            if !params.is_empty() {
+                return Err(err(source, item.span(), "`total-cost` takes no arguments"));
+            }
+        } else if out.iter().any(|f| f.name.eq_ignore_ascii_case(name)) {
+            return Err(err(source, item.span(), format!("function `{name}` is declared twice")));
+        } else {
+            out.push(FunctionDecl { name: name.to_string(), params });
+        }
+        i += 1;
+    }
+    Ok(out)
+}
+
+/// A function term `(f a ...)` of `functions`: its index and argument terms.
+fn function_term<'a>(
+    e: &'a SExpr,
+    functions: &[FunctionDecl],
+    source: &str,
+) -> Result<(usize, &'a [SExpr]), SyntaxError> {
+    let parts = e.as_list().ok_or_else(|| err(source, e.span(), "expected a function term `(f ...)`"))?;
+    let name = parts.first().and_then(|h| h.name()).unwrap_or_default();
+    let Some(f) = functions.iter().position(|f| f.name.eq_ignore_ascii_case(name)) else {
+        return Err(err(source, e.span(), format!("unknown function `{name}` (declare it in `:functions`)")));
+    };
+    if parts.len() - 1 != functions[f].params.len() {
+        return Err(err(
+            source,
+            e.span(),
+            format!("function `{name}` takes {} arguments, found {}", functions[f].params.len(), parts.len() - 1),
+        ));
+    }
+    Ok((f, &parts[1..]))
+}
+
+/// A cost as `:action-costs` allows it: a non-negative integer.
+fn cost_number(e: &SExpr, source: &str) -> Result<u32, SyntaxError> {
+    let text = e.as_atom().unwrap_or_default();
+    if let Ok(n) = text.parse::<u32>() {
+        return Ok(n);
+    }
+    // `5.0` is an integer written as a decimal.
+    match text.parse::<f64>() {
+        Ok(x) if x >= 0.0 && x.fract() == 0.0 && x <= f64::from(u32::MAX) => Ok(x as u32),
+        _ => Err(err(source, e.span(), format!("action costs are non-negative integers, found `{text}`"))),
+    }
+}
+
 fn read_action(s: &SExpr, domain: &Domain, pragma: Option<&Pragma>, source: &str) -> Result<Hla, SyntaxError> {
     let items = s.as_list().unwrap();
     let Some(name) = items.get(1).and_then(|n| n.name()) else {
@@ -233,15 +316,15 @@ fn read_action(s: &SExpr, domain: &Domain, pragma: Option<&Pragma>, source: &str
         Some(p) if p.as_list().is_some_and(|l| l.is_empty()) => Formula::truth(),
         Some(p) => parse_formula(p, &ctx, &mut scope)?,
     };
-    let (add, del) = match eff {
-        None => (Vec::new(), Vec::new()),
-        Some(e) => read_effect(e, &ctx, &scope)?,
+    let (add, del, cost) = match eff {
+        None => (Vec::new(), Vec::new(), None),
+        Some(e) => read_effect(e, &ctx, &scope, &domain.functions)?,
     };
     let skill = match pragma {
         Some(p) => read_skill_pragma(p, &scope, num_params, source)?,
         None => SkillCall { name: name.to_string(), args: (0..num_params as u16).collect() },
     };
-    Ok(Hla { name: name.to_string(), vars: scope.decls, num_params, pre, add, del, skill })
+    Ok(Hla { name: name.to_string(), vars: scope.decls, num_params, pre, add, del, skill, cost })
 }
 
 /// `skill NAME ?a ?b`: the skill an HLA runs and which parameters it passes.
@@ -273,13 +356,17 @@ fn read_skill_pragma(p: &Pragma, scope: &VarScope, num_params: usize, source: &s
     Ok(SkillCall { name: name.to_string(), args })
 }
 
+type Effects = (Vec<LiftedAtom>, Vec<LiftedAtom>, Option<CostTerm>);
+
 fn read_effect(
     e: &SExpr,
     ctx: &ParseCtx<'_>,
     scope: &VarScope,
-) -> Result<(Vec<LiftedAtom>, Vec<LiftedAtom>), SyntaxError> {
+    functions: &[FunctionDecl],
+) -> Result<Effects, SyntaxError> {
     let mut add = Vec::new();
     let mut del = Vec::new();
+    let mut cost = None;
     let mut stack = vec![e];
     while let Some(e) = stack.pop() {
         let items = e.as_list().ok_or_else(|| ctx.err(e.span(), "expected an effect in parentheses"))?;
@@ -291,6 +378,22 @@ fn read_effect(
                     .filter(|_| items.len() == 2)
                     .ok_or_else(|| ctx.err(e.span(), "`not` takes one atom"))?;
                 del.push(effect_atom(inner, ctx, scope)?);
+            }
+            Some("increase") if items.get(1).is_some_and(is_total_cost) => {
+                let Some(amount) = items.get(2).filter(|_| items.len() == 3) else {
+                    return Err(ctx.err(e.span(), "expected `(increase (total-cost) AMOUNT)`"));
+                };
+                if cost.is_some() {
+                    return Err(ctx.err(e.span(), "an action increases `total-cost` once"));
+                }
+                cost = Some(match amount {
+                    SExpr::List { .. } => {
+                        let (function, args) = function_term(amount, functions, ctx.source)?;
+                        let args = args.iter().map(|a| parse_term(a, ctx, scope)).collect::<Result<Vec<_>, _>>()?;
+                        CostTerm::Function { function, args }
+                    }
+                    _ => CostTerm::Const(cost_number(amount, ctx.source)?),
+                });
             }
             Some(k @ ("when" | "forall" | "increase" | "decrease" | "assign" | "scale-up" | "scale-down")) => {
                 let what = if k == "when" {
@@ -306,7 +409,11 @@ fn read_effect(
             _ => add.push(effect_atom(e, ctx, scope)?),
         }
     }
-    Ok((add, del))
+    Ok((add, del, cost))
+}
+
+fn is_total_cost(e: &SExpr) -> bool {
+    e.as_list().is_some_and(|l| l.len() == 1 && l[0].as_atom().is_some_and(|a| a.eq_ignore_ascii_case("total-cost")))
 }
 
 fn effect_atom(e: &SExpr, ctx: &ParseCtx<'_>, scope: &VarScope) -> Result<LiftedAtom, SyntaxError> {
@@ -331,6 +438,7 @@ pub fn parse_problem(text: &str, source: &str, domain: &Domain) -> Result<Proble
     let mut domain_name = String::new();
     let mut init_sexprs: &[SExpr] = &[];
     let mut goal = None;
+    let mut metric = false;
     for s in sections {
         let Some(head) = s.head() else {
             return Err(err(source, s.span(), "expected a problem section like `(:init ...)`"));
@@ -349,7 +457,25 @@ pub fn parse_problem(text: &str, source: &str, domain: &Domain) -> Result<Proble
                 }
                 goal = Some(&g[0]);
             }
-            ":metric" | ":constraints" | ":length" => {
+            ":metric" => {
+                let m = section_items(s);
+                let minimize = m.first().and_then(|d| d.as_atom()).is_some_and(|d| d.eq_ignore_ascii_case("minimize"));
+                if m.len() != 2 || !minimize || !is_total_cost(&m[1]) {
+                    return Err(err(source, s.span(), "unsupported: metrics other than `minimize (total-cost)`"));
+                }
+                let costs = domain.requirements.iter().any(|r| r == ":action-costs")
+                    || !domain.functions.is_empty()
+                    || domain.hlas.iter().any(|h| h.cost.is_some());
+                if !costs {
+                    return Err(err(
+                        source,
+                        s.span(),
+                        "`:metric minimize (total-cost)`, but the domain has no action costs (`:action-costs`)",
+                    ));
+                }
+                metric = true;
+            }
+            ":constraints" | ":length" => {
                 return Err(err(source, s.span(), format!("unsupported: `{head}`")));
             }
             _ => return Err(err(source, s.span(), format!("unknown problem section `{head}`"))),
@@ -357,9 +483,28 @@ pub fn parse_problem(text: &str, source: &str, domain: &Domain) -> Result<Proble
     }
     let ctx = ParseCtx { source, types: &domain.types, preds: &domain.predicates, constants: &objects };
     let mut init = Vec::with_capacity(init_sexprs.len());
+    let mut function_values = std::collections::BTreeMap::new();
     for a in init_sexprs {
         if a.head() == Some("=") {
-            return Err(err(source, a.span(), "unsupported: numeric fluents in `:init`"));
+            let parts = a.as_list().unwrap_or_default();
+            if parts.len() != 3 {
+                return Err(err(source, a.span(), "expected `(= (f o ...) N)`"));
+            }
+            let value = cost_number(&parts[2], source)?;
+            if is_total_cost(&parts[1]) {
+                continue; // total-cost starts at 0 whatever is written
+            }
+            let (f, args) = function_term(&parts[1], &domain.functions, source)?;
+            let mut objs: Vec<ObjectId> = Vec::with_capacity(args.len());
+            for o in args {
+                let name = o.as_atom().unwrap_or_default();
+                let id = objects.get(name).ok_or_else(|| err(source, o.span(), format!("unknown object `{name}`")))?;
+                objs.push(id);
+            }
+            if function_values.insert((f, objs), value).is_some() {
+                return Err(err(source, a.span(), "this function value is given twice"));
+            }
+            continue;
         }
         if a.head() == Some("not") {
             return Err(err(
@@ -389,5 +534,7 @@ pub fn parse_problem(text: &str, source: &str, domain: &Domain) -> Result<Proble
         objects,
         init: AbstractState::from_atoms(init),
         goal: Goal { vars: scope.decls, formula },
+        function_values,
+        metric,
     })
 }

@@ -71,10 +71,22 @@ fn reads_the_skill_pragma_and_defaults_to_the_action_itself() {
 fn refuses_what_it_does_not_support_with_positions() {
     let cases: &[(&str, &str)] = &[
         (
-            "(define (domain d) (:requirements :strips :action-costs))",
-            "d.pddl:1:43: unsupported: requirement `:action-costs`",
+            "(define (domain d) (:requirements :strips :numeric-fluents))",
+            "d.pddl:1:43: unsupported: requirement `:numeric-fluents`",
         ),
-        ("(define (domain d) (:functions (f)))", "d.pddl:1:20: unsupported: `:functions`"),
+        ("(define (domain d) (:functions (f) - object))", "d.pddl:1:38: unsupported: functions of type `object`"),
+        (
+            "(define (domain d) (:functions (fuel)) (:predicates (p))\n (:action a :parameters () :effect (increase (fuel) 1)))",
+            "d.pddl:2:36: unsupported: numeric effects",
+        ),
+        (
+            "(define (domain d) (:functions (total-cost)) (:predicates (p))\n (:action a :parameters () :effect (increase (total-cost) -2)))",
+            "d.pddl:2:59: action costs are non-negative integers, found `-2`",
+        ),
+        (
+            "(define (domain d) (:functions (total-cost)) (:predicates (p))\n (:action a :parameters () :effect (increase (total-cost) (len))))",
+            "d.pddl:2:59: unknown function `len` (declare it in `:functions`)",
+        ),
         (
             "(define (domain d) (:predicates (p) (q))\n (:action a :parameters () :precondition (p)\n  :effect (when (p) (q))))",
             "d.pddl:3:11: unsupported: conditional effects (`when`)",
@@ -93,6 +105,63 @@ fn refuses_what_it_does_not_support_with_positions() {
         let e = parse_domain(text, "d.pddl").unwrap_err().to_string();
         assert_eq!(&e, want);
     }
+}
+
+const COSTS: &str = r#"
+(define (domain roads)
+  (:requirements :typing :action-costs)
+  (:types place)
+  (:predicates (at ?p - place) (road ?a ?b - place) (visited ?p - place))
+  (:functions (total-cost) - number (len ?a ?b - place) - number)
+  (:action drive
+    :parameters (?a ?b - place)
+    :precondition (and (at ?a) (road ?a ?b))
+    :effect (and (at ?b) (visited ?b) (not (at ?a)) (increase (total-cost) (len ?a ?b))))
+  (:action teleport
+    :parameters (?a ?b - place)
+    :precondition (at ?a)
+    :effect (and (at ?b) (visited ?b) (not (at ?a)) (increase (total-cost) 10)))
+  (:action wait :parameters () :precondition (and) :effect (and)))
+"#;
+
+const COSTS_PROBLEM: &str = r#"
+(define (problem trip) (:domain roads)
+  (:objects a b c - place)
+  (:init (at a) (road a b) (road b c) (road a c)
+         (= (len a b) 2) (= (len b c) 3) (= (len a c) 7) (= (total-cost) 0))
+  (:goal (visited c))
+  (:metric minimize (total-cost)))
+"#;
+
+#[test]
+fn action_costs_are_read_grounded_and_written_back() {
+    let d = parse_domain(COSTS, "roads.pddl").unwrap();
+    let p = parse_problem(COSTS_PROBLEM, "trip.pddl", &d).unwrap();
+    assert!(p.metric);
+    assert_eq!(p.function_values.len(), 3);
+    let task = crate::ground(&d, &p).unwrap();
+    let cost = |name: &str| task.actions.iter().find(|a| a.name == name).map(|a| a.cost);
+    assert_eq!(cost("(drive a b)"), Some(2));
+    assert_eq!(cost("(drive a c)"), Some(7));
+    assert_eq!(cost("(teleport b a)"), Some(10));
+    assert_eq!(cost("(wait)"), Some(0), "no increase: free under the metric");
+    // Round trip, domain and problem.
+    let d_text = write_domain(&d);
+    let d2 = parse_domain(&d_text, "w.pddl").unwrap_or_else(|e| panic!("{e}\n{d_text}"));
+    assert_eq!(d, d2, "{d_text}");
+    let p_text = write_problem(&p, &d);
+    assert_eq!(parse_problem(&p_text, "wp.pddl", &d2).unwrap(), p, "{p_text}");
+    // Without the metric every action costs 1, as in Fast Downward.
+    let unit = parse_problem(&COSTS_PROBLEM.replace("(:metric minimize (total-cost))", ""), "u.pddl", &d).unwrap();
+    assert!(crate::ground(&d, &unit).unwrap().actions.iter().all(|a| a.cost == 1));
+    // A function value the problem lacks is named when an action needs it.
+    let missing = parse_problem(&COSTS_PROBLEM.replace("(= (len b c) 3)", ""), "m.pddl", &d).unwrap();
+    let e = crate::ground(&d, &missing).unwrap_err().to_string();
+    assert!(e.contains("no value for (len b c)") && e.contains("drive"), "{e}");
+    // Metrics other than minimising total-cost are refused.
+    let max = COSTS_PROBLEM.replace("minimize", "maximize");
+    let e = parse_problem(&max, "x.pddl", &d).unwrap_err().to_string();
+    assert!(e.contains("unsupported: metrics other than `minimize (total-cost)`"), "{e}");
 }
 
 #[test]
@@ -151,10 +220,13 @@ fn problem_errors_name_the_problem_file() {
             "(define (problem p) (:domain typed) (:objects a - blok) (:init) (:goal (handempty)))",
             "p.pddl:1:51: unknown type `blok`",
         ),
-        ("(define (problem p) (:domain typed) (:init (= (f) 1)) (:goal (handempty)))", "unsupported: numeric fluents"),
+        (
+            "(define (problem p) (:domain typed) (:init (= (f) 1)) (:goal (handempty)))",
+            "p.pddl:1:47: unknown function `f`",
+        ),
         (
             "(define (problem p) (:domain typed) (:init) (:goal (handempty)) (:metric minimize (total-cost)))",
-            "unsupported: `:metric`",
+            "p.pddl:1:65: `:metric minimize (total-cost)`, but the domain has no action costs",
         ),
         ("(define (problem p) (:domain typed) (:init))", "the problem has no `:goal`"),
     ];

@@ -5,7 +5,7 @@
 use std::fmt::Write;
 
 use vispred_core::formula::FormulaFmt;
-use vispred_core::{Domain, Formula, Hla, Objects, PredicateKind, Problem, TypeId, TypeTable};
+use vispred_core::{CostTerm, Domain, Formula, Hla, Objects, PredicateKind, Problem, TypeId, TypeTable};
 
 /// The requirement flags `domain` needs, for writing when none were recorded.
 pub fn needed_requirements(domain: &Domain) -> Vec<String> {
@@ -28,12 +28,17 @@ pub fn needed_requirements(domain: &Domain) -> Vec<String> {
         (":existential-preconditions", quant_e),
         (":universal-preconditions", quant_u),
         (":derived-predicates", domain.has_derived()),
+        (":action-costs", uses_costs(domain)),
     ] {
         if on {
             req.push(flag.to_string());
         }
     }
     req
+}
+
+fn uses_costs(domain: &Domain) -> bool {
+    !domain.functions.is_empty() || domain.hlas.iter().any(|h| h.cost.is_some())
 }
 
 fn scan(f: &Formula, neg: &mut bool, eq: &mut bool, qe: &mut bool, qu: &mut bool, disj: &mut bool) {
@@ -118,6 +123,17 @@ pub fn write_domain(domain: &Domain) -> String {
         }
     }
     s.push_str(")\n");
+    if uses_costs(domain) {
+        s.push_str("  (:functions (total-cost) - number");
+        for f in &domain.functions {
+            let _ = write!(s, " ({}", f.name);
+            for (i, ty) in f.params.iter().enumerate() {
+                let _ = write!(s, " ?x{i} - {}", domain.types.name(*ty));
+            }
+            s.push_str(") - number");
+        }
+        s.push_str(")\n");
+    }
     for r in domain.derived.rules() {
         let text = r.to_pddl(&domain.predicates, &domain.types, &domain.constants);
         let _ = writeln!(s, "  {}", text.replace('\n', "\n  "));
@@ -142,6 +158,14 @@ fn write_action(s: &mut String, h: &Hla, domain: &Domain) {
     let _ = writeln!(s, "    :precondition {}", fmt.formula(&h.pre));
     let mut eff: Vec<String> = h.add.iter().map(|a| fmt.atom(a)).collect();
     eff.extend(h.del.iter().map(|a| format!("(not {})", fmt.atom(a))));
+    match &h.cost {
+        None => {}
+        Some(CostTerm::Const(c)) => eff.push(format!("(increase (total-cost) {c})")),
+        Some(CostTerm::Function { function, args }) => {
+            let args: String = args.iter().map(|t| format!(" {}", fmt.term(*t))).collect();
+            eff.push(format!("(increase (total-cost) ({}{args}))", domain.functions[*function].name));
+        }
+    }
     let _ = writeln!(s, "    :effect (and {}))", eff.join(" "));
 }
 
@@ -155,6 +179,10 @@ pub fn write_problem(problem: &Problem, domain: &Domain) -> String {
     for a in problem.init.iter() {
         let _ = write!(s, "\n    {}", a.display(&domain.predicates, &problem.objects));
     }
+    for ((f, args), v) in &problem.function_values {
+        let args: String = args.iter().map(|o| format!(" {}", problem.objects.name(*o))).collect();
+        let _ = write!(s, "\n    (= ({}{args}) {v})", domain.functions[*f].name);
+    }
     s.push_str(")\n");
     let fmt = FormulaFmt {
         vars: &problem.goal.vars,
@@ -162,6 +190,11 @@ pub fn write_problem(problem: &Problem, domain: &Domain) -> String {
         types: &domain.types,
         constants: &problem.objects,
     };
-    let _ = writeln!(s, "  (:goal {}))", fmt.formula(&problem.goal.formula));
+    if problem.metric {
+        let _ = writeln!(s, "  (:goal {})", fmt.formula(&problem.goal.formula));
+        s.push_str("  (:metric minimize (total-cost)))\n");
+    } else {
+        let _ = writeln!(s, "  (:goal {}))", fmt.formula(&problem.goal.formula));
+    }
     s
 }

@@ -204,8 +204,9 @@ fn ground_axioms_agree_with_the_core_evaluator_on_reachable_states() {
     }
 }
 
-/// A random propositional task as PDDL, optionally with derived predicates.
-fn random_task(seed: u64, derived: bool) -> (String, String) {
+/// A random propositional task as PDDL, optionally with derived predicates and with action
+/// costs (0 to 4, under a `total-cost` metric).
+fn random_task(seed: u64, derived: bool, costs: bool) -> (String, String) {
     let mut r = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
     let mut next = move |n: u64| {
         r ^= r << 13;
@@ -215,13 +216,17 @@ fn random_task(seed: u64, derived: bool) -> (String, String) {
     };
     let n = 6;
     let lit = |i: u64, pos: bool| if pos { format!("(p{i})") } else { format!("(not (p{i}))") };
-    let mut dom = String::from(
-        "(define (domain r) (:requirements :strips :negative-preconditions :derived-predicates)\n (:predicates",
+    let mut dom = format!(
+        "(define (domain r) (:requirements :strips :negative-preconditions :derived-predicates{})\n (:predicates",
+        if costs { " :action-costs" } else { "" }
     );
     for i in 0..n {
         dom.push_str(&format!(" (p{i})"));
     }
     dom.push_str(" (d0) (d1))\n");
+    if costs {
+        dom.push_str(" (:functions (total-cost) - number)\n");
+    }
     if derived {
         dom.push_str(&format!(" (:derived (d0) (or (p{}) (and (p{}) (not (p{})))))\n", next(n), next(n), next(n)));
         dom.push_str(&format!(" (:derived (d1) (and (not (d0)) (p{})))\n", next(n)));
@@ -233,8 +238,9 @@ fn random_task(seed: u64, derived: bool) -> (String, String) {
         }
         let add: Vec<String> = (0..1 + next(2)).map(|_| lit(next(n), true)).collect();
         let del: Vec<String> = (0..next(3)).map(|_| lit(next(n), false)).collect();
+        let cost = if costs { format!(" (increase (total-cost) {})", next(5)) } else { String::new() };
         dom.push_str(&format!(
-            " (:action a{a} :parameters () :precondition (and {}) :effect (and {} {}))\n",
+            " (:action a{a} :parameters () :precondition (and {}) :effect (and {} {}{cost}))\n",
             pre.join(" "),
             add.join(" "),
             del.join(" ")
@@ -246,7 +252,9 @@ fn random_task(seed: u64, derived: bool) -> (String, String) {
     if derived && next(3) == 0 {
         goal.push("(d1)".into());
     }
-    let prob = format!("(define (problem r) (:domain r) (:init {}) (:goal (and {})))", init.join(" "), goal.join(" "));
+    let metric = if costs { " (:metric minimize (total-cost))" } else { "" };
+    let prob =
+        format!("(define (problem r) (:domain r) (:init {}) (:goal (and {})){metric})", init.join(" "), goal.join(" "));
     (dom, prob)
 }
 
@@ -254,8 +262,8 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
 
     #[test]
-    fn every_returned_plan_is_valid_and_optimal_costs_agree(seed in any::<u64>(), derived in any::<bool>()) {
-        let (dtext, ptext) = random_task(seed, derived);
+    fn every_returned_plan_is_valid_and_optimal_costs_agree(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>()) {
+        let (dtext, ptext) = random_task(seed, derived, costs);
         let d = pddl::parse_domain(&dtext, "r").unwrap();
         let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
         let s = Space::new(ground(&d, &p).unwrap());
@@ -275,6 +283,8 @@ proptest! {
                             PlanStep { hla: ga.hla, args: ga.args.clone(), span: Default::default(), text: ga.name.clone() }
                         }).collect();
                         prop_assert!(validate::validate(&d, &p, &steps).is_ok(), "{kind} {hk}\n{dtext}\n{ptext}");
+                        // The plan's cost is what the lifted model says its steps cost.
+                        prop_assert_eq!(u64::from(plan.cost), validate::plan_cost(&d, &p, &steps).unwrap());
                         Some(plan.cost)
                     }
                     Outcome::Unsolvable => None,

@@ -108,7 +108,15 @@ pub fn problem(env: &dyn SimEnvironment, domain: &Domain, state: &State, goal: &
             vispred_core::GroundAtom { pred: domain.predicates.get(name).unwrap(), args: a.args }
         })
         .collect();
-    Problem { name: "task".into(), domain_name: domain.name.clone(), objects, init, goal: Goal::atoms(&goal) }
+    Problem {
+        name: "task".into(),
+        domain_name: domain.name.clone(),
+        objects,
+        init,
+        goal: Goal::atoms(&goal),
+        function_values: Default::default(),
+        metric: false,
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

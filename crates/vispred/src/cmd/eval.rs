@@ -110,6 +110,8 @@ fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
         objects: (*task.init.objects).clone(),
         init: init.restricted(|p| oracle.predicates.pred(p).kind == vispred_core::PredicateKind::Primitive),
         goal: vispred_core::Goal::atoms(&goal),
+        function_values: Default::default(),
+        metric: false,
     };
     let distinct = vispred_plan::GroundConfig { distinct_objects: true };
     vispred_plan::ground_with(oracle, &problem, &distinct).map(|t| !t.goal_unreachable).unwrap_or(true)

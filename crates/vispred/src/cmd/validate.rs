@@ -1,7 +1,7 @@
 //! `vispred validate`: simulate a plan on the lifted model.
 
 use vispred_plan::plan::parse_plan;
-use vispred_plan::validate::validate;
+use vispred_plan::validate::{plan_cost, validate};
 
 use super::{read_pddl, read_text};
 use crate::Exit;
@@ -13,7 +13,9 @@ pub fn run(args: &ValidateArgs) -> Result<u8, Exit> {
     let steps = parse_plan(&text, &args.plan.display().to_string(), &domain, &problem)?;
     match validate(&domain, &problem, &steps) {
         Ok(n) => {
-            println!("plan valid: {n} steps, cost {n}");
+            let cost = plan_cost(&domain, &problem, &steps)?;
+            let kind = if problem.metric { "total-cost" } else { "unit cost" };
+            println!("plan valid: {n} steps, cost {cost} ({kind})");
             Ok(0)
         }
         Err(why) => {
