@@ -452,6 +452,14 @@ pub struct PlanArgs {
     /// want; `eval` and `learn` do it by default). Off: standard PDDL semantics.
     #[arg(long)]
     pub distinct_objects: bool,
+    /// The action costs the heuristic sees (Fast Downward's cost transform): normal (the
+    /// task's), one (every action 1) or plusone (cost + 1). The search's g values and the
+    /// plan's cost always use the task's costs. Default: one for the greedy searches on
+    /// tasks with action costs (as LAMA's first iteration does: a greedy search ignores g,
+    /// and zero-cost actions flatten cost estimates), normal for A* (whose optimality needs
+    /// it).
+    #[arg(long, value_name = "TYPE", value_parser = ["normal", "one", "plusone"])]
+    pub cost_type: Option<String>,
 }
 
 #[derive(Args, Debug)]

@@ -246,3 +246,38 @@ fn validate_names_the_failing_step() {
     let o = vispred(&["validate", s(&d), s(&p2), s(&plan)]);
     assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
 }
+
+const ROADS: &str = "(define (domain roads) (:requirements :typing :action-costs) (:types place)
+  (:predicates (at ?p - place) (road ?a ?b - place) (visited ?p - place))
+  (:functions (total-cost) - number (len ?a ?b - place) - number)
+  (:action drive :parameters (?a ?b - place) :precondition (and (at ?a) (road ?a ?b))
+    :effect (and (at ?b) (visited ?b) (not (at ?a)) (increase (total-cost) (len ?a ?b))))
+  (:action teleport :parameters (?a ?b - place) :precondition (at ?a)
+    :effect (and (at ?b) (visited ?b) (not (at ?a)) (increase (total-cost) 10))))";
+
+const TRIP: &str = "(define (problem trip) (:domain roads) (:objects a b c - place)
+  (:init (at a) (road a b) (road b c) (road a c) (= (len a b) 2) (= (len b c) 3) (= (len a c) 7))
+  (:goal (visited c)) (:metric minimize (total-cost)))";
+
+#[test]
+fn action_costs_are_planned_validated_and_optimal_with_a_star() {
+    let (d, p) = (write("roads.pddl", ROADS), write("trip.pddl", TRIP));
+    let plan = temp_path("trip.plan");
+    let o = vispred(&["plan", s(&d), s(&p), "--plan-file", s(&plan)]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let cost: u32 =
+        out.lines().find_map(|l| l.strip_prefix("; cost = ")).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(out.contains("(general cost)"), "{out}");
+    let v = vispred(&["validate", s(&d), s(&p), s(&plan)]);
+    assert!(String::from_utf8_lossy(&v.stdout).contains(&format!("cost {cost} (total-cost)")), "{v:?}");
+    for h in ["lmcut", "max", "blind"] {
+        assert_eq!(optimal_cost(&d, &p, h), 5, "{h}: drive a b, drive b c");
+    }
+    for ct in ["normal", "one", "plusone"] {
+        let o = vispred(&["plan", s(&d), s(&p), "--cost-type", ct]);
+        assert_eq!(o.status.code(), Some(0), "{ct}");
+    }
+    let o = vispred(&["plan", s(&d), s(&p), "--cost-type", "double"]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -14,6 +14,16 @@ use crate::cli::PlanArgs;
 const EXIT_UNSOLVABLE: u8 = 12;
 const EXIT_TIMEOUT: u8 = 23;
 
+/// The heuristic's cost transform: as asked, or one for a greedy search of a task with
+/// action costs (LAMA's first iteration), normal otherwise.
+fn cost_type<'a>(args: &'a PlanArgs, space: &Space) -> &'a str {
+    match &args.cost_type {
+        Some(t) => t.as_str(),
+        None if space.task.metric && args.search != vispred_plan::SearchKind::Astar => "one",
+        None => "normal",
+    }
+}
+
 pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
     let limits = args.timeout.map(Limits::timeout).unwrap_or_default();
@@ -21,7 +31,17 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     let task = ground_with(&domain, &problem, &GroundConfig { distinct_objects: args.distinct_objects })?;
     let space = Space::new(task);
     let translate_s = t0.elapsed().as_secs_f64();
-    let mut h = heuristic::make(args.heuristic, &space)?;
+    let mut h = match cost_type(args, &space) {
+        "one" | "plusone" if args.plans == 1 => {
+            // The heuristic is built over a copy with the transformed costs; it indexes the
+            // same actions and facts, so it evaluates the real task's states.
+            let plus = u32::from(cost_type(args, &space) == "plusone");
+            let mut seen = space.task.clone();
+            seen.actions.iter_mut().for_each(|a| a.cost = if plus == 1 { a.cost.saturating_add(1) } else { 1 });
+            heuristic::make(args.heuristic, &Space::new(seen))?
+        }
+        _ => heuristic::make(args.heuristic, &space)?,
+    };
     let mut out = std::io::stdout().lock();
     let t = &space.task;
     if !args.quiet {
