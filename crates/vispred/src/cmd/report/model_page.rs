@@ -199,12 +199,34 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let cache = setup::open_cache()?;
     let (backend, _) = setup::backend(&perception, &loaded.run, &sim, seed, &cache)?;
     let abstractor = super::super::learn::model_abstractor(env, &model, backend, &perception)?;
-    let abs: Vec<AbstractState> = states.iter().map(|s| abstractor.abstract_state(s).unwrap_or_default()).collect();
+    // A state the model cannot classify (a program error, an answer missing from the cache)
+    // is left out of the examples, and the page says so.
+    let (mut kept, mut abs, mut unclassified) = (Vec::new(), Vec::new(), (0usize, None));
+    for s in states {
+        match abstractor.abstract_state(&s) {
+            Ok(a) => {
+                kept.push(s);
+                abs.push(a);
+            }
+            Err(e) => {
+                unclassified.0 += 1;
+                unclassified.1.get_or_insert_with(|| e.to_string());
+            }
+        }
+    }
+    let states = kept;
     let img_dir = out.join(name);
     std::fs::create_dir_all(&img_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", img_dir.display())))?;
     let ex = examples(&states, &abs, model.domain.predicates.len());
     let pddl = read(model_dir.join("domain.pddl"))?;
-    let html = page(&model, &results, &states, &ex, &pddl, name, &img_dir)?;
+    let mut html = page(&model, &results, &states, &ex, &pddl, name, &img_dir)?;
+    if let (n, Some(first)) = unclassified {
+        let note = format!(
+            "<p class=\"warning\">{n} state(s) could not be classified and are left out (first error: {}).</p>\n<h2>Predicates</h2>",
+            esc(&first)
+        );
+        html = html.replacen("<h2>Predicates</h2>", &note, 1);
+    }
     let path = out.join(format!("{name}.html"));
     super::super::eval::write_atomic(&path, &html)?;
     Ok(path)
