@@ -254,7 +254,8 @@ fn vlm_modes_need_a_model_and_a_key() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).starts_with("error: --proposer vlm needs --vlm PROVIDER:MODEL"), "{}", text(&o));
     let o = Command::new(env!("CARGO_BIN_EXE_vispred"))
-        .args(["eval", "--env", "cover", "--approach", "vila", "--vlm", "anthropic:m"])
+        .args(["eval", "--env", "cover", "--approach", "vila", "--vlm", "anthropic:m", "--out"])
+        .arg(cache.join("vila-run"))
         .env("VISPRED_CACHE_DIR", &cache)
         .env_remove("ANTHROPIC_API_KEY")
         .output()

@@ -172,6 +172,17 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
     let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
     let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.experiment.num_tasks), ..args.clone() };
+    // What cannot work is refused before a run directory is made.
+    if let Some(dir) = &args.model {
+        let domain = dir.join("domain.pddl");
+        if !domain.is_file() {
+            return Err(Exit::input(format!("cannot read {}: not a saved model (no such file)", domain.display())));
+        }
+    }
+    let needs_vlm = approach_name(args) == "vila" || args.perception.perception == "vlm";
+    if needs_vlm && args.perception.vlm.is_none() {
+        return Err(Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"));
+    }
     let (env_config, run) = (loaded.env.clone(), loaded.run.clone());
     let sim = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     // Every approach acts through the learner's view: visible features, images, skills.
