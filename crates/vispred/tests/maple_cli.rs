@@ -26,7 +26,12 @@ fn json(path: &Path) -> Value {
 
 /// A short MAPLE schedule on `env`, written to `out`.
 fn learn(env: &str, seed: &str, out: &Path) -> Output {
-    vispred(&[
+    learn_with(env, seed, "8", out, &[])
+}
+
+/// [`learn`] with `num_tasks` test tasks and extra `--set` settings.
+fn learn_with(env: &str, seed: &str, num_tasks: &str, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
         "learn",
         "--env",
         env,
@@ -35,7 +40,7 @@ fn learn(env: &str, seed: &str, out: &Path) -> Output {
         "--seed",
         seed,
         "--num-tasks",
-        "8",
+        num_tasks,
         "--set",
         "learn.train_tasks=30",
         "--set",
@@ -50,7 +55,11 @@ fn learn(env: &str, seed: &str, out: &Path) -> Output {
         "maple.horizon=40",
         "--out",
         out.to_str().unwrap(),
-    ])
+    ];
+    for e in extra {
+        args.extend(["--set", e]);
+    }
+    vispred(&args)
 }
 
 #[test]
@@ -77,31 +86,7 @@ fn maple_learns_in_every_environment_and_is_evaluated_in_distribution() {
 #[test]
 fn an_interaction_budget_stops_training_early() {
     let out = temp_dir("maple-budget");
-    let o = vispred(&[
-        "learn",
-        "--env",
-        "cover",
-        "--approach",
-        "maple",
-        "--num-tasks",
-        "4",
-        "--set",
-        "learn.train_tasks=30",
-        "--set",
-        "maple.cycles=3",
-        "--set",
-        "maple.episodes=6",
-        "--set",
-        "maple.fit_iters=60",
-        "--set",
-        "maple.batch=32",
-        "--set",
-        "maple.horizon=40",
-        "--set",
-        "maple.max_interactions=9",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = learn_with("cover", "1", "4", &out, &["maple.max_interactions=9"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let r = json(&out.join("results.json"));
     let used = r["learning"]["interactions"].as_u64().unwrap();

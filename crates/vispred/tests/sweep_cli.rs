@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod common;
 
@@ -143,9 +143,8 @@ fn a_sweep_killed_midway_completes_on_rerun_without_duplicates() {
     let mut c = cmd(&cache, &args);
     std::os::unix::process::CommandExt::process_group(&mut c, 0);
     let mut child = c.stdout(std::process::Stdio::null()).spawn().unwrap();
-    let t0 = Instant::now();
     let stored = || db.is_file() && db_counts(&db).0 >= 1;
-    while !stored() && t0.elapsed() < Duration::from_secs(600) {
+    while !stored() {
         if child.try_wait().unwrap().is_some() {
             break;
         }
@@ -299,10 +298,19 @@ fn a_slurm_sweep_runs_a_two_run_array_and_merges_the_results() {
     let o = cmd(&cache, &args).output().unwrap();
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(text(&o).contains("2 to submit"), "{}", text(&o));
-    // The merge job runs after the array: wait for it (the cluster's queue decides when).
-    let t0 = Instant::now();
-    while !(db.is_file() && db_counts(&db).0 == 2) {
-        assert!(t0.elapsed() < Duration::from_secs(900), "the Slurm jobs did not finish: {}", text(&o));
+    // The merge job runs after the array: wait until the queue no longer holds either job
+    // (the cluster decides when), then look at what they left.
+    let t = text(&o);
+    let job_after = |marker: &str| -> String {
+        let rest = &t[t.find(marker).unwrap_or_else(|| panic!("no `{marker}` in: {t}")) + marker.len()..];
+        rest.chars().take_while(|c| c.is_ascii_digit()).collect()
+    };
+    let jobs = format!("{},{}", job_after("array job "), job_after("as job "));
+    loop {
+        let q = Command::new("squeue").args(["-h", "-j", &jobs, "-o", "%i"]).output().unwrap();
+        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
+            break;
+        }
         std::thread::sleep(Duration::from_millis(500));
     }
     assert_eq!(db_counts(&db), (2, 6, 0, 0));

@@ -11,6 +11,7 @@ use serde_json::Value;
 use super::report::{machine, today, write_section};
 use crate::Exit;
 use crate::cli::BenchLearnArgs;
+use crate::cmd::report::mean_std;
 
 /// One measured run.
 #[derive(Clone, Debug)]
@@ -24,12 +25,6 @@ struct Measured {
     interactions: f64,
     iterations: f64,
     success: f64,
-}
-
-fn mean_std(xs: &[f64]) -> (f64, f64) {
-    let n = xs.len().max(1) as f64;
-    let m = xs.iter().sum::<f64>() / n;
-    (m, (xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt())
 }
 
 fn one(args: &BenchLearnArgs, exe: &std::path::Path, env: &str, approach: &str, seed: u64) -> Result<Measured, Exit> {

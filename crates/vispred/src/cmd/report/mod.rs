@@ -31,7 +31,8 @@ pub struct Summary {
     pub learn_wall_s: Option<f64>,
 }
 
-fn mean_std(xs: &[f64]) -> (f64, f64) {
+/// Mean and population std (0, 0 for none).
+pub(crate) fn mean_std(xs: &[f64]) -> (f64, f64) {
     if xs.is_empty() {
         return (0.0, 0.0);
     }
