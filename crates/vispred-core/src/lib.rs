@@ -39,7 +39,7 @@ pub use env::{
 };
 pub use error::{CoreError, Span, SyntaxError};
 pub use formula::{CmpOp, CountExpr, Formula, LiftedAtom, Literal, Slot, Term, VarDecl};
-pub use model::{CostTerm, Domain, FunctionDecl, Goal, Hla, Problem, SkillCall};
+pub use model::{CondEffect, CostTerm, Domain, FunctionDecl, Goal, Hla, Problem, SkillCall};
 pub use object::{Object, ObjectId, Objects};
 pub use predicate::{Predicate, PredicateId, PredicateKind, PredicateTable};
 pub use state::{BBox, Coverage, History, Observation, Payload, State, StateError};

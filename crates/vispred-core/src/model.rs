@@ -40,16 +40,32 @@ pub struct SkillCall {
     pub args: Vec<Slot>,
 }
 
+/// A conditional or universally quantified effect (PDDL `when` / `forall` in an effect): for
+/// every binding of `vars` under which `cond` holds in the state the action is applied in,
+/// `del` is removed and `add` added (all effects see the state before the action).
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct CondEffect {
+    /// Slots of [`Hla::vars`] the effect quantifies universally (empty for a plain `when`).
+    pub vars: Vec<Slot>,
+    /// [`Formula::truth`] when there is no `when`.
+    pub cond: Formula,
+    pub add: Vec<LiftedAtom>,
+    pub del: Vec<LiftedAtom>,
+}
+
 /// A high-level action: a lifted operator over a skill (the paper's HLA / NSRT).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Hla {
     pub name: String,
-    /// Parameters first (`num_params` of them), then any variables quantified in `pre`.
+    /// Parameters first (`num_params` of them), then any variables quantified in `pre` or in
+    /// `effects`.
     pub vars: Vec<VarDecl>,
     pub num_params: usize,
     pub pre: Formula,
     pub add: Vec<LiftedAtom>,
     pub del: Vec<LiftedAtom>,
+    /// Conditional and universal effects (PDDL only: learned HLAs have none).
+    pub effects: Vec<CondEffect>,
     pub skill: SkillCall,
     /// Its `total-cost` increase, if any (`:action-costs`).
     pub cost: Option<CostTerm>,

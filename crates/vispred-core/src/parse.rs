@@ -47,14 +47,16 @@ impl VarScope {
         self.visible.iter().rev().find(|(n, _)| n.eq_ignore_ascii_case(name)).map(|(_, s)| *s)
     }
 
-    fn push(&mut self, decl: VarDecl) -> Slot {
+    /// Declares a quantified variable, visible until the matching [`VarScope::pop`].
+    pub fn push(&mut self, decl: VarDecl) -> Slot {
         let slot = self.decls.len() as Slot;
         self.visible.push((decl.name.clone(), slot));
         self.decls.push(decl);
         slot
     }
 
-    fn pop(&mut self, n: usize) {
+    /// Ends the visibility of the last `n` pushed variables (their slots stay allocated).
+    pub fn pop(&mut self, n: usize) {
         self.visible.truncate(self.visible.len() - n);
     }
 }
@@ -64,12 +66,24 @@ impl VarScope {
 pub struct TypedName {
     pub name: String,
     pub ty: Option<String>,
+    /// The member types of an `(either a b ...)` type (then `ty` is `None`); only
+    /// [`parse_typed_names_either`] returns these.
+    pub either: Vec<String>,
     pub span: Span,
     pub type_span: Span,
 }
 
 /// Parses `a b - t c - u d` into names with optional type names. `either` types are refused.
 pub fn parse_typed_names(items: &[SExpr], source: &str) -> Result<Vec<TypedName>, SyntaxError> {
+    parse_typed_list(items, source, false)
+}
+
+/// [`parse_typed_names`] that also accepts `(either a b ...)` types.
+pub fn parse_typed_names_either(items: &[SExpr], source: &str) -> Result<Vec<TypedName>, SyntaxError> {
+    parse_typed_list(items, source, true)
+}
+
+fn parse_typed_list(items: &[SExpr], source: &str, allow_either: bool) -> Result<Vec<TypedName>, SyntaxError> {
     let mut out: Vec<TypedName> = Vec::new();
     let mut pending = 0usize;
     let mut i = 0;
@@ -80,10 +94,22 @@ pub fn parse_typed_names(items: &[SExpr], source: &str) -> Result<Vec<TypedName>
                 let Some(ty) = items.get(i + 1) else {
                     return Err(syntax_error(source, *span, "`-` must be followed by a type name"));
                 };
-                let ty_name = match ty {
-                    SExpr::Atom { text, .. } => text.clone(),
+                let (ty_name, either) = match ty {
+                    SExpr::Atom { text, .. } => (Some(text.clone()), Vec::new()),
+                    SExpr::List { items: members, .. } if ty.head() == Some("either") && allow_either => {
+                        let names: Option<Vec<String>> =
+                            members[1..].iter().map(|m| m.as_atom().map(str::to_string)).collect();
+                        match names {
+                            Some(n) if !n.is_empty() => (None, n),
+                            _ => return Err(syntax_error(source, ty.span(), "expected `(either TYPE TYPE ...)`")),
+                        }
+                    }
                     SExpr::List { .. } if ty.head() == Some("either") => {
-                        return Err(syntax_error(source, ty.span(), "unsupported: `either` types"));
+                        return Err(syntax_error(
+                            source,
+                            ty.span(),
+                            "unsupported: `either` types here (they are read in predicate declarations only)",
+                        ));
                     }
                     SExpr::List { span, .. } => return Err(syntax_error(source, *span, "expected a type name")),
                 };
@@ -92,14 +118,15 @@ pub fn parse_typed_names(items: &[SExpr], source: &str) -> Result<Vec<TypedName>
                 }
                 let n = out.len();
                 for entry in &mut out[n - pending..] {
-                    entry.ty = Some(ty_name.clone());
+                    entry.ty = ty_name.clone();
+                    entry.either = either.clone();
                     entry.type_span = ty.span();
                 }
                 pending = 0;
                 i += 2;
             }
             SExpr::Atom { text, span, .. } => {
-                out.push(TypedName { name: text.clone(), ty: None, span: *span, type_span: *span });
+                out.push(TypedName { name: text.clone(), ty: None, either: Vec::new(), span: *span, type_span: *span });
                 pending += 1;
                 i += 1;
             }

@@ -144,6 +144,18 @@ impl TypeTable {
         false
     }
 
+    /// The most specific type both `a` and `b` descend from.
+    pub fn common_ancestor(&self, a: TypeId, b: TypeId) -> TypeId {
+        let mut cur = Some(a);
+        while let Some(t) = cur {
+            if self.is_subtype(b, t) {
+                return t;
+            }
+            cur = self.types[t.index()].parent;
+        }
+        TypeId::OBJECT
+    }
+
     /// Position of `feature` in the type's feature list.
     pub fn feature_index(&self, ty: TypeId, feature: &str) -> Option<usize> {
         self.types[ty.index()].features.iter().position(|f| f.name == feature)

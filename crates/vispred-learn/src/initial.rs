@@ -51,6 +51,12 @@ pub fn initial_hlas(domain: &Domain, pool: &Pool) -> Result<Vec<LearnedHla>, Lea
     };
     let mut out = Vec::new();
     for h in &domain.hlas {
+        if !h.effects.is_empty() {
+            return Err(LearnError::Model(format!(
+                "initial HLA `{}` has conditional or universal effects, which learned HLAs cannot express",
+                h.name
+            )));
+        }
         let pre = match &h.pre {
             Formula::And(parts) => parts.clone(),
             other => vec![other.clone()],

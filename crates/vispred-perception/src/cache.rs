@@ -129,6 +129,28 @@ impl Cache {
     fn init(mut conn: Connection, path: String, wal: bool) -> Result<Cache, CacheError> {
         let sql = |source| CacheError::Sqlite { path: path.clone(), source };
         conn.busy_timeout(Duration::from_secs(30)).map_err(sql)?;
+        // Several processes may open a new cache at once (a sweep's workers): switching it to
+        // WAL and creating the schema can then report "database is locked" without waiting
+        // on the busy handler, so those steps are retried for as long as the busy timeout.
+        let mut attempts = 0;
+        loop {
+            match Self::prepare(&mut conn, wal) {
+                Err(e) if is_busy(&e) && attempts < 600 => {
+                    attempts += 1;
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+                Err(CacheError::Version { found, .. }) => return Err(CacheError::Version { path, found }),
+                Err(CacheError::Sqlite { source, .. }) => return Err(sql(source)),
+                Err(e) => return Err(e),
+                Ok(()) => break,
+            }
+        }
+        Ok(Cache { conn: Mutex::new(conn), path })
+    }
+
+    /// WAL mode and the schema (created when new, checked otherwise).
+    fn prepare(conn: &mut Connection, wal: bool) -> Result<(), CacheError> {
+        let sql = |source| CacheError::Sqlite { path: String::new(), source };
         if wal {
             conn.pragma_update(None, "journal_mode", "WAL").map_err(sql)?;
             conn.pragma_update(None, "synchronous", "NORMAL").map_err(sql)?;
@@ -141,10 +163,9 @@ impl Cache {
                 tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(sql)?;
             }
             SCHEMA_VERSION => {}
-            found => return Err(CacheError::Version { path, found }),
+            found => return Err(CacheError::Version { path: String::new(), found }),
         }
-        tx.commit().map_err(sql)?;
-        Ok(Cache { conn: Mutex::new(conn), path })
+        tx.commit().map_err(sql)
     }
 
     pub fn path(&self) -> &str {
@@ -270,4 +291,9 @@ impl Cache {
             tx.commit()
         })
     }
+}
+
+fn is_busy(e: &CacheError) -> bool {
+    matches!(e, CacheError::Sqlite { source: rusqlite::Error::SqliteFailure(f, _), .. }
+        if matches!(f.code, rusqlite::ErrorCode::DatabaseBusy | rusqlite::ErrorCode::DatabaseLocked))
 }

@@ -130,3 +130,31 @@ fn a_killed_writer_leaves_no_half_entry() {
     assert_eq!(check, "ok");
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
+
+#[test]
+fn many_openers_of_a_new_cache_all_succeed() {
+    // A sweep's workers open one new cache at the same moment; none may see "locked".
+    for round in 0..5 {
+        let path = temp(&format!("openers-{round}"));
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        let barrier = std::sync::Arc::new(std::sync::Barrier::new(8));
+        let handles: Vec<_> = (0..8)
+            .map(|i| {
+                let (path, barrier) = (path.clone(), barrier.clone());
+                std::thread::spawn(move || {
+                    barrier.wait();
+                    let c = Cache::open(&path)?;
+                    c.put_assertions(&[(key(i, "x"), i % 2 == 0)])?;
+                    Ok::<_, CacheError>(())
+                })
+            })
+            .collect();
+        for h in handles {
+            h.join().unwrap().unwrap();
+        }
+        let c = Cache::open(&path).unwrap();
+        let keys: Vec<_> = (0..8).map(|i| key(i, "x")).collect();
+        assert!(c.get_assertions(&keys).unwrap().iter().all(|a| a.is_some()));
+        std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+    }
+}

@@ -6,6 +6,25 @@ use vispred_core::{CmpOp, FxHashMap, GroundAtom, ObjectId};
 
 pub type FactId = u32;
 
+/// A conditional effect of a ground action: when its condition holds in the state the action
+/// is applied in, `del` is removed and `add` added (with every other effect, deletes first).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GroundEffect {
+    pub cond_pos: Vec<FactId>,
+    pub cond_neg: Vec<FactId>,
+    pub add: Vec<FactId>,
+    pub del: Vec<FactId>,
+}
+
+impl GroundEffect {
+    /// Whether the condition holds in `bits`.
+    #[inline]
+    pub fn fires(&self, bits: &[u64]) -> bool {
+        self.cond_pos.iter().all(|&f| crate::state::Layout::get(bits, f))
+            && !self.cond_neg.iter().any(|&f| crate::state::Layout::get(bits, f))
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GroundAction {
     /// `(name arg1 arg2)`, as in an IPC plan file.
@@ -17,6 +36,8 @@ pub struct GroundAction {
     pub pre_neg: Vec<FactId>,
     pub add: Vec<FactId>,
     pub del: Vec<FactId>,
+    /// Effects with a condition (unconditional ones are folded into `add` and `del`).
+    pub effects: Vec<GroundEffect>,
     pub cost: u32,
 }
 
@@ -80,6 +101,11 @@ impl GroundTask {
 
     pub fn n_derived(&self) -> usize {
         self.facts.len() - self.n_basic
+    }
+
+    /// Some action has a conditional effect.
+    pub fn has_conditional_effects(&self) -> bool {
+        self.actions.iter().any(|a| !a.effects.is_empty())
     }
 
     pub fn has_axioms(&self) -> bool {

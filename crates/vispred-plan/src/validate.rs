@@ -1,9 +1,10 @@
 //! Plan validation by lifted simulation: preconditions are evaluated as formulas (derived
-//! predicates by the core's fixed-point evaluator), effects applied delete-then-add, and the
-//! goal checked at the end. It shares no code with grounding or search, so it checks them.
+//! predicates by the core's fixed-point evaluator), effects applied delete-then-add (the
+//! conditions of conditional effects read in the state before the step), and the goal
+//! checked at the end. It shares no code with grounding or search, so it checks them.
 
 use vispred_core::formula::{EvalCtx, FormulaFmt};
-use vispred_core::{AbstractState, Domain, Formula, Literal, ObjectId, Problem};
+use vispred_core::{AbstractState, Domain, Formula, GroundAtom, Hla, Literal, ObjectId, Problem};
 
 use crate::plan::PlanStep;
 
@@ -40,32 +41,103 @@ pub fn validate(domain: &Domain, problem: &Problem, steps: &[PlanStep]) -> Resul
     let by_type = problem.objects.by_type(&domain.types);
     let mut state = problem.init.clone();
     for (i, step) in steps.iter().enumerate() {
-        let h = &domain.hlas[step.hla];
-        let full = complete(domain, problem, &state);
-        let var_types: Vec<_> = h.vars.iter().map(|v| v.ty).collect();
-        let mut binding = vec![ObjectId(0); h.vars.len().max(1)];
-        binding[..step.args.len()].copy_from_slice(&step.args);
-        let ctx = EvalCtx { db: &full, by_type: &by_type, var_types: &var_types };
-        if !h.pre.eval(&ctx, &mut binding) {
-            let reason = failed_condition(domain, problem, &h.pre, &h.vars, &ctx, &mut binding);
-            return Err(Invalid::Precondition { step: i, action: step.text.clone(), reason });
-        }
-        for d in &h.del {
-            state.remove(&d.ground(&binding));
-        }
-        for a in &h.add {
-            state.insert(a.ground(&binding));
-        }
+        state = apply_step(domain, problem, &by_type, &state, step).map_err(|reason| Invalid::Precondition {
+            step: i,
+            action: step.text.clone(),
+            reason,
+        })?;
     }
-    let full = complete(domain, problem, &state);
-    let var_types: Vec<_> = problem.goal.vars.iter().map(|v| v.ty).collect();
-    let mut binding = vec![ObjectId(0); problem.goal.vars.len().max(1)];
-    let ctx = EvalCtx { db: &full, by_type: &by_type, var_types: &var_types };
-    if problem.goal.formula.eval(&ctx, &mut binding) {
+    if goal_holds(domain, problem, &by_type, &state) {
         Ok(steps.len())
     } else {
         Err(Invalid::Goal { steps: steps.len() })
     }
+}
+
+/// The state after `step` in `state` (primitive atoms only), or why it is not applicable.
+pub fn successor(
+    domain: &Domain,
+    problem: &Problem,
+    state: &AbstractState,
+    step: &PlanStep,
+) -> Result<AbstractState, String> {
+    apply_step(domain, problem, &problem.objects.by_type(&domain.types), state, step)
+}
+
+/// Whether the problem's goal holds in `state` (primitive atoms; derived ones are computed).
+pub fn is_goal(domain: &Domain, problem: &Problem, state: &AbstractState) -> bool {
+    goal_holds(domain, problem, &problem.objects.by_type(&domain.types), state)
+}
+
+fn apply_step(
+    domain: &Domain,
+    problem: &Problem,
+    by_type: &[Vec<ObjectId>],
+    state: &AbstractState,
+    step: &PlanStep,
+) -> Result<AbstractState, String> {
+    let h = &domain.hlas[step.hla];
+    let full = complete(domain, problem, state);
+    let var_types: Vec<_> = h.vars.iter().map(|v| v.ty).collect();
+    let mut binding = vec![ObjectId(0); h.vars.len().max(1)];
+    binding[..step.args.len()].copy_from_slice(&step.args);
+    let ctx = EvalCtx { db: &full, by_type, var_types: &var_types };
+    if !h.pre.eval(&ctx, &mut binding) {
+        return Err(failed_condition(domain, problem, &h.pre, &h.vars, &ctx, &mut binding));
+    }
+    let (add, del) = fired_effects(h, &ctx, by_type, &mut binding);
+    let mut next = state.clone();
+    for d in h.del.iter().map(|d| d.ground(&binding)).chain(del) {
+        next.remove(&d);
+    }
+    for a in h.add.iter().map(|a| a.ground(&binding)).chain(add) {
+        next.insert(a);
+    }
+    Ok(next)
+}
+
+fn goal_holds(domain: &Domain, problem: &Problem, by_type: &[Vec<ObjectId>], state: &AbstractState) -> bool {
+    let full = complete(domain, problem, state);
+    let var_types: Vec<_> = problem.goal.vars.iter().map(|v| v.ty).collect();
+    let mut binding = vec![ObjectId(0); problem.goal.vars.len().max(1)];
+    let ctx = EvalCtx { db: &full, by_type, var_types: &var_types };
+    problem.goal.formula.eval(&ctx, &mut binding)
+}
+
+/// The adds and deletes of `h`'s conditional effects that fire in `ctx`'s state under the
+/// parameters in `binding`: every binding of an effect's quantified variables whose
+/// condition holds.
+fn fired_effects(
+    h: &Hla,
+    ctx: &EvalCtx<'_, AbstractState>,
+    by_type: &[Vec<ObjectId>],
+    binding: &mut [ObjectId],
+) -> (Vec<GroundAtom>, Vec<GroundAtom>) {
+    let (mut add, mut del) = (Vec::new(), Vec::new());
+    for e in &h.effects {
+        let domains: Vec<&[ObjectId]> =
+            e.vars.iter().map(|&v| by_type[h.vars[v as usize].ty.index()].as_slice()).collect();
+        if domains.iter().any(|d| d.is_empty()) {
+            continue;
+        }
+        // Odometer over the quantified variables' objects.
+        let mut idx = vec![0usize; e.vars.len()];
+        loop {
+            for (k, &v) in e.vars.iter().enumerate() {
+                binding[v as usize] = domains[k][idx[k]];
+            }
+            if e.cond.eval(ctx, binding) {
+                add.extend(e.add.iter().map(|a| a.ground(binding)));
+                del.extend(e.del.iter().map(|a| a.ground(binding)));
+            }
+            let Some(k) = (0..idx.len()).rev().find(|&k| idx[k] + 1 < domains[k].len()) else {
+                break;
+            };
+            idx[k] += 1;
+            idx[k + 1..].iter_mut().for_each(|i| *i = 0);
+        }
+    }
+    (add, del)
 }
 
 /// What `steps` cost: with `:metric minimize (total-cost)` the sum of their `total-cost`

@@ -4,19 +4,14 @@
 //! grounded, no search. The collection is not ours to commit; point `VISPRED_BENCHMARKS` at
 //! a checkout to run it (without it the test says it was skipped).
 //!
-//! The only refusals allowed are the constructs vispred does not implement yet: conditional
-//! and universal effects, and `either` types. Anything else that fails to read or ground is
-//! a reader bug and fails the test, with the list.
+//! The only refusal allowed is the construct vispred does not implement yet: `either` types
+//! outside predicate declarations (for variables and objects). Anything else that fails to
+//! read or ground is a reader bug and fails the test, with the list.
 
 use std::path::{Path, PathBuf};
 
 /// Refusals that are known gaps, not bugs.
-const KNOWN_GAPS: &[&str] = &[
-    "unsupported: conditional effects",
-    "unsupported: universal effects",
-    "unsupported: requirement `:conditional-effects`",
-    "unsupported: `either` types",
-];
+const KNOWN_GAPS: &[&str] = &["unsupported: `either` types"];
 
 /// The domain file of `problem` in `dir`, by the collection's naming conventions.
 fn domain_of(dir: &Path, problem: &str) -> Option<PathBuf> {

@@ -197,11 +197,11 @@ fn bad_input_gets_one_clear_line_and_exit_code_2() {
     let p = write("p.pddl", "(define (problem p) (:domain t) (:init) (:goal (p)))");
     let unbalanced = write("bad.pddl", "(define (domain t)\n  (:predicates (p)\n");
     assert_bad_input(&["plan", s(&unbalanced), s(&p)], &format!("{}:2:3: unclosed `(`", s(&unbalanced)));
-    let when = write(
-        "when.pddl",
-        "(define (domain t) (:predicates (p) (q))\n (:action a :parameters () :precondition ()\n  :effect (when (p) (q))))",
+    let numeric = write(
+        "fuel.pddl",
+        "(define (domain t) (:predicates (p) (q)) (:functions (fuel))\n (:action a :parameters () :precondition ()\n  :effect (when (p) (decrease (fuel) 1))))",
     );
-    assert_bad_input(&["plan", s(&when), s(&p)], &format!("{}:3:11: unsupported: conditional effects", s(&when)));
+    assert_bad_input(&["plan", s(&numeric), s(&p)], &format!("{}:3:21: unsupported: numeric effects", s(&numeric)));
     let cyc = write(
         "cyc.pddl",
         "(define (domain t) (:requirements :derived-predicates) (:predicates (p) (q) (r))\n (:derived (p) (not (q)))\n (:derived (q) (p)))",
@@ -258,6 +258,50 @@ const ROADS: &str = "(define (domain roads) (:requirements :typing :action-costs
 const TRIP: &str = "(define (problem trip) (:domain roads) (:objects a b c - place)
   (:init (at a) (road a b) (road b c) (road a c) (= (len a b) 2) (= (len b c) 3) (= (len a c) 7))
   (:goal (visited c)) (:metric minimize (total-cost)))";
+
+/// A briefcase: moving it moves what is inside (`forall` + `when`); costs by distance.
+const BRIEFCASE: &str = "(define (domain briefcase)
+  (:requirements :typing :conditional-effects :action-costs)
+  (:types place thing)
+  (:predicates (at-b ?p - place) (at ?t - thing ?p - place) (in ?t - thing))
+  (:functions (total-cost) - number (dist ?a ?b - place) - number)
+  (:action move :parameters (?a ?b - place) :precondition (at-b ?a)
+    :effect (and (at-b ?b) (not (at-b ?a)) (increase (total-cost) (dist ?a ?b))
+                 (forall (?t - thing) (when (in ?t) (and (at ?t ?b) (not (at ?t ?a)))))))
+  (:action put-in :parameters (?t - thing ?p - place) :precondition (and (at ?t ?p) (at-b ?p) (not (in ?t)))
+    :effect (and (in ?t) (increase (total-cost) 1)))
+  (:action take-out :parameters (?t - thing) :precondition (in ?t)
+    :effect (and (not (in ?t)) (increase (total-cost) 1))))";
+
+const OFFICE: &str = "(define (problem office) (:domain briefcase)
+  (:objects home office shop - place paper keys - thing)
+  (:init (at-b home) (at paper home) (at keys shop)
+         (= (dist home office) 4) (= (dist office home) 4) (= (dist home shop) 2) (= (dist shop home) 2)
+         (= (dist shop office) 1) (= (dist office shop) 1) (= (dist home home) 0) (= (dist office office) 0)
+         (= (dist shop shop) 0))
+  (:goal (and (at paper office) (at keys office) (not (in paper)) (not (in keys))))
+  (:metric minimize (total-cost)))";
+
+#[test]
+fn conditional_effects_are_planned_validated_and_optimal_with_a_star_max() {
+    let (d, p) = (write("briefcase.pddl", BRIEFCASE), write("office.pddl", OFFICE));
+    let plan = temp_path("office.plan");
+    let o = vispred(&["plan", s(&d), s(&p), "--plan-file", s(&plan)]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = vispred(&["validate", s(&d), s(&p), s(&plan)]);
+    assert_eq!(v.status.code(), Some(0), "{v:?}");
+    // put-in paper, move home shop, put-in keys, move shop office, take-out both: 1+2+1+1+1+1.
+    for h in ["max", "blind"] {
+        assert_eq!(optimal_cost(&d, &p, h), 7, "{h}");
+    }
+    // A plan that forgets the paper fails on the goal, which only the conditional effect reaches.
+    let bad = write("bad.plan", "(move home shop)\n(put-in keys shop)\n(move shop office)\n(take-out keys)\n");
+    let v = vispred(&["validate", s(&d), s(&p), s(&bad)]);
+    assert_eq!(v.status.code(), Some(1), "{v:?}");
+    let o = vispred(&["plan", s(&d), s(&p), "--search", "astar", "--heuristic", "lmcut"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("does not support conditional effects"), "{}", stderr(&o));
+}
 
 #[test]
 fn action_costs_are_planned_validated_and_optimal_with_a_star() {

@@ -161,6 +161,7 @@ impl LearnedHla {
             pre: Formula::And(pre?),
             add: self.add.iter().map(lift).collect::<Option<Vec<_>>>()?,
             del: self.del.iter().map(lift).collect::<Option<Vec<_>>>()?,
+            effects: Vec::new(),
             skill: SkillCall { name: self.skill.clone(), args: self.skill_args.clone() },
             cost: None,
         })

@@ -8,7 +8,7 @@ use vispred_core::derived::stratify_graph;
 use vispred_core::{CostTerm, Domain, FxHashMap, FxHashSet, GroundAtom, ObjectId, Problem, Slot, Term, TypeId};
 
 use crate::error::PlanError;
-use crate::task::{CountCond, CountSide, Fact, FactId, GroundAction, GroundRule, GroundTask};
+use crate::task::{CountCond, CountSide, Fact, FactId, GroundAction, GroundEffect, GroundRule, GroundTask};
 use normalize::{NCount, NLit, Normalized, normalize};
 use reach::{Grounder, ground_atom};
 
@@ -103,6 +103,7 @@ pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) ->
             pre_neg: Vec::new(),
             add: Vec::new(),
             del: Vec::new(),
+            effects: Vec::new(),
             cost: action_cost(domain, problem, na.hla, binding)?,
         };
         act.name = format!(
@@ -110,29 +111,22 @@ pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) ->
             hla.name,
             act.args.iter().map(|o| format!(" {}", problem.objects.name(*o))).collect::<String>()
         );
-        for l in &na.pre {
-            if let NLit::Atom { atom, positive } = l {
-                let g = ground_atom(atom, binding);
-                if is_static(&g) {
-                    continue; // true by reachability (positive) or checked while joining (negative)
-                }
-                match (fact_of.get(&g), positive) {
-                    (Some(&f), true) => act.pre_pos.push(f),
-                    (Some(&f), false) => act.pre_neg.push(f),
-                    (None, true) => unreachable!("a reachable action's positive precondition is reachable"),
-                    (None, false) => {}
-                }
-            }
-        }
+        let (pre_pos, pre_neg) = ground_condition(&na.pre, binding, &fact_of, &is_static)
+            .expect("a reachable action's positive precondition is reachable");
+        act.pre_pos = pre_pos;
+        act.pre_neg = pre_neg;
         act.add = na.add.iter().map(|e| fact_of[&ground_atom(e, binding)]).collect();
         act.del = na.del.iter().filter_map(|e| fact_of.get(&ground_atom(e, binding)).copied()).collect();
+        actions.push(act);
+    }
+    add_conditional_effects(&norm, &reach.effects, &reach.actions, &fact_of, &is_static, &mut actions);
+    for act in &mut actions {
         for v in [&mut act.pre_pos, &mut act.pre_neg, &mut act.add, &mut act.del] {
             v.sort_unstable();
             v.dedup();
         }
         let add = act.add.clone();
         act.del.retain(|f| !add.contains(f)); // delete-then-add: the add wins
-        actions.push(act);
     }
 
     let n_strata = strata.iter().copied().max().map_or(0, |m| m + 1);
@@ -196,6 +190,84 @@ pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) ->
     task.init.dedup();
     set_goal(&mut task, &norm, &grounder);
     Ok(task)
+}
+
+/// The fluent facts a conjunction of literals needs true and false under `binding`; `None`
+/// when a positive literal is unreachable. Static literals are left out: positive ones hold by
+/// reachability, negative ones were checked while joining.
+fn ground_condition(
+    lits: &[NLit],
+    binding: &[u32],
+    fact_of: &FxHashMap<GroundAtom, FactId>,
+    is_static: &dyn Fn(&GroundAtom) -> bool,
+) -> Option<(Vec<FactId>, Vec<FactId>)> {
+    let (mut pos, mut neg) = (Vec::new(), Vec::new());
+    for l in lits {
+        if let NLit::Atom { atom, positive } = l {
+            let g = ground_atom(atom, binding);
+            if is_static(&g) {
+                continue;
+            }
+            match (fact_of.get(&g), positive) {
+                (Some(&f), true) => pos.push(f),
+                (Some(&f), false) => neg.push(f),
+                (None, true) => return None,
+                (None, false) => {}
+            }
+        }
+    }
+    Some((pos, neg))
+}
+
+/// Attaches the reachable conditional effect instances to their actions; those whose
+/// condition is static (true here) join the action's plain effects.
+fn add_conditional_effects(
+    norm: &Normalized,
+    instances: &[(usize, usize, Vec<u32>)],
+    reached_actions: &[(usize, Vec<u32>)],
+    fact_of: &FxHashMap<GroundAtom, FactId>,
+    is_static: &dyn Fn(&GroundAtom) -> bool,
+    actions: &mut [GroundAction],
+) {
+    if instances.is_empty() {
+        return;
+    }
+    let index: FxHashMap<(usize, &[u32]), usize> =
+        reached_actions.iter().enumerate().map(|(i, (ai, b))| ((*ai, b.as_slice()), i)).collect();
+    for (ai, ei, binding) in instances {
+        let na = &norm.actions[*ai];
+        let Some(&act_i) = index.get(&(*ai, &binding[..na.num_params])) else {
+            continue; // an instance the grounder dropped (repeated objects)
+        };
+        let e = &na.effects[*ei];
+        let Some((mut cond_pos, mut cond_neg)) = ground_condition(&e.cond, binding, fact_of, is_static) else {
+            continue;
+        };
+        let add: Vec<FactId> = e.add.iter().map(|a| fact_of[&ground_atom(a, binding)]).collect();
+        let del: Vec<FactId> = e.del.iter().filter_map(|a| fact_of.get(&ground_atom(a, binding)).copied()).collect();
+        if add.is_empty() && del.is_empty() {
+            continue;
+        }
+        let act = &mut actions[act_i];
+        // A condition the action's precondition already implies is no condition.
+        cond_pos.retain(|f| !act.pre_pos.contains(f));
+        cond_neg.retain(|f| !act.pre_neg.contains(f));
+        if cond_pos.is_empty() && cond_neg.is_empty() {
+            act.add.extend(add);
+            act.del.extend(del);
+        } else {
+            for v in [&mut cond_pos, &mut cond_neg] {
+                v.sort_unstable();
+                v.dedup();
+            }
+            let (mut add, mut del) = (add, del);
+            add.sort_unstable();
+            add.dedup();
+            del.sort_unstable();
+            del.dedup();
+            act.effects.push(GroundEffect { cond_pos, cond_neg, add, del });
+        }
+    }
 }
 
 fn set_goal(task: &mut GroundTask, norm: &Normalized, grounder: &Grounder<'_>) {

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeSet;
 
-use vispred_core::{CmpOp, CountExpr, Domain, Formula, Goal, LiftedAtom, PredicateKind, Slot, Term, TypeId};
+use vispred_core::{CmpOp, CountExpr, Domain, Formula, Goal, Hla, LiftedAtom, PredicateKind, Slot, Term, TypeId};
 
 #[derive(Clone, Debug)]
 pub(crate) struct NPred {
@@ -45,6 +45,17 @@ pub(crate) struct NRule {
     pub body: Vec<NLit>,
 }
 
+/// A conditional effect, over the action's parameters and its own quantified slots.
+#[derive(Clone, Debug)]
+pub(crate) struct NEffect {
+    /// Mentions `slots` only.
+    pub cond: Vec<NLit>,
+    /// The parameters and the effect's universally quantified slots.
+    pub slots: Vec<Slot>,
+    pub add: Vec<NAtom>,
+    pub del: Vec<NAtom>,
+}
+
 #[derive(Clone, Debug)]
 pub(crate) struct NAction {
     pub hla: usize,
@@ -54,6 +65,7 @@ pub(crate) struct NAction {
     pub pre: Vec<NLit>,
     pub add: Vec<NAtom>,
     pub del: Vec<NAtom>,
+    pub effects: Vec<NEffect>,
 }
 
 pub(crate) struct Normalized {
@@ -95,6 +107,7 @@ pub(crate) fn normalize(domain: &Domain, goal: &Goal) -> Normalized {
         let Some(pre) = n.condition(&h.pre, &params, &var_types, &format!("pre-{}", h.name)) else {
             continue; // the precondition is unsatisfiable: the action never applies
         };
+        let effects = n.effects(h, i, &var_types);
         actions.push(NAction {
             hla: i,
             num_params: h.num_params,
@@ -102,6 +115,7 @@ pub(crate) fn normalize(domain: &Domain, goal: &Goal) -> Normalized {
             pre,
             add: h.add.iter().map(natom).collect(),
             del: h.del.iter().map(natom).collect(),
+            effects,
         });
     }
     let goal_types: Vec<TypeId> = goal.vars.iter().map(|v| v.ty).collect();
@@ -115,6 +129,26 @@ struct Normalizer {
 }
 
 impl Normalizer {
+    /// The conditional effects of `h`, each condition as one conjunction.
+    fn effects(&mut self, h: &Hla, hla: usize, var_types: &[TypeId]) -> Vec<NEffect> {
+        let params: Vec<Slot> = (0..h.num_params as Slot).collect();
+        let mut out = Vec::new();
+        for (k, ce) in h.effects.iter().enumerate() {
+            let mut slots = params.clone();
+            slots.extend(&ce.vars);
+            let Some(cond) = self.condition(&ce.cond, &slots, var_types, &format!("when-{}-{hla}-{k}", h.name)) else {
+                continue; // the condition is unsatisfiable: the effect never fires
+            };
+            out.push(NEffect {
+                cond,
+                slots,
+                add: ce.add.iter().map(natom).collect(),
+                del: ce.del.iter().map(natom).collect(),
+            });
+        }
+        out
+    }
+
     /// A condition over `params` as one conjunction: as written when it already is one over
     /// the parameters only, otherwise through an auxiliary predicate of the parameters.
     fn condition(&mut self, f: &Formula, params: &[Slot], var_types: &[TypeId], name: &str) -> Option<Vec<NLit>> {

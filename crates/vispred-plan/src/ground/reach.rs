@@ -42,6 +42,9 @@ struct Schema<'a> {
     slots: Vec<Slot>,
     pos: Vec<&'a NAtom>,
     filters: Vec<&'a NLit>,
+    /// For a conditional effect: its action, whose reachable instances bind the parameters
+    /// before the condition's atoms are joined.
+    seed: Option<(usize, usize)>,
 }
 
 pub(crate) struct Reach {
@@ -50,6 +53,8 @@ pub(crate) struct Reach {
     pub actions: Vec<(usize, Vec<u32>)>,
     /// Reachable (rule, slot binding) pairs; unused slots are `UNBOUND`.
     pub rules: Vec<(usize, Vec<u32>)>,
+    /// Reachable (action, conditional effect, slot binding) triples, in discovery order.
+    pub effects: Vec<(usize, usize, Vec<u32>)>,
 }
 
 pub(crate) struct Grounder<'a> {
@@ -78,7 +83,8 @@ impl<'a> Grounder<'a> {
             }
         }
         for a in &norm.actions {
-            for e in a.add.iter().chain(&a.del) {
+            let conditional = a.effects.iter().flat_map(|e| e.add.iter().chain(&e.del));
+            for e in a.add.iter().chain(&a.del).chain(conditional) {
                 static_pred[e.pred as usize] = false;
             }
         }
@@ -98,7 +104,13 @@ impl<'a> Grounder<'a> {
         &self.by_type[ty.index()]
     }
 
-    fn schema(&self, var_types: &'a [TypeId], mut slots: Vec<Slot>, body: &'a [NLit]) -> Schema<'a> {
+    fn schema(
+        &self,
+        var_types: &'a [TypeId],
+        mut slots: Vec<Slot>,
+        body: &'a [NLit],
+        seed: Option<(usize, usize)>,
+    ) -> Schema<'a> {
         let mut pos: Vec<&NAtom> = Vec::new();
         let mut filters = Vec::new();
         for l in body {
@@ -114,7 +126,7 @@ impl<'a> Grounder<'a> {
         slots.dedup();
         // Join order: greedily the atom sharing most variables with what is bound already.
         let mut ordered = Vec::with_capacity(pos.len());
-        let mut bound: Vec<Slot> = Vec::new();
+        let mut bound: Vec<Slot> = seed.map_or(Vec::new(), |(_, n)| (0..n as Slot).collect());
         while !pos.is_empty() {
             let score = |a: &NAtom| {
                 let shared = a
@@ -129,7 +141,7 @@ impl<'a> Grounder<'a> {
             bound.extend(a.args.iter().filter_map(|t| if let Term::Var(s) = t { Some(*s) } else { None }));
             ordered.push(a);
         }
-        Schema { var_types, slots, pos: ordered, filters }
+        Schema { var_types, slots, pos: ordered, filters, seed }
     }
 
     pub fn run(&self) -> Reach {
@@ -143,14 +155,27 @@ impl<'a> Grounder<'a> {
         // Actions first, then rules: schema i < n_actions is action i.
         let mut schemas: Vec<Schema<'_>> = Vec::new();
         for a in &norm.actions {
-            schemas.push(self.schema(&a.var_types, (0..a.num_params as Slot).collect(), &a.pre));
+            schemas.push(self.schema(&a.var_types, (0..a.num_params as Slot).collect(), &a.pre, None));
         }
         for r in &norm.rules {
             let head_slots =
                 r.head.args.iter().filter_map(|t| if let Term::Var(s) = t { Some(*s) } else { None }).collect();
-            schemas.push(self.schema(&r.var_types, head_slots, &r.body));
+            schemas.push(self.schema(&r.var_types, head_slots, &r.body, None));
+        }
+        // Then conditional effects: schema n_actions + n_rules + k is effects[k].
+        let mut effect_of = Vec::new();
+        for (ai, a) in norm.actions.iter().enumerate() {
+            for (ei, e) in a.effects.iter().enumerate() {
+                schemas.push(self.schema(&a.var_types, e.slots.clone(), &e.cond, Some((ai, a.num_params))));
+                effect_of.push((ai, ei));
+            }
         }
         let n_actions = norm.actions.len();
+        let n_rules = norm.rules.len();
+        let mut seen_effects: FxHashSet<(usize, usize, Vec<u32>)> = FxHashSet::default();
+        // Reachable parameter bindings of the actions that have conditional effects.
+        let mut instances_of: Vec<Vec<Vec<u32>>> = vec![Vec::new(); n_actions];
+        let mut reach_effects = Vec::new();
         let mut last_seen: Vec<Option<Vec<usize>>> = vec![None; schemas.len()];
         let mut seen_actions: FxHashSet<(usize, Vec<u32>)> = FxHashSet::default();
         let mut seen_rules: FxHashSet<(usize, Vec<u32>)> = FxHashSet::default();
@@ -159,14 +184,25 @@ impl<'a> Grounder<'a> {
         loop {
             let mut new_facts = false;
             for (si, schema) in schemas.iter().enumerate() {
-                let counts: Vec<usize> = schema.pos.iter().map(|a| facts.by_pred[a.pred as usize].len()).collect();
+                let mut counts: Vec<usize> = schema.pos.iter().map(|a| facts.by_pred[a.pred as usize].len()).collect();
+                counts.extend(schema.seed.map(|(ai, _)| instances_of[ai].len()));
                 if last_seen[si].as_ref() == Some(&counts) {
                     continue;
                 }
                 last_seen[si] = Some(counts);
                 let mut found: Vec<Vec<u32>> = Vec::new();
                 let mut binding = vec![UNBOUND; schema.var_types.len().max(1)];
-                self.join(schema, &facts, 0, &mut binding, &mut |b| found.push(b.to_vec()));
+                match schema.seed {
+                    None => self.join(schema, &facts, 0, &mut binding, &mut |b| found.push(b.to_vec())),
+                    Some((ai, n)) => {
+                        for params in &instances_of[ai] {
+                            binding[..n].copy_from_slice(params);
+                            if self.filters_hold(schema, &binding) {
+                                self.join(schema, &facts, 0, &mut binding, &mut |b| found.push(b.to_vec()));
+                            }
+                        }
+                    }
+                }
                 for b in found {
                     if si < n_actions {
                         let key: Vec<u32> = b[..norm.actions[si].num_params].to_vec();
@@ -174,10 +210,23 @@ impl<'a> Grounder<'a> {
                             continue;
                         }
                         if seen_actions.insert((si, key.clone())) {
-                            for e in &norm.actions[si].add {
+                            let a = &norm.actions[si];
+                            for e in &a.add {
                                 new_facts |= facts.insert(ground_atom(e, &key));
                             }
+                            if !a.effects.is_empty() {
+                                instances_of[si].push(key.clone());
+                                new_facts = true;
+                            }
                             reach_actions.push((si, key));
+                        }
+                    } else if si >= n_actions + n_rules {
+                        let (ai, ei) = effect_of[si - n_actions - n_rules];
+                        if seen_effects.insert((ai, ei, b.clone())) {
+                            for e in &norm.actions[ai].effects[ei].add {
+                                new_facts |= facts.insert(ground_atom(e, &b));
+                            }
+                            reach_effects.push((ai, ei, b));
                         }
                     } else {
                         let ri = si - n_actions;
@@ -193,7 +242,7 @@ impl<'a> Grounder<'a> {
                 break;
             }
         }
-        Reach { facts, actions: reach_actions, rules: reach_rules }
+        Reach { facts, actions: reach_actions, rules: reach_rules, effects: reach_effects }
     }
 
     /// Enumerates bindings of `schema.slots` consistent with the facts (positive atoms), types

@@ -82,6 +82,8 @@ pub struct Exploration {
     op_acc: Vec<u32>,
     heap: CostQueue,
     marked_op: Vec<bool>,
+    /// Actions already counted in the relaxed plan (only used with conditional effects).
+    marked_action: Vec<bool>,
     marked_fact: Vec<bool>,
     stack: Vec<u32>,
     touched_ops: Vec<u32>,
@@ -98,6 +100,7 @@ impl Exploration {
             op_acc: vec![0; rt.ops.len()],
             heap: CostQueue::new(),
             marked_op: vec![false; rt.ops.len()],
+            marked_action: vec![false; if rt.multi_op_actions { rt.n_actions } else { 0 }],
             marked_fact: vec![false; rt.n],
             stack: Vec::new(),
             touched_ops: Vec::new(),
@@ -190,6 +193,10 @@ impl Exploration {
         self.stack.clear();
         for &o in &self.touched_ops {
             self.marked_op[o as usize] = false;
+            let a = rt.ops[o as usize].action;
+            if rt.multi_op_actions && a != NO_ACTION {
+                self.marked_action[a as usize] = false;
+            }
         }
         self.touched_ops.clear();
         self.marked_fact.iter_mut().for_each(|m| *m = false);
@@ -207,7 +214,13 @@ impl Exploration {
             self.marked_op[o as usize] = true;
             self.touched_ops.push(o);
             let op = &rt.ops[o as usize];
-            h += op.cost;
+            // An action's cost counts once, however many of its effects the plan uses.
+            if !rt.multi_op_actions || op.action == NO_ACTION || !self.marked_action[op.action as usize] {
+                h += op.cost;
+                if rt.multi_op_actions && op.action != NO_ACTION {
+                    self.marked_action[op.action as usize] = true;
+                }
+            }
             let pre = rt.pre(o as usize);
             if op.action != NO_ACTION && pre.iter().all(|&p| self.cost[p as usize] == 0) {
                 preferred.push(op.action);

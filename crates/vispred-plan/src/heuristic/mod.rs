@@ -92,6 +92,12 @@ pub fn make(kind: HeuristicKind, space: &Space) -> Result<Box<dyn Heuristic>, Pl
                     "the lmcut heuristic does not support derived predicates (axioms); use ff, add, max, goal-count or blind".into(),
                 ));
             }
+            if space.task.has_conditional_effects() {
+                // An action with several effect operators could be counted in several cuts.
+                return Err(PlanError::Unsupported(
+                    "the lmcut heuristic does not support conditional effects (as in Fast Downward); use max for optimal plans, or ff, add, goal-count or blind".into(),
+                ));
+            }
             let rt = RelaxedTask::new(&space.task);
             let lmcut = lmcut::LmCut::new(&rt);
             Box::new(LmCutHeuristic { rt, lmcut })

@@ -37,6 +37,10 @@ pub struct RelaxedTask {
     pub pre_of: Vec<u32>,
     pub no_pre_ops: Vec<u32>,
     pub goal: Vec<u32>,
+    /// Number of ground actions; with conditional effects an action has several operators
+    /// (one per effect), and FF counts its cost once.
+    pub n_actions: usize,
+    pub multi_op_actions: bool,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -185,6 +189,7 @@ impl RelaxedTask {
         let mut needed: Vec<FactId> = task.goal_neg.clone();
         for a in &task.actions {
             needed.extend(&a.pre_neg);
+            a.effects.iter().for_each(|e| needed.extend(&e.cond_neg));
         }
         for s in &task.axiom_strata {
             for r in s {
@@ -205,7 +210,25 @@ impl RelaxedTask {
             pre.extend(a.pre_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
             let mut eff: Vec<u32> = a.add.clone();
             eff.extend(a.del.iter().filter_map(|&f| b.neg_id[f as usize]));
-            ops.push((pre, eff, a.cost, i as u32));
+            // One operator per conditional effect, as Fast Downward's unary operators: the
+            // action's precondition plus the effect's condition.
+            let effect_ops: Vec<_> = a
+                .effects
+                .iter()
+                .map(|e| {
+                    let mut e_pre = pre.clone();
+                    e_pre.extend(&e.cond_pos);
+                    e_pre.extend(e.cond_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
+                    let mut e_eff = e.add.clone();
+                    e_eff.extend(e.del.iter().filter_map(|&f| b.neg_id[f as usize]));
+                    (e_pre, e_eff, a.cost, i as u32)
+                })
+                .filter(|op| !op.1.is_empty())
+                .collect();
+            if a.effects.is_empty() || !eff.is_empty() {
+                ops.push((pre, eff, a.cost, i as u32));
+            }
+            ops.extend(effect_ops);
         }
         for s in &task.axiom_strata {
             for r in s {
@@ -218,7 +241,10 @@ impl RelaxedTask {
         let mut goal: Vec<u32> = task.goal_pos.clone();
         goal.extend(task.goal_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
         let n = task.n_facts() + b.neg_base.len();
-        Self::assemble(task.n_facts(), n, b.neg_base, ops, goal)
+        let mut t = Self::assemble(task.n_facts(), n, b.neg_base, ops, goal);
+        t.n_actions = task.actions.len();
+        t.multi_op_actions = task.has_conditional_effects();
+        t
     }
 
     fn assemble(
@@ -239,6 +265,8 @@ impl RelaxedTask {
             pre_of: Vec::new(),
             no_pre_ops: Vec::new(),
             goal,
+            n_actions: 0,
+            multi_op_actions: false,
         };
         let mut counts = vec![0u32; n + 1];
         for (oi, (mut pre, eff, cost, action)) in ops.into_iter().enumerate() {

@@ -1,21 +1,24 @@
 //! PDDL domain and problem reader: STRIPS, typing with hierarchy, constants, negative,
 //! disjunctive and quantified preconditions, equality, `:derived-predicates` (with vispred's
-//! `count` extension), `:action-costs` (`total-cost` increases by constants or by static
-//! cost functions, `:metric minimize (total-cost)`). Anything else is refused with an
+//! `count` extension), conditional and universally quantified effects (`when`, `forall`),
+//! `:action-costs` (`total-cost` increases by constants or by static cost functions,
+//! `:metric minimize (total-cost)`), `either` types in predicate declarations (read as the
+//! members' common ancestor). Anything else is refused with an
 //! `unsupported: ...` error at its position.
 
 use vispred_core::derived::{declare_derived_head, parse_derived_form};
 use vispred_core::parse::{
-    ParseCtx, VarScope, parse_formula, parse_ground_atom, parse_term, parse_typed_names, parse_var_decls, syntax_error,
+    ParseCtx, TypedName, VarScope, parse_formula, parse_ground_atom, parse_term, parse_typed_names,
+    parse_typed_names_either, parse_var_decls, syntax_error,
 };
 use vispred_core::sexpr::{Pragma, SExpr, parse_all};
 use vispred_core::{
-    AbstractState, CoreError, CostTerm, DerivedSet, Domain, Formula, FunctionDecl, Goal, Hla, LiftedAtom, ObjectId,
-    Objects, Predicate, PredicateKind, PredicateTable, Problem, SkillCall, Span, SyntaxError, TypeId, TypeTable,
+    AbstractState, CondEffect, CoreError, CostTerm, DerivedSet, Domain, Formula, FunctionDecl, Goal, Hla, LiftedAtom,
+    ObjectId, Objects, Predicate, PredicateKind, PredicateTable, Problem, SkillCall, Slot, Span, SyntaxError, TypeId,
+    TypeTable,
 };
 
-/// Requirement flags whose features vispred implements. `:adl` is accepted for its
-/// precondition features; conditional effects under it are refused where they appear.
+/// Requirement flags whose features vispred implements.
 const SUPPORTED_REQUIREMENTS: &[&str] = &[
     ":strips",
     ":typing",
@@ -28,6 +31,7 @@ const SUPPORTED_REQUIREMENTS: &[&str] = &[
     ":derived-predicates",
     ":adl",
     ":action-costs",
+    ":conditional-effects",
 ];
 
 fn err(source: &str, span: Span, msg: impl Into<String>) -> SyntaxError {
@@ -188,11 +192,11 @@ fn read_predicates(
         let ctx = ParseCtx { source, types, preds: &PredicateTable::new(), constants: &none };
         let mut params = Vec::new();
         let mut param_names = Vec::new();
-        for tn in parse_typed_names(&parts[1..], source)? {
+        for tn in parse_typed_names_either(&parts[1..], source)? {
             if !tn.name.starts_with('?') {
                 return Err(err(source, tn.span, format!("expected a variable like `?x`, found `{}`", tn.name)));
             }
-            params.push(vispred_core::parse::resolve_type(tn.ty.as_deref(), tn.type_span, &ctx)?);
+            params.push(param_type(&tn, types, &ctx)?);
             param_names.push(tn.name);
         }
         preds
@@ -200,6 +204,21 @@ fn read_predicates(
             .map_err(|e| core_err(source, p.span(), e))?;
     }
     Ok(())
+}
+
+/// The type of a declared parameter. Parameter types of predicates and functions only check
+/// their atoms, so `(either a b)` reads as the most specific type above both: atoms of either
+/// member type stay legal.
+fn param_type(tn: &TypedName, types: &TypeTable, ctx: &ParseCtx<'_>) -> Result<TypeId, SyntaxError> {
+    if tn.either.is_empty() {
+        return vispred_core::parse::resolve_type(tn.ty.as_deref(), tn.type_span, ctx);
+    }
+    let mut ty: Option<TypeId> = None;
+    for m in &tn.either {
+        let m = vispred_core::parse::resolve_type(Some(m), tn.type_span, ctx)?;
+        ty = Some(ty.map_or(m, |t| types.common_ancestor(t, m)));
+    }
+    Ok(ty.unwrap_or(TypeId::OBJECT))
 }
 
 /// `(:functions (total-cost) - number (f ?x - t ...) - number ...)`: numeric functions, all
@@ -227,11 +246,11 @@ fn read_functions(items: &[SExpr], types: &TypeTable, source: &str) -> Result<Ve
             return Err(err(source, item.span(), "expected a function declaration `(name ?x - type ...)`"));
         };
         let mut params = Vec::new();
-        for tn in parse_typed_names(&parts[1..], source)? {
+        for tn in parse_typed_names_either(&parts[1..], source)? {
             if !tn.name.starts_with('?') {
                 return Err(err(source, tn.span, format!("expected a variable like `?x`, found `{}`", tn.name)));
             }
-            params.push(vispred_core::parse::resolve_type(tn.ty.as_deref(), tn.type_span, &ctx)?);
+            params.push(param_type(&tn, types, &ctx)?);
         }
         if name.eq_ignore_ascii_case("total-cost") {
             if !params.is_empty() {
@@ -316,15 +335,16 @@ fn read_action(s: &SExpr, domain: &Domain, pragma: Option<&Pragma>, source: &str
         Some(p) if p.as_list().is_some_and(|l| l.is_empty()) => Formula::truth(),
         Some(p) => parse_formula(p, &ctx, &mut scope)?,
     };
-    let (add, del, cost) = match eff {
-        None => (Vec::new(), Vec::new(), None),
-        Some(e) => read_effect(e, &ctx, &scope, &domain.functions)?,
+    let effects = match eff {
+        None => Effects::default(),
+        Some(e) => read_effect(e, &ctx, &mut scope, &domain.functions)?,
     };
     let skill = match pragma {
         Some(p) => read_skill_pragma(p, &scope, num_params, source)?,
         None => SkillCall { name: name.to_string(), args: (0..num_params as u16).collect() },
     };
-    Ok(Hla { name: name.to_string(), vars: scope.decls, num_params, pre, add, del, skill, cost })
+    let Effects { add, del, effects, cost } = effects;
+    Ok(Hla { name: name.to_string(), vars: scope.decls, num_params, pre, add, del, effects, skill, cost })
 }
 
 /// `skill NAME ?a ?b`: the skill an HLA runs and which parameters it passes.
@@ -356,60 +376,145 @@ fn read_skill_pragma(p: &Pragma, scope: &VarScope, num_params: usize, source: &s
     Ok(SkillCall { name: name.to_string(), args })
 }
 
-type Effects = (Vec<LiftedAtom>, Vec<LiftedAtom>, Option<CostTerm>);
+/// An action's effects as read: plain adds and deletes, conditional/universal effects, and
+/// its `total-cost` increase.
+#[derive(Default)]
+struct Effects {
+    add: Vec<LiftedAtom>,
+    del: Vec<LiftedAtom>,
+    effects: Vec<CondEffect>,
+    cost: Option<CostTerm>,
+}
 
-fn read_effect(
-    e: &SExpr,
-    ctx: &ParseCtx<'_>,
-    scope: &VarScope,
-    functions: &[FunctionDecl],
-) -> Result<Effects, SyntaxError> {
-    let mut add = Vec::new();
-    let mut del = Vec::new();
-    let mut cost = None;
-    let mut stack = vec![e];
-    while let Some(e) = stack.pop() {
+/// Where a literal goes: the plain effects, or conditional effect `i`.
+#[derive(Clone, Copy)]
+enum Target {
+    Plain,
+    Cond(usize),
+}
+
+struct EffectReader<'a, 'c> {
+    ctx: &'a ParseCtx<'c>,
+    functions: &'a [FunctionDecl],
+    out: Effects,
+}
+
+impl EffectReader<'_, '_> {
+    fn push(&mut self, target: Target, atom: LiftedAtom, positive: bool) {
+        let (add, del) = match target {
+            Target::Plain => (&mut self.out.add, &mut self.out.del),
+            Target::Cond(i) => {
+                let c = &mut self.out.effects[i];
+                (&mut c.add, &mut c.del)
+            }
+        };
+        if positive { add.push(atom) } else { del.push(atom) }
+    }
+
+    /// A new conditional effect nested in `target` (its variables and condition extend the
+    /// enclosing ones).
+    fn nest(&mut self, target: Target, vars: &[Slot], cond: Option<Formula>) -> Target {
+        let (mut all_vars, outer) = match target {
+            Target::Plain => (Vec::new(), None),
+            Target::Cond(i) => (self.out.effects[i].vars.clone(), Some(self.out.effects[i].cond.clone())),
+        };
+        all_vars.extend_from_slice(vars);
+        let cond = match (outer, cond) {
+            (Some(o), Some(c)) if o != Formula::truth() => Formula::And(vec![o, c]),
+            (_, Some(c)) => c,
+            (Some(o), None) => o,
+            (None, None) => Formula::truth(),
+        };
+        self.out.effects.push(CondEffect { vars: all_vars, cond, add: Vec::new(), del: Vec::new() });
+        Target::Cond(self.out.effects.len() - 1)
+    }
+
+    fn read(&mut self, e: &SExpr, scope: &mut VarScope, target: Target) -> Result<(), SyntaxError> {
+        let ctx = self.ctx;
         let items = e.as_list().ok_or_else(|| ctx.err(e.span(), "expected an effect in parentheses"))?;
         match e.head() {
-            Some("and") => stack.extend(items[1..].iter().rev()),
+            Some("and") => {
+                for part in &items[1..] {
+                    self.read(part, scope, target)?;
+                }
+            }
             Some("not") => {
                 let inner = items
                     .get(1)
                     .filter(|_| items.len() == 2)
                     .ok_or_else(|| ctx.err(e.span(), "`not` takes one atom"))?;
-                del.push(effect_atom(inner, ctx, scope)?);
+                let atom = effect_atom(inner, ctx, scope)?;
+                self.push(target, atom, false);
+            }
+            Some("forall") => {
+                let (Some(vars), Some(body), 3) = (items.get(1), items.get(2), items.len()) else {
+                    return Err(ctx.err(e.span(), "expected `(forall (?v - type ...) EFFECT)`"));
+                };
+                let list = vars.as_list().ok_or_else(|| ctx.err(vars.span(), "expected a variable list"))?;
+                let decls = parse_var_decls(list, ctx)?;
+                if decls.is_empty() {
+                    return Err(ctx.err(vars.span(), "`forall` needs at least one variable"));
+                }
+                let n = decls.len();
+                let slots: Vec<Slot> = decls.into_iter().map(|d| scope.push(d)).collect();
+                let inner = self.nest(target, &slots, None);
+                let result = self.read(body, scope, inner);
+                scope.pop(n);
+                result?;
+            }
+            Some("when") => {
+                let (Some(cond), Some(body), 3) = (items.get(1), items.get(2), items.len()) else {
+                    return Err(ctx.err(e.span(), "expected `(when CONDITION EFFECT)`"));
+                };
+                let cond = parse_formula(cond, ctx, scope)?;
+                let inner = self.nest(target, &[], Some(cond));
+                self.read(body, scope, inner)?;
             }
             Some("increase") if items.get(1).is_some_and(is_total_cost) => {
                 let Some(amount) = items.get(2).filter(|_| items.len() == 3) else {
                     return Err(ctx.err(e.span(), "expected `(increase (total-cost) AMOUNT)`"));
                 };
-                if cost.is_some() {
+                if !matches!(target, Target::Plain) {
+                    return Err(ctx.err(e.span(), "unsupported: `total-cost` increases under `when` or `forall`"));
+                }
+                if self.out.cost.is_some() {
                     return Err(ctx.err(e.span(), "an action increases `total-cost` once"));
                 }
-                cost = Some(match amount {
+                self.out.cost = Some(match amount {
                     SExpr::List { .. } => {
-                        let (function, args) = function_term(amount, functions, ctx.source)?;
+                        let (function, args) = function_term(amount, self.functions, ctx.source)?;
                         let args = args.iter().map(|a| parse_term(a, ctx, scope)).collect::<Result<Vec<_>, _>>()?;
                         CostTerm::Function { function, args }
                     }
                     _ => CostTerm::Const(cost_number(amount, ctx.source)?),
                 });
             }
-            Some(k @ ("when" | "forall" | "increase" | "decrease" | "assign" | "scale-up" | "scale-down")) => {
-                let what = if k == "when" {
-                    "conditional effects (`when`)"
-                } else if k == "forall" {
-                    "universal effects (`forall`)"
-                } else {
-                    "numeric effects"
-                };
-                return Err(ctx.err(e.span(), format!("unsupported: {what}")));
+            Some("increase" | "decrease" | "assign" | "scale-up" | "scale-down") => {
+                return Err(ctx.err(e.span(), "unsupported: numeric effects"));
             }
             _ if items.is_empty() => {}
-            _ => add.push(effect_atom(e, ctx, scope)?),
+            _ => {
+                let atom = effect_atom(e, ctx, scope)?;
+                self.push(target, atom, true);
+            }
         }
+        Ok(())
     }
-    Ok((add, del, cost))
+}
+
+/// Reads an action's `:effect`; universally quantified variables are added to `scope`.
+fn read_effect(
+    e: &SExpr,
+    ctx: &ParseCtx<'_>,
+    scope: &mut VarScope,
+    functions: &[FunctionDecl],
+) -> Result<Effects, SyntaxError> {
+    let mut reader = EffectReader { ctx, functions, out: Effects::default() };
+    reader.read(e, scope, Target::Plain)?;
+    let mut out = reader.out;
+    // `forall`s that only wrap `when`s (or nothing) leave empty effects behind.
+    out.effects.retain(|c| !c.add.is_empty() || !c.del.is_empty());
+    Ok(out)
 }
 
 fn is_total_cost(e: &SExpr) -> bool {

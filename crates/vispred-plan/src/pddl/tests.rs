@@ -88,16 +88,28 @@ fn refuses_what_it_does_not_support_with_positions() {
             "d.pddl:2:59: unknown function `len` (declare it in `:functions`)",
         ),
         (
-            "(define (domain d) (:predicates (p) (q))\n (:action a :parameters () :precondition (p)\n  :effect (when (p) (q))))",
-            "d.pddl:3:11: unsupported: conditional effects (`when`)",
+            "(define (domain d) (:functions (total-cost)) (:predicates (p) (q))\n (:action a :parameters () :precondition (p)\n  :effect (when (p) (increase (total-cost) 1))))",
+            "d.pddl:3:21: unsupported: `total-cost` increases under `when` or `forall`",
         ),
         (
-            "(define (domain d) (:types a b) (:predicates (p ?x - (either a b))))",
-            "d.pddl:1:54: unsupported: `either` types",
+            "(define (domain d) (:predicates (p) (q))\n (:action a :parameters () :precondition (p)\n  :effect (when (p))))",
+            "d.pddl:3:11: expected `(when CONDITION EFFECT)`",
         ),
         (
-            "(define (domain d) (:predicates (p ?x))\n (:action a :parameters (?x) :precondition (p ?x) :effect (forall (?y) (p ?y))))",
-            "d.pddl:2:59: unsupported: universal effects (`forall`)",
+            "(define (domain d) (:types a b) (:predicates (p ?x - (either a b)))\n (:action a :parameters (?x - (either a b)) :effect (p ?x)))",
+            "d.pddl:2:31: unsupported: `either` types here (they are read in predicate declarations only)",
+        ),
+        (
+            "(define (domain d) (:types a b) (:predicates (p ?x - (either))))",
+            "d.pddl:1:54: expected `(either TYPE TYPE ...)`",
+        ),
+        (
+            "(define (domain d) (:predicates (p ?x))\n (:action a :parameters (?x) :precondition (p ?x) :effect (forall () (p ?x))))",
+            "d.pddl:2:67: `forall` needs at least one variable",
+        ),
+        (
+            "(define (domain d) (:predicates (p ?x))\n (:action a :parameters (?x) :precondition (p ?x) :effect (forall (?y) (p ?z))))",
+            "d.pddl:2:75: unbound variable ?z",
         ),
         ("(define (domain d) (:durative-action a))", "d.pddl:1:20: unsupported: `:durative-action`"),
     ];
@@ -162,6 +174,68 @@ fn action_costs_are_read_grounded_and_written_back() {
     let max = COSTS_PROBLEM.replace("minimize", "maximize");
     let e = parse_problem(&max, "x.pddl", &d).unwrap_err().to_string();
     assert!(e.contains("unsupported: metrics other than `minimize (total-cost)`"), "{e}");
+}
+
+/// Lights in rooms (miconic/briefcase style): `go` moves the carried items with the robot
+/// (`forall` + `when`), `switch` toggles by condition, and storage's `either` predicate type.
+const COND: &str = r#"
+(define (domain lights)
+  (:requirements :typing :conditional-effects :action-costs)
+  (:types room item - object lamp - item)
+  (:predicates (at ?r - room) (item-at ?i - item ?r - room) (carried ?i - item) (on ?l - lamp)
+               (in ?x - (either lamp room) ?r - room))
+  (:functions (total-cost) - number)
+  (:action go
+    :parameters (?from ?to - room)
+    :precondition (and (at ?from) (not (= ?from ?to)))
+    :effect (and (at ?to) (not (at ?from)) (increase (total-cost) 2)
+                 (forall (?i - item) (when (carried ?i) (and (item-at ?i ?to) (not (item-at ?i ?from)))))))
+  (:action take
+    :parameters (?i - item ?r - room)
+    :precondition (and (at ?r) (item-at ?i ?r))
+    :effect (and (carried ?i) (increase (total-cost) 1)))
+  (:action switch
+    :parameters (?l - lamp ?r - room)
+    :precondition (and (at ?r) (item-at ?l ?r))
+    :effect (and (when (on ?l) (not (on ?l))) (when (not (on ?l)) (on ?l)) (increase (total-cost) 1))))
+"#;
+
+const COND_PROBLEM: &str = r#"
+(define (problem move-lamp) (:domain lights)
+  (:objects r1 r2 - room l1 l2 - lamp)
+  (:init (at r1) (item-at l1 r1) (item-at l2 r1) (on l2) (in l1 r1))
+  (:goal (and (item-at l1 r2) (on l1) (not (on l2))))
+  (:metric minimize (total-cost)))
+"#;
+
+#[test]
+fn conditional_effects_are_read_grounded_planned_and_written_back() {
+    let d = parse_domain(COND, "lights.pddl").unwrap();
+    let p = parse_problem(COND_PROBLEM, "move.pddl", &d).unwrap();
+    let go = &d.hlas[0];
+    assert_eq!((go.effects.len(), go.effects[0].vars.len(), go.vars.len()), (1, 1, 3));
+    assert_eq!(d.hlas[2].effects.len(), 2);
+    // `(either lamp room)` reads as their common ancestor.
+    let in_pred = d.predicates.pred(d.predicates.get("in").unwrap());
+    assert_eq!(in_pred.params[0], vispred_core::TypeId::OBJECT);
+    let task = crate::ground(&d, &p).unwrap();
+    let go_r1_r2 = task.actions.iter().find(|a| a.name == "(go r1 r2)").unwrap();
+    assert_eq!(go_r1_r2.effects.len(), 2, "one effect per item that can be carried: {go_r1_r2:?}");
+    let space = crate::Space::new(task);
+    let mut h = crate::heuristic::make(crate::HeuristicKind::Max, &space).unwrap();
+    let (outcome, _) = crate::search::search(&space, crate::SearchKind::Astar, h.as_mut(), &crate::Limits::default());
+    let crate::Outcome::Solved(plan) = outcome else { panic!("{outcome:?}") };
+    // take l1, switch l1 on, switch l2 off, go: 1 + 1 + 1 + 2.
+    assert_eq!(plan.cost, 5);
+    let e = crate::heuristic::make(crate::HeuristicKind::LmCut, &space).err().unwrap().to_string();
+    assert!(e.contains("does not support conditional effects"), "{e}");
+    let d_text = write_domain(&d);
+    let d2 = parse_domain(&d_text, "w.pddl").unwrap_or_else(|e| panic!("{e}\n{d_text}"));
+    assert_eq!(d.hlas, d2.hlas, "{d_text}");
+    assert!(
+        d_text.contains(":conditional-effects") && d_text.contains("(forall (?i - item) (when (carried ?i)"),
+        "{d_text}"
+    );
 }
 
 #[test]
@@ -256,9 +330,12 @@ proptest! {
     }
 
     #[test]
-    fn the_reader_never_panics_on_mangled_pddl(cuts in proptest::collection::vec((0usize..2000, 0usize..12), 1..6),
+    fn the_reader_never_panics_on_mangled_pddl(base in 0usize..3,
+                                                cuts in proptest::collection::vec((0usize..2000, 0usize..12), 1..6),
                                                 inserts in proptest::collection::vec((0usize..2000, "[()?a-z :=-]{1,4}"), 0..4)) {
-        let mut text: Vec<char> = TYPED.chars().collect();
+        // Typed STRIPS with derived predicates, action costs, conditional effects.
+        let (domain, problem) = [(TYPED, TYPED_PROBLEM), (COSTS, COSTS_PROBLEM), (COND, COND_PROBLEM)][base];
+        let mut text: Vec<char> = domain.chars().collect();
         for (at, len) in cuts {
             let at = at % text.len();
             let end = (at + len).min(text.len());
@@ -276,7 +353,7 @@ proptest! {
             let again = parse_domain(&write_domain(&d), "rewritten.pddl");
             prop_assert!(again.is_ok(), "{:?}", again.err());
             // And whatever reads can be grounded and searched without a panic.
-            if let Ok(p) = parse_problem(TYPED_PROBLEM, "p.pddl", &d)
+            if let Ok(p) = parse_problem(problem, "p.pddl", &d)
                 && let Ok(task) = crate::ground(&d, &p)
             {
                 let space = crate::Space::new(task);

@@ -20,6 +20,7 @@ pub fn needed_requirements(domain: &Domain) -> Vec<String> {
     let mut disj = false;
     let mut visit = |f: &Formula| scan(f, &mut neg, &mut eq, &mut quant_e, &mut quant_u, &mut disj);
     domain.hlas.iter().for_each(|h| visit(&h.pre));
+    domain.hlas.iter().flat_map(|h| &h.effects).for_each(|e| visit(&e.cond));
     domain.derived.rules().iter().for_each(|r| visit(&r.body));
     for (flag, on) in [
         (":negative-preconditions", neg),
@@ -28,6 +29,7 @@ pub fn needed_requirements(domain: &Domain) -> Vec<String> {
         (":existential-preconditions", quant_e),
         (":universal-preconditions", quant_u),
         (":derived-predicates", domain.has_derived()),
+        (":conditional-effects", domain.hlas.iter().any(|h| !h.effects.is_empty())),
         (":action-costs", uses_costs(domain)),
     ] {
         if on {
@@ -158,6 +160,18 @@ fn write_action(s: &mut String, h: &Hla, domain: &Domain) {
     let _ = writeln!(s, "    :precondition {}", fmt.formula(&h.pre));
     let mut eff: Vec<String> = h.add.iter().map(|a| fmt.atom(a)).collect();
     eff.extend(h.del.iter().map(|a| format!("(not {})", fmt.atom(a))));
+    for e in &h.effects {
+        let mut lits: Vec<String> = e.add.iter().map(|a| fmt.atom(a)).collect();
+        lits.extend(e.del.iter().map(|a| format!("(not {})", fmt.atom(a))));
+        let mut text = format!("(and {})", lits.join(" "));
+        if e.cond != Formula::truth() {
+            text = format!("(when {} {text})", fmt.formula(&e.cond));
+        }
+        if !e.vars.is_empty() {
+            text = format!("(forall ({}) {text})", fmt.typed_vars(e.vars.iter().copied()));
+        }
+        eff.push(text);
+    }
     match &h.cost {
         None => {}
         Some(CostTerm::Const(c)) => eff.push(format!("(increase (total-cost) {c})")),

@@ -103,8 +103,16 @@ impl Space {
         for &f in &a.del {
             Layout::clear(out, f);
         }
+        // Conditions are read in `bits`, the state before the action; every delete comes
+        // before every add, so an add wins over a delete of the same fact.
+        for e in a.effects.iter().filter(|e| e.fires(bits)) {
+            e.del.iter().for_each(|&f| Layout::clear(out, f));
+        }
         for &f in &a.add {
             Layout::set(out, f);
+        }
+        for e in a.effects.iter().filter(|e| e.fires(bits)) {
+            e.add.iter().for_each(|&f| Layout::set(out, f));
         }
         self.axioms.evaluate(&self.layout, out, scratch);
     }

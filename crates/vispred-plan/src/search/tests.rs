@@ -300,3 +300,170 @@ proptest! {
         }
     }
 }
+
+/// A random lifted task over three objects with conditional and universal effects (`when`,
+/// `forall`, `when` under `forall`, disjunctive conditions), optionally with a derived
+/// predicate and action costs.
+fn random_cond_task(seed: u64, derived: bool, costs: bool) -> (String, String) {
+    let mut r = seed.wrapping_mul(0xD1B5_4A32_D192_ED03) | 1;
+    let mut next = move |n: u64| {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        r % n
+    };
+    let lit = |var: &str, next: &mut dyn FnMut(u64) -> u64| {
+        let atom = match next(4) {
+            0 => format!("(f{})", next(2)),
+            1 if derived => format!("(d0 {var})"),
+            _ => format!("(p{} {var})", next(3)),
+        };
+        if next(3) == 0 { format!("(not {atom})") } else { atom }
+    };
+    let eff_lit = |var: &str, next: &mut dyn FnMut(u64) -> u64| {
+        let atom = if next(4) == 0 { format!("(f{})", next(2)) } else { format!("(p{} {var})", next(3)) };
+        if next(2) == 0 { format!("(not {atom})") } else { atom }
+    };
+    let mut dom = format!(
+        "(define (domain c) (:requirements :adl :derived-predicates{})\n (:constants o0 o1 o2)\n (:predicates (p0 ?x) (p1 ?x) (p2 ?x) (f0) (f1) (d0 ?x))\n",
+        if costs { " :action-costs" } else { "" }
+    );
+    if costs {
+        dom.push_str(" (:functions (total-cost) - number)\n");
+    }
+    if derived {
+        dom.push_str(" (:derived (d0 ?x) (or (p0 ?x) (and (f1) (not (p2 ?x)))))\n");
+    }
+    for a in 0..5 {
+        let pre: Vec<String> = (0..next(3)).map(|_| lit("?x", &mut next)).collect();
+        let mut eff: Vec<String> = (0..next(2)).map(|_| eff_lit("?x", &mut next)).collect();
+        for _ in 0..1 + next(3) {
+            let e = match next(5) {
+                0 => format!("(when {} {})", lit("?x", &mut next), eff_lit("?x", &mut next)),
+                1 => format!(
+                    "(when (or {} {}) (and {} {}))",
+                    lit("?x", &mut next),
+                    lit("?x", &mut next),
+                    eff_lit("?x", &mut next),
+                    eff_lit("?x", &mut next)
+                ),
+                2 => format!("(forall (?y) {})", eff_lit("?y", &mut next)),
+                3 => format!("(forall (?y) (when {} {}))", lit("?y", &mut next), eff_lit("?y", &mut next)),
+                _ => format!(
+                    "(forall (?y) (when (and {} {}) {}))",
+                    lit("?x", &mut next),
+                    lit("?y", &mut next),
+                    eff_lit(if next(2) == 0 { "?x" } else { "?y" }, &mut next)
+                ),
+            };
+            eff.push(e);
+        }
+        if costs {
+            eff.push(format!("(increase (total-cost) {})", next(4)));
+        }
+        dom.push_str(&format!(
+            " (:action a{a} :parameters (?x) :precondition (and {}) :effect (and {}))\n",
+            pre.join(" "),
+            eff.join(" ")
+        ));
+    }
+    dom.push(')');
+    let mut init: Vec<String> = Vec::new();
+    for p in 0..3 {
+        for o in 0..3 {
+            if next(3) == 0 {
+                init.push(format!("(p{p} o{o})"));
+            }
+        }
+    }
+    if next(2) == 0 {
+        init.push("(f0)".into());
+    }
+    let goal: Vec<String> = (0..1 + next(3)).map(|_| lit(&format!("o{}", next(3)), &mut next)).collect();
+    let metric = if costs { " (:metric minimize (total-cost))" } else { "" };
+    let prob =
+        format!("(define (problem c) (:domain c) (:init {}) (:goal (and {})){metric})", init.join(" "), goal.join(" "));
+    (dom, prob)
+}
+
+/// The optimal plan cost by uniform-cost search over the lifted model's states, with the
+/// validator's successor function (which shares no code with grounding); `None` if the goal
+/// is unreachable.
+fn lifted_optimum(d: &vispred_core::Domain, p: &vispred_core::Problem) -> Option<u64> {
+    use std::cmp::Reverse;
+    use std::collections::{BinaryHeap, HashMap};
+    use vispred_core::{AbstractState, ObjectId};
+    let objects: Vec<ObjectId> = (0..p.objects.len() as u32).map(ObjectId).collect();
+    let mut steps = Vec::new();
+    for (hla, h) in d.hlas.iter().enumerate() {
+        for &o in &objects {
+            let args = vec![o; h.num_params];
+            let text = format!("({} {})", h.name, p.objects.name(o));
+            steps.push(PlanStep { hla, args, span: Default::default(), text });
+        }
+    }
+    let mut best: HashMap<AbstractState, u64> = HashMap::new();
+    let mut open = BinaryHeap::new();
+    best.insert(p.init.clone(), 0);
+    open.push(Reverse((0u64, p.init.clone())));
+    while let Some(Reverse((g, state))) = open.pop() {
+        if best[&state] < g {
+            continue;
+        }
+        if validate::is_goal(d, p, &state) {
+            return Some(g);
+        }
+        for step in &steps {
+            let Ok(next) = validate::successor(d, p, &state, step) else { continue };
+            let c = g + validate::plan_cost(d, p, std::slice::from_ref(step)).unwrap();
+            if best.get(&next).is_none_or(|&old| c < old) {
+                best.insert(next.clone(), c);
+                open.push(Reverse((c, next)));
+            }
+        }
+    }
+    None
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn conditional_effects_plans_validate_and_optimal_costs_match_the_lifted_optimum(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>()) {
+        let (dtext, ptext) = random_cond_task(seed, derived, costs);
+        let d = pddl::parse_domain(&dtext, "c").unwrap();
+        let p = pddl::parse_problem(&ptext, "c", &d).unwrap();
+        // The writer's text reads back to the same model.
+        let d2 = pddl::parse_domain(&pddl::write_domain(&d), "c2").unwrap();
+        prop_assert_eq!(&d2.hlas, &d.hlas);
+        let s = Space::new(ground(&d, &p).unwrap());
+        let optimum = lifted_optimum(&d, &p);
+        for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
+            for hk in [HeuristicKind::Blind, HeuristicKind::Max, HeuristicKind::LmCut, HeuristicKind::Ff, HeuristicKind::Add, HeuristicKind::GoalCount] {
+                let Ok(mut h) = heuristic::make(hk, &s) else {
+                    prop_assert!(hk == HeuristicKind::LmCut && (s.has_axioms() || s.task.has_conditional_effects()));
+                    continue;
+                };
+                let (outcome, _) = search(&s, kind, h.as_mut(), &Limits::default());
+                let cost = match &outcome {
+                    Outcome::Solved(plan) => {
+                        let steps: Vec<PlanStep> = plan.actions.iter().map(|&a| {
+                            let ga = &s.task.actions[a as usize];
+                            PlanStep { hla: ga.hla, args: ga.args.clone(), span: Default::default(), text: ga.name.clone() }
+                        }).collect();
+                        prop_assert!(validate::validate(&d, &p, &steps).is_ok(), "{kind} {hk}\n{dtext}\n{ptext}");
+                        prop_assert_eq!(u64::from(plan.cost), validate::plan_cost(&d, &p, &steps).unwrap());
+                        Some(u64::from(plan.cost))
+                    }
+                    Outcome::Unsolvable => None,
+                    other => panic!("{other:?}"),
+                };
+                if kind == SearchKind::Astar && hk.is_admissible() {
+                    prop_assert_eq!(cost, optimum, "{} {}\n{}\n{}", kind, hk, dtext, ptext);
+                } else {
+                    prop_assert_eq!(cost.is_some(), optimum.is_some(), "{} {}\n{}\n{}", kind, hk, dtext, ptext);
+                }
+            }
+        }
+    }
+}

@@ -3,6 +3,8 @@
 mod learn;
 mod plan;
 mod report;
+mod suite;
+mod suite_report;
 
 use crate::Exit;
 use crate::cli::BenchCommand;

@@ -1,5 +1,6 @@
 //! `vispred bench plan`: vispred, Fast Downward and pyperplan side by side on the shared
-//! planning sets, each run a whole process with a timeout; writes a markdown report.
+//! planning sets, each run a whole process with a timeout and a memory cap; writes a markdown
+//! report. With `--suite FILE` it runs a list of external tasks instead (`suite.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -116,14 +117,59 @@ pub fn tools(args: &BenchPlanArgs, shared: &Path) -> Result<Tools, Exit> {
     Ok(Tools { python, fd_driver, pyperplan_runner: shared.join("bench/pyperplan_run.py") })
 }
 
-/// Runs `cmd` to completion or kills its process group after `timeout`.
-fn timed(mut cmd: Command, timeout: Duration) -> (Option<i32>, String, f64, bool) {
-    use std::os::unix::process::CommandExt;
+/// How a planner process ended.
+pub struct Finished {
+    pub code: Option<i32>,
+    pub signal: Option<i32>,
+    /// Standard output, then standard error.
+    pub output: String,
+    pub wall_s: f64,
+    pub timed_out: bool,
+}
+
+/// Runs `cmd` to completion or kills its process group after `timeout`. `memory` caps each
+/// process's address space (inherited by the planners' own children, e.g. FD's translator
+/// and search), so a blow-up ends in an allocation failure instead of swapping the machine.
+pub fn timed(mut cmd: Command, timeout: Duration, memory: Option<u64>) -> Finished {
+    use std::os::unix::process::{CommandExt, ExitStatusExt};
     cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0).env("PYTHONHASHSEED", "0");
+    // The planner runs in its own process group, so an interrupted bench (Ctrl-C) does not
+    // reach it, and neither planner is given a time limit of its own; a CPU cap well past
+    // the wall-clock kill (even for a few threads) keeps such an orphan from running on.
+    let cpu_backstop = 4 * timeout.as_secs() + 30;
+    // SAFETY: the closure runs between fork and exec and only calls getrlimit and setrlimit,
+    // which are async-signal-safe; it touches no memory of the parent.
+    unsafe {
+        cmd.pre_exec(move || {
+            // Never above the limit this process already has: raising a hard limit fails
+            // without privileges (e.g. under a batch system's caps), and every run with it.
+            let set = |resource, soft: u64, hard: u64| {
+                let mut now = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+                if libc::getrlimit(resource, &mut now) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                let hard = (hard as libc::rlim_t).min(now.rlim_max);
+                let lim = libc::rlimit { rlim_cur: (soft as libc::rlim_t).min(hard), rlim_max: hard };
+                if libc::setrlimit(resource, &lim) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            };
+            // SIGXCPU at the soft limit, SIGKILL at the hard one.
+            set(libc::RLIMIT_CPU, cpu_backstop, cpu_backstop + 5)?;
+            if let Some(bytes) = memory {
+                set(libc::RLIMIT_AS, bytes, bytes)?;
+                // A process killed by the limit should not leave a multi-GiB core behind.
+                set(libc::RLIMIT_CORE, 0, 0)?;
+            }
+            Ok(())
+        });
+    }
     let t0 = Instant::now();
+    let failed = |output: String, wall_s| Finished { code: None, signal: None, output, wall_s, timed_out: false };
     let child = match cmd.spawn() {
         Ok(c) => c,
-        Err(e) => return (None, format!("spawn failed: {e}"), 0.0, false),
+        Err(e) => return failed(format!("spawn failed: {e}"), 0.0),
     };
     let pid = child.id() as i32;
     let (tx, rx) = mpsc::channel();
@@ -132,24 +178,24 @@ fn timed(mut cmd: Command, timeout: Duration) -> (Option<i32>, String, f64, bool
         let _ = tx.send((out, t0.elapsed().as_secs_f64()));
     });
     match rx.recv_timeout(timeout) {
-        Ok((Ok(out), wall)) => {
-            let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
-            text.push_str(&String::from_utf8_lossy(&out.stderr));
-            (out.status.code(), text, wall, false)
+        Ok((Ok(out), wall_s)) => {
+            let mut output = String::from_utf8_lossy(&out.stdout).into_owned();
+            output.push_str(&String::from_utf8_lossy(&out.stderr));
+            Finished { code: out.status.code(), signal: out.status.signal(), output, wall_s, timed_out: false }
         }
-        Ok((Err(e), wall)) => (None, e.to_string(), wall, false),
+        Ok((Err(e), wall_s)) => failed(e.to_string(), wall_s),
         Err(_) => {
             // SAFETY: kill(2) on our own child's process group; no memory is touched.
             unsafe {
                 libc::kill(-pid, libc::SIGKILL);
             }
-            let wall = rx.recv().map(|(_, w)| w).unwrap_or(timeout.as_secs_f64());
-            (None, String::new(), wall, true)
+            let wall_s = rx.recv().map(|(_, w)| w).unwrap_or(timeout.as_secs_f64());
+            Finished { code: None, signal: Some(libc::SIGKILL), output: String::new(), wall_s, timed_out: true }
         }
     }
 }
 
-fn grab_u64(text: &str, prefix: &str, suffix: &str) -> Option<u64> {
+pub fn grab_u64(text: &str, prefix: &str, suffix: &str) -> Option<u64> {
     text.lines().rev().find_map(|l| {
         let i = l.find(prefix)?;
         let rest = &l[i + prefix.len()..];
@@ -164,7 +210,7 @@ fn plan_length(path: &Path) -> Option<usize> {
 }
 
 /// Runs one planner on one problem and checks its plan with vispred's validator.
-pub fn run_one(planner: Planner, set: &Set, problem: &Path, tools: &Tools, timeout: Duration) -> Run {
+pub fn run_one(planner: Planner, set: &Set, problem: &Path, tools: &Tools, timeout: Duration, memory: u64) -> Run {
     let work = std::env::temp_dir().join(format!("vispred-bench-{}", std::process::id()));
     let _ = std::fs::create_dir_all(&work);
     let plan_file = work.join("plan");
@@ -188,7 +234,7 @@ pub fn run_one(planner: Planner, set: &Set, problem: &Path, tools: &Tools, timeo
         }
     }
     cmd.current_dir(&work);
-    let (code, out, wall, timed_out) = timed(cmd, timeout);
+    let Finished { code, output: out, wall_s: wall, timed_out, .. } = timed(cmd, timeout, Some(memory));
     let expansions = match planner {
         Planner::Vispred => grab_u64(&out, "expanded ", ","),
         Planner::FastDownward => grab_u64(&out, "Expanded ", " state(s)"),
@@ -214,6 +260,11 @@ pub fn run_one(planner: Planner, set: &Set, problem: &Path, tools: &Tools, timeo
     }
 }
 
+/// `--memory-limit` (GiB) in bytes.
+pub fn memory_bytes(gib: f64) -> u64 {
+    (gib * (1u64 << 30) as f64) as u64
+}
+
 fn validate_file(domain: &Path, problem: &Path, plan: &Path, note: &mut String) -> bool {
     let check = || -> Result<(), String> {
         let (d, p) = super::super::read_pddl(domain, problem).map_err(|e| e.message)?;
@@ -232,6 +283,9 @@ fn validate_file(domain: &Path, problem: &Path, plan: &Path, note: &mut String) 
 }
 
 pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
+    if args.suite.is_some() {
+        return super::suite::run(args);
+    }
     if !args.shared.join("pddl").is_dir() {
         return Err(Exit::input(format!("{}: no pddl/ folder here (pass --shared DIR)", args.shared.display())));
     }
@@ -245,6 +299,7 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
         ));
     }
     let timeout = Duration::from_secs_f64(args.timeout);
+    let memory = memory_bytes(args.memory_limit);
     let mut runs = Vec::new();
     for set in &sets {
         let mut ps = problems(&set.dir)?;
@@ -257,7 +312,7 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
             }
             let t0 = Instant::now();
             for p in &ps {
-                runs.push(run_one(planner, set, p, &tools, timeout));
+                runs.push(run_one(planner, set, p, &tools, timeout, memory));
             }
             eprintln!(
                 "{:<16} {:<24} {:>3} runs {:>7.1} s",

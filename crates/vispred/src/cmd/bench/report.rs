@@ -8,7 +8,7 @@ use super::plan::{Planner, Run, Set};
 use crate::Exit;
 use crate::cli::BenchPlanArgs;
 
-fn median(mut xs: Vec<f64>) -> Option<f64> {
+pub(super) fn median(mut xs: Vec<f64>) -> Option<f64> {
     if xs.is_empty() {
         return None;
     }
