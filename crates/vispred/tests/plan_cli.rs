@@ -115,6 +115,8 @@ fn optimal_lengths_agree_across_strips_and_derived_twins() {
             let a = optimal_cost(&sd, &p, "lmcut");
             let b = optimal_cost(&dd, &twin, "blind");
             assert_eq!(a, b, "{}", p.display());
+            // LM-cut over the derived twin's axioms is admissible too.
+            assert_eq!(optimal_cost(&dd, &twin, "lmcut"), b, "{}", twin.display());
             total += a;
         }
         // The anchors measured with Fast Downward: mean optimal length 10.80 (Blocks), 3.68 (Balance).
@@ -221,10 +223,10 @@ fn bad_input_gets_one_clear_line_and_exit_code_2() {
         "(define (domain t) (:requirements :derived-predicates) (:predicates (p) (q)) (:derived (q) (p))\n (:action a :parameters () :precondition () :effect (p)))",
     );
     let pq = write("pq.pddl", "(define (problem p) (:domain t) (:init) (:goal (q)))");
-    assert_bad_input(
-        &["plan", s(&derived), s(&pq), "--heuristic", "lmcut"],
-        "lmcut heuristic does not support derived predicates",
-    );
+    // LM-cut plans with derived predicates (axioms are free operators of its relaxation).
+    let o = vispred(&["plan", s(&derived), s(&pq), "--search", "astar", "--heuristic", "lmcut"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(a)"));
     assert_bad_input(&["plan", s(&d)], "required");
     let plan = write("plan.txt", "(make-p)\n(fly)\n");
     assert_bad_input(&["validate", s(&d), s(&p), s(&plan)], &format!("{}:2:2: unknown action `fly`", s(&plan)));

@@ -1,6 +1,9 @@
 //! LM-cut (Helmert & Domshlak 2009): repeatedly find a cut of the justification graph between
-//! the state and the goal zone, add its minimum cost, and discount it. Admissible; defined for
-//! tasks without axioms (as in Fast Downward).
+//! the state and the goal zone, add its minimum cost, and discount it; hmax is repaired
+//! incrementally after each cut, as in Fast Downward. It runs on the relaxed task, where
+//! axioms are free operators and negated conditions facts of their own, both sound
+//! relaxations, so it is admissible with derived predicates too (Fast Downward refuses them).
+//! Tasks with conditional effects are refused: one action would count once per effect.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -21,6 +24,15 @@ pub struct LmCut {
     heap: BinaryHeap<Reverse<(u32, u32)>>,
     /// How often each fact occurs in the goal (the goal operator's preconditions).
     goal_mult: Vec<u32>,
+    /// Operators without preconditions (the artificial goal one too when the goal is empty).
+    no_pre_ops: Vec<u32>,
+    // Buffers reused across evaluations: the state's relaxed facts, the goal zone and the
+    // front (to unmark them), operators to fire, the cut.
+    state_facts: Vec<u32>,
+    zone: Vec<u32>,
+    front: Vec<u32>,
+    fired: Vec<u32>,
+    cut: Vec<u32>,
 }
 
 impl LmCut {
@@ -65,6 +77,18 @@ impl LmCut {
                 rt.goal.iter().for_each(|&g| m[g as usize] += 1);
                 m
             },
+            no_pre_ops: {
+                let mut v = rt.no_pre_ops.clone();
+                if rt.goal.is_empty() {
+                    v.push(rt.ops.len() as u32);
+                }
+                v
+            },
+            state_facts: Vec::new(),
+            zone: Vec::new(),
+            front: Vec::new(),
+            fired: Vec::new(),
+            cut: Vec::new(),
         }
     }
 
@@ -72,60 +96,169 @@ impl LmCut {
         if o == rt.ops.len() { &rt.goal } else { rt.pre(o) }
     }
 
-    /// hmax under the current operator costs; sets `pcf` (precondition choice) per operator.
-    fn compute_hmax(&mut self, rt: &RelaxedTask, bits: &[u64]) {
+    fn eff<'a>(rt: &'a RelaxedTask, o: usize, goal_fact: &'a u32) -> &'a [u32] {
+        if o == rt.ops.len() { std::slice::from_ref(goal_fact) } else { rt.eff(o) }
+    }
+
+    /// Lowers the hmax of `o`'s effects to `c` where that is cheaper.
+    fn relax_effects(&mut self, rt: &RelaxedTask, o: usize, c: u32) {
         let goal_fact = rt.n as u32;
+        for &e in Self::eff(rt, o, &goal_fact) {
+            if c < self.hmax[e as usize] {
+                self.hmax[e as usize] = c;
+                self.heap.push(Reverse((c, e)));
+            }
+        }
+    }
+
+    /// hmax under the current operator costs from the state's facts; sets `pcf` (the
+    /// precondition choice: the last precondition to be reached) per reachable operator.
+    fn first_exploration(&mut self, rt: &RelaxedTask) {
         let init_fact = rt.n as u32 + 1;
         self.hmax.iter_mut().for_each(|h| *h = INF);
         self.heap.clear();
         let n_ops = rt.ops.len() + 1;
         for o in 0..n_ops {
-            let pre = self.pre(rt, o);
-            self.unsat[o] = pre.len() as u32;
+            self.unsat[o] = self.pre(rt, o).len() as u32;
             self.pcf[o] = init_fact;
         }
-        let (hmax, heap) = (&mut self.hmax, &mut self.heap);
-        rt.true_facts(bits, |f| {
-            hmax[f as usize] = 0;
-            heap.push(Reverse((0, f)));
-        });
-        self.hmax[init_fact as usize] = 0;
-        let mut fire = |this: &mut Self, o: usize, c: u32| {
-            let c = c.saturating_add(this.op_cost[o]);
-            let effs: &[u32] = if o == rt.ops.len() { std::slice::from_ref(&goal_fact) } else { rt.eff(o) };
-            for &e in effs {
-                if c < this.hmax[e as usize] {
-                    this.hmax[e as usize] = c;
-                    this.heap.push(Reverse((c, e)));
-                }
-            }
-        };
-        for o in 0..n_ops {
-            if self.unsat[o] == 0 {
-                fire(self, o, 0);
-            }
+        for i in 0..self.state_facts.len() {
+            let f = self.state_facts[i];
+            self.hmax[f as usize] = 0;
+            self.heap.push(Reverse((0, f)));
         }
+        self.hmax[init_fact as usize] = 0;
+        for i in 0..self.no_pre_ops.len() {
+            let o = self.no_pre_ops[i] as usize;
+            self.relax_effects(rt, o, self.op_cost[o]);
+        }
+        let goal_fact = rt.n as u32;
         while let Some(Reverse((c, f))) = self.heap.pop() {
             if c > self.hmax[f as usize] || f >= goal_fact {
                 continue;
             }
-            let ops: Vec<u32> = rt.ops_with_pre(f).to_vec();
-            for o in ops {
-                self.touch(o as usize, f, c, &mut fire);
+            let mut fired = std::mem::take(&mut self.fired);
+            let (unsat, pcf) = (&mut self.unsat, &mut self.pcf);
+            for_each_op_with_pre(rt, &self.goal_mult, f, |o| {
+                unsat[o] -= 1;
+                if unsat[o] == 0 {
+                    // Facts pop in cost order, so the last precondition to arrive has the max cost.
+                    pcf[o] = f;
+                    fired.push(o as u32);
+                }
+            });
+            for &o in &fired {
+                self.relax_effects(rt, o as usize, c.saturating_add(self.op_cost[o as usize]));
             }
-            for _ in 0..self.goal_mult[f as usize] {
-                self.touch(rt.ops.len(), f, c, &mut fire);
+            fired.clear();
+            self.fired = fired;
+        }
+    }
+
+    /// After the costs of `cut` dropped: hmax values only fall, so they are repaired from the
+    /// cut's effects outwards (Fast Downward's incremental exploration) rather than recomputed.
+    fn incremental_exploration(&mut self, rt: &RelaxedTask, cut: &[u32]) {
+        let goal_fact = rt.n as u32;
+        self.heap.clear();
+        for &o in cut {
+            let o = o as usize;
+            let c = self.hmax[self.pcf[o] as usize].saturating_add(self.op_cost[o]);
+            self.relax_effects(rt, o, c);
+        }
+        while let Some(Reverse((c, f))) = self.heap.pop() {
+            if c != self.hmax[f as usize] || f >= goal_fact {
+                continue;
+            }
+            let mut fired = std::mem::take(&mut self.fired);
+            let (unsat, pcf) = (&self.unsat, &self.pcf);
+            for_each_op_with_pre(rt, &self.goal_mult, f, |o| {
+                if unsat[o] == 0 && pcf[o] == f {
+                    fired.push(o as u32);
+                }
+            });
+            for &o in &fired {
+                let o = o as usize;
+                // f got cheaper; the operator's cost is its costliest precondition's.
+                let mut best = f;
+                for &p in self.pre(rt, o) {
+                    if self.hmax[p as usize] > self.hmax[best as usize] {
+                        best = p;
+                    }
+                }
+                self.pcf[o] = best;
+                let cost = self.hmax[best as usize].saturating_add(self.op_cost[o]);
+                self.relax_effects(rt, o, cost);
+            }
+            fired.clear();
+            self.fired = fired;
+        }
+    }
+
+    /// Marks the goal zone: facts that reach the goal through zero-cost justification edges.
+    fn mark_goal_zone(&mut self, goal_fact: usize) {
+        self.in_zone[goal_fact] = true;
+        self.zone.push(goal_fact as u32);
+        let mut i = 0;
+        while i < self.zone.len() {
+            let e = self.zone[i] as usize;
+            i += 1;
+            for k in self.ach_start[e]..self.ach_start[e + 1] {
+                let o = self.ach[k as usize] as usize;
+                if self.op_cost[o] == 0 && self.unsat[o] == 0 {
+                    let p = self.pcf[o] as usize;
+                    if !self.in_zone[p] {
+                        self.in_zone[p] = true;
+                        self.zone.push(p as u32);
+                    }
+                }
             }
         }
     }
 
-    fn touch(&mut self, o: usize, f: u32, c: u32, fire: &mut impl FnMut(&mut Self, usize, u32)) {
-        self.unsat[o] -= 1;
-        if self.unsat[o] == 0 {
-            // Facts pop in cost order, so the last precondition to arrive has the max cost.
-            self.pcf[o] = f;
-            fire(self, o, c);
+    /// The cut: every operator whose justification edge leads from the facts reachable from
+    /// the state without entering the goal zone into the zone.
+    fn find_cut(&mut self, rt: &RelaxedTask, cut: &mut Vec<u32>) {
+        let goal_fact = rt.n as u32;
+        let init_fact = rt.n as u32 + 1;
+        cut.clear();
+        self.front.clear();
+        for i in 0..self.state_facts.len() {
+            let f = self.state_facts[i];
+            self.in_front[f as usize] = true;
+            self.front.push(f);
         }
+        self.in_front[init_fact as usize] = true;
+        self.front.push(init_fact);
+        let mut i = 0;
+        let mut candidates = std::mem::take(&mut self.fired);
+        while i < self.front.len() {
+            let f = self.front[i];
+            i += 1;
+            candidates.clear();
+            if f == init_fact {
+                candidates.extend(self.no_pre_ops.iter().copied().filter(|&o| self.pcf[o as usize] == f));
+            } else {
+                for_each_op_with_pre(rt, &self.goal_mult, f, |o| candidates.push(o as u32));
+            }
+            for &o in &candidates {
+                let o = o as usize;
+                if self.unsat[o] != 0 || self.pcf[o] != f {
+                    continue;
+                }
+                for &e in Self::eff(rt, o, &goal_fact) {
+                    if self.in_zone[e as usize] {
+                        cut.push(o as u32);
+                    } else if !self.in_front[e as usize] {
+                        self.in_front[e as usize] = true;
+                        self.front.push(e);
+                    }
+                }
+            }
+        }
+        candidates.clear();
+        self.fired = candidates;
+        cut.sort_unstable();
+        cut.dedup();
     }
 
     /// The LM-cut value of `bits`, `None` for a dead end.
@@ -134,83 +267,51 @@ impl LmCut {
             self.op_cost[o] = op.cost;
         }
         self.op_cost[rt.ops.len()] = 0;
+        self.state_facts.clear();
+        let state_facts = &mut self.state_facts;
+        rt.true_facts(bits, |f| state_facts.push(f));
         let goal_fact = rt.n;
+        self.first_exploration(rt);
         let mut h = 0u32;
-        loop {
-            self.compute_hmax(rt, bits);
+        let mut cut = std::mem::take(&mut self.cut);
+        let result = loop {
             match self.hmax[goal_fact] {
-                INF => return None,
-                0 => return Some(h),
+                INF => break None,
+                0 => break Some(h),
                 _ => {}
             }
-            // Goal zone: facts that reach the goal through zero-cost justification edges.
-            self.in_zone.iter_mut().for_each(|z| *z = false);
-            self.in_zone[goal_fact] = true;
-            let mut stack = vec![goal_fact as u32];
-            while let Some(e) = stack.pop() {
-                for &o in &self.ach[self.ach_start[e as usize] as usize..self.ach_start[e as usize + 1] as usize] {
-                    let o = o as usize;
-                    if self.op_cost[o] == 0 && self.unsat[o] == 0 {
-                        let p = self.pcf[o] as usize;
-                        if !self.in_zone[p] {
-                            self.in_zone[p] = true;
-                            stack.push(p as u32);
-                        }
-                    }
-                }
+            self.mark_goal_zone(goal_fact);
+            self.find_cut(rt, &mut cut);
+            for &f in &self.zone {
+                self.in_zone[f as usize] = false;
             }
-            // Forward from the state without entering the zone; the cut is every operator that
-            // leads from there into the zone.
-            self.in_front.iter_mut().for_each(|z| *z = false);
-            let mut stack: Vec<u32> = Vec::new();
-            {
-                let in_front = &mut self.in_front;
-                rt.true_facts(bits, |f| {
-                    in_front[f as usize] = true;
-                    stack.push(f);
-                });
+            self.zone.clear();
+            for &f in &self.front {
+                self.in_front[f as usize] = false;
             }
-            let init_fact = rt.n + 1;
-            self.in_front[init_fact] = true;
-            stack.push(init_fact as u32);
-            let mut cut = Vec::new();
-            while let Some(f) = stack.pop() {
-                let candidates: Vec<u32> = if f as usize == init_fact {
-                    (0..rt.ops.len() as u32 + 1).filter(|&o| self.pcf[o as usize] == f).collect()
-                } else {
-                    let mut v: Vec<u32> = rt.ops_with_pre(f).to_vec();
-                    if self.goal_mult[f as usize] > 0 {
-                        v.push(rt.ops.len() as u32);
-                    }
-                    v
-                };
-                for o in candidates {
-                    let o = o as usize;
-                    if self.unsat[o] != 0 || self.pcf[o] != f {
-                        continue;
-                    }
-                    let effs: Vec<u32> = if o == rt.ops.len() { vec![goal_fact as u32] } else { rt.eff(o).to_vec() };
-                    for e in effs {
-                        if self.in_zone[e as usize] {
-                            cut.push(o);
-                        } else if !self.in_front[e as usize] {
-                            self.in_front[e as usize] = true;
-                            stack.push(e);
-                        }
-                    }
-                }
-            }
-            cut.sort_unstable();
-            cut.dedup();
-            let m = cut.iter().map(|&o| self.op_cost[o]).min().unwrap_or(0);
+            let m = cut.iter().map(|&o| self.op_cost[o as usize]).min().unwrap_or(0);
             if m == 0 {
                 // Cannot happen for a correct cut; stop rather than loop.
-                return Some(h);
+                break Some(h);
             }
             h += m;
             for &o in &cut {
-                self.op_cost[o] -= m;
+                self.op_cost[o as usize] -= m;
             }
-        }
+            self.incremental_exploration(rt, &cut);
+        };
+        self.cut = cut;
+        result
+    }
+}
+
+/// The operators with `f` as a precondition, the artificial goal operator once per goal
+/// occurrence of `f` included.
+fn for_each_op_with_pre(rt: &RelaxedTask, goal_mult: &[u32], f: u32, mut visit: impl FnMut(usize)) {
+    for &o in rt.ops_with_pre(f) {
+        visit(o as usize);
+    }
+    for _ in 0..goal_mult[f as usize] {
+        visit(rt.ops.len());
     }
 }

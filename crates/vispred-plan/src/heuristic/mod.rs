@@ -87,11 +87,8 @@ pub fn make(kind: HeuristicKind, space: &Space) -> Result<Box<dyn Heuristic>, Pl
             Box::new(Relaxation { rt, exploration, kind })
         }
         HeuristicKind::LmCut => {
-            if space.has_axioms() {
-                return Err(PlanError::Unsupported(
-                    "the lmcut heuristic does not support derived predicates (axioms); use ff, add, max, goal-count or blind".into(),
-                ));
-            }
+            // Axioms are free operators of the relaxation (sound, so LM-cut stays admissible;
+            // Fast Downward refuses them instead).
             if space.task.has_conditional_effects() {
                 // An action with several effect operators could be counted in several cuts.
                 return Err(PlanError::Unsupported(

@@ -69,7 +69,10 @@ fn relaxed_axioms_inform_hff_through_negated_derived_conditions() {
     let (h_strips, _) = h0(&strips, HeuristicKind::Max);
     assert!(h_derived.unwrap() >= 3, "hmax {h_derived:?}");
     assert_eq!(h_derived, h_strips);
-    assert!(matches!(make(HeuristicKind::LmCut, &s), Err(PlanError::Unsupported(_))));
+    // LM-cut runs on the same relaxation (axioms as free operators), so it sees it too.
+    let (lm_derived, _) = h0(&s, HeuristicKind::LmCut);
+    assert!(lm_derived >= h_derived, "lmcut {lm_derived:?} below hmax {h_derived:?}");
+    assert_eq!(lm_derived, h0(&strips, HeuristicKind::LmCut).0);
 }
 
 #[test]
@@ -169,7 +172,7 @@ fn admissible_and_sound_on_the_whole_strips_space() {
 #[test]
 fn admissible_and_sound_on_the_whole_derived_space() {
     use HeuristicKind::*;
-    check_against_exact(&space(BLOCKS_DERIVED, BLOCKS3_DERIVED), &[Blind, GoalCount, Max, Add, Ff]);
+    check_against_exact(&space(BLOCKS_DERIVED, BLOCKS3_DERIVED), &[Blind, GoalCount, Max, Add, Ff, LmCut]);
 }
 
 #[test]
@@ -177,5 +180,5 @@ fn admissible_and_sound_with_counts_and_recursion() {
     use HeuristicKind::*;
     let d = include_str!("../../../../examples/balance/domain.pddl");
     let p = include_str!("../../../../examples/balance/problem.pddl");
-    check_against_exact(&space(d, p), &[Blind, GoalCount, Max, Add, Ff]);
+    check_against_exact(&space(d, p), &[Blind, GoalCount, Max, Add, Ff, LmCut]);
 }
