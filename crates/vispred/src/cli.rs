@@ -455,6 +455,10 @@ pub struct BenchPlanArgs {
     /// and/or opt (vispred astar lmcut vs FD astar(lmcut())), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "sat,opt", value_parser = ["sat", "opt"])]
     pub configs: Vec<String>,
+    /// With --suite: the section of --out the report replaces (`bench:NAME`), so several
+    /// suites can share one report.
+    #[arg(long, value_name = "NAME", default_value = "plan-suite", requires = "suite")]
+    pub section: String,
     /// With --suite: which planners run, comma-separated: vispred, fd (without fd nothing is
     /// installed and the targets are reported as not measured).
     #[arg(long, value_delimiter = ',', default_value = "vispred,fd", value_parser = ["vispred", "fd"])]

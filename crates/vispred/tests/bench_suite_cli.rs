@@ -142,6 +142,18 @@ fn a_vispred_only_suite_writes_rows_and_a_report_section() {
     assert_eq!(csv_rows(&f.csv).len(), 5);
     assert!(std::fs::read_to_string(&f.out).unwrap().contains("| rooms | 2 | 1 / - |"));
 
+    // --section names the report's section, so suites can share one report.
+    let named = run_suite(&f, &["--resume", "--section", "plan-suite-hard"]);
+    assert_eq!(named.status.code(), Some(0), "{}", text(&named));
+    let md = std::fs::read_to_string(&f.out).unwrap();
+    assert!(
+        md.contains("<!-- bench:plan-suite:start -->") && md.contains("<!-- bench:plan-suite-hard:start -->"),
+        "{md}"
+    );
+    let bad = run_suite(&f, &["--resume", "--section", "no spaces"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+    assert!(text(&bad).contains("--section `no spaces`"), "{}", text(&bad));
+
     // Rows measured under another timeout are not mixed into the resumed run.
     let mixed = run_suite(&f, &["--resume", "--timeout", "30"]);
     assert_eq!(mixed.status.code(), Some(2), "{}", text(&mixed));

@@ -121,6 +121,7 @@ pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) ->
     }
     add_conditional_effects(&norm, &reach.effects, &reach.actions, &fact_of, &is_static, &mut actions);
     for act in &mut actions {
+        simplify_effects(act);
         for v in [&mut act.pre_pos, &mut act.pre_neg, &mut act.add, &mut act.del] {
             v.sort_unstable();
             v.dedup();
@@ -268,6 +269,58 @@ fn add_conditional_effects(
             act.effects.push(GroundEffect { cond_pos, cond_neg, add, del });
         }
     }
+}
+
+/// Drops conditions that cannot matter, as Fast Downward's translator does: deleting a false
+/// fact changes nothing, so a delete need not be conditioned on its fact being true; adding a
+/// true fact changes nothing either, unless the action may also delete it (the add then wins
+/// and is not idle). An effect whose condition empties joins the plain effects.
+fn simplify_effects(act: &mut GroundAction) {
+    if act.effects.is_empty() {
+        return;
+    }
+    let deleted: FxHashSet<FactId> = act.del.iter().chain(act.effects.iter().flat_map(|e| &e.del)).copied().collect();
+    let mut kept: Vec<GroundEffect> = Vec::with_capacity(act.effects.len());
+    for e in std::mem::take(&mut act.effects) {
+        let idle_add = |a: &FactId| e.cond_neg.contains(a) && !deleted.contains(a);
+        let idle_del = |d: &FactId| e.cond_pos.contains(d);
+        if !e.add.iter().any(idle_add) && !e.del.iter().any(idle_del) {
+            kept.push(e);
+            continue;
+        }
+        // Each literal with its own condition, grouped again by condition.
+        let mut parts: Vec<GroundEffect> = Vec::new();
+        let mut file = |pos: Vec<FactId>, neg: Vec<FactId>, f: FactId, add: bool| {
+            let i = match parts.iter().position(|p| p.cond_pos == pos && p.cond_neg == neg) {
+                Some(i) => i,
+                None => {
+                    parts.push(GroundEffect { cond_pos: pos, cond_neg: neg, add: Vec::new(), del: Vec::new() });
+                    parts.len() - 1
+                }
+            };
+            if add { parts[i].add.push(f) } else { parts[i].del.push(f) }
+        };
+        for &a in &e.add {
+            let neg = if idle_add(&a) {
+                e.cond_neg.iter().copied().filter(|&f| f != a).collect()
+            } else {
+                e.cond_neg.clone()
+            };
+            file(e.cond_pos.clone(), neg, a, true);
+        }
+        for &d in &e.del {
+            file(e.cond_pos.iter().copied().filter(|&f| f != d).collect(), e.cond_neg.clone(), d, false);
+        }
+        for p in parts {
+            if p.cond_pos.is_empty() && p.cond_neg.is_empty() {
+                act.add.extend(&p.add);
+                act.del.extend(&p.del);
+            } else {
+                kept.push(p);
+            }
+        }
+    }
+    act.effects = kept;
 }
 
 fn set_goal(task: &mut GroundTask, norm: &Normalized, grounder: &Grounder<'_>) {

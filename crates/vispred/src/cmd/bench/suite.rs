@@ -494,6 +494,9 @@ fn root(args: &BenchPlanArgs) -> Option<PathBuf> {
 }
 
 pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
+    if args.section.is_empty() || !args.section.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+        return Err(Exit::input(format!("--section `{}`: use letters, digits and `-`", args.section)));
+    }
     let Some(suite) = &args.suite else { return Err(Exit::input("--suite FILE is required here")) };
     if !(args.timeout > 0.0 && args.timeout.is_finite()) {
         return Err(Exit::input(format!("--timeout must be a positive number of seconds, not {}", args.timeout)));
@@ -580,9 +583,9 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
             && planners.contains(&r.planner)
     });
     let report = super::suite_report::suite_report(&runs, &tasks, &configs, &planners, args);
-    super::report::write_section(&args.out, "plan-suite", &report)?;
+    super::report::write_section(&args.out, &args.section, &report)?;
     println!("{report}");
-    println!("results: {} (section plan-suite)\nruns: {}", args.out.display(), csv_path.display());
+    println!("results: {} (section {})\nruns: {}", args.out.display(), args.section, csv_path.display());
     Ok(0)
 }
 

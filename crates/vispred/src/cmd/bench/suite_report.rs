@@ -119,7 +119,8 @@ pub fn suite_report(
         }
     }
     let mut s = String::new();
-    let _ = writeln!(s, "## Planning suite: vispred vs Fast Downward\n");
+    let suite = args.suite.as_deref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy()).unwrap_or_default();
+    let _ = writeln!(s, "## Planning suite `{suite}`: vispred vs Fast Downward\n");
     let _ = writeln!(
         s,
         "Measured {} on {} by `{}` (release build; `--root` at a checkout of aibasel/downward-benchmarks): \
