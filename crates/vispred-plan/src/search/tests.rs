@@ -258,6 +258,39 @@ fn random_task(seed: u64, derived: bool, costs: bool) -> (String, String) {
     (dom, prob)
 }
 
+/// Searches `s` with `kind` and `hk` and checks a plan against the lifted model: it validates
+/// (the validator shares no code with the grounder) and costs what the model says its steps
+/// cost. `Ok(None)` when the heuristic refuses the task; otherwise the plan's cost, or `None`
+/// when the search proves the task unsolvable.
+fn checked_search(
+    d: &vispred_core::Domain,
+    p: &vispred_core::Problem,
+    s: &Space,
+    kind: SearchKind,
+    hk: HeuristicKind,
+    (dtext, ptext): (&str, &str),
+) -> Result<Option<Option<u64>>, TestCaseError> {
+    let Ok(mut h) = heuristic::make(hk, s) else { return Ok(None) };
+    let (outcome, _) = search(s, kind, h.as_mut(), &Limits::default());
+    match &outcome {
+        Outcome::Solved(plan) => {
+            let steps: Vec<PlanStep> = plan
+                .actions
+                .iter()
+                .map(|&a| {
+                    let ga = &s.task.actions[a as usize];
+                    PlanStep { hla: ga.hla, args: ga.args.clone(), span: Default::default(), text: ga.name.clone() }
+                })
+                .collect();
+            prop_assert!(validate::validate(d, p, &steps).is_ok(), "{kind} {hk}\n{dtext}\n{ptext}");
+            prop_assert_eq!(u64::from(plan.cost), validate::plan_cost(d, p, &steps).unwrap());
+            Ok(Some(Some(u64::from(plan.cost))))
+        }
+        Outcome::Unsolvable => Ok(Some(None)),
+        other => panic!("{other:?}"),
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
 
@@ -267,28 +300,12 @@ proptest! {
         let d = pddl::parse_domain(&dtext, "r").unwrap();
         let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
         let s = Space::new(ground(&d, &p).unwrap());
-        let mut optimal: Option<Option<u32>> = None;
+        let mut optimal: Option<Option<u64>> = None;
         for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
             for hk in [HeuristicKind::Blind, HeuristicKind::Max, HeuristicKind::LmCut, HeuristicKind::Ff, HeuristicKind::Add, HeuristicKind::GoalCount] {
-                let Ok(mut h) = heuristic::make(hk, &s) else {
-                    prop_assert!(hk == HeuristicKind::LmCut && derived);
+                let Some(cost) = checked_search(&d, &p, &s, kind, hk, (&dtext, &ptext))? else {
+                    prop_assert!(hk == HeuristicKind::LmCut && s.has_axioms());
                     continue;
-                };
-                let (outcome, _) = search(&s, kind, h.as_mut(), &Limits::default());
-                let cost = match &outcome {
-                    Outcome::Solved(plan) => {
-                        // The lifted validator shares no code with the grounder.
-                        let steps: Vec<PlanStep> = plan.actions.iter().map(|&a| {
-                            let ga = &s.task.actions[a as usize];
-                            PlanStep { hla: ga.hla, args: ga.args.clone(), span: Default::default(), text: ga.name.clone() }
-                        }).collect();
-                        prop_assert!(validate::validate(&d, &p, &steps).is_ok(), "{kind} {hk}\n{dtext}\n{ptext}");
-                        // The plan's cost is what the lifted model says its steps cost.
-                        prop_assert_eq!(u64::from(plan.cost), validate::plan_cost(&d, &p, &steps).unwrap());
-                        Some(plan.cost)
-                    }
-                    Outcome::Unsolvable => None,
-                    other => panic!("{other:?}"),
                 };
                 if kind == SearchKind::Astar && hk.is_admissible() {
                     prop_assert_eq!(*optimal.get_or_insert(cost), cost, "{} disagrees", hk);
@@ -440,23 +457,9 @@ proptest! {
         let optimum = lifted_optimum(&d, &p);
         for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
             for hk in [HeuristicKind::Blind, HeuristicKind::Max, HeuristicKind::LmCut, HeuristicKind::Ff, HeuristicKind::Add, HeuristicKind::GoalCount] {
-                let Ok(mut h) = heuristic::make(hk, &s) else {
-                    prop_assert!(hk == HeuristicKind::LmCut && (s.has_axioms() || s.task.has_conditional_effects()));
+                let Some(cost) = checked_search(&d, &p, &s, kind, hk, (&dtext, &ptext))? else {
+                    prop_assert!(hk == HeuristicKind::LmCut && s.task.has_conditional_effects());
                     continue;
-                };
-                let (outcome, _) = search(&s, kind, h.as_mut(), &Limits::default());
-                let cost = match &outcome {
-                    Outcome::Solved(plan) => {
-                        let steps: Vec<PlanStep> = plan.actions.iter().map(|&a| {
-                            let ga = &s.task.actions[a as usize];
-                            PlanStep { hla: ga.hla, args: ga.args.clone(), span: Default::default(), text: ga.name.clone() }
-                        }).collect();
-                        prop_assert!(validate::validate(&d, &p, &steps).is_ok(), "{kind} {hk}\n{dtext}\n{ptext}");
-                        prop_assert_eq!(u64::from(plan.cost), validate::plan_cost(&d, &p, &steps).unwrap());
-                        Some(u64::from(plan.cost))
-                    }
-                    Outcome::Unsolvable => None,
-                    other => panic!("{other:?}"),
                 };
                 if kind == SearchKind::Astar && hk.is_admissible() {
                     prop_assert_eq!(cost, optimum, "{} {}\n{}\n{}", kind, hk, dtext, ptext);
