@@ -490,7 +490,7 @@ pub struct PlanArgs {
     /// admissible heuristic: blind, max, lmcut).
     #[arg(long, default_value = "lazy-gbfs", value_parser = parse_search)]
     pub search: SearchKind,
-    /// Heuristic: ff, add, max, lmcut (no derived predicates), goal-count or blind.
+    /// Heuristic: ff, add, max, lmcut (not with conditional effects that remain after grounding), goal-count or blind.
     #[arg(long, default_value = "ff", value_parser = parse_heuristic)]
     pub heuristic: HeuristicKind,
     /// Find up to K distinct plans, cheapest first, with the plan stream (A* over plan

@@ -3,6 +3,7 @@
 
 mod normalize;
 mod reach;
+mod relevance;
 
 use vispred_core::derived::stratify_graph;
 use vispred_core::{CostTerm, Domain, FxHashMap, FxHashSet, GroundAtom, ObjectId, Problem, Slot, Term, TypeId};
@@ -58,6 +59,17 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<GroundTask, PlanErro
 
 /// [`ground`] with instantiation settings.
 pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) -> Result<GroundTask, PlanError> {
+    let mut task = ground_reachable(domain, problem, config)?;
+    relevance::prune_irrelevant_derived(&mut task);
+    Ok(task)
+}
+
+/// Every reachable action, axiom and fact, relevant or not.
+pub(crate) fn ground_reachable(
+    domain: &Domain,
+    problem: &Problem,
+    config: &GroundConfig,
+) -> Result<GroundTask, PlanError> {
     let norm = normalize(domain, &problem.goal);
     let init: FxHashSet<GroundAtom> =
         problem.init.iter().filter(|a| !norm.preds[a.pred.index()].derived).copied().collect();

@@ -318,6 +318,33 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// Dropping the derived facts nothing reads changes no search: the same outcome after the
+    /// same expansions, for every search and heuristic.
+    #[test]
+    fn pruning_irrelevant_derived_facts_changes_no_search(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>()) {
+        let (dtext, ptext) = if cond { random_cond_task(seed, true, costs) } else { random_task(seed, true, costs) };
+        let d = pddl::parse_domain(&dtext, "r").unwrap();
+        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
+        let pruned = ground(&d, &p).unwrap();
+        prop_assert!(pruned.n_derived() <= all.n_derived());
+        let (all, pruned) = (Space::new(all), Space::new(pruned));
+        for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
+            for hk in [HeuristicKind::Blind, HeuristicKind::Max, HeuristicKind::LmCut, HeuristicKind::Ff, HeuristicKind::Add, HeuristicKind::GoalCount] {
+                let (Ok(mut h1), Ok(mut h2)) = (heuristic::make(hk, &all), heuristic::make(hk, &pruned)) else { continue };
+                let (o1, mut s1) = search(&all, kind, h1.as_mut(), &Limits::default());
+                let (o2, mut s2) = search(&pruned, kind, h2.as_mut(), &Limits::default());
+                (s1.search_time, s2.search_time) = Default::default();
+                prop_assert_eq!(o1, o2, "{} {}\n{}\n{}", kind, hk, dtext, ptext);
+                prop_assert_eq!(s1, s2, "{} {}", kind, hk);
+            }
+        }
+    }
+}
+
 /// A random lifted task over three objects with conditional and universal effects (`when`,
 /// `forall`, `when` under `forall`, disjunctive conditions), optionally with a derived
 /// predicate and action costs.
