@@ -203,10 +203,12 @@ impl Exploration {
         let mut h = 0u32;
         self.stack.extend(rt.goal.iter().copied());
         while let Some(f) = self.stack.pop() {
-            if self.marked_fact[f as usize] || self.cost[f as usize] == 0 {
+            if self.marked_fact[f as usize] {
                 continue;
             }
             self.marked_fact[f as usize] = true;
+            // A fact true in the state has no supporter; one reached at cost 0 through
+            // zero-cost actions has, and those actions belong to the plan (and may be preferred).
             let o = self.supporter[f as usize];
             if o == u32::MAX || self.marked_op[o as usize] {
                 continue;
@@ -222,7 +224,7 @@ impl Exploration {
                 }
             }
             let pre = rt.pre(o as usize);
-            if op.action != NO_ACTION && pre.iter().all(|&p| self.cost[p as usize] == 0) {
+            if op.action != NO_ACTION && pre.iter().all(|&p| self.supporter[p as usize] == u32::MAX) {
                 preferred.push(op.action);
             }
             self.stack.extend(pre.iter().copied());

@@ -46,6 +46,21 @@ fn hand_computed_values_on_the_diamond() {
 }
 
 #[test]
+fn zero_cost_achievers_are_in_the_relaxed_plan_and_preferred() {
+    // `fetch` is free but not yet applied: the relaxed plan needs it, so it is preferred, and
+    // `use` (whose precondition only `fetch` gives) is not.
+    let d = r#"(define (domain z) (:requirements :action-costs) (:predicates (home) (tool) (done))
+      (:functions (total-cost) - number)
+      (:action fetch :parameters () :precondition (home) :effect (tool))
+      (:action use :parameters () :precondition (tool) :effect (and (done) (increase (total-cost) 1))))"#;
+    let p = "(define (problem z) (:domain z) (:init (home)) (:goal (done)) (:metric minimize (total-cost)))";
+    let s = space(d, p);
+    let (ff, pref) = h0(&s, HeuristicKind::Ff);
+    assert_eq!(ff, Some(1));
+    assert_eq!(action_names(&s, &pref), ["(fetch)"]);
+}
+
+#[test]
 fn negative_preconditions_need_their_deleters() {
     // `done` requires (not (locked)); only `unlock` deletes locked.
     let d = r#"(define (domain n) (:requirements :negative-preconditions) (:predicates (locked) (key) (done))
