@@ -1,9 +1,11 @@
 //! LM-cut (Helmert & Domshlak 2009): repeatedly find a cut of the justification graph between
 //! the state and the goal zone, add its minimum cost, and discount it; hmax is repaired
-//! incrementally after each cut, as in Fast Downward. It runs on the relaxed task, where
-//! axioms are free operators and negated conditions facts of their own, both sound
-//! relaxations, so it is admissible with derived predicates too (Fast Downward refuses them).
-//! Tasks with conditional effects are refused: one action would count once per effect.
+//! incrementally after each cut, as in Fast Downward (each operator keeps the cost of its
+//! precondition choice, since a repair lowers hmax before it revisits the operator). It runs
+//! on the relaxed task, where axioms are free operators and negated conditions facts of their
+//! own, both sound relaxations, so it is admissible with derived predicates too (Fast Downward
+//! refuses them). Tasks with conditional effects are refused: one action would count once per
+//! effect.
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -18,6 +20,9 @@ pub struct LmCut {
     op_cost: Vec<u32>,
     hmax: Vec<u32>,
     pcf: Vec<u32>,
+    /// The hmax of each operator's `pcf` when it was chosen. Kept apart from `hmax[pcf]`
+    /// because an incremental repair lowers `hmax` before it revisits the operators.
+    pcf_cost: Vec<u32>,
     unsat: Vec<u32>,
     in_zone: Vec<bool>,
     in_front: Vec<bool>,
@@ -68,6 +73,7 @@ impl LmCut {
             op_cost: vec![0; n_ops],
             hmax: vec![INF; n_facts],
             pcf: vec![0; n_ops],
+            pcf_cost: vec![0; n_ops],
             unsat: vec![0; n_ops],
             in_zone: vec![false; n_facts],
             in_front: vec![false; n_facts],
@@ -100,6 +106,23 @@ impl LmCut {
         if o == rt.ops.len() { std::slice::from_ref(goal_fact) } else { rt.eff(o) }
     }
 
+    /// The precondition choice of reachable operator `o`: its first precondition (in fact
+    /// order: basic facts by predicate, then derived ones, then negations) of maximal hmax.
+    /// Any maximal one gives an admissible LM-cut, but the value depends on the choice (Fast
+    /// Downward's is the last to pop from its queue). The first, independent of pop order,
+    /// gave fewer A* expansions than the last to pop on 110 tasks of `ipc-suite.txt`
+    /// (geometric mean 0.86×), though not on every domain (docs/benchmarks.md).
+    fn first_max_pre(&self, rt: &RelaxedTask, o: usize) -> u32 {
+        let pre = self.pre(rt, o);
+        let mut best = pre[0];
+        for &p in pre {
+            if self.hmax[p as usize] > self.hmax[best as usize] {
+                best = p;
+            }
+        }
+        best
+    }
+
     /// Lowers the hmax of `o`'s effects to `c` where that is cheaper.
     fn relax_effects(&mut self, rt: &RelaxedTask, o: usize, c: u32) {
         let goal_fact = rt.n as u32;
@@ -111,8 +134,8 @@ impl LmCut {
         }
     }
 
-    /// hmax under the current operator costs from the state's facts; sets `pcf` (the
-    /// precondition choice: the last precondition to be reached) per reachable operator.
+    /// hmax under the current operator costs from the state's facts; sets `pcf` per reachable
+    /// operator.
     fn first_exploration(&mut self, rt: &RelaxedTask) {
         let init_fact = rt.n as u32 + 1;
         self.hmax.iter_mut().for_each(|h| *h = INF);
@@ -121,6 +144,7 @@ impl LmCut {
         for o in 0..n_ops {
             self.unsat[o] = self.pre(rt, o).len() as u32;
             self.pcf[o] = init_fact;
+            self.pcf_cost[o] = 0;
         }
         for i in 0..self.state_facts.len() {
             let f = self.state_facts[i];
@@ -138,17 +162,19 @@ impl LmCut {
                 continue;
             }
             let mut fired = std::mem::take(&mut self.fired);
-            let (unsat, pcf) = (&mut self.unsat, &mut self.pcf);
+            let unsat = &mut self.unsat;
             for_each_op_with_pre(rt, &self.goal_mult, f, |o| {
                 unsat[o] -= 1;
                 if unsat[o] == 0 {
-                    // Facts pop in cost order, so the last precondition to arrive has the max cost.
-                    pcf[o] = f;
                     fired.push(o as u32);
                 }
             });
             for &o in &fired {
-                self.relax_effects(rt, o as usize, c.saturating_add(self.op_cost[o as usize]));
+                let o = o as usize;
+                // Facts pop in cost order, so `f`, the last to arrive, has the max cost `c`.
+                self.pcf[o] = self.first_max_pre(rt, o);
+                self.pcf_cost[o] = c;
+                self.relax_effects(rt, o, c.saturating_add(self.op_cost[o]));
             }
             fired.clear();
             self.fired = fired;
@@ -162,7 +188,9 @@ impl LmCut {
         self.heap.clear();
         for &o in cut {
             let o = o as usize;
-            let c = self.hmax[self.pcf[o] as usize].saturating_add(self.op_cost[o]);
+            // The stored cost, not `hmax[pcf]`: an earlier cut operator may already have lowered
+            // that, while this operator's other preconditions still cost what they did.
+            let c = self.pcf_cost[o].saturating_add(self.op_cost[o]);
             self.relax_effects(rt, o, c);
         }
         while let Some(Reverse((c, f))) = self.heap.pop() {
@@ -170,24 +198,22 @@ impl LmCut {
                 continue;
             }
             let mut fired = std::mem::take(&mut self.fired);
-            let (unsat, pcf) = (&self.unsat, &self.pcf);
+            let (unsat, pcf, pcf_cost) = (&self.unsat, &self.pcf, &self.pcf_cost);
             for_each_op_with_pre(rt, &self.goal_mult, f, |o| {
-                if unsat[o] == 0 && pcf[o] == f {
+                if unsat[o] == 0 && pcf[o] == f && pcf_cost[o] > c {
                     fired.push(o as u32);
                 }
             });
             for &o in &fired {
                 let o = o as usize;
                 // f got cheaper; the operator's cost is its costliest precondition's.
-                let mut best = f;
-                for &p in self.pre(rt, o) {
-                    if self.hmax[p as usize] > self.hmax[best as usize] {
-                        best = p;
-                    }
-                }
+                let best = self.first_max_pre(rt, o);
+                let old = self.pcf_cost[o];
                 self.pcf[o] = best;
-                let cost = self.hmax[best as usize].saturating_add(self.op_cost[o]);
-                self.relax_effects(rt, o, cost);
+                self.pcf_cost[o] = self.hmax[best as usize];
+                if self.pcf_cost[o] != old {
+                    self.relax_effects(rt, o, self.pcf_cost[o].saturating_add(self.op_cost[o]));
+                }
             }
             fired.clear();
             self.fired = fired;
@@ -245,10 +271,17 @@ impl LmCut {
                 if self.unsat[o] != 0 || self.pcf[o] != f {
                     continue;
                 }
-                for &e in Self::eff(rt, o, &goal_fact) {
-                    if self.in_zone[e as usize] {
-                        cut.push(o as u32);
-                    } else if !self.in_front[e as usize] {
+                let effects = Self::eff(rt, o, &goal_fact);
+                // An operator entering the goal zone is cut, and its other effects are not
+                // reached through it (as Fast Downward): a smaller front gives a smaller cut,
+                // still a landmark, since the first step of a relaxed plan that adds a zone
+                // fact has its precondition choice in the front so built.
+                if effects.iter().any(|&e| self.in_zone[e as usize]) {
+                    cut.push(o as u32);
+                    continue;
+                }
+                for &e in effects {
+                    if !self.in_front[e as usize] {
                         self.in_front[e as usize] = true;
                         self.front.push(e);
                     }
@@ -313,5 +346,119 @@ fn for_each_op_with_pre(rt: &RelaxedTask, goal_mult: &[u32], f: u32, mut visit: 
     }
     for _ in 0..goal_mult[f as usize] {
         visit(rt.ops.len());
+    }
+}
+
+/// LM-cut by the book, to test the incremental one against: hmax recomputed from scratch by
+/// fixpoint iteration for every cut, with the same precondition choice and front rule.
+#[cfg(test)]
+pub(crate) mod reference {
+    use super::*;
+
+    pub(crate) fn lmcut(rt: &RelaxedTask, bits: &[u64]) -> Option<u32> {
+        let n_ops = rt.ops.len() + 1;
+        let goal_fact = rt.n;
+        let mut cost: Vec<u32> = rt.ops.iter().map(|o| o.cost).chain([0]).collect();
+        let pre = |o: usize| if o == rt.ops.len() { &rt.goal[..] } else { rt.pre(o) };
+        let gf = goal_fact as u32;
+        let eff = |o: usize| if o == rt.ops.len() { std::slice::from_ref(&gf) } else { rt.eff(o) };
+        let mut state = Vec::new();
+        rt.true_facts(bits, |f| state.push(f));
+        let mut h = 0;
+        loop {
+            // hmax by fixpoint iteration.
+            let mut hm = vec![INF; rt.n + 1];
+            for &f in &state {
+                hm[f as usize] = 0;
+            }
+            let mut pcf = vec![u32::MAX; n_ops];
+            loop {
+                let mut changed = false;
+                for o in 0..n_ops {
+                    let mut best = u32::MAX;
+                    let mut c = 0;
+                    let mut ok = true;
+                    for &p in pre(o) {
+                        if hm[p as usize] == INF {
+                            ok = false;
+                            break;
+                        }
+                        if best == u32::MAX || hm[p as usize] > c {
+                            best = p;
+                            c = hm[p as usize];
+                        }
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    pcf[o] = best;
+                    let v = c + cost[o];
+                    for &e in eff(o) {
+                        if v < hm[e as usize] {
+                            hm[e as usize] = v;
+                            changed = true;
+                        }
+                    }
+                }
+                if !changed {
+                    break;
+                }
+            }
+            match hm[goal_fact] {
+                INF => return None,
+                0 => return Some(h),
+                _ => {}
+            }
+            let mut zone = vec![false; rt.n + 1];
+            let mut stack = vec![goal_fact as u32];
+            zone[goal_fact] = true;
+            while let Some(f) = stack.pop() {
+                for o in 0..n_ops {
+                    if cost[o] == 0 && pcf[o] != u32::MAX && eff(o).contains(&f) {
+                        let p = pcf[o];
+                        if p != u32::MAX && !zone[p as usize] {
+                            zone[p as usize] = true;
+                            stack.push(p);
+                        }
+                    }
+                }
+            }
+            let mut front = vec![false; rt.n + 1];
+            let mut stack: Vec<u32> = state.clone();
+            state.iter().for_each(|&f| front[f as usize] = true);
+            let mut cut = Vec::new();
+            let mut no_pre_done = false;
+            loop {
+                let next: Vec<usize> = if !no_pre_done {
+                    no_pre_done = true;
+                    (0..n_ops).filter(|&o| pre(o).is_empty()).collect()
+                } else if let Some(f) = stack.pop() {
+                    (0..n_ops).filter(|&o| pcf[o] == f).collect()
+                } else {
+                    break;
+                };
+                for o in next {
+                    if eff(o).iter().any(|&e| zone[e as usize]) {
+                        cut.push(o);
+                    } else {
+                        for &e in eff(o) {
+                            if !front[e as usize] {
+                                front[e as usize] = true;
+                                stack.push(e);
+                            }
+                        }
+                    }
+                }
+            }
+            cut.sort_unstable();
+            cut.dedup();
+            let m = cut.iter().map(|&o| cost[o]).min().unwrap();
+            assert!(m > 0);
+            h += m;
+
+            for &o in &cut {
+                cost[o] -= m;
+            }
+        }
     }
 }

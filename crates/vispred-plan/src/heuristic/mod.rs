@@ -3,8 +3,8 @@
 //! with axioms, as Fast Downward's does.
 
 mod exploration;
-mod lmcut;
-mod relaxed;
+pub(crate) mod lmcut;
+pub(crate) mod relaxed;
 
 use std::fmt;
 use std::str::FromStr;

@@ -178,6 +178,26 @@ fn check_against_exact(space: &Space, kinds: &[HeuristicKind]) {
     }
 }
 
+/// The incremental LM-cut gives what LM-cut by the book gives (hmax recomputed from scratch
+/// for every cut, the same precondition choice) in every state.
+fn check_lmcut_against_reference(space: &Space) {
+    let (states, _, _) = explicit_space(space);
+    let rt = super::relaxed::RelaxedTask::new(&space.task);
+    let mut lm = super::lmcut::LmCut::new(&rt);
+    for bits in &states {
+        assert_eq!(lm.evaluate(&rt, bits), super::lmcut::reference::lmcut(&rt, bits));
+    }
+}
+
+#[test]
+fn incremental_lmcut_equals_lmcut_by_the_book() {
+    check_lmcut_against_reference(&space(BLOCKS, BLOCKS3));
+    check_lmcut_against_reference(&space(BLOCKS_DERIVED, BLOCKS3_DERIVED));
+    let d = include_str!("../../../../examples/balance/domain.pddl");
+    let p = include_str!("../../../../examples/balance/problem.pddl");
+    check_lmcut_against_reference(&space(d, p));
+}
+
 #[test]
 fn admissible_and_sound_on_the_whole_strips_space() {
     use HeuristicKind::*;

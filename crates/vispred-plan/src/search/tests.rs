@@ -345,6 +345,38 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
+
+    /// The incremental LM-cut equals LM-cut by the book (hmax recomputed from scratch for every
+    /// cut, the same precondition choice) in every reachable state of random tasks, whose many
+    /// hmax ties make the precondition choice matter.
+    #[test]
+    fn incremental_lmcut_equals_lmcut_by_the_book_on_random_tasks(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>()) {
+        use crate::heuristic::{lmcut, relaxed::RelaxedTask};
+        let (dtext, ptext) = random_task(seed, derived, costs);
+        let d = pddl::parse_domain(&dtext, "r").unwrap();
+        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let s = Space::new(ground(&d, &p).unwrap());
+        let rt = RelaxedTask::new(&s.task);
+        let mut lm = lmcut::LmCut::new(&rt);
+        let mut scratch = AxiomScratch::default();
+        let mut reg = crate::state::StateRegistry::new(s.layout);
+        reg.insert(&s.initial_state(&mut scratch));
+        let (mut applicable, mut succ, mut i) = (Vec::new(), Vec::new(), 0);
+        while i < reg.len() {
+            let bits = reg.get(i as u32).to_vec();
+            prop_assert_eq!(lm.evaluate(&rt, &bits), lmcut::reference::lmcut(&rt, &bits), "{}\n{}", dtext, ptext);
+            s.applicable(&bits, &mut applicable);
+            for &a in &applicable {
+                s.apply(&bits, a, &mut succ, &mut scratch);
+                reg.insert(&succ);
+            }
+            i += 1;
+        }
+    }
+}
+
 /// A random lifted task over three objects with conditional and universal effects (`when`,
 /// `forall`, `when` under `forall`, disjunctive conditions), optionally with a derived
 /// predicate and action costs.
