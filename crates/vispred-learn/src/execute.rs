@@ -54,7 +54,7 @@ impl Default for ExecConfig {
             max_expansions: Some(1_000_000),
             observe: true,
             observe_steps: false,
-            ground: GroundConfig { distinct_objects: true },
+            ground: GroundConfig { distinct_objects: true, goal_relevance: false },
             random_ties: None,
         }
     }

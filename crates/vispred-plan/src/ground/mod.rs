@@ -20,6 +20,11 @@ pub struct GroundConfig {
     /// `sesame_filter_nsrts_with_repeated_objects`): a robot's skill never takes one object
     /// twice, so models run in environments want this; arbitrary PDDL does not.
     pub distinct_objects: bool,
+    /// Also drop the actions, effects and basic facts the goal does not depend on (Fast
+    /// Downward's translator does): fewer states, the same optimal costs. Off, every action
+    /// stays, including ones that change nothing, which is what exploring with a model being
+    /// learned needs; derived facts nothing reads are dropped either way.
+    pub goal_relevance: bool,
 }
 
 /// What the instance of HLA `hla` with `binding` costs: with `:metric minimize
@@ -60,7 +65,7 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<GroundTask, PlanErro
 /// [`ground`] with instantiation settings.
 pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) -> Result<GroundTask, PlanError> {
     let mut task = ground_reachable(domain, problem, config)?;
-    relevance::prune_irrelevant_derived(&mut task);
+    relevance::prune_irrelevant(&mut task, config.goal_relevance);
     Ok(task)
 }
 

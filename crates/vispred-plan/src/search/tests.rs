@@ -321,16 +321,16 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 
-    /// Dropping the derived facts nothing reads changes no search: the same outcome after the
-    /// same expansions, for every search and heuristic.
+    /// By default only derived facts nothing reads are dropped, which changes no search: the
+    /// same outcome after the same expansions, for every search and heuristic.
     #[test]
-    fn pruning_irrelevant_derived_facts_changes_no_search(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>()) {
+    fn dropping_unread_derived_facts_changes_no_search(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>()) {
         let (dtext, ptext) = if cond { random_cond_task(seed, true, costs) } else { random_task(seed, true, costs) };
         let d = pddl::parse_domain(&dtext, "r").unwrap();
         let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
         let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
         let pruned = ground(&d, &p).unwrap();
-        prop_assert!(pruned.n_derived() <= all.n_derived());
+        prop_assert_eq!(pruned.actions.len(), all.actions.len());
         let (all, pruned) = (Space::new(all), Space::new(pruned));
         for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
             for hk in [HeuristicKind::Blind, HeuristicKind::Max, HeuristicKind::LmCut, HeuristicKind::Ff, HeuristicKind::Add, HeuristicKind::GoalCount] {
@@ -340,6 +340,32 @@ proptest! {
                 (s1.search_time, s2.search_time) = Default::default();
                 prop_assert_eq!(o1, o2, "{} {}\n{}\n{}", kind, hk, dtext, ptext);
                 prop_assert_eq!(s1, s2, "{} {}", kind, hk);
+            }
+        }
+    }
+
+    /// Dropping what the goal does not depend on keeps optimal costs and solvability: A* with
+    /// blind search and with LM-cut on the pruned task against blind A* on the full one, for
+    /// every kind of random task; the pruned task's plans validate against the lifted model.
+    #[test]
+    fn pruning_what_the_goal_does_not_depend_on_keeps_optimal_costs(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>(), derived in any::<bool>()) {
+        let (dtext, ptext) = if cond { random_cond_task(seed, derived, costs) } else { random_task(seed, derived, costs) };
+        let d = pddl::parse_domain(&dtext, "r").unwrap();
+        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
+        let config = crate::GroundConfig { goal_relevance: true, ..Default::default() };
+        let pruned = crate::ground_with(&d, &p, &config).unwrap();
+        prop_assert!(pruned.n_facts() <= all.n_facts() && pruned.actions.len() <= all.actions.len());
+        let (all, pruned) = (Space::new(all), Space::new(pruned));
+        let mut blind = heuristic::make(HeuristicKind::Blind, &all).unwrap();
+        let full_cost = match search(&all, SearchKind::Astar, blind.as_mut(), &Limits::default()).0 {
+            Outcome::Solved(plan) => Some(u64::from(plan.cost)),
+            Outcome::Unsolvable => None,
+            other => panic!("{other:?}"),
+        };
+        for hk in [HeuristicKind::Blind, HeuristicKind::LmCut] {
+            if let Some(cost) = checked_search(&d, &p, &pruned, SearchKind::Astar, hk, (&dtext, &ptext))? {
+                prop_assert_eq!(cost, full_cost, "{}\n{}\n{}", hk, dtext, ptext);
             }
         }
     }

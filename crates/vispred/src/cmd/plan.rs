@@ -28,7 +28,11 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
     let limits = args.timeout.map(Limits::timeout).unwrap_or_default();
     let (domain, problem) = read_pddl(&args.domain, &args.problem)?;
-    let task = ground_with(&domain, &problem, &GroundConfig { distinct_objects: args.distinct_objects })?;
+    // One plan: drop what the goal does not depend on, as Fast Downward's translator does. A
+    // stream of K plans keeps every action, since plans that differ only in such steps are
+    // distinct plans.
+    let config = GroundConfig { distinct_objects: args.distinct_objects, goal_relevance: args.plans == 1 };
+    let task = ground_with(&domain, &problem, &config)?;
     let space = Space::new(task);
     let translate_s = t0.elapsed().as_secs_f64();
     let mut h = match cost_type(args, &space) {
