@@ -494,7 +494,8 @@ pub struct PlanArgs {
     #[arg(long, default_value = "ff", value_parser = parse_heuristic)]
     pub heuristic: HeuristicKind,
     /// Find up to K distinct plans, cheapest first, with the plan stream (A* over plan
-    /// prefixes; exact cost order with blind or max). K > 1 ignores --search and keeps the actions the goal does not depend on (one plan drops them, as Fast Downward does).
+    /// prefixes; exact cost order with blind or max). K > 1 ignores --search and keeps the
+    /// actions the goal does not depend on (one plan drops them, as Fast Downward does).
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
     pub plans: u32,
     /// Give up after this many seconds (exit code 23).

@@ -110,8 +110,8 @@ impl LmCut {
     /// order: basic facts by predicate, then derived ones, then negations) of maximal hmax.
     /// Any maximal one gives an admissible LM-cut, but the value depends on the choice (Fast
     /// Downward's is the last to pop from its queue). The first, independent of pop order,
-    /// gave fewer A* expansions than the last to pop on 110 tasks of `ipc-suite.txt`
-    /// (geometric mean 0.86×), though not on every domain (docs/benchmarks.md).
+    /// gave fewer A* expansions than the last to pop on the first 70 tasks of
+    /// `ipc-suite.txt` (geometric mean 0.86×: fewer on 21, more on 13), not on every one.
     fn first_max_pre(&self, rt: &RelaxedTask, o: usize) -> u32 {
         let pre = self.pre(rt, o);
         let mut best = pre[0];
