@@ -258,6 +258,13 @@ fn random_task(seed: u64, derived: bool, costs: bool) -> (String, String) {
     (dom, prob)
 }
 
+/// A generated task, read (generated text always reads).
+fn read_task(dtext: &str, ptext: &str) -> (vispred_core::Domain, vispred_core::Problem) {
+    let d = pddl::parse_domain(dtext, "random").unwrap();
+    let p = pddl::parse_problem(ptext, "random", &d).unwrap();
+    (d, p)
+}
+
 /// Searches `s` with `kind` and `hk` and checks a plan against the lifted model: it validates
 /// (the validator shares no code with the grounder) and costs what the model says its steps
 /// cost. `Ok(None)` when the heuristic refuses the task; otherwise the plan's cost, or `None`
@@ -297,8 +304,7 @@ proptest! {
     #[test]
     fn every_returned_plan_is_valid_and_optimal_costs_agree(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>()) {
         let (dtext, ptext) = random_task(seed, derived, costs);
-        let d = pddl::parse_domain(&dtext, "r").unwrap();
-        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let (d, p) = read_task(&dtext, &ptext);
         let s = Space::new(ground(&d, &p).unwrap());
         let mut optimal: Option<Option<u64>> = None;
         for kind in [SearchKind::Astar, SearchKind::LazyGbfs, SearchKind::Gbfs] {
@@ -326,8 +332,7 @@ proptest! {
     #[test]
     fn dropping_unread_derived_facts_changes_no_search(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>()) {
         let (dtext, ptext) = if cond { random_cond_task(seed, true, costs) } else { random_task(seed, true, costs) };
-        let d = pddl::parse_domain(&dtext, "r").unwrap();
-        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let (d, p) = read_task(&dtext, &ptext);
         let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
         let pruned = ground(&d, &p).unwrap();
         prop_assert_eq!(pruned.actions.len(), all.actions.len());
@@ -350,8 +355,7 @@ proptest! {
     #[test]
     fn pruning_what_the_goal_does_not_depend_on_keeps_optimal_costs(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>(), derived in any::<bool>()) {
         let (dtext, ptext) = if cond { random_cond_task(seed, derived, costs) } else { random_task(seed, derived, costs) };
-        let d = pddl::parse_domain(&dtext, "r").unwrap();
-        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let (d, p) = read_task(&dtext, &ptext);
         let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
         let config = crate::GroundConfig { goal_relevance: true, ..Default::default() };
         let pruned = crate::ground_with(&d, &p, &config).unwrap();
@@ -381,8 +385,7 @@ proptest! {
     fn incremental_lmcut_equals_lmcut_by_the_book_on_random_tasks(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>()) {
         use crate::heuristic::{lmcut, relaxed::RelaxedTask};
         let (dtext, ptext) = random_task(seed, derived, costs);
-        let d = pddl::parse_domain(&dtext, "r").unwrap();
-        let p = pddl::parse_problem(&ptext, "r", &d).unwrap();
+        let (d, p) = read_task(&dtext, &ptext);
         let s = Space::new(ground(&d, &p).unwrap());
         let rt = RelaxedTask::new(&s.task);
         let mut lm = lmcut::LmCut::new(&rt);
@@ -533,8 +536,7 @@ proptest! {
     #[test]
     fn conditional_effects_plans_validate_and_optimal_costs_match_the_lifted_optimum(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>()) {
         let (dtext, ptext) = random_cond_task(seed, derived, costs);
-        let d = pddl::parse_domain(&dtext, "c").unwrap();
-        let p = pddl::parse_problem(&ptext, "c", &d).unwrap();
+        let (d, p) = read_task(&dtext, &ptext);
         // The writer's text reads back to the same model.
         let d2 = pddl::parse_domain(&pddl::write_domain(&d), "c2").unwrap();
         prop_assert_eq!(&d2.hlas, &d.hlas);
