@@ -91,11 +91,12 @@ pub fn lazy_gbfs(space: &Space, h: &mut dyn Heuristic, limits: &Limits) -> (Outc
     let mut nodes = Nodes::default();
     let mut preferred = Vec::new();
     let mut applicable = Vec::new();
+    let mut recomputed = ApplicableCache::default();
     let mut bits = space.initial_state(&mut scratch);
     let mut next = Vec::new();
 
+    let mut open: Alternation<Run> = Alternation::new(true);
     // (parent, action); the root has no parent.
-    let mut open: Alternation<(StateId, u32)> = Alternation::new(true);
     let mut current: (StateId, u32) = (NO_STATE, u32::MAX);
     let mut best_h = u32::MAX;
     loop {
@@ -141,21 +142,85 @@ pub fn lazy_gbfs(space: &Space, h: &mut dyn Heuristic, limits: &Limits) -> (Outc
                     nodes.closed[s as usize] = true;
                     stats.expanded += 1;
                     space.applicable(&bits, &mut applicable);
-                    for &a in &applicable {
-                        open.regular.push(hs, (s, a));
-                        if preferred.binary_search(&a).is_ok() {
-                            open.preferred.push(hs, (s, a));
-                        }
+                    if !applicable.is_empty() {
+                        open.regular.push(hs, Run::Applicable { parent: s, next: 0, len: applicable.len() as u32 });
+                    }
+                    let listed: Box<[u32]> =
+                        applicable.iter().copied().filter(|a| preferred.binary_search(a).is_ok()).collect();
+                    if !listed.is_empty() {
+                        open.preferred.push(hs, Run::Listed { parent: s, actions: listed, next: 0 });
                     }
                 }
             }
         }
-        match open.pop() {
+        let popped = open.pop_from_front(|run, _| run.take(space, &reg, &mut recomputed));
+        match popped {
             Some(c) => current = c,
             None => {
                 stats.states = reg.len() as u64;
                 return (Outcome::Unsolvable, stats);
             }
         }
+    }
+}
+
+/// The successors of one expanded state not yet generated, all with its value, in the order
+/// of its applicable actions: one open-list entry per expanded state instead of one per
+/// successor. The successors of a large task's states are mostly never reached, and an entry
+/// per successor was most of lazy search's memory (childsnack: ~9 KB per expansion).
+enum Run {
+    /// Every applicable action of `parent`, from the `next`-th of `len`. The actions are
+    /// recomputed from the parent's state when the run is popped, rather than kept.
+    Applicable { parent: StateId, next: u32, len: u32 },
+    /// The preferred operators among them (few, so kept).
+    Listed { parent: StateId, actions: Box<[u32]>, next: u32 },
+}
+
+impl Run {
+    /// The next (parent, action) of the run, and whether the run is used up.
+    fn take(&mut self, space: &Space, reg: &StateRegistry, recomputed: &mut ApplicableCache) -> ((StateId, u32), bool) {
+        match self {
+            Run::Applicable { parent, next, len } => {
+                let a = recomputed.get(space, reg, *parent)[*next as usize];
+                *next += 1;
+                ((*parent, a), *next == *len)
+            }
+            Run::Listed { parent, actions, next } => {
+                let a = actions[*next as usize];
+                *next += 1;
+                ((*parent, a), *next as usize == actions.len())
+            }
+        }
+    }
+}
+
+/// The applicable actions of the last few states whose runs were popped. A run is mostly
+/// popped several times in a row, and a run interrupted by a better one is resumed soon.
+#[derive(Default)]
+struct ApplicableCache {
+    slots: Vec<(StateId, Vec<u32>)>,
+    victim: usize,
+}
+
+impl ApplicableCache {
+    const SLOTS: usize = 4;
+
+    fn get(&mut self, space: &Space, reg: &StateRegistry, s: StateId) -> &[u32] {
+        let i = match self.slots.iter().position(|(t, _)| *t == s) {
+            Some(i) => i,
+            None => {
+                let i = if self.slots.len() < Self::SLOTS {
+                    self.slots.push((s, Vec::new()));
+                    self.slots.len() - 1
+                } else {
+                    self.victim = (self.victim + 1) % Self::SLOTS;
+                    self.victim
+                };
+                self.slots[i].0 = s;
+                space.applicable(reg.get(s), &mut self.slots[i].1);
+                i
+            }
+        };
+        &self.slots[i].1
     }
 }
