@@ -2,7 +2,7 @@
 //! hmax, hadd and hFF see derived predicates through relaxed axioms; LM-cut refuses tasks
 //! with axioms, as Fast Downward's does.
 
-mod exploration;
+pub(crate) mod exploration;
 pub(crate) mod lmcut;
 pub(crate) mod relaxed;
 
@@ -82,7 +82,7 @@ pub fn make(kind: HeuristicKind, space: &Space) -> Result<Box<dyn Heuristic>, Pl
         }
         HeuristicKind::GoalCount => Box::new(GoalCount),
         HeuristicKind::Max | HeuristicKind::Add | HeuristicKind::Ff => {
-            let rt = RelaxedTask::new(&space.task);
+            let rt = RelaxedTask::simplified(&space.task);
             let exploration = Exploration::new(&rt);
             Box::new(Relaxation { rt, exploration, kind })
         }

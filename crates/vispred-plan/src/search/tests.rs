@@ -389,21 +389,47 @@ proptest! {
         let s = Space::new(ground(&d, &p).unwrap());
         let rt = RelaxedTask::new(&s.task);
         let mut lm = lmcut::LmCut::new(&rt);
-        let mut scratch = AxiomScratch::default();
-        let mut reg = crate::state::StateRegistry::new(s.layout);
-        reg.insert(&s.initial_state(&mut scratch));
-        let (mut applicable, mut succ, mut i) = (Vec::new(), Vec::new(), 0);
-        while i < reg.len() {
-            let bits = reg.get(i as u32).to_vec();
+        for bits in reachable_states(&s) {
             prop_assert_eq!(lm.evaluate(&rt, &bits), lmcut::reference::lmcut(&rt, &bits), "{}\n{}", dtext, ptext);
-            s.applicable(&bits, &mut applicable);
-            for &a in &applicable {
-                s.apply(&bits, a, &mut succ, &mut scratch);
-                reg.insert(&succ);
-            }
-            i += 1;
         }
     }
+
+    /// Dropping dominated effects from the relaxation keeps hmax and hadd, dead ends
+    /// included, in every reachable state, with and without conditional effects.
+    #[test]
+    fn dominated_effects_change_no_hmax_or_hadd_value(seed in any::<u64>(), derived in any::<bool>(), costs in any::<bool>(), cond in any::<bool>()) {
+        use crate::heuristic::exploration::{Combine, Exploration};
+        use crate::heuristic::relaxed::RelaxedTask;
+        let (dtext, ptext) = if cond { random_cond_task(seed, derived, costs) } else { random_task(seed, derived, costs) };
+        let (d, p) = read_task(&dtext, &ptext);
+        let s = Space::new(ground(&d, &p).unwrap());
+        let (full, simplified) = (RelaxedTask::new(&s.task), RelaxedTask::simplified(&s.task));
+        prop_assert!(simplified.ops.len() <= full.ops.len());
+        let (mut on_full, mut on_simplified) = (Exploration::new(&full), Exploration::new(&simplified));
+        for bits in reachable_states(&s) {
+            for combine in [Combine::Max, Combine::Add] {
+                prop_assert_eq!(on_full.run(&full, &bits, combine), on_simplified.run(&simplified, &bits, combine), "{:?}\n{}\n{}", combine, dtext, ptext);
+            }
+        }
+    }
+}
+
+/// Every state reachable from the initial state, in breadth-first order.
+fn reachable_states(s: &Space) -> Vec<Vec<u64>> {
+    let mut scratch = AxiomScratch::default();
+    let mut reg = crate::state::StateRegistry::new(s.layout);
+    reg.insert(&s.initial_state(&mut scratch));
+    let (mut applicable, mut succ, mut i) = (Vec::new(), Vec::new(), 0);
+    while i < reg.len() {
+        let bits = reg.get(i as u32).to_vec();
+        s.applicable(&bits, &mut applicable);
+        for &a in &applicable {
+            s.apply(&bits, a, &mut succ, &mut scratch);
+            reg.insert(&succ);
+        }
+        i += 1;
+    }
+    (0..reg.len()).map(|i| reg.get(i as u32).to_vec()).collect()
 }
 
 /// A random lifted task over three objects with conditional and universal effects (`when`,
