@@ -68,6 +68,8 @@ fn the_bundled_example_solves_and_validates() {
     let out = stdout(&o);
     assert!(out.contains("; search: lazy-gbfs with ff; expanded"), "{out}");
     assert!(out.contains("; cost = 3 (unit cost)"));
+    // The initial state's value, as Fast Downward's "Initial heuristic value".
+    assert!(out.contains("; initial h = 1 (ff)"), "{out}");
 }
 
 fn problems(dir: &Path) -> Vec<PathBuf> {
@@ -153,6 +155,7 @@ fn exit_codes_follow_fast_downward() {
     let o = vispred(&["plan", s(&d), s(&unsolvable)]);
     assert_eq!(o.status.code(), Some(12), "{}", stdout(&o));
     assert!(stdout(&o).contains("unsolvable"));
+    assert!(stdout(&o).contains("; initial h = infinity (ff: a dead end)"), "{}", stdout(&o));
     // A 12-block tower inversion with A* and no heuristic takes far longer than 50 ms.
     let blocks: Vec<String> = (0..12).map(|i| format!("b{i}")).collect();
     let mut init = String::from("(handempty) (ontable b0) (clear b11)");

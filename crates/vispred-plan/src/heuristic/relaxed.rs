@@ -302,7 +302,8 @@ impl RelaxedTask {
                 })
                 .filter(|op| !op.1.is_empty())
                 .collect();
-            if a.effects.is_empty() || !eff.is_empty() {
+            // An operator without effects supports nothing (goal relevance leaves many).
+            if !eff.is_empty() {
                 ops.push((pre, eff, a.cost, i as u32));
             }
             ops.extend(effect_ops);

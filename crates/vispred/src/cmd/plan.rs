@@ -62,6 +62,15 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
         )
         .ok();
     }
+    if !args.quiet {
+        // As Fast Downward's "Initial heuristic value": the first thing to compare when two
+        // planners' searches differ.
+        let init = space.initial_state(&mut vispred_plan::axioms::AxiomScratch::default());
+        match h.evaluate(&space, &init, &mut Vec::new()) {
+            Some(v) => writeln!(out, "; initial h = {v} ({})", args.heuristic).ok(),
+            None => writeln!(out, "; initial h = infinity ({}: a dead end)", args.heuristic).ok(),
+        };
+    }
     if args.plans > 1 {
         return stream(args, &space, h, limits, t0, &mut out);
     }
