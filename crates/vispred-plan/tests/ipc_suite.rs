@@ -13,14 +13,16 @@ use std::path::{Path, PathBuf};
 /// Refusals that are known gaps, not bugs.
 const KNOWN_GAPS: &[&str] = &["unsupported: `either` types"];
 
-/// The domain file of `problem` in `dir`, by the collection's naming conventions.
+/// The domain file of `problem` in `dir`, by the collection's naming conventions. A
+/// problem's own domain file comes before a shared `domain.pddl`: the openstacks folders
+/// have both, and only the problem's own declares its constants.
 fn domain_of(dir: &Path, problem: &str) -> Option<PathBuf> {
     let prefix = problem.split('-').next().unwrap_or(problem).trim_end_matches(".pddl");
     [
-        "domain.pddl".to_string(),
         format!("domain_{problem}"),
         format!("{prefix}-domain.pddl"),
         format!("domain-{problem}"),
+        "domain.pddl".to_string(),
     ]
     .into_iter()
     .map(|n| dir.join(n))
