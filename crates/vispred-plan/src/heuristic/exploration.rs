@@ -8,13 +8,16 @@ use std::collections::BinaryHeap;
 use super::relaxed::{NO_ACTION, RelaxedTask};
 
 pub const INF: u32 = u32::MAX;
-/// Costs below this go to first-in first-out buckets; larger hadd values go to a heap. (FIFO
-/// ties gave Fast Downward's expansion counts on derived-predicate tasks, which matter most here.)
+/// Costs below this go to buckets; larger hadd values go to a heap. Within a bucket facts pop
+/// last in, first out, as in Fast Downward's bucket queue: the order decides which of several
+/// equally cheap supporters is kept, and so which relaxed plan hFF extracts. (First in, first
+/// out moved expansion counts away from FD's on most of `ipc-suite.txt`; see
+/// docs/benchmarks.md.)
 const BUCKETS: usize = 1024;
 
 /// A monotone priority queue: pops never go below the last popped cost.
 struct CostQueue {
-    buckets: Vec<std::collections::VecDeque<u32>>,
+    buckets: Vec<Vec<u32>>,
     current: usize,
     /// One past the highest bucket used since the last clear.
     used: usize,
@@ -24,13 +27,7 @@ struct CostQueue {
 
 impl CostQueue {
     fn new() -> Self {
-        CostQueue {
-            buckets: vec![std::collections::VecDeque::new(); BUCKETS],
-            current: 0,
-            used: 0,
-            len: 0,
-            overflow: BinaryHeap::new(),
-        }
+        CostQueue { buckets: vec![Vec::new(); BUCKETS], current: 0, used: 0, len: 0, overflow: BinaryHeap::new() }
     }
 
     fn clear(&mut self) {
@@ -45,7 +42,7 @@ impl CostQueue {
 
     fn push(&mut self, cost: u32, fact: u32) {
         if (cost as usize) < BUCKETS {
-            self.buckets[cost as usize].push_back(fact);
+            self.buckets[cost as usize].push(fact);
             self.current = self.current.min(cost as usize);
             self.used = self.used.max(cost as usize + 1);
             self.len += 1;
@@ -60,7 +57,7 @@ impl CostQueue {
                 self.current += 1;
             }
             self.len -= 1;
-            let f = self.buckets[self.current].pop_front().expect("non-empty bucket");
+            let f = self.buckets[self.current].pop().expect("non-empty bucket");
             return Some((self.current as u32, f));
         }
         self.overflow.pop().map(|Reverse(x)| x)
@@ -232,5 +229,27 @@ impl Exploration {
         preferred.sort_unstable();
         preferred.dedup();
         h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cost_queue_pops_cheapest_first_and_equal_costs_last_in_first_out() {
+        let mut q = CostQueue::new();
+        for (cost, fact) in [(3, 30), (1, 10), (1, 11), (3, 31), (1, 12)] {
+            q.push(cost, fact);
+        }
+        assert_eq!(q.pop(), Some((1, 12)));
+        // A push below the current bucket is still popped first (the queue is not assumed
+        // monotone by its pushes, only by its use).
+        q.push(0, 5);
+        let rest: Vec<_> = std::iter::from_fn(|| q.pop()).collect();
+        assert_eq!(rest, vec![(0, 5), (1, 11), (1, 10), (3, 31), (3, 30)]);
+        q.push(2, 7);
+        q.clear();
+        assert_eq!(q.pop(), None);
     }
 }
