@@ -54,7 +54,7 @@ impl Default for ExecConfig {
             max_expansions: Some(1_000_000),
             observe: true,
             observe_steps: false,
-            ground: GroundConfig { distinct_objects: true, goal_relevance: false },
+            ground: GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
             random_ties: None,
         }
     }

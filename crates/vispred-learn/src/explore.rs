@@ -44,7 +44,7 @@ impl Default for ExploreConfig {
             heuristic: HeuristicKind::Max,
             plan_timeout: Duration::from_secs(10),
             max_expansions: Some(50_000),
-            ground: GroundConfig { distinct_objects: true, goal_relevance: false },
+            ground: GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
             relaxed_when_stuck: false,
             probes: 4,
         }

@@ -517,8 +517,12 @@ fn expected_for_demo(domain: &Domain, problem: &Problem, demo_len: usize, cfg: &
     let mut e = 0.0;
     let mut p_not_found = 1.0;
     let ok = (|| -> Option<()> {
-        let task =
-            ground_with(domain, problem, &GroundConfig { distinct_objects: true, goal_relevance: false }).ok()?;
+        let task = ground_with(
+            domain,
+            problem,
+            &GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
+        )
+        .ok()?;
         let space = Space::new(task);
         let h = heuristic::make(cfg.heuristic, &space).ok()?;
         let limits = Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: None };

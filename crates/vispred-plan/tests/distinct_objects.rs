@@ -24,22 +24,28 @@ fn distinct_objects_drops_instances_that_repeat_an_object() {
     let d = parse_domain(DOMAIN, "d.pddl").unwrap();
     let p = parse_problem(PROBLEM, "p.pddl", &d).unwrap();
     assert_eq!(ground(&d, &p).unwrap().actions.len(), 9);
-    let distinct = ground_with(&d, &p, &GroundConfig { distinct_objects: true, goal_relevance: false }).unwrap();
+    let distinct =
+        ground_with(&d, &p, &GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false })
+            .unwrap();
     assert_eq!(distinct.actions.len(), 6);
     assert!(distinct.actions.iter().all(|a| a.args[0] != a.args[1]));
     // A goal only a repeating instance reaches is unreachable under the filter.
     let p2 = parse_problem(PROBLEM.replace("(done)))", "(at x x)))").as_str(), "p2.pddl", &d).unwrap();
     assert!(!ground(&d, &p2).unwrap().goal_unreachable);
     assert!(
-        ground_with(&d, &p2, &GroundConfig { distinct_objects: true, goal_relevance: false }).unwrap().goal_unreachable
+        ground_with(&d, &p2, &GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false })
+            .unwrap()
+            .goal_unreachable
     );
 }
 
 fn plans(seed: Option<u64>) -> Vec<Vec<u32>> {
     let d = parse_domain(DOMAIN, "d.pddl").unwrap();
     let p = parse_problem(PROBLEM, "p.pddl", &d).unwrap();
-    let space =
-        Space::new(ground_with(&d, &p, &GroundConfig { distinct_objects: true, goal_relevance: false }).unwrap());
+    let space = Space::new(
+        ground_with(&d, &p, &GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false })
+            .unwrap(),
+    );
     let h = heuristic::make(HeuristicKind::GoalCount, &space).unwrap();
     let mut stream = PlanStream::new(&space, h, 6, Limits::default());
     if let Some(s) = seed {

@@ -25,6 +25,13 @@ pub struct GroundConfig {
     /// stays, including ones that change nothing, which is what exploring with a model being
     /// learned needs; derived facts nothing reads are dropped either way.
     pub goal_relevance: bool,
+    /// Order the ground actions by name, as Fast Downward's translator orders its operators.
+    /// Ties in the relaxed heuristics and in the search fall by action order, so they then
+    /// fall more nearly as Fast Downward's do (facts keep grounding order, so ties between
+    /// facts still follow the problem file). Off, actions stay in grounding order (schema by
+    /// schema, bindings in declaration order). `vispred plan` turns it on; the learner keeps
+    /// grounding order, with which its results were measured.
+    pub sort_by_name: bool,
 }
 
 /// What the instance of HLA `hla` with `binding` costs: with `:metric minimize
@@ -66,6 +73,9 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<GroundTask, PlanErro
 pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) -> Result<GroundTask, PlanError> {
     let mut task = ground_reachable(domain, problem, config)?;
     relevance::prune_irrelevant(&mut task, config.goal_relevance);
+    if config.sort_by_name {
+        task.actions.sort_by(|a, b| a.name.cmp(&b.name));
+    }
     Ok(task)
 }
 

@@ -260,4 +260,25 @@ mod tests {
             assert!(rule.pos.iter().chain(&rule.neg).all(|&f| (f as usize) < t.n_facts()));
         }
     }
+
+    #[test]
+    fn sorting_by_name_only_reorders_the_actions() {
+        let domain = parse_domain(DOMAIN, "d").unwrap();
+        // Objects declared against name order, so grounding order and name order differ.
+        let problem = parse_problem(&PROBLEM.replace("a b c", "c a b"), "t", &domain).unwrap();
+        let config = crate::GroundConfig { goal_relevance: true, ..Default::default() };
+        let plain = crate::ground_with(&domain, &problem, &config).unwrap();
+        let sorted =
+            crate::ground_with(&domain, &problem, &crate::GroundConfig { sort_by_name: true, ..config }).unwrap();
+        let names = |t: &GroundTask| t.actions.iter().map(|a| a.name.clone()).collect::<Vec<_>>();
+        let mut expected = names(&plain);
+        assert!(!expected.is_sorted(), "{expected:?}");
+        expected.sort();
+        assert_eq!(names(&sorted), expected);
+        // The same actions, each with what it had.
+        for a in &sorted.actions {
+            assert_eq!(plain.actions.iter().find(|b| b.name == a.name), Some(a));
+        }
+        assert_eq!((&sorted.facts, &sorted.init), (&plain.facts, &plain.init));
+    }
 }

@@ -113,7 +113,7 @@ fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
         function_values: Default::default(),
         metric: false,
     };
-    let distinct = vispred_plan::GroundConfig { distinct_objects: true, goal_relevance: false };
+    let distinct = vispred_plan::GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false };
     vispred_plan::ground_with(oracle, &problem, &distinct).map(|t| !t.goal_unreachable).unwrap_or(true)
 }
 
@@ -123,8 +123,11 @@ fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
 /// seed, with the reference's per-environment timeouts.
 pub fn exec_config(env: &dyn Environment, run: &RunSettings, observe: bool, seed: u64) -> ExecConfig {
     let n_abstract = if env.name() == "coffee" { 100 } else { 8 };
-    let ground =
-        vispred_plan::GroundConfig { distinct_objects: run.distinct_objects.unwrap_or(true), goal_relevance: false };
+    let ground = vispred_plan::GroundConfig {
+        distinct_objects: run.distinct_objects.unwrap_or(true),
+        goal_relevance: false,
+        sort_by_name: false,
+    };
     let base = ExecConfig {
         max_plans: run.budget.unwrap_or(n_abstract),
         observe,

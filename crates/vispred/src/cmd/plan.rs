@@ -31,7 +31,8 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     // One plan: drop what the goal does not depend on, as Fast Downward's translator does. A
     // stream of K plans keeps every action, since plans that differ only in such steps are
     // distinct plans.
-    let config = GroundConfig { distinct_objects: args.distinct_objects, goal_relevance: args.plans == 1 };
+    let config =
+        GroundConfig { distinct_objects: args.distinct_objects, goal_relevance: args.plans == 1, sort_by_name: true };
     let task = ground_with(&domain, &problem, &config)?;
     let space = Space::new(task);
     let translate_s = t0.elapsed().as_secs_f64();
