@@ -15,7 +15,8 @@ pub const INF: u32 = u32::MAX;
 /// docs/benchmarks.md.)
 const BUCKETS: usize = 1024;
 
-/// A monotone priority queue: pops never go below the last popped cost.
+/// A bucket priority queue for an exploration, where costs pushed only grow (a push below
+/// the current bucket is still popped first, so it stays correct if one does not).
 struct CostQueue {
     buckets: Vec<Vec<u32>>,
     current: usize,
@@ -243,8 +244,7 @@ mod tests {
             q.push(cost, fact);
         }
         assert_eq!(q.pop(), Some((1, 12)));
-        // A push below the current bucket is still popped first (the queue is not assumed
-        // monotone by its pushes, only by its use).
+        // A push below the current bucket is still popped first.
         q.push(0, 5);
         let rest: Vec<_> = std::iter::from_fn(|| q.pop()).collect();
         assert_eq!(rest, vec![(0, 5), (1, 11), (1, 10), (3, 31), (3, 30)]);
