@@ -182,6 +182,44 @@ fn limit_and_configs_select_runs() {
     let _ = std::fs::remove_dir_all(&f.dir);
 }
 
+/// A toll road (cost 10) beside a two-leg detour (cost 1 each): a greedy search whose
+/// heuristic sees unit costs takes the toll; one that sees the task's costs, the detour.
+const ROADS: &str = "(define (domain roads)
+  (:requirements :strips :typing :action-costs)
+  (:types place)
+  (:predicates (at ?p - place) (road ?a ?b - place) (highway ?a ?b - place))
+  (:functions (total-cost) - number)
+  (:action drive :parameters (?a ?b - place)
+    :precondition (and (at ?a) (road ?a ?b))
+    :effect (and (at ?b) (not (at ?a)) (increase (total-cost) 1)))
+  (:action toll :parameters (?a ?b - place)
+    :precondition (and (at ?a) (highway ?a ?b))
+    :effect (and (at ?b) (not (at ?a)) (increase (total-cost) 10))))";
+
+const DETOUR: &str = "(define (problem detour) (:domain roads)
+  (:objects a b c - place)
+  (:init (at a) (road a b) (road b c) (highway a c) (= (total-cost) 0))
+  (:goal (at c))
+  (:metric minimize (total-cost)))";
+
+#[test]
+fn both_configurations_plan_with_the_tasks_costs_as_fast_downward_does() {
+    let f = fixture("costs", "roads  roads/domain.pddl  roads/p01.pddl\n");
+    std::fs::create_dir_all(f.root.join("roads")).unwrap();
+    std::fs::write(f.root.join("roads/domain.pddl"), ROADS).unwrap();
+    std::fs::write(f.root.join("roads/p01.pddl"), DETOUR).unwrap();
+    let o = run_suite(&f, &[]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let rows = csv_rows(&f.csv);
+    for config in ["sat", "opt"] {
+        let row = rows.iter().find(|r| r[3] == config).unwrap_or_else(|| panic!("no {config} row: {rows:?}"));
+        assert_eq!((row[5].as_str(), row[9].as_str()), ("true", "2"), "{config}: the detour, not the toll: {row:?}");
+    }
+    let md = std::fs::read_to_string(&f.out).unwrap();
+    assert!(md.contains("`plan --search lazy-gbfs --heuristic ff --cost-type normal`"), "{md}");
+    let _ = std::fs::remove_dir_all(&f.dir);
+}
+
 #[test]
 fn a_missing_file_names_the_suite_line() {
     let f = fixture("missing", &format!("{SUITE}rooms rooms/domain.pddl rooms/p03.pddl\n"));

@@ -46,10 +46,12 @@ impl Config {
         [Config::Sat, Config::Opt].into_iter().find(|c| c.name() == s)
     }
 
-    fn vispred_args(self) -> [&'static str; 4] {
+    /// The heuristic sees the task's own costs in both, as in Fast Downward's configurations
+    /// (`vispred plan` would otherwise give a greedy search unit costs on tasks with a metric).
+    fn vispred_args(self) -> [&'static str; 6] {
         match self {
-            Config::Sat => ["--search", "lazy-gbfs", "--heuristic", "ff"],
-            Config::Opt => ["--search", "astar", "--heuristic", "lmcut"],
+            Config::Sat => ["--search", "lazy-gbfs", "--heuristic", "ff", "--cost-type", "normal"],
+            Config::Opt => ["--search", "astar", "--heuristic", "lmcut", "--cost-type", "normal"],
         }
     }
 

@@ -127,8 +127,9 @@ pub fn suite_report(
          {} tasks in {} domain(s). Every run is a whole process, one at a time, killed after {} s, its address space \
          limited to {} GiB; a plan counts as solved only if vispred's validator accepts it (except Fast Downward's \
          plans for tasks vispred cannot read, counted unvalidated and marked). Configurations: sat — vispred \
-         `plan --search lazy-gbfs --heuristic ff`, Fast Downward `let(h, ff(), lazy_greedy([h], preferred=[h]))`; \
-         opt — vispred `plan --search astar --heuristic lmcut`, Fast Downward `astar(lmcut())`; Fast Downward 26.6 \
+         `plan --search lazy-gbfs --heuristic ff --cost-type normal`, Fast Downward \
+         `let(h, ff(), lazy_greedy([h], preferred=[h]))`; opt — vispred \
+         `plan --search astar --heuristic lmcut --cost-type normal`, Fast Downward `astar(lmcut())`; Fast Downward 26.6 \
          (PyPI `up-fast-downward` 1.0.0, driver, translator and search). Ratios are vispred / Fast Downward per task \
          over the tasks both solve, and the tables give their median: wall is the whole process (for Fast Downward \
          driver, translator and search), search is each planner's own report of its search alone (vispred's \
