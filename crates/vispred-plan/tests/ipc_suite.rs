@@ -83,10 +83,17 @@ enum Outcome {
 /// Reads and grounds `take(problems)` of every domain folder with `check`; fails with the list
 /// of problems that were refused for anything but a known gap.
 fn read_collection(root: &Path, take: fn(Vec<String>) -> Vec<String>, check: fn(&Path, &Path) -> Outcome) {
-    let dirs = domain_dirs(root);
+    // Folders to leave out, by name prefix (comma-separated), e.g. ones beyond a study's years.
+    let skip = std::env::var("VISPRED_BENCHMARKS_SKIP").unwrap_or_default();
+    let skip: Vec<&str> = skip.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
+    let dirs: Vec<PathBuf> = domain_dirs(root)
+        .into_iter()
+        .filter(|d| !skip.iter().any(|p| d.file_name().unwrap().to_string_lossy().starts_with(p)))
+        .collect();
     let (mut read, mut gaps, mut bugs, mut slow, mut big) = (0, Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for dir in &dirs {
         let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+        let before = (read, bugs.len());
         for problem in take(problems_of(dir)) {
             let Some(domain) = domain_of(dir, &problem) else {
                 bugs.push(format!("{name}: no domain file for {problem}"));
@@ -102,6 +109,8 @@ fn read_collection(root: &Path, take: fn(Vec<String>) -> Vec<String>, check: fn(
                 Outcome::TooBig => big.push(format!("{name}/{problem}")),
             }
         }
+        // Progress, since the full pass takes long (shown with --nocapture).
+        eprintln!("{name}: {} read, {} failed", read - before.0, bugs.len() - before.1);
     }
     eprintln!(
         "{read} problems in {} folders read and grounded; {} refused for known gaps; {} not done within {CHILD_SECONDS} s; \
@@ -204,7 +213,8 @@ fn in_child(domain: &Path, problem: &Path) -> Outcome {
 /// The full reader pass: every problem of every folder, each in a child process limited to
 /// 8 GiB (problems it cannot finish in 120 s or 8 GiB are listed, not failed). Long, so not
 /// part of `cargo test`: run it with
-/// `VISPRED_BENCHMARKS=DIR cargo test --release -p vispred-plan --test ipc_suite -- --ignored`.
+/// `VISPRED_BENCHMARKS=DIR cargo test --release -p vispred-plan --test ipc_suite -- --ignored
+/// --nocapture` (`VISPRED_BENCHMARKS_SKIP=PREFIX,...` leaves folders out).
 #[test]
 #[ignore = "reads every problem of the collection: tens of minutes; needs VISPRED_BENCHMARKS"]
 fn reads_and_grounds_every_problem_of_every_domain() {
