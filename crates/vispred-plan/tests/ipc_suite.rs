@@ -93,7 +93,7 @@ fn read_collection(root: &Path, take: fn(Vec<String>) -> Vec<String>, check: fn(
     let (mut read, mut gaps, mut bugs, mut slow, mut big) = (0, Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for dir in &dirs {
         let name = dir.file_name().unwrap().to_string_lossy().into_owned();
-        let before = (read, bugs.len());
+        let before = (read, bugs.len(), slow.len(), big.len());
         for problem in take(problems_of(dir)) {
             let Some(domain) = domain_of(dir, &problem) else {
                 bugs.push(format!("{name}: no domain file for {problem}"));
@@ -110,7 +110,13 @@ fn read_collection(root: &Path, take: fn(Vec<String>) -> Vec<String>, check: fn(
             }
         }
         // Progress, since the full pass takes long (shown with --nocapture).
-        eprintln!("{name}: {} read, {} failed", read - before.0, bugs.len() - before.1);
+        eprintln!(
+            "{name}: {} read, {} failed, {} slow, {} too big",
+            read - before.0,
+            bugs.len() - before.1,
+            slow.len() - before.2,
+            big.len() - before.3
+        );
     }
     eprintln!(
         "{read} problems in {} folders read and grounded; {} refused for known gaps; {} not done within {CHILD_SECONDS} s; \
