@@ -10,7 +10,10 @@
 //!   stratification and a fixed-point evaluator;
 //! * the [`Environment`] trait, [`abstract_state`], and the generic visual vocabulary
 //!   ([`vocab`]) that simulated perception parses assertions into and environments judge;
-//! * [`rng::Rng`], the seeded PRNG that task generators, skill samplers and learners share.
+//! * [`rng::Rng`], the seeded PRNG that task generators, skill samplers and learners share;
+//! * hardening shared by every crate: [`input`] (size-capped reads of regular files, paths kept
+//!   inside their folder), [`name`] (the identifier rule of names a model holds) and [`text`]
+//!   (outside text escaped before it is printed or kept).
 //!
 //! Nothing here knows about planning, perception programs or a particular simulator.
 
@@ -20,13 +23,16 @@ pub mod derived;
 pub mod env;
 pub mod error;
 pub mod formula;
+pub mod input;
 pub mod model;
+pub mod name;
 pub mod object;
 pub mod parse;
 pub mod predicate;
 pub mod rng;
 pub mod sexpr;
 pub mod state;
+pub mod text;
 pub mod types;
 pub mod vocab;
 
