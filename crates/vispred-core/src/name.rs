@@ -74,7 +74,8 @@ pub fn check_name(name: &str) -> Result<(), NameError> {
     if !first.is_ascii_alphabetic() {
         return Err(NameError::BadStart { shown: shown(name) });
     }
-    if let Some((at, c)) = name.chars().enumerate().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
+    if let Some((at, c)) =
+        name.chars().enumerate().find(|(_, c)| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
     {
         let what = if c.is_whitespace() || c.is_control() {
             format!("{:?}", c)
