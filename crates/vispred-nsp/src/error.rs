@@ -32,6 +32,13 @@ impl fmt::Display for SourceProblem {
 pub enum LoadErrorKind {
     #[error("{0}")]
     Header(String),
+    /// The file could not be read (missing, not a regular file, over its size cap).
+    #[error("cannot read the file: {0}")]
+    Read(String),
+    /// A name of the header breaks the identifier rule (`vispred_core::name`): which name and
+    /// its `NameError`, kept as text since load errors cross the worker's wire.
+    #[error("{0}; {rule}", rule = crate::header::name_rule())]
+    Name(String),
     #[error("parameter type `{ty}` does not exist; the types are: {known}")]
     UnknownType { ty: String, known: String },
     #[error("the source uses Python that Starlark lacks:\n{}", list(.0))]

@@ -6,11 +6,14 @@ use std::path::Path;
 use std::sync::Arc;
 
 use starlark::syntax::AstModule;
+use vispred_core::input::{Cap, InputError, human, read_text};
+use vispred_core::name::{NameError, check_name};
+use vispred_core::text::for_message;
 use vispred_core::{Predicate, PredicateKind, TypeId, TypeTable};
 
 use crate::api::dialect;
 use crate::error::{LoadError, LoadErrorKind};
-use crate::header::{Header, find_header};
+use crate::header::{Header, find_header, misnamed};
 use crate::limits::Limits;
 use crate::normalise::lexer::{Kind, Tok, depths, lex};
 use crate::normalise::normalise;
@@ -51,14 +54,17 @@ impl NspProgram {
     /// Reads a `.star` file; its stem must be the predicate's name.
     pub fn from_file(path: &Path, types: &Arc<TypeTable>, limits: &Limits) -> Result<Self, LoadError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| LoadError::new(&origin, LoadErrorKind::Header(format!("cannot read the file: {e}"))))?;
+        let text = read_text(path, Cap::PROGRAM).map_err(|e| LoadError::new(&origin, LoadErrorKind::Read(why(&e))))?;
         let program = Self::parse(&origin, &text, types, limits)?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
         if stem != program.name {
             return Err(LoadError::new(
                 &origin,
-                LoadErrorKind::Header(format!("the header names `{}` but the file is `{stem}.star`", program.name)),
+                LoadErrorKind::Header(format!(
+                    "the header names `{}` but the file is `{}.star`",
+                    program.name,
+                    for_message(stem, 60)
+                )),
             ));
         }
         Ok(program)
@@ -70,7 +76,13 @@ impl NspProgram {
         let raw_toks =
             lex(text).map_err(|p| LoadError::at(origin, p.line, p.col, LoadErrorKind::Unsupported(vec![p])))?;
         check_nesting(origin, &raw_toks, limits)?;
+        // The name goes into a PDDL domain and a file name, so a bad one is refused before
+        // any message can quote it whole.
+        if let Some((line, col, e)) = misnamed(text) {
+            return Err(LoadError::at(origin, line, col, LoadErrorKind::Name(format!("the predicate name {e}"))));
+        }
         let header = find_header(text).map_err(|m| LoadError::new(origin, LoadErrorKind::Header(m)))?;
+        check_vars(origin, &header)?;
         let params = resolve_params(origin, &header, types)?;
         let normalised = normalise(text).map_err(|problems| {
             let (line, col) = (problems[0].line, problems[0].col);
@@ -127,6 +139,28 @@ impl NspProgram {
     }
 }
 
+/// Why a file could not be read, without its path (the error names the file once).
+fn why(e: &InputError) -> String {
+    match e {
+        InputError::NotFound { .. } => "no such file".into(),
+        InputError::NotRegular { kind, .. } => format!("not a regular file ({kind})"),
+        InputError::TooBig { cap, .. } => format!("larger than the {} cap for a {}", human(cap.bytes), cap.what),
+        InputError::NotUtf8 { .. } => "not UTF-8 text".into(),
+        other => other.to_string(),
+    }
+}
+
+/// A header's variables are not names of the model, but a long one would fill every message
+/// that quotes the header.
+fn check_vars(origin: &str, header: &Header) -> Result<(), LoadError> {
+    for p in &header.params {
+        if let Err(e @ NameError::TooLong { .. }) = check_name(&p.var) {
+            return Err(LoadError::at(origin, header.line, 0, LoadErrorKind::Name(format!("the parameter name {e}"))));
+        }
+    }
+    Ok(())
+}
+
 fn resolve_params(origin: &str, header: &Header, types: &TypeTable) -> Result<Vec<Param>, LoadError> {
     let known = || types.ids().skip(1).map(|t| types.name(t).to_string()).collect::<Vec<_>>().join(", ");
     header
@@ -138,7 +172,7 @@ fn resolve_params(origin: &str, header: &Header, types: &TypeTable) -> Result<Ve
                 origin,
                 header.line,
                 0,
-                LoadErrorKind::UnknownType { ty: p.ty.clone(), known: known() },
+                LoadErrorKind::UnknownType { ty: for_message(&p.ty, 60), known: known() },
             )),
         })
         .collect()
@@ -311,4 +345,65 @@ fn references(toks: &[Tok], own: &str) -> Vec<String> {
     refs.sort();
     refs.dedup();
     refs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn types() -> Arc<TypeTable> {
+        let mut t = TypeTable::new();
+        t.add("block", None).unwrap();
+        Arc::new(t)
+    }
+
+    fn program(name: &str) -> String {
+        format!(
+            "# {name}(?b: block) — the block is up\ndef holds(state, objects):\n    b, = objects\n    return True\n"
+        )
+    }
+
+    #[test]
+    fn header_names_that_break_the_rule_are_refused_with_a_short_message() {
+        let long = "x".repeat(10_000);
+        for bad in ["and", "not", "exists", "Exists", "def", &long, "Is\u{1b}[31mRed", "a/b", "../x", "_x"] {
+            let e = NspProgram::parse("p", &program(bad), &types(), &Limits::default()).unwrap_err();
+            let m = e.to_string();
+            assert!(matches!(e.kind, LoadErrorKind::Name(_)), "{bad:?}: {m}");
+            assert!(m.starts_with("p:1:3: the predicate name `") && m.contains("a name is an ASCII letter"), "{m}");
+            assert!(m.len() < 300 && !m.contains('\u{1b}'), "{m}");
+        }
+        assert!(NspProgram::parse("p", &program("Up-1"), &types(), &Limits::default()).is_ok());
+        let var = program("Up").replace("?b: block", &format!("?{long}: block"));
+        let e = NspProgram::parse("p", &var, &types(), &Limits::default()).unwrap_err();
+        assert!(e.to_string().contains("the parameter name") && e.to_string().len() < 300, "{e}");
+        let ty = program("Up").replace("?b: block", &format!("?b: {long}"));
+        let e = NspProgram::parse("p", &ty, &types(), &Limits::default()).unwrap_err();
+        assert!(matches!(e.kind, LoadErrorKind::UnknownType { .. }) && e.to_string().len() < 300, "{e}");
+    }
+
+    #[test]
+    fn files_are_read_through_the_capped_reader() {
+        let dir = std::env::temp_dir().join(format!("vispred-nsp-program-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ok = dir.join("Up.star");
+        std::fs::write(&ok, program("Up")).unwrap();
+        assert_eq!(NspProgram::from_file(&ok, &types(), &Limits::default()).unwrap().name, "Up");
+        let big = dir.join("Big.star");
+        std::fs::write(&big, vec![b'#'; (Cap::PROGRAM.bytes + 1) as usize]).unwrap();
+        let e = NspProgram::from_file(&big, &types(), &Limits::default()).unwrap_err().to_string();
+        assert!(e.contains("Big.star: cannot read the file: larger than the 1 MiB cap"), "{e}");
+        let e = NspProgram::from_file(&dir, &types(), &Limits::default()).unwrap_err().to_string();
+        assert!(e.contains("not a regular file (a directory)"), "{e}");
+        #[cfg(unix)]
+        {
+            let fifo = dir.join("Fifo.star");
+            let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+            // SAFETY: a valid NUL-terminated path; mkfifo only creates the file.
+            assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+            let e = NspProgram::from_file(&fifo, &types(), &Limits::default()).unwrap_err().to_string();
+            assert!(e.contains("not a regular file (a FIFO)"), "{e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -291,8 +291,8 @@ fn malformed_programs_are_refused_before_running() {
         "# Loads(?b: block) — x\nload('evil.star', 'x')\ndef holds(state, objects):\n    return True\n",
     );
     assert_eq!(t, "Loads:2:6: `load(...)` is not allowed: a predicate program is one self-contained file");
-    let t = load_error("While", &hostile("While", "    while True:\n        pass\n    return True"));
-    assert!(t.contains("While:3:5") && t.contains("for _ in range"), "{t}");
+    let t = load_error("Spin", &hostile("Spin", "    while True:\n        pass\n    return True"));
+    assert!(t.contains("Spin:3:5") && t.contains("for _ in range"), "{t}");
     let t = load_error("NoHolds", "# NoHolds(?b: block) — x\ndef other(state, objects):\n    return True\n");
     assert!(t.contains("no `def holds(state, objects):`"), "{t}");
     let t = load_error("BadType", "# BadType(?b: brick) — x\ndef holds(state, objects):\n    return True\n");
