@@ -13,6 +13,8 @@
 
 pub mod cache;
 pub mod error;
+#[cfg(test)]
+mod fuzz;
 pub mod perceiver;
 pub mod replay;
 pub mod report;

@@ -4,10 +4,13 @@
 
 use std::collections::HashMap;
 
+use vispred_core::text::for_message;
 use vispred_core::{ObjectId, State, VisualQuery};
 
 use super::patterns::{FIRST, Meaning, SECOND, TYPE_WORD, table};
 
+/// Why an assertion could not be parsed. The assertion is quoted escaped and cut to 200
+/// characters: it comes from a program, which may have been written by a model.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum ParseError {
     #[error("`{0}` names no object of the state (objects are named by their label, e.g. block3)")]
@@ -21,6 +24,10 @@ pub enum ParseError {
          yellow, black, white, grey, brown, orange)"
     )]
     Unknown(String),
+}
+
+fn quoted(text: &str) -> String {
+    for_message(text, 200)
 }
 
 const FILLERS: [&str; 20] = [
@@ -83,19 +90,19 @@ impl AssertionParser {
             }
         }
         match objects.len() {
-            0 => return Err(ParseError::NoObject(text.to_string())),
+            0 => return Err(ParseError::NoObject(quoted(text))),
             1 | 2 => {}
-            n => return Err(ParseError::TooManyObjects(text.to_string(), n)),
+            n => return Err(ParseError::TooManyObjects(quoted(text), n)),
         }
         let words = normalise(words, state, &objects);
-        let (meaning, negated) = self.lookup(&words).ok_or_else(|| ParseError::Unknown(text.to_string()))?;
+        let (meaning, negated) = self.lookup(&words).ok_or_else(|| ParseError::Unknown(quoted(text)))?;
         Ok(match meaning {
             Meaning::Relation { rel, swapped } if objects.len() == 2 => {
                 let (a, b) = if swapped { (objects[1], objects[0]) } else { (objects[0], objects[1]) };
                 VisualQuery::Relation { rel, a, b, negated }
             }
             Meaning::Property(prop) if objects.len() == 1 => VisualQuery::Property { prop, a: objects[0], negated },
-            _ => return Err(ParseError::Unknown(text.to_string())),
+            _ => return Err(ParseError::Unknown(quoted(text))),
         })
     }
 

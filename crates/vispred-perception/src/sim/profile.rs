@@ -5,9 +5,12 @@
 
 use std::collections::BTreeMap;
 use std::ops::Range;
+use std::path::Path;
+use std::sync::Arc;
 
 use serde::Deserialize;
 use toml::Spanned;
+use vispred_core::input::{Cap, InputError, read_text};
 use vispred_core::{Property, Relation, VisualQuery};
 
 /// The shipped presets, as (name, TOML text).
@@ -19,13 +22,27 @@ pub const PRESETS: [(&str, &str); 4] = [
 ];
 
 /// A profile that cannot be used, located in its file.
-#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
-#[error("{file}:{line}: {message}")]
+#[derive(Debug, thiserror::Error, Clone)]
+#[error("{}", self.located())]
 pub struct ProfileError {
     pub file: String,
     /// 1-based; 0 when the problem has no place in the file (it cannot be read).
     pub line: usize,
     pub message: String,
+    /// Why the file could not be read, when that is the problem.
+    #[source]
+    pub source: Option<Arc<InputError>>,
+}
+
+impl ProfileError {
+    /// `file:line: message`; a read error's message names the file itself.
+    fn located(&self) -> String {
+        match (&self.source, self.line) {
+            (Some(_), _) => self.message.clone(),
+            (None, 0) => format!("{}: {}", self.file, self.message),
+            (None, line) => format!("{}:{line}: {}", self.file, self.message),
+        }
+    }
 }
 
 /// What simulated perception answers about an object it cannot see.
@@ -132,20 +149,19 @@ impl PerceptionProfile {
         p
     }
 
-    /// A preset by name, or else a TOML file at `spec`.
+    /// A preset by name, or else a TOML file at `spec`: a regular file of at most
+    /// [`Cap::PROFILE`] (a device, a FIFO or a larger file is refused before it is read).
     pub fn load(spec: &str) -> Result<Self, ProfileError> {
         if let Some((name, text)) = PRESETS.iter().find(|(n, _)| *n == spec) {
             let mut p = Self::parse(text, &format!("preset {name}"))?;
             p.source = "preset".into();
             return Ok(p);
         }
-        let text = std::fs::read_to_string(spec).map_err(|e| ProfileError {
+        let text = read_text(Path::new(spec), Cap::PROFILE).map_err(|e| ProfileError {
             file: spec.to_string(),
             line: 0,
-            message: format!(
-                "cannot read the perception profile ({e}); presets are: {}",
-                PRESETS.map(|p| p.0).join(", ")
-            ),
+            message: format!("{e}; presets are: {}", PRESETS.map(|p| p.0).join(", ")),
+            source: Some(Arc::new(e)),
         })?;
         let mut p = Self::parse(&text, spec)?;
         p.source = spec.to_string();
@@ -158,6 +174,7 @@ impl PerceptionProfile {
             file: file.to_string(),
             line: span.map_or(0, |s| line_of(text, s.start)),
             message,
+            source: None,
         };
         let raw: FileProfile = toml::from_str(text).map_err(|e| err(e.span(), e.message().trim().to_string()))?;
         let rate = |key: &str, v: &Spanned<f64>| -> Result<f64, ProfileError> {
@@ -217,6 +234,11 @@ impl PerceptionProfile {
                     }
                 }
             }
+        }
+        if let Some(n) = &raw.name
+            && n.get_ref().chars().any(char::is_control)
+        {
+            return Err(err(Some(n.span()), "`name` contains a control character".into()));
         }
         let name = raw.name.as_ref().map(|n| n.get_ref().clone()).unwrap_or_else(|| file.to_string());
         let mut p = PerceptionProfile {
@@ -311,6 +333,34 @@ mod tests {
         assert_eq!(e.line, 1, "{e}");
         let e = PerceptionProfile::load("/nonexistent/profile.toml").unwrap_err();
         assert!(e.to_string().contains("/nonexistent/profile.toml") && e.message.contains("vlm-like"), "{e}");
+    }
+
+    #[test]
+    fn devices_fifos_and_oversized_files_are_refused_before_they_are_read() {
+        let e = PerceptionProfile::load("/dev/zero").unwrap_err();
+        assert!(matches!(e.source.as_deref(), Some(InputError::NotRegular { .. })), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "cannot read /dev/zero: not a regular file (a character device); presets are: {}",
+                PRESETS.map(|p| p.0).join(", ")
+            )
+        );
+        let dir = std::env::temp_dir().join(format!("vispred-profile-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let fifo = dir.join("pipe.toml");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let e = PerceptionProfile::load(fifo.to_str().unwrap()).unwrap_err();
+        assert!(e.to_string().contains("pipe.toml: not a regular file (a FIFO)"), "{e}");
+        // Valid TOML (comments) just over the cap.
+        let big = dir.join("big.toml");
+        let line = "# a comment line of a profile that goes on and on\n";
+        std::fs::write(&big, line.repeat((Cap::PROFILE.bytes as usize) / line.len() + 1)).unwrap();
+        let e = PerceptionProfile::load(big.to_str().unwrap()).unwrap_err();
+        assert!(e.to_string().contains("big.toml: larger than the 1 MiB cap for a perception profile"), "{e}");
+        std::fs::write(&big, "name = \"small\"\n").unwrap();
+        assert_eq!(PerceptionProfile::load(big.to_str().unwrap()).unwrap().name, "small");
     }
 
     #[test]

@@ -2,12 +2,17 @@
 //! matched by their index, not their position, and every assertion gets its own verdict —
 //! a missing, unclear or contradictory answer is an error for that assertion only.
 
+use vispred_core::text::for_message;
+
+/// How much of an unclear line its error quotes.
+const QUOTED_CHARS: usize = 160;
+
 /// Why one assertion has no usable answer.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum AnswerError {
     /// No line carries this assertion's number.
     Missing,
-    /// Its line says neither true nor false.
+    /// Its line says neither true nor false (quoted escaped, and cut to 160 characters).
     Unclear(String),
     /// It was answered twice, once true and once false.
     Conflicting,
@@ -31,7 +36,7 @@ pub fn parse_numbered_answers(reply: &str, n: usize) -> Vec<Result<bool, AnswerE
         if index == 0 || index > n {
             continue; // an extra line; the assertions we asked about are judged on their own
         }
-        let verdict = verdict_of(rest).ok_or_else(|| AnswerError::Unclear(raw.trim().to_string()));
+        let verdict = verdict_of(rest).ok_or_else(|| AnswerError::Unclear(for_message(raw.trim(), QUOTED_CHARS)));
         let slot = &mut verdicts[index - 1];
         *slot = Some(match (slot.take(), verdict) {
             (None, v) => v,

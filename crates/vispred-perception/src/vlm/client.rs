@@ -1,12 +1,14 @@
 //! The blocking client: one `ureq` agent per model, a counting semaphore for the concurrency
 //! cap, bounded retries with exponential backoff and jitter (honouring `Retry-After`), and a
-//! reply cache consulted before any request is made.
+//! reply cache consulted before any request is made. Everything a server sends passes
+//! through [`super::guard`] before it is cached, returned or put in an error.
 
 use std::fmt;
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
-use super::wire::{self, ParseError};
+use super::guard::{self, MAX_REPLY_BYTES, Redactor, Rejected};
+use super::wire;
 use super::{Part, Provider, Reply, Request, Role, Usage, VlmError, VlmSpec};
 
 #[derive(Clone, Debug)]
@@ -52,7 +54,8 @@ pub trait ReplyCache: Send + Sync {
     fn put(&self, key: &[u8; 32], request: &Request, reply: &CachedReply) -> Result<(), String>;
 }
 
-/// Counts for reports and `results.json`.
+/// Counts for reports and `results.json`. Tokens are as accounted
+/// ([`guard::accounted_usage`]), not as the server reported them.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Accounting {
     /// HTTP requests sent (retries included).
@@ -84,6 +87,7 @@ pub struct VlmClient {
     spec: VlmSpec,
     base_url: String,
     key: Secret,
+    redactor: Redactor,
     agent: ureq::Agent,
     config: ClientConfig,
     in_flight: Mutex<usize>,
@@ -137,6 +141,7 @@ impl VlmClient {
         Ok(VlmClient {
             spec,
             base_url,
+            redactor: Redactor::new(&key),
             key: Secret(key),
             agent,
             config,
@@ -195,14 +200,19 @@ impl VlmClient {
         *h.finalize().as_bytes()
     }
 
-    /// Answers `req` from the cache, or asks the model (and caches what it says).
+    /// Answers `req` from the cache, or asks the model (and caches what it says). The reply's
+    /// text holds no control characters but line breaks and tabs, never the API key, and at
+    /// most [`MAX_REPLY_BYTES`]; its usage is [`guard::accounted_usage`]. A cached reply is
+    /// checked the same way, so entries written before these checks come back clean.
     pub fn complete(&self, req: &Request) -> Result<Reply, VlmError> {
         let key = self.cache_key(req);
         if let Some(cache) = &self.cache
             && let Some(hit) = cache.get(&key).map_err(VlmError::Cache)?
         {
+            let text = guard::finish(&self.redactor, &hit.text).ok_or_else(|| self.too_large())?;
+            let usage = guard::accounted_usage(req, &text, hit.usage);
             self.account(|a| a.cache_hits += 1);
-            return Ok(Reply { text: hit.text, usage: hit.usage, latency: Duration::ZERO, cached: true, attempts: 0 });
+            return Ok(Reply { text, usage, latency: Duration::ZERO, cached: true, attempts: 0 });
         }
         let reply = {
             let _slot = self.acquire();
@@ -212,13 +222,14 @@ impl VlmClient {
             Ok(r) => {
                 self.account(|a| {
                     a.answered += 1;
-                    a.input_tokens += r.usage.input_tokens;
-                    a.output_tokens += r.usage.output_tokens;
+                    a.input_tokens = a.input_tokens.saturating_add(r.usage.input_tokens);
+                    a.output_tokens = a.output_tokens.saturating_add(r.usage.output_tokens);
                     a.latency += r.latency;
                 });
                 if let Some(cache) = &self.cache {
+                    let described = guard::redact_request(&self.redactor, req);
                     cache
-                        .put(&key, req, &CachedReply { text: r.text.clone(), usage: r.usage })
+                        .put(&key, &described, &CachedReply { text: r.text.clone(), usage: r.usage })
                         .map_err(VlmError::Cache)?;
                 }
             }
@@ -240,14 +251,22 @@ impl VlmClient {
         SlotGuard { client: self }
     }
 
-    fn redact(&self, s: &str) -> String {
-        if self.key.0.len() >= 4 { s.replace(&self.key.0, "<redacted>") } else { s.to_string() }
+    /// Text from the server (or about the exchange) as an error message carries it.
+    fn detail(&self, s: &str) -> String {
+        guard::detail(&self.redactor, s)
+    }
+
+    fn too_large(&self) -> VlmError {
+        let url = wire::url(self.spec.provider, &self.base_url, &self.spec.model);
+        VlmError::TooLarge { provider: self.spec.provider, url: self.detail(&url), cap: MAX_REPLY_BYTES }
     }
 
     fn send_with_retries(&self, req: &Request) -> Result<Reply, VlmError> {
         let provider = self.spec.provider;
         let wire = wire::build(provider, &self.base_url, &self.spec.model, &self.key.0, req);
-        let url = wire.url.clone();
+        // The URL holds the user's base URL and model name: shown escaped, and without a key
+        // someone put in a query string.
+        let url = self.detail(&wire.url);
         let mut last_transport = String::new();
         for attempt in 1..=self.config.max_attempts.max(1) {
             if attempt > 1 {
@@ -267,9 +286,10 @@ impl VlmClient {
                     let status = resp.status().as_u16();
                     let retry_after =
                         resp.headers().get("retry-after").and_then(|v| v.to_str().ok()).and_then(parse_retry_after);
-                    let body = resp.body_mut().with_config().limit(64 << 20).read_to_string();
+                    // The cap applies to the decoded body, so a compressed bomb stops at it too.
+                    let body = resp.body_mut().with_config().limit(MAX_REPLY_BYTES).read_to_string();
                     match (status, body) {
-                        (200..=299, Ok(body)) => match wire::parse(provider, &body) {
+                        (200..=299, Ok(body)) => match guard::accept(provider, &self.redactor, req, &body) {
                             Ok((text, usage)) => {
                                 return Ok(Reply {
                                     text,
@@ -279,31 +299,36 @@ impl VlmClient {
                                     attempts: attempt,
                                 });
                             }
-                            Err(ParseError::Empty(detail)) => return Err(VlmError::Empty { provider, url, detail }),
+                            Err(Rejected::Empty(detail)) => return Err(VlmError::Empty { provider, url, detail }),
+                            Err(Rejected::TooLarge) => return Err(self.too_large()),
                             // A cut-off body is usually the connection's fault: try again.
-                            Err(ParseError::Malformed(detail)) => {
-                                last_transport = format!("malformed reply ({detail})");
+                            Err(Rejected::Malformed(detail)) => {
                                 if attempt == self.config.max_attempts.max(1) {
-                                    return Err(VlmError::Malformed { provider, url, detail: self.redact(&detail) });
+                                    return Err(VlmError::Malformed { provider, url, detail });
                                 }
+                                last_transport = format!("malformed reply ({detail})");
                                 self.backoff(attempt, None)
                             }
                         },
+                        // Asking again would only fetch the same flood.
+                        (_, Err(ureq::Error::BodyExceedsLimit(_))) if (200..=299).contains(&status) => {
+                            return Err(self.too_large());
+                        }
                         (200..=299, Err(e)) => {
-                            last_transport = format!("reading the reply failed ({e})");
+                            last_transport = format!("reading the reply failed ({})", self.detail(&e.to_string()));
                             self.backoff(attempt, None)
                         }
                         (429 | 500 | 502 | 503 | 504 | 529, body) => {
-                            let detail = body.map(|b| wire::error_detail(&b)).unwrap_or_default();
                             if attempt == self.config.max_attempts.max(1) {
-                                return Err(VlmError::Http { provider, status, url, detail: self.redact(&detail) });
+                                let detail = self.error_body(body);
+                                return Err(VlmError::Http { provider, status, url, detail });
                             }
                             last_transport = format!("HTTP {status}");
                             self.backoff(attempt, retry_after)
                         }
                         (_, body) => {
-                            let detail = body.map(|b| wire::error_detail(&b)).unwrap_or_else(|e| e.to_string());
-                            return Err(VlmError::Http { provider, status, url, detail: self.redact(&detail) });
+                            let detail = self.error_body(body);
+                            return Err(VlmError::Http { provider, status, url, detail });
                         }
                     }
                 }
@@ -315,14 +340,9 @@ impl VlmClient {
                             | ureq::Error::ConnectionFailed
                             | ureq::Error::Protocol(_)
                     );
-                    last_transport = transport_what(&e);
+                    last_transport = self.detail(&transport_what(&e));
                     if !retryable {
-                        return Err(VlmError::Transport {
-                            provider,
-                            what: self.redact(&last_transport),
-                            url,
-                            attempts: attempt,
-                        });
+                        return Err(VlmError::Transport { provider, what: last_transport, url, attempts: attempt });
                     }
                     self.backoff(attempt, None)
                 }
@@ -332,12 +352,18 @@ impl VlmClient {
                 std::thread::sleep(wait);
             }
         }
-        Err(VlmError::Transport {
-            provider,
-            what: self.redact(&last_transport),
-            url,
-            attempts: self.config.max_attempts.max(1),
-        })
+        Err(VlmError::Transport { provider, what: last_transport, url, attempts: self.config.max_attempts.max(1) })
+    }
+
+    /// What an error response says, for its message.
+    fn error_body(&self, body: Result<String, ureq::Error>) -> String {
+        match body {
+            Ok(b) => self.detail(&wire::error_detail(&b)),
+            Err(ureq::Error::BodyExceedsLimit(cap)) => {
+                format!("an error body larger than {}", vispred_core::input::human(cap))
+            }
+            Err(e) => self.detail(&e.to_string()),
+        }
     }
 
     /// Exponential backoff with jitter in [50 %, 100 %], or the server's `Retry-After`.
@@ -368,9 +394,13 @@ impl Drop for SlotGuard<'_> {
 }
 
 /// `Retry-After`: seconds (possibly fractional) or an HTTP date we do not parse (then none).
-fn parse_retry_after(v: &str) -> Option<Duration> {
+/// A delay too long for a `Duration` (`1e300`) is the longest one; the caller caps it.
+pub(crate) fn parse_retry_after(v: &str) -> Option<Duration> {
     let secs: f64 = v.trim().parse().ok()?;
-    (secs.is_finite() && secs >= 0.0).then(|| Duration::from_secs_f64(secs))
+    if secs.is_nan() || secs < 0.0 {
+        return None;
+    }
+    Some(Duration::try_from_secs_f64(secs).unwrap_or(Duration::MAX))
 }
 
 fn transport_what(e: &ureq::Error) -> String {

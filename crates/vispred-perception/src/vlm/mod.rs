@@ -5,22 +5,27 @@
 
 pub mod answers;
 mod backend;
-mod client;
+pub(crate) mod client;
+pub(crate) mod guard;
 pub mod images;
 mod stored;
 pub mod template;
-mod wire;
+pub(crate) mod wire;
 
 use std::fmt;
 use std::str::FromStr;
 use std::sync::Arc;
 use std::time::Duration;
 
+use vispred_core::input::human;
+use vispred_core::text::for_message;
+
 pub use backend::{VlmBackend, VlmBackendConfig};
 
 /// The ViLa planning prompt (objects, types, skills, goal; the labelled image goes with it).
 pub const VILA_PROMPT: &str = include_str!("../../prompts/vila.txt");
 pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, VlmClient};
+pub use guard::{MAX_REPLY_BYTES, accounted_usage};
 pub use stored::StoredReplies;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -75,17 +80,25 @@ pub struct VlmSpec {
 impl FromStr for VlmSpec {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
+        let shown = for_message(s, 200);
         let (p, m) = s.split_once(':').ok_or_else(|| {
-            format!("`{s}` is not PROVIDER:MODEL (for example openai:gpt-4o, anthropic:claude-sonnet-4-5, gemini:gemini-1.5-pro)")
+            format!("`{shown}` is not PROVIDER:MODEL (for example openai:gpt-4o, anthropic:claude-sonnet-4-5, gemini:gemini-1.5-pro)")
         })?;
         let provider = match p.to_ascii_lowercase().as_str() {
             "openai" => Provider::OpenAi,
             "anthropic" => Provider::Anthropic,
             "gemini" | "google" => Provider::Gemini,
-            other => return Err(format!("unknown VLM provider `{other}` (expected openai, anthropic or gemini)")),
+            other => {
+                let other = for_message(other, 100);
+                return Err(format!("unknown VLM provider `{other}` (expected openai, anthropic or gemini)"));
+            }
         };
         if m.trim().is_empty() {
-            return Err(format!("`{s}` names no model after the colon"));
+            return Err(format!("`{shown}` names no model after the colon"));
+        }
+        // The name goes into URLs, cache rows and every message that names the model.
+        if m.chars().any(char::is_control) {
+            return Err(format!("`{shown}`: the model name contains a control character"));
         }
         Ok(VlmSpec { provider, model: m.trim().to_string() })
     }
@@ -154,6 +167,8 @@ pub struct Reply {
     pub attempts: u32,
 }
 
+/// Why a request got no usable reply. Every field that holds text from a server (or a URL)
+/// is escaped, cut to a line's length and free of the API key when the client makes it.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum VlmError {
     #[error("{provider}: no API key: set {var}")]
@@ -166,6 +181,8 @@ pub enum VlmError {
     Malformed { provider: Provider, url: String, detail: String },
     #[error("{provider}: the reply from {url} has no text ({detail})")]
     Empty { provider: Provider, url: String, detail: String },
+    #[error("{provider}: the reply from {url} is larger than the {} cap on a reply", human(*cap))]
+    TooLarge { provider: Provider, url: String, cap: u64 },
     #[error("reply cache: {0}")]
     Cache(String),
 }

@@ -27,8 +27,18 @@ fn system_text(messages: &[Message]) -> Option<String> {
     (!texts.is_empty()).then(|| texts.join("\n\n"))
 }
 
-pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, req: &Request) -> WireRequest {
+/// Where requests for `model` go.
+pub(crate) fn url(provider: Provider, base_url: &str, model: &str) -> String {
     let base = base_url.trim_end_matches('/');
+    match provider {
+        Provider::OpenAi => format!("{base}/chat/completions"),
+        Provider::Anthropic => format!("{base}/v1/messages"),
+        Provider::Gemini => format!("{base}/v1beta/models/{model}:generateContent"),
+    }
+}
+
+pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, req: &Request) -> WireRequest {
+    let url = url(provider, base_url, model);
     match provider {
         Provider::OpenAi => {
             let messages: Vec<Value> = req.messages.iter().map(openai_message).collect();
@@ -42,7 +52,7 @@ pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, 
                 body["seed"] = json!(seed);
             }
             WireRequest {
-                url: format!("{base}/chat/completions"),
+                url,
                 headers: vec![("Authorization", format!("Bearer {key}")), ("Content-Type", "application/json".into())],
                 body: body.to_string(),
             }
@@ -60,7 +70,7 @@ pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, 
                 body["system"] = json!(sys);
             }
             WireRequest {
-                url: format!("{base}/v1/messages"),
+                url,
                 headers: vec![
                     ("x-api-key", key.to_string()),
                     ("anthropic-version", "2023-06-01".into()),
@@ -82,7 +92,7 @@ pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, 
                 body["systemInstruction"] = json!({ "parts": [{ "text": sys }] });
             }
             WireRequest {
-                url: format!("{base}/v1beta/models/{model}:generateContent"),
+                url,
                 headers: vec![("x-goog-api-key", key.to_string()), ("Content-Type", "application/json".into())],
                 body: body.to_string(),
             }
