@@ -10,6 +10,7 @@
 
 use std::fmt::Write;
 
+use vispred_core::name::{NameError, check_name};
 use vispred_core::{
     FxHashMap, Objects, Predicate, PredicateId, PredicateKind, PredicateTable, Property, Relation, TypeId, TypeTable,
 };
@@ -169,6 +170,18 @@ impl Candidate {
     }
 }
 
+/// Why [`Pool::add`] refused a candidate.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum AddError {
+    /// The pool has a candidate of that name (compared case-insensitively; the first stays).
+    #[error("a predicate named `{0}` exists")]
+    Taken(String),
+    /// The name breaks the identifier rule: whichever proposer made it, it would break the
+    /// saved model (`(and ?b0)` in its domain, a file name too long for its folder).
+    #[error(transparent)]
+    BadName(#[from] NameError),
+}
+
 /// The append-only candidate pool and the predicate table its ids index.
 pub struct Pool {
     cands: Vec<Candidate>,
@@ -189,8 +202,9 @@ impl Pool {
                 cost: p.arity() as f64 + 1.0,
                 provenance: Provenance { origin: "given".into(), ..Provenance::default() },
             };
-            // Names of a parsed domain are distinct.
-            pool.add(c).expect("given predicates have distinct names");
+            // Names of a parsed domain are distinct, and they keep PDDL's own grammar: the
+            // identifier rule is for names that a proposer invents.
+            pool.insert(c).expect("given predicates have distinct names");
         }
         pool
     }
@@ -199,20 +213,26 @@ impl Pool {
         &self.types
     }
 
-    /// Adds `cand`; `None` if a candidate of that name exists (the first one stays).
-    pub fn add(&mut self, cand: Candidate) -> Option<CandId> {
+    /// Adds `cand`, whose name must keep the identifier rule ([`check_name`]) and be new: the
+    /// last check before a candidate can reach a saved model, whichever proposer made it.
+    pub fn add(&mut self, cand: Candidate) -> Result<CandId, AddError> {
+        check_name(&cand.name)?;
+        self.insert(cand)
+    }
+
+    fn insert(&mut self, cand: Candidate) -> Result<CandId, AddError> {
         if self.by_name.contains_key(&cand.name.to_lowercase()) {
-            return None;
+            return Err(AddError::Taken(cand.name));
         }
         let id = self.cands.len() as CandId;
         let kind = if cand.template.is_derived() { PredicateKind::Derived } else { PredicateKind::Primitive };
         let pred = Predicate { name: cand.name.clone(), params: cand.params.clone(), param_names: Vec::new(), kind };
         // The name was checked above; the table and the pool grow together.
-        let pid = self.table.add(pred).ok()?;
+        let pid = self.table.add(pred).map_err(|_| AddError::Taken(cand.name.clone()))?;
         debug_assert_eq!(pid.0, id);
         self.by_name.insert(cand.name.to_lowercase(), id);
         self.cands.push(cand);
-        Some(id)
+        Ok(id)
     }
 
     pub fn get(&self, id: CandId) -> &Candidate {

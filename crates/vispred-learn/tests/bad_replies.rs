@@ -5,11 +5,18 @@
 
 use std::sync::Arc;
 
+use std::cell::RefCell;
+use std::time::Duration;
 use vispred_core::{Feature, Predicate, PredicateKind, PredicateTable, TypeTable};
-use vispred_learn::candidate::Pool;
-use vispred_learn::propose::vlm::check::{Rejection, check_program, check_rule};
+
+use vispred_learn::candidate::{AddError, Candidate, Pool, Provenance};
+use vispred_learn::propose::vlm::check::{Checked, Rejection, check_program, check_rule};
+use vispred_learn::propose::vlm::dialogue::{Chat, Model, RepairConfig, code_dialogue};
+use vispred_learn::propose::vlm::prompts::Prompt;
 use vispred_learn::propose::vlm::reply::{Piece, extract};
+use vispred_learn::propose::vlm::specs::parse_specs;
 use vispred_nsp::Limits;
+use vispred_perception::vlm::{Part, Reply, Request, Usage, VlmError};
 
 /// A robot (visible `fingers`) and blocks (visible `pose_z`), with `Atop(block, block)` given.
 fn pool() -> Pool {
@@ -246,4 +253,183 @@ fn prose_only_and_cut_off_replies_are_told_apart() {
     assert!(prose.pieces.is_empty() && !prose.fenced);
     let cut = extract(CORPUS.iter().find(|c| c.0 == "cut_off_mid_function").unwrap().1);
     assert!(cut.unterminated && cut.fenced);
+}
+
+/// Names a hostile model proposes, each with what its message must hold. Every one would break
+/// the saved model: `(and ?b0)` in the domain, a file name over the system's limit, an escape
+/// sequence in a log line, a program file outside its folder.
+fn bad_names() -> Vec<(String, &'static str)> {
+    vec![
+        ("and".into(), "`and` is a reserved PDDL word"),
+        ("not".into(), "`not` is a reserved PDDL word"),
+        ("exists".into(), "`exists` is a reserved PDDL word"),
+        ("Exists".into(), "`Exists` is a reserved PDDL word"),
+        ("lambda".into(), "`lambda` is a reserved Starlark word"),
+        ("x".repeat(250), "is 250 characters long; a name has at most 64"),
+        ("y".repeat(10_000), "is 10000 characters long; a name has at most 64"),
+        ("Is\u{1b}[31mRed".into(), "`Is\\u{1b}[31mRed` has '\\u{1b}' at character 3"),
+        ("Up/Down".into(), "`Up/Down` has `/` at character 3"),
+        ("../Raised".into(), "`../Raised` must start with an ASCII letter"),
+    ]
+}
+
+/// What a rule's bad name is refused with: the PDDL reader refuses a control character
+/// before the name is read.
+fn rule_why<'a>(name: &str, why: &'a str) -> &'a str {
+    if name.contains('\u{1b}') { "unexpected character '\\u{1b}'" } else { why }
+}
+
+fn program_named(name: &str) -> String {
+    format!(
+        "```python\n# {name}(?b: block) — the block is off the table\ndef holds(state, objects):\n    b, = objects\n    return state.get(b, \"pose_z\") > 0.1\n```"
+    )
+}
+
+fn rule_named(name: &str) -> String {
+    format!("```pddl\n(:derived ({name} ?b - block) (exists (?x - block) (Atop ?x ?b)))\n```")
+}
+
+/// A message that may go back to a model and into a log: short, one line, nothing raw.
+fn assert_short(m: &str) {
+    assert!(m.len() < 400, "{} characters: {}", m.len(), &m[..400]);
+    assert!(!m.contains('\u{1b}') && !m.contains('\n'), "{m:?}");
+}
+
+#[test]
+fn names_that_break_the_identifier_rule_are_refused_with_a_short_message() {
+    for (name, why) in bad_names() {
+        let got = outcomes(&program_named(&name));
+        let [Err(m)] = &got[..] else { panic!("{name:.40?}: {got:?}") };
+        assert!(m.starts_with("proposal:1:3: the predicate name ") && m.contains(why), "{m}");
+        assert!(m.contains("a name is an ASCII letter"), "the rule is stated: {m}");
+        assert_short(m);
+        let got = outcomes(&rule_named(&name));
+        let [Err(m)] = &got[..] else { panic!("{name:.40?}: {got:?}") };
+        assert!(m.starts_with("rule:1:1") && m.contains(rule_why(&name, why)), "{m}");
+        assert_short(m);
+    }
+    // Spec lines too, with the line cut and escaped.
+    for (name, why) in bad_names() {
+        let reply = format!(
+            "# Predicate Proposals\nRaised(?b: block): the block is up\n- {name}(?b: block): the block is up\n"
+        );
+        let (specs, problems) = parse_specs(&reply, pool().types());
+        assert_eq!(specs.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["Raised"]);
+        let [p] = &problems[..] else { panic!("{name:.40?}: {problems:?}") };
+        assert_eq!(p.line, 3);
+        assert!(p.message.contains(why), "{p}");
+        assert_short(&p.to_string());
+    }
+    // Long variables and types are cut too; a variable may be a Python word.
+    let long = "v".repeat(10_000);
+    for reply in [
+        format!("```pddl\n(:derived (Covered ?{long} - block) (exists (?x - block) (Atop ?x ?{long})))\n```"),
+        format!("```pddl\n(:derived (Covered ?b - {long}) (exists (?x - block) (Atop ?x ?b)))\n```"),
+        program_named("Raised").replace("?b: block", &format!("?{long}: block")),
+        program_named("Raised").replace("?b: block", &format!("?b: {long}")),
+    ] {
+        let got = outcomes(&reply);
+        let [Err(m)] = &got[..] else { panic!("{got:?}") };
+        assert_short(m);
+    }
+    assert_eq!(outcomes(&program_named("Raised").replace("?b: block", "?in: block")), [Ok("Raised".to_string())]);
+}
+
+/// Answers from a script, in order, and records each request's last user text.
+struct Script {
+    replies: RefCell<Vec<String>>,
+    asked: RefCell<Vec<String>>,
+}
+
+impl Script {
+    fn new(replies: &[String]) -> Self {
+        Script { replies: RefCell::new(replies.iter().rev().cloned().collect()), asked: RefCell::default() }
+    }
+}
+
+impl Model for Script {
+    fn complete(&self, request: &Request) -> Result<Reply, VlmError> {
+        let last = request
+            .messages
+            .last()
+            .and_then(|m| m.parts.iter().find_map(|p| if let Part::Text(t) = p { Some(t.clone()) } else { None }));
+        self.asked.borrow_mut().push(last.unwrap_or_default());
+        let text = self.replies.borrow_mut().pop().ok_or_else(|| VlmError::Cache("script ran out".into()))?;
+        Ok(Reply {
+            text,
+            usage: Usage { input_tokens: 1, output_tokens: 1 },
+            latency: Duration::ZERO,
+            cached: false,
+            attempts: 1,
+        })
+    }
+}
+
+fn candidate(c: Checked) -> Candidate {
+    Candidate {
+        name: c.name,
+        cost: c.params.len() as f64 + 1.0,
+        params: c.params,
+        template: c.template,
+        provenance: Provenance { origin: "vlm".into(), ..Provenance::default() },
+    }
+}
+
+#[test]
+fn a_bad_name_goes_back_to_the_model_and_the_repaired_predicate_enters_the_pool() {
+    let limits = Limits::default();
+    let run = |_: &Checked| Ok(());
+    for (name, why) in bad_names() {
+        for (bad, good, template) in [
+            (program_named(&name), program_named("Raised"), "code"),
+            (rule_named(&name), rule_named("Covered"), "rules"),
+        ] {
+            let mut pool = pool();
+            let model = Script::new(&[bad, good]);
+            let mut chat = Chat::new(&model, 1000, None);
+            let cfg = RepairConfig { rounds: 1, limits: &limits, run: &run };
+            let prompt = Prompt { template, text: "write them".into() };
+            let out = code_dialogue(&mut chat, prompt, &[], &pool, &cfg).unwrap();
+            let asked = model.asked.borrow();
+            assert_eq!(asked.len(), 2, "{name:.40?}: one repair round");
+            let why = if template == "rules" { rule_why(&name, why) } else { why };
+            assert!(asked[1].contains(why) && asked[1].len() < 2000, "{name:.40?}: {}", asked[1]);
+            assert!(!asked[1].contains('\u{1b}') && !asked[1].contains(&"y".repeat(100)));
+            let [p] = &out.proposed[..] else { panic!("{name:.40?}: {:?}", out.proposed) };
+            assert_eq!((p.template, p.repairs), ("repair", 1));
+            let id = pool.add(candidate(p.checked.clone())).unwrap();
+            assert!(["Raised", "Covered"].contains(&pool.get(id).name.as_str()));
+            // The bad name itself is recorded as dropped, cut.
+            assert!(out.dropped.iter().all(|(n, _)| n.len() < 100), "{:?}", out.dropped);
+        }
+    }
+}
+
+#[test]
+fn a_bad_name_still_wrong_after_the_last_round_is_dropped_not_taken() {
+    let limits = Limits::default();
+    let run = |_: &Checked| Ok(());
+    let model = Script::new(&[program_named("and"), program_named("and")]);
+    let mut chat = Chat::new(&model, 1000, None);
+    let cfg = RepairConfig { rounds: 1, limits: &limits, run: &run };
+    let out = code_dialogue(&mut chat, Prompt { template: "code", text: "write".into() }, &[], &pool(), &cfg).unwrap();
+    assert!(out.proposed.is_empty());
+    let [(what, why)] = &out.dropped[..] else { panic!("{:?}", out.dropped) };
+    assert_eq!(what, "`and`");
+    assert!(why.contains("reserved PDDL word"), "{why}");
+}
+
+#[test]
+fn the_pool_refuses_what_breaks_the_rule_whichever_proposer_made_it() {
+    let mut pool = pool();
+    let checked = check_rule("(:derived (Covered ?b - block) (exists (?x - block) (Atop ?x ?b)))", &pool).unwrap();
+    for bad in ["and", "Exists", &"z".repeat(250), "a/b", "Is\u{1b}[31mRed"] {
+        let mut c = candidate(checked.clone());
+        c.name = bad.to_string();
+        assert!(matches!(pool.add(c), Err(AddError::BadName(_))), "{bad:.40}");
+    }
+    assert_eq!(pool.len(), 1, "only the given predicate");
+    let id = pool.add(candidate(checked.clone())).unwrap();
+    assert_eq!(pool.get(id).name, "Covered");
+    assert_eq!(pool.add(candidate(checked)), Err(AddError::Taken("Covered".into())));
 }

@@ -158,3 +158,87 @@ fn a_scripted_round_repairs_drops_and_adds_with_provenance() {
     assert!(added.is_empty());
     assert!(proposer.dropped.last().unwrap().2.contains("gave no text"), "{:?}", proposer.dropped.last());
 }
+
+/// S2 and S3 from a hostile model: names that are PDDL words, a 10 KB name, a name renamed to
+/// a keyword in the code reply. Each goes back in the repair round with a short message; what
+/// the repair names well enters the pool, and nothing that breaks the rule does.
+#[test]
+fn a_hostile_round_sends_bad_names_back_and_keeps_them_out_of_the_pool() {
+    let env = Gates::new(3);
+    let (mut pool, _truths, data, given) = setup(&env, 6);
+    let initial = initial_domain(&env).unwrap();
+    let hlas = initial_hlas(&initial, &pool).unwrap();
+    let truths = {
+        let mut t = vispred_learn::truth::Truths::new();
+        t.update(&pool, &data, &env, &perception(), None, None);
+        t
+    };
+    let mut abs = Abstracted::new(&truths, &given);
+    let classified = classify_records(&data, &hlas, &mut abs);
+    let programs = runner(&env);
+    let p = perception();
+    let input = RoundInput {
+        data: &data,
+        env: &env,
+        perception: &p,
+        programs: Some(&programs),
+        given: &given,
+        selection: &given,
+        classified: &classified,
+        iteration: 1,
+        strategy: Strategy::Transitions,
+    };
+    let long = "G".repeat(10_000);
+    let program = |name: &str, feature: &str| {
+        format!(
+            "```python\n# {name}(?g: gate) — x\ndef holds(state, objects):\n    g, = objects\n    return state.get(g, \"{feature}\") < 0.5\n```\n"
+        )
+    };
+    let replies = [
+        format!(
+            "# Predicate Proposals\nand(?g: gate): the gate is open\n{long}(?g: gate): long\nUnlocked(?g: gate): not locked\n"
+        ),
+        "# Predicate Proposals\nAjar(?g: gate): the gate is open\n".to_string(),
+        format!("{}{}", program("Exists", "locked"), program("Ajar", "open")),
+        program("Unlocked", "locked"),
+        "# Predicate Proposals\nnot(?g: gate): not Unlocked\nStillLocked(?g: gate): not Unlocked\n".to_string(),
+        "# Predicate Proposals\n".to_string(),
+        "```pddl\n(:derived (forall ?g - gate) (not (Unlocked ?g)))\n```".to_string(),
+        "```pddl\n(:derived (StillLocked ?g - gate) (not (Unlocked ?g)))\n```".to_string(),
+    ];
+    let script = Script { replies: RefCell::new(replies.into_iter().rev().collect()), asked: RefCell::default() };
+    let mut proposer = VlmProposer::new(VlmConfig { repair_rounds: 1, ..VlmConfig::default() });
+    let before = pool.len();
+    let added = proposer.propose(&script, &mut pool, &input, 0).unwrap();
+
+    let names: Vec<&str> = added.iter().map(|&c| pool.get(c).name.as_str()).collect();
+    assert_eq!(names, ["Ajar", "Unlocked", "StillLocked"]);
+    assert_eq!(pool.len(), before + 3);
+    for (_, c) in pool.iter() {
+        assert!(vispred_core::name::check_name(&c.name).is_ok(), "{:.40}", c.name);
+    }
+    let asked = script.asked.borrow();
+    assert_eq!(asked.len(), 8);
+    for (k, why) in [
+        (1, "`and` is a reserved PDDL word"),
+        (1, "is 10000 characters long"),
+        (3, "`Exists` is a reserved PDDL word"),
+        (5, "`not` is a reserved PDDL word"),
+        (7, "`forall` is a reserved PDDL word"),
+    ] {
+        assert!(asked[k].contains(why), "{why} in request {k}: {}", asked[k]);
+    }
+    assert!(asked.iter().all(|a| !a.contains(&"G".repeat(200))), "the long name is never sent back whole");
+    // What never came back right is dropped with its reason, cut.
+    let dropped: Vec<String> = proposer.dropped.iter().map(|(_, what, why)| format!("{what}: {why}")).collect();
+    for why in [
+        "`and` is a reserved",
+        "is 10000 characters long",
+        "`Exists` is a reserved",
+        "`not` is a reserved",
+        "`forall` is a reserved",
+    ] {
+        assert!(dropped.iter().any(|d| d.contains(why)), "{why} not in {dropped:?}");
+    }
+    assert!(dropped.iter().all(|d| d.len() < 500), "{dropped:?}");
+}

@@ -73,14 +73,14 @@ impl NspProgram {
     /// Parses, normalises and checks a program's text.
     pub fn parse(origin: &str, text: &str, types: &Arc<TypeTable>, limits: &Limits) -> Result<Self, LoadError> {
         check_size(origin, text, limits)?;
-        let raw_toks =
-            lex(text).map_err(|p| LoadError::at(origin, p.line, p.col, LoadErrorKind::Unsupported(vec![p])))?;
-        check_nesting(origin, &raw_toks, limits)?;
         // The name goes into a PDDL domain and a file name, so a bad one is refused before
         // any message can quote it whole.
         if let Some((line, col, e)) = misnamed(text) {
             return Err(LoadError::at(origin, line, col, LoadErrorKind::Name(format!("the predicate name {e}"))));
         }
+        let raw_toks =
+            lex(text).map_err(|p| LoadError::at(origin, p.line, p.col, LoadErrorKind::Unsupported(vec![p])))?;
+        check_nesting(origin, &raw_toks, limits)?;
         let header = find_header(text).map_err(|m| LoadError::new(origin, LoadErrorKind::Header(m)))?;
         check_vars(origin, &header)?;
         let params = resolve_params(origin, &header, types)?;

@@ -2,7 +2,10 @@
 //! exists, forall and "none" over one argument; the transitive closure of a binary predicate
 //! and its composition with another (reachability through a chain: a block on a plate through
 //! the blocks under it); and count comparisons (equal counts for two objects, at least k).
+//! Names grow with what a rule is built from (`via_A_B` of long names passes the length cap),
+//! so each is fitted to the identifier rule ([`fit_name`]), deterministically.
 
+use vispred_core::name::fit_name;
 use vispred_core::{TypeId, TypeTable};
 
 use crate::candidate::{CandId, Candidate, Pool, Provenance, Template};
@@ -44,7 +47,9 @@ impl Maker<'_> {
         vars.iter().map(|(v, t)| format!("{v} - {}", self.types.name(*t))).collect::<Vec<_>>().join(" ")
     }
 
+    /// `name` must be fitted already ([`fit_name`]) when the body names it (a recursive rule).
     fn push(&mut self, name: String, params: &[(String, TypeId)], body: String, deps: Vec<CandId>, origin: &str) {
+        let name = fit_name(&name);
         let head = if params.is_empty() { format!("({name})") } else { format!("({name} {})", self.typed(params)) };
         let rule = format!("(:derived {head}\n    {body})");
         // A rule costs its own arity plus half of what it is built from, so a rule over a
@@ -136,7 +141,7 @@ pub fn propose(
         core.iter().copied().filter(|(_, p)| p.arity() == 2 && p.params[0] == p.params[1]).collect();
     for &(c, p) in binary_same.iter().take(caps.per_template) {
         let t = types.name(p.params[0]);
-        let name = format!("closure_{}", p.name);
+        let name = fit_name(&format!("closure_{}", p.name));
         let body = format!("(or ({0} ?a ?b) (exists (?z - {t}) (and ({0} ?a ?z) ({name} ?z ?b))))", p.name);
         let params = vec![("?a".to_string(), p.params[0]), ("?b".to_string(), p.params[0])];
         m.push(name, &params, body, vec![c], "grammar:derived:closure");
@@ -149,7 +154,7 @@ pub fn propose(
             }
             let t = types.name(p.params[0]);
             for (tag, step) in [("via", format!("({} ?a ?z)", p.name)), ("viainv", format!("({} ?z ?a)", p.name))] {
-                let name = format!("{tag}_{}_{}", p.name, q.name);
+                let name = fit_name(&format!("{tag}_{}_{}", p.name, q.name));
                 let body = format!("(or ({} ?a ?w) (exists (?z - {t}) (and {step} ({name} ?z ?w))))", q.name);
                 let params = vec![("?a".to_string(), q.params[0]), ("?w".to_string(), q.params[1])];
                 m.push(name, &params, body, vec![c, d], "grammar:derived:chain");
@@ -187,4 +192,46 @@ pub fn propose(
         }
     }
     m.out
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use vispred_core::name::check_name;
+    use vispred_core::{Predicate, PredicateKind, PredicateTable};
+
+    use super::*;
+
+    /// Composed names of long type and predicate names keep the rule, stay distinct, are the
+    /// same on every run, and a recursive rule names itself as it is called.
+    #[test]
+    fn names_of_long_parts_are_fitted_deterministically() {
+        let mut types = TypeTable::new();
+        let long_type = "container_with_a_rather_long_descriptive_name";
+        let t = types.add(long_type, None).unwrap();
+        let mut given = PredicateTable::new();
+        for name in ["InsideOf_a_long_named_container_type_x", "InsideOf_a_long_named_container_type_y"] {
+            let kind = PredicateKind::Primitive;
+            given.add(Predicate { name: name.into(), params: vec![t, t], param_names: Vec::new(), kind }).unwrap();
+        }
+        let pool = Pool::new(Arc::new(types), &given);
+        let made = propose(&pool, &[0, 1], &[0, 1], &DerivedCaps::default(), 1, None);
+        assert!(made.iter().any(|c| c.name.len() == vispred_core::name::MAX_NAME_LEN), "some names were cut");
+        let mut names: Vec<&str> = made.iter().map(|c| c.name.as_str()).collect();
+        for n in &names {
+            assert_eq!(check_name(n), Ok(()), "{n}");
+        }
+        let again = propose(&pool, &[0, 1], &[0, 1], &DerivedCaps::default(), 1, None);
+        assert_eq!(again, made);
+        for c in made.iter().filter(|c| c.name.starts_with("closure_") || c.name.starts_with("via")) {
+            let Template::Derived { rule, .. } = &c.template else { panic!() };
+            assert!(rule.contains(&format!("({} ?z ?", c.name)), "{rule}");
+            assert!(rule.starts_with(&format!("(:derived ({} ", c.name)), "{rule}");
+        }
+        names.sort_unstable();
+        let n = names.len();
+        names.dedup();
+        assert_eq!(names.len(), n, "distinct parts give distinct names");
+    }
 }

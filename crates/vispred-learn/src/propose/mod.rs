@@ -96,7 +96,7 @@ impl GrammarProposer {
         let mut stats = RoundStats::default();
         for mut c in new {
             c.provenance.strategy = tag.clone();
-            stats.primitives += pool.add(c).is_some() as usize;
+            stats.primitives += pool.add(c).is_ok() as usize;
         }
         truths.update(pool, input.data, input.env, input.perception, input.programs, None);
         if self.config.derived_rules {
@@ -123,7 +123,7 @@ impl GrammarProposer {
                 let made = derived::propose(pool, &base, &core, &self.config.derived, input.iteration, Some("S3"));
                 let mut added = Vec::new();
                 for c in made {
-                    if let Some(id) = pool.add(c) {
+                    if let Ok(id) = pool.add(c) {
                         added.push(id);
                     }
                 }

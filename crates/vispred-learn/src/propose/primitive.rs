@@ -2,8 +2,11 @@
 //! ordered pair of types and per property and type; single-feature thresholds at midpoints of
 //! the values the data shows; and same-feature comparisons between two objects. Nothing here
 //! knows an environment: the inputs are the types, their learner-visible features, the
-//! vocabulary and the data.
+//! vocabulary and the data. Names are composed from type and feature names, so each is
+//! fitted to the identifier rule ([`fit_name`]): long ones are cut and hashed, the same way on
+//! every run.
 
+use vispred_core::name::fit_name;
 use vispred_core::{Property, Relation, TypeId, TypeTable};
 
 use crate::candidate::{Candidate, Comparison, Provenance, Template};
@@ -43,7 +46,7 @@ pub fn vocabulary(types: &TypeTable, iteration: usize) -> Vec<Candidate> {
         for &a in &ts {
             for &b in &ts {
                 out.push(Candidate {
-                    name: format!("{:?}_{}_{}", rel, types.name(a), types.name(b)),
+                    name: fit_name(&format!("{:?}_{}_{}", rel, types.name(a), types.name(b))),
                     params: vec![a, b],
                     template: Template::Relation(rel),
                     cost: 3.0,
@@ -55,7 +58,7 @@ pub fn vocabulary(types: &TypeTable, iteration: usize) -> Vec<Candidate> {
     for prop in Property::all() {
         for &a in &ts {
             out.push(Candidate {
-                name: format!("{}_{}", prop.ident(), types.name(a)),
+                name: fit_name(&format!("{}_{}", prop.ident(), types.name(a))),
                 params: vec![a],
                 template: Template::Property(prop),
                 cost: 2.0,
@@ -143,7 +146,12 @@ fn features_raw(types: &TypeTable, data: &Dataset, caps: &PrimitiveCaps, iterati
                 }
                 for above in [true, false] {
                     out.push(Candidate {
-                        name: format!("{f}_{}_{}_{}", if above { "gt" } else { "lt" }, name_number(v), types.name(t)),
+                        name: fit_name(&format!(
+                            "{f}_{}_{}_{}",
+                            if above { "gt" } else { "lt" },
+                            name_number(v),
+                            types.name(t)
+                        )),
                         params: vec![t],
                         template: Template::Threshold { feature: f.clone(), above, value: v },
                         // Arity + 1, 2 for the constant it carries (a number read off the
@@ -166,7 +174,7 @@ fn features_raw(types: &TypeTable, data: &Dataset, caps: &PrimitiveCaps, iterati
                         continue;
                     }
                     out.push(Candidate {
-                        name: format!("{f}_lt_{}_{}", types.name(x), types.name(y)),
+                        name: fit_name(&format!("{f}_lt_{}_{}", types.name(x), types.name(y))),
                         params: vec![x, y],
                         template: Template::Compare { feature: f.clone(), cmp: Comparison::Less },
                         cost: 3.0 + feature_cost(&f),
@@ -175,7 +183,7 @@ fn features_raw(types: &TypeTable, data: &Dataset, caps: &PrimitiveCaps, iterati
                 }
                 for (eps, margin) in closeness(data, a, b, &f, caps) {
                     out.push(Candidate {
-                        name: format!("{f}_close_{}_{}_{}", name_number(eps), types.name(a), types.name(b)),
+                        name: fit_name(&format!("{f}_close_{}_{}_{}", name_number(eps), types.name(a), types.name(b))),
                         params: vec![a, b],
                         template: Template::Compare { feature: f.clone(), cmp: Comparison::Close(eps) },
                         cost: 4.0 + feature_cost(&f) + 0.5 * (1.0 - margin),
@@ -251,5 +259,20 @@ mod tests {
         assert_eq!(v.len(), 11 * 4 + 19 * 2);
         assert!(v.iter().any(|c| c.name == "Holding_robot_block"));
         assert!(v.iter().any(|c| c.name == "Red_block"));
+    }
+
+    #[test]
+    fn names_of_long_type_names_keep_the_identifier_rule() {
+        let mut t = TypeTable::new();
+        t.add_with_features("manipulator_arm_with_a_long_descriptive_name", None, vec![]).unwrap();
+        t.add_with_features("container_with_a_rather_long_descriptive_name", None, vec![]).unwrap();
+        let v = vocabulary(&t, 1);
+        let mut names: Vec<&str> = v.iter().map(|c| c.name.as_str()).collect();
+        assert!(names.iter().all(|n| vispred_core::name::check_name(n).is_ok()), "{names:?}");
+        assert!(names.iter().any(|n| n.len() == vispred_core::name::MAX_NAME_LEN), "some were cut");
+        assert_eq!(vocabulary(&t, 1), v);
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), v.len());
     }
 }

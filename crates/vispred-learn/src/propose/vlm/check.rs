@@ -1,11 +1,13 @@
 //! Checking a proposed program or rule before it joins the pool. A rejection that the model
 //! can fix ([`Rejection::Repair`]) carries the message the repair prompt sends back — what is
-//! wrong, where (line and column) and, where known, what to write instead; a name the pool
-//! has already is a duplicate (the first definition wins, spec §3.4) and is not sent back.
+//! wrong, where (line and column) and, where known, what to write instead (a name that breaks
+//! the identifier rule of `vispred_core::name` says which part of it); a name the pool has
+//! already is a duplicate (the first definition wins, spec §3.4) and is not sent back.
 //! Running a program on the data's states is the caller's step: it needs the sandbox.
 
 use std::sync::Arc;
 
+use vispred_core::name::{NameError, check_name};
 use vispred_core::{PredicateId, TypeId, TypeTable};
 use vispred_nsp::{Limits, NspProgram};
 
@@ -80,6 +82,7 @@ pub fn check_rule(text: &str, pool: &Pool) -> Result<Checked, Rejection> {
             return Err(Rejection::Repair(format!("{} forms where one `(:derived …)` rule was expected", forms.len())));
         }
     };
+    head_names(form)?;
     let mut table = pool.table().clone();
     let objects = Default::default();
     let before = table.len();
@@ -115,6 +118,26 @@ pub fn check_rule(text: &str, pool: &Pool) -> Result<Checked, Rejection> {
         params: table.pred(head).params.clone(),
         template: Template::Derived { rule: text.to_string(), deps },
     })
+}
+
+/// The head's name keeps the identifier rule, and its variables the length cap (checked before
+/// the rule is parsed, whose errors would quote them whole).
+fn head_names(form: &vispred_core::sexpr::SExpr) -> Result<(), Rejection> {
+    let Some(head) = form.as_list().and_then(|items| items.get(1)).and_then(|h| h.as_list()) else { return Ok(()) };
+    let Some((name, vars)) = head.split_first() else { return Ok(()) };
+    let Some(text) = name.name() else { return Ok(()) };
+    let at = |what: &str, span: vispred_core::Span, e: NameError| {
+        Rejection::Repair(format!("rule:{span}: the {what} name {e}; {}", vispred_nsp::header::name_rule()))
+    };
+    check_name(text).map_err(|e| at("predicate", name.span(), e))?;
+    for v in vars {
+        let Some(word) = v.name() else { continue };
+        let (what, word) = word.strip_prefix('?').map_or(("type", word), |var| ("parameter", var));
+        if let Err(e @ NameError::TooLong { .. }) = check_name(word) {
+            return Err(at(what, v.span(), e));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

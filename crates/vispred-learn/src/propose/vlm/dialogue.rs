@@ -5,6 +5,7 @@
 
 use std::sync::Arc;
 
+use vispred_core::text::{escape_control_keep_lines, for_message, truncate_chars};
 use vispred_perception::vlm::{Message, Part, Reply, Request, Role, VlmClient, VlmError};
 
 use super::check::{Checked, Rejection, check_program, check_rule};
@@ -246,13 +247,13 @@ pub fn code_dialogue(
                             repairs: round,
                         });
                     }
-                    Err(e) => errors.push((name, e)),
+                    Err(e) => errors.push((name, bounded(&e))),
                 },
                 Err(Rejection::Duplicate(n)) => {
                     open.retain(|(m, _)| *m != name);
                     out.dropped.push((n.clone(), format!("a predicate named `{n}` exists")));
                 }
-                Err(Rejection::Repair(e)) => errors.push((name, e)),
+                Err(Rejection::Repair(e)) => errors.push((name, bounded(&e))),
             }
         }
         for (n, e) in &errors {
@@ -286,7 +287,17 @@ fn piece_name(piece: &Piece, k: usize) -> String {
             .filter(|n| !n.is_empty())
             .map(str::to_string),
     };
-    named.map_or_else(|| format!("block {} of the reply", k + 1), |n| format!("`{n}`"))
+    named.map_or_else(|| format!("block {} of the reply", k + 1), |n| format!("`{}`", for_message(&n, 60)))
+}
+
+/// The longest error message sent back or kept for one piece, in characters.
+const MAX_MESSAGE: usize = 2000;
+
+/// An error message as it goes back to the model and into the transcript: control characters
+/// escaped (a reply's own text may be quoted in it) and cut, so that nothing a reply holds
+/// can make a repair prompt or a report line unbounded.
+fn bounded(message: &str) -> String {
+    truncate_chars(&escape_control_keep_lines(message), MAX_MESSAGE).into_owned()
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 
 use std::sync::Arc;
 
+use vispred_core::text::for_message;
 use vispred_nsp::{Limits, NspProgram, NspSet};
 use vispred_perception::vlm::{VlmError, images};
 
@@ -14,7 +15,7 @@ use super::check::Checked;
 use super::dialogue::{Budget, Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue, used_by};
 use super::performance::{BlockConfig, Purpose, examples, performance_block, state_dict};
 use super::prompts::{self, CodeContext};
-use super::specs::{Spec, parse_specs};
+use super::specs::{Spec, SpecProblem, parse_specs};
 use crate::candidate::{CandId, Candidate, Pool, Provenance, Template};
 use crate::data::{Dataset, StateIx};
 use crate::propose::RoundInput;
@@ -238,7 +239,11 @@ impl VlmProposer {
                     specs.push(s);
                 }
             }
-            problems = still;
+            // A line sent back that did not come back under its name, right or wrong, is
+            // dropped with the reason it was sent back for.
+            let named = |p: &SpecProblem, name: &str| p.name.eq_ignore_ascii_case(name);
+            problems.retain(|p| !specs.iter().any(|s| named(p, &s.name)) && !still.iter().any(|q| named(p, &q.name)));
+            problems.extend(still);
         }
         self.dropped.extend(problems.into_iter().map(|p| (iteration, p.text.clone(), p.message)));
         specs.retain(|s| {
@@ -300,9 +305,10 @@ impl VlmProposer {
                     reply: Some(p.reply_hash),
                 },
             };
+            // The checks above keep the rule; the pool's own check is the last word.
             match pool.add(cand) {
-                Some(id) => added.push(id),
-                None => self.dropped.push((iteration, name, "a predicate of that name exists".into())),
+                Ok(id) => added.push(id),
+                Err(e) => self.dropped.push((iteration, for_message(&name, 60), e.to_string())),
             }
         }
     }

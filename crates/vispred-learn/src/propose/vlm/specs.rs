@@ -1,11 +1,14 @@
 //! Predicate specifications in a reply (the "# Predicate Proposals" list of spec §3.3): one
 //! `Name(?v: type, …): assertion` per line. Replies decorate these lines with list markers,
 //! bold and backticks, and mix them with prose; the decoration is stripped, prose is passed
-//! over, and a line that means to be a spec but does not parse, or names a type the
-//! environment lacks, is reported with its line number (it goes back to the model).
+//! over, and a line that means to be a spec but does not parse, has a name that breaks the
+//! identifier rule (`vispred_core::name`), or names a type the environment lacks, is
+//! reported with its line number, cut and escaped (it goes back to the model).
 
 use vispred_core::TypeTable;
-use vispred_nsp::header::parse_signature;
+use vispred_core::name::{NameError, check_name};
+use vispred_core::text::for_message;
+use vispred_nsp::header::{name_rule, parse_signature};
 
 /// One proposed predicate, before it has code.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -29,7 +32,10 @@ impl Spec {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SpecProblem {
     pub line: usize,
+    /// The line as written, cut and escaped.
     pub text: String,
+    /// The name it proposed, cut and escaped.
+    pub name: String,
     pub message: String,
 }
 
@@ -45,21 +51,36 @@ pub fn parse_specs(reply: &str, types: &TypeTable) -> (Vec<Spec>, Vec<SpecProble
     let mut problems = Vec::new();
     for (i, raw) in reply.lines().enumerate() {
         let text = undecorate(raw);
-        // Only a line that opens a parameter list right after a name means to be a spec.
+        // Only a line that opens a parameter list right after a word means to be a spec
+        // (prose has spaces before its parentheses); the word is its name, whatever it holds.
         let Some(open) = text.find("(?").or_else(|| text.find("()")) else { continue };
-        if open == 0 || !text[..open].chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        let name = &text[..open];
+        if name.is_empty() || name.chars().any(char::is_whitespace) {
             continue;
         }
-        let problem = |message: String| SpecProblem { line: i + 1, text: raw.trim().to_string(), message };
+        let problem = |message: String| SpecProblem {
+            line: i + 1,
+            text: for_message(raw.trim(), 100),
+            name: for_message(name, 100),
+            message,
+        };
+        if let Err(e) = check_name(name) {
+            problems.push(problem(format!("the predicate name {e}; {}", name_rule())));
+            continue;
+        }
         let Some(h) = parse_signature(&text, i as u32 + 1) else {
             problems.push(problem("expected `Name(?var: type, …): assertion`".into()));
             continue;
         };
+        if let Some(e) = h.params.iter().find_map(|p| check_name(&p.var).err().filter(is_too_long)) {
+            problems.push(problem(format!("the parameter name {e}")));
+            continue;
+        }
         if let Some(p) = h.params.iter().find(|p| types.get(&p.ty).is_none()) {
             let known: Vec<&str> = types.ids().map(|t| types.name(t)).collect();
             problems.push(problem(format!(
                 "type `{}` does not exist; use one of: {} (specialise the name instead, e.g. `IsRed(?b: block)`)",
-                p.ty,
+                for_message(&p.ty, 60),
                 known.join(", ")
             )));
             continue;
@@ -78,6 +99,12 @@ pub fn parse_specs(reply: &str, types: &TypeTable) -> (Vec<Spec>, Vec<SpecProble
         });
     }
     (specs, problems)
+}
+
+/// A variable is not a name of the model (`?in` reads fine in PDDL), so only its length is
+/// held to the rule.
+fn is_too_long(e: &NameError) -> bool {
+    matches!(e, NameError::TooLong { .. })
 }
 
 /// A line without list markers, emphasis and code quotes.
