@@ -176,7 +176,8 @@ pub fn resolve_within(base: &Path, name: &str) -> Result<PathBuf, InputError> {
             InputError::Io { path: path.to_path_buf(), source }
         }
     };
-    let real_base = std::fs::canonicalize(base).map_err(|e| io(base, e))?;
+    // A missing folder is reported as the file that was looked for in it.
+    let real_base = std::fs::canonicalize(base).map_err(|e| io(&joined, e))?;
     let real = std::fs::canonicalize(&joined).map_err(|e| io(&joined, e))?;
     if !real.starts_with(&real_base) {
         return Err(InputError::Escapes {

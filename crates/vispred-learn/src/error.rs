@@ -12,6 +12,10 @@ pub enum LearnError {
     Plan(#[from] vispred_plan::PlanError),
     #[error("{0}")]
     Io(String),
+    /// A file that could not be read: missing, not a regular file, over its cap, outside its
+    /// folder.
+    #[error(transparent)]
+    Input(#[from] vispred_core::input::InputError),
     /// Settings that cannot work (no training tasks, a skill with no groundings).
     #[error("{0}")]
     Config(String),

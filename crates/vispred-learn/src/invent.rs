@@ -151,6 +151,9 @@ pub trait Observer {
     fn tick(&mut self);
     /// An iteration finished; `checkpoint` is what a resumed run needs up to it.
     fn iteration(&mut self, it: &Iteration, checkpoint: &Checkpoint);
+    /// The VLM proposer finished a batch of exchanges (its transcript grew), so a run killed
+    /// later still has what the model was asked.
+    fn proposed(&mut self, _proposer: &VlmProposer) {}
 }
 
 /// An observer that does nothing.
@@ -487,7 +490,9 @@ impl<'a> Invention<'a> {
             Some((vlm, model)) => {
                 let mut added = Vec::new();
                 for batch in 0..self.cfg.vlm_batches.max(1) {
-                    match vlm.propose(*model, &mut self.pool, &input, batch) {
+                    let proposed = vlm.propose(*model, &mut self.pool, &input, batch);
+                    obs.proposed(vlm);
+                    match proposed {
                         Ok(new) => {
                             added.extend(new);
                             if vlm.spent.is_some() {

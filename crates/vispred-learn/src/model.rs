@@ -113,6 +113,8 @@ pub struct LearnedModel {
     /// (file name, source) of every learned primitive's program.
     pub programs: Vec<(String, String)>,
     pub predicates: Vec<PredicateInfo>,
+    /// The environment it was learned on, as `model.json` records it.
+    pub env: Option<String>,
 }
 
 /// The model of `set` and `hlas`, named `name`.
@@ -150,7 +152,7 @@ pub fn build_model(pool: &Pool, set: &[CandId], hlas: &[LearnedHla], name: &str)
             selected: set.contains(&c),
         });
     }
-    Ok(LearnedModel { domain, programs, predicates })
+    Ok(LearnedModel { domain, programs, predicates, env: None })
 }
 
 /// Writes `text` to `path` through a temporary file and a rename, so a crash never leaves
@@ -168,13 +170,36 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<(), LearnError> {
 }
 
 impl LearnedModel {
+    /// Checks, before anything is written, that the model can be read back: every name keeps
+    /// the identifier rule, every program's file is `NAME.star` of a predicate of the model
+    /// (so no write leaves `predicates/`), and the domain's PDDL parses. Returns that PDDL.
+    pub fn validate(&self) -> Result<String, LearnError> {
+        for p in &self.predicates {
+            check_entry(p, &self.domain)
+                .map_err(|what| LearnError::Model(format!("predicate `{}`: {what}", shown(&p.name))))?;
+        }
+        for h in &self.domain.hlas {
+            vispred_core::name::check_name(&h.name).map_err(|e| LearnError::Model(format!("HLA: {e}")))?;
+        }
+        for (file, _) in &self.programs {
+            if !self.predicates.iter().any(|p| p.program.as_deref() == Some(file.as_str())) {
+                return Err(LearnError::Model(format!("program `{}` belongs to no predicate", shown(file))));
+            }
+        }
+        let text = vispred_plan::pddl::write_domain(&self.domain);
+        vispred_plan::pddl::parse_domain(&text, "the model's domain.pddl")
+            .map_err(|e| LearnError::Model(format!("the domain would not read back: {e}")))?;
+        Ok(text)
+    }
+
     /// Writes `dir/domain.pddl`, `dir/predicates/*.star` and `dir/model.json` (with `extra`
     /// merged into the JSON). Files are replaced atomically, programs no longer in the model
     /// are removed.
     pub fn write(&self, dir: &Path, extra: serde_json::Value) -> Result<(), LearnError> {
+        let domain_text = self.validate()?;
         let pdir = dir.join("predicates");
         std::fs::create_dir_all(&pdir).map_err(|e| LearnError::Io(format!("cannot create {}: {e}", pdir.display())))?;
-        write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(&self.domain))?;
+        write_atomic(&dir.join("domain.pddl"), &domain_text)?;
         for (file, src) in &self.programs {
             write_atomic(&pdir.join(file), src)?;
         }
@@ -198,34 +223,97 @@ impl LearnedModel {
     }
 }
 
+/// The largest number of predicates a `model.json` may list.
+pub const MAX_MODEL_PREDICATES: usize = 10_000;
+
 /// Reads a model folder written by [`LearnedModel::write`]: `domain.pddl`, `model.json` (which
-/// predicates are given, which have programs) and the programs under `predicates/`. Errors
-/// name the file.
+/// predicates are given, which have programs) and the programs under `predicates/`. A model
+/// folder may come from anywhere, so everything is checked before anything is used: files are
+/// read only inside the folder (no absolute path, no `..`, no symlink out of it, regular files
+/// only, each under its size cap), every name keeps the identifier rule, and `model.json`
+/// agrees with `domain.pddl` on each predicate's kind and parameter types. Errors name the file.
 pub fn load_model(dir: &Path) -> Result<LearnedModel, LearnError> {
-    let read =
-        |p: &Path| std::fs::read_to_string(p).map_err(|e| LearnError::Io(format!("cannot read {}: {e}", p.display())));
+    use vispred_core::input::{Cap, read_within};
     let domain_path = dir.join("domain.pddl");
-    let domain = vispred_plan::pddl::parse_domain(&read(&domain_path)?, &domain_path.display().to_string())
-        .map_err(|e| LearnError::Model(e.to_string()))?;
+    let domain = vispred_plan::pddl::parse_domain(
+        &read_within(dir, "domain.pddl", Cap::PDDL)?,
+        &domain_path.display().to_string(),
+    )
+    .map_err(|e| LearnError::Model(e.to_string()))?;
     let json_path = dir.join("model.json");
-    let json: serde_json::Value = serde_json::from_str(&read(&json_path)?)
-        .map_err(|e| LearnError::Model(format!("{}: {e}", json_path.display())))?;
-    let predicates: Vec<PredicateInfo> = serde_json::from_value(json["predicates"].clone())
-        .map_err(|e| LearnError::Model(format!("{}: `predicates`: {e}", json_path.display())))?;
+    let bad = |what: String| LearnError::Model(format!("{}: {what}", json_path.display()));
+    let json: serde_json::Value =
+        serde_json::from_str(&read_within(dir, "model.json", Cap::JSON)?).map_err(|e| bad(e.to_string()))?;
+    let predicates: Vec<PredicateInfo> =
+        serde_json::from_value(json["predicates"].clone()).map_err(|e| bad(format!("`predicates`: {e}")))?;
+    if predicates.len() > MAX_MODEL_PREDICATES {
+        return Err(bad(format!("{} predicates; a model has at most {MAX_MODEL_PREDICATES}", predicates.len())));
+    }
+    let env = match &json["env"] {
+        serde_json::Value::Null => None,
+        serde_json::Value::String(e) => {
+            vispred_core::name::check_name(e).map_err(|err| bad(format!("`env`: {err}")))?;
+            Some(e.clone())
+        }
+        _ => return Err(bad("`env` is not a string".into())),
+    };
+    let pdir = dir.join("predicates");
     let mut programs = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for p in &predicates {
-        if domain.predicates.get(&p.name).is_none() {
-            return Err(LearnError::Model(format!(
-                "{}: predicate `{}` is not in {}",
-                json_path.display(),
-                p.name,
-                domain_path.display()
-            )));
+        check_entry(p, &domain).map_err(|what| bad(format!("predicate `{}`: {what}", shown(&p.name))))?;
+        if !seen.insert(p.name.to_ascii_lowercase()) {
+            return Err(bad(format!("predicate `{}` is listed twice", p.name)));
         }
         if let Some(file) = &p.program {
-            let path = dir.join("predicates").join(file);
-            programs.push((file.clone(), read(&path)?));
+            programs.push((file.clone(), read_within(&pdir, file, Cap::PROGRAM)?));
         }
     }
-    Ok(LearnedModel { domain, programs, predicates })
+    Ok(LearnedModel { domain, programs, predicates, env })
+}
+
+/// Outside text as a message may show it.
+fn shown(name: &str) -> String {
+    vispred_core::text::for_message(name, 64)
+}
+
+/// What is wrong with one `model.json` entry, checked against `domain.pddl`.
+fn check_entry(p: &PredicateInfo, domain: &Domain) -> Result<(), String> {
+    vispred_core::name::check_name(&p.name).map_err(|e| e.to_string())?;
+    let Some(id) = domain.predicates.get(&p.name) else {
+        return Err("is not in domain.pddl".into());
+    };
+    let pred = domain.predicates.pred(id);
+    let declared: Vec<&str> = pred.params.iter().map(|&t| domain.types.name(t)).collect();
+    let same =
+        declared.len() == p.params.len() && declared.iter().zip(&p.params).all(|(a, b)| a.eq_ignore_ascii_case(b));
+    if !same {
+        return Err(format!(
+            "`params` [{}] differ from domain.pddl's ({})",
+            p.params.iter().map(|t| shown(t)).collect::<Vec<_>>().join(", "),
+            declared.join(", ")
+        ));
+    }
+    let derived = pred.kind == PredicateKind::Derived;
+    match p.kind.as_str() {
+        "given" | "primitive" if derived => return Err(format!("is `{}` here but derived in domain.pddl", p.kind)),
+        "derived" if !derived => return Err("is `derived` here but has no :derived rule in domain.pddl".into()),
+        "given" | "primitive" | "derived" => {}
+        other => return Err(format!("`kind` is `{}`; it is one of given, primitive, derived", shown(other))),
+    }
+    match (&p.program, p.kind.as_str()) {
+        (Some(file), "primitive") => check_program_file(file, &p.name),
+        (None, "primitive") => Err("is a learned primitive without a `program`".into()),
+        (Some(_), _) => Err(format!("is `{}` and so has no `program`", p.kind)),
+        (None, _) => Ok(()),
+    }
+}
+
+/// A program's file name is its predicate's name with `.star`: a plain file name, so writing
+/// the model elsewhere can never reach outside `predicates/`.
+fn check_program_file(file: &str, name: &str) -> Result<(), String> {
+    match file.strip_suffix(".star") {
+        Some(stem) if stem.eq_ignore_ascii_case(name) => Ok(()),
+        _ => Err(format!("`program` is `{}`; it must be `{name}.star`", shown(file))),
+    }
 }

@@ -62,10 +62,21 @@ fn main() -> ExitCode {
     match cmd::run(cli) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {}", e.message);
+            eprintln!("error: {}", error_text(&e.message));
             ExitCode::from(e.code)
         }
     }
+}
+
+/// The longest error message printed whole; a longer one (a 10 KB name echoed back) is cut.
+const MAX_ERROR_CHARS: usize = 4_000;
+
+/// An error message as it reaches the terminal. Messages carry text from outside (a server's
+/// error body, a model's names, a file's content), so control characters are escaped here
+/// whatever their source, keeping line breaks (Starlark's diagnostics span lines).
+fn error_text(message: &str) -> String {
+    let safe = vispred_core::text::escape_control_keep_lines(message);
+    vispred_core::text::truncate_chars(&safe, MAX_ERROR_CHARS).into_owned()
 }
 
 /// `--help` and `--version` print normally; usage errors become one line and exit code 2.

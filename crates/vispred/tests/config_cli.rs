@@ -78,7 +78,7 @@ fn bad_config_files_are_one_line_naming_the_file_line_and_key() {
         ),
         (
             "[learn]\niterations = \"three\"\n",
-            "bad.toml:2: learn.iterations = three: `learn.iterations` is integer >= 1, written as a TOML string",
+            "bad.toml:2: learn.iterations = three: `learn.iterations` is integer in 1..=10000, written as a TOML string",
         ),
         ("[experiment]\napproaches = [\"ours\", \"magic\"]\n", "bad.toml:2:"),
         ("[env]\ntrain_objects = [0]\n", "bad.toml:2:"),

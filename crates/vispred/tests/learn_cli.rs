@@ -171,10 +171,10 @@ fn learn_refuses_bad_input_with_one_line() {
     bad(&["learn", "--env", "kitchen"], "kitchen");
     bad(&["learn", "--env", "cover", "--set", "learn.speed=3"], "unknown setting `learn.speed`");
     bad(&["learn", "--env", "cover", "--set", "learn.iterations=0"], "learn.iterations");
-    bad(&["learn", "--env", "cover", "--set", "learn.support=-1"], "`learn.support` must be a number >= 0");
+    bad(&["learn", "--env", "cover", "--set", "learn.support=-1"], "`learn.support` must be a number in [0, 1000000]");
     bad(&["learn", "--env", "cover", "--set", "learn.relaxed_exploration=yes"], "`true` or `false`");
     bad(&["learn", "--env", "cover", "--set", "learn.extra_param_weight=inf"], "learn.extra_param_weight");
-    bad(&["learn", "--env", "cover", "--set", "learn.probes=-1"], "`learn.probes` must be a whole number >= 0");
+    bad(&["learn", "--env", "cover", "--set", "learn.probes=-1"], "`learn.probes` must be a whole number in 0..=10000");
     bad(&["learn", "--env", "cover", "--approach", "magic"], "magic");
     std::fs::create_dir_all(&run).unwrap();
     std::fs::write(run.join("checkpoint.json"), "{ not json").unwrap();

@@ -4,7 +4,7 @@
 //! and bad input (unknown key, environment or approach; an unwritable database) exits 2.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
 mod common;
@@ -386,4 +386,58 @@ fn bad_sweep_input_is_one_clear_error_with_exit_2() {
     let o = run(&["report", "--db", dir.join("none.sqlite").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("no such results database"), "{}", text(&o));
+}
+
+#[test]
+fn two_sweeps_on_one_database_split_the_work_and_run_each_cell_once() {
+    let dir = temp_dir("sweep-two");
+    let cache = dir.join("cache");
+    let db = dir.join("r.sqlite");
+    let runs = dir.join("runs");
+    let (d, r) = (db.to_str().unwrap(), runs.to_str().unwrap());
+    let args = seeds_args(d, r, "no-invent,oracle", "1", "1..4");
+    // Both start before either has finished a cell.
+    let spawn = || cmd(&cache, &args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let children = [spawn(), spawn()];
+    let outs: Vec<Output> = children.into_iter().map(|c| c.wait_with_output().unwrap()).collect();
+    for o in &outs {
+        assert_eq!(o.status.code(), Some(0), "{}", text(o));
+    }
+    assert_eq!(db_counts(&db), (8, 24, 0, 0));
+    // Every cell's log shows one run of it, whichever sweep took it.
+    let dirs: Vec<_> = std::fs::read_dir(&runs).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(dirs.len(), 8);
+    for d in &dirs {
+        let log = std::fs::read_to_string(d.join("log.txt")).unwrap();
+        assert_eq!(log.matches("$ vispred learn").count(), 1, "{}: {log}", d.display());
+    }
+}
+
+#[test]
+fn report_refuses_a_file_that_is_not_its_database_and_leaves_it_unchanged() {
+    let dir = temp_dir("report-bad");
+    let cache = dir.join("cache");
+    let empty = dir.join("empty.sqlite");
+    std::fs::write(&empty, "").unwrap();
+    let o = cmd(&cache, &["report", "--db", empty.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("not a results database (an empty file"), "{}", text(&o));
+    assert_eq!(std::fs::metadata(&empty).unwrap().len(), 0, "report wrote into the empty file");
+
+    let other = dir.join("other.sqlite");
+    rusqlite::Connection::open(&other).unwrap().execute_batch("CREATE TABLE notes (body TEXT);").unwrap();
+    let before = std::fs::read(&other).unwrap();
+    for args in [
+        vec!["report", "--db", other.to_str().unwrap()],
+        vec!["sweep", "--envs", "cover", "--approaches", "oracle", "--seeds", "1", "--db", other.to_str().unwrap()],
+    ] {
+        let o = cmd(&cache, &args).current_dir(&dir).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(text(&o).contains("not a vispred results database (tables notes)"), "{}", text(&o));
+    }
+    assert!(std::fs::read(&other).unwrap() == before, "another program's database was changed");
+    let text_file = dir.join("notes.txt");
+    std::fs::write(&text_file, "just some text that is long enough to not be a database header").unwrap();
+    let o = cmd(&cache, &["report", "--db", text_file.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }

@@ -42,7 +42,7 @@ pub fn export_problems(
     abstractor: &dyn Abstractor,
     dir: &Path,
 ) -> Result<(), Exit> {
-    std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+    super::make_out_dir("--export-problems", dir, &["domain.pddl"])?;
     write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(domain))?;
     for (i, task) in tasks.iter().enumerate() {
         let state = env.observe(&task.init).map_err(|e| Exit::input(e.to_string()))?;
@@ -169,20 +169,14 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     if let Some(dir) = args.model.as_deref().filter(|d| super::maple::is_maple_model(d)) {
         let out_dir =
             args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-maple-s{}", args.env, args.seed)));
-        std::fs::create_dir_all(&out_dir)
-            .map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+        super::make_out_dir("--out", &out_dir, &super::RUN_DIR_FILES)?;
         return super::maple::eval_saved(args, dir, &out_dir);
     }
     let t0 = Instant::now();
     let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
     let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.experiment.num_tasks), ..args.clone() };
     // What cannot work is refused before a run directory is made.
-    if let Some(dir) = &args.model {
-        let domain = dir.join("domain.pddl");
-        if !domain.is_file() {
-            return Err(Exit::input(format!("cannot read {}: not a saved model (no such file)", domain.display())));
-        }
-    }
+    let mut saved = args.model.as_deref().map(|dir| load_saved_model(dir, &args.env)).transpose()?;
     let needs_vlm = approach_name(args) == "vila" || args.perception.perception == "vlm";
     if needs_vlm && args.perception.vlm.is_none() {
         return Err(Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"));
@@ -200,7 +194,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-{}-s{}", args.env, approach_name(args), args.seed)));
-    std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+    super::make_out_dir("--out", &out_dir, &super::RUN_DIR_FILES)?;
     let facts = [
         ("command", "eval".to_string()),
         ("env", args.env.clone()),
@@ -214,7 +208,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     let (report, model_note) = match approach_name(args).as_str() {
         "model" => {
             let dir = args.model.clone().expect("`model` is the approach only with --model");
-            let model = vispred_learn::model::load_model(&dir).map_err(|e| Exit::input(e.to_string()))?;
+            let model = saved.take().expect("a model given with --model was loaded above");
             let cache = setup::open_cache()?;
             let (backend, c) = setup::backend(&args.perception, &run, &sim, args.seed, &cache)?;
             client = c;
@@ -368,14 +362,39 @@ fn results_json(
     v
 }
 
-/// The model a run used: `model/domain.pddl` and its perception programs.
+/// A saved model, read and checked (see `load_model`), refused if it was learned on another
+/// environment than the one it is evaluated on.
+fn load_saved_model(dir: &Path, env: &str) -> Result<vispred_learn::model::LearnedModel, Exit> {
+    let model = vispred_learn::model::load_model(dir).map_err(|e| Exit::input(e.to_string()))?;
+    match &model.env {
+        Some(learned) if !learned.eq_ignore_ascii_case(env) => Err(Exit::input(format!(
+            "{}: the model was learned on `{learned}`, not `{env}` (run with --env {learned})",
+            dir.join("model.json").display()
+        ))),
+        _ => Ok(model),
+    }
+}
+
+/// The model a run used: `model/domain.pddl` and its perception programs. A program's file
+/// name must be a plain file name, so nothing is written outside `model/predicates/`.
 fn write_model(out: &Path, domain: &Domain, programs: &[(String, String)]) -> Result<(), Exit> {
     let dir = out.join("model");
-    std::fs::create_dir_all(dir.join("predicates"))
-        .map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+    let pdir = dir.join("predicates");
+    let mut paths = Vec::with_capacity(programs.len());
+    for (name, _) in programs {
+        let path = vispred_core::input::check_relative(&pdir, name)?;
+        if name.contains('/') {
+            return Err(Exit::input(format!(
+                "program `{}` is not a plain file name",
+                vispred_core::text::for_message(name, 80)
+            )));
+        }
+        paths.push(path);
+    }
+    std::fs::create_dir_all(&pdir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
     write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(domain))?;
-    for (name, text) in programs {
-        write_atomic(&dir.join("predicates").join(name), text)?;
+    for (path, (_, text)) in paths.iter().zip(programs) {
+        write_atomic(path, text)?;
     }
     Ok(())
 }

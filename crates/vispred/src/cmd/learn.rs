@@ -118,7 +118,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
-    std::fs::create_dir_all(&out_dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", out_dir.display())))?;
+    super::make_out_dir("--out", &out_dir, &super::RUN_DIR_FILES)?;
     let facts = [
         ("command", "learn".to_string()),
         ("env", args.env.clone()),
@@ -203,7 +203,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     }
     let mut printer = Printer { progress: Progress::new() };
     let learned = {
-        let mut obs = CheckpointingObserver { inner: &mut printer, path: &checkpoint_path, error: None };
+        let mut obs =
+            CheckpointingObserver { inner: &mut printer, path: &checkpoint_path, out_dir: &out_dir, error: None };
         let result = inv.run(resume, &mut obs);
         // What the model was asked is kept whether or not the run finished.
         if let Some(p) = inv.vlm_proposer() {
@@ -279,6 +280,9 @@ fn write_transcript(out_dir: &Path, p: &vispred_learn::propose::vlm::round::VlmP
         for (name, png) in e.turn.images.iter().zip(&e.turn.pngs) {
             std::fs::create_dir_all(&dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
             let path = dir.join(format!("{}-{name}", k + 1));
+            if path.is_file() {
+                continue;
+            }
             std::fs::write(&path, png.as_slice())
                 .map_err(|e| Exit::input(format!("cannot write {}: {e}", path.display())))?;
         }
@@ -307,12 +311,17 @@ fn transcript(p: &vispred_learn::propose::vlm::round::VlmProposer) -> String {
         }
         out.push_str(&format!(
             "### Prompt\n\n````text\n{}\n````\n\n### Reply\n\n````text\n{}\n````\n",
-            t.prompt, t.reply
+            t.prompt,
+            // A reply is the server's text: no escape sequence of it may reach a terminal
+            // that shows the transcript.
+            vispred_core::text::escape_control_keep_lines(&t.reply)
         ));
     }
     if !p.dropped.is_empty() {
         out.push_str("\n## Dropped\n\n");
         for (ite, what, why) in &p.dropped {
+            let (what, why) =
+                (vispred_core::text::for_message(what, 200), vispred_core::text::escape_control_keep_lines(why));
             out.push_str(&format!("- iteration {ite}: {what}: {}\n", why.replace('\n', "\n  ")));
         }
     }
@@ -361,7 +370,7 @@ fn run_oracle(
             }
         })
         .collect();
-    let model = LearnedModel { domain, programs, predicates };
+    let model = LearnedModel { domain, programs, predicates, env: Some(args.env.clone()) };
     let model_dir = out_dir.join("model");
     model
         .write(&model_dir, json!({ "env": args.env, "approach": "oracle" }))
@@ -433,6 +442,8 @@ fn profile_json(p: &crate::cli::PerceptionArgs, seed: u64) -> Value {
 struct CheckpointingObserver<'a> {
     inner: &'a mut Printer,
     path: &'a Path,
+    /// Where `transcript.md` goes, rewritten after each proposal batch.
+    out_dir: &'a Path,
     error: Option<Exit>,
 }
 
@@ -449,15 +460,20 @@ impl Observer for CheckpointingObserver<'_> {
             self.error.get_or_insert(e);
         }
     }
+    fn proposed(&mut self, proposer: &vispred_learn::propose::vlm::round::VlmProposer) {
+        if let Err(e) = write_transcript(self.out_dir, proposer) {
+            self.error.get_or_insert(e);
+        }
+    }
 }
 
 fn read_checkpoint(path: &Path) -> Result<Option<Checkpoint>, Exit> {
-    match std::fs::read_to_string(path) {
+    match vispred_core::input::read_text(path, vispred_core::input::Cap::JSON) {
         Ok(text) => serde_json::from_str(&text)
             .map(Some)
             .map_err(|e| Exit::input(format!("{}: not a learning checkpoint: {e}", path.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(Exit::input(format!("cannot read {}: {e}", path.display()))),
+        Err(vispred_core::input::InputError::NotFound { .. }) => Ok(None),
+        Err(e) => Err(e.into()),
     }
 }
 

@@ -156,8 +156,7 @@ pub fn eval_saved(args: &EvalArgs, model_dir: &Path, out_dir: &Path) -> Result<u
     let (env_name, seed, set) = (args.env.as_str(), args.seed, &args.set);
     let t0 = Instant::now();
     let path = model_dir.join(MODEL_FILE);
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| Exit::input(format!("cannot read {}: {e}", path.display())))?;
+    let text = super::read_text(&path, vispred_core::input::Cap::JSON)?;
     let saved: Value =
         serde_json::from_str(&text).map_err(|e| Exit::input(format!("{}: not a MAPLE model: {e}", path.display())))?;
     if saved["env"].as_str() != Some(env_name) {

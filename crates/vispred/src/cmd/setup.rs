@@ -217,13 +217,20 @@ pub fn perceiver(
     max_per_request: usize,
     trusted: bool,
 ) -> Result<(Perceiver, vispred_core::PredicateTable), Exit> {
+    let checked = programs.clone();
     let (set, table) = NspSet::from_programs(env.types(), programs).map_err(|e| Exit::input(e.to_string()))?;
     let engine: Box<dyn Engine> = if trusted {
         Box::new(LocalEngine::new(Limits::default()).map_err(|e| Exit::input(e.to_string()))?)
     } else {
         let exe = std::env::current_exe().map_err(|e| Exit::input(format!("cannot find this program's path: {e}")))?;
         let config = WorkerConfig::new(WorkerCommand::new(exe).arg("__nsp-worker"));
-        Box::new(WorkerPool::new(config).map_err(|e| Exit::input(e.to_string()))?)
+        let mut pool: Box<dyn Engine> = Box::new(WorkerPool::new(config).map_err(|e| Exit::input(e.to_string()))?);
+        // A program of a saved model that cannot load is refused here, before any task, not
+        // reported as an error of every task (compiled in the sandbox, under its limits).
+        for p in &checked {
+            pool.check(p).map_err(|e| Exit::input(e.to_string()))?;
+        }
+        pool
     };
     let config = PerceiverConfig { max_per_request, ..PerceiverConfig::default() };
     let p = Perceiver::new(set, engine, backend, Some(cache), config).map_err(|e| Exit::input(e.to_string()))?;

@@ -9,7 +9,7 @@ use crate::cli::ValidateArgs;
 
 pub fn run(args: &ValidateArgs) -> Result<u8, Exit> {
     let (domain, problem) = read_pddl(&args.domain, &args.problem)?;
-    let text = read_text(&args.plan)?;
+    let text = read_text(&args.plan, vispred_core::input::Cap::PLAN)?;
     let steps = parse_plan(&text, &args.plan.display().to_string(), &domain, &problem)?;
     match validate(&domain, &problem, &steps) {
         Ok(n) => {

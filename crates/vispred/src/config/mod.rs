@@ -158,18 +158,14 @@ fn resolve(entries: Vec<Entry>) -> Result<Loaded, Exit> {
 
 /// The TOML types a key's values may be written as.
 fn expected_types(k: &keys::Key) -> &'static [&'static str] {
-    if k.kind.starts_with("list") {
-        &["array"]
-    } else if k.kind.starts_with("integer") {
-        &["integer"]
-    } else if k.kind.starts_with("seconds") || k.kind.starts_with("number") {
-        &["integer", "float"]
-    } else if k.kind == "true | false" {
-        &["boolean"]
-    } else if k.kind.starts_with("solve rate") {
-        &["integer", "float", "string"]
-    } else {
-        &["string"]
+    use keys::Kind;
+    match k.kind {
+        Kind::Int(..) => &["integer"],
+        Kind::Secs(_) | Kind::Num(..) => &["integer", "float"],
+        Kind::Bool => &["boolean"],
+        Kind::Text(t) if t.starts_with("list") => &["array"],
+        Kind::Text(t) if t.starts_with("solve rate") => &["integer", "float", "string"],
+        Kind::Text(_) => &["string"],
     }
 }
 
@@ -193,7 +189,8 @@ fn experiment(x: &mut Experiment, field: &str, value: &str) -> Result<(), String
                 .collect::<Result<_, _>>()?
         }
         "num_tasks" => {
-            x.num_tasks = Some(value.parse::<usize>().ok().filter(|&n| n > 0).ok_or("must be a positive whole number")?)
+            let k = keys::find("experiment.num_tasks").expect("experiment.num_tasks is listed");
+            x.num_tasks = Some(keys::whole(k, value)? as usize)
         }
         "proposer" => x.proposer = one_of(value, &["grammar", "vlm", "grammar+vlm"], "proposer")?,
         "perception" => x.perception = one_of(value, &["sim", "vlm", "replay"], "perception")?,
@@ -230,8 +227,7 @@ fn line_of(text: &str, offset: usize) -> usize {
 }
 
 fn read_file(path: &Path, env: Option<&str>) -> Result<Vec<Entry>, Exit> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| Exit::input(format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::cmd::read_text(path, vispred_core::input::Cap::CONFIG)?;
     let table = DeTable::parse(&text).map_err(|e| {
         let at = e.span().map(|s| format!("{}:", line_of(&text, s.start))).unwrap_or_default();
         Exit::input(format!("{}:{at} {}", path.display(), e.message().trim()))
@@ -368,12 +364,18 @@ pub fn print_keys() -> String {
     let mut out = String::from("| key | type | default | meaning |\n|---|---|---|---|\n");
     for k in keys::KEYS {
         let cell = |t: &str| t.replace('|', "\\|");
-        let _ = writeln!(out, "| {} | {} | {} | {} |", k.name, cell(k.kind), cell(k.default), cell(k.doc));
+        let _ = writeln!(out, "| {} | {} | {} | {} |", k.name, cell(&k.kind.to_string()), cell(k.default), cell(k.doc));
     }
     out.push_str(
         "\nEnvironment settings (env.*) are listed by `vispred envs describe ENV`. In a config file, [env] sets them \
          for every environment and [env.NAME] for one; --set KEY=VALUE overrides any key.\n",
     );
+    out.push_str(
+        "\nInput files are refused above these sizes (and when not regular files):\n\n| file | cap |\n|---|---|\n",
+    );
+    for cap in vispred_core::input::Cap::ALL {
+        let _ = writeln!(out, "| {} | {} |", cap.what, vispred_core::input::human(cap.bytes));
+    }
     out
 }
 
@@ -427,11 +429,11 @@ mod tests {
         assert!(e.contains("exp.toml:3: plan.budgte = 5") && e.contains("did you mean `plan.budget`"), "{e}");
         let e = error(load(Some(&file("[plan]\n\nbudget = \"eight\"\n")), &[], None));
         assert!(
-            e.contains("exp.toml:3:") && e.contains("`plan.budget` is integer >= 1, written as a TOML string"),
+            e.contains("exp.toml:3:") && e.contains("`plan.budget` is integer in 1..=100000, written as a TOML string"),
             "{e}"
         );
         let e = error(load(Some(&file("plan.budget = 0\n")), &[], None));
-        assert!(e.contains("exp.toml:1: plan.budget = 0: `plan.budget` must be a positive whole number"), "{e}");
+        assert!(e.contains("exp.toml:1: plan.budget = 0: `plan.budget` must be a whole number in 1..=100000"), "{e}");
         let e = error(load(Some(&file("[experiment]\nenvs = [\"cover\", \"kitchen\"]\n")), &[], None));
         assert!(e.contains("exp.toml:2:") && e.contains("unknown environment `kitchen`"), "{e}");
         let e = error(load(Some(&file("[env.kitchen]\ntrain_objects = [1]\n")), &[], None));
@@ -439,6 +441,60 @@ mod tests {
         let e = error(load(Some(&file("[plan\nbudget = 4\n")), &[], None));
         assert!(e.contains("exp.toml:1:"), "{e}");
         let e = error(load(None, &["maple.cycles=0".into()], None));
-        assert!(e.contains("--set maple.cycles=0: `maple.cycles` must be a positive whole number"), "{e}");
+        assert!(e.contains("--set maple.cycles=0: `maple.cycles` must be a whole number in 1..=100000"), "{e}");
+    }
+
+    /// Config files come from users: mutated and random ones never panic the reader, and an
+    /// error names the file (proptest-driven fuzzing, bounded to run in `cargo test`).
+    mod fuzz {
+        use proptest::prelude::*;
+
+        use super::*;
+
+        const SEEDS: [&str; 3] = [
+            "learn.iterations = 3\n[experiment]\nenvs = [\"cover\", \"blocks\"]\nseeds = [1, 2]\n\n[plan]\nbudget = 4\ntimeout = 2.5\n",
+            "[env]\ntest_objects = [3]\n\n[env.blocks]\ntrain_objects = [3]\n[vlm]\ntimeout = 60\nbackoff = 0.5\n",
+            "[learn]\nexpected_nodes_after = \"never\"\nsupport = 1e300\nprobes = 18446744073709551615\n[maple]\nbatch = -1\n",
+        ];
+
+        fn check(text: &str) {
+            let path = file(text);
+            if let Err(e) = load(Some(&path), &[], Some("blocks")) {
+                assert!(e.message.contains("exp.toml"), "{}", e.message);
+                assert_eq!(e.code, 2);
+            }
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+
+            #[test]
+            fn mutated_configs_never_panic(
+                seed in 0usize..SEEDS.len(),
+                edits in prop::collection::vec((any::<usize>(), any::<char>(), any::<bool>()), 1..12)
+            ) {
+                let mut text: Vec<char> = SEEDS[seed].chars().collect();
+                for (at, c, insert) in edits {
+                    let at = at % (text.len() + 1);
+                    if insert || at == text.len() { text.insert(at, c) } else { text[at] = c }
+                }
+                check(&text.into_iter().collect::<String>());
+            }
+
+            #[test]
+            fn any_key_with_any_value_never_panics(
+                key in prop::sample::select(keys::KEYS.iter().map(|k| k.name).collect::<Vec<_>>()),
+                value in prop_oneof![
+                    Just("1e20".to_string()), Just("-0".to_string()), Just("nan".to_string()),
+                    Just("inf".to_string()), Just("18446744073709551616".to_string()),
+                    Just("\"\\u001b[31m\"".to_string()), Just("[]".to_string()),
+                    "-?[0-9]{1,25}(\\.[0-9]{0,5})?(e-?[0-9]{1,3})?",
+                ]
+            ) {
+                check(&format!("{key} = {value}\n"));
+                // --set takes the same values as text.
+                let _ = load(None, &[format!("{key}={value}")], None);
+            }
+        }
     }
 }

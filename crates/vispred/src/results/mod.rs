@@ -98,14 +98,11 @@ pub struct RunRecord {
 impl RunRecord {
     /// The record of the run in `dir` (its `results.json`, `config.toml` and curve).
     pub fn from_dir(dir: &Path, key: &str) -> Result<RunRecord, Exit> {
-        let read = |name: &str| {
-            std::fs::read_to_string(dir.join(name))
-                .map_err(|e| Exit::input(format!("cannot read {}: {e}", dir.join(name).display())))
-        };
+        let read = |name: &str| crate::cmd::read_text(&dir.join(name), vispred_core::input::Cap::JSON);
         let results: Value = serde_json::from_str(&read("results.json")?)
             .map_err(|e| Exit::input(format!("{}: {e}", dir.join("results.json").display())))?;
         let config = read("config.toml").unwrap_or_default();
-        let curve = match std::fs::read_to_string(dir.join("learning_curve.json")) {
+        let curve = match crate::cmd::read_text(&dir.join("learning_curve.json"), vispred_core::input::Cap::JSON) {
             Ok(text) => serde_json::from_str::<Vec<Value>>(&text)
                 .map_err(|e| Exit::input(format!("{}: {e}", dir.join("learning_curve.json").display())))?,
             Err(_) => maple_curve(&results),
@@ -191,19 +188,65 @@ pub struct CurveRow {
 }
 
 impl Db {
-    /// Opens (creating if needed) the database at `path`, migrating an older schema.
+    /// Opens an existing results database for reading (`report`, a `--merge` source): a file
+    /// that is missing, empty or another program's database is refused, and nothing is
+    /// written into it (an older vispred schema is still migrated).
+    pub fn open_existing(path: &Path) -> Result<Db, Exit> {
+        let name = path.display().to_string();
+        match std::fs::metadata(path) {
+            Err(_) => return Err(Exit::input(format!("{name}: no such results database"))),
+            Ok(m) if !m.is_file() => return Err(Exit::input(format!("{name}: not a results database (not a file)"))),
+            Ok(m) if m.len() == 0 => {
+                return Err(Exit::input(format!(
+                    "{name}: not a results database (an empty file; `vispred sweep --db {name}` makes one)"
+                )));
+            }
+            Ok(_) => {}
+        }
+        Db::open_with(path, false)
+    }
+
+    /// Opens (creating if needed) the database at `path`, migrating an older schema. An
+    /// existing SQLite file with tables of its own is another program's and is refused.
     pub fn open(path: &Path) -> Result<Db, Exit> {
+        Db::open_with(path, true)
+    }
+
+    fn open_with(path: &Path, create: bool) -> Result<Db, Exit> {
         let name = path.display().to_string();
         let fail = |e: rusqlite::Error| Exit::input(format!("results database {name}: {e}"));
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
                 .map_err(|e| Exit::input(format!("results database {name}: cannot create {}: {e}", dir.display())))?;
         }
-        let mut conn = Connection::open(path).map_err(fail)?;
+        let flags = if create {
+            rusqlite::OpenFlags::default()
+        } else {
+            rusqlite::OpenFlags::default() - rusqlite::OpenFlags::SQLITE_OPEN_CREATE
+        };
+        let mut conn = Connection::open_with_flags(path, flags).map_err(fail)?;
         conn.busy_timeout(Duration::from_secs(60)).map_err(fail)?;
+        // Whose database this is is read before anything is written (even the WAL switch
+        // rewrites the file's header).
+        let version: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(fail)?;
+        if version == 0 {
+            let tables: Vec<String> = conn
+                .prepare("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
+                .and_then(|mut q| q.query_map([], |r| r.get(0))?.collect())
+                .map_err(fail)?;
+            if !create || !tables.is_empty() {
+                let what = if tables.is_empty() {
+                    "no vispred schema".to_string()
+                } else {
+                    format!("tables {}", tables.join(", "))
+                };
+                return Err(Exit::input(format!("{name}: not a vispred results database ({what})")));
+            }
+        }
         conn.pragma_update(None, "journal_mode", "WAL").map_err(fail)?;
         conn.pragma_update(None, "foreign_keys", "ON").map_err(fail)?;
         let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
+        // Read again inside the transaction: another sweep may have created the schema since.
         let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(fail)?;
         match version {
             0 | 1 => {
@@ -357,7 +400,7 @@ impl Db {
     /// their tasks and curves, in one transaction; returns how many were new.
     pub fn merge(&mut self, src: &Path) -> Result<usize, Exit> {
         // Opening checks (or migrates) the source's schema first.
-        drop(Db::open(src)?);
+        drop(Db::open_existing(src)?);
         let path = self.path.clone();
         let fail = |e: rusqlite::Error| Exit::input(format!("results database {path}: merging {}: {e}", src.display()));
         self.conn.execute("ATTACH DATABASE ?1 AS src", [src.display().to_string()]).map_err(fail)?;

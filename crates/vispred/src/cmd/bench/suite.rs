@@ -125,8 +125,7 @@ impl TaskRun {
 /// Reads a suite file. Relative paths are joined to `root`; each must name an existing file
 /// unless `check_files` is off (extraction writes them).
 pub fn parse_suite(file: &Path, root: Option<&Path>, check_files: bool) -> Result<Vec<Task>, Exit> {
-    let text =
-        std::fs::read_to_string(file).map_err(|e| Exit::input(format!("cannot read suite {}: {e}", file.display())))?;
+    let text = crate::cmd::read_text(file, vispred_core::input::Cap::SUITE)?;
     let mut tasks: Vec<Task> = Vec::new();
     let mut seen = std::collections::HashMap::new();
     let mut missing: Vec<String> = Vec::new();

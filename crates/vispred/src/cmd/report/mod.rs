@@ -286,16 +286,11 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
     if !args.merge.is_empty() {
         let mut db = Db::open(&args.db)?;
         for src in &args.merge {
-            if !src.is_file() {
-                return Err(Exit::input(format!("--merge {}: no such results database", src.display())));
-            }
-            let n = db.merge(src)?;
+            let n = db.merge(src).map_err(|e| Exit::input(format!("--merge {}", e.message)))?;
             println!("report: merged {n} new run(s) from {}", src.display());
         }
-    } else if !args.db.is_file() {
-        return Err(Exit::input(format!("{}: no such results database", args.db.display())));
     }
-    let db = Db::open(&args.db)?;
+    let db = Db::open_existing(&args.db)?;
     let runs = db.runs()?;
     if runs.is_empty() {
         return Err(Exit::input(format!("{}: the database holds no runs", args.db.display())));
@@ -304,7 +299,7 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
     let table = markdown(&cells);
     print!("{table}");
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+        crate::cmd::make_out_dir("--out", dir, &["report.md", "summary.csv", "runs.csv"])?;
         let md = format!(
             "# Results\n\nFrom `{}`: {} runs. Success is mean ± population std over seeds; budget used, nodes \
              (expanded by the plan stream) and time are means over the runs' test tasks; interactions are skills \

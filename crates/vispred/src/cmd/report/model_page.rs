@@ -138,8 +138,7 @@ fn example_image(state: &State, args: &[ObjectId]) -> Option<RgbImage> {
 /// The states the run's learner saw: its first and last explorations replayed.
 fn run_states(env: &dyn Environment, run_dir: &Path, results: &Value, seed: u64) -> Result<Vec<State>, Exit> {
     let path = run_dir.join("checkpoint.json");
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| Exit::input(format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::cmd::read_text(&path, vispred_core::input::Cap::JSON)?;
     let cp: Checkpoint = serde_json::from_str(&text)
         .map_err(|e| Exit::input(format!("{}: not a learning checkpoint: {e}", path.display())))?;
     let n_train =
@@ -182,8 +181,7 @@ fn perception_of(results: &Value) -> PerceptionArgs {
 
 /// Writes `out/NAME.html` (and its images under `out/NAME/`) for the run in `run_dir`.
 pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
-    let read =
-        |p: PathBuf| std::fs::read_to_string(&p).map_err(|e| Exit::input(format!("cannot read {}: {e}", p.display())));
+    let read = |p: PathBuf| crate::cmd::read_text(&p, vispred_core::input::Cap::JSON);
     let results: Value = serde_json::from_str(&read(run_dir.join("results.json"))?)
         .map_err(|e| Exit::input(format!("{}: {e}", run_dir.join("results.json").display())))?;
     let env_name = results["env"].as_str().unwrap_or_default().to_string();

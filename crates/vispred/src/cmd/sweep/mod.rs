@@ -17,6 +17,7 @@ use crate::config::{self, Experiment, Loaded};
 use crate::results::{Db, RunRecord};
 
 mod board;
+mod lock;
 mod slurm;
 
 /// One cell of the grid.
@@ -185,6 +186,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
     let queue = Mutex::new(todo);
     let db = Mutex::new(db);
     let failed = Mutex::new(Vec::new());
+    let elsewhere = Mutex::new(Vec::new());
     let workers = args.workers.clamp(1, total.max(1));
     let board = board::Board::new(total, workers);
     let t0 = Instant::now();
@@ -198,20 +200,24 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
             }
         });
         for worker in 0..workers {
-            let (queue, db, failed, exe, x, board, running) = (&queue, &db, &failed, &exe, &x, &board, &running);
+            let (queue, db, failed, elsewhere, exe, x, board, running) =
+                (&queue, &db, &failed, &elsewhere, &exe, &x, &board, &running);
             s.spawn(move || {
                 loop {
                     let Some(cell) = queue.lock().unwrap_or_else(|e| e.into_inner()).pop_front() else { break };
                     let what = format!("{} {} seed {}", cell.env, cell.approach, cell.seed);
                     board.start(worker, &what, &cell.dir.join("log.txt"));
                     let started = Instant::now();
-                    let outcome = run_cell(exe, &learn_args(args, x, &cell), &cell.dir).and_then(|()| {
-                        let record = RunRecord::from_dir(&cell.dir, &cell.key)?;
-                        db.lock().unwrap_or_else(|e| e.into_inner()).insert(&record)?;
-                        Ok(record.results["success_rate"].as_f64().unwrap_or(0.0))
-                    });
+                    let outcome = claim_and_run(exe, args, x, &cell, db);
                     match outcome {
-                        Ok(rate) => board.finish(
+                        Ok(Claimed::Elsewhere) => {
+                            elsewhere.lock().unwrap_or_else(|e| e.into_inner()).push(what.clone());
+                            board.finish(worker, true, &format!("worker {worker}: {what}: running in another sweep"))
+                        }
+                        Ok(Claimed::Stored) => {
+                            board.finish(worker, true, &format!("worker {worker}: {what}: done by another sweep"))
+                        }
+                        Ok(Claimed::Ran(rate)) => board.finish(
                             worker,
                             true,
                             &format!(
@@ -232,6 +238,14 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
         }
     });
     board.clear();
+    let elsewhere = elsewhere.into_inner().unwrap_or_else(|e| e.into_inner());
+    if !elsewhere.is_empty() {
+        println!(
+            "sweep: {} run(s) were running in another sweep and were left to it: {}",
+            elsewhere.len(),
+            elsewhere.join(", ")
+        );
+    }
     let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
     if failed.is_empty() {
         println!("sweep: done; `vispred report --db {}` prints the tables", args.db.display());
@@ -242,6 +256,32 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
             message: format!("sweep: {} run(s) failed (see their log.txt): {}", failed.len(), failed.join(", ")),
         })
     }
+}
+
+/// What became of a cell a worker took.
+enum Claimed {
+    /// Another process holds the cell's run directory.
+    Elsewhere,
+    /// Another sweep finished it since the grid was read; it is in the database now.
+    Stored,
+    /// It ran here, with this success rate.
+    Ran(f64),
+}
+
+/// Claims `cell`'s run directory, then runs it unless another sweep has finished it in the
+/// meantime, and stores its record. The claim is held until the record is stored.
+fn claim_and_run(exe: &Path, args: &SweepArgs, x: &Experiment, cell: &Cell, db: &Mutex<Db>) -> Result<Claimed, Exit> {
+    let Some(_claim) = lock::CellLock::try_claim(&cell.dir)? else { return Ok(Claimed::Elsewhere) };
+    let db = || db.lock().unwrap_or_else(|e| e.into_inner());
+    if db().has(&cell.key)? {
+        return Ok(Claimed::Stored);
+    }
+    if !(cell.dir.join("results.json").is_file() && cell.dir.join("config.toml").is_file()) {
+        run_cell(exe, &learn_args(args, x, cell), &cell.dir)?;
+    }
+    let record = RunRecord::from_dir(&cell.dir, &cell.key)?;
+    db().insert(&record)?;
+    Ok(Claimed::Ran(record.results["success_rate"].as_f64().unwrap_or(0.0)))
 }
 
 /// Runs `vispred ARGS` with its output in `dir/log.txt`.
