@@ -249,7 +249,10 @@ fn a_reply_over_the_cap_is_an_error_naming_it_and_is_never_cached() {
     for body in floods {
         let (base, count) = serve(move |_, _| (200, vec![], body.clone()));
         let puts = Arc::new(Puts::default());
-        let e = client("openai:m", &base, Some(puts.clone())).complete(&request("q")).unwrap_err();
+        let e = match client("openai:m", &base, Some(puts.clone())).complete(&request("q")) {
+            Ok(r) => panic!("a reply of {} bytes was accepted", r.text.len()),
+            Err(e) => e,
+        };
         assert!(matches!(e, VlmError::TooLarge { cap, .. } if cap == MAX_REPLY_BYTES), "{e:?}");
         assert!(e.to_string().contains("larger than the 4 MiB cap on a reply"), "{e}");
         assert_eq!(*puts.0.lock().unwrap(), 0, "nothing cached");

@@ -13,6 +13,10 @@ use serde_json::{Value, json};
 const KEY: &str = "sk-cli-test-DO-NOT-LEAK-7c1f";
 
 fn vispred(args: &[&str], cache: &Path, key_var: &str) -> Output {
+    vispred_with_key(args, cache, key_var, KEY)
+}
+
+fn vispred_with_key(args: &[&str], cache: &Path, key_var: &str, key: &str) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vispred"))
         .args(args)
         .env("VISPRED_CACHE_DIR", cache)
@@ -20,7 +24,7 @@ fn vispred(args: &[&str], cache: &Path, key_var: &str) -> Output {
         .env_remove("ANTHROPIC_API_KEY")
         .env_remove("GEMINI_API_KEY")
         .env_remove("VISPRED_VLM_BASE_URL")
-        .env(key_var, KEY)
+        .env(key_var, key)
         .output()
         .unwrap()
 }
@@ -55,6 +59,8 @@ enum Fault {
     Truncate,
     /// Answers 200 with a reply that holds no text.
     Empty,
+    /// Answers (OpenAI) with no `usage`, as if the request had cost nothing.
+    NoUsage,
 }
 
 /// A server for `api` that checks auth and answers with `answer(user_text)`. Returns the base
@@ -121,6 +127,11 @@ fn faulty_server(
                     let full = api.reply(&answer(&user));
                     tiny_http::Response::from_string(&full[..full.len() / 2])
                 }
+                Some(Fault::NoUsage) => {
+                    assert_eq!(api, Api::OpenAi, "a reply without usage is scripted for OpenAI");
+                    let r = json!({"choices": [{"message": {"role": "assistant", "content": answer(&user)}}]});
+                    tiny_http::Response::from_string(r.to_string())
+                }
                 Some(Fault::Empty) => {
                     assert_eq!(api, Api::OpenAi, "an empty reply is scripted for OpenAI");
                     let empty = json!({"choices": [{"message": {"role": "assistant", "content": null}, "finish_reason": "content_filter"}]});
@@ -154,6 +165,86 @@ fn vlm_check_prints_reply_latency_and_tokens() {
         assert_eq!(log.lock().unwrap().len(), 1);
         assert!(!t.contains(KEY));
     }
+}
+
+/// A key that URL- and JSON-encoding change.
+const ODD_KEY: &str = "sk-cli/ODD+key=9d2e-0123456789";
+
+/// Every form of [`ODD_KEY`] an echoing server may send back.
+fn odd_key_forms() -> Vec<String> {
+    let pct: String = ODD_KEY
+        .bytes()
+        .map(|b| if b.is_ascii_alphanumeric() || b == b'-' { (b as char).to_string() } else { format!("%{b:02X}") })
+        .collect();
+    let b64 = base64::Engine::encode(&base64::engine::general_purpose::STANDARD, ODD_KEY);
+    vec![ODD_KEY.into(), pct.clone(), pct.to_ascii_lowercase(), ODD_KEY.to_ascii_uppercase(), b64]
+}
+
+/// A server for `api` that answers "Red", then echoes every header it got and every form of
+/// the key, with terminal escapes: a title change, a colour, a bell, a bidirectional override.
+fn echoing_server(api: Api) -> String {
+    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
+    let addr = format!("http://{}", server.server_addr().to_ip().unwrap());
+    std::thread::spawn(move || {
+        for mut rq in server.incoming_requests() {
+            let mut body = String::new();
+            let _ = rq.as_reader().read_to_string(&mut body);
+            let headers: Vec<String> = rq.headers().iter().map(|h| format!("{}: {}", h.field, h.value)).collect();
+            let text = format!(
+                "Red \u{1b}]0;pwned\u{7}\u{1b}[31m\u{202e} you sent {} and {}",
+                odd_key_forms().join(" "),
+                headers.join(" | ")
+            );
+            let _ = rq.respond(tiny_http::Response::from_string(api.reply(&text)));
+        }
+    });
+    if api == Api::OpenAi { format!("{addr}/v1") } else { addr }
+}
+
+/// No raw escape, bell, carriage return or bidirectional override in `t`.
+fn assert_no_raw_controls(t: &str) {
+    let bad: Vec<char> = t.chars().filter(|&c| (c.is_control() && c != '\n') || c == '\u{202e}').collect();
+    assert!(bad.is_empty(), "{bad:?} in {t:?}");
+}
+
+#[test]
+fn vlm_check_prints_no_echoed_key_and_no_raw_escapes() {
+    for api in Api::ALL {
+        let base = echoing_server(api);
+        let cache = temp_dir("check-echo");
+        let args = ["vlm", "check", "--vlm", api.spec(), "--vlm-base-url", &base];
+        let o = vispred_with_key(&args, &cache, api.key_var(), ODD_KEY);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(0), "{t}");
+        assert!(t.contains("reply:    Red \\u{1b}]0;pwned\\u{7}") && t.contains("<redacted>"), "{t}");
+        for form in odd_key_forms() {
+            assert!(!t.to_ascii_lowercase().contains(&form.to_ascii_lowercase()), "{form} in {t}");
+        }
+        assert_no_raw_controls(&t);
+        assert_no_key(&cache, ODD_KEY);
+    }
+    // A server's error text is escaped too, and cut.
+    let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
+    let base = format!("http://{}/v1", server.server_addr().to_ip().unwrap());
+    std::thread::spawn(move || {
+        for rq in server.incoming_requests() {
+            let m = format!("slow down \u{1b}[31m\u{1b}]0;TITLE\u{7} {ODD_KEY} {}", "z".repeat(10_000));
+            let body = json!({"error": {"message": m}}).to_string();
+            let _ = rq.respond(tiny_http::Response::from_string(body).with_status_code(400));
+        }
+    });
+    let cache = temp_dir("check-escape");
+    let o = vispred_with_key(
+        &["vlm", "check", "--vlm", "openai:m", "--vlm-base-url", &base],
+        &cache,
+        "OPENAI_API_KEY",
+        ODD_KEY,
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{t}");
+    assert!(t.contains("HTTP 400") && t.contains("slow down \\u{1b}[31m\\u{1b}]0;TITLE\\u{7} <redacted>"), "{t}");
+    assert!(t.len() < 1000, "the error is cut: {} bytes", t.len());
+    assert_no_raw_controls(&t);
 }
 
 /// A ViLa "model" for Cover: covers each goal target with its block.
@@ -404,6 +495,45 @@ fn a_spent_vlm_budget_stops_proposing_and_keeps_the_model() {
         assert_eq!(o.status.code(), Some(2), "{}", text(&o));
         assert!(text(&o).contains(bad.split('=').next().unwrap()), "{}", text(&o));
     }
+}
+
+#[test]
+fn a_key_the_model_echoes_reaches_no_transcript_cache_or_output() {
+    let (base, log) = server(Api::OpenAi, |user| format!("{}\n\nAuthorization: Bearer {KEY}", proposer_cover(user)));
+    let cache = temp_dir("learn-vlm-echo-cache");
+    let out = temp_dir("learn-vlm-echo");
+    let o =
+        learn_cover_with_vlm(Api::OpenAi, &base, &cache, &out, &["--num-tasks", "5", "--set", "learn.iterations=1"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(!log.lock().unwrap().is_empty());
+    let transcript = std::fs::read_to_string(out.join("transcript.md")).unwrap();
+    assert!(transcript.contains("Authorization: Bearer <redacted>"), "the echo is in the transcript, redacted");
+    assert!(!t.contains(KEY), "{t}");
+    assert_no_key(&out, KEY);
+    assert_no_key(&cache, KEY);
+}
+
+#[test]
+fn a_server_that_reports_no_tokens_still_spends_the_token_budget() {
+    let api = Api::OpenAi;
+    let count = Arc::new(Mutex::new(0));
+    let count2 = count.clone();
+    let (base, _) = faulty_server(api, proposer_cover, move |_| {
+        *count2.lock().unwrap() += 1;
+        Some(Fault::NoUsage)
+    });
+    let cache = temp_dir("learn-vlm-nousage-cache");
+    let out = temp_dir("learn-vlm-nousage");
+    let o = learn_cover_with_vlm(api, &base, &cache, &out, &["--num-tasks", "5", "--set", "vlm.max_tokens=200"]);
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    // The first prompt alone is well over 800 bytes: its estimate spends the budget.
+    assert!(t.contains("proposing stopped: the VLM token budget is spent ("), "{t}");
+    assert_eq!(*count.lock().unwrap(), 1, "one reply, then the budget is spent");
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(results["learning"]["vlm_input_tokens"].as_u64().unwrap() > 200, "{}", results["learning"]);
+    assert!(results["learning"]["vlm_output_tokens"].as_u64().unwrap() > 0, "{}", results["learning"]);
 }
 
 #[test]

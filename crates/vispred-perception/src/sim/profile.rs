@@ -331,6 +331,8 @@ mod tests {
         assert!(e.line == 2 && e.message.contains("sight.unseen"), "{e}");
         let e = PerceptionProfile::parse("[rates\n", "p.toml").unwrap_err();
         assert_eq!(e.line, 1, "{e}");
+        let e = PerceptionProfile::parse("\nname = \"a\\u001b]0;x\\u0007\"\n", "p.toml").unwrap_err();
+        assert_eq!(e.to_string(), "p.toml:2: `name` contains a control character");
         let e = PerceptionProfile::load("/nonexistent/profile.toml").unwrap_err();
         assert!(e.to_string().contains("/nonexistent/profile.toml") && e.message.contains("vlm-like"), "{e}");
     }

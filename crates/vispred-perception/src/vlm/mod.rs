@@ -158,7 +158,11 @@ pub struct Usage {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reply {
+    /// What the model said, as [`VlmClient::complete`] makes it safe to keep and show: no
+    /// control characters but line breaks and tabs, no API key, at most [`MAX_REPLY_BYTES`].
     pub text: String,
+    /// The tokens the exchange is accounted with ([`accounted_usage`]), not the server's
+    /// own report.
     pub usage: Usage,
     /// Wall time of the successful HTTP exchange (zero for a cache hit).
     pub latency: Duration,

@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use vispred_core::text::{escape_control, for_message};
 use vispred_perception::vlm::{ClientConfig, Message, Part, Request, VlmClient};
 
 use crate::Exit;
@@ -49,16 +50,19 @@ fn check(args: &VlmArgs) -> Result<u8, Exit> {
         max_tokens: 16,
         seed: Some(0),
     };
+    // The client hands back replies and errors clean already; what is printed is escaped
+    // again (and the reply cut to a line) so that nothing from the server reaches the
+    // terminal raw even if that ever changes.
     match client.complete(&request) {
         Ok(reply) => {
-            println!("model:    {}", client.spec());
-            println!("reply:    {}", reply.text.trim());
+            println!("model:    {}", escape_control(&client.spec().to_string()));
+            println!("reply:    {}", for_message(reply.text.trim(), 500));
             println!("latency:  {:.3} s ({} attempt(s))", reply.latency.as_secs_f64(), reply.attempts);
             println!("tokens:   {} in, {} out", reply.usage.input_tokens, reply.usage.output_tokens);
             Ok(0)
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", escape_control(&e.to_string()));
             Ok(1)
         }
     }
