@@ -1,6 +1,8 @@
 //! Helpers shared by the CLI tests: scratch directories, the three VLM APIs' reply formats,
-//! and a check that no file holds an API key.
+//! a check that no file holds an API key, and a scripted VLM server (`vlm_server`).
 #![allow(dead_code)]
+
+pub mod vlm_server;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
