@@ -150,9 +150,9 @@ impl<'m> Chat<'m> {
 
 /// `before` plus the replies and tokens of `turns`.
 pub fn used_by<'t>(turns: impl IntoIterator<Item = &'t Turn>, before: (u64, u64)) -> (u64, u64) {
-    turns.into_iter().fold(before, |(r, t), turn| {
-        (r + 1, t.saturating_add(turn.input_tokens).saturating_add(turn.output_tokens))
-    })
+    turns
+        .into_iter()
+        .fold(before, |(r, t), turn| (r + 1, t.saturating_add(turn.input_tokens).saturating_add(turn.output_tokens)))
 }
 
 /// blake3 of a reply, hex, 16 digits.
