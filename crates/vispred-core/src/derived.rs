@@ -17,7 +17,7 @@ use crate::object::{ObjectId, Objects};
 use crate::parse::{ParseCtx, VarScope, parse_formula, parse_var_decls, syntax_error};
 use crate::predicate::{Predicate, PredicateId, PredicateKind, PredicateTable};
 use crate::sexpr::{SExpr, parse_all};
-use crate::types::TypeTable;
+use crate::types::{TypeId, TypeTable};
 
 /// `head(vars[..arity]) <- body`; `vars` also holds the body's quantified variables.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -36,11 +36,17 @@ impl DerivedRule {
     pub fn to_pddl(&self, preds: &PredicateTable, types: &TypeTable, constants: &Objects) -> String {
         let fmt = FormulaFmt { vars: &self.vars, preds, types, constants };
         let arity = self.arity(preds);
-        let head = if arity == 0 {
-            format!("({})", preds.name(self.pred))
-        } else {
-            format!("({} {})", preds.name(self.pred), fmt.typed_vars(0..arity as u16))
-        };
+        let mut head = format!("({}", preds.name(self.pred));
+        for (i, v) in self.vars[..arity].iter().enumerate() {
+            // `object` may stay implicit only at the end: a bare name takes the type written
+            // after it, so `?a ?b - t` would make `?a` a `t`.
+            let implicit = v.ty == TypeId::OBJECT && self.vars[i + 1..arity].iter().all(|w| w.ty == TypeId::OBJECT);
+            head.push_str(&format!(" {}", v.name));
+            if !implicit {
+                head.push_str(&format!(" - {}", types.name(v.ty)));
+            }
+        }
+        head.push(')');
         format!("(:derived {head}\n    {})", fmt.formula(&self.body))
     }
 }
@@ -52,6 +58,9 @@ pub struct DerivedSet {
     /// Rule indices per stratum, lowest first.
     strata: Vec<Vec<usize>>,
     stratum_of: HashMap<PredicateId, usize>,
+    /// For a derived predicate, the rules of its own stratum whose bodies read it: the rules
+    /// to run again once it gains atoms.
+    readers: HashMap<PredicateId, Vec<usize>>,
 }
 
 /// A fast, deterministic hasher for small integer keys (FxHash).
@@ -108,7 +117,19 @@ impl DerivedSet {
         for (i, r) in rules.iter().enumerate() {
             strata[strata_of_preds[&r.pred]].push(i);
         }
-        Ok(DerivedSet { rules, strata, stratum_of: strata_of_preds })
+        let mut readers: HashMap<PredicateId, Vec<usize>> = HashMap::new();
+        for (i, r) in rules.iter().enumerate() {
+            let own = strata_of_preds[&r.pred];
+            r.body.visit_predicates(&mut |p, _| {
+                if strata_of_preds.get(&p) == Some(&own) {
+                    let list = readers.entry(p).or_default();
+                    if list.last() != Some(&i) {
+                        list.push(i);
+                    }
+                }
+            });
+        }
+        Ok(DerivedSet { rules, strata, stratum_of: strata_of_preds, readers })
     }
 
     pub fn rules(&self) -> &[DerivedRule] {
@@ -137,21 +158,47 @@ impl DerivedSet {
         types: &TypeTable,
         preds: &PredicateTable,
     ) -> AbstractState {
+        self.evaluate_counting(state, objects, types, preds).0
+    }
+
+    /// [`DerivedSet::evaluate`], and how many passes of a rule over its head bindings it took.
+    ///
+    /// Within a stratum a rule's body reads the stratum's predicates only positively, so the
+    /// stratum's least fixed point is reached in any order that runs a rule again whenever a
+    /// predicate it reads gained atoms. Each rule runs once, then again only after such a gain
+    /// (semi-naive at the level of rules): running every rule of the stratum until none derives
+    /// anything, as before, took n passes over n rules for a chain `(p_i) <- (p_i+1)`.
+    pub(crate) fn evaluate_counting(
+        &self,
+        state: &AbstractState,
+        objects: &Objects,
+        types: &TypeTable,
+        preds: &PredicateTable,
+    ) -> (AbstractState, usize) {
         let by_type = objects.by_type(types);
         let mut db: FxHashSet<GroundAtom> =
             state.iter().filter(|a| preds.pred(a.pred).kind != PredicateKind::Derived).copied().collect();
+        let mut passes = 0;
+        let mut queued = vec![false; self.rules.len()];
+        let mut queue = std::collections::VecDeque::new();
         for stratum in &self.strata {
-            loop {
-                let mut changed = false;
-                for &ri in stratum {
-                    changed |= self.apply_rule(&self.rules[ri], preds, &by_type, &mut db);
-                }
-                if !changed {
-                    break;
+            queue.extend(stratum.iter().copied());
+            stratum.iter().for_each(|&ri| queued[ri] = true);
+            while let Some(ri) = queue.pop_front() {
+                queued[ri] = false;
+                passes += 1;
+                let rule = &self.rules[ri];
+                if self.apply_rule(rule, preds, &by_type, &mut db) {
+                    for &rj in self.readers.get(&rule.pred).map_or(&[][..], Vec::as_slice) {
+                        if !queued[rj] {
+                            queued[rj] = true;
+                            queue.push_back(rj);
+                        }
+                    }
                 }
             }
         }
-        db.into_iter().collect()
+        (db.into_iter().collect(), passes)
     }
 
     /// One pass of `rule` over all head bindings; returns whether a new atom was derived.

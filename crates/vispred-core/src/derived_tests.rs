@@ -201,3 +201,174 @@ fn printing_then_parsing_gives_the_same_rules() {
     let again = parse_derived_rules(&text, "printed", &w.types, &mut preds2, &w.objects).unwrap();
     assert_eq!(again, set.rules());
 }
+
+/// The fixed point as it was computed before rules ran only when a predicate they read had
+/// grown: every rule of the stratum, over and over, until none derives anything.
+fn evaluate_naive(set: &DerivedSet, state: &AbstractState, w: &World) -> AbstractState {
+    let by_type = w.objects.by_type(&w.types);
+    let mut db: FxHashSet<GroundAtom> =
+        state.iter().filter(|a| w.preds.pred(a.pred).kind != PredicateKind::Derived).copied().collect();
+    for stratum in set.strata() {
+        loop {
+            let mut changed = false;
+            for &ri in stratum {
+                changed |= set.apply_rule(&set.rules()[ri], &w.preds, &by_type, &mut db);
+            }
+            if !changed {
+                break;
+            }
+        }
+    }
+    db.into_iter().collect()
+}
+
+/// `(:derived (P0) (P1))` ... `(:derived (Pn) (Base))`, listed so that each rule can fire only
+/// after the one below it: the order that made the naive fixed point take n passes.
+fn chain(n: usize) -> (World, DerivedSet) {
+    let mut w = world();
+    prim(&mut w.preds, "Base", vec![]);
+    let mut text: String = (0..n).map(|i| format!("(:derived (P{i}) (P{}))\n", i + 1)).collect();
+    text.push_str(&format!("(:derived (P{n}) (Base))\n"));
+    let rules = parse_derived_rules(&text, "chain", &w.types, &mut w.preds, &w.objects).unwrap();
+    let set = DerivedSet::new(rules, &w.preds).unwrap();
+    (w, set)
+}
+
+#[test]
+fn a_rule_chain_takes_passes_linear_in_its_length() {
+    let n = 10_000;
+    let (w, set) = chain(n);
+    let base = AbstractState::from_atoms(vec![GroundAtom::new(w.preds.get("Base").unwrap(), &[])]);
+    let (full, passes) = set.evaluate_counting(&base, &w.objects, &w.types, &w.preds);
+    assert_eq!(full.len(), n + 2, "Base and every P_i");
+    // Each rule once, then each again after the rule below it fired: 2n + 1, where the naive
+    // fixed point ran n + 1 rules in each of n + 2 passes.
+    assert_eq!(passes, 2 * n + 1);
+    let (none, passes) = set.evaluate_counting(&AbstractState::new(), &w.objects, &w.types, &w.preds);
+    assert!(none.is_empty());
+    assert_eq!(passes, n + 1);
+    let (w, small) = chain(200);
+    let base = AbstractState::from_atoms(vec![GroundAtom::new(w.preds.get("Base").unwrap(), &[])]);
+    assert_eq!(small.evaluate(&base, &w.objects, &w.types, &w.preds), evaluate_naive(&small, &base, &w));
+}
+
+/// A random rule set over the test world: derived predicates D0..D4 whose bodies mix
+/// primitives, each other (recursively, possibly not stratifiable), `and`, `or`, `not`,
+/// `imply`, `exists`, `forall`, `=` and counts; and a random state of primitive atoms.
+fn random_rules(seed: u64) -> (String, Vec<(&'static str, Vec<&'static str>)>) {
+    let mut r = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut next = move |n: u64| {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        r % n
+    };
+    const PREDS: [(&str, &[&str]); 9] = [
+        ("On", &["block", "block"]),
+        ("DirectlyOn", &["block", "block"]),
+        ("DirectlyOnPlate", &["block", "plate"]),
+        ("Holding", &["robot", "block"]),
+        ("D0", &["block"]),
+        ("D1", &["block", "block"]),
+        ("D2", &[]),
+        ("D3", &["plate"]),
+        ("D4", &["block"]),
+    ];
+    fn constant(ty: &str, k: u64) -> &'static str {
+        match ty {
+            "block" => ["a", "b", "c", "d", "e"][k as usize % 5],
+            "plate" => ["p1", "p2"][k as usize % 2],
+            _ => "r",
+        }
+    }
+    fn formula(next: &mut dyn FnMut(u64) -> u64, vars: &mut Vec<(String, &'static str)>, depth: u32) -> String {
+        let term = |next: &mut dyn FnMut(u64) -> u64, vars: &[(String, &'static str)], ty: &'static str| {
+            let of: Vec<&String> = vars.iter().filter(|(_, t)| *t == ty).map(|(v, _)| v).collect();
+            if of.is_empty() || next(4) == 0 {
+                constant(ty, next(5)).to_string()
+            } else {
+                of[next(of.len() as u64) as usize].clone()
+            }
+        };
+        let quantified = |next: &mut dyn FnMut(u64) -> u64, vars: &mut Vec<(String, &'static str)>, q: &str| {
+            let ty = ["block", "plate"][next(2) as usize];
+            let v = format!("?v{}", vars.len());
+            vars.push((v.clone(), ty));
+            let body = formula(next, vars, depth - 1);
+            vars.pop();
+            format!("({q} ({v} - {ty}) {body})")
+        };
+        match if depth == 0 { 0 } else { next(9) } {
+            0..=2 => {
+                let (name, params) = PREDS[next(PREDS.len() as u64) as usize];
+                let args: Vec<String> = params.iter().map(|&t| term(next, vars, t)).collect();
+                if args.is_empty() { format!("({name})") } else { format!("({name} {})", args.join(" ")) }
+            }
+            3 => format!("(and {} {})", formula(next, vars, depth - 1), formula(next, vars, depth - 1)),
+            4 => format!("(or {} {})", formula(next, vars, depth - 1), formula(next, vars, depth - 1)),
+            5 => format!("(not {})", formula(next, vars, depth - 1)),
+            6 => {
+                let q = if next(2) == 0 { "exists" } else { "forall" };
+                quantified(next, vars, q)
+            }
+            7 => {
+                if next(2) == 0 {
+                    format!("(= {} {})", term(next, vars, "block"), term(next, vars, "block"))
+                } else {
+                    format!("(imply {} {})", formula(next, vars, depth - 1), formula(next, vars, depth - 1))
+                }
+            }
+            _ => {
+                let v = format!("?v{}", vars.len());
+                vars.push((v.clone(), "block"));
+                let body = formula(next, vars, depth - 1);
+                vars.pop();
+                let op = [">=", "<=", "=", ">", "<"][next(5) as usize];
+                format!("({op} (count ({v} - block) {body}) {})", next(4))
+            }
+        }
+    }
+    let mut text = String::new();
+    for _ in 0..2 + next(6) {
+        let (name, params) = PREDS[4 + next(5) as usize];
+        let mut vars: Vec<(String, &'static str)> =
+            params.iter().enumerate().map(|(i, &t)| (format!("?h{i}"), t)).collect();
+        let head: String = vars.iter().map(|(v, t)| format!(" {v} - {t}")).collect();
+        let depth = 1 + next(3) as u32;
+        let body = formula(&mut next, &mut vars, depth);
+        text.push_str(&format!("(:derived ({name}{head}) {body})\n"));
+    }
+    let mut state = Vec::new();
+    for (name, params) in &PREDS[..4] {
+        for _ in 0..next(5) {
+            let args: Vec<&'static str> = params.iter().map(|t| constant(t, next(5))).collect();
+            state.push((*name, args));
+        }
+    }
+    (text, state)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn rules_run_on_growth_reach_the_naive_fixed_point(seed in proptest::prelude::any::<u64>()) {
+        let (text, atoms) = random_rules(seed);
+        let mut w = world();
+        for name in ["D0", "D1", "D2", "D3", "D4"] {
+            let params = match name {
+                "D0" | "D4" => vec![w.types.get("block").unwrap()],
+                "D1" => vec![w.types.get("block").unwrap(); 2],
+                "D3" => vec![w.types.get("plate").unwrap()],
+                _ => vec![],
+            };
+            w.preds.add(Predicate { name: name.into(), params, param_names: vec![], kind: PredicateKind::Derived }).unwrap();
+        }
+        let rules = parse_derived_rules(&text, "random", &w.types, &mut w.preds, &w.objects)
+            .unwrap_or_else(|e| panic!("{e}\n{text}"));
+        let Ok(set) = DerivedSet::new(rules, &w.preds) else { return Ok(()) }; // not stratifiable
+        let state = AbstractState::from_atoms(atoms.iter().map(|(p, args)| atom(&w, p, args)).collect());
+        let fast = set.evaluate(&state, &w.objects, &w.types, &w.preds);
+        proptest::prop_assert_eq!(fast, evaluate_naive(&set, &state, &w), "{}", text);
+    }
+}

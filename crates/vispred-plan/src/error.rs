@@ -1,6 +1,10 @@
 //! Errors of the planner crate.
 
+use std::fmt;
+
 use vispred_core::{CoreError, SyntaxError};
+
+use crate::limits::Bytes;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
@@ -12,4 +16,27 @@ pub enum PlanError {
     Unsupported(String),
     #[error("{0}")]
     Invalid(String),
+    /// The deadline of a [`crate::limits::Budget`] passed (Fast Downward's exit code 23).
+    #[error("time limit reached while {phase}")]
+    Timeout { phase: Phase },
+    /// The process's resident memory passed a [`crate::limits::Budget`]'s (Fast Downward's
+    /// exit code 22).
+    #[error("memory limit of {} reached while {phase} ({} resident)", Bytes(*.limit), Bytes(*.used))]
+    OutOfMemory { phase: Phase, limit: u64, used: u64 },
+}
+
+/// Where a limit was hit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Grounding,
+    Search,
+}
+
+impl fmt::Display for Phase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Phase::Grounding => "grounding",
+            Phase::Search => "searching",
+        })
+    }
 }

@@ -14,6 +14,7 @@ pub mod axioms;
 pub mod error;
 pub mod ground;
 pub mod heuristic;
+pub mod limits;
 pub mod pddl;
 pub mod plan;
 pub mod search;
@@ -24,8 +25,9 @@ pub mod validate;
 #[cfg(test)]
 mod testutil;
 
-pub use error::PlanError;
-pub use ground::{GroundConfig, ground, ground_with};
+pub use error::{Phase, PlanError};
+pub use ground::{GroundConfig, ground, ground_with, ground_with_limits};
 pub use heuristic::HeuristicKind;
+pub use limits::Budget;
 pub use search::{Limits, Outcome, Plan, PlanStream, SearchKind, Space, Stats, StreamItem};
 pub use task::GroundTask;

@@ -498,9 +498,25 @@ pub struct PlanArgs {
     /// actions the goal does not depend on (one plan drops them, as Fast Downward does).
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
     pub plans: u32,
-    /// Give up after this many seconds (exit code 23).
-    #[arg(long, value_name = "SECS", value_parser = parse_timeout, allow_negative_numbers = true)]
+    /// Give up after this many seconds (exit code 23): reading, grounding and search together.
+    #[arg(
+        long,
+        value_name = "SECS",
+        // At most a week: past about 10^19 s no deadline is representable (finding 5).
+        value_parser = |s: &str| parse_timeout(s).and_then(|v| match v <= 604_800.0 {
+            true => Ok(v),
+            false => Err(format!("`{s}` is not a number of seconds in (0, 604800]")),
+        }),
+        allow_negative_numbers = true
+    )]
     pub timeout: Option<f64>,
+    /// Give up once the process's resident memory exceeds SIZE (exit code 22), in grounding or
+    /// search: bytes, or a number with a binary unit K, M, G or T (200M, 8G). Default: 3/4 of
+    /// the machine's memory (MemTotal, or the cgroup's memory limit if lower), 8G where
+    /// neither can be read.
+    #[arg(long, value_name = "SIZE", value_parser = |s: &str| vispred_plan::limits::parse_memory_size(s)
+        .ok_or_else(|| format!("`{s}` is not a memory size (bytes, or with K, M, G or T: 200M, 8G)")))]
+    pub memory_limit: Option<u64>,
     /// Also write the plan to FILE (with --plans K > 1: FILE.1 ... FILE.K).
     #[arg(long, value_name = "FILE")]
     pub plan_file: Option<PathBuf>,

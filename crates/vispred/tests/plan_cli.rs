@@ -216,7 +216,7 @@ fn bad_input_gets_one_clear_line_and_exit_code_2() {
     assert_bad_input(&["plan", s(&d), s(&bad_problem)], &format!("{}:1:41: unknown predicate `nope`", s(&bad_problem)));
     assert_bad_input(&["plan", s(&d), s(&p), "--heuristic", "hmm"], "unknown heuristic `hmm`");
     assert_bad_input(&["plan", s(&d), s(&p), "--search", "dfs"], "unknown search `dfs`");
-    assert_bad_input(&["plan", s(&d), s(&p), "--timeout", "-1"], "not a positive number");
+    assert_bad_input(&["plan", s(&d), s(&p), "--timeout", "-1"], "invalid value '-1' for '--timeout <SECS>'");
     assert_bad_input(
         &["plan", s(&d), "/nonexistent/problem.pddl"],
         "cannot read /nonexistent/problem.pddl: no such file",
@@ -329,4 +329,134 @@ fn action_costs_are_planned_validated_and_optimal_with_a_star() {
     }
     let o = vispred(&["plan", s(&d), s(&p), "--cost-type", "double"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// Runs vispred and waits for it to end, at most `guard`: a run still going then is killed and
+/// fails the test. A guard against hanging, not a measurement: the runs it watches end within
+/// a few seconds when the limits work, and never (or only after minutes) when they do not.
+fn vispred_ending(args: &[&str], guard: std::time::Duration) -> Output {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vispred"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run vispred");
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("wait for vispred").is_none() {
+        if start.elapsed() > guard {
+            child.kill().ok();
+            let o = child.wait_with_output().unwrap();
+            panic!("vispred {args:?} had not ended after {guard:?}: {}", stdout(&o));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// One action with six parameters over 100 objects: 10^12 instances to enumerate (finding 7 of
+/// the adversarial pass; it grew about 1.5 GB/s under `--timeout 5`).
+fn six_parameters(name: &str, precondition: &str) -> (PathBuf, PathBuf) {
+    let d = write(
+        &format!("{name}-d.pddl"),
+        &format!(
+            "(define (domain six) (:requirements :typing :equality) (:types obj)
+              (:predicates (p ?a ?b ?c ?d ?e ?f - obj) (done))
+              (:action a :parameters (?a ?b ?c ?d ?e ?f - obj) :precondition {precondition}
+                :effect (and (p ?a ?b ?c ?d ?e ?f) (done))))"
+        ),
+    );
+    let objects: Vec<String> = (0..100).map(|i| format!("o{i}")).collect();
+    let p = write(
+        &format!("{name}-p.pddl"),
+        &format!("(define (problem six) (:domain six) (:objects {} - obj) (:init) (:goal (done)))", objects.join(" ")),
+    );
+    (d, p)
+}
+
+const GUARD: std::time::Duration = std::time::Duration::from_secs(120);
+
+#[test]
+fn grounding_ends_at_the_timeout_with_exit_code_23() {
+    // The precondition fails only once the last parameter is bound: 10^12 bindings to try,
+    // none kept, so time runs out long before memory does.
+    let (d, p) = six_parameters("slow", "(and (= ?e ?f) (not (= ?e ?f)))");
+    let o = vispred_ending(&["plan", s(&d), s(&p), "--timeout", "2"], GUARD);
+    assert_eq!(o.status.code(), Some(23), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("; no plan: time limit of 2 s reached while grounding"), "{}", stdout(&o));
+}
+
+#[test]
+fn grounding_ends_at_the_memory_limit_with_exit_code_22() {
+    // Every binding is an action: the grounder's memory grows until the limit stops it.
+    let (d, p) = six_parameters("big", "()");
+    let o = vispred_ending(&["plan", s(&d), s(&p), "--memory-limit", "200M"], GUARD);
+    assert_eq!(o.status.code(), Some(22), "{}{}", stdout(&o), stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("; no plan: memory limit of 200 MiB reached while grounding ("), "{out}");
+    // The same with the timeout the finding was run with: memory ends it first.
+    let o = vispred_ending(&["plan", s(&d), s(&p), "--timeout", "60", "--memory-limit", "200M"], GUARD);
+    assert_eq!(o.status.code(), Some(22), "{}{}", stdout(&o), stderr(&o));
+}
+
+#[test]
+fn search_ends_at_the_memory_limit_with_exit_code_22() {
+    // 2^30 states, all with g below the goal's: blind A* must keep them all.
+    let d = write(
+        "lamps.pddl",
+        "(define (domain lamps) (:requirements :negative-preconditions) (:predicates (lit ?x))
+          (:action on :parameters (?x) :precondition (not (lit ?x)) :effect (lit ?x))
+          (:action off :parameters (?x) :precondition (lit ?x) :effect (not (lit ?x))))",
+    );
+    let lamps: Vec<String> = (0..30).map(|i| format!("l{i}")).collect();
+    let goal: String = lamps.iter().map(|l| format!(" (lit {l})")).collect();
+    let p = write(
+        "lamps-p.pddl",
+        &format!("(define (problem lamps) (:domain lamps) (:objects {}) (:init) (:goal (and{goal})))", lamps.join(" ")),
+    );
+    for extra in [&["--search", "astar"][..], &["--plans", "2"]] {
+        let mut args = vec!["plan", s(&d), s(&p), "--heuristic", "blind", "--memory-limit", "100M"];
+        args.extend(extra);
+        let o = vispred_ending(&args, GUARD);
+        assert_eq!(o.status.code(), Some(22), "{extra:?}: {}{}", stdout(&o), stderr(&o));
+        assert!(stdout(&o).contains("; no plan: memory limit of 100 MiB reached while searching ("), "{}", stdout(&o));
+    }
+}
+
+#[test]
+fn limits_out_of_range_get_one_clear_line_and_exit_code_2() {
+    let d = write("d.pddl", TINY_DOMAIN);
+    let p = write("p.pddl", "(define (problem p) (:domain t) (:init) (:goal (p)))");
+    // 1e20 s once panicked converting to a Duration (finding 5).
+    for bad in ["1e20", "NaN", "inf", "0", "-0.5"] {
+        assert_bad_input(&["plan", s(&d), s(&p), "--timeout", bad], &format!("invalid value '{bad}' for '--timeout"));
+    }
+    for bad in ["--memory-limit=lots", "--memory-limit=-1G", "--memory-limit=0", "--memory-limit=12Q"] {
+        assert_bad_input(&["plan", s(&d), s(&p), bad], "is not a memory size");
+    }
+    let o = vispred(&["plan", s(&d), s(&p), "--timeout", "86400", "--memory-limit", "8G"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let help = stdout(&vispred(&["plan", "--help"]));
+    assert!(help.contains("--memory-limit <SIZE>") && help.contains("3/4 of the machine's memory"), "{help}");
+}
+
+#[test]
+fn a_chain_of_100000_derived_rules_plans() {
+    // (:derived (p0) (p1)) ... (:derived (p100000) (base)), each rule before the one it waits
+    // for: grounding it took minutes when every round looked at every rule (finding 8).
+    let n = 100_000;
+    let preds: String = (0..=n).map(|i| format!(" (p{i})")).collect();
+    let rules: String = (0..n).map(|i| format!("(:derived (p{i}) (p{}))\n", i + 1)).collect();
+    let d = write(
+        "chain.pddl",
+        &format!(
+            "(define (domain chain) (:requirements :derived-predicates) (:predicates (base) (done){preds})\n{rules}(:derived (p{n}) (base))\n(:action finish :parameters () :precondition (p0) :effect (done)))"
+        ),
+    );
+    let p = write("chain-p.pddl", "(define (problem c) (:domain chain) (:init (base)) (:goal (done)))");
+    let o = vispred(&["plan", s(&d), s(&p)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("; task: 100002 facts (100001 derived), 1 actions, 100001 axioms in 1 strata"), "{out}");
+    assert!(out.contains("(finish)"), "{out}");
 }

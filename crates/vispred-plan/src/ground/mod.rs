@@ -1,6 +1,7 @@
 //! Grounding: normalise the lifted model, compute relaxed reachability, and instantiate the
 //! reachable actions and axioms over dense fact ids (static facts folded away).
 
+mod join;
 mod normalize;
 mod reach;
 mod relevance;
@@ -8,7 +9,8 @@ mod relevance;
 use vispred_core::derived::stratify_graph;
 use vispred_core::{CostTerm, Domain, FxHashMap, FxHashSet, GroundAtom, ObjectId, Problem, Slot, Term, TypeId};
 
-use crate::error::PlanError;
+use crate::error::{Phase, PlanError};
+use crate::limits::{Budget, Meter};
 use crate::task::{CountCond, CountSide, Fact, FactId, GroundAction, GroundEffect, GroundRule, GroundTask};
 use normalize::{NCount, NLit, Normalized, normalize};
 use reach::{Grounder, ground_atom};
@@ -71,7 +73,22 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<GroundTask, PlanErro
 
 /// [`ground`] with instantiation settings.
 pub fn ground_with(domain: &Domain, problem: &Problem, config: &GroundConfig) -> Result<GroundTask, PlanError> {
-    let mut task = ground_reachable(domain, problem, config)?;
+    ground_with_limits(domain, problem, config, &Budget::unlimited())
+}
+
+/// [`ground_with`] within `budget`: [`PlanError::Timeout`] once its deadline passes and
+/// [`PlanError::OutOfMemory`] once the process holds more than its memory, checked every
+/// thousand or so facts, bindings or instances, so grounding stops soon after either.
+pub fn ground_with_limits(
+    domain: &Domain,
+    problem: &Problem,
+    config: &GroundConfig,
+    budget: &Budget,
+) -> Result<GroundTask, PlanError> {
+    let mut meter = Meter::new(budget, Phase::Grounding);
+    meter.check()?;
+    let mut task = ground_reachable(domain, problem, config, &mut meter)?;
+    meter.check()?;
     relevance::prune_irrelevant(&mut task, config.goal_relevance);
     if config.sort_by_name {
         task.actions.sort_by(|a, b| a.name.cmp(&b.name));
@@ -84,12 +101,14 @@ pub(crate) fn ground_reachable(
     domain: &Domain,
     problem: &Problem,
     config: &GroundConfig,
+    meter: &mut Meter,
 ) -> Result<GroundTask, PlanError> {
-    let norm = normalize(domain, &problem.goal);
+    let inhabited = inhabited_types(domain, problem);
+    let norm = normalize(domain, &problem.goal, &inhabited);
     let init: FxHashSet<GroundAtom> =
         problem.init.iter().filter(|a| !norm.preds[a.pred.index()].derived).copied().collect();
     let grounder = Grounder::new(&norm, &problem.objects, &domain.types, init, config.distinct_objects);
-    let reach = grounder.run();
+    let reach = grounder.run(meter)?;
     let strata = pred_strata(&norm)?;
 
     // Fact ids: basic (changeable primitive) facts first, then derived ones.
@@ -110,6 +129,7 @@ pub(crate) fn ground_reachable(
                 continue;
             }
             for a in atoms {
+                meter.tick()?;
                 fact_of.insert(*a, facts.len() as FactId);
                 facts.push(Fact { atom: *a, name: name_of(a) });
             }
@@ -120,6 +140,7 @@ pub(crate) fn ground_reachable(
 
     let mut actions = Vec::with_capacity(reach.actions.len());
     for (ai, binding) in &reach.actions {
+        meter.tick()?;
         let na = &norm.actions[*ai];
         let hla = &domain.hlas[na.hla];
         let mut act = GroundAction {
@@ -144,10 +165,12 @@ pub(crate) fn ground_reachable(
         act.pre_neg = pre_neg;
         act.add = na.add.iter().map(|e| fact_of[&ground_atom(e, binding)]).collect();
         act.del = na.del.iter().filter_map(|e| fact_of.get(&ground_atom(e, binding)).copied()).collect();
+        meter.grow(action_bytes(&act));
         actions.push(act);
     }
-    add_conditional_effects(&norm, &reach.effects, &reach.actions, &fact_of, &is_static, &mut actions);
+    add_conditional_effects(&norm, &reach.effects, &reach.actions, &fact_of, &is_static, &mut actions, meter)?;
     for act in &mut actions {
+        meter.tick()?;
         simplify_effects(act);
         for v in [&mut act.pre_pos, &mut act.pre_neg, &mut act.add, &mut act.del] {
             v.sort_unstable();
@@ -161,6 +184,7 @@ pub(crate) fn ground_reachable(
     let mut axiom_strata: Vec<Vec<GroundRule>> = vec![Vec::new(); n_strata];
     let mut seen_rules: FxHashSet<GroundRule> = FxHashSet::default();
     for (ri, binding) in &reach.rules {
+        meter.tick()?;
         let nr = &norm.rules[*ri];
         let head = fact_of[&ground_atom(&nr.head, binding)];
         let mut rule = GroundRule { head, pos: Vec::new(), neg: Vec::new(), counts: Vec::new() };
@@ -181,13 +205,22 @@ pub(crate) fn ground_reachable(
                 }
                 NLit::Eq { .. } => {} // checked while joining
                 NLit::Count { op, negated, lhs, rhs } => {
-                    let side = |c: &NCount| match c {
-                        NCount::Int(i) => CountSide::Int(*i),
-                        NCount::Atoms { atom, slots } => {
-                            CountSide::Facts(count_facts(&grounder, atom, slots, binding, &nr.var_types, &fact_of))
-                        }
+                    let mut side = |c: &NCount| -> Result<CountSide, PlanError> {
+                        Ok(match c {
+                            NCount::Int(i) => CountSide::Int(*i),
+                            NCount::Atoms { atom, slots } => CountSide::Facts(count_facts(
+                                &grounder,
+                                atom,
+                                slots,
+                                binding,
+                                &nr.var_types,
+                                &fact_of,
+                                meter,
+                            )?),
+                        })
                     };
-                    rule.counts.push(CountCond { op: *op, negated: *negated, lhs: side(lhs), rhs: side(rhs) });
+                    let (lhs, rhs) = (side(lhs)?, side(rhs)?);
+                    rule.counts.push(CountCond { op: *op, negated: *negated, lhs, rhs });
                 }
             }
         }
@@ -195,6 +228,7 @@ pub(crate) fn ground_reachable(
         rule.pos.dedup();
         rule.neg.sort_unstable();
         rule.neg.dedup();
+        meter.grow(rule_bytes(&rule));
         if possible && seen_rules.insert(rule.clone()) {
             axiom_strata[strata[facts[head as usize].atom.pred.index()]].push(rule);
         }
@@ -218,6 +252,11 @@ pub(crate) fn ground_reachable(
     task.init.dedup();
     set_goal(&mut task, &norm, &grounder);
     Ok(task)
+}
+
+/// Per type, whether the problem has an object of it.
+pub(crate) fn inhabited_types(domain: &Domain, problem: &Problem) -> Vec<bool> {
+    problem.objects.by_type(&domain.types).iter().map(|objs| !objs.is_empty()).collect()
 }
 
 /// The fluent facts a conjunction of literals needs true and false under `binding`; `None`
@@ -256,13 +295,15 @@ fn add_conditional_effects(
     fact_of: &FxHashMap<GroundAtom, FactId>,
     is_static: &dyn Fn(&GroundAtom) -> bool,
     actions: &mut [GroundAction],
-) {
+    meter: &mut Meter,
+) -> Result<(), PlanError> {
     if instances.is_empty() {
-        return;
+        return Ok(());
     }
     let index: FxHashMap<(usize, &[u32]), usize> =
         reached_actions.iter().enumerate().map(|(i, (ai, b))| ((*ai, b.as_slice()), i)).collect();
     for (ai, ei, binding) in instances {
+        meter.tick()?;
         let na = &norm.actions[*ai];
         let Some(&act_i) = index.get(&(*ai, &binding[..na.num_params])) else {
             continue; // an instance the grounder dropped (repeated objects)
@@ -293,9 +334,32 @@ fn add_conditional_effects(
             add.dedup();
             del.sort_unstable();
             del.dedup();
-            act.effects.push(GroundEffect { cond_pos, cond_neg, add, del });
+            let effect = GroundEffect { cond_pos, cond_neg, add, del };
+            meter.grow(effect_bytes(&effect));
+            act.effects.push(effect);
         }
     }
+    Ok(())
+}
+
+/// What a ground action holds on the heap, roughly (the budget's stand-in without /proc).
+fn action_bytes(a: &GroundAction) -> usize {
+    let facts = a.pre_pos.len() + a.pre_neg.len() + a.add.len() + a.del.len();
+    std::mem::size_of::<GroundAction>() + a.name.len() + a.args.len() * 4 + facts * 4
+}
+
+fn effect_bytes(e: &GroundEffect) -> usize {
+    std::mem::size_of::<GroundEffect>() + (e.cond_pos.len() + e.cond_neg.len() + e.add.len() + e.del.len()) * 4
+}
+
+fn rule_bytes(r: &GroundRule) -> usize {
+    let counted: usize = r
+        .counts
+        .iter()
+        .flat_map(|c| [&c.lhs, &c.rhs])
+        .map(|s| if let CountSide::Facts(f) = s { f.len() * 4 } else { 0 })
+        .sum();
+    2 * std::mem::size_of::<GroundRule>() + (r.pos.len() + r.neg.len()) * 8 + counted * 2
 }
 
 /// Drops conditions that cannot matter, as Fast Downward's translator does: deleting a false
@@ -395,7 +459,8 @@ fn count_facts(
     binding: &[u32],
     var_types: &[TypeId],
     fact_of: &FxHashMap<GroundAtom, FactId>,
-) -> Vec<FactId> {
+    meter: &mut Meter,
+) -> Result<Vec<FactId>, PlanError> {
     let mut b = binding.to_vec();
     let mut out = Vec::new();
     // Odometer over the counted slots' type domains.
@@ -403,6 +468,7 @@ fn count_facts(
     if domains.iter().all(|d| !d.is_empty()) {
         let mut idx = vec![0usize; slots.len()];
         'outer: loop {
+            meter.tick()?;
             for (k, &s) in slots.iter().enumerate() {
                 b[s as usize] = domains[k][idx[k]].0;
             }
@@ -425,7 +491,7 @@ fn count_facts(
     }
     out.sort_unstable();
     out.dedup();
-    out
+    Ok(out)
 }
 
 /// Stratum of every (normalised) predicate; derived predicates only matter.

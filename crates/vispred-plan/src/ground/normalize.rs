@@ -81,7 +81,9 @@ fn natom(a: &LiftedAtom) -> NAtom {
     NAtom { pred: a.pred.0, args: a.args.clone() }
 }
 
-pub(crate) fn normalize(domain: &Domain, goal: &Goal) -> Normalized {
+/// `inhabited[t]`: the problem has an object of type `t` (a quantifier over an empty type is
+/// decided without its body).
+pub(crate) fn normalize(domain: &Domain, goal: &Goal, inhabited: &[bool]) -> Normalized {
     let preds = domain
         .predicates
         .iter()
@@ -91,7 +93,7 @@ pub(crate) fn normalize(domain: &Domain, goal: &Goal) -> Normalized {
             derived: p.kind == PredicateKind::Derived,
         })
         .collect();
-    let mut n = Normalizer { preds, rules: Vec::new() };
+    let mut n = Normalizer { preds, rules: Vec::new(), inhabited };
     for r in domain.derived.rules() {
         let var_types: Vec<TypeId> = r.vars.iter().map(|v| v.ty).collect();
         let arity = n.preds[r.pred.index()].params.len();
@@ -123,12 +125,13 @@ pub(crate) fn normalize(domain: &Domain, goal: &Goal) -> Normalized {
     Normalized { preds: n.preds, rules: n.rules, actions, goal }
 }
 
-struct Normalizer {
+struct Normalizer<'a> {
     preds: Vec<NPred>,
     rules: Vec<NRule>,
+    inhabited: &'a [bool],
 }
 
-impl Normalizer {
+impl Normalizer<'_> {
     /// The conditional effects of `h`, each condition as one conjunction.
     fn effects(&mut self, h: &Hla, hla: usize, var_types: &[TypeId]) -> Vec<NEffect> {
         let params: Vec<Slot> = (0..h.num_params as Slot).collect();
@@ -202,6 +205,12 @@ impl Normalizer {
                 out
             }
             (Formula::Imply(a, b), false) => self.conjunction(&[(a, true), (b, false)], var_types),
+            // Over a type without objects, `exists` is false and `forall` true, whatever the
+            // body: a disjunct of the body that does not mention the variable binds it by no
+            // literal, so grounding would not notice that it ranges over nothing.
+            (Formula::Exists(vs, _), p) | (Formula::Forall(vs, _), p) if self.over_nothing(vs, var_types) => {
+                if matches!(f, Formula::Exists(..)) == p { Vec::new() } else { vec![Vec::new()] }
+            }
             (Formula::Exists(_, g), true) => self.dnf(g, true, var_types),
             (Formula::Forall(_, g), false) => self.dnf(g, false, var_types),
             (Formula::Exists(_, g), false) | (Formula::Forall(_, g), true) => {
@@ -218,6 +227,11 @@ impl Normalizer {
                 vec![vec![NLit::Count { op: *op, negated: !p, lhs, rhs }]]
             }
         }
+    }
+
+    /// Some of `vs` has a type without objects.
+    fn over_nothing(&self, vs: &[Slot], var_types: &[TypeId]) -> bool {
+        vs.iter().any(|v| !self.inhabited.get(var_types[*v as usize].index()).copied().unwrap_or(true))
     }
 
     fn conjunction(&mut self, parts: &[(&Formula, bool)], var_types: &[TypeId]) -> Vec<Vec<NLit>> {

@@ -1,19 +1,37 @@
 //! Relaxed reachability: the least fixed point of facts, actions and rules reachable from the
 //! initial state when negative conditions and counts are ignored (they can only prune). Its
 //! instances are exactly the ground actions and rules worth keeping.
+//!
+//! The fixed point is semi-naive: a schema (action, rule or conditional effect, seen as a
+//! join) is looked at only when a predicate of its body gained facts (or its action an
+//! instance), and joined then only over the bindings that use at least one new fact. Before,
+//! each round looked at every schema and joined the changed ones in full, so a chain of n rules
+//! `(p_i) <- (p_i+1)`, one new fact per round, cost n rounds of n schemas. The schemas are still
+//! visited in the naive fixed point's rounds, and each join's new bindings listed in the order
+//! a full join lists them, so facts, actions and rules come out in the same order as before
+//! (which the learner's search ties depend on).
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 use vispred_core::{FxHashMap, FxHashSet, GroundAtom, ObjectId, Objects, Slot, Term, TypeId, TypeTable};
 
+use super::join::{Found, Ranges};
 use super::normalize::{NAtom, NLit, Normalized, lit_slots};
+use crate::error::PlanError;
+use crate::limits::Meter;
+
+pub(crate) use super::join::ground_atom;
 
 pub(crate) const UNBOUND: u32 = u32::MAX;
 
-/// Facts found so far, with an index by (predicate, argument position, object).
+/// Facts found so far, with an index by (predicate, argument position, object). Lists only
+/// grow, so a fact's position in its predicate's list says when it was found.
 #[derive(Default)]
 pub(crate) struct FactDb {
     pub set: FxHashSet<GroundAtom>,
     pub by_pred: Vec<Vec<GroundAtom>>,
-    index: FxHashMap<(u32, u32, u32), Vec<u32>>,
+    pub(super) index: FxHashMap<(u32, u32, u32), Vec<u32>>,
 }
 
 impl FactDb {
@@ -36,15 +54,15 @@ impl FactDb {
 }
 
 /// A rule or action viewed as a join: positive atoms in join order, then filters.
-struct Schema<'a> {
-    var_types: &'a [TypeId],
+pub(super) struct Schema<'a> {
+    pub var_types: &'a [TypeId],
     /// Slots that must be bound for an instance.
-    slots: Vec<Slot>,
-    pos: Vec<&'a NAtom>,
-    filters: Vec<&'a NLit>,
+    pub slots: Vec<Slot>,
+    pub pos: Vec<&'a NAtom>,
+    pub filters: Vec<&'a NLit>,
     /// For a conditional effect: its action, whose reachable instances bind the parameters
     /// before the condition's atoms are joined.
-    seed: Option<(usize, usize)>,
+    pub seed: Option<(usize, usize)>,
 }
 
 pub(crate) struct Reach {
@@ -55,6 +73,11 @@ pub(crate) struct Reach {
     pub rules: Vec<(usize, Vec<u32>)>,
     /// Reachable (action, conditional effect, slot binding) triples, in discovery order.
     pub effects: Vec<(usize, usize, Vec<u32>)>,
+    /// Schemas looked at for new facts to join, each time counted (linear in the schemas for a
+    /// rule chain; the naive rounds looked at every schema in each of n rounds). Read by the
+    /// tests, which count work instead of timing it.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub visits: usize,
 }
 
 pub(crate) struct Grounder<'a> {
@@ -62,10 +85,54 @@ pub(crate) struct Grounder<'a> {
     /// `static_pred[p]`: no action changes predicate p.
     pub static_pred: Vec<bool>,
     pub init: FxHashSet<GroundAtom>,
-    by_type: Vec<Vec<ObjectId>>,
-    of_type: Vec<Vec<bool>>,
+    pub(super) by_type: Vec<Vec<ObjectId>>,
+    pub(super) of_type: Vec<Vec<bool>>,
     /// Drop action instances that bind one object to two parameters.
     distinct_objects: bool,
+}
+
+/// Schemas to join, visited as the naive fixed point's rounds visit them: a round goes through
+/// the schemas in index order, and a schema whose body gained facts is visited later in the same
+/// round when its index is higher than the one being joined, in the next round otherwise.
+struct Agenda {
+    now: BinaryHeap<Reverse<usize>>,
+    in_now: Vec<bool>,
+    next: Vec<usize>,
+    in_next: Vec<bool>,
+}
+
+impl Agenda {
+    fn all(n: usize) -> Self {
+        Agenda { now: (0..n).map(Reverse).collect(), in_now: vec![true; n], next: Vec::new(), in_next: vec![false; n] }
+    }
+
+    fn pop(&mut self) -> Option<usize> {
+        if self.now.is_empty() {
+            for si in self.next.drain(..) {
+                self.in_next[si] = false;
+                self.in_now[si] = true;
+                self.now.push(Reverse(si));
+            }
+        }
+        let Reverse(si) = self.now.pop()?;
+        self.in_now[si] = false;
+        Some(si)
+    }
+
+    /// Schemas `woken` have new facts to join, found while joining schema `current`.
+    fn wake(&mut self, woken: &[usize], current: usize) {
+        for &si in woken {
+            if si > current {
+                if !self.in_now[si] {
+                    self.in_now[si] = true;
+                    self.now.push(Reverse(si));
+                }
+            } else if !self.in_next[si] {
+                self.in_next[si] = true;
+                self.next.push(si);
+            }
+        }
+    }
 }
 
 impl<'a> Grounder<'a> {
@@ -144,7 +211,8 @@ impl<'a> Grounder<'a> {
         Schema { var_types, slots, pos: ordered, filters, seed }
     }
 
-    pub fn run(&self) -> Reach {
+    /// The reachable facts and instances, or the budget's error once `meter` runs out.
+    pub fn run(&self, meter: &mut Meter) -> Result<Reach, PlanError> {
         let norm = self.norm;
         let mut facts = FactDb::new(norm.preds.len());
         let mut sorted_init: Vec<GroundAtom> = self.init.iter().copied().collect();
@@ -172,6 +240,20 @@ impl<'a> Grounder<'a> {
         }
         let n_actions = norm.actions.len();
         let n_rules = norm.rules.len();
+        // Who joins again when a predicate gains a fact, or an action an instance.
+        let mut readers: Vec<Vec<usize>> = vec![Vec::new(); norm.preds.len()];
+        let mut seeded: Vec<Vec<usize>> = vec![Vec::new(); n_actions];
+        for (si, schema) in schemas.iter().enumerate() {
+            for a in &schema.pos {
+                let r = &mut readers[a.pred as usize];
+                if r.last() != Some(&si) {
+                    r.push(si);
+                }
+            }
+            if let Some((ai, _)) = schema.seed {
+                seeded[ai].push(si);
+            }
+        }
         let mut seen_effects: FxHashSet<(usize, usize, Vec<u32>)> = FxHashSet::default();
         // Reachable parameter bindings of the actions that have conditional effects.
         let mut instances_of: Vec<Vec<Vec<u32>>> = vec![Vec::new(); n_actions];
@@ -181,187 +263,97 @@ impl<'a> Grounder<'a> {
         let mut seen_rules: FxHashSet<(usize, Vec<u32>)> = FxHashSet::default();
         let mut reach_actions = Vec::new();
         let mut reach_rules = Vec::new();
-        loop {
-            let mut new_facts = false;
-            for (si, schema) in schemas.iter().enumerate() {
-                let mut counts: Vec<usize> = schema.pos.iter().map(|a| facts.by_pred[a.pred as usize].len()).collect();
-                counts.extend(schema.seed.map(|(ai, _)| instances_of[ai].len()));
-                if last_seen[si].as_ref() == Some(&counts) {
-                    continue;
-                }
-                last_seen[si] = Some(counts);
-                let mut found: Vec<Vec<u32>> = Vec::new();
-                let mut binding = vec![UNBOUND; schema.var_types.len().max(1)];
-                match schema.seed {
-                    None => self.join(schema, &facts, 0, &mut binding, &mut |b| found.push(b.to_vec())),
-                    Some((ai, n)) => {
-                        for params in &instances_of[ai] {
-                            binding[..n].copy_from_slice(params);
-                            if self.filters_hold(schema, &binding) {
-                                self.join(schema, &facts, 0, &mut binding, &mut |b| found.push(b.to_vec()));
-                            }
-                        }
-                    }
-                }
-                for b in found {
-                    if si < n_actions {
-                        let key: Vec<u32> = b[..norm.actions[si].num_params].to_vec();
-                        if self.distinct_objects && (1..key.len()).any(|i| key[..i].contains(&key[i])) {
-                            continue;
-                        }
-                        if seen_actions.insert((si, key.clone())) {
-                            let a = &norm.actions[si];
-                            for e in &a.add {
-                                new_facts |= facts.insert(ground_atom(e, &key));
-                            }
-                            if !a.effects.is_empty() {
-                                instances_of[si].push(key.clone());
-                                new_facts = true;
-                            }
-                            reach_actions.push((si, key));
-                        }
-                    } else if si >= n_actions + n_rules {
-                        let (ai, ei) = effect_of[si - n_actions - n_rules];
-                        if seen_effects.insert((ai, ei, b.clone())) {
-                            for e in &norm.actions[ai].effects[ei].add {
-                                new_facts |= facts.insert(ground_atom(e, &b));
-                            }
-                            reach_effects.push((ai, ei, b));
-                        }
-                    } else {
-                        let ri = si - n_actions;
-                        let head = ground_atom(&norm.rules[ri].head, &b);
-                        if seen_rules.insert((ri, b.clone())) {
-                            new_facts |= facts.insert(head);
-                            reach_rules.push((ri, b));
-                        }
-                    }
-                }
-            }
-            if !new_facts {
-                break;
-            }
-        }
-        Reach { facts, actions: reach_actions, rules: reach_rules, effects: reach_effects }
-    }
-
-    /// Enumerates bindings of `schema.slots` consistent with the facts (positive atoms), types
-    /// and filters, calling `out` with each complete binding.
-    fn join(&self, schema: &Schema<'_>, facts: &FactDb, k: usize, binding: &mut [u32], out: &mut dyn FnMut(&[u32])) {
-        if k == schema.pos.len() {
-            self.bind_free(schema, 0, binding, out);
-            return;
-        }
-        let atom = schema.pos[k];
-        let list = &facts.by_pred[atom.pred as usize];
-        // Use the index on the first argument that is already known.
-        let known = atom.args.iter().enumerate().find_map(|(i, t)| match *t {
-            Term::Const(o) => Some((i, o.0)),
-            Term::Var(s) if binding[s as usize] != UNBOUND => Some((i, binding[s as usize])),
-            _ => None,
-        });
-        let mut visit = |fact: &GroundAtom, binding: &mut [u32]| {
-            let mut newly = [0 as Slot; vispred_core::MAX_ARITY];
-            let mut n_new = 0;
-            let mut ok = true;
-            for (i, t) in atom.args.iter().enumerate() {
-                let o = fact.args.get(i).0;
-                match *t {
-                    Term::Const(c) => ok = c.0 == o,
-                    Term::Var(s) => {
-                        let cur = binding[s as usize];
-                        if cur == UNBOUND {
-                            if self.of_type[schema.var_types[s as usize].index()][o as usize] {
-                                binding[s as usize] = o;
-                                newly[n_new] = s;
-                                n_new += 1;
-                            } else {
-                                ok = false;
-                            }
-                        } else {
-                            ok = cur == o;
-                        }
-                    }
-                }
-                if !ok {
-                    break;
-                }
-            }
-            if ok && self.filters_hold(schema, binding) {
-                self.join(schema, facts, k + 1, binding, out);
-            }
-            for &s in &newly[..n_new] {
-                binding[s as usize] = UNBOUND;
+        let mut agenda = Agenda::all(schemas.len());
+        let mut visits = 0;
+        let insert = |a: GroundAtom, facts: &mut FactDb, agenda: &mut Agenda, si: usize| {
+            if facts.insert(a) {
+                agenda.wake(&readers[a.pred.index()], si);
             }
         };
-        match known {
-            Some((pos, obj)) => {
-                if let Some(idx) = facts.index.get(&(atom.pred, pos as u32, obj)) {
-                    for &i in idx {
-                        visit(&list[i as usize], binding);
+        while let Some(si) = agenda.pop() {
+            let schema = &schemas[si];
+            let mut counts: Vec<usize> = schema.pos.iter().map(|a| facts.by_pred[a.pred as usize].len()).collect();
+            counts.extend(schema.seed.map(|(ai, _)| instances_of[ai].len()));
+            let before = last_seen[si].replace(counts.clone());
+            let ranges = Ranges::new(before.as_deref(), &counts, schema.pos.len());
+            visits += 1;
+            let found = self.join_new(schema, &facts, &instances_of, &ranges, meter)?;
+            for b in found.iter() {
+                meter.tick()?;
+                if si < n_actions {
+                    let key: Vec<u32> = b[..norm.actions[si].num_params].to_vec();
+                    if self.distinct_objects && (1..key.len()).any(|i| key[..i].contains(&key[i])) {
+                        continue;
+                    }
+                    if seen_actions.insert((si, key.clone())) {
+                        let a = &norm.actions[si];
+                        for e in &a.add {
+                            insert(ground_atom(e, &key), &mut facts, &mut agenda, si);
+                        }
+                        if !a.effects.is_empty() {
+                            instances_of[si].push(key.clone());
+                            agenda.wake(&seeded[si], si);
+                        }
+                        meter.grow(std::mem::size_of::<(usize, Vec<u32>)>() * 2 + key.len() * 8);
+                        reach_actions.push((si, key));
+                    }
+                } else if si >= n_actions + n_rules {
+                    let (ai, ei) = effect_of[si - n_actions - n_rules];
+                    if seen_effects.insert((ai, ei, b.to_vec())) {
+                        for e in &norm.actions[ai].effects[ei].add {
+                            insert(ground_atom(e, b), &mut facts, &mut agenda, si);
+                        }
+                        meter.grow(std::mem::size_of::<(usize, usize, Vec<u32>)>() * 2 + b.len() * 8);
+                        reach_effects.push((ai, ei, b.to_vec()));
+                    }
+                } else {
+                    let ri = si - n_actions;
+                    let head = ground_atom(&norm.rules[ri].head, b);
+                    if seen_rules.insert((ri, b.to_vec())) {
+                        insert(head, &mut facts, &mut agenda, si);
+                        meter.grow(std::mem::size_of::<(usize, Vec<u32>)>() * 2 + b.len() * 8);
+                        reach_rules.push((ri, b.to_vec()));
                     }
                 }
             }
-            None => {
-                for fact in list {
-                    visit(fact, binding);
-                }
-            }
         }
+        Ok(Reach { facts, actions: reach_actions, rules: reach_rules, effects: reach_effects, visits })
     }
 
-    fn bind_free(&self, schema: &Schema<'_>, i: usize, binding: &mut [u32], out: &mut dyn FnMut(&[u32])) {
-        let Some(&slot) = schema.slots.get(i) else {
-            if self.filters_hold(schema, binding) {
-                out(binding);
-            }
-            return;
-        };
-        if binding[slot as usize] != UNBOUND {
-            return self.bind_free(schema, i + 1, binding, out);
-        }
-        for o in self.objects_of(schema.var_types[slot as usize]) {
-            binding[slot as usize] = o.0;
-            if self.filters_hold(schema, binding) {
-                self.bind_free(schema, i + 1, binding, out);
-            }
-        }
-        binding[slot as usize] = UNBOUND;
-    }
-
-    /// Filters whose terms are all bound must hold; others are checked later.
-    fn filters_hold(&self, schema: &Schema<'_>, binding: &[u32]) -> bool {
-        let get = |t: &Term| match *t {
-            Term::Const(o) => Some(o.0),
-            Term::Var(s) => Some(binding[s as usize]).filter(|&v| v != UNBOUND),
-        };
-        schema.filters.iter().all(|l| match l {
-            NLit::Eq { a, b, positive } => match (get(a), get(b)) {
-                (Some(x), Some(y)) => (x == y) == *positive,
-                _ => true,
-            },
-            NLit::Atom { atom, .. } => {
-                let vals: Option<Vec<u32>> = atom.args.iter().map(get).collect();
-                match vals {
-                    Some(v) => {
-                        let ids: Vec<ObjectId> = v.into_iter().map(ObjectId).collect();
-                        !self.init.contains(&GroundAtom::new(vispred_core::PredicateId(atom.pred), &ids))
+    /// The bindings of `schema` that `ranges` allows (all of them on its first join, those
+    /// that use a fact or instance new since its last join afterwards), in the order a full
+    /// join lists them.
+    fn join_new(
+        &self,
+        schema: &Schema<'_>,
+        facts: &FactDb,
+        instances_of: &[Vec<Vec<u32>>],
+        ranges: &Ranges,
+        meter: &mut Meter,
+    ) -> Result<Found, PlanError> {
+        let mut found = Found::new(schema);
+        for delta in ranges.deltas() {
+            let mut binding = vec![UNBOUND; schema.var_types.len().max(1)];
+            match schema.seed {
+                None => self.join(schema, facts, delta, 0, &mut binding, &mut found, meter)?,
+                Some((ai, n)) => {
+                    let (lo, hi) = delta.seed();
+                    for (i, params) in instances_of[ai][lo..hi].iter().enumerate() {
+                        meter.tick()?;
+                        binding[..n].copy_from_slice(params);
+                        found.set_seed((lo + i) as u32);
+                        if self.filters_hold(schema, &binding) {
+                            self.join(schema, facts, delta, 0, &mut binding, &mut found, meter)?;
+                        }
                     }
-                    None => true,
                 }
             }
-            NLit::Count { .. } => true,
-        })
+        }
+        found.sort();
+        Ok(found)
     }
 }
 
-pub(crate) fn ground_atom(a: &NAtom, binding: &[u32]) -> GroundAtom {
-    let mut ids = [ObjectId(0); vispred_core::MAX_ARITY];
-    for (slot, t) in ids.iter_mut().zip(&a.args) {
-        *slot = match *t {
-            Term::Const(o) => o,
-            Term::Var(s) => ObjectId(binding[s as usize]),
-        };
-    }
-    GroundAtom::new(vispred_core::PredicateId(a.pred), &ids[..a.args.len()])
-}
+#[cfg(test)]
+#[path = "reach_tests.rs"]
+mod tests;

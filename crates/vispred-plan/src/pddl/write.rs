@@ -72,27 +72,39 @@ fn scan(f: &Formula, neg: &mut bool, eq: &mut bool, qe: &mut bool, qu: &mut bool
     }
 }
 
-fn typed_objects(objects: &Objects, types: &TypeTable, skip: usize) -> String {
-    // Group consecutive objects of the same type: `a b - block c - plate`.
+/// Names with their types as a PDDL typed list, consecutive names of one type sharing its
+/// label: `a b - block c - plate`. `object` is left implicit only where no other type follows:
+/// a bare name takes the type written after it, so `?a ?b - t` would make `?a` a `t` too.
+fn typed_list(items: &[(&str, TypeId)], types: &TypeTable) -> String {
     let mut out = String::new();
-    let list: Vec<_> = objects.iter().skip(skip).collect();
     let mut i = 0;
-    while i < list.len() {
-        let ty = list[i].1.ty;
+    while i < items.len() {
+        let ty = items[i].1;
         let mut j = i;
-        while j < list.len() && list[j].1.ty == ty {
+        while j < items.len() && items[j].1 == ty {
             if !out.is_empty() {
                 out.push(' ');
             }
-            out.push_str(&list[j].1.name);
+            out.push_str(items[j].0);
             j += 1;
         }
-        if ty != TypeId::OBJECT {
+        if ty != TypeId::OBJECT || j < items.len() {
             let _ = write!(out, " - {}", types.name(ty));
         }
         i = j;
     }
     out
+}
+
+fn typed_objects(objects: &Objects, types: &TypeTable, skip: usize) -> String {
+    let list: Vec<(&str, TypeId)> = objects.iter().skip(skip).map(|(_, o)| (o.name.as_str(), o.ty)).collect();
+    typed_list(&list, types)
+}
+
+fn typed_vars(vars: &[vispred_core::VarDecl], slots: impl IntoIterator<Item = u16>, types: &TypeTable) -> String {
+    let list: Vec<(&str, TypeId)> =
+        slots.into_iter().map(|s| (vars[s as usize].name.as_str(), vars[s as usize].ty)).collect();
+    typed_list(&list, types)
 }
 
 pub fn write_domain(domain: &Domain) -> String {
@@ -108,16 +120,11 @@ pub fn write_domain(domain: &Domain) -> String {
     }
     s.push_str("  (:predicates");
     for (_, p) in domain.predicates.iter() {
-        let _ = write!(s, "\n    ({}", p.name);
-        for (i, ty) in p.params.iter().enumerate() {
-            let name = p.param_names.get(i).cloned().unwrap_or_else(|| format!("?x{i}"));
-            if *ty == TypeId::OBJECT {
-                let _ = write!(s, " {name}");
-            } else {
-                let _ = write!(s, " {name} - {}", domain.types.name(*ty));
-            }
-        }
-        s.push(')');
+        let names: Vec<String> =
+            (0..p.params.len()).map(|i| p.param_names.get(i).cloned().unwrap_or_else(|| format!("?x{i}"))).collect();
+        let list: Vec<(&str, TypeId)> = names.iter().map(String::as_str).zip(p.params.iter().copied()).collect();
+        let params = typed_list(&list, &domain.types);
+        let _ = write!(s, "\n    ({}{}{params})", p.name, if params.is_empty() { "" } else { " " });
         if p.kind == PredicateKind::Derived
             && domain.derived.rules().iter().all(|r| r.pred != domain.predicates.get(&p.name).unwrap())
         {
@@ -156,7 +163,7 @@ fn write_action(s: &mut String, h: &Hla, domain: &Domain) {
         let _ = writeln!(s, "  ;; vispred: skill {} {}", h.skill.name, args.join(" "));
     }
     let _ = writeln!(s, "  (:action {}", h.name);
-    let _ = writeln!(s, "    :parameters ({})", fmt.typed_vars(0..h.num_params as u16));
+    let _ = writeln!(s, "    :parameters ({})", typed_vars(&h.vars, 0..h.num_params as u16, &domain.types));
     let _ = writeln!(s, "    :precondition {}", fmt.formula(&h.pre));
     let mut eff: Vec<String> = h.add.iter().map(|a| fmt.atom(a)).collect();
     eff.extend(h.del.iter().map(|a| format!("(not {})", fmt.atom(a))));
@@ -168,7 +175,7 @@ fn write_action(s: &mut String, h: &Hla, domain: &Domain) {
             text = format!("(when {} {text})", fmt.formula(&e.cond));
         }
         if !e.vars.is_empty() {
-            text = format!("(forall ({}) {text})", fmt.typed_vars(e.vars.iter().copied()));
+            text = format!("(forall ({}) {text})", typed_vars(&h.vars, e.vars.iter().copied(), &domain.types));
         }
         eff.push(text);
     }

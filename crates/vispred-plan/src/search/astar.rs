@@ -8,12 +8,16 @@ use crate::axioms::AxiomScratch;
 use crate::heuristic::Heuristic;
 use crate::state::StateRegistry;
 
-use super::{DEAD_END, Limits, Nodes, Outcome, Space, Stats, UNKNOWN_H};
+use super::{DEAD_END, Limits, Nodes, Outcome, Space, Stats, UNKNOWN_H, Watch};
 
 /// (f, h, insertion order, state, g): lowest f, then lowest h, then first in.
 type Entry = (u32, u32, u64, u32, u32);
 
 pub fn astar(space: &Space, h: &mut dyn Heuristic, limits: &Limits) -> (Outcome, Stats) {
+    astar_watched(space, h, &Watch::new(limits, None))
+}
+
+pub(super) fn astar_watched(space: &Space, h: &mut dyn Heuristic, limits: &Watch) -> (Outcome, Stats) {
     let mut stats = Stats::default();
     let mut scratch = AxiomScratch::default();
     let mut reg = StateRegistry::new(space.layout);

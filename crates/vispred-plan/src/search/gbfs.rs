@@ -6,10 +6,14 @@ use crate::heuristic::Heuristic;
 use crate::state::{StateId, StateRegistry};
 
 use super::open::Alternation;
-use super::{DEAD_END, Limits, NO_STATE, Nodes, Outcome, Space, Stats};
+use super::{DEAD_END, Limits, NO_STATE, Nodes, Outcome, Space, Stats, Watch};
 
 /// Eager GBFS: successors are evaluated when generated.
 pub fn eager_gbfs(space: &Space, h: &mut dyn Heuristic, limits: &Limits) -> (Outcome, Stats) {
+    eager(space, h, &Watch::new(limits, None))
+}
+
+pub(super) fn eager(space: &Space, h: &mut dyn Heuristic, limits: &Watch) -> (Outcome, Stats) {
     let mut stats = Stats::default();
     let mut scratch = AxiomScratch::default();
     let mut reg = StateRegistry::new(space.layout);
@@ -85,6 +89,10 @@ pub fn eager_gbfs(space: &Space, h: &mut dyn Heuristic, limits: &Limits) -> (Out
 
 /// Lazy GBFS: successors are queued with their parent's value and evaluated when popped.
 pub fn lazy_gbfs(space: &Space, h: &mut dyn Heuristic, limits: &Limits) -> (Outcome, Stats) {
+    lazy(space, h, &Watch::new(limits, None))
+}
+
+pub(super) fn lazy(space: &Space, h: &mut dyn Heuristic, limits: &Watch) -> (Outcome, Stats) {
     let mut stats = Stats::default();
     let mut scratch = AxiomScratch::default();
     let mut reg = StateRegistry::new(space.layout);

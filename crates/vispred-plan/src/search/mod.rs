@@ -8,6 +8,7 @@ mod open;
 mod space;
 mod stream;
 
+use std::cell::Cell;
 use std::fmt;
 use std::str::FromStr;
 use std::time::{Duration, Instant};
@@ -17,7 +18,9 @@ pub use gbfs::{eager_gbfs, lazy_gbfs};
 pub use space::Space;
 pub use stream::{PlanStream, StreamItem};
 
+use crate::error::{Phase, PlanError};
 use crate::heuristic::Heuristic;
+use crate::limits::{Budget, Meter, deadline_in};
 use crate::state::StateId;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -68,19 +71,51 @@ pub struct Limits {
 }
 
 impl Limits {
+    /// A deadline `secs` from now (none when that is too far to represent).
     pub fn timeout(secs: f64) -> Self {
-        Limits { deadline: Some(Instant::now() + Duration::from_secs_f64(secs)), max_expansions: None }
+        Limits { deadline: deadline_in(secs), max_expansions: None }
+    }
+}
+
+/// What a running search checks: its [`Limits`] and, optionally, a memory budget.
+pub(crate) struct Watch {
+    max_expansions: Option<u64>,
+    meter: Meter,
+    /// The limit and the resident size, once the memory budget stopped the search.
+    out_of_memory: Cell<Option<(u64, u64)>>,
+}
+
+impl Watch {
+    pub fn new(limits: &Limits, memory: Option<u64>) -> Self {
+        Watch {
+            max_expansions: limits.max_expansions,
+            meter: Meter::new(&Budget { deadline: limits.deadline, memory }, Phase::Search),
+            out_of_memory: Cell::new(None),
+        }
     }
 
-    pub(crate) fn exceeded(&self, expanded: u64) -> Option<Outcome> {
+    /// Called once per expansion. A memory budget stops the search as `LimitReached`, with
+    /// [`Watch::out_of_memory`] saying so.
+    pub fn exceeded(&self, expanded: u64) -> Option<Outcome> {
         if self.max_expansions.is_some_and(|m| expanded >= m) {
             return Some(Outcome::LimitReached);
         }
         // Checking the clock every 64 expansions keeps its cost out of the profile.
-        if expanded.is_multiple_of(64) && self.deadline.is_some_and(|d| Instant::now() >= d) {
-            return Some(Outcome::Timeout);
+        if !expanded.is_multiple_of(64) {
+            return None;
         }
-        None
+        match self.meter.check() {
+            Ok(()) => None,
+            Err(PlanError::OutOfMemory { limit, used, .. }) => {
+                self.out_of_memory.set(Some((limit, used)));
+                Some(Outcome::LimitReached)
+            }
+            Err(_) => Some(Outcome::Timeout),
+        }
+    }
+
+    pub fn out_of_memory(&self) -> Option<PlanError> {
+        self.out_of_memory.get().map(|(limit, used)| PlanError::OutOfMemory { phase: Phase::Search, limit, used })
     }
 }
 
@@ -138,14 +173,35 @@ pub enum Outcome {
 
 /// Runs `kind` with heuristic `h`.
 pub fn search(space: &Space, kind: SearchKind, h: &mut dyn Heuristic, limits: &Limits) -> (Outcome, Stats) {
+    search_watched(space, kind, h, &Watch::new(limits, None))
+}
+
+/// [`search`] within a memory budget too: [`PlanError::OutOfMemory`] once the process holds
+/// more than `memory` bytes (checked with the clock, every 64 expansions).
+pub fn search_within(
+    space: &Space,
+    kind: SearchKind,
+    h: &mut dyn Heuristic,
+    limits: &Limits,
+    memory: Option<u64>,
+) -> Result<(Outcome, Stats), PlanError> {
+    let watch = Watch::new(limits, memory);
+    let result = search_watched(space, kind, h, &watch);
+    match watch.out_of_memory() {
+        Some(e) => Err(e),
+        None => Ok(result),
+    }
+}
+
+fn search_watched(space: &Space, kind: SearchKind, h: &mut dyn Heuristic, watch: &Watch) -> (Outcome, Stats) {
     let start = Instant::now();
     let (outcome, mut stats) = if space.task.goal_unreachable {
         (Outcome::Unsolvable, Stats::default())
     } else {
         match kind {
-            SearchKind::LazyGbfs => lazy_gbfs(space, h, limits),
-            SearchKind::Gbfs => eager_gbfs(space, h, limits),
-            SearchKind::Astar => astar(space, h, limits),
+            SearchKind::LazyGbfs => gbfs::lazy(space, h, watch),
+            SearchKind::Gbfs => gbfs::eager(space, h, watch),
+            SearchKind::Astar => astar::astar_watched(space, h, watch),
         }
     };
     stats.search_time = start.elapsed();

@@ -13,7 +13,7 @@ use crate::axioms::AxiomScratch;
 use crate::heuristic::Heuristic;
 use crate::state::{StateId, StateRegistry};
 
-use super::{DEAD_END, Limits, Plan, Space, Stats, UNKNOWN_H};
+use super::{DEAD_END, Limits, Plan, Space, Stats, UNKNOWN_H, Watch};
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum StreamItem {
@@ -22,6 +22,12 @@ pub enum StreamItem {
     Exhausted,
     Timeout,
     LimitReached,
+    /// The memory budget of [`PlanStream::with_memory_limit`] ran out (`limit` and `used`
+    /// resident bytes).
+    OutOfMemory {
+        limit: u64,
+        used: u64,
+    },
 }
 
 struct TreeNode {
@@ -38,6 +44,7 @@ pub struct PlanStream<'a> {
     h: Box<dyn Heuristic>,
     max_plans: usize,
     limits: Limits,
+    watch: Watch,
     reg: StateRegistry,
     h_cache: Vec<u32>,
     pops: Vec<u32>,
@@ -64,6 +71,7 @@ impl<'a> PlanStream<'a> {
             h,
             max_plans,
             limits,
+            watch: Watch::new(&limits, None),
             reg: StateRegistry::new(space.layout),
             h_cache: Vec::new(),
             pops: Vec::new(),
@@ -85,6 +93,13 @@ impl<'a> PlanStream<'a> {
     /// (the paper's planner), instead of preferring lower h.
     pub fn with_random_ties(mut self, seed: u64) -> Self {
         self.random_ties = Some(seed);
+        self
+    }
+
+    /// Stops with [`StreamItem::OutOfMemory`] once the process holds more than `bytes`
+    /// (checked with the clock, every 64 expansions).
+    pub fn with_memory_limit(mut self, bytes: u64) -> Self {
+        self.watch = Watch::new(&self.limits, Some(bytes));
         self
     }
 
@@ -172,9 +187,12 @@ impl<'a> PlanStream<'a> {
                 self.yielded += 1;
                 return StreamItem::Plan(self.plan_of(n));
             }
-            if let Some(o) = self.limits.exceeded(self.stats.expanded) {
-                return match o {
-                    super::Outcome::Timeout => StreamItem::Timeout,
+            if let Some(o) = self.watch.exceeded(self.stats.expanded) {
+                return match (o, self.watch.out_of_memory()) {
+                    (_, Some(crate::PlanError::OutOfMemory { limit, used, .. })) => {
+                        StreamItem::OutOfMemory { limit, used }
+                    }
+                    (super::Outcome::Timeout, _) => StreamItem::Timeout,
                     _ => StreamItem::LimitReached,
                 };
             }

@@ -206,6 +206,11 @@ fn ground_axioms_agree_with_the_core_evaluator_on_reachable_states() {
 
 /// A random propositional task as PDDL, optionally with derived predicates and with action
 /// costs (0 to 4, under a `total-cost` metric).
+/// A meter that never stops grounding.
+fn unlimited() -> crate::limits::Meter {
+    crate::limits::Meter::new(&crate::Budget::unlimited(), crate::Phase::Grounding)
+}
+
 fn random_task(seed: u64, derived: bool, costs: bool) -> (String, String) {
     let mut r = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
     let mut next = move |n: u64| {
@@ -333,7 +338,7 @@ proptest! {
     fn dropping_unread_derived_facts_changes_no_search(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>()) {
         let (dtext, ptext) = if cond { random_cond_task(seed, true, costs) } else { random_task(seed, true, costs) };
         let (d, p) = read_task(&dtext, &ptext);
-        let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
+        let all = crate::ground::ground_reachable(&d, &p, &Default::default(), &mut unlimited()).unwrap();
         let pruned = ground(&d, &p).unwrap();
         prop_assert_eq!(pruned.actions.len(), all.actions.len());
         let (all, pruned) = (Space::new(all), Space::new(pruned));
@@ -356,7 +361,7 @@ proptest! {
     fn pruning_what_the_goal_does_not_depend_on_keeps_optimal_costs(seed in any::<u64>(), costs in any::<bool>(), cond in any::<bool>(), derived in any::<bool>()) {
         let (dtext, ptext) = if cond { random_cond_task(seed, derived, costs) } else { random_task(seed, derived, costs) };
         let (d, p) = read_task(&dtext, &ptext);
-        let all = crate::ground::ground_reachable(&d, &p, &Default::default()).unwrap();
+        let all = crate::ground::ground_reachable(&d, &p, &Default::default(), &mut unlimited()).unwrap();
         let config = crate::GroundConfig { goal_relevance: true, ..Default::default() };
         let pruned = crate::ground_with(&d, &p, &config).unwrap();
         prop_assert!(pruned.n_facts() <= all.n_facts() && pruned.actions.len() <= all.actions.len());

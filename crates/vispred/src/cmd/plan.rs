@@ -1,18 +1,48 @@
 //! `vispred plan`: ground, search, print an IPC plan with statistics.
+//!
+//! `--timeout` and `--memory-limit` hold for the whole command: reading, grounding and search
+//! run under one deadline and one memory budget, and hitting either ends the command with Fast
+//! Downward's exit code (23 time, 22 memory).
 
 use std::io::Write;
 use std::time::Instant;
 
+use vispred_plan::limits::{Bytes, default_memory_limit};
 use vispred_plan::plan::format_plan;
-use vispred_plan::search::search;
-use vispred_plan::{GroundConfig, Limits, Outcome, PlanStream, Space, StreamItem, ground_with, heuristic};
+use vispred_plan::search::search_within;
+use vispred_plan::{
+    Budget, GroundConfig, Limits, Outcome, Phase, PlanError, PlanStream, Space, StreamItem, ground_with_limits,
+    heuristic,
+};
 
 use super::read_pddl;
 use crate::Exit;
 use crate::cli::PlanArgs;
 
 const EXIT_UNSOLVABLE: u8 = 12;
+const EXIT_OUT_OF_MEMORY: u8 = 22;
 const EXIT_TIMEOUT: u8 = 23;
+
+/// The exit code and line of a limit that stopped the command, or the error to report.
+fn stopped(e: PlanError, args: &PlanArgs, out: &mut impl Write, t0: Instant) -> Result<u8, Exit> {
+    let code = match &e {
+        PlanError::Timeout { phase } => {
+            let secs = args.timeout.unwrap_or_default();
+            writeln!(out, "; no plan: time limit of {secs} s reached while {phase}").ok();
+            EXIT_TIMEOUT
+        }
+        PlanError::OutOfMemory { phase, limit, used } => {
+            let (limit, used) = (Bytes(*limit), Bytes(*used));
+            writeln!(out, "; no plan: memory limit of {limit} reached while {phase} ({used} resident)").ok();
+            EXIT_OUT_OF_MEMORY
+        }
+        _ => return Err(e.into()),
+    };
+    if !args.quiet {
+        writeln!(out, "; total time {:.4} s", t0.elapsed().as_secs_f64()).ok();
+    }
+    Ok(code)
+}
 
 /// The heuristic's cost transform: as asked, or one for a greedy search of a task with
 /// action costs (LAMA's first iteration), normal otherwise.
@@ -26,16 +56,29 @@ fn cost_type<'a>(args: &'a PlanArgs, space: &Space) -> &'a str {
 
 pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
-    let limits = args.timeout.map(Limits::timeout).unwrap_or_default();
+    let mut out = std::io::stdout().lock();
+    let mut budget = Budget::unlimited().with_memory(args.memory_limit.unwrap_or_else(default_memory_limit));
+    if let Some(secs) = args.timeout {
+        budget = budget.with_timeout(secs);
+    }
+    let limits = Limits { deadline: budget.deadline, max_expansions: None };
     let (domain, problem) = read_pddl(&args.domain, &args.problem)?;
     // One plan: drop what the goal does not depend on, as Fast Downward's translator does. A
     // stream of K plans keeps every action, since plans that differ only in such steps are
     // distinct plans.
     let config =
         GroundConfig { distinct_objects: args.distinct_objects, goal_relevance: args.plans == 1, sort_by_name: true };
-    let task = ground_with(&domain, &problem, &config)?;
+    let task = match ground_with_limits(&domain, &problem, &config, &budget) {
+        Ok(task) => task,
+        Err(e) => return stopped(e, args, &mut out, t0),
+    };
     let space = Space::new(task);
     let translate_s = t0.elapsed().as_secs_f64();
+    // Building the heuristic and evaluating the initial state are not checked as they go, but
+    // both are linear in the ground task, which was built within the budget.
+    if let Err(e) = budget.check(Phase::Search) {
+        return stopped(e, args, &mut out, t0);
+    }
     let mut h = match cost_type(args, &space) {
         "one" | "plusone" if args.plans == 1 => {
             // The heuristic is built over a copy with the transformed costs; it indexes the
@@ -47,7 +90,9 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
         }
         _ => heuristic::make(args.heuristic, &space)?,
     };
-    let mut out = std::io::stdout().lock();
+    if let Err(e) = budget.check(Phase::Search) {
+        return stopped(e, args, &mut out, t0);
+    }
     let t = &space.task;
     if !args.quiet {
         let n_axioms: usize = t.axiom_strata.iter().map(|s| s.len()).sum();
@@ -73,9 +118,12 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
         };
     }
     if args.plans > 1 {
-        return stream(args, &space, h, limits, t0, &mut out);
+        return stream(args, &space, h, (limits, budget), t0, &mut out);
     }
-    let (outcome, stats) = search(&space, args.search, h.as_mut(), &limits);
+    let (outcome, stats) = match search_within(&space, args.search, h.as_mut(), &limits, budget.memory) {
+        Ok(result) => result,
+        Err(e) => return stopped(e, args, &mut out, t0),
+    };
     let code = match &outcome {
         Outcome::Solved(plan) => {
             let text = format_plan(&space, plan);
@@ -110,7 +158,7 @@ fn stream(
     args: &PlanArgs,
     space: &Space,
     h: Box<dyn vispred_plan::heuristic::Heuristic>,
-    limits: Limits,
+    (limits, budget): (Limits, Budget),
     t0: Instant,
     out: &mut impl Write,
 ) -> Result<u8, Exit> {
@@ -123,6 +171,9 @@ fn stream(
         .ok();
     }
     let mut ps = PlanStream::new(space, h, args.plans as usize, limits);
+    if let Some(bytes) = budget.memory {
+        ps = ps.with_memory_limit(bytes);
+    }
     let mut found = 0;
     let code = loop {
         match ps.next_plan() {
@@ -138,6 +189,14 @@ fn stream(
             }
             StreamItem::Exhausted => break if found > 0 { 0 } else { EXIT_UNSOLVABLE },
             StreamItem::Timeout | StreamItem::LimitReached => break if found > 0 { 0 } else { EXIT_TIMEOUT },
+            StreamItem::OutOfMemory { limit, used } => {
+                if found > 0 {
+                    break 0;
+                }
+                let (limit, used) = (Bytes(limit), Bytes(used));
+                writeln!(out, "; no plan: memory limit of {limit} reached while searching ({used} resident)").ok();
+                break EXIT_OUT_OF_MEMORY;
+            }
         }
     };
     if !args.quiet {
