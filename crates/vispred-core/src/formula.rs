@@ -289,11 +289,15 @@ impl FormulaFmt<'_> {
     }
 
     /// `?x - block ?y - plate` (types of `object` are left implicit).
+    /// `?a - t ?b`: each variable with its type. `object` is left implicit only where no typed
+    /// variable follows, since a bare name takes the type written after it (`?a ?b - t` makes
+    /// `?a` a `t`).
     pub fn typed_vars(&self, slots: impl IntoIterator<Item = Slot>) -> String {
-        let mut parts = Vec::new();
-        for s in slots {
-            let v = &self.vars[s as usize];
-            if v.ty == TypeId::OBJECT {
+        let vars: Vec<&VarDecl> = slots.into_iter().map(|s| &self.vars[s as usize]).collect();
+        let mut parts = Vec::with_capacity(vars.len());
+        for (i, v) in vars.iter().enumerate() {
+            let typed_after = vars[i + 1..].iter().any(|w| w.ty != TypeId::OBJECT);
+            if v.ty == TypeId::OBJECT && !typed_after {
                 parts.push(v.name.clone());
             } else {
                 parts.push(format!("{} - {}", v.name, self.types.name(v.ty)));

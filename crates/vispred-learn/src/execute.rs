@@ -5,10 +5,10 @@
 use std::time::{Duration, Instant};
 
 use vispred_core::{AbstractState, Domain, EnvError, Environment, Episode, GroundSkill, SkillOutcome, State, Task};
-use vispred_plan::search::search;
+use vispred_plan::search::search_within;
 use vispred_plan::{
-    GroundConfig, HeuristicKind, Limits, Outcome, Plan, PlanStream, SearchKind, Space, StreamItem, ground_with,
-    heuristic,
+    Budget, GroundConfig, HeuristicKind, Limits, Outcome, Plan, PlanError, PlanStream, SearchKind, Space, StreamItem,
+    ground_with_limits, heuristic,
 };
 
 use crate::error::LearnError;
@@ -28,8 +28,11 @@ pub struct ExecConfig {
     /// (skipping that one). `None`: the stream only, cheapest plans first — what exploration
     /// wants.
     pub first_plan: Option<(SearchKind, HeuristicKind)>,
-    /// Wall-clock limit on planning for one task.
+    /// Wall-clock limit on planning for one task, grounding included.
     pub plan_timeout: Duration,
+    /// Grounding and search stop with an error once the process holds more than this many
+    /// bytes (a hostile or mistaken model can ground to billions of actions).
+    pub memory_limit: Option<u64>,
     /// Most nodes expanded planning one task (bounds memory as well as time).
     pub max_expansions: Option<u64>,
     /// Render the initial state (perception programs that look at images need it).
@@ -51,6 +54,7 @@ impl Default for ExecConfig {
             heuristic: HeuristicKind::Max,
             first_plan: None,
             plan_timeout: Duration::from_secs(300),
+            memory_limit: Some(vispred_plan::limits::default_memory_limit()),
             max_expansions: Some(1_000_000),
             observe: true,
             observe_steps: false,
@@ -186,16 +190,23 @@ fn plan_and_execute(
     let init = start.state().clone();
     let abs = abstractor.abstract_state(&init)?;
     let problem = crate::problem::problem_for(env, task, domain, &init, &abs)?;
-    let space = Space::new(ground_with(domain, &problem, &cfg.ground)?);
+    let deadline = Instant::now() + cfg.plan_timeout;
+    let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
+    let space = match ground_with_limits(domain, &problem, &cfg.ground, &budget) {
+        Ok(task) => Space::new(task),
+        // Out of planning time while grounding: no plan within the budget, as a search timeout.
+        Err(PlanError::Timeout { .. }) => return Ok(()),
+        Err(e) => return Err(e.into()),
+    };
     if space.task.goal_unreachable {
         out.proved_unreachable = true;
         return Ok(());
     }
-    let limits = Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: cfg.max_expansions };
+    let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
     let mut first: Option<Plan> = None;
     if let Some((kind, hk)) = cfg.first_plan {
         let mut h = heuristic::make(hk, &space)?;
-        let (outcome, stats) = search(&space, kind, h.as_mut(), &limits);
+        let (outcome, stats) = search_within(&space, kind, h.as_mut(), &limits, cfg.memory_limit)?;
         out.nodes_expanded += stats.expanded;
         out.nodes_generated += stats.generated;
         match outcome {
@@ -215,6 +226,9 @@ fn plan_and_execute(
     };
     let h = heuristic::make(kind, &space)?;
     let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
+    if let Some(bytes) = cfg.memory_limit {
+        stream = stream.with_memory_limit(bytes);
+    }
     if let Some(seed) = cfg.random_ties {
         // One tie-breaking sequence per task, not the same one for every task.
         let fp = init.fingerprint();
@@ -228,7 +242,13 @@ fn plan_and_execute(
                 let item = stream.next_plan();
                 out.nodes_expanded = base_expanded + stream.stats().expanded;
                 out.nodes_generated = base_generated + stream.stats().generated;
-                let StreamItem::Plan(plan) = item else { break };
+                let plan = match item {
+                    StreamItem::Plan(plan) => plan,
+                    StreamItem::OutOfMemory { limit, used } => {
+                        return Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
+                    }
+                    _ => break,
+                };
                 if first.as_ref().is_some_and(|f| f.actions == plan.actions) {
                     continue; // already tried
                 }

@@ -13,7 +13,10 @@ use vispred_core::{
     AbstractState, Domain, EnvError, Environment, FxHashMap, GroundSkill, History, Observation, SkillOutcome, State,
     Task, fill_bbox_features,
 };
-use vispred_plan::{GroundConfig, HeuristicKind, Limits, PlanStream, Space, StreamItem, ground_with, heuristic};
+use vispred_plan::{
+    Budget, GroundConfig, HeuristicKind, Limits, PlanError, PlanStream, Space, StreamItem, ground_with_limits,
+    heuristic,
+};
 
 use crate::data::{Dataset, Failure, StateIx, Trajectory, Transition};
 use crate::error::LearnError;
@@ -24,7 +27,10 @@ pub struct ExploreConfig {
     /// Plans tried per task (`n_abstract`).
     pub max_plans: usize,
     pub heuristic: HeuristicKind,
+    /// Planning time per task, grounding included.
     pub plan_timeout: Duration,
+    /// Grounding and search stop with an error past this many bytes of the process.
+    pub memory_limit: Option<u64>,
     /// Most nodes the plan stream expands for one task.
     pub max_expansions: Option<u64>,
     pub ground: GroundConfig,
@@ -43,6 +49,7 @@ impl Default for ExploreConfig {
             max_plans: 8,
             heuristic: HeuristicKind::Max,
             plan_timeout: Duration::from_secs(10),
+            memory_limit: Some(vispred_plan::limits::default_memory_limit()),
             max_expansions: Some(50_000),
             ground: GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
             relaxed_when_stuck: false,
@@ -246,16 +253,32 @@ fn try_plans(
     out: &mut ExploreOutcome,
 ) -> Result<bool, LearnError> {
     let problem = problem_for(env, task, domain, init, atoms)?;
-    let space = Space::new(ground_with(domain, &problem, &cfg.ground)?);
+    let deadline = Instant::now() + cfg.plan_timeout;
+    let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
+    let space = match ground_with_limits(domain, &problem, &cfg.ground, &budget) {
+        Ok(task) => Space::new(task),
+        // No plan within the planning time: the task is not explored this time.
+        Err(PlanError::Timeout { .. }) => return Ok(false),
+        Err(e) => return Err(e.into()),
+    };
     if space.task.goal_unreachable {
         return Ok(false);
     }
     let h = heuristic::make(cfg.heuristic, &space)?;
-    let limits = Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: cfg.max_expansions };
+    let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
     let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
+    if let Some(bytes) = cfg.memory_limit {
+        stream = stream.with_memory_limit(bytes);
+    }
     let mut tried = 0;
     while tried < cfg.max_plans {
-        let StreamItem::Plan(plan) = stream.next_plan() else { break };
+        let plan = match stream.next_plan() {
+            StreamItem::Plan(plan) => plan,
+            StreamItem::OutOfMemory { limit, used } => {
+                return Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
+            }
+            _ => break,
+        };
         let skills: Vec<GroundSkill> =
             plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize])).collect();
         tried += 1;

@@ -16,7 +16,9 @@ use std::time::{Duration, Instant};
 use vispred_core::{
     Domain, FxHashMap, FxHashSet, Goal, GroundAtom, GroundSkill, ObjectId, PredicateKind, Problem, TypeId,
 };
-use vispred_plan::{GroundConfig, HeuristicKind, Limits, PlanStream, Space, StreamItem, ground_with, heuristic};
+use vispred_plan::{
+    Budget, GroundConfig, HeuristicKind, Limits, PlanStream, Space, StreamItem, ground_with_limits, heuristic,
+};
 
 use crate::candidate::{CandId, Pool, Template};
 use crate::data::{Dataset, StateIx};
@@ -517,15 +519,18 @@ fn expected_for_demo(domain: &Domain, problem: &Problem, demo_len: usize, cfg: &
     let mut e = 0.0;
     let mut p_not_found = 1.0;
     let ok = (|| -> Option<()> {
-        let task = ground_with(
+        // A candidate set whose model grounds past the planning time scores as finding no plan.
+        let deadline = Instant::now() + cfg.plan_timeout;
+        let task = ground_with_limits(
             domain,
             problem,
             &GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
+            &Budget { deadline: Some(deadline), memory: None },
         )
         .ok()?;
         let space = Space::new(task);
         let h = heuristic::make(cfg.heuristic, &space).ok()?;
-        let limits = Limits { deadline: Some(Instant::now() + cfg.plan_timeout), max_expansions: None };
+        let limits = Limits { deadline: Some(deadline), max_expansions: None };
         let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
         for k in 0..cfg.max_plans {
             let StreamItem::Plan(plan) = stream.next_plan() else { break };

@@ -105,12 +105,10 @@ fn atom(g: &mut Gen, names: &Names, scope: &[(String, String)], basic_only: bool
     if args.is_empty() { format!("({name})") } else { format!("({name} {})", args.join(" ")) }
 }
 
-/// Quantified variables, `object` ones last: vispred-core's formula writer leaves `- object`
-/// implicit even before a typed variable, so `(exists (?a - object ?b - t) ...)` is written
-/// as `(exists (?a ?b - t) ...)` (see `corpus_object_variables_before_typed_ones_round_trip`).
+/// Quantified variables of random types, `object` ones anywhere (the writer must then spell
+/// out `- object` before a typed one).
 fn typed_vars(g: &mut Gen, names: &Names, scope: &mut Vec<(String, String)>, n: usize) -> String {
-    let mut types: Vec<String> = (0..n).map(|_| names.some_type(g)).collect();
-    types.sort_by_key(|t| t == "object");
+    let types: Vec<String> = (0..n).map(|_| names.some_type(g)).collect();
     let mut out = Vec::new();
     for ty in types {
         let v = format!("?v{}", scope.len());
@@ -538,7 +536,6 @@ fn corpus_object_typed_names_before_typed_ones_are_written_with_their_type() {
 }
 
 #[test]
-#[ignore = "vispred-core's FormulaFmt::typed_vars leaves `- object` implicit before a typed variable"]
 fn corpus_object_variables_before_typed_ones_round_trip() {
     let d = "(define (domain w) (:requirements :adl) (:types t) (:predicates (p ?a - object ?b - t) (q))
       (:action a :parameters () :precondition (exists (?u - object ?v - t) (p ?u ?v)) :effect (q)))";

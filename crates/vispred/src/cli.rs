@@ -21,7 +21,8 @@ pub enum Command {
     ///
     /// Prints the plan in IPC format (one `(action args)` per line) followed by `;` comment
     /// lines with statistics, so standard output is itself a valid plan file.
-    /// Exit codes: 0 solved, 2 bad input, 12 proven unsolvable, 23 timeout.
+    /// Exit codes (as Fast Downward's): 0 solved, 2 bad input, 12 proven unsolvable, 22 out of
+    /// memory (--memory-limit), 23 timeout.
     Plan(PlanArgs),
     /// Check a plan against a PDDL domain and problem by simulating it.
     ///
@@ -181,8 +182,8 @@ pub struct EvalArgs {
     /// Seed: the test tasks of seed S come from rng S + 10000.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// How many test tasks (default: the environment's, 50).
-    #[arg(long)]
+    /// How many test tasks (default: the environment's, 50; at most 100000).
+    #[arg(long, value_parser = parse_num_tasks)]
     pub num_tasks: Option<usize>,
     /// Settings: `env.*` (see `vispred envs describe ENV`), `plan.protocol` (`ours`: a lazy
     /// GBFS plan with hFF first, then the plan stream with hFF; `paper`: the reference's A* —
@@ -223,8 +224,8 @@ pub struct SweepArgs {
     /// Settings for every run (see `vispred config keys`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Runs at once (each a `vispred learn` process).
-    #[arg(long, default_value_t = 1)]
+    /// Runs at once (each a `vispred learn` process; 1 to 256).
+    #[arg(long, default_value_t = 1, value_parser = parse_workers)]
     pub workers: usize,
     /// The results database (SQLite; created if missing).
     #[arg(long, value_name = "FILE")]
@@ -303,8 +304,8 @@ pub struct LearnArgs {
     /// Seed: training tasks of seed S come from rng S, test tasks from S + 10000.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// How many test tasks (default: the environment's, 50).
-    #[arg(long)]
+    /// How many test tasks (default: the environment's, 50; at most 100000).
+    #[arg(long, value_parser = parse_num_tasks)]
     pub num_tasks: Option<usize>,
     /// Settings: `env.*` (see `vispred envs describe ENV`), `plan.*` as for `eval`,
     /// `learn.train_tasks` (default: Cover 5, Blocks 20, Coffee 5, Cover Heavy 10, Balance 10),
@@ -410,7 +411,7 @@ pub struct BenchPlanArgs {
     #[arg(long, value_delimiter = ',', default_value = "generated,ipc", conflicts_with = "suite")]
     pub sets: Vec<String>,
     /// Per-run timeout in seconds (the suite figures use 300).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, value_parser = parse_timeout)]
     pub timeout: f64,
     /// Only the first N problems of each set; with --suite, the first N tasks of the suite.
     #[arg(long)]
@@ -424,7 +425,7 @@ pub struct BenchPlanArgs {
     pub out: PathBuf,
     /// Address-space limit of every planner process, in GiB; a run that hits it is reported
     /// as "memory limit".
-    #[arg(long, value_name = "GIB", default_value_t = 8.0)]
+    #[arg(long, value_name = "GIB", default_value_t = 8.0, value_parser = parse_gib)]
     pub memory_limit: f64,
     /// Run the tasks listed in FILE (instead of the shared sets), vispred against Fast
     /// Downward, and replace the `bench:plan-suite` section of --out.
@@ -499,16 +500,8 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 1, value_name = "K", value_parser = clap::value_parser!(u32).range(1..))]
     pub plans: u32,
     /// Give up after this many seconds (exit code 23): reading, grounding and search together.
-    #[arg(
-        long,
-        value_name = "SECS",
-        // At most a week: past about 10^19 s no deadline is representable (finding 5).
-        value_parser = |s: &str| parse_timeout(s).and_then(|v| match v <= 604_800.0 {
-            true => Ok(v),
-            false => Err(format!("`{s}` is not a number of seconds in (0, 604800]")),
-        }),
-        allow_negative_numbers = true
-    )]
+    /// At most a week.
+    #[arg(long, value_name = "SECS", value_parser = parse_timeout, allow_negative_numbers = true)]
     pub timeout: Option<f64>,
     /// Give up once the process's resident memory exceeds SIZE (exit code 22), in grounding or
     /// search: bytes, or a number with a binary unit K, M, G or T (200M, 8G). Default: 3/4 of
@@ -555,9 +548,32 @@ fn parse_heuristic(s: &str) -> Result<HeuristicKind, String> {
     s.parse()
 }
 
+/// A timeout in seconds: above 0 and at most a week (a `Duration` cannot hold every float).
 fn parse_timeout(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
-        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
-        _ => Err(format!("`{s}` is not a positive number of seconds")),
+        Ok(v) if v > 0.0 && v <= 604_800.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a number of seconds in (0, 604800]")),
     }
+}
+
+/// `--workers`: 1 to 256 runs at once.
+fn parse_workers(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=256).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}` is not a number of workers in 1..=256")),
+    }
+}
+
+/// A memory limit in GiB: above 0, at most 1 TiB.
+fn parse_gib(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 1024.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a number of GiB in (0, 1024]")),
+    }
+}
+
+/// `--num-tasks`: a count in the range `experiment.num_tasks` documents.
+fn parse_num_tasks(value: &str) -> Result<usize, String> {
+    let key = crate::config::keys::find("experiment.num_tasks").expect("experiment.num_tasks is listed");
+    crate::config::keys::whole(key, value).map(|n| n as usize)
 }

@@ -2,7 +2,7 @@
 //!
 //! Exit codes: 0 success; 1 a plan given to `validate` is invalid; 2 bad usage or bad input
 //! (the message names the file, line and column); for `plan`, 12 when the task is proven
-//! unsolvable and 23 on timeout, as Fast Downward does.
+//! unsolvable, 22 out of memory and 23 on timeout, as Fast Downward does.
 
 mod cli;
 mod cmd;
