@@ -177,6 +177,11 @@ fn inputs_that_are_not_regular_files_or_too_big_are_refused_at_once() {
         &vispred(&["eval", "--env", "cover", "--approach", "oracle", "--config", "/dev/zero"], &cache),
         "not a regular file",
     );
+    let o = vispred(
+        &["eval", "--env", "cover", "--approach", "oracle", "--num-tasks", "1", "--perception-profile", "/dev/zero"],
+        &cache,
+    );
+    refused(&o, "/dev/zero: not a regular file");
     let toml = dir.join("big.toml");
     std::fs::File::create(&toml).unwrap().set_len(2 << 20).unwrap();
     refused(
