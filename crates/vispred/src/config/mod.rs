@@ -146,7 +146,11 @@ fn resolve(entries: Vec<Entry>) -> Result<Loaded, Exit> {
                 return Err(fail(format!("`{}` is {}, written as a TOML {written}", e.key, k.kind)));
             }
         }
-        if let Some(field) = e.key.strip_prefix("experiment.") {
+        if e.key == "experiment.perception_profile"
+            && let Origin::File { path, .. } = &e.origin
+        {
+            out.experiment.perception_profile = profile_in_config(path, &e.value).map_err(fail)?;
+        } else if let Some(field) = e.key.strip_prefix("experiment.") {
             experiment(&mut out.experiment, field, &e.value).map_err(fail)?;
         } else {
             keys::apply(&mut out.run, &e.key, &e.value).map_err(|m| fail(format!("`{}` {m}", e.key)))?;
@@ -154,6 +158,18 @@ fn resolve(entries: Vec<Entry>) -> Result<Loaded, Exit> {
     }
     out.entries = entries;
     Ok(out)
+}
+
+/// A perception profile named in the config file `config`: a preset, or a file resolved
+/// against the config's folder and kept inside it (no absolute path, no `..`, no symlink out),
+/// so a config read from elsewhere can name no file outside its own folder.
+fn profile_in_config(config: &Path, value: &str) -> Result<String, String> {
+    if vispred_perception::sim::PRESETS.iter().any(|(n, _)| *n == value) {
+        return Ok(value.to_string());
+    }
+    let base = config.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let path = vispred_core::input::resolve_within(base, value).map_err(|e| e.to_string())?;
+    Ok(path.display().to_string())
 }
 
 /// The TOML types a key's values may be written as.
@@ -496,5 +512,23 @@ mod tests {
                 let _ = load(None, &[format!("{key}={value}")], None);
             }
         }
+    }
+
+    #[test]
+    fn a_profile_file_in_a_config_is_found_beside_it_and_never_outside() {
+        let p = file("[experiment]\nperception_profile = \"mine.toml\"\n");
+        let dir = p.parent().unwrap();
+        std::fs::write(dir.join("mine.toml"), "name = \"mine\"\n").unwrap();
+        let l = load(Some(&p), &[], None).unwrap();
+        assert_eq!(l.experiment.perception_profile, dir.join("mine.toml").display().to_string());
+        let l = load(Some(&file("[experiment]\nperception_profile = \"vlm-like\"\n")), &[], None).unwrap();
+        assert_eq!(l.experiment.perception_profile, "vlm-like");
+        for bad in ["../mine.toml", "/etc/passwd", "sub/../../x.toml"] {
+            let e = error(load(Some(&file(&format!("[experiment]\nperception_profile = \"{bad}\"\n"))), &[], None));
+            assert!(e.contains("exp.toml:2:") && e.contains(bad), "{e}");
+        }
+        // On the command line a path is the user's own, relative to where vispred runs.
+        let l = load(None, &["experiment.perception_profile=../x.toml".into()], None).unwrap();
+        assert_eq!(l.experiment.perception_profile, "../x.toml");
     }
 }
