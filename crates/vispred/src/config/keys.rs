@@ -188,7 +188,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 /// `value` as a whole number in the range of `key`.
-pub fn whole(key: &Key, value: &str) -> Result<u64, String> {
+pub(crate) fn whole(key: &Key, value: &str) -> Result<u64, String> {
     let Kind::Int(min, max) = key.kind else { return Err(format!("`{}` is not an integer setting", key.name)) };
     value
         .parse::<u64>()
@@ -224,7 +224,7 @@ fn boolean(value: &str) -> Result<bool, String> {
 }
 
 /// Sets `key` (a run setting, not `env.*` or `experiment.*`) in `run` from its text.
-pub fn apply(run: &mut RunSettings, key: &str, value: &str) -> Result<(), String> {
+pub(crate) fn apply(run: &mut RunSettings, key: &str, value: &str) -> Result<(), String> {
     let Some(k) = find(key) else { return Err(format!("`{key}` is not a run setting")) };
     let int = || whole(k, value);
     let count = || whole(k, value).map(|n| n as usize);
