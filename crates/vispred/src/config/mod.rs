@@ -387,11 +387,13 @@ pub fn print_keys() -> String {
          for every environment and [env.NAME] for one; --set KEY=VALUE overrides any key.\n",
     );
     out.push_str(
-        "\nInput files are refused above these sizes (and when not regular files):\n\n| file | cap |\n|---|---|\n",
+        "\nInputs are refused above these sizes (a file also when it is not a regular file):\n\n| file | cap |\n|---|---|\n",
     );
     for cap in vispred_core::input::Cap::ALL {
         let _ = writeln!(out, "| {} | {} |", cap.what, vispred_core::input::human(cap.bytes));
     }
+    let reply = vispred_core::input::human(vispred_perception::vlm::MAX_REPLY_BYTES);
+    let _ = writeln!(out, "| VLM reply (body and text) | {reply} |");
     out
 }
 
