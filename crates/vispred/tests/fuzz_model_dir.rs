@@ -135,9 +135,12 @@ fn hostile_value() -> impl Strategy<Value = Value> {
 
 /// `json` with the field `field` of predicate `i` (or a top-level field) replaced.
 fn poke(mut json: Value, i: usize, field: &str, v: Value) -> Value {
-    match json["predicates"].as_array_mut() {
-        Some(preds) if i < preds.len() => preds[i][field] = v,
-        _ => json[field] = v,
+    // An earlier edit may have made `predicates`, or one entry of it, something else.
+    match json["predicates"].as_array_mut().and_then(|p| p.get_mut(i)).and_then(Value::as_object_mut) {
+        Some(entry) => {
+            entry.insert(field.to_string(), v);
+        }
+        None => json[field] = v,
     }
     json
 }
@@ -163,7 +166,13 @@ fn the_seed_folder_is_accepted() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+    // A fixed seed keeps CI reproducible; a failure prints the case to keep as a corpus test.
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x6d0d_e1d1),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn hostile_model_json_fields_never_panic_or_escape(

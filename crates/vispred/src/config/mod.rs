@@ -484,7 +484,12 @@ mod tests {
         }
 
         proptest! {
-            #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+            #![proptest_config(ProptestConfig {
+                cases: 300,
+                rng_seed: proptest::test_runner::RngSeed::Fixed(0xc0f1_6000),
+                failure_persistence: None,
+                ..ProptestConfig::default()
+            })]
 
             #[test]
             fn mutated_configs_never_panic(
