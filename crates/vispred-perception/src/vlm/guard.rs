@@ -21,7 +21,7 @@ pub const MAX_REPLY_BYTES: u64 = 4 << 20;
 /// How many characters of server text an error message carries.
 pub(crate) const DETAIL_CHARS: usize = 300;
 
-/// Keys shorter than this are not removed from reply text: they are placeholders of local
+/// Keys shorter than this are not removed from reply text: they are the dummy keys of local
 /// servers (`EMPTY`, `none`), not secrets, and removing them would change ordinary words.
 const MIN_REPLY_KEY: usize = 8;
 /// Error messages are redacted down to this length (mangling a message costs nothing).
