@@ -1,4 +1,4 @@
-//! What exploration collects (paper Alg. 1's D, spec §2): the states the robot saw, the skills
+//! What exploration collects (paper Alg. 1's D, docs/design.md §2): the states the robot saw, the skills
 //! that ran from them (positive transitions), the (state, skill) pairs that failed, and per
 //! training task the shortest satisficing trajectories and the successful prefixes of failed
 //! plans. It is never reset: every iteration adds to it.
@@ -177,7 +177,7 @@ impl Dataset {
         }
     }
 
-    /// The trajectories HLAs are learned from (spec §1): the shortest satisficing ones of
+    /// The trajectories HLAs are learned from (docs/design.md §1): the shortest satisficing ones of
     /// every task, or — when no task has one — the successful prefixes of failed plans.
     pub fn learning_trajectories(&self) -> Vec<&Trajectory> {
         let demos: Vec<&Trajectory> = self.tasks.iter().flat_map(|t| &t.demos).collect();

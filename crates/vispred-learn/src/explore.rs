@@ -1,4 +1,4 @@
-//! Exploration (spec §2): for each training task, stream plans from the current model (up to
+//! Exploration (docs/design.md §2): for each training task, stream plans from the current model (up to
 //! `n_abstract`), execute them in the environment, and record what happened — positive
 //! transitions, failed (state, skill) pairs (for a plan that ran but missed its goal, its last
 //! skill), the shortest satisficing trajectories and the successful prefixes of failed plans.
@@ -168,7 +168,7 @@ pub fn run_plan(
     Ok(run)
 }
 
-/// Records a run in `data` for task `task` (spec §2 ProcessResults).
+/// Records a run in `data` for task `task` (docs/design.md §2 ProcessResults).
 pub fn record_run(data: &mut Dataset, task: usize, run: &Run) {
     let ids: Vec<StateIx> = run.states.iter().map(|s| data.add_state(s)).collect();
     let n = run.skills.len();

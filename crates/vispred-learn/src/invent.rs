@@ -1,4 +1,4 @@
-//! Online predicate invention (paper Alg. 1, spec §1 with DESIGN §11's decisions): explore
+//! Online predicate invention (paper Alg. 1, docs/design.md §1 with docs/design.md §10's decisions): explore
 //! with the current model; propose candidates at the first iteration and whenever the solve
 //! rate fell or tied without fewer failed plans; select a predicate set; learn HLAs; explore
 //! again; keep the best model; stop when no plan fails at the best solve rate.
@@ -49,7 +49,7 @@ pub struct InventConfig {
     /// Propose with a vision-language model instead of the grammar (`--proposer vlm`); the
     /// model itself is given with [`Invention::with_vlm`].
     pub vlm: Option<VlmConfig>,
-    /// Batches per VLM proposal round (spec §3.1: 1, Cover Heavy 2, Balance 3).
+    /// Batches per VLM proposal round (docs/design.md §3.1: 1, Cover Heavy 2, Balance 3).
     pub vlm_batches: usize,
     /// After the VLM's round, the grammar proposes too, as `grammar` configures it (for
     /// `--proposer grammar+vlm`: its derived templates over the VLM's primitives).

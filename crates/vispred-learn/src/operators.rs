@@ -1,6 +1,6 @@
 //! From data and a predicate set to HLAs: segments of the learning trajectories abstracted
 //! with the set, clustered, and given preconditions by intersection (cheap, used inside
-//! predicate scoring) or by the optimistic learner (the final step, spec §6.4).
+//! predicate scoring) or by the optimistic learner (the final step, docs/design.md §6.4).
 
 use std::sync::Arc;
 
@@ -198,7 +198,7 @@ fn corresponds(q: &crate::hla::LAtom, old: &LearnedHla, a: &crate::hla::LAtom, n
 
 /// The final HLAs of a set: clusters of the learning trajectories, preconditions by `learner`;
 /// for the skills in `conservative`, the preconditions the `previous` HLAs had are kept.
-/// Skills without data keep the HLAs of `previous` (spec §6.4), appended last.
+/// Skills without data keep the HLAs of `previous` (docs/design.md §6.4), appended last.
 ///
 /// Also returns the clusters' intersection HLAs: the `k`-th is the one the `k`-th final HLA
 /// was learned from (what probing compares them with).

@@ -1,5 +1,5 @@
 //! Probing dropped preconditions (ours; not in the paper or the reference). The optimistic
-//! learner (spec §6.3) drops a precondition every positive had when no recorded failure needs
+//! learner (docs/design.md §6.3) drops a precondition every positive had when no recorded failure needs
 //! it — but the failures recorded are only those the planner happened to try, and a model
 //! that never planned a skill where it fails has no data against the shortcut. Blocks shows
 //! it: with three or four blocks the planner never stacked onto a covered block, so Stack lost

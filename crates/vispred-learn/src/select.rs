@@ -1,4 +1,4 @@
-//! Predicate selection (spec §5): greedy best-first search over predicate sets, from the given
+//! Predicate selection (docs/design.md §5): greedy best-first search over predicate sets, from the given
 //! predicates Ψ0 adding one candidate at a time, capped at a number of score evaluations.
 //! Scores are minimised:
 //! * classification: `−100·(right − support·k)/records + α·Σcost + w·|HLAs| + w_x·extra`,
@@ -454,7 +454,7 @@ impl<'a> Scorer<'a> {
     }
 
     /// Σ over demonstrations of the expected nodes created before a plan of the
-    /// demonstration's length is found (spec §5.7).
+    /// demonstration's length is found (docs/design.md §5.7).
     fn expected_nodes(&self, set: &[CandId], hlas: &[LearnedHla], abs: &mut Abstracted<'_>) -> f64 {
         const Q: f64 = 1.0 - 1e-5;
         let Ok((domain, to_model)) = model_domain(self.pool, set, hlas) else { return f64::INFINITY };

@@ -1,4 +1,4 @@
-//! Balance: every skill rule and quirk of spec §6, and the task generator.
+//! Balance: every skill rule and quirk of docs/environments.md §6, and the task generator.
 
 mod common;
 

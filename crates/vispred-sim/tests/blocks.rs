@@ -1,4 +1,4 @@
-//! Blocks: every skill rule and quirk of spec §4, and the task generator.
+//! Blocks: every skill rule and quirk of docs/environments.md §4, and the task generator.
 
 mod common;
 

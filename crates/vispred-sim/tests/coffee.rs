@@ -1,4 +1,4 @@
-//! Coffee: every skill rule and quirk of spec §5, and the task generator.
+//! Coffee: every skill rule and quirk of docs/environments.md §5, and the task generator.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Cover and Cover Heavy: every skill rule and quirk of spec §2–3, and the task generator.
+//! Cover and Cover Heavy: every skill rule and quirk of docs/environments.md §2–3, and the task generator.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! Renders: sizes, masks, boxes, labels, determinism, PNG, and the visual cues of spec §8.
+//! Renders: sizes, masks, boxes, labels, determinism, PNG, and the visual cues of docs/environments.md §8.
 
 mod common;
 

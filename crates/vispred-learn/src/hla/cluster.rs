@@ -1,4 +1,4 @@
-//! Cluster-and-intersect (spec §6.1–6.2). Segments whose skill and lifted effects unify under
+//! Cluster-and-intersect (docs/design.md §6.1–6.2). Segments whose skill and lifted effects unify under
 //! an injective object-to-variable map share a cluster; a cluster's parameters are the skill's
 //! objects and the objects in its effects; its preconditions are the intersection over its
 //! members of their lifted initial atoms (atoms whose objects are all parameters).

@@ -1,4 +1,4 @@
-//! Learning HLAs from segments (spec §6): cluster-and-intersect ([`cluster`]: effects
+//! Learning HLAs from segments (docs/design.md §6): cluster-and-intersect ([`cluster`]: effects
 //! partitioned by lifted effects and skill, preconditions the intersection of the members'
 //! lifted initial atoms) and the optimistic precondition learner ([`optimistic`]: drop
 //! preconditions that positive and negative data do not need, paper App. B.2).

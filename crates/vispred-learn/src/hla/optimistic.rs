@@ -1,4 +1,4 @@
-//! The optimistic precondition learner (spec §6.3, paper App. B.2). Starting from a cluster's
+//! The optimistic precondition learner (docs/design.md §6.3, paper App. B.2). Starting from a cluster's
 //! intersection preconditions, search over subsets (removing one atom at a time) for the set
 //! that minimises `J = −accuracy + α·|pre|`: positives are the cluster's own segments, which
 //! must stay applicable; negatives are the failures of its skill and the segments of the other

@@ -1,4 +1,4 @@
-//! MAPLE's input encoding (spec §8): the visible features of every object of the training
+//! MAPLE's input encoding (docs/design.md §8): the visible features of every object of the training
 //! tasks in a fixed order (zeros where a task lacks the object), a one-hot of the goal among
 //! the training tasks' distinct goals, and a one-hot of the ground skill among all groundings
 //! of the skills over the training objects. Objects are matched across tasks by name and

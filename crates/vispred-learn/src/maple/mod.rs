@@ -1,4 +1,4 @@
-//! The MAPLE baseline (spec §8): goal-conditioned Q-learning over the environment's skills,
+//! The MAPLE baseline (docs/design.md §8): goal-conditioned Q-learning over the environment's skills,
 //! with no predicates and no planning. A Q-network ([`mlp::Mlp`]) over (visible object
 //! features, goal one-hot, ground-skill one-hot) ([`encode::Encoder`]) is refit from scratch
 //! every cycle on a FIFO replay buffer, with targets `r + γ · max` over a few sampled next
@@ -32,7 +32,7 @@ use encode::Encoder;
 use fitted_q::{QNet, Transition};
 use mlp::{FitConfig, Mlp};
 
-/// MAPLE's settings; the defaults are the reference's (spec §8) except where noted.
+/// MAPLE's settings; the defaults are the reference's (docs/design.md §8) except where noted.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MapleConfig {
     /// Online learning cycles (20).

@@ -23,7 +23,7 @@ use crate::Exit;
 use crate::cli::LearnArgs;
 use crate::progress::Progress;
 
-/// Per-environment defaults of the paper's protocol (spec §1, §9; DESIGN §11).
+/// Per-environment defaults of the paper's protocol (docs/design.md §1, §9; docs/design.md §10).
 fn invent_config(env: &str, approach: &str, run: &RunSettings) -> InventConfig {
     let mut cfg = InventConfig {
         max_iterations: if env == "cover-heavy" { 5 } else { 10 },
@@ -153,7 +153,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
             ..d
         };
         cfg.vlm = Some(vlm);
-        // Spec §3.1: batches per proposal round.
+        // docs/design.md §3.1: batches per proposal round.
         cfg.vlm_batches = match args.env.as_str() {
             "cover-heavy" => 2,
             "balance" => 3,

@@ -1,6 +1,6 @@
 //! `learn --approach maple` and `eval --model DIR` for a MAPLE run: train the Q-learning
 //! baseline on the training tasks, save it as `model/maple.json`, and run its greedy policy
-//! on test tasks drawn at the *training* object counts (spec §8: its goal encoding cannot
+//! on test tasks drawn at the *training* object counts (docs/design.md §8: its goal encoding cannot
 //! express goals over more objects, so the paper evaluates it in distribution only).
 
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! can fix ([`Rejection::Repair`]) carries the message the repair prompt sends back — what is
 //! wrong, where (line and column) and, where known, what to write instead (a name that breaks
 //! the identifier rule of `vispred_core::name` says which part of it); a name the pool has
-//! already is a duplicate (the first definition wins, spec §3.4) and is not sent back.
+//! already is a duplicate (the first definition wins, docs/design.md §3.4) and is not sent back.
 //! Running a program on the data's states is the caller's step: it needs the sandbox.
 
 use std::sync::Arc;
@@ -43,7 +43,7 @@ impl std::fmt::Display for Rejection {
 /// type names: see [`NspProgram::parse`]), without running it.
 pub fn check_program(source: &str, pool: &Pool, limits: &Limits) -> Result<Checked, Rejection> {
     let types: &Arc<TypeTable> = pool.types();
-    // The reference's concept predicates are Python over a set of atoms (spec §3.5); ours are
+    // The reference's concept predicates are Python over a set of atoms (docs/design.md §3.5); ours are
     // rules, so such a program goes back asking for the rule.
     const AS_RULE: &str = "a predicate defined over other predicates' atoms is written as one \
                            `(:derived (Name ?x - type) body)` rule in a ```pddl block, not as a program";

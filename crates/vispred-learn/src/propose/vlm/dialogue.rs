@@ -1,5 +1,5 @@
 //! A proposal dialogue with the model: prompts sent in one chat (a later step sees the earlier
-//! ones' images and answers, spec §3.3), every exchange kept for the transcript, and the
+//! ones' images and answers, docs/design.md §3.3), every exchange kept for the transcript, and the
 //! repair loop — what a code reply held is checked, and what failed goes back with its errors
 //! for a bounded number of rounds; what still fails is dropped and reported, never fatal.
 
@@ -421,7 +421,7 @@ mod tests {
         assert_eq!(why, ["a predicate named `Atop` exists", "proposed twice; the first stands"]);
     }
 
-    /// Spec §3.5: a code reply that writes a concept as Python over atoms is asked for it as a
+    /// docs/design.md §3.5: a code reply that writes a concept as Python over atoms is asked for it as a
     /// rule, and the rule the repair gives joins with the code round's programs.
     #[test]
     fn a_concept_written_over_atoms_comes_back_as_a_rule() {

@@ -1,4 +1,4 @@
-//! The VLM proposer (spec §3): prompts that ask a vision-language model for predicates
+//! The VLM proposer (docs/design.md §3): prompts that ask a vision-language model for predicates
 //! ([`prompts`], with the operator-performance block of [`performance`]), and the way back
 //! from its replies to candidates — specifications ([`specs`]), programs and rules cut out of
 //! the reply text ([`reply`]), and checked before they join the pool ([`check`]), with errors

@@ -1,4 +1,4 @@
-//! The operator-performance block (spec §3.2): what the current HLAs get wrong, for the S1 and
+//! The operator-performance block (docs/design.md §3.2): what the current HLAs get wrong, for the S1 and
 //! S2 prompts. Every recorded (state, ground skill) is classified by the model — a state where
 //! the skill ran is a true positive if some HLA of the skill accepts it, else a false
 //! negative; a state where it failed is a false positive if accepted, else a true negative —
@@ -40,7 +40,7 @@ pub enum Purpose {
     Transitions,
 }
 
-/// Limits of the block (spec §3.2's defaults).
+/// Limits of the block (docs/design.md §3.2's defaults).
 #[derive(Clone, Debug)]
 pub struct BlockConfig {
     /// Most skills shown.

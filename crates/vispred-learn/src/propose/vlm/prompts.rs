@@ -1,4 +1,4 @@
-//! The proposer's prompts (spec §3.3), one template file each under `prompts/`, filled by
+//! The proposer's prompts (docs/design.md §3.3), one template file each under `prompts/`, filled by
 //! [`vispred_perception::vlm::template::render`] (strict both ways: every field filled,
 //! every value used). A prompt keeps its template's name for the provenance of what it made.
 

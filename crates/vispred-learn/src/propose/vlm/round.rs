@@ -1,4 +1,4 @@
-//! One VLM proposal round (spec §3.1, DESIGN §7): the loop's strategy picks S1
+//! One VLM proposal round (docs/design.md §3.1): the loop's strategy picks S1
 //! (discrimination: properties, then specs, in one chat) or S2 (transition modelling: specs
 //! from before/after states); their specs become programs through the code dialogue; then S3
 //! asks, in a chat of its own, for derived concepts over the predicates so far, written as

@@ -1,4 +1,4 @@
-//! Predicate specifications in a reply (the "# Predicate Proposals" list of spec §3.3): one
+//! Predicate specifications in a reply (the "# Predicate Proposals" list of docs/design.md §3.3): one
 //! `Name(?v: type, …): assertion` per line. Replies decorate these lines with list markers,
 //! bold and backticks, and mix them with prose; the decoration is stripped, prose is passed
 //! over, and a line that means to be a spec but does not parse, has a name that breaks the

@@ -1,4 +1,4 @@
-; Balance, oracle model (spec §6 "Oracle NSRTs"): Clear and ClearPlate are primitive with
+; Balance, oracle model (docs/environments.md §6 "Oracle NSRTs"): Clear and ClearPlate are primitive with
 ; effects, as in the reference; OnPlate (transitive closure) and Balanced (equal block counts
 ; on two different plates) are derived, Balanced with vispred's `count`. MachineOn takes only
 ; the machine, as the paper writes it (the reference also passes the robot).

@@ -1,4 +1,4 @@
-; Blocks, oracle model (spec §4 "Oracle NSRTs", the Oracle config with
+; Blocks, oracle model (docs/environments.md §4 "Oracle NSRTs", the Oracle config with
 ; blocks_use_derived_predicates): Clear is derived from On atoms, so a held block counts as
 ; clear and no action lists Clear effects. PutOnTable's spot comes from the skill's sampler.
 (define (domain blocks)

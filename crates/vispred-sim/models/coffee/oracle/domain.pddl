@@ -1,4 +1,4 @@
-; Coffee, oracle model (spec §5 "Oracle NSRTs"), with the reference's bookkeeping predicates:
+; Coffee, oracle model (docs/environments.md §5 "Oracle NSRTs"), with the reference's bookkeeping predicates:
 ; the above-cup predicates are degenerate in the true state (whenever the jug is held it counts
 ; as above every cup) but work open-loop from an initial state where the jug is not held.
 ; PickJugFromMachine and TurnMachineOn name the jug although their skills do not take it.

@@ -1,4 +1,4 @@
-; Cover Heavy, oracle model (spec §3): Cover's oracle with IsLight(?b) on Pick. IsLight is
+; Cover Heavy, oracle model (docs/environments.md §3): Cover's oracle with IsLight(?b) on Pick. IsLight is
 ; static, so a goal naming a heavy block is unreachable even in the delete relaxation: that
 ; proof is what makes an impossible task count as solved.
 (define (domain cover-heavy)

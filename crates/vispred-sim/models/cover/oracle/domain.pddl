@@ -1,4 +1,4 @@
-; Cover, oracle model (spec §2 "Oracle NSRTs"): the reference's ground-truth NSRTs over its
+; Cover, oracle model (docs/environments.md §2 "Oracle NSRTs"): the reference's ground-truth NSRTs over its
 ; symbolic predicates. HandEmpty is 0-ary as in the reference. Place's skill puts down whatever
 ; block is held; the planner's Holding(?b) bookkeeping makes that the block named here.
 (define (domain cover)

@@ -1,5 +1,5 @@
 //! Balance (`balance`): blocks in at most two piles on two plates, and a button that turns the
-//! machine on only when both plates carry the same number of blocks (spec §6). Pick and Stack
+//! machine on only when both plates carry the same number of blocks (docs/environments.md §6). Pick and Stack
 //! are Blocks' skills; PutOnPlate drops at one fixed spot per plate; TurnMachineOn is
 //! initiable only with an open gripper and balanced plates. Balance is by counts, not
 //! heights, and the plates are just the two halves of y around 0.75.

@@ -1,4 +1,4 @@
-//! Balance's task generator (spec §6 "Initial states").
+//! Balance's task generator (docs/environments.md §6 "Initial states").
 
 use vispred_core::{EnvError, GroundAtom, Split, State, Task};
 

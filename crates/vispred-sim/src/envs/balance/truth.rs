@@ -1,4 +1,4 @@
-//! Balance's ground-truth predicates (spec §6 table, OnPlate and Balanced included as the
+//! Balance's ground-truth predicates (docs/environments.md §6 table, OnPlate and Balanced included as the
 //! state-level twins of the oracle's derived predicates) and its visual judge.
 
 use vispred_core::{Colour, JudgeError, ObjectId, Property, Relation, State, VisualQuery};

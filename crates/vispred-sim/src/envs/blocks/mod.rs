@@ -1,5 +1,5 @@
 //! Blocks (`blocks`): cubes in piles on a table; the goal is a new arrangement of piles
-//! (spec §4). Skills are the reference's abstract `blocks` simulator: Pick (from the table or
+//! (docs/environments.md §4). Skills are the reference's abstract `blocks` simulator: Pick (from the table or
 //! a pile), Stack, and PutOnTable with its own sampler for the spot. `held` and the colours are
 //! hidden; colours are random per task, so they are no identity cue.
 //!

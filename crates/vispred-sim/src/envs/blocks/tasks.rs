@@ -1,4 +1,4 @@
-//! Blocks' task generator (spec §4 "Initial states" and "Goals").
+//! Blocks' task generator (docs/environments.md §4 "Initial states" and "Goals").
 
 use vispred_core::{EnvError, GroundAtom, ObjectId, PredicateId, Split, State, Task};
 

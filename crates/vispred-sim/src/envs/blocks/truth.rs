@@ -1,4 +1,4 @@
-//! Blocks' ground-truth predicates (spec §4 table; Clear symbolic, as the oracle's derived
+//! Blocks' ground-truth predicates (docs/environments.md §4 table; Clear symbolic, as the oracle's derived
 //! Clear is checked against it) and its visual judge.
 
 use vispred_core::{Colour, JudgeError, ObjectId, Property, Relation, State, VisualQuery};

@@ -1,6 +1,6 @@
 //! Coffee (`coffee`): fill every cup from a jug that must first be filled in the coffee
-//! machine (spec §5). The reference runs PyBullet itself as its option model; here each skill
-//! is one event (spec §8) with the reference's initiable checks, stalls and quirks: a rotated
+//! machine (docs/environments.md §5). The reference runs PyBullet itself as its option model; here each skill
+//! is one event (docs/environments.md §8) with the reference's initiable checks, stalls and quirks: a rotated
 //! jug must be twisted before it can be picked, the machine turns on only with the jug in it
 //! (and only once), Pour with an empty jug or into a filled cup stalls, and the jug never
 //! empties. Liquid levels, the jug's rotation and the machine's state are hidden.

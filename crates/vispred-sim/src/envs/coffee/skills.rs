@@ -1,4 +1,4 @@
-//! Coffee's skills as events (spec §5 "Skills", §8): each checks the reference's initiable
+//! Coffee's skills as events (docs/environments.md §5 "Skills", §8): each checks the reference's initiable
 //! condition and the conditions under which its PyBullet policy stalls or ends at once, then
 //! moves the hand and objects to where the policy leaves them.
 

@@ -1,4 +1,4 @@
-//! Coffee's task generator (spec §5 "Initial states").
+//! Coffee's task generator (docs/environments.md §5 "Initial states").
 
 use vispred_core::{EnvError, GroundAtom, Split, State, Task};
 

@@ -1,4 +1,4 @@
-//! Coffee's ground-truth predicates with the reference's tolerances (spec §5 table), the jug's
+//! Coffee's ground-truth predicates with the reference's tolerances (docs/environments.md §5 table), the jug's
 //! geometry they and the skills share, and the visual judge.
 
 use glam::{DQuat, DVec3};

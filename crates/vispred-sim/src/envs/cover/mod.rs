@@ -1,5 +1,5 @@
 //! Cover (`cover`) and Cover Heavy (`cover-heavy`): blocks and targets on one line across a
-//! table; the goal is to cover targets with blocks (spec §2, §3).
+//! table; the goal is to cover targets with blocks (docs/environments.md §2, §3).
 //!
 //! Positions are normalized (u ∈ [0, 1] ↦ world y = 0.4 + 0.7 u). The logic is the reference's
 //! abstract simulator, quirks included: `width` is in normalized units while the drawn block is

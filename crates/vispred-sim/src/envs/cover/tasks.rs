@@ -1,4 +1,4 @@
-//! Cover's task generator (spec §2 "Initial state sampling" and "Goals", §3 for heaviness).
+//! Cover's task generator (docs/environments.md §2 "Initial state sampling" and "Goals", §3 for heaviness).
 
 use vispred_core::{EnvError, GroundAtom, ObjectId, Split, State, Task};
 

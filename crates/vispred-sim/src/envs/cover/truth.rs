@@ -1,4 +1,4 @@
-//! Cover's ground-truth predicates (spec §2 table, IsLight from §3) and its visual judge.
+//! Cover's ground-truth predicates (docs/environments.md §2 table, IsLight from §3) and its visual judge.
 
 use vispred_core::{Colour, JudgeError, ObjectId, Property, Relation, State, VisualQuery};
 
