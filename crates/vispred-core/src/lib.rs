@@ -10,6 +10,7 @@
 //!   stratification and a fixed-point evaluator;
 //! * the [`Environment`] trait, [`abstract_state`], and the generic visual vocabulary
 //!   ([`vocab`]) that simulated perception parses assertions into and environments judge;
+//! * [`rlimit`]: the OS resource limits child processes start with (async-signal-safe);
 //! * [`rng::Rng`], the seeded PRNG that task generators, skill samplers and learners share;
 //! * hardening shared by every crate: [`input`] (size-capped reads of regular files, paths kept
 //!   inside their folder), [`name`] (the identifier rule of names a model holds) and [`text`]
@@ -29,6 +30,7 @@ pub mod name;
 pub mod object;
 pub mod parse;
 pub mod predicate;
+pub mod rlimit;
 pub mod rng;
 pub mod sexpr;
 pub mod state;
