@@ -10,8 +10,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
+use vispred_core::rlimit::ChildLimits;
+
 use super::WorkerConfig;
-use super::rlimit::apply_child_limits;
 use super::wire::{PROTOCOL_VERSION, ProgramWire, Reply, Request, TypesWire};
 use crate::error::{Fault, LoadError};
 use crate::program::NspProgram;
@@ -46,10 +47,17 @@ impl Child {
         cmd.args(&config.command.args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
         // A crash's first line says what happened; a backtrace would push it out of the tail.
         cmd.env("RUST_BACKTRACE", "0").env("RUST_LIB_BACKTRACE", "0");
-        let (address_space, cpu) = (config.address_space_bytes, config.cpu_seconds_lifetime);
-        // SAFETY: the closure only calls setrlimit, which is async-signal-safe.
+        // The lifetime CPU cap is the hard limit; the worker lowers its soft limit per batch.
+        let cpu = config.cpu_seconds_lifetime;
+        let limits = ChildLimits {
+            address_space_bytes: Some(config.address_space_bytes),
+            cpu_seconds: Some((cpu, cpu)),
+            no_core_dumps: true,
+            within_current: false,
+        };
+        // SAFETY: `ChildLimits::apply` only calls setrlimit, which is async-signal-safe.
         unsafe {
-            cmd.pre_exec(move || apply_child_limits(address_space, cpu));
+            cmd.pre_exec(move || limits.apply());
         }
         let mut process = cmd.spawn().map_err(|e| format!("cannot start `{}`: {e}", program.display()))?;
         let (Some(stdin), Some(stdout), Some(stderr)) =

@@ -10,7 +10,6 @@
 
 mod child;
 mod pool;
-mod rlimit;
 mod serve;
 mod wire;
 

@@ -5,7 +5,8 @@ use std::collections::HashMap;
 use std::io::{BufRead, Write};
 use std::sync::Arc;
 
-use super::rlimit::{cpu_used_ms, set_cpu_budget};
+use vispred_core::rlimit::{cpu_used_ms, set_cpu_budget};
+
 use super::wire::{EvalWire, PROTOCOL_VERSION, Reply, Request};
 use crate::api::Environment;
 use crate::engine::{CompiledStore, Job};
