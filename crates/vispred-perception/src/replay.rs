@@ -36,7 +36,7 @@ impl Backend for ReplayBackend {
             .iter()
             .map(|a| AssertionKey { namespace: self.namespace.clone(), state, crop: a.crop, text: a.text.clone() })
             .collect();
-        let found = self.cache.get_assertions(&keys).map_err(|e| BackendError(e.to_string()))?;
+        let found = self.cache.get_assertions(&keys)?;
         Ok(found
             .into_iter()
             .map(|a| a.ok_or_else(|| format!("not in the perception cache (replaying `{}`)", self.namespace)))

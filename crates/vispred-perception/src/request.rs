@@ -5,6 +5,11 @@
 use vispred_core::{BBox, ObjectId, State};
 use vispred_nsp::Answer;
 
+use crate::cache::CacheError;
+use crate::vlm::VlmError;
+use crate::vlm::images::ImageError;
+use crate::vlm::template::TemplateError;
+
 /// One assertion of a request.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Assertion {
@@ -36,9 +41,23 @@ pub struct AssertionRequest<'a> {
 
 /// A failure of a whole request (the backend is unreachable, misconfigured, ...). A problem
 /// with one assertion is an `Err` answer for it instead.
-#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
-#[error("{0}")]
-pub struct BackendError(pub String);
+#[derive(Debug, thiserror::Error)]
+pub enum BackendError {
+    /// The vlm backend looks at images, and the state has none.
+    #[error("the vlm backend needs rendered states (the state has no observation)")]
+    NoObservation,
+    #[error(transparent)]
+    Image(#[from] ImageError),
+    #[error(transparent)]
+    Template(#[from] TemplateError),
+    #[error(transparent)]
+    Vlm(#[from] VlmError),
+    #[error(transparent)]
+    Cache(#[from] CacheError),
+    /// A backend defined outside this crate, failing its own way.
+    #[error(transparent)]
+    Other(Box<dyn std::error::Error + Send + Sync>),
+}
 
 /// Who answers assertions.
 pub trait Backend: Send + Sync {

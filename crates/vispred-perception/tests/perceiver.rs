@@ -231,7 +231,7 @@ impl Backend for Down {
         "down".into()
     }
     fn answer(&self, _: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError> {
-        Err(BackendError("connection refused".into()))
+        Err(BackendError::Other("connection refused".into()))
     }
 }
 

@@ -166,10 +166,10 @@ fn gemini_requests_follow_the_generate_content_format() {
 struct MemCache(Mutex<HashMap<[u8; 32], CachedReply>>);
 
 impl ReplyCache for MemCache {
-    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, String> {
+    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, ReplyCacheError> {
         Ok(self.0.lock().unwrap().get(key).cloned())
     }
-    fn put(&self, key: &[u8; 32], _request: &Request, reply: &CachedReply) -> Result<(), String> {
+    fn put(&self, key: &[u8; 32], _request: &Request, reply: &CachedReply) -> Result<(), ReplyCacheError> {
         self.0.lock().unwrap().insert(*key, reply.clone());
         Ok(())
     }

@@ -171,10 +171,10 @@ fn an_echoed_key_is_in_no_reply_no_cache_row_and_no_error() {
 struct OldCache(String);
 
 impl ReplyCache for OldCache {
-    fn get(&self, _: &[u8; 32]) -> Result<Option<CachedReply>, String> {
+    fn get(&self, _: &[u8; 32]) -> Result<Option<CachedReply>, ReplyCacheError> {
         Ok(Some(CachedReply { text: self.0.clone(), usage: Usage { input_tokens: 0, output_tokens: 0 } }))
     }
-    fn put(&self, _: &[u8; 32], _: &Request, _: &CachedReply) -> Result<(), String> {
+    fn put(&self, _: &[u8; 32], _: &Request, _: &CachedReply) -> Result<(), ReplyCacheError> {
         Ok(())
     }
 }
@@ -234,10 +234,10 @@ fn a_reply_over_the_cap_is_an_error_naming_it_and_is_never_cached() {
     #[derive(Default)]
     struct Puts(Mutex<usize>);
     impl ReplyCache for Puts {
-        fn get(&self, _: &[u8; 32]) -> Result<Option<CachedReply>, String> {
+        fn get(&self, _: &[u8; 32]) -> Result<Option<CachedReply>, ReplyCacheError> {
             Ok(None)
         }
-        fn put(&self, _: &[u8; 32], _: &Request, _: &CachedReply) -> Result<(), String> {
+        fn put(&self, _: &[u8; 32], _: &Request, _: &CachedReply) -> Result<(), ReplyCacheError> {
             *self.0.lock().unwrap() += 1;
             Ok(())
         }

@@ -49,27 +49,24 @@ impl VlmBackend {
 
     /// The request for a batch: system instruction, then the images and the assertion text.
     pub fn build_request(&self, req: &AssertionRequest<'_>) -> Result<Request, BackendError> {
-        let obs = req.state.observation.as_ref().ok_or_else(|| {
-            BackendError("the vlm backend needs rendered states (the state has no observation)".into())
-        })?;
+        let obs = req.state.observation.as_ref().ok_or(BackendError::NoObservation)?;
         let mut parts = Vec::new();
         let prev = match (req.prev_state.and_then(|p| p.observation.as_ref()), req.prev_action) {
             (Some(prev_obs), Some(_)) if self.config.include_prev_image => Some(prev_obs),
             _ => None,
         };
         if let Some(prev_obs) = prev {
-            let mut img = crop(prev_obs, req.prev_image_box.or(req.image_box)).map_err(BackendError)?;
+            let mut img = crop(prev_obs, req.prev_image_box.or(req.image_box))?;
             caption(&mut img, "prev. state");
-            parts.push(Part::Png(Arc::new(png(&img).map_err(BackendError)?)));
+            parts.push(Part::Png(Arc::new(png(&img)?)));
         }
-        let mut img = crop(obs, req.image_box).map_err(BackendError)?;
+        let mut img = crop(obs, req.image_box)?;
         caption(&mut img, "curr. state");
-        parts.push(Part::Png(Arc::new(png(&img).map_err(BackendError)?)));
+        parts.push(Part::Png(Arc::new(png(&img)?)));
         let context = match (prev, req.prev_action) {
             (Some(_), Some(action)) => render(CONTEXT_AFTER, &[("action", action)]),
             _ => render(CONTEXT_FIRST, &[]),
-        }
-        .map_err(BackendError)?;
+        }?;
         let lines: Vec<String> = req
             .assertions
             .iter()
@@ -86,8 +83,7 @@ impl VlmBackend {
                 _ => format!("{}. {}", i + 1, a.text),
             })
             .collect();
-        let text = render(USER, &[("context", context.trim_end()), ("assertions", &lines.join("\n"))])
-            .map_err(BackendError)?;
+        let text = render(USER, &[("context", context.trim_end()), ("assertions", &lines.join("\n"))])?;
         parts.push(Part::Text(text));
         Ok(Request {
             messages: vec![Message::system(SYSTEM.trim_end()), Message::user(parts)],
@@ -111,7 +107,7 @@ impl Backend for VlmBackend {
 
     fn answer(&self, req: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError> {
         let request = self.build_request(req)?;
-        let reply = self.client.complete(&request).map_err(|e| BackendError(e.to_string()))?;
+        let reply = self.client.complete(&request)?;
         Ok(parse_numbered_answers(&reply.text, req.assertions.len())
             .into_iter()
             .map(|v| v.map_err(|e| format!("{}: {e}", self.client.spec())))

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use super::guard::{self, MAX_REPLY_BYTES, Redactor, Rejected};
 use super::wire;
 use super::{Part, Provider, Reply, Request, Role, Usage, VlmError, VlmSpec};
+use crate::cache::CacheError;
 
 #[derive(Clone, Debug)]
 pub struct ClientConfig {
@@ -49,9 +50,29 @@ pub struct CachedReply {
 
 /// Where replies are kept between runs (the SQLite cache implements it).
 pub trait ReplyCache: Send + Sync {
-    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, String>;
+    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, ReplyCacheError>;
     /// Stores `reply` for `request` (whose key is `key`).
-    fn put(&self, key: &[u8; 32], request: &Request, reply: &CachedReply) -> Result<(), String>;
+    fn put(&self, key: &[u8; 32], request: &Request, reply: &CachedReply) -> Result<(), ReplyCacheError>;
+}
+
+/// Why a reply cache could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplyCacheError {
+    #[error(transparent)]
+    Store(#[from] CacheError),
+    /// A stored reply that is not the JSON object [`super::StoredReplies`] writes.
+    #[error("cache entry for {provider}:{model} is not valid JSON ({source})")]
+    Json {
+        provider: String,
+        model: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("cache entry has no `text`")]
+    NoText,
+    /// A cache defined outside this crate, failing its own way.
+    #[error(transparent)]
+    Other(Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// Counts for reports and `results.json`. Tokens are as accounted

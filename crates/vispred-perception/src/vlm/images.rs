@@ -6,19 +6,27 @@ use ab_glyph::{FontRef, PxScale};
 use image::{ImageBuffer, Rgb, RgbImage};
 use vispred_core::{BBox, Observation};
 
+/// Why an observation could not be made into a request image.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    /// The labelled image's bytes do not match its width and height.
+    #[error("the observation's labelled image has {bytes} bytes, expected {expected}")]
+    Size { bytes: usize, expected: u64 },
+    #[error("PNG encoding failed: {0}")]
+    Png(#[source] image::ImageError),
+}
+
 /// The labelled image of `obs`, cropped to `bbox` (bottom-left origin, as bbox features are)
 /// or whole when `None`.
-pub fn crop(obs: &Observation, bbox: Option<BBox>) -> Result<RgbImage, String> {
+pub fn crop(obs: &Observation, bbox: Option<BBox>) -> Result<RgbImage, ImageError> {
     let (w, h) = (obs.width, obs.height);
-    if obs.labelled.len() != (w * h * 3) as usize {
-        return Err(format!(
-            "the observation's labelled image has {} bytes, expected {}",
-            obs.labelled.len(),
-            w * h * 3
-        ));
+    // In u64: a width and height from a hostile file could overflow u32.
+    let expected = u64::from(w) * u64::from(h) * 3;
+    let size = ImageError::Size { bytes: obs.labelled.len(), expected };
+    if obs.labelled.len() as u64 != expected {
+        return Err(size);
     }
-    let full: RgbImage =
-        ImageBuffer::from_raw(w, h, obs.labelled.clone()).ok_or("the labelled image does not fit its size")?;
+    let full: RgbImage = ImageBuffer::from_raw(w, h, obs.labelled.clone()).ok_or(size)?;
     let Some(b) = bbox else { return Ok(full) };
     let left = b.left.min(w - 1);
     let right = b.right.clamp(left, w - 1);
@@ -46,9 +54,9 @@ pub fn caption(img: &mut RgbImage, text: &str) {
     }
 }
 
-pub fn png(img: &RgbImage) -> Result<Vec<u8>, String> {
+/// `img` encoded as PNG.
+pub fn png(img: &RgbImage) -> Result<Vec<u8>, ImageError> {
     let mut out = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
-        .map_err(|e| format!("PNG encoding failed: {e}"))?;
+    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png).map_err(ImageError::Png)?;
     Ok(out)
 }

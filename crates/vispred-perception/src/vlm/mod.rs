@@ -24,7 +24,7 @@ pub use backend::{VlmBackend, VlmBackendConfig};
 
 /// The ViLa planning prompt (objects, types, skills, goal; the labelled image goes with it).
 pub const VILA_PROMPT: &str = include_str!("../../prompts/vila.txt");
-pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, VlmClient};
+pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, ReplyCacheError, VlmClient};
 pub use guard::{MAX_REPLY_BYTES, accounted_usage};
 pub use stored::StoredReplies;
 
@@ -173,7 +173,7 @@ pub struct Reply {
 
 /// Why a request got no usable reply. Every field that holds text from a server (or a URL)
 /// is escaped, cut to a line's length and free of the API key when the client makes it.
-#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+#[derive(Debug, thiserror::Error)]
 pub enum VlmError {
     #[error("{provider}: no API key: set {var}")]
     NoKey { provider: Provider, var: &'static str },
@@ -188,5 +188,5 @@ pub enum VlmError {
     #[error("{provider}: the reply from {url} is larger than the {} cap on a reply", human(*cap))]
     TooLarge { provider: Provider, url: String, cap: u64 },
     #[error("reply cache: {0}")]
-    Cache(String),
+    Cache(#[from] ReplyCacheError),
 }

@@ -3,7 +3,7 @@
 
 use serde_json::{Value, json};
 
-use super::{CachedReply, Part, ReplyCache, Request, Role, Usage};
+use super::{CachedReply, Part, ReplyCache, ReplyCacheError, Request, Role, Usage};
 use crate::cache::{Cache, CachedResponse, ResponseKey};
 
 /// Keeps the request description next to the reply, for people reading the cache.
@@ -14,13 +14,16 @@ pub struct StoredReplies {
 }
 
 impl ReplyCache for StoredReplies {
-    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, String> {
-        let Some(hit) = self.cache.get_response(&ResponseKey(*key)).map_err(|e| e.to_string())? else {
+    fn get(&self, key: &[u8; 32]) -> Result<Option<CachedReply>, ReplyCacheError> {
+        let Some(hit) = self.cache.get_response(&ResponseKey(*key))? else {
             return Ok(None);
         };
-        let v: Value = serde_json::from_str(&hit.response)
-            .map_err(|e| format!("cache entry for {}:{} is not valid JSON ({e})", hit.provider, hit.model))?;
-        let text = v.get("text").and_then(Value::as_str).ok_or("cache entry has no `text`")?;
+        let v: Value = serde_json::from_str(&hit.response).map_err(|source| ReplyCacheError::Json {
+            provider: hit.provider.clone(),
+            model: hit.model.clone(),
+            source,
+        })?;
+        let text = v.get("text").and_then(Value::as_str).ok_or(ReplyCacheError::NoText)?;
         Ok(Some(CachedReply {
             text: text.to_string(),
             usage: Usage {
@@ -30,23 +33,22 @@ impl ReplyCache for StoredReplies {
         }))
     }
 
-    fn put(&self, key: &[u8; 32], request: &Request, reply: &CachedReply) -> Result<(), String> {
+    fn put(&self, key: &[u8; 32], request: &Request, reply: &CachedReply) -> Result<(), ReplyCacheError> {
         let response = json!({
             "text": reply.text,
             "input_tokens": reply.usage.input_tokens,
             "output_tokens": reply.usage.output_tokens,
         });
-        self.cache
-            .put_response(
-                &ResponseKey(*key),
-                &CachedResponse {
-                    provider: self.provider.clone(),
-                    model: self.model.clone(),
-                    request: describe(request),
-                    response: response.to_string(),
-                },
-            )
-            .map_err(|e| e.to_string())
+        self.cache.put_response(
+            &ResponseKey(*key),
+            &CachedResponse {
+                provider: self.provider.clone(),
+                model: self.model.clone(),
+                request: describe(request),
+                response: response.to_string(),
+            },
+        )?;
+        Ok(())
     }
 }
 
