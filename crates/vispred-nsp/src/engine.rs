@@ -6,33 +6,18 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use serde::{Deserialize, Serialize};
-use vispred_core::{Args, State};
+use vispred_core::State;
 
 use crate::api::Environment;
+use crate::api::ctx::Compiled;
+use crate::base::on_big_stack;
+pub use crate::base::{CallOutcome, Job};
 use crate::error::{Fault, LoadError};
 use crate::limits::Limits;
 use crate::program::NspProgram;
-use crate::query::{Answers, AssertionQuery};
+use crate::query::Answers;
 use crate::runtime::batch::{Prepared, run_jobs};
-use crate::runtime::compile::{Compiled, compile};
-use crate::runtime::on_big_stack;
-
-/// One evaluation to make: `programs[program]` on `args`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Job {
-    pub program: usize,
-    pub args: Args,
-}
-
-/// How one evaluation ended.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum CallOutcome {
-    Value(bool),
-    /// It reached an assertion whose answer is not known yet, and stopped there.
-    Pending(AssertionQuery),
-    Failed(Fault),
-}
+use crate::runtime::compile::compile;
 
 /// Evaluates jobs on a state.
 pub trait Engine: Send {

@@ -15,6 +15,21 @@
 //!
 //! Who answers assertions (a VLM, a simulator, a cache) is not this crate's business: it
 //! returns queries and accepts answers.
+//!
+//! # Layers
+//!
+//! The top-level modules form layers; a module uses only modules in layers below it, so the
+//! module graph has no cycle (`tests/layering.rs` checks it):
+//!
+//! 1. `header`, `limits`, `query`: the data a program and a call are made of;
+//! 2. `error` (its faults), `normalise` and `precheck` (source text before it is parsed);
+//! 3. `base`: the call types ([`Job`], [`CallOutcome`]) and the big-stack thread;
+//! 4. `program` (loading and the Starlark dialect), `set` (a predicate set of programs);
+//! 5. `api`: the values and native functions programs call, and the call context they read;
+//! 6. `runtime`: compiling programs and running a batch of jobs in this thread;
+//! 7. `engine`: [`Engine`] and [`LocalEngine`];
+//! 8. `worker` (the sandboxed engine and its child process) and `session` (deferred
+//!    assertions over any engine).
 
 pub mod engine;
 pub mod error;
@@ -28,6 +43,7 @@ pub mod set;
 pub mod worker;
 
 mod api;
+mod base;
 mod precheck;
 mod runtime;
 

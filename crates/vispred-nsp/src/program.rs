@@ -5,20 +5,32 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use starlark::syntax::AstModule;
+use starlark::syntax::{AstModule, Dialect, DialectTypes};
 use vispred_core::input::{Cap, InputError, human, read_text};
 use vispred_core::name::{NameError, check_name};
 use vispred_core::text::for_message;
 use vispred_core::{Predicate, PredicateKind, TypeId, TypeTable};
 
-use crate::api::dialect;
+use crate::base::on_big_stack;
 use crate::error::{LoadError, LoadErrorKind};
 use crate::header::{Header, find_header, misnamed};
 use crate::limits::Limits;
 use crate::normalise::lexer::{Kind, Tok, depths, lex};
 use crate::normalise::normalise;
 use crate::precheck::{check_nesting, check_size};
-use crate::runtime::on_big_stack;
+
+/// The language programs are written in: Python-like Starlark (types checked at run time,
+/// f-strings, top-level statements).
+pub(crate) fn dialect() -> Dialect {
+    Dialect {
+        enable_types: DialectTypes::Enable,
+        enable_f_strings: true,
+        enable_top_level_stmt: true,
+        enable_keyword_only_arguments: true,
+        enable_positional_only_arguments: true,
+        ..Dialect::Standard
+    }
+}
 
 /// A typed parameter of a predicate.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -9,7 +9,8 @@ use std::collections::HashMap;
 
 use vispred_core::{Args, GroundAtom, ObjectId, State};
 
-use crate::engine::{CallOutcome, Engine, Job};
+use crate::base::{CallOutcome, Job};
+use crate::engine::Engine;
 use crate::error::{CallError, Fault};
 use crate::query::{Answer, Answers, AssertionQuery, QueryKey};
 use crate::set::{EntryKind, NspSet};

@@ -1,7 +1,8 @@
-//! What predicate programs can use: the Starlark dialect, the globals (the state API's value
+//! What predicate programs can use: the globals (the state API's value
 //! types, `math`, `sum`, `round`, `pow`, `evaluate_simple_assertion`) and a prelude of the
 //! annotation names VLM code writes (`Sequence`, `List`, `Set`, `RawState`, ...).
 
+pub(crate) mod ctx;
 pub(crate) mod math;
 pub mod state;
 pub(crate) mod values;
@@ -9,23 +10,12 @@ pub(crate) mod values;
 use starlark::environment::{FrozenModule, Globals, GlobalsBuilder, LibraryExtension, Module};
 use starlark::eval::Evaluator;
 use starlark::starlark_module;
-use starlark::syntax::{AstModule, Dialect, DialectTypes};
+use starlark::syntax::AstModule;
 use starlark::values::Value;
 
 use self::state::StateValue;
 use self::values::{ImageValue, ObjectValue, TypeValue};
-
-/// Python-like Starlark: types checked at run time, f-strings, top-level statements.
-pub(crate) fn dialect() -> Dialect {
-    Dialect {
-        enable_types: DialectTypes::Enable,
-        enable_f_strings: true,
-        enable_top_level_stmt: true,
-        enable_keyword_only_arguments: true,
-        enable_positional_only_arguments: true,
-        ..Dialect::Standard
-    }
-}
+use crate::program::dialect;
 
 #[starlark_module]
 #[starlark_types(StateValue as State, ObjectValue as Object, TypeValue as Type, ImageValue as Image)]

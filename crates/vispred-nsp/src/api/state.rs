@@ -14,8 +14,8 @@ use starlark::values::list::AllocList;
 use starlark::values::{Heap, NoSerialize, StarlarkPagablePanic, StarlarkValue, Value, ValueLike, starlark_value};
 use vispred_core::{BBox, ObjectId, Observation};
 
+use super::ctx::{CallCtx, call_ctx};
 use super::values::{ImageValue, ObjectValue, TypeValue};
-use crate::runtime::ctx::{CallCtx, call_ctx};
 
 #[derive(Debug, ProvidesStaticType, NoSerialize, Allocative, StarlarkPagablePanic)]
 pub(crate) struct StateValue;

@@ -14,7 +14,7 @@ use starlark::starlark_simple_value;
 use starlark::values::{Heap, NoSerialize, StarlarkPagablePanic, StarlarkValue, Value, ValueLike, starlark_value};
 use vispred_core::{BBox, ObjectId, TypeId};
 
-use crate::runtime::ctx::call_ctx;
+use super::ctx::call_ctx;
 
 /// What the runtime knows about an object, shared by every value that stands for it.
 #[derive(Debug)]

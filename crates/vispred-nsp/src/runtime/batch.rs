@@ -6,9 +6,8 @@ use std::collections::HashMap;
 use vispred_core::State;
 
 use super::call::call;
-use super::compile::Compiled;
-use super::ctx::BatchEnv;
-use crate::engine::{CallOutcome, Job};
+use crate::api::ctx::{BatchEnv, Compiled};
+use crate::base::{CallOutcome, Job};
 use crate::error::{Fault, LoadError};
 use crate::limits::Limits;
 use crate::query::Answers;

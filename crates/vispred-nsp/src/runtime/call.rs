@@ -1,7 +1,6 @@
 //! One evaluation of `holds(state, objects)` under the limits, and the classification of how it
 //! ended: a truth value, a deferred assertion, or a fault naming the limit or error.
 
-use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::{Duration, Instant};
 
@@ -11,11 +10,10 @@ use starlark::eval::Evaluator;
 use starlark::values::list::AllocList;
 use vispred_core::ObjectId;
 
-use super::compile::Compiled;
-use super::ctx::{BatchEnv, CallCtx};
+use crate::api::ctx::{BatchEnv, CallCtx, Compiled};
 use crate::api::state::StateValue;
 use crate::api::values::ObjectValue;
-use crate::engine::CallOutcome;
+use crate::base::{CallOutcome, panic_message};
 use crate::error::Fault;
 use crate::limits::Limits;
 
@@ -70,13 +68,6 @@ fn truncate(mut s: String, max: usize) -> String {
         s.push_str(" …");
     }
     s
-}
-
-pub(crate) fn panic_message(p: Box<dyn Any + Send>) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "(no message)".to_string())
 }
 
 /// Evaluates `compiled` on `args`.

@@ -4,56 +4,18 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 
-use starlark::environment::{FrozenModule, Module};
+use starlark::environment::Module;
 use starlark::eval::Evaluator;
 use starlark::syntax::AstModule;
-use starlark::values::{OwnedFrozenValue, Value, ValueLike};
 
-use super::call::{configure, fault_of, panic_message};
-use crate::api::values::{NspRefValue, ObjectValue, TypeValue};
-use crate::api::{Environment, dialect};
+use super::call::{configure, fault_of};
+use crate::api::Environment;
+use crate::api::ctx::Compiled;
+use crate::api::values::{NspRefValue, TypeValue};
+use crate::base::panic_message;
 use crate::error::{Fault, LoadError, LoadErrorKind};
 use crate::limits::Limits;
-use crate::program::NspProgram;
-
-/// A program ready to call.
-pub(crate) struct Compiled {
-    pub program: Arc<NspProgram>,
-    pub holds: OwnedFrozenValue,
-    _module: FrozenModule,
-}
-
-impl Compiled {
-    /// Checks `objects` (a list of `Object`s) against the predicate's parameter types, for
-    /// calls from another predicate.
-    pub fn check_arguments(&self, objects: Value) -> anyhow::Result<()> {
-        let p = &self.program;
-        let list = starlark::values::list::ListRef::from_value(objects)
-            .map(|l| l.content().to_vec())
-            .or_else(|| starlark::values::tuple::TupleRef::from_value(objects).map(|t| t.content().to_vec()));
-        let Some(list) = list else {
-            anyhow::bail!("{} expects a list of objects, got `{}`", p.name, objects.get_type())
-        };
-        if list.len() != p.arity() {
-            anyhow::bail!("{} takes {} object(s), got {}", p.signature(), p.arity(), list.len());
-        }
-        for (v, param) in list.iter().zip(&p.params) {
-            let Some(o) = v.downcast_ref::<ObjectValue>() else {
-                anyhow::bail!("{} expects objects, got a value of type `{}`", p.name, v.get_type())
-            };
-            if !p.types().is_subtype(o.0.ty, param.ty) {
-                anyhow::bail!(
-                    "{}: {} is a {}, not a {}",
-                    p.signature(),
-                    o.0.id_name,
-                    o.0.type_name,
-                    p.types().name(param.ty)
-                );
-            }
-        }
-        Ok(())
-    }
-}
+use crate::program::{NspProgram, dialect};
 
 /// Runs the program's top-level code and freezes it.
 pub(crate) fn compile(program: &Arc<NspProgram>, env: &Environment, limits: &Limits) -> Result<Compiled, LoadError> {
@@ -98,5 +60,5 @@ pub(crate) fn compile(program: &Arc<NspProgram>, env: &Environment, limits: &Lim
             )),
         ));
     }
-    Ok(Compiled { program: program.clone(), holds, _module: frozen })
+    Ok(Compiled::new(program.clone(), holds, frozen))
 }

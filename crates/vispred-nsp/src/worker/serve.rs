@@ -9,13 +9,13 @@ use vispred_core::rlimit::{cpu_used_ms, set_cpu_budget};
 
 use super::wire::{EvalWire, PROTOCOL_VERSION, Reply, Request};
 use crate::api::Environment;
-use crate::engine::{CompiledStore, Job};
+use crate::base::{Job, on_big_stack};
+use crate::engine::CompiledStore;
 use crate::error::{LoadError, LoadErrorKind};
 use crate::limits::Limits;
 use crate::program::NspProgram;
 use crate::query::Answers;
 use crate::runtime::batch::{Prepared, run_jobs};
-use crate::runtime::on_big_stack;
 
 #[derive(Debug, thiserror::Error)]
 pub enum WorkerError {

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use vispred_core::{BBox, Feature, Objects, Observation, State, TypeId, TypeTable};
 
-use crate::engine::CallOutcome;
+use crate::base::CallOutcome;
 use crate::error::LoadError;
 use crate::limits::Limits;
 use crate::program::{NspProgram, Param};

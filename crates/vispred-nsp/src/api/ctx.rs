@@ -1,19 +1,65 @@
 //! The context native functions see during one call: the state, its objects, the answers
-//! known so far, the other predicates of the set, and where a deferred assertion is recorded.
-//! It travels in `Evaluator::extra`, so programs cannot reach it except through the API.
+//! known so far, the other (compiled) predicates of the set, and where a deferred assertion is
+//! recorded. It travels in `Evaluator::extra`, so programs cannot reach it except through the
+//! API. The runtime builds it; the API only reads it.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::sync::Arc;
 
 use starlark::any::ProvidesStaticType;
+use starlark::environment::FrozenModule;
 use starlark::eval::Evaluator;
+use starlark::values::{OwnedFrozenValue, Value, ValueLike};
 use vispred_core::State;
 
-use super::compile::Compiled;
-use crate::api::values::{ImageValue, ObjectInfo};
+use super::values::{ImageValue, ObjectInfo, ObjectValue};
 use crate::limits::Limits;
+use crate::program::NspProgram;
 use crate::query::{Answers, AssertionQuery, QueryKey};
+
+/// A program ready to call: what a job runs, and what `_<Name>_NSP_holds` calls.
+pub(crate) struct Compiled {
+    pub program: Arc<NspProgram>,
+    pub holds: OwnedFrozenValue,
+    _module: FrozenModule,
+}
+
+impl Compiled {
+    pub fn new(program: Arc<NspProgram>, holds: OwnedFrozenValue, module: FrozenModule) -> Self {
+        Compiled { program, holds, _module: module }
+    }
+
+    /// Checks `objects` (a list of `Object`s) against the predicate's parameter types, for
+    /// calls from another predicate.
+    pub fn check_arguments(&self, objects: Value) -> anyhow::Result<()> {
+        let p = &self.program;
+        let list = starlark::values::list::ListRef::from_value(objects)
+            .map(|l| l.content().to_vec())
+            .or_else(|| starlark::values::tuple::TupleRef::from_value(objects).map(|t| t.content().to_vec()));
+        let Some(list) = list else {
+            anyhow::bail!("{} expects a list of objects, got `{}`", p.name, objects.get_type())
+        };
+        if list.len() != p.arity() {
+            anyhow::bail!("{} takes {} object(s), got {}", p.signature(), p.arity(), list.len());
+        }
+        for (v, param) in list.iter().zip(&p.params) {
+            let Some(o) = v.downcast_ref::<ObjectValue>() else {
+                anyhow::bail!("{} expects objects, got a value of type `{}`", p.name, v.get_type())
+            };
+            if !p.types().is_subtype(o.0.ty, param.ty) {
+                anyhow::bail!(
+                    "{}: {} is a {}, not a {}",
+                    p.signature(),
+                    o.0.id_name,
+                    o.0.type_name,
+                    p.types().name(param.ty)
+                );
+            }
+        }
+        Ok(())
+    }
+}
 
 /// Everything shared by the calls on one state.
 pub(crate) struct BatchEnv<'a> {

@@ -1,0 +1,48 @@
+//! The bottom layer: what one evaluation is ([`Job`]) and how it ended ([`CallOutcome`]), and
+//! the big-stack thread that parsing and calls run on. It uses no other layer of the crate, so
+//! every layer — the program loader, the state API, the runtime, the engines and the worker —
+//! can share it.
+
+use std::any::Any;
+
+use serde::{Deserialize, Serialize};
+use vispred_core::Args;
+
+use crate::error::Fault;
+use crate::query::AssertionQuery;
+
+/// One evaluation to make: `programs[program]` on `args`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Job {
+    pub program: usize,
+    pub args: Args,
+}
+
+/// How one evaluation ended.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CallOutcome {
+    Value(bool),
+    /// It reached an assertion whose answer is not known yet, and stopped there.
+    Pending(AssertionQuery),
+    Failed(Fault),
+}
+
+/// Runs `f` on a new thread with a `stack_bytes` native stack; a panic becomes an `Err`.
+pub(crate) fn on_big_stack<R: Send>(stack_bytes: usize, f: impl FnOnce() -> R + Send) -> Result<R, String> {
+    std::thread::scope(|s| {
+        let handle = std::thread::Builder::new()
+            .name("nsp-eval".into())
+            .stack_size(stack_bytes)
+            .spawn_scoped(s, f)
+            .map_err(|e| format!("cannot start the evaluation thread: {e}"))?;
+        handle.join().map_err(panic_message)
+    })
+}
+
+/// The message a panic carried, if it was a string.
+pub(crate) fn panic_message(p: Box<dyn Any + Send>) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(no message)".to_string())
+}
