@@ -359,8 +359,8 @@ fn a_missing_key_is_a_clear_error_except_for_local_servers() {
         assert_eq!(c.complete(&request()).unwrap().text, "local");
         assert!(!log.lock().unwrap()[0].headers.contains_key("authorization"));
     }
-    assert!("gpt-4o".parse::<VlmSpec>().unwrap_err().contains("PROVIDER:MODEL"));
-    assert!("azure:x".parse::<VlmSpec>().unwrap_err().contains("unknown VLM provider"));
+    assert!("gpt-4o".parse::<VlmSpec>().unwrap_err().to_string().contains("PROVIDER:MODEL"));
+    assert!("azure:x".parse::<VlmSpec>().unwrap_err().to_string().contains("unknown VLM provider"));
 }
 
 #[test]

@@ -303,9 +303,9 @@ fn an_absurd_retry_after_waits_the_longest_backoff_instead_of_panicking() {
 
 #[test]
 fn model_names_with_control_characters_are_refused_and_not_echoed_raw() {
-    let e = "openai:gpt\u{1b}]0;pwned\u{7}".parse::<VlmSpec>().unwrap_err();
+    let e = "openai:gpt\u{1b}]0;pwned\u{7}".parse::<VlmSpec>().unwrap_err().to_string();
     assert!(e.contains("control character") && !e.chars().any(char::is_control), "{e:?}");
-    let e = "\u{1b}[31mazure:x".parse::<VlmSpec>().unwrap_err();
+    let e = "\u{1b}[31mazure:x".parse::<VlmSpec>().unwrap_err().to_string();
     assert!(e.contains("unknown VLM provider") && !e.chars().any(char::is_control), "{e:?}");
     // A base URL is the user's, but it is shown escaped and without a key in its query.
     let c = VlmClient::new(

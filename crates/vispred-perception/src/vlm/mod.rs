@@ -77,28 +77,38 @@ pub struct VlmSpec {
     pub model: String,
 }
 
+/// Why a text is not a [`VlmSpec`]. The text quoted is escaped and cut to a message's length.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum VlmSpecError {
+    #[error(
+        "`{spec}` is not PROVIDER:MODEL (for example openai:gpt-4o, anthropic:claude-sonnet-4-5, gemini:gemini-1.5-pro)"
+    )]
+    NoColon { spec: String },
+    #[error("unknown VLM provider `{provider}` (expected openai, anthropic or gemini)")]
+    UnknownProvider { provider: String },
+    #[error("`{spec}` names no model after the colon")]
+    NoModel { spec: String },
+    #[error("`{spec}`: the model name contains a control character")]
+    ControlCharacter { spec: String },
+}
+
 impl FromStr for VlmSpec {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let shown = for_message(s, 200);
-        let (p, m) = s.split_once(':').ok_or_else(|| {
-            format!("`{shown}` is not PROVIDER:MODEL (for example openai:gpt-4o, anthropic:claude-sonnet-4-5, gemini:gemini-1.5-pro)")
-        })?;
+    type Err = VlmSpecError;
+    fn from_str(s: &str) -> Result<Self, VlmSpecError> {
+        let spec = || for_message(s, 200);
+        let (p, m) = s.split_once(':').ok_or_else(|| VlmSpecError::NoColon { spec: spec() })?;
         let provider = match p.to_ascii_lowercase().as_str() {
             "openai" => Provider::OpenAi,
             "anthropic" => Provider::Anthropic,
             "gemini" | "google" => Provider::Gemini,
-            other => {
-                let other = for_message(other, 100);
-                return Err(format!("unknown VLM provider `{other}` (expected openai, anthropic or gemini)"));
-            }
+            other => return Err(VlmSpecError::UnknownProvider { provider: for_message(other, 100) }),
         };
         if m.trim().is_empty() {
-            return Err(format!("`{shown}` names no model after the colon"));
+            return Err(VlmSpecError::NoModel { spec: spec() });
         }
         // The name goes into URLs, cache rows and every message that names the model.
         if m.chars().any(char::is_control) {
-            return Err(format!("`{shown}`: the model name contains a control character"));
+            return Err(VlmSpecError::ControlCharacter { spec: spec() });
         }
         Ok(VlmSpec { provider, model: m.trim().to_string() })
     }
