@@ -19,12 +19,25 @@ pub enum Value {
     List(Vec<Value>),
 }
 
+/// Why a setting's text is not a [`Value`].
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ValueError {
+    #[error("empty value")]
+    Empty,
+    #[error("`{text}`: a list must end with `]`")]
+    UnclosedList { text: String },
+    #[error("`{text}`: lists cannot be nested")]
+    NestedList { text: String },
+    #[error("`{text}` is not a finite number")]
+    NotFinite { text: String },
+}
+
 impl Value {
     /// Parses one value. Lists are flat (`[1, 2]`); brackets may be omitted for one number.
-    pub fn parse(text: &str) -> Result<Value, String> {
+    pub fn parse(text: &str) -> Result<Value, ValueError> {
         let t = text.trim();
         if let Some(inner) = t.strip_prefix('[') {
-            let inner = inner.strip_suffix(']').ok_or_else(|| format!("`{t}`: a list must end with `]`"))?;
+            let inner = inner.strip_suffix(']').ok_or_else(|| ValueError::UnclosedList { text: t.to_string() })?;
             if inner.trim().is_empty() {
                 return Ok(Value::List(Vec::new()));
             }
@@ -34,19 +47,19 @@ impl Value {
         Value::parse_scalar(t)
     }
 
-    fn parse_scalar(t: &str) -> Result<Value, String> {
+    fn parse_scalar(t: &str) -> Result<Value, ValueError> {
         if t.is_empty() {
-            return Err("empty value".to_string());
+            return Err(ValueError::Empty);
         }
         if t.contains(['[', ']']) {
-            return Err(format!("`{t}`: lists cannot be nested"));
+            return Err(ValueError::NestedList { text: t.to_string() });
         }
         if let Ok(i) = t.parse::<i64>() {
             return Ok(Value::Int(i));
         }
         if let Ok(f) = t.parse::<f64>() {
             if !f.is_finite() {
-                return Err(format!("`{t}` is not a finite number"));
+                return Err(ValueError::NotFinite { text: t.to_string() });
             }
             return Ok(Value::Float(f));
         }
@@ -105,8 +118,16 @@ pub enum ConfigError {
     UnknownKey { env: String, key: String, allowed: String },
     #[error("bad value `{value}` for `{key}`: expected {expected}")]
     BadValue { key: String, value: String, expected: String },
-    #[error("bad setting `{text}`: {message}")]
-    Syntax { text: String, message: String },
+    /// A setting that is not `KEY=VALUE`.
+    #[error("bad setting `{text}`: expected KEY=VALUE")]
+    NoAssignment { text: String },
+    /// A `KEY=VALUE` whose value does not parse.
+    #[error("bad setting `{text}`: {source}")]
+    Syntax {
+        text: String,
+        #[source]
+        source: ValueError,
+    },
 }
 
 /// The environment settings of a run: `env.*` keys with parsed values. Which keys exist and
@@ -123,8 +144,7 @@ impl EnvConfig {
 
     /// Sets `key` (which must start with `env.`) from its text form.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
-        let v =
-            Value::parse(value).map_err(|message| ConfigError::Syntax { text: format!("{key}={value}"), message })?;
+        let v = Value::parse(value).map_err(|source| ConfigError::Syntax { text: format!("{key}={value}"), source })?;
         self.set_value(key, v)
     }
 
@@ -139,10 +159,8 @@ impl EnvConfig {
 
     /// Applies one `KEY=VALUE` assignment, as `--set` passes it.
     pub fn assign(&mut self, assignment: &str) -> Result<(), ConfigError> {
-        let (k, v) = assignment.split_once('=').ok_or_else(|| ConfigError::Syntax {
-            text: assignment.to_string(),
-            message: "expected KEY=VALUE".to_string(),
-        })?;
+        let (k, v) =
+            assignment.split_once('=').ok_or_else(|| ConfigError::NoAssignment { text: assignment.to_string() })?;
         self.set(k, v)
     }
 
@@ -403,9 +421,10 @@ mod tests {
         assert_eq!(Value::parse("[10, 12]"), Ok(Value::List(vec![Value::Int(10), Value::Int(12)])));
         assert_eq!(Value::parse("0.5"), Ok(Value::Float(0.5)));
         assert_eq!(Value::parse("true"), Ok(Value::Bool(true)));
-        assert!(Value::parse("[1, 2").is_err());
-        assert!(Value::parse("[[1]]").is_err());
-        assert!(Value::parse("inf").is_err());
+        assert_eq!(Value::parse("[1, 2"), Err(ValueError::UnclosedList { text: "[1, 2".into() }));
+        assert_eq!(Value::parse("[[1]]"), Err(ValueError::NestedList { text: "[1".into() }));
+        assert_eq!(Value::parse("inf"), Err(ValueError::NotFinite { text: "inf".into() }));
+        assert_eq!(Value::parse("[1,,2]"), Err(ValueError::Empty));
     }
 
     #[test]
@@ -426,7 +445,10 @@ mod tests {
         assert!(e.to_string().contains("env.colour"), "{e}");
 
         assert!(matches!(EnvConfig::new().set("planner.k", "1"), Err(ConfigError::NotEnvKey { .. })));
-        assert!(matches!(EnvConfig::new().assign("env.x"), Err(ConfigError::Syntax { .. })));
+        assert!(matches!(EnvConfig::new().assign("env.x"), Err(ConfigError::NoAssignment { .. })));
+        let e = EnvConfig::new().assign("env.x=[1").unwrap_err();
+        assert!(matches!(&e, ConfigError::Syntax { source: ValueError::UnclosedList { .. }, .. }), "{e:?}");
+        assert!(e.to_string().contains("env.x=[1") && e.to_string().contains("must end with `]`"), "{e}");
     }
 
     #[test]

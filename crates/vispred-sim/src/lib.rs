@@ -27,7 +27,7 @@ pub mod truth;
 pub mod view;
 pub mod world;
 
-pub use config::{ConfigError, EnvConfig, Value};
+pub use config::{ConfigError, EnvConfig, Value, ValueError};
 pub use envs::{Models, Sim, SimEnvironment, World};
 pub use truth::{GroundTruth, TruthClassifier, TruthError, TruthPredicate};
 pub use view::{LearnerView, reveal};

@@ -9,7 +9,7 @@ mod raster;
 pub use camera::Camera;
 pub use label::{Label, interior_point, type_offset};
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use ab_glyph::FontRef;
 use glam::Vec3;
@@ -139,9 +139,13 @@ pub fn mask_boxes(mask: &[u16], width: u32, height: u32, n_objects: usize) -> Ve
 #[derive(Debug, thiserror::Error)]
 pub enum PngError {
     #[error("cannot encode PNG: {0}")]
-    Encode(String),
-    #[error("cannot write {path}: {message}")]
-    Write { path: String, message: String },
+    Encode(#[source] image::ImageError),
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// The labelled (`labelled = true`) or plain image as PNG bytes.
@@ -151,15 +155,14 @@ pub fn png_bytes(obs: &Observation, labelled: bool) -> Result<Vec<u8>, PngError>
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)
         .write_image(pixels, obs.width, obs.height, image::ExtendedColorType::Rgb8)
-        .map_err(|e| PngError::Encode(e.to_string()))?;
+        .map_err(PngError::Encode)?;
     Ok(out)
 }
 
 /// Writes the labelled or plain image of `obs` to `path` as PNG.
 pub fn save_png(obs: &Observation, labelled: bool, path: &Path) -> Result<(), PngError> {
     let bytes = png_bytes(obs, labelled)?;
-    std::fs::write(path, bytes)
-        .map_err(|e| PngError::Write { path: path.display().to_string(), message: e.to_string() })
+    std::fs::write(path, bytes).map_err(|source| PngError::Write { path: path.to_path_buf(), source })
 }
 
 #[cfg(test)]
