@@ -25,6 +25,17 @@ pub enum PlanError {
     OutOfMemory { phase: Phase, limit: u64, used: u64 },
 }
 
+/// A search or heuristic name that is not one of the planner's.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {kind} `{name}` (expected one of: {expected})")]
+pub struct UnknownName {
+    /// What was named: `search` or `heuristic`.
+    pub kind: &'static str,
+    pub name: String,
+    /// The names accepted, comma-separated.
+    pub expected: &'static str,
+}
+
 /// Where a limit was hit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {

@@ -25,7 +25,7 @@ pub mod validate;
 #[cfg(test)]
 mod testutil;
 
-pub use error::{Phase, PlanError};
+pub use error::{Phase, PlanError, UnknownName};
 pub use ground::{GroundConfig, ground, ground_with, ground_with_limits};
 pub use heuristic::HeuristicKind;
 pub use limits::Budget;

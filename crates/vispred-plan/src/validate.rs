@@ -9,23 +9,26 @@ use vispred_core::{AbstractState, Domain, Formula, GroundAtom, Hla, Literal, Obj
 use crate::plan::PlanStep;
 
 /// Why a plan is invalid.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum Invalid {
     /// Step `step` (0-based) is not applicable; `reason` names the failed condition.
-    Precondition { step: usize, action: String, reason: String },
+    #[error("step {} {action} is not applicable: {}", step + 1, reason.reason)]
+    Precondition {
+        step: usize,
+        action: String,
+        #[source]
+        reason: NotApplicable,
+    },
     /// All steps apply, but the goal does not hold at the end.
+    #[error("the goal does not hold after all {steps} steps")]
     Goal { steps: usize },
 }
 
-impl std::fmt::Display for Invalid {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Invalid::Precondition { step, action, reason } => {
-                write!(f, "step {} {action} is not applicable: {reason}", step + 1)
-            }
-            Invalid::Goal { steps } => write!(f, "the goal does not hold after all {steps} steps"),
-        }
-    }
+/// Why a step cannot be taken in a state: the precondition that fails, with its arguments.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{reason}")]
+pub struct NotApplicable {
+    pub reason: String,
 }
 
 fn complete(domain: &Domain, problem: &Problem, state: &AbstractState) -> AbstractState {
@@ -60,7 +63,7 @@ pub fn successor(
     problem: &Problem,
     state: &AbstractState,
     step: &PlanStep,
-) -> Result<AbstractState, String> {
+) -> Result<AbstractState, NotApplicable> {
     apply_step(domain, problem, &problem.objects.by_type(&domain.types), state, step)
 }
 
@@ -75,7 +78,7 @@ fn apply_step(
     by_type: &[Vec<ObjectId>],
     state: &AbstractState,
     step: &PlanStep,
-) -> Result<AbstractState, String> {
+) -> Result<AbstractState, NotApplicable> {
     let h = &domain.hlas[step.hla];
     let full = complete(domain, problem, state);
     let var_types: Vec<_> = h.vars.iter().map(|v| v.ty).collect();
@@ -83,7 +86,7 @@ fn apply_step(
     binding[..step.args.len()].copy_from_slice(&step.args);
     let ctx = EvalCtx { db: &full, by_type, var_types: &var_types };
     if !h.pre.eval(&ctx, &mut binding) {
-        return Err(failed_condition(domain, problem, &h.pre, &h.vars, &ctx, &mut binding));
+        return Err(NotApplicable { reason: failed_condition(domain, problem, &h.pre, &h.vars, &ctx, &mut binding) });
     }
     let (add, del) = fired_effects(h, &ctx, by_type, &mut binding);
     let mut next = state.clone();

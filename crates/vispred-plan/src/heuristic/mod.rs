@@ -9,7 +9,7 @@ pub(crate) mod relaxed;
 use std::fmt;
 use std::str::FromStr;
 
-use crate::error::PlanError;
+use crate::error::{PlanError, UnknownName};
 use crate::search::Space;
 use crate::state::Layout;
 use exploration::{Combine, Exploration, INF};
@@ -52,8 +52,8 @@ impl fmt::Display for HeuristicKind {
 }
 
 impl FromStr for HeuristicKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
         Ok(match s.to_ascii_lowercase().as_str() {
             "blind" => HeuristicKind::Blind,
             "goal-count" | "goalcount" | "goal_count" => HeuristicKind::GoalCount,
@@ -61,7 +61,7 @@ impl FromStr for HeuristicKind {
             "add" | "hadd" => HeuristicKind::Add,
             "ff" | "hff" => HeuristicKind::Ff,
             "lmcut" | "lm-cut" => HeuristicKind::LmCut,
-            _ => return Err(format!("unknown heuristic `{s}` (expected one of: {})", Self::NAMES)),
+            _ => return Err(UnknownName { kind: "heuristic", name: s.to_string(), expected: Self::NAMES }),
         })
     }
 }

@@ -18,7 +18,7 @@ pub use gbfs::{eager_gbfs, lazy_gbfs};
 pub use space::Space;
 pub use stream::{PlanStream, StreamItem};
 
-use crate::error::{Phase, PlanError};
+use crate::error::{Phase, PlanError, UnknownName};
 use crate::heuristic::Heuristic;
 use crate::limits::{Budget, Meter, deadline_in};
 use crate::state::StateId;
@@ -52,13 +52,13 @@ impl fmt::Display for SearchKind {
 }
 
 impl FromStr for SearchKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, UnknownName> {
         Ok(match s.to_ascii_lowercase().as_str() {
             "lazy-gbfs" | "lazy_gbfs" | "lazy-greedy" | "lazy_greedy" | "lazy" => SearchKind::LazyGbfs,
             "gbfs" | "eager-gbfs" | "eager_gbfs" | "eager-greedy" | "eager_greedy" | "greedy" => SearchKind::Gbfs,
             "astar" | "a*" | "a-star" => SearchKind::Astar,
-            _ => return Err(format!("unknown search `{s}` (expected one of: {})", Self::NAMES)),
+            _ => return Err(UnknownName { kind: "search", name: s.to_string(), expected: Self::NAMES }),
         })
     }
 }
