@@ -45,11 +45,49 @@ pub enum CoreError {
     Invalid(String),
 }
 
+/// An error and its sources on one line, `error: cause: root cause`, for where an error is
+/// kept or sent as text (a fault's detail that crosses a process boundary, a record in a
+/// file). The message of an error with a `#[source]` names its own context only; this puts the
+/// causes back.
+pub fn chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
+}
+
 /// The lookup key of a PDDL name: names are case-insensitive. Borrows when already lower case.
 pub fn name_key(name: &str) -> std::borrow::Cow<'_, str> {
     if name.bytes().any(|b| b.is_ascii_uppercase()) || !name.is_ascii() {
         std::borrow::Cow::Owned(name.to_lowercase())
     } else {
         std::borrow::Cow::Borrowed(name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot load the model")]
+    struct Outer(#[source] std::io::Error);
+
+    #[test]
+    fn a_chain_lists_every_cause_in_order() {
+        let e = Outer(std::io::Error::other("disk on fire"));
+        assert_eq!(chain(&e), "cannot load the model: disk on fire");
+        assert_eq!(chain(&std::io::Error::other("alone")), "alone");
+    }
+
+    #[test]
+    fn a_name_key_is_lower_case() {
+        assert_eq!(name_key("on-table"), "on-table");
+        assert!(matches!(name_key("on-table"), std::borrow::Cow::Borrowed(_)));
+        assert_eq!(name_key("On-Table"), "on-table");
     }
 }

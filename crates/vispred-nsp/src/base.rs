@@ -27,15 +27,25 @@ pub enum CallOutcome {
     Failed(Fault),
 }
 
+/// Why [`on_big_stack`] has no result.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum ThreadError {
+    #[error("cannot start the evaluation thread")]
+    Spawn(#[source] std::io::Error),
+    /// The code panicked, with this message.
+    #[error("{0}")]
+    Panic(String),
+}
+
 /// Runs `f` on a new thread with a `stack_bytes` native stack; a panic becomes an `Err`.
-pub(crate) fn on_big_stack<R: Send>(stack_bytes: usize, f: impl FnOnce() -> R + Send) -> Result<R, String> {
+pub(crate) fn on_big_stack<R: Send>(stack_bytes: usize, f: impl FnOnce() -> R + Send) -> Result<R, ThreadError> {
     std::thread::scope(|s| {
         let handle = std::thread::Builder::new()
             .name("nsp-eval".into())
             .stack_size(stack_bytes)
             .spawn_scoped(s, f)
-            .map_err(|e| format!("cannot start the evaluation thread: {e}"))?;
-        handle.join().map_err(panic_message)
+            .map_err(ThreadError::Spawn)?;
+        handle.join().map_err(|p| ThreadError::Panic(panic_message(p)))
     })
 }
 

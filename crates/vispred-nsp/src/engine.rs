@@ -7,13 +7,14 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 use vispred_core::State;
+use vispred_core::error::chain;
 
-use crate::api::Environment;
 use crate::api::ctx::Compiled;
+use crate::api::{Environment, PreludeError};
 use crate::base::on_big_stack;
 pub use crate::base::{CallOutcome, Job};
-use crate::error::{Fault, LoadError};
-use crate::limits::Limits;
+use crate::error::{Fault, LoadError, LoadErrorKind};
+use crate::limits::{Limits, LimitsError};
 use crate::program::NspProgram;
 use crate::query::Answers;
 use crate::runtime::batch::{Prepared, run_jobs};
@@ -68,8 +69,17 @@ pub struct LocalEngine {
     compiled: CompiledStore,
 }
 
+/// Why an engine cannot be made.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    #[error(transparent)]
+    Limits(#[from] LimitsError),
+    #[error(transparent)]
+    Prelude(#[from] PreludeError),
+}
+
 impl LocalEngine {
-    pub fn new(limits: Limits) -> Result<Self, String> {
+    pub fn new(limits: Limits) -> Result<Self, EngineError> {
         limits.validate()?;
         Ok(LocalEngine { env: Environment::new()?, limits, compiled: CompiledStore::default() })
     }
@@ -99,7 +109,7 @@ impl Engine for LocalEngine {
             run_jobs(state, &prepared, jobs, answers, limits, |_, o| out.push(o));
             out
         });
-        result.unwrap_or_else(|message| vec![CallOutcome::Failed(Fault::Panic { message }); jobs.len()])
+        result.unwrap_or_else(|e| vec![CallOutcome::Failed(Fault::Panic { message: chain(&e) }); jobs.len()])
     }
 
     fn check(&mut self, program: &Arc<NspProgram>) -> Result<(), LoadError> {
@@ -112,9 +122,9 @@ impl Engine for LocalEngine {
         match result {
             Ok(Some(r)) => r,
             Ok(None) => Ok(()),
-            Err(message) => Err(LoadError::new(
+            Err(e) => Err(LoadError::new(
                 &program.origin,
-                crate::error::LoadErrorKind::TopLevel(Box::new(Fault::Panic { message })),
+                LoadErrorKind::TopLevel(Box::new(Fault::Panic { message: chain(&e) })),
             )),
         }
     }

@@ -51,17 +51,23 @@ fn header_lines(source: &str) -> impl Iterator<Item = (usize, &str)> {
         })
 }
 
+/// A source with no line that parses as a header.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "no header found: the file must start with a line like \
+     `# Holding(?robot: robot, ?block: block) — the robot is holding the block`"
+)]
+pub struct NoHeader;
+
 /// Finds the header: the first comment or docstring line, before the end of `holds`'s first
 /// lines, that parses as a signature.
-pub fn find_header(source: &str) -> Result<Header, String> {
+pub fn find_header(source: &str) -> Result<Header, NoHeader> {
     for (i, text) in header_lines(source) {
         if let Some(h) = parse_signature(text, i as u32 + 1) {
             return Ok(h);
         }
     }
-    Err("no header found: the file must start with a line like \
-         `# Holding(?robot: robot, ?block: block) — the robot is holding the block`"
-        .to_string())
+    Err(NoHeader)
 }
 
 /// A header name that breaks the identifier rule ([`vispred_core::name`]): its 1-based line

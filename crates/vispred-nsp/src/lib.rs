@@ -47,10 +47,11 @@ mod base;
 mod precheck;
 mod runtime;
 
-pub use api::state::{DEFAULT_MARGIN, crop_box};
-pub use engine::{CallOutcome, Engine, Job, LocalEngine};
+pub use api::PreludeError;
+pub use api::state::{CropError, DEFAULT_MARGIN, crop_box};
+pub use engine::{CallOutcome, Engine, EngineError, Job, LocalEngine};
 pub use error::{CallError, Fault, LoadError, LoadErrorKind, SourceProblem};
-pub use limits::Limits;
+pub use limits::{Limits, LimitsError};
 pub use program::{NspProgram, Param};
 pub use query::{Answer, Answers, AssertionQuery, QueryKey};
 pub use session::{Evaluation, QueryRecord, Session, SessionConfig, SessionError, tuples};

@@ -45,9 +45,21 @@ impl Default for Limits {
     }
 }
 
+/// Why a set of [`Limits`] cannot be used.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum LimitsError {
+    /// A limit of 0 would stop every evaluation before it starts.
+    #[error("limit `{name}` must be positive")]
+    NotPositive { name: &'static str },
+    #[error("max_callstack is {got}; at most {MAX_CALLSTACK} is allowed")]
+    CallStackTooDeep { got: u32 },
+    #[error("stack_bytes is {got}; at least 8 MiB is needed")]
+    StackTooSmall { got: usize },
+}
+
 impl Limits {
     /// Checks that every limit is set and within what the runtime can honour.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), LimitsError> {
         let zero = [
             ("max_ticks", self.max_ticks == 0),
             ("max_heap_bytes", self.max_heap_bytes == 0),
@@ -58,13 +70,13 @@ impl Limits {
             ("max_assertion_chars", self.max_assertion_chars == 0),
         ];
         if let Some((name, _)) = zero.iter().find(|(_, z)| *z) {
-            return Err(format!("limit `{name}` must be positive"));
+            return Err(LimitsError::NotPositive { name });
         }
         if self.max_callstack > MAX_CALLSTACK {
-            return Err(format!("max_callstack is {}; at most {MAX_CALLSTACK} is allowed", self.max_callstack));
+            return Err(LimitsError::CallStackTooDeep { got: self.max_callstack });
         }
         if self.stack_bytes < 8 << 20 {
-            return Err(format!("stack_bytes is {}; at least 8 MiB is needed", self.stack_bytes));
+            return Err(LimitsError::StackTooSmall { got: self.stack_bytes });
         }
         Ok(())
     }

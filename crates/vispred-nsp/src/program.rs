@@ -6,6 +6,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use starlark::syntax::{AstModule, Dialect, DialectTypes};
+use vispred_core::error::chain;
 use vispred_core::input::{Cap, InputError, human, read_text};
 use vispred_core::name::{NameError, check_name};
 use vispred_core::text::for_message;
@@ -93,7 +94,7 @@ impl NspProgram {
         let raw_toks =
             lex(text).map_err(|p| LoadError::at(origin, p.line, p.col, LoadErrorKind::Unsupported(vec![p])))?;
         check_nesting(origin, &raw_toks, limits)?;
-        let header = find_header(text).map_err(|m| LoadError::new(origin, LoadErrorKind::Header(m)))?;
+        let header = find_header(text).map_err(|e| LoadError::new(origin, LoadErrorKind::Header(e.to_string())))?;
         check_vars(origin, &header)?;
         let params = resolve_params(origin, &header, types)?;
         let normalised = normalise(text).map_err(|problems| {
@@ -224,7 +225,7 @@ fn syntax_check(origin: &str, source: &str, rewritten: &[u32], limits: &Limits) 
             }
             Err(LoadError::at(origin, line, col, LoadErrorKind::Syntax(message)))
         }
-        Err(panic) => Err(LoadError::new(origin, LoadErrorKind::Syntax(format!("the parser failed: {panic}")))),
+        Err(e) => Err(LoadError::new(origin, LoadErrorKind::Syntax(format!("the parser failed: {}", chain(&e))))),
     }
 }
 

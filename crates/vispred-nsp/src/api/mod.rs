@@ -50,18 +50,24 @@ pub(crate) struct Environment {
     pub prelude: FrozenModule,
 }
 
+/// The prelude (fixed text of this crate) did not load: a bug here, not in a program.
+#[derive(Debug, thiserror::Error)]
+#[error("the prelude of the state API did not load")]
+pub struct PreludeError(#[source] anyhow::Error);
+
 impl Environment {
-    pub fn new() -> Result<Self, String> {
+    pub fn new() -> Result<Self, PreludeError> {
         use LibraryExtension::*;
         let globals = GlobalsBuilder::extended_by(&[Typing, Print, StructType, SetType, Map, Filter])
             .with(math::builtins)
             .with_namespace("math", math::math_module)
             .with(api_globals)
             .build();
-        let ast = AstModule::parse("<prelude>", PRELUDE.to_string(), &dialect()).map_err(|e| e.to_string())?;
+        let starlark = |e: starlark::Error| PreludeError(e.into_anyhow());
+        let ast = AstModule::parse("<prelude>", PRELUDE.to_string(), &dialect()).map_err(starlark)?;
         let prelude = Module::with_temp_heap(|module| {
-            Evaluator::new(&module).eval_module(ast, &globals).map_err(|e| e.to_string())?;
-            module.freeze().map_err(|e| e.err_msg)
+            Evaluator::new(&module).eval_module(ast, &globals).map_err(starlark)?;
+            module.freeze().map_err(|e| PreludeError(e.into()))
         })?;
         Ok(Environment { globals, prelude })
     }

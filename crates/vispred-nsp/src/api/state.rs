@@ -61,16 +61,26 @@ fn crop(ctx: &CallCtx, objects: &[ObjectId], margins: [i32; 4]) -> anyhow::Resul
     let Some(obs) = state.observation.as_ref() else {
         anyhow::bail!("this state has no image (it was not rendered), so crop_to_objects cannot be used")
     };
-    crop_box(obs, objects, margins).map_err(|e| anyhow::anyhow!(e))
+    Ok(crop_box(obs, objects, margins)?)
+}
+
+/// Why [`crop_box`] has no box to give.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CropError {
+    #[error("this state's image is empty")]
+    EmptyImage,
+    /// Negative margins larger than the objects' box.
+    #[error("the margins leave an empty crop")]
+    EmptyCrop,
 }
 
 /// What `state.crop_to_objects(objects, left, lower, right, top)` returns for an image: the
 /// union of the objects' mask boxes grown by the margins and clipped to the image, or the
 /// whole image when none of them is in view. Native evaluators use it to ask exactly what a
 /// program would.
-pub fn crop_box(obs: &Observation, objects: &[ObjectId], margins: [i32; 4]) -> Result<BBox, String> {
+pub fn crop_box(obs: &Observation, objects: &[ObjectId], margins: [i32; 4]) -> Result<BBox, CropError> {
     if obs.width == 0 || obs.height == 0 {
-        return Err("this state's image is empty".into());
+        return Err(CropError::EmptyImage);
     }
     let boxes: Vec<BBox> = objects.iter().filter_map(|o| obs.bboxes.get(o.index()).copied().flatten()).collect();
     let full = BBox { left: 0, lower: 0, right: obs.width - 1, upper: obs.height - 1 };
@@ -93,7 +103,7 @@ pub fn crop_box(obs: &Observation, objects: &[ObjectId], margins: [i32; 4]) -> R
         upper: clip(i64::from(union.upper) + u, full.upper),
     };
     if out.left > out.right || out.lower > out.upper {
-        return Err("the margins leave an empty crop".into());
+        return Err(CropError::EmptyCrop);
     }
     Ok(out)
 }

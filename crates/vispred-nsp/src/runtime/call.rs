@@ -30,10 +30,11 @@ impl starlark::PrintHandler for Silent {
 static SILENT: Silent = Silent;
 
 /// Applies the limits to a fresh evaluator.
-pub(crate) fn configure(eval: &mut Evaluator<'_, '_, '_>, limits: &Limits) -> Result<(), String> {
-    eval.set_max_tick_count(limits.max_ticks).map_err(|e| e.to_string())?;
-    eval.set_max_heap_size(limits.max_heap_bytes as usize).map_err(|e| e.to_string())?;
-    eval.set_max_callstack_size(limits.max_callstack as usize).map_err(|e| e.to_string())?;
+pub(crate) fn configure(eval: &mut Evaluator<'_, '_, '_>, limits: &Limits) -> Result<(), Fault> {
+    let refused = |e: anyhow::Error| Fault::Runtime { message: e.to_string() };
+    eval.set_max_tick_count(limits.max_ticks).map_err(refused)?;
+    eval.set_max_heap_size(limits.max_heap_bytes as usize).map_err(refused)?;
+    eval.set_max_callstack_size(limits.max_callstack as usize).map_err(refused)?;
     eval.set_print_handler(&SILENT);
     // Polled every 1000 ticks: a clock read there is cheaper than a watchdog thread per call.
     let deadline = Instant::now() + Duration::from_millis(limits.deadline_ms);
@@ -76,7 +77,7 @@ pub(crate) fn call(compiled: &Compiled, args: &[ObjectId], env: &BatchEnv) -> Ca
     let result = catch_unwind(AssertUnwindSafe(|| {
         Module::with_temp_heap(|module| {
             let mut eval = Evaluator::new(&module);
-            configure(&mut eval, env.limits).map_err(|message| Fault::Runtime { message })?;
+            configure(&mut eval, env.limits)?;
             eval.extra = Some(&ctx);
             let heap = module.heap();
             let holds = heap.access_owned_frozen_value(&compiled.holds);

@@ -39,7 +39,7 @@ pub(crate) fn compile(program: &Arc<NspProgram>, env: &Environment, limits: &Lim
             }
             {
                 let mut eval = Evaluator::new(&module);
-                configure(&mut eval, limits).map_err(|e| Fault::Runtime { message: e })?;
+                configure(&mut eval, limits)?;
                 eval.eval_module(ast, &env.globals).map_err(|e| fault_of(e, limits))?;
             }
             module.freeze().map_err(|e| Fault::Runtime { message: e.err_msg })

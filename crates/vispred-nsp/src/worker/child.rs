@@ -39,9 +39,39 @@ pub(crate) struct Child {
     reaped: bool,
 }
 
+/// Why a worker could not be started.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum SpawnError {
+    #[error("cannot start `{program}`")]
+    Start { program: String, source: std::io::Error },
+    #[error("worker pipes were not created")]
+    NoPipes,
+    #[error("worker did not accept input")]
+    Input(#[source] std::io::Error),
+    #[error("worker `{program}` {problem}; stderr: {stderr}")]
+    NotReady { program: String, problem: NotReady, stderr: String },
+}
+
+/// What a worker did instead of saying it is ready.
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum NotReady {
+    #[error("speaks protocol {0}, expected {PROTOCOL_VERSION}")]
+    Protocol(u32),
+    /// Its own message, e.g. that the limits it was given cannot be used.
+    #[error("{0}")]
+    Fatal(String),
+    #[error("sent {0} instead of Ready")]
+    Unexpected(String),
+    #[error("was not ready within {0} ms")]
+    Timeout(u64),
+    /// Why its output ended or could not be read.
+    #[error("{0}")]
+    Gone(String),
+}
+
 impl Child {
     /// Starts a worker and waits for it to be ready.
-    pub fn spawn(config: &WorkerConfig) -> Result<Child, String> {
+    pub fn spawn(config: &WorkerConfig) -> Result<Child, SpawnError> {
         let program = &config.command.program;
         let mut cmd = Command::new(program);
         cmd.args(&config.command.args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
@@ -59,13 +89,14 @@ impl Child {
         unsafe {
             cmd.pre_exec(move || limits.apply());
         }
-        let mut process = cmd.spawn().map_err(|e| format!("cannot start `{}`: {e}", program.display()))?;
+        let mut process =
+            cmd.spawn().map_err(|source| SpawnError::Start { program: program.display().to_string(), source })?;
         let (Some(stdin), Some(stdout), Some(stderr)) =
             (process.stdin.take(), process.stdout.take(), process.stderr.take())
         else {
             let _ = process.kill();
             let _ = process.wait();
-            return Err("worker pipes were not created".into());
+            return Err(SpawnError::NoPipes);
         };
         let (tx, replies) = channel();
         let reader = std::thread::spawn(move || {
@@ -97,21 +128,19 @@ impl Child {
         Ok(child)
     }
 
-    fn handshake(&mut self, config: &WorkerConfig) -> Result<(), String> {
-        self.send(&Request::Init { limits: config.limits.clone() })
-            .map_err(|e| format!("worker did not accept input: {e}"))?;
+    fn handshake(&mut self, config: &WorkerConfig) -> Result<(), SpawnError> {
+        self.send(&Request::Init { limits: config.limits.clone() }).map_err(SpawnError::Input)?;
         let problem = match self.recv(Duration::from_millis(config.startup_ms)) {
             Received::Reply(Reply::Ready { version }) if version == PROTOCOL_VERSION => return Ok(()),
-            Received::Reply(Reply::Ready { version }) => {
-                format!("speaks protocol {version}, expected {PROTOCOL_VERSION}")
-            }
-            Received::Reply(Reply::Fatal { message }) => message,
-            Received::Reply(other) => format!("sent {other:?} instead of Ready"),
-            Received::Timeout => format!("was not ready within {} ms", config.startup_ms),
-            Received::Gone(why) => why,
+            Received::Reply(Reply::Ready { version }) => NotReady::Protocol(version),
+            Received::Reply(Reply::Fatal { message }) => NotReady::Fatal(message),
+            Received::Reply(other) => NotReady::Unexpected(format!("{other:?}")),
+            Received::Timeout => NotReady::Timeout(config.startup_ms),
+            Received::Gone(why) => NotReady::Gone(why),
         };
         self.kill();
-        Err(format!("worker `{}` {problem}; stderr: {}", config.command.program.display(), self.stderr_tail()))
+        let program = config.command.program.display().to_string();
+        Err(SpawnError::NotReady { program, problem, stderr: self.stderr_tail() })
     }
 
     pub fn send(&mut self, request: &Request) -> std::io::Result<()> {

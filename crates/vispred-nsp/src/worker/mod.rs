@@ -16,8 +16,9 @@ mod wire;
 use std::ffi::OsString;
 use std::path::PathBuf;
 
-pub use pool::{PoolStats, WorkerPool};
+pub use pool::{PoolError, PoolStats, WorkerPool};
 pub use serve::{WorkerError, serve, serve_stdio};
+pub use wire::WireError;
 
 use crate::limits::Limits;
 

@@ -6,15 +6,17 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use vispred_core::State;
+use vispred_core::error::chain;
 
 use super::WorkerConfig;
-use super::child::{Child, Received};
+use super::child::{Child, Received, SpawnError};
 use super::wire::{EvalWire, Reply, Request, StateWire};
 use crate::base::{CallOutcome, Job};
 use crate::engine::Engine;
-use crate::error::{Fault, LoadError};
+use crate::error::{Fault, LoadError, LoadErrorKind};
+use crate::limits::LimitsError;
 use crate::program::NspProgram;
-use crate::query::Answers;
+use crate::query::{Answer, Answers, QueryKey};
 
 /// Counters for reports and tests.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -44,11 +46,20 @@ pub struct WorkerPool {
     slots: Vec<Slot>,
 }
 
+/// Why a [`WorkerPool`] cannot be made.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PoolError {
+    #[error(transparent)]
+    Limits(#[from] LimitsError),
+    #[error("a worker pool needs at least one worker")]
+    NoWorkers,
+}
+
 impl WorkerPool {
-    pub fn new(config: WorkerConfig) -> Result<Self, String> {
+    pub fn new(config: WorkerConfig) -> Result<Self, PoolError> {
         config.limits.validate()?;
         if config.workers == 0 {
-            return Err("a worker pool needs at least one worker".into());
+            return Err(PoolError::NoWorkers);
         }
         let slots = (0..config.workers).map(|_| Slot::default()).collect();
         Ok(WorkerPool { config, slots })
@@ -134,7 +145,8 @@ impl Engine for WorkerPool {
         if let Some(e) = slot.load_failures.get(&program.hash) {
             return Err(e.clone());
         }
-        let child = slot.child(config).map_err(|detail| top_level(program, Fault::WorkerUnavailable { detail }))?;
+        let child =
+            slot.child(config).map_err(|e| top_level(program, Fault::WorkerUnavailable { detail: chain(&e) }))?;
         if child.loaded.contains_key(&program.hash) {
             return Ok(());
         }
@@ -143,7 +155,7 @@ impl Engine for WorkerPool {
 }
 
 fn top_level(program: &NspProgram, fault: Fault) -> LoadError {
-    LoadError::new(&program.origin, crate::error::LoadErrorKind::TopLevel(Box::new(fault)))
+    LoadError::new(&program.origin, LoadErrorKind::TopLevel(Box::new(fault)))
 }
 
 /// What is sent for one state, shared by the slots.
@@ -151,7 +163,7 @@ struct Batch<'a> {
     state: StateWire,
     state_ref: &'a State,
     programs: &'a [Arc<NspProgram>],
-    answers: Vec<(crate::query::QueryKey, crate::query::Answer)>,
+    answers: Vec<(QueryKey, Answer)>,
 }
 
 /// How one attempt to run the remaining jobs ended.
@@ -162,7 +174,7 @@ enum Attempt {
 }
 
 impl Slot {
-    fn child(&mut self, config: &WorkerConfig) -> Result<&mut Child, String> {
+    fn child(&mut self, config: &WorkerConfig) -> Result<&mut Child, SpawnError> {
         if self.child.as_mut().is_some_and(|c| !c.is_alive()) {
             self.child = None;
         }
@@ -195,7 +207,8 @@ impl Slot {
         // Programs that killed their worker in this batch, and how.
         let mut poisoned: HashMap<usize, String> = HashMap::new();
         loop {
-            if let Err(detail) = self.child(config) {
+            if let Err(e) = self.child(config) {
+                let detail = chain(&e);
                 fill(&mut out, |_| Some(CallOutcome::Failed(Fault::WorkerUnavailable { detail: detail.clone() })));
                 break;
             }

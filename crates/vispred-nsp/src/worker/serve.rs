@@ -7,22 +7,43 @@ use std::sync::Arc;
 
 use vispred_core::rlimit::{cpu_used_ms, set_cpu_budget};
 
-use super::wire::{EvalWire, PROTOCOL_VERSION, Reply, Request};
-use crate::api::Environment;
-use crate::base::{Job, on_big_stack};
+use super::wire::{EvalWire, PROTOCOL_VERSION, ProgramWire, Reply, Request, TypesWire, WireError};
+use crate::api::{Environment, PreludeError};
+use crate::base::{Job, ThreadError, on_big_stack};
 use crate::engine::CompiledStore;
 use crate::error::{LoadError, LoadErrorKind};
-use crate::limits::Limits;
+use crate::limits::{Limits, LimitsError};
 use crate::program::NspProgram;
 use crate::query::Answers;
 use crate::runtime::batch::{Prepared, run_jobs};
 
+/// Why a worker stopped serving. The parent only sees the process end (and its stderr); these
+/// are what the worker's own last message says.
 #[derive(Debug, thiserror::Error)]
 pub enum WorkerError {
-    #[error("worker i/o: {0}")]
+    #[error("worker i/o")]
     Io(#[from] std::io::Error),
-    #[error("worker protocol: {0}")]
-    Protocol(String),
+    #[error("worker protocol: bad request")]
+    BadRequest(#[source] serde_json::Error),
+    #[error("worker protocol: cannot encode a reply")]
+    Reply(#[source] serde_json::Error),
+    /// The first request was not `Init` (`got` is what came, or `None` at end of input).
+    #[error("worker protocol: expected Init first, got {got}")]
+    NoInit { got: String },
+    #[error("worker protocol: Init sent twice")]
+    InitTwice,
+    #[error("worker protocol: the limits cannot be used")]
+    Limits(#[source] LimitsError),
+    #[error("worker protocol: the state cannot be rebuilt")]
+    State(#[source] WireError),
+    #[error("worker protocol: a job has too many objects")]
+    TooManyObjects,
+    #[error("worker cannot start")]
+    Prelude(#[source] PreludeError),
+    #[error("worker cannot start its evaluation thread")]
+    Thread(#[source] std::io::Error),
+    #[error("worker panicked: {message}")]
+    Panic { message: String },
 }
 
 /// Serves requests on stdin/stdout until `Exit` or end of input. This is the body of the
@@ -41,15 +62,17 @@ where
     let mut output = std::io::BufWriter::new(output);
     let limits = match read(&mut input)? {
         Some(Request::Init { limits }) => limits,
-        other => return Err(WorkerError::Protocol(format!("expected Init first, got {other:?}"))),
+        other => return Err(WorkerError::NoInit { got: format!("{other:?}") }),
     };
     if let Err(e) = limits.validate() {
-        write(&mut output, &Reply::Fatal { message: e.clone() })?;
-        return Err(WorkerError::Protocol(e));
+        write(&mut output, &Reply::Fatal { message: e.to_string() })?;
+        return Err(WorkerError::Limits(e));
     }
     let stack = limits.stack_bytes;
-    on_big_stack(stack, move || Server::new(limits)?.run(&mut input, &mut output))
-        .map_err(|panic| WorkerError::Protocol(format!("worker panicked: {panic}")))?
+    on_big_stack(stack, move || Server::new(limits)?.run(&mut input, &mut output)).map_err(|e| match e {
+        ThreadError::Spawn(e) => WorkerError::Thread(e),
+        ThreadError::Panic(message) => WorkerError::Panic { message },
+    })?
 }
 
 fn read(input: &mut impl BufRead) -> Result<Option<Request>, WorkerError> {
@@ -57,11 +80,11 @@ fn read(input: &mut impl BufRead) -> Result<Option<Request>, WorkerError> {
     if input.read_line(&mut line)? == 0 {
         return Ok(None);
     }
-    serde_json::from_str(&line).map(Some).map_err(|e| WorkerError::Protocol(format!("bad request: {e}")))
+    serde_json::from_str(&line).map(Some).map_err(WorkerError::BadRequest)
 }
 
 fn write(output: &mut impl Write, reply: &Reply) -> Result<(), WorkerError> {
-    serde_json::to_writer(&mut *output, reply).map_err(|e| WorkerError::Protocol(e.to_string()))?;
+    serde_json::to_writer(&mut *output, reply).map_err(WorkerError::Reply)?;
     output.write_all(b"\n")?;
     output.flush()?;
     Ok(())
@@ -76,7 +99,7 @@ struct Server {
 
 impl Server {
     fn new(limits: Limits) -> Result<Self, WorkerError> {
-        let env = Environment::new().map_err(WorkerError::Protocol)?;
+        let env = Environment::new().map_err(WorkerError::Prelude)?;
         Ok(Server { env, limits, programs: HashMap::new(), compiled: CompiledStore::default() })
     }
 
@@ -90,19 +113,14 @@ impl Server {
                 }
                 Request::Eval(eval) => self.eval(eval, output)?,
                 Request::Exit => return Ok(()),
-                Request::Init { .. } => return Err(WorkerError::Protocol("Init sent twice".into())),
+                Request::Init { .. } => return Err(WorkerError::InitTwice),
             }
         }
         Ok(())
     }
 
-    fn load(
-        &mut self,
-        key: u32,
-        program: &super::wire::ProgramWire,
-        types: &super::wire::TypesWire,
-    ) -> Result<(), LoadError> {
-        let bad = |m: String| LoadError::new("<worker>", LoadErrorKind::Compile(m));
+    fn load(&mut self, key: u32, program: &ProgramWire, types: &TypesWire) -> Result<(), LoadError> {
+        let bad = |e: WireError| LoadError::new("<worker>", LoadErrorKind::Compile(e.to_string()));
         let types = Arc::new(types.to_table().map_err(bad)?);
         let program = Arc::new(program.to_program(types).map_err(bad)?);
         self.compiled.ensure(&program, &self.env, &self.limits);
@@ -116,7 +134,7 @@ impl Server {
         if eval.cpu_budget_s > 0 {
             set_cpu_budget(eval.cpu_budget_s)?;
         }
-        let state = eval.state.to_state().map_err(WorkerError::Protocol)?;
+        let state = eval.state.to_state().map_err(WorkerError::State)?;
         let answers: Answers = eval.answers.into_iter().collect();
         let not_loaded = LoadError::new("<worker>", LoadErrorKind::Compile("the program did not load".into()));
         let mut prepared: Vec<Prepared> = Vec::with_capacity(eval.programs.len());
@@ -132,7 +150,7 @@ impl Server {
         for (program, args) in &eval.jobs {
             let ids: Vec<vispred_core::ObjectId> = args.iter().map(|&a| vispred_core::ObjectId(a)).collect();
             if ids.len() > vispred_core::MAX_ARITY {
-                return Err(WorkerError::Protocol("a job has too many objects".into()));
+                return Err(WorkerError::TooManyObjects);
             }
             jobs.push(Job { program: *program, args: vispred_core::Args::new(&ids) });
         }

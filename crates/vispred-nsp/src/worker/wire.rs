@@ -6,7 +6,7 @@
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
-use vispred_core::{BBox, Feature, Objects, Observation, State, TypeId, TypeTable};
+use vispred_core::{BBox, CoreError, Feature, Objects, Observation, State, StateError, TypeId, TypeTable};
 
 use crate::base::CallOutcome;
 use crate::error::LoadError;
@@ -59,6 +59,22 @@ pub(crate) struct TypeWire {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct TypesWire(Vec<TypeWire>);
 
+/// A request whose types, state or program does not make sense (the parent sends only what it
+/// built itself, so this is a bug or a foreign sender).
+#[derive(Debug, thiserror::Error)]
+pub enum WireError {
+    #[error(transparent)]
+    Core(#[from] CoreError),
+    #[error(transparent)]
+    State(#[from] StateError),
+    #[error("object {name} has unknown type #{ty}")]
+    UnknownObjectType { name: String, ty: u32 },
+    #[error("program hash must be 32 bytes")]
+    HashLength,
+    #[error("parameter type #{ty} does not exist")]
+    UnknownParamType { ty: u32 },
+}
+
 impl TypesWire {
     pub fn from_table(t: &TypeTable) -> Self {
         TypesWire(
@@ -72,15 +88,15 @@ impl TypesWire {
         )
     }
 
-    pub fn to_table(&self) -> Result<TypeTable, String> {
+    pub fn to_table(&self) -> Result<TypeTable, WireError> {
         let mut t = TypeTable::new();
         for ty in self.0.iter().skip(1) {
             let features = ty.features.iter().map(|(n, v)| Feature { name: n.clone(), visible: *v }).collect();
-            t.add_with_features(&ty.name, None, features).map_err(|e| e.to_string())?;
+            t.add_with_features(&ty.name, None, features)?;
         }
         for (i, ty) in self.0.iter().enumerate().skip(1) {
             if let Some(p) = ty.parent.filter(|&p| p != 0) {
-                t.set_parent(TypeId(i as u32), TypeId(p)).map_err(|e| e.to_string())?;
+                t.set_parent(TypeId(i as u32), TypeId(p))?;
             }
         }
         Ok(t)
@@ -121,17 +137,17 @@ impl StateWire {
         StateWire { types: TypesWire::from_table(&s.types), objects, values, image }
     }
 
-    pub fn to_state(&self) -> Result<State, String> {
+    pub fn to_state(&self) -> Result<State, WireError> {
         let types = Arc::new(self.types.to_table()?);
         let mut objects = Objects::new();
         for (name, ty, id) in &self.objects {
             if *ty as usize >= types.len() {
-                return Err(format!("object {name} has unknown type #{ty}"));
+                return Err(WireError::UnknownObjectType { name: name.clone(), ty: *ty });
             }
-            objects.add(name, TypeId(*ty), *id).map_err(|e| e.to_string())?;
+            objects.add(name, TypeId(*ty), *id)?;
         }
         let values = self.values.iter().map(|vs| vs.iter().map(|b| f64::from_bits(*b)).collect()).collect();
-        let mut state = State::from_values(types, Arc::new(objects), values).map_err(|e| e.to_string())?;
+        let mut state = State::from_values(types, Arc::new(objects), values)?;
         state.observation = self.image.as_ref().map(|img| {
             let bboxes = img
                 .boxes
@@ -180,11 +196,10 @@ impl ProgramWire {
     }
 
     /// The program, trusted as checked by the parent.
-    pub fn to_program(&self, types: Arc<TypeTable>) -> Result<NspProgram, String> {
-        let hash: [u8; 32] =
-            self.hash.as_slice().try_into().map_err(|_| "program hash must be 32 bytes".to_string())?;
+    pub fn to_program(&self, types: Arc<TypeTable>) -> Result<NspProgram, WireError> {
+        let hash: [u8; 32] = self.hash.as_slice().try_into().map_err(|_| WireError::HashLength)?;
         if let Some((_, ty)) = self.params.iter().find(|(_, t)| *t as usize >= types.len()) {
-            return Err(format!("parameter type #{ty} does not exist"));
+            return Err(WireError::UnknownParamType { ty: *ty });
         }
         let params = self.params.iter().map(|(var, ty)| Param { var: var.clone(), ty: TypeId(*ty) }).collect();
         Ok(NspProgram {
