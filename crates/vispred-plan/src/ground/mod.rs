@@ -13,7 +13,7 @@ use crate::error::{Phase, PlanError};
 use crate::limits::{Budget, Meter};
 use crate::task::{CountCond, CountSide, Fact, FactId, GroundAction, GroundEffect, GroundRule, GroundTask};
 use normalize::{NCount, NLit, Normalized, normalize};
-use reach::{Grounder, ground_atom};
+use reach::{Grounder, Reach, ground_atom};
 
 /// How lifted actions are instantiated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -110,8 +110,38 @@ pub(crate) fn ground_reachable(
     let grounder = Grounder::new(&norm, &problem.objects, &domain.types, init, config.distinct_objects);
     let reach = grounder.run(meter)?;
     let strata = pred_strata(&norm)?;
+    let (facts, fact_of) = number_facts(&norm, problem, &reach, &grounder.static_pred, meter)?;
+    let n_basic = facts.iter().take_while(|f| !norm.preds[f.atom.pred.index()].derived).count();
+    let actions = ground_actions(domain, problem, &norm, &reach, &grounder, &fact_of, meter)?;
+    let axiom_strata = ground_rules(&norm, &reach, &grounder, &strata, &facts, &fact_of, meter)?;
+    let mut task = GroundTask {
+        init: problem.init.iter().filter_map(|a| fact_of.get(a).copied()).filter(|&f| (f as usize) < n_basic).collect(),
+        facts,
+        n_basic,
+        actions,
+        axiom_strata,
+        goal_pos: Vec::new(),
+        goal_neg: Vec::new(),
+        goal_unreachable: false,
+        pred_names: norm.preds.iter().map(|p| p.name.clone()).collect(),
+        metric: problem.metric,
+        fact_of,
+    };
+    task.init.sort_unstable();
+    task.init.dedup();
+    set_goal(&mut task, &norm, &grounder);
+    Ok(task)
+}
 
-    // Fact ids: basic (changeable primitive) facts first, then derived ones.
+/// Fact ids for the reachable facts: basic (changeable primitive) facts first, then derived
+/// ones; static facts get none.
+fn number_facts(
+    norm: &Normalized,
+    problem: &Problem,
+    reach: &Reach,
+    static_pred: &[bool],
+    meter: &mut Meter,
+) -> Result<(Vec<Fact>, FxHashMap<GroundAtom, FactId>), PlanError> {
     let mut facts = Vec::new();
     let mut fact_of: FxHashMap<GroundAtom, FactId> = FxHashMap::default();
     let name_of = |a: &GroundAtom| {
@@ -125,7 +155,7 @@ pub(crate) fn ground_reachable(
     };
     for derived in [false, true] {
         for (p, atoms) in reach.facts.by_pred.iter().enumerate() {
-            if norm.preds[p].derived != derived || (!derived && grounder.static_pred[p]) {
+            if norm.preds[p].derived != derived || (!derived && static_pred[p]) {
                 continue;
             }
             for a in atoms {
@@ -135,9 +165,21 @@ pub(crate) fn ground_reachable(
             }
         }
     }
-    let n_basic = facts.iter().take_while(|f| !norm.preds[f.atom.pred.index()].derived).count();
-    let is_static = |a: &GroundAtom| grounder.static_pred[a.pred.index()];
+    Ok((facts, fact_of))
+}
 
+/// The reachable action instances over fact ids, with their conditional effects attached and
+/// simplified, and every fact list sorted.
+fn ground_actions(
+    domain: &Domain,
+    problem: &Problem,
+    norm: &Normalized,
+    reach: &Reach,
+    grounder: &Grounder<'_>,
+    fact_of: &FxHashMap<GroundAtom, FactId>,
+    meter: &mut Meter,
+) -> Result<Vec<GroundAction>, PlanError> {
+    let is_static = |a: &GroundAtom| grounder.static_pred[a.pred.index()];
     let mut actions = Vec::with_capacity(reach.actions.len());
     for (ai, binding) in &reach.actions {
         meter.tick()?;
@@ -159,7 +201,7 @@ pub(crate) fn ground_reachable(
             hla.name,
             act.args.iter().map(|o| format!(" {}", problem.objects.name(*o))).collect::<String>()
         );
-        let (pre_pos, pre_neg) = ground_condition(&na.pre, binding, &fact_of, &is_static)
+        let (pre_pos, pre_neg) = ground_condition(&na.pre, binding, fact_of, &is_static)
             .expect("a reachable action's positive precondition is reachable");
         act.pre_pos = pre_pos;
         act.pre_neg = pre_neg;
@@ -168,7 +210,7 @@ pub(crate) fn ground_reachable(
         meter.grow(action_bytes(&act));
         actions.push(act);
     }
-    add_conditional_effects(&norm, &reach.effects, &reach.actions, &fact_of, &is_static, &mut actions, meter)?;
+    add_conditional_effects(norm, &reach.effects, &reach.actions, fact_of, &is_static, &mut actions, meter)?;
     for act in &mut actions {
         meter.tick()?;
         simplify_effects(act);
@@ -179,7 +221,20 @@ pub(crate) fn ground_reachable(
         let add = act.add.clone();
         act.del.retain(|f| !add.contains(f)); // delete-then-add: the add wins
     }
+    Ok(actions)
+}
 
+/// The reachable axiom instances over fact ids, without duplicates, by stratum (empty strata
+/// dropped).
+fn ground_rules(
+    norm: &Normalized,
+    reach: &Reach,
+    grounder: &Grounder<'_>,
+    strata: &[usize],
+    facts: &[Fact],
+    fact_of: &FxHashMap<GroundAtom, FactId>,
+    meter: &mut Meter,
+) -> Result<Vec<Vec<GroundRule>>, PlanError> {
     let n_strata = strata.iter().copied().max().map_or(0, |m| m + 1);
     let mut axiom_strata: Vec<Vec<GroundRule>> = vec![Vec::new(); n_strata];
     let mut seen_rules: FxHashSet<GroundRule> = FxHashSet::default();
@@ -193,7 +248,7 @@ pub(crate) fn ground_reachable(
             match l {
                 NLit::Atom { atom, positive } => {
                     let g = ground_atom(atom, binding);
-                    if is_static(&g) {
+                    if grounder.static_pred[g.pred.index()] {
                         continue;
                     }
                     match (fact_of.get(&g), positive) {
@@ -209,12 +264,12 @@ pub(crate) fn ground_reachable(
                         Ok(match c {
                             NCount::Int(i) => CountSide::Int(*i),
                             NCount::Atoms { atom, slots } => CountSide::Facts(count_facts(
-                                &grounder,
+                                grounder,
                                 atom,
                                 slots,
                                 binding,
                                 &nr.var_types,
-                                &fact_of,
+                                fact_of,
                                 meter,
                             )?),
                         })
@@ -233,25 +288,8 @@ pub(crate) fn ground_reachable(
             axiom_strata[strata[facts[head as usize].atom.pred.index()]].push(rule);
         }
     }
-
     axiom_strata.retain(|s| !s.is_empty());
-    let mut task = GroundTask {
-        init: problem.init.iter().filter_map(|a| fact_of.get(a).copied()).filter(|&f| (f as usize) < n_basic).collect(),
-        facts,
-        n_basic,
-        actions,
-        axiom_strata,
-        goal_pos: Vec::new(),
-        goal_neg: Vec::new(),
-        goal_unreachable: false,
-        pred_names: norm.preds.iter().map(|p| p.name.clone()).collect(),
-        metric: problem.metric,
-        fact_of,
-    };
-    task.init.sort_unstable();
-    task.init.dedup();
-    set_goal(&mut task, &norm, &grounder);
-    Ok(task)
+    Ok(axiom_strata)
 }
 
 /// Per type, whether the problem has an object of it.
