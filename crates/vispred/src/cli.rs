@@ -185,15 +185,9 @@ pub struct EvalArgs {
     /// How many test tasks (default: the environment's, 50; at most 100000).
     #[arg(long, value_parser = parse_num_tasks)]
     pub num_tasks: Option<usize>,
-    /// Settings: `env.*` (see `vispred envs describe ENV`), `plan.protocol` (`ours`: a lazy
-    /// GBFS plan with hFF first, then the plan stream with hFF; `paper`: the reference's A* —
-    /// LM-cut, goal-count for Blocks and Balance, ties broken at random from the seed, timeout
-    /// 300 s, Blocks 30000 s), `plan.distinct_objects` (ground HLAs only with distinct objects,
-    /// as the reference does; default true), `plan.budget` (plans tried per task; default 8,
-    /// Coffee 100), `plan.heuristic`, `plan.timeout` (seconds per task), `vlm.max_attempts`
-    /// (8), `vlm.backoff` (first retry delay, 1 s), `vlm.timeout` (reply timeout, 180 s),
-    /// `vlm.max_concurrent` (4). `vispred config keys` lists every setting.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    /// Settings, KEY=VALUE: `env.*` (`vispred envs describe ENV`), `plan.*` and `vlm.*`
+    /// (`vispred config keys`).
+    #[arg(long = "set", value_name = "KEY=VALUE", long_help = crate::config::docs::set_help(&["plan", "vlm"]))]
     pub set: Vec<String>,
     /// An experiment's TOML file (see `vispred config keys`); `--set` overrides its keys.
     #[arg(long, value_name = "FILE")]
@@ -268,8 +262,13 @@ pub struct ReportArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum ConfigCommand {
-    /// Every setting: key, type, default, meaning (a Markdown table).
-    Keys,
+    /// Every setting: key, type, default, the environments' own defaults, meaning (a Markdown
+    /// table).
+    Keys {
+        /// As a whole document (what docs/settings.md holds).
+        #[arg(long)]
+        markdown: bool,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -307,34 +306,13 @@ pub struct LearnArgs {
     /// How many test tasks (default: the environment's, 50; at most 100000).
     #[arg(long, value_parser = parse_num_tasks)]
     pub num_tasks: Option<usize>,
-    /// Settings: `env.*` (see `vispred envs describe ENV`), `plan.*` as for `eval`,
-    /// `learn.train_tasks` (default: Cover 5, Blocks 20, Coffee 5, Cover Heavy 10, Balance 10),
-    /// `learn.iterations` (10; Cover Heavy 5), `learn.pool_cap` (candidates entering selection,
-    /// 200), `learn.max_evals` (score evaluations per selection, 1000), `learn.alpha` (weight
-    /// of predicate complexity in the score, 1e-4), `learn.hla_weight` (weight of the HLAs'
-    /// size, 0.05), `learn.support` (records each invented predicate must set right to be
-    /// selected, 0), `learn.extra_param_weight` (score weight of each HLA parameter that is
-    /// not a skill argument, 1), `learn.relaxed_exploration` (explore a training task the model finds no
-    /// plan for with its learned preconditions dropped; default false), `learn.probes` (most
-    /// probes per exploration of a precondition the optimistic learner dropped, run once no
-    /// plan fails at the best solve rate: the skill is tried where only that precondition is false; 4, 0 for none),
-    /// `learn.expected_nodes_after` (switch to the expected-nodes score once the
-    /// solve rate exceeds this; default `never`; the paper: 0); with `--proposer vlm`,
-    /// `vlm.max_requests` and `vlm.max_tokens` (what proposing may spend, in replies and
-    /// tokens; replies from the cache count too, so a rerun stops where the first run did;
-    /// when spent, the iteration finishes, the loop stops and the model so far is saved and
-    /// evaluated) and
-    /// `vlm.repair_rounds` (how often failing code is sent back with its errors, 2); with
-    /// `--approach maple`, `maple.cycles` (20), `maple.episodes` (per cycle: Cover and Cover
-    /// Heavy 40, Blocks 400, Coffee 500, Balance 100), `maple.max_episode_steps` (an episode
-    /// of cycle c runs at most min(2^(c+1), this) skills; 1000), `maple.fit_iters` (most Adam
-    /// steps per refit), `maple.no_change` (stop a refit after this many steps without a
-    /// lower minibatch loss), `maple.batch` (512), `maple.horizon` (skills per test task,
-    /// 1000) and `maple.max_interactions` (stop training after this many executed skills, to
-    /// compare at another approach's interaction budget); `learn.train_tasks` defaults to 1000
-    /// for maple. `vispred config keys` lists
-    /// every setting.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    /// Settings, KEY=VALUE: `env.*` (`vispred envs describe ENV`), `plan.*`, `learn.*`,
+    /// `vlm.*` and `maple.*` (`vispred config keys`).
+    #[arg(
+        long = "set",
+        value_name = "KEY=VALUE",
+        long_help = crate::config::docs::set_help(&["plan", "learn", "vlm", "maple"])
+    )]
     pub set: Vec<String>,
     /// An experiment's TOML file (see `vispred config keys`; `configs/` has the paper's
     /// protocol and a quick one); `--set` overrides its keys. The resolved configuration is
@@ -363,7 +341,7 @@ pub struct VlmArgs {
 }
 
 fn parse_vlm(s: &str) -> Result<vispred_perception::vlm::VlmSpec, String> {
-    s.parse()
+    s.parse().map_err(|e: vispred_perception::vlm::VlmSpecError| e.to_string())
 }
 
 #[derive(Subcommand, Debug)]
@@ -394,7 +372,7 @@ pub struct BenchLearnArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Where the runs' directories go (replaced on each run).
-    #[arg(long, value_name = "DIR", default_value_os_t = crate::cmd::bench_learn_runs())]
+    #[arg(long, value_name = "DIR", default_value_os_t = bench_learn_runs())]
     pub runs: PathBuf,
     /// The markdown report to update (only its learn section is replaced).
     #[arg(long, default_value = "docs/benchmarks.md")]
@@ -541,11 +519,11 @@ pub struct ValidateArgs {
 }
 
 fn parse_search(s: &str) -> Result<SearchKind, String> {
-    s.parse()
+    s.parse().map_err(|e: vispred_plan::UnknownName| e.to_string())
 }
 
 fn parse_heuristic(s: &str) -> Result<HeuristicKind, String> {
-    s.parse()
+    s.parse().map_err(|e: vispred_plan::UnknownName| e.to_string())
 }
 
 /// A timeout in seconds: above 0 and at most a week (a `Duration` cannot hold every float).
@@ -574,6 +552,10 @@ fn parse_gib(s: &str) -> Result<f64, String> {
 
 /// `--num-tasks`: a count in the range `experiment.num_tasks` documents.
 fn parse_num_tasks(value: &str) -> Result<usize, String> {
-    let key = crate::config::keys::find("experiment.num_tasks").expect("experiment.num_tasks is listed");
-    crate::config::keys::whole(key, value).map(|n| n as usize)
+    crate::config::table::num_tasks(value)
+}
+
+/// Where `vispred bench learn` puts its runs by default.
+pub fn bench_learn_runs() -> PathBuf {
+    std::env::temp_dir().join("vispred-bench-learn")
 }
