@@ -144,6 +144,14 @@ pub trait Environment: Send + Sync {
         50
     }
 
+    /// The run settings whose defaults differ in this environment, as (key, value) in the
+    /// syntax of `--set KEY=VALUE` (`learn.iterations`, `plan.budget`; `vispred config keys`
+    /// lists the keys). They apply over the settings' own defaults and under a config file
+    /// and `--set`.
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        &[]
+    }
+
     /// The most skill calls one episode (one run from a task's initial state) may make;
     /// [`Episode`] enforces it. `None`: no cap.
     fn max_skill_calls(&self) -> Option<usize> {

@@ -122,6 +122,10 @@ impl Environment for LearnerView {
         self.env.default_num_tasks(split)
     }
 
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        self.env.setting_defaults()
+    }
+
     fn max_skill_calls(&self) -> Option<usize> {
         self.env.max_skill_calls()
     }

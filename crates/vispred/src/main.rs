@@ -7,6 +7,7 @@
 mod cli;
 mod cmd;
 mod config;
+mod exit;
 mod progress;
 mod results;
 
@@ -14,24 +15,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-/// An error that decides the process's exit code.
-#[derive(Debug)]
-pub struct Exit {
-    pub code: u8,
-    pub message: String,
-}
-
-impl Exit {
-    pub fn input(message: impl Into<String>) -> Self {
-        Exit { code: 2, message: message.into() }
-    }
-}
-
-impl<E: std::fmt::Display> From<E> for Exit {
-    fn from(e: E) -> Self {
-        Exit::input(e.to_string())
-    }
-}
+/// Kept at the root for the modules that still name it `crate::Exit`.
+pub use exit::Exit;
 
 /// A closed standard output (`vispred ... | head`) ends the process quietly, as it ends
 /// other Unix tools. SIGPIPE stays ignored (Rust's default) because the sandbox talks to its

@@ -105,6 +105,67 @@ fn config_keys_lists_every_setting_with_type_and_default() {
     let t = text(&o);
     for key in ["plan.budget", "learn.iterations", "vlm.max_requests", "maple.cycles", "experiment.seeds"] {
         let line = t.lines().find(|l| l.starts_with(&format!("| {key} |"))).unwrap_or_else(|| panic!("{key}: {t}"));
-        assert_eq!(line.matches(" | ").count(), 3, "four cells: {line}");
+        assert_eq!(line.split(" | ").count(), 5, "five cells: {line}");
     }
+    // The environments' own defaults are shown with the key.
+    let budget = t.lines().find(|l| l.starts_with("| plan.budget |")).unwrap();
+    assert!(budget.contains("| 8 | coffee 100 |"), "{budget}");
+}
+
+/// The rows of docs/settings.md: (key, default).
+fn documented() -> Vec<(String, String)> {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/settings.md")).unwrap();
+    doc.lines()
+        .take_while(|l| !l.starts_with("Environment settings"))
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| key ") && !l.starts_with("|---"))
+        .map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split(" | ").map(str::trim).collect();
+            // A default with a note on what else it sets: `ff (exploration max)`.
+            let default = cells[2].split(" (").next().unwrap_or_default().to_string();
+            (cells[0].to_string(), default)
+        })
+        .collect()
+}
+
+/// docs/settings.md is what `vispred config keys --markdown` prints; regenerate it with
+/// `vispred config keys --markdown > docs/settings.md`.
+#[test]
+fn docs_settings_md_is_generated_from_the_table() {
+    let o = vispred(&["config", "keys", "--markdown"]);
+    assert_eq!(o.status.code(), Some(0));
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/settings.md")).unwrap();
+    assert!(
+        String::from_utf8_lossy(&o.stdout) == doc,
+        "docs/settings.md is stale: run `vispred config keys --markdown > docs/settings.md`"
+    );
+}
+
+/// Every documented key is accepted by `--set` with its documented default, in every
+/// environment; and what `--set` accepts is documented (an unknown key is refused).
+#[test]
+fn every_documented_key_is_accepted_and_every_accepted_key_documented() {
+    let rows = documented();
+    assert!(rows.len() > 40, "{rows:?}");
+    let sets: Vec<String> = rows.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    for env in ["cover", "cover-heavy", "blocks", "coffee", "balance"] {
+        let mut args = vec!["envs", "describe", env];
+        for s in &sets {
+            args.extend(["--set", s.as_str()]);
+        }
+        let o = vispred(&args);
+        assert_eq!(o.status.code(), Some(0), "{env}: {}", text(&o));
+    }
+    let o = vispred(&["envs", "describe", "cover", "--set", "learn.undocumented=1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    // The keys the `--set` help of learn names are the documented ones of its tables.
+    let help = text(&vispred(&["learn", "--help"]));
+    let named: Vec<&str> = help
+        .lines()
+        .filter_map(|l| l.trim().split_once(" = ").map(|(k, _)| k))
+        .filter(|k| k.contains('.') && !k.contains(' '))
+        .collect();
+    let tables = ["plan.", "learn.", "vlm.", "maple."];
+    let expected: Vec<&str> =
+        rows.iter().map(|(k, _)| k.as_str()).filter(|k| tables.iter().any(|t| k.starts_with(t))).collect();
+    assert_eq!(named, expected);
 }

@@ -122,6 +122,10 @@ pub trait World: Send + Sync + 'static {
     fn scene(&self, state: &State) -> Scene;
     /// The truth of a visual query, before negation.
     fn judge(&self, state: &State, query: &VisualQuery) -> Result<bool, JudgeError>;
+    /// See [`Environment::setting_defaults`].
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        &[]
+    }
 }
 
 /// A [`World`] as an [`Environment`].
@@ -199,6 +203,10 @@ impl<W: World> Environment for Sim<W> {
 
     fn default_num_tasks(&self, split: Split) -> usize {
         self.world.base().common.num_tasks(split)
+    }
+
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        self.world.setting_defaults()
     }
 
     fn max_skill_calls(&self) -> Option<usize> {

@@ -3,7 +3,7 @@
 use vispred_core::Split;
 
 use super::setup::{make_env, settings};
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::EnvsCommand;
 
 pub fn run(cmd: &EnvsCommand) -> Result<u8, Exit> {

@@ -8,13 +8,12 @@ use std::time::Instant;
 use serde_json::{Value, json};
 use vispred_core::{Domain, Environment, Problem, Split, Task};
 use vispred_learn::eval::{EvalReport, TaskRecord};
-use vispred_learn::{Abstractor, ExecConfig, GivenClassifier, ModelAbstractor, ProgramClassifier, evaluate};
+use vispred_learn::{Abstractor, GivenClassifier, ModelAbstractor, ProgramClassifier, evaluate};
 use vispred_perception::vlm::VlmClient;
-use vispred_plan::{HeuristicKind, SearchKind};
 use vispred_sim::{LearnerView, SimEnvironment, TruthClassifier};
 
-use super::setup::{self, RunSettings};
-use crate::Exit;
+use super::setup;
+use crate::exit::Exit;
 use crate::cli::EvalArgs;
 
 /// Which model an approach plans with, read from the environment's model files.
@@ -25,7 +24,7 @@ fn model(env: &dyn SimEnvironment, which: &str) -> Result<Domain, Exit> {
         _ => (models.initial, "initial"),
     };
     let source = format!("{}/{name}/domain.pddl", env.name());
-    vispred_plan::pddl::parse_domain(text, &source).map_err(|e| Exit::input(e.to_string()))
+    vispred_plan::pddl::parse_domain(text, &source).map_err(Exit::error)
 }
 
 /// `--approach`, or `model` for a saved model.
@@ -45,7 +44,7 @@ pub fn export_problems(
     super::make_out_dir("--export-problems", dir, &["domain.pddl"])?;
     write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(domain))?;
     for (i, task) in tasks.iter().enumerate() {
-        let state = env.observe(&task.init).map_err(|e| Exit::input(e.to_string()))?;
+        let state = env.observe(&task.init).map_err(Exit::error)?;
         let atoms = abstractor.abstract_state(&state).map_err(|e| Exit::input(format!("task {i}: {e}")))?;
         let mut problem = vispred_learn::problem::problem_for(env, task, domain, &state, &atoms)
             .map_err(|e| Exit::input(format!("task {i}: {e}")))?;
@@ -117,48 +116,6 @@ fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
     vispred_plan::ground_with(oracle, &problem, &distinct).map(|t| !t.goal_unreachable).unwrap_or(true)
 }
 
-/// How `eval` plans. Ours: a lazy GBFS plan with hFF first, then the plan stream with hFF.
-/// The paper's (`plan.protocol=paper`): only the stream, A* with LM-cut (goal-count for
-/// Blocks and Balance, whose models have derived predicates), ties broken at random from the
-/// seed, with the reference's per-environment timeouts.
-pub fn exec_config(env: &dyn Environment, run: &RunSettings, observe: bool, seed: u64) -> ExecConfig {
-    let n_abstract = if env.name() == "coffee" { 100 } else { 8 };
-    let ground = vispred_plan::GroundConfig {
-        distinct_objects: run.distinct_objects.unwrap_or(true),
-        goal_relevance: false,
-        sort_by_name: false,
-    };
-    let base = ExecConfig {
-        max_plans: run.budget.unwrap_or(n_abstract),
-        observe,
-        observe_steps: false,
-        ground,
-        ..ExecConfig::default()
-    };
-    if run.paper_protocol {
-        let goal_count = matches!(env.name(), "blocks" | "balance");
-        let timeout = if env.name() == "blocks" { 30_000 } else { 300 };
-        ExecConfig {
-            heuristic: run.heuristic.unwrap_or(if goal_count {
-                HeuristicKind::GoalCount
-            } else {
-                HeuristicKind::LmCut
-            }),
-            first_plan: None,
-            plan_timeout: run.timeout.unwrap_or(std::time::Duration::from_secs(timeout)),
-            random_ties: Some(seed),
-            ..base
-        }
-    } else {
-        ExecConfig {
-            heuristic: run.heuristic.unwrap_or(HeuristicKind::Ff),
-            first_plan: Some((SearchKind::LazyGbfs, HeuristicKind::Ff)),
-            plan_timeout: run.timeout.unwrap_or(std::time::Duration::from_secs(300)),
-            ..base
-        }
-    }
-}
-
 pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     if args.approach.as_deref() == Some("maple") {
         return Err(Exit::input(
@@ -174,20 +131,20 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     }
     let t0 = Instant::now();
     let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
-    let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.experiment.num_tasks), ..args.clone() };
+    let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args.clone() };
     // What cannot work is refused before a run directory is made.
     let mut saved = args.model.as_deref().map(|dir| load_saved_model(dir, &args.env)).transpose()?;
     let needs_vlm = approach_name(args) == "vila" || args.perception.perception == "vlm";
     if needs_vlm && args.perception.vlm.is_none() {
         return Err(Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"));
     }
-    let (env_config, run) = (loaded.env.clone(), loaded.run.clone());
+    let (env_config, run) = (loaded.env.clone(), loaded.settings.clone());
     let sim = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     // Every approach acts through the learner's view: visible features, images, skills.
     let view = LearnerView::new(sim.clone());
     let env: &dyn Environment = &view;
     let n = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
-    let tasks = env.tasks(Split::Test, n, args.seed).map_err(|e| Exit::input(e.to_string()))?;
+    let tasks = env.tasks(Split::Test, n, args.seed).map_err(Exit::error)?;
     let oracle = model(sim.as_ref(), "oracle")?;
     let solvable_flags = solvable_flags(sim.as_ref(), &tasks)?;
     let out_dir = args
@@ -236,7 +193,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         }
         approach => {
             let domain = if approach == "oracle" { oracle.clone() } else { model(sim.as_ref(), "initial")? };
-            vispred_learn::execute::check_skills(env, &domain).map_err(|e| Exit::input(e.to_string()))?;
+            vispred_learn::execute::check_skills(env, &domain).map_err(Exit::error)?;
             write_model(&out_dir, &domain, &[])?;
             let truth_only = approach == "no-invent" || args.perception.perception == "truth";
             if approach == "no-invent" && args.perception.perception != "sim" {
@@ -250,7 +207,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
             } else if truth_only {
                 let classifier =
                     TruthClassifier::new(sim.name(), sim.ground_truth(), &domain.predicates, &domain.types)
-                        .map_err(|e| Exit::input(e.to_string()))?;
+                        .map_err(Exit::error)?;
                 Box::new(ModelAbstractor { domain: &domain, classifier: Revealed(classifier) })
             } else {
                 let sources = oracle_programs(sim.as_ref())?;
@@ -263,11 +220,11 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
                 let (perceiver, table) = setup::perceiver(env, programs, backend, cache, max, true)?;
                 write_model(&out_dir, &domain, &sources)?;
                 let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates)
-                    .map_err(|e| Exit::input(e.to_string()))?;
+                    .map_err(Exit::error)?;
                 Box::new(ModelAbstractor { domain: &domain, classifier })
             };
             // Perception programs look at the image; ground truth needs no render.
-            let cfg = exec_config(env, &run, !truth_only, args.seed);
+            let cfg = run.exec_config(!truth_only, args.seed);
             if let Some(dir) = &args.export_problems {
                 export_problems(env, &tasks, &domain, abstractor.as_ref(), dir)?;
             }
@@ -277,8 +234,9 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         }
     };
     print_summary(args, &report, &model_note);
+    let paper_protocol = run.plan.protocol == crate::config::settings::Protocol::Paper;
     let results =
-        results_json(args, run.paper_protocol, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
+        results_json(args, paper_protocol, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
     let path = out_dir.join("results.json");
     write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
     println!("results: {}", path.display());
@@ -365,7 +323,7 @@ fn results_json(
 /// A saved model, read and checked (see `load_model`), refused if it was learned on another
 /// environment than the one it is evaluated on.
 fn load_saved_model(dir: &Path, env: &str) -> Result<vispred_learn::model::LearnedModel, Exit> {
-    let model = vispred_learn::model::load_model(dir).map_err(|e| Exit::input(e.to_string()))?;
+    let model = vispred_learn::model::load_model(dir).map_err(Exit::error)?;
     match &model.env {
         Some(learned) if !learned.eq_ignore_ascii_case(env) => Err(Exit::input(format!(
             "{}: the model was learned on `{learned}`, not `{env}` (run with --env {learned})",

@@ -12,36 +12,20 @@ use vispred_core::{Environment, Split};
 use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Observer};
 use vispred_learn::model::{LearnedModel, build_model, write_atomic};
 use vispred_learn::operators::FinalLearner;
-use vispred_learn::propose::Strategy;
 use vispred_learn::truth::Perception;
 use vispred_learn::{ModelAbstractor, ModelClassifier, ProgramClassifier, evaluate};
 use vispred_sim::{LearnerView, SimEnvironment};
 
-use super::eval::{exec_config, solvable_flags, summary_line, task_line};
-use super::setup::{self, RunSettings};
-use crate::Exit;
+use super::eval::{solvable_flags, summary_line, task_line};
+use super::setup;
 use crate::cli::LearnArgs;
+use crate::config::Settings;
+use crate::exit::Exit;
 use crate::progress::Progress;
 
-/// Per-environment defaults of the paper's protocol (docs/design.md §1, §9; docs/design.md §10).
-fn invent_config(env: &str, approach: &str, run: &RunSettings) -> InventConfig {
-    let mut cfg = InventConfig {
-        max_iterations: if env == "cover-heavy" { 5 } else { 10 },
-        first_strategy: if matches!(env, "balance" | "cover-heavy") {
-            Strategy::Discrimination
-        } else {
-            Strategy::Transitions
-        },
-        ..InventConfig::default()
-    };
-    cfg.explore.max_plans = run.budget.unwrap_or(if env == "coffee" { 100 } else { 8 });
-    cfg.explore.ground.distinct_objects = run.distinct_objects.unwrap_or(true);
-    if let Some(h) = run.heuristic {
-        cfg.explore.heuristic = h;
-    }
-    if let Some(t) = run.timeout {
-        cfg.explore.plan_timeout = t;
-    }
+/// The learner's settings for `approach`: the run's, with what the approach changes.
+fn invent_config(approach: &str, settings: &Settings) -> InventConfig {
+    let mut cfg = settings.invent.clone();
     match approach {
         "sym-pred" => {
             cfg.grammar.vocabulary = false;
@@ -50,36 +34,6 @@ fn invent_config(env: &str, approach: &str, run: &RunSettings) -> InventConfig {
         "ablate-op" => cfg.final_learner = FinalLearner::Intersection,
         "no-invent" => cfg.learn = false,
         _ => {}
-    }
-    if let Some(n) = run.learn_iterations {
-        cfg.max_iterations = n;
-    }
-    if let Some(n) = run.learn_pool_cap {
-        cfg.pool_cap = n;
-    }
-    if let Some(n) = run.learn_max_evals {
-        cfg.select.max_evals = n;
-    }
-    if let Some(s) = run.learn_switch {
-        cfg.expected_nodes_after = s;
-    }
-    if let Some(w) = run.learn_hla_weight {
-        cfg.select.hla_weight = w;
-    }
-    if let Some(a) = run.learn_alpha {
-        cfg.select.alpha = a;
-    }
-    if let Some(s) = run.learn_support {
-        cfg.select.support = s;
-    }
-    if let Some(w) = run.learn_extra_param_weight {
-        cfg.select.extra_param_weight = w;
-    }
-    if let Some(r) = run.learn_relaxed {
-        cfg.explore.relaxed_when_stuck = r;
-    }
-    if let Some(n) = run.learn_probes {
-        cfg.explore.probes = n;
     }
     cfg
 }
@@ -109,8 +63,8 @@ impl Printer {
 pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
     let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
-    let args = &LearnArgs { num_tasks: args.num_tasks.or(loaded.experiment.num_tasks), ..args.clone() };
-    let (env_config, run) = (loaded.env.clone(), loaded.run.clone());
+    let args = &LearnArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args.clone() };
+    let (env_config, run) = (loaded.env.clone(), loaded.settings.clone());
     let sim: Arc<dyn SimEnvironment> = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     let view = LearnerView::new(sim.clone());
     let env: &dyn Environment = &view;
@@ -132,8 +86,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         return super::maple::learn(args, &loaded, &out_dir, t0);
     }
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
-    let train = env.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
-    let mut cfg = invent_config(&args.env, &args.approach, &run);
+    let train = env.tasks(Split::Train, n_train, args.seed).map_err(Exit::error)?;
+    let mut cfg = invent_config(&args.approach, &run);
     let with_vlm = args.proposer != "grammar";
     if with_vlm && args.perception.vlm.is_none() {
         return Err(Exit::input(format!(
@@ -142,23 +96,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         )));
     }
     if with_vlm {
-        let d = vispred_learn::propose::vlm::round::VlmConfig::default();
-        let vlm = vispred_learn::propose::vlm::round::VlmConfig {
-            seed: args.seed,
-            repair_rounds: run.vlm_repair_rounds.unwrap_or(d.repair_rounds),
-            budget: vispred_learn::propose::vlm::dialogue::Budget {
-                max_requests: run.vlm_max_requests,
-                max_tokens: run.vlm_max_tokens,
-            },
-            ..d
-        };
-        cfg.vlm = Some(vlm);
-        // docs/design.md §3.1: batches per proposal round.
-        cfg.vlm_batches = match args.env.as_str() {
-            "cover-heavy" => 2,
-            "balance" => 3,
-            _ => 1,
-        };
+        cfg.vlm = Some(run.vlm_config(args.seed));
         if args.proposer == "grammar+vlm" {
             cfg.vlm_then_grammar = true;
             cfg.grammar.vocabulary = false;
@@ -197,7 +135,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         None
     };
     let mut inv = Invention::new(env, train, cfg.clone(), perception, vlm.as_ref().map(|(_, r)| r))
-        .map_err(|e| Exit::input(e.to_string()))?;
+        .map_err(Exit::error)?;
     if let Some((client, _)) = &vlm {
         inv = inv.with_vlm(client.as_ref());
     }
@@ -213,16 +151,16 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         if let Some(e) = obs.error {
             return Err(e);
         }
-        result.map_err(|e| Exit::input(e.to_string()))?
+        result.map_err(Exit::error)?
     };
-    write_checkpoint(&checkpoint_path, &inv.checkpoint)?;
+    write_checkpoint(&checkpoint_path, inv.checkpoint())?;
     let learn_wall = t0.elapsed().as_secs_f64();
-    let model = build_model(&inv.pool, &learned.set, &learned.hlas, &format!("{}-learned", args.env))
-        .map_err(|e| Exit::input(e.to_string()))?;
+    let model = build_model(inv.pool(), &learned.set, &learned.hlas, &format!("{}-learned", args.env))
+        .map_err(Exit::error)?;
     let model_dir = out_dir.join("model");
     let provenance = json!({ "env": args.env, "approach": args.approach, "seed": args.seed });
-    model.write(&model_dir, provenance).map_err(|e| Exit::input(e.to_string()))?;
-    write_curve(&out_dir, &inv.curve)?;
+    model.write(&model_dir, provenance).map_err(Exit::error)?;
+    write_curve(&out_dir, inv.curve())?;
     println!(
         "learned: {} predicates ({} selected), {} HLAs after {} iterations and {} skill executions ({:.1} s)",
         model.predicates.len(),
@@ -234,10 +172,10 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     );
     // Evaluation on the test tasks.
     let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
-    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(|e| Exit::input(e.to_string()))?;
+    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
     let solvable = solvable_flags(sim.as_ref(), &tasks)?;
     // Evaluate the model as written: read back from its folder.
-    let saved = vispred_learn::model::load_model(&model_dir).map_err(|e| Exit::input(e.to_string()))?;
+    let saved = vispred_learn::model::load_model(&model_dir).map_err(Exit::error)?;
     let report = evaluate_model(
         env,
         &saved,
@@ -267,8 +205,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         "train_tasks": n_train,
         "solve_rate": learned.solve_rate,
         "failed_plans": learned.failed_plans,
-        "candidates": inv.pool.len(),
-        "perception_requests": inv.truths.requests,
+        "candidates": inv.pool().len(),
+        "perception_requests": inv.truths().requests(),
     });
     finish(args, &report, &model_dir, learning, t0)
 }
@@ -336,12 +274,12 @@ fn run_oracle(
     env: &dyn Environment,
     out_dir: &Path,
     backend: Arc<dyn vispred_perception::Backend>,
-    run: &RunSettings,
+    run: &Settings,
     t0: Instant,
 ) -> Result<u8, Exit> {
     let models = sim.models();
     let domain = vispred_plan::pddl::parse_domain(models.oracle, &format!("{}/oracle/domain.pddl", sim.name()))
-        .map_err(|e| Exit::input(e.to_string()))?;
+        .map_err(Exit::error)?;
     let programs: Vec<(String, String)> =
         models.oracle_predicates.iter().map(|(n, s)| (n.to_string(), s.to_string())).collect();
     let predicates = domain
@@ -374,9 +312,9 @@ fn run_oracle(
     let model_dir = out_dir.join("model");
     model
         .write(&model_dir, json!({ "env": args.env, "approach": "oracle" }))
-        .map_err(|e| Exit::input(e.to_string()))?;
+        .map_err(Exit::error)?;
     let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
-    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(|e| Exit::input(e.to_string()))?;
+    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
     let solvable = solvable_flags(sim.as_ref(), &tasks)?;
     let report = evaluate_model(
         env,
@@ -479,7 +417,7 @@ fn read_checkpoint(path: &Path) -> Result<Option<Checkpoint>, Exit> {
 
 fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), Exit> {
     write_atomic(path, &serde_json::to_string(c).expect("checkpoints serialise"))
-        .map_err(|e| Exit::input(e.to_string()))
+        .map_err(Exit::error)
 }
 
 /// `learning_curve.json` and `learning_curve.csv`.
@@ -533,11 +471,11 @@ pub fn model_abstractor<'a>(
             setup::perceiver(env, loaded, backend, cache, perception.max_per_request as usize, false)?;
         Some(
             ProgramClassifier::new(perceiver, &table, &model.domain.predicates)
-                .map_err(|e| Exit::input(e.to_string()))?,
+                .map_err(Exit::error)?,
         )
     };
     let classifier = ModelClassifier::new(env, &model.domain.predicates, &given, programs)
-        .map_err(|e| Exit::input(e.to_string()))?;
+        .map_err(Exit::error)?;
     Ok(ModelAbstractor { domain: &model.domain, classifier })
 }
 
@@ -550,7 +488,7 @@ pub fn evaluate_model(
     model: &LearnedModel,
     backend: Arc<dyn vispred_perception::Backend>,
     perception: &crate::cli::PerceptionArgs,
-    run: &RunSettings,
+    run: &Settings,
     tasks: &[vispred_core::Task],
     solvable: &[bool],
     seed: u64,
@@ -558,11 +496,11 @@ pub fn evaluate_model(
     progress: &mut Progress,
 ) -> Result<vispred_learn::EvalReport, Exit> {
     let abstractor = model_abstractor(env, model, backend, perception)?;
-    vispred_learn::execute::check_skills(env, &model.domain).map_err(|e| Exit::input(e.to_string()))?;
+    vispred_learn::execute::check_skills(env, &model.domain).map_err(Exit::error)?;
     if let Some(dir) = export {
         super::eval::export_problems(env, tasks, &model.domain, &abstractor, dir)?;
     }
-    let cfg = exec_config(env, run, true, seed);
+    let cfg = run.exec_config(true, seed);
     progress.phase("evaluation", tasks.len());
     let report = evaluate(env, tasks, &model.domain, &abstractor, &cfg, solvable, |i, r| {
         progress.println(&task_line(i, r));

@@ -13,8 +13,8 @@ use vispred_learn::maple::{self, Cycle, MapleConfig, MapleModel, MapleObserver};
 use vispred_sim::{EnvConfig, LearnerView, SimEnvironment};
 
 use super::eval::{solvable_flags, write_atomic};
-use super::setup::{self, RunSettings};
-use crate::Exit;
+use super::setup;
+use crate::exit::Exit;
 use crate::cli::{EvalArgs, LearnArgs};
 use crate::config::Loaded;
 use crate::progress::Progress;
@@ -26,38 +26,6 @@ const MODEL_FILE: &str = "maple.json";
 pub const IN_DISTRIBUTION_ONLY: &str = "MAPLE's goal one-hot cannot express goals over more objects than training had, so \
      (as in the paper) its test tasks are drawn at the training object counts; the out-of-distribution test tasks \
      were not attempted";
-
-/// The reference's episodes per cycle (`online_nsrt_learning_requests_per_cycle`).
-fn episodes_per_cycle(env: &str) -> usize {
-    match env {
-        "blocks" => 400,
-        "coffee" => 500,
-        "balance" => 100,
-        _ => 40,
-    }
-}
-
-/// MAPLE's settings for `env`, from the defaults and `maple.*`.
-pub fn config(env: &str, run: &RunSettings, seed: u64) -> MapleConfig {
-    let d = MapleConfig::default();
-    let m = &run.maple;
-    MapleConfig {
-        cycles: m.cycles.unwrap_or(d.cycles),
-        episodes_per_cycle: m.episodes.unwrap_or_else(|| episodes_per_cycle(env)),
-        max_episode_steps: m.max_episode_steps.unwrap_or(d.max_episode_steps),
-        horizon: m.horizon.unwrap_or(d.horizon),
-        max_interactions: m.max_interactions,
-        fit: vispred_learn::maple::mlp::FitConfig {
-            max_iters: m.fit_iters.unwrap_or(d.fit.max_iters),
-            n_iter_no_change: m.no_change.unwrap_or(d.fit.n_iter_no_change),
-            batch: m.batch.unwrap_or(d.fit.batch),
-            seed,
-            ..d.fit
-        },
-        seed,
-        ..d
-    }
-}
 
 /// The environment with its test counts set to its training counts (unless `--set` chose
 /// test counts).
@@ -91,12 +59,12 @@ impl MapleObserver for Printer {
 
 /// `learn --approach maple`.
 pub fn learn(args: &LearnArgs, loaded: &Loaded, out_dir: &Path, t0: Instant) -> Result<u8, Exit> {
-    let (env_config, run) = (&loaded.env, &loaded.run);
+    let (env_config, run) = (&loaded.env, &loaded.settings);
     let sim = setup::make_env(&args.env, env_config).map_err(|e| loaded.locate(e))?;
     let view = LearnerView::new(sim.clone());
     let n_train = run.train_tasks.unwrap_or(1000);
-    let train = view.tasks(Split::Train, n_train, args.seed).map_err(|e| Exit::input(e.to_string()))?;
-    let cfg = config(&args.env, run, args.seed);
+    let train = view.tasks(Split::Train, n_train, args.seed).map_err(Exit::error)?;
+    let cfg = run.maple_config(args.seed);
     println!(
         "learning on {} ({} training tasks, approach maple, seed {}: {} cycles of {} episodes)",
         args.env,
@@ -106,7 +74,7 @@ pub fn learn(args: &LearnArgs, loaded: &Loaded, out_dir: &Path, t0: Instant) -> 
         cfg.episodes_per_cycle
     );
     let mut printer = Printer { progress: Progress::new() };
-    let trained = maple::train(&view, &train, &cfg, &mut printer).map_err(|e| Exit::input(e.to_string()))?;
+    let trained = maple::train(&view, &train, &cfg, &mut printer).map_err(Exit::error)?;
     let learn_wall = t0.elapsed().as_secs_f64();
     let model_dir = out_dir.join("model");
     std::fs::create_dir_all(&model_dir)
@@ -130,7 +98,7 @@ pub fn learn(args: &LearnArgs, loaded: &Loaded, out_dir: &Path, t0: Instant) -> 
     let n_test = args.num_tasks.unwrap_or_else(|| view.default_num_tasks(Split::Test));
     let tasks = LearnerView::new(test_env.clone())
         .tasks(Split::Test, n_test, args.seed)
-        .map_err(|e| Exit::input(e.to_string()))?;
+        .map_err(Exit::error)?;
     let results = evaluate(test_env, &trained.model, &tasks, cfg.horizon)?;
     finish(&args.env, args.seed, &model_dir, out_dir, results, learning, &args.set, t0)
 }
@@ -172,8 +140,8 @@ pub fn eval_saved(args: &EvalArgs, model_dir: &Path, out_dir: &Path) -> Result<u
     let loaded = crate::config::load(args.config.as_deref(), set, Some(env_name))?;
     let test_env = in_distribution(env_name, &loaded.env, set)?;
     let view = LearnerView::new(test_env.clone());
-    let n = args.num_tasks.or(loaded.experiment.num_tasks).unwrap_or_else(|| view.default_num_tasks(Split::Test));
-    let tasks = view.tasks(Split::Test, n, seed).map_err(|e| Exit::input(e.to_string()))?;
+    let n = args.num_tasks.or(loaded.settings.experiment.num_tasks).unwrap_or_else(|| view.default_num_tasks(Split::Test));
+    let tasks = view.tasks(Split::Test, n, seed).map_err(Exit::error)?;
     let report = evaluate(test_env, &model, &tasks, horizon)?;
     finish(env_name, seed, model_dir, out_dir, report, json!(null), set, t0)
 }

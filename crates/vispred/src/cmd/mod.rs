@@ -18,13 +18,8 @@ use std::path::Path;
 
 use vispred_core::input::Cap;
 
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::{Cli, Command};
-
-/// Where `vispred bench learn` puts its runs by default.
-pub fn bench_learn_runs() -> std::path::PathBuf {
-    std::env::temp_dir().join("vispred-bench-learn")
-}
 
 pub fn run(cli: Cli) -> Result<u8, Exit> {
     match cli.command {
@@ -39,8 +34,8 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         Command::Learn(args) => learn::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Report(args) => report::run(&args),
-        Command::Config(crate::cli::ConfigCommand::Keys) => {
-            print!("{}", crate::config::print_keys());
+        Command::Config(crate::cli::ConfigCommand::Keys { markdown }) => {
+            print!("{}", crate::config::docs::print_keys(markdown));
             Ok(0)
         }
         Command::NspWorker => {

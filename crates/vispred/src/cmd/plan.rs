@@ -16,7 +16,7 @@ use vispred_plan::{
 };
 
 use super::read_pddl;
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::PlanArgs;
 
 const EXIT_UNSOLVABLE: u8 = 12;

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use vispred_nsp::{Limits, NspProgram};
 
 use super::setup::{backend, env_and_task, open_cache, perceiver};
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::PredicateCommand;
 
 pub fn run(cmd: &PredicateCommand) -> Result<u8, Exit> {
@@ -15,15 +15,15 @@ pub fn run(cmd: &PredicateCommand) -> Result<u8, Exit> {
         return Err(Exit::input("--perception truth runs no programs; use sim, replay or vlm"));
     }
     let types = env.types();
-    let prog = NspProgram::from_file(program, &types, &Limits::default()).map_err(|e| Exit::input(e.to_string()))?;
+    let prog = NspProgram::from_file(program, &types, &Limits::default()).map_err(Exit::error)?;
     let cache = open_cache()?;
     let (_, run) = super::setup::settings(&task.set)?;
     let (backend, _) = backend(perception, &run, &env, task.seed, &cache)?;
     // A program given on the command line is untrusted: it runs in a sandboxed worker.
     let (p, table) =
         perceiver(env.as_ref(), vec![Arc::new(prog)], backend, cache, perception.max_per_request as usize, false)?;
-    let state = env.observe(&t.init).map_err(|e| Exit::input(e.to_string()))?;
-    let a = p.abstract_state(&state).map_err(|e| Exit::input(e.to_string()))?;
+    let state = env.observe(&t.init).map_err(Exit::error)?;
+    let a = p.abstract_state(&state).map_err(Exit::error)?;
     print!("{}", vispred_perception::format_abstraction(&a, &table, &state, &p.backend().describe()));
     Ok(if a.errors().is_empty() { 0 } else { 1 })
 }

@@ -1,12 +1,12 @@
 //! `vispred render`: a task's initial state as PNG.
 
 use super::setup::env_and_task;
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::RenderArgs;
 
 pub fn run(args: &RenderArgs) -> Result<u8, Exit> {
     let (env, task) = env_and_task(&args.task)?;
-    let obs = env.render(&task.init).map_err(|e| Exit::input(e.to_string()))?;
+    let obs = env.render(&task.init).map_err(Exit::error)?;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
     }

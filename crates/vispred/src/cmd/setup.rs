@@ -1,8 +1,7 @@
-//! What several commands build the same way: environments from `--set` settings, tasks,
-//! the perception stack (programs, engine, backend, cache), and run settings.
+//! What several commands build the same way: environments from `--set` settings, tasks and
+//! the perception stack (programs, engine, backend, cache).
 
 use std::sync::Arc;
-use std::time::Duration;
 
 use vispred_core::{Environment, Judge, JudgeError, Split, State, Task, VisualQuery};
 use vispred_nsp::worker::{WorkerCommand, WorkerConfig, WorkerPool};
@@ -11,67 +10,20 @@ use vispred_perception::vlm::{ClientConfig, StoredReplies, VlmBackend, VlmBacken
 use vispred_perception::{
     Backend, Cache, Perceiver, PerceiverConfig, PerceptionProfile, ReplayBackend, SimBackend, SimConfig,
 };
-use vispred_plan::HeuristicKind;
 use vispred_sim::{EnvConfig, SimEnvironment};
 
-use crate::Exit;
 use crate::cli::{PerceptionArgs, TaskArgs};
-
-/// Settings that are not the environment's.
-#[derive(Clone, Debug, Default)]
-pub struct RunSettings {
-    /// `plan.protocol=paper`: plan as the paper's reference does (see `eval --help`).
-    pub paper_protocol: bool,
-    /// `plan.distinct_objects`: ground HLAs only with distinct objects (default on).
-    pub distinct_objects: Option<bool>,
-    pub budget: Option<usize>,
-    pub heuristic: Option<HeuristicKind>,
-    pub timeout: Option<Duration>,
-    pub vlm_max_attempts: Option<u32>,
-    pub vlm_backoff: Option<Duration>,
-    pub vlm_timeout: Option<Duration>,
-    pub vlm_max_concurrent: Option<usize>,
-    /// `vlm.max_requests` / `vlm.max_tokens`: what the VLM proposer may spend in a run.
-    pub vlm_max_requests: Option<u64>,
-    pub vlm_max_tokens: Option<u64>,
-    /// `vlm.repair_rounds`: repair rounds after a code reply (default 2).
-    pub vlm_repair_rounds: Option<usize>,
-    pub train_tasks: Option<usize>,
-    pub learn_iterations: Option<usize>,
-    pub learn_pool_cap: Option<usize>,
-    pub learn_max_evals: Option<usize>,
-    pub learn_switch: Option<Option<f64>>,
-    pub learn_hla_weight: Option<f64>,
-    pub learn_alpha: Option<f64>,
-    pub learn_support: Option<f64>,
-    pub learn_relaxed: Option<bool>,
-    pub learn_extra_param_weight: Option<f64>,
-    pub learn_probes: Option<usize>,
-    /// `maple.*`: the MAPLE baseline's schedule and fit (see `learn --help`).
-    pub maple: MapleSettings,
-}
-
-/// `maple.*` settings; unset ones take [`vispred_learn::maple::MapleConfig`]'s defaults.
-#[derive(Clone, Debug, Default)]
-pub struct MapleSettings {
-    pub cycles: Option<usize>,
-    pub episodes: Option<usize>,
-    pub max_episode_steps: Option<usize>,
-    pub fit_iters: Option<usize>,
-    pub no_change: Option<usize>,
-    pub batch: Option<usize>,
-    pub horizon: Option<usize>,
-    pub max_interactions: Option<usize>,
-}
+use crate::config::Settings;
+use crate::exit::Exit;
 
 /// Splits `--set` assignments into the environment's (`env.*`) and the run's (see
 /// [`crate::config`], which also reads config files).
-pub fn settings(set: &[String]) -> Result<(EnvConfig, RunSettings), Exit> {
-    crate::config::load(None, set, None).map(|l| (l.env, l.run))
+pub fn settings(set: &[String]) -> Result<(EnvConfig, Settings), Exit> {
+    crate::config::load(None, set, None).map(|l| (l.env, l.settings))
 }
 
 pub fn make_env(name: &str, config: &EnvConfig) -> Result<Arc<dyn SimEnvironment>, Exit> {
-    vispred_sim::make_env(name, config).map(Arc::from).map_err(|e| Exit::input(e.to_string()))
+    vispred_sim::make_env(name, config).map(Arc::from).map_err(Exit::error)
 }
 
 pub fn split(name: &str) -> Split {
@@ -89,7 +41,7 @@ pub fn task(env: &dyn Environment, split: Split, index: usize, seed: u64) -> Res
             n - 1
         )));
     }
-    let mut tasks = env.tasks(split, index + 1, seed).map_err(|e| Exit::input(e.to_string()))?;
+    let mut tasks = env.tasks(split, index + 1, seed).map_err(Exit::error)?;
     Ok(tasks.swap_remove(index))
 }
 
@@ -120,11 +72,11 @@ pub fn open_cache() -> Result<Arc<Cache>, Exit> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
     }
-    Cache::open(&path).map(Arc::new).map_err(|e| Exit::input(e.to_string()))
+    Cache::open(&path).map(Arc::new).map_err(Exit::error)
 }
 
 /// The VLM client of `--vlm` (replies cached in `cache`).
-pub fn vlm_client(args: &PerceptionArgs, run: &RunSettings, cache: &Arc<Cache>) -> Result<Arc<VlmClient>, Exit> {
+pub fn vlm_client(args: &PerceptionArgs, settings: &Settings, cache: &Arc<Cache>) -> Result<Arc<VlmClient>, Exit> {
     let spec =
         args.vlm.clone().ok_or_else(|| Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"))?;
     let base_url =
@@ -134,22 +86,14 @@ pub fn vlm_client(args: &PerceptionArgs, run: &RunSettings, cache: &Arc<Cache>) 
         provider: spec.provider.to_string(),
         model: spec.model.clone(),
     });
-    let d = ClientConfig::default();
-    let config = ClientConfig {
-        base_url,
-        max_attempts: run.vlm_max_attempts.unwrap_or(d.max_attempts),
-        initial_backoff: run.vlm_backoff.unwrap_or(d.initial_backoff),
-        read_timeout: run.vlm_timeout.unwrap_or(d.read_timeout),
-        max_concurrent: run.vlm_max_concurrent.unwrap_or(d.max_concurrent),
-        ..d
-    };
-    VlmClient::new(spec, config, None, Some(stored)).map(Arc::new).map_err(|e| Exit::input(e.to_string()))
+    let config = ClientConfig { base_url, ..settings.client.clone() };
+    VlmClient::new(spec, config, None, Some(stored)).map(Arc::new).map_err(Exit::error)
 }
 
 /// Simulated perception's settings from `--error-rate` or `--perception-profile`.
 pub fn sim_config(args: &PerceptionArgs, seed: u64) -> Result<SimConfig, Exit> {
     let profile = match (&args.perception_profile, args.error_rate) {
-        (Some(spec), _) => PerceptionProfile::load(spec).map_err(|e| Exit::input(e.to_string()))?,
+        (Some(spec), _) => PerceptionProfile::load(spec).map_err(Exit::error)?,
         (None, Some(rate)) if (0.0..=1.0).contains(&rate) => PerceptionProfile::uniform(rate),
         (None, Some(rate)) => return Err(Exit::input(format!("--error-rate {rate} must be between 0 and 1"))),
         (None, None) => PerceptionProfile::perfect(),
@@ -163,7 +107,7 @@ pub type Answerer = (Arc<dyn Backend>, Option<Arc<VlmClient>>);
 /// The backend of `--perception` (not `truth`, which uses no programs).
 pub fn backend(
     args: &PerceptionArgs,
-    run: &RunSettings,
+    settings: &Settings,
     env: &Arc<dyn SimEnvironment>,
     seed: u64,
     cache: &Arc<Cache>,
@@ -172,22 +116,22 @@ pub fn backend(
         "sim" => {
             let judge = Arc::new(EnvJudge(env.clone()));
             let b =
-                SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(|e| Exit::input(e.to_string()))?;
+                SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
             Ok((Arc::new(b), None))
         }
         "replay" => {
             // Replays what the simulated backend with these settings answered before.
             let judge = Arc::new(EnvJudge(env.clone()));
             let sim =
-                SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(|e| Exit::input(e.to_string()))?;
+                SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
             let ns = match &args.vlm {
-                Some(_) => VlmBackend::new(vlm_client(args, run, cache)?, VlmBackendConfig::default()).namespace(),
+                Some(_) => VlmBackend::new(vlm_client(args, settings, cache)?, VlmBackendConfig::default()).namespace(),
                 None => sim.namespace(),
             };
             Ok((Arc::new(ReplayBackend::new(cache.clone(), &ns)), None))
         }
         "vlm" => {
-            let client = vlm_client(args, run, cache)?;
+            let client = vlm_client(args, settings, cache)?;
             Ok((Arc::new(VlmBackend::new(client.clone(), VlmBackendConfig::default())), Some(client)))
         }
         other => Err(Exit::input(format!("--perception {other} does not run perception programs"))),
@@ -202,7 +146,7 @@ pub fn load_programs(env: &dyn Environment, sources: &[(String, String)]) -> Res
         .map(|(name, text)| {
             NspProgram::parse(name, text, &types, &Limits::default())
                 .map(Arc::new)
-                .map_err(|e| Exit::input(e.to_string()))
+                .map_err(Exit::error)
         })
         .collect()
 }
@@ -218,21 +162,21 @@ pub fn perceiver(
     trusted: bool,
 ) -> Result<(Perceiver, vispred_core::PredicateTable), Exit> {
     let checked = programs.clone();
-    let (set, table) = NspSet::from_programs(env.types(), programs).map_err(|e| Exit::input(e.to_string()))?;
+    let (set, table) = NspSet::from_programs(env.types(), programs).map_err(Exit::error)?;
     let engine: Box<dyn Engine> = if trusted {
-        Box::new(LocalEngine::new(Limits::default()).map_err(|e| Exit::input(e.to_string()))?)
+        Box::new(LocalEngine::new(Limits::default()).map_err(Exit::error)?)
     } else {
         let exe = std::env::current_exe().map_err(|e| Exit::input(format!("cannot find this program's path: {e}")))?;
         let config = WorkerConfig::new(WorkerCommand::new(exe).arg("__nsp-worker"));
-        let mut pool: Box<dyn Engine> = Box::new(WorkerPool::new(config).map_err(|e| Exit::input(e.to_string()))?);
+        let mut pool: Box<dyn Engine> = Box::new(WorkerPool::new(config).map_err(Exit::error)?);
         // A program of a saved model that cannot load is refused here, before any task, not
         // reported as an error of every task (compiled in the sandbox, under its limits).
         for p in &checked {
-            pool.check(p).map_err(|e| Exit::input(e.to_string()))?;
+            pool.check(p).map_err(Exit::error)?;
         }
         pool
     };
     let config = PerceiverConfig { max_per_request, ..PerceiverConfig::default() };
-    let p = Perceiver::new(set, engine, backend, Some(cache), config).map_err(|e| Exit::input(e.to_string()))?;
+    let p = Perceiver::new(set, engine, backend, Some(cache), config).map_err(Exit::error)?;
     Ok((p, table))
 }

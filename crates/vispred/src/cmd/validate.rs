@@ -4,7 +4,7 @@ use vispred_plan::plan::parse_plan;
 use vispred_plan::validate::{plan_cost, validate};
 
 use super::{read_pddl, read_text};
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::ValidateArgs;
 
 pub fn run(args: &ValidateArgs) -> Result<u8, Exit> {

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use vispred_core::text::{escape_control, for_message};
 use vispred_perception::vlm::{ClientConfig, Message, Part, Request, VlmClient};
 
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::{VlmArgs, VlmCommand};
 
 pub fn run(cmd: &VlmCommand) -> Result<u8, Exit> {
@@ -19,7 +19,7 @@ pub fn client(args: &VlmArgs, cache: Option<Arc<dyn vispred_perception::vlm::Rep
     let base_url =
         args.vlm_base_url.clone().or_else(|| std::env::var("VISPRED_VLM_BASE_URL").ok()).filter(|u| !u.is_empty());
     let config = ClientConfig { base_url, ..ClientConfig::default() };
-    VlmClient::new(args.vlm.clone(), config, None, cache).map_err(|e| Exit::input(e.to_string()))
+    VlmClient::new(args.vlm.clone(), config, None, cache).map_err(Exit::error)
 }
 
 /// A 48x48 PNG: a red square on white.

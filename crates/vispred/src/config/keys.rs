@@ -1,21 +1,81 @@
-//! Every setting a run takes, with its type, default and meaning: the one list that
-//! `vispred config keys` prints, that a config file and `--set` are checked against, and that
-//! fills [`RunSettings`]. Environment settings (`env.*`) belong to each environment and are
-//! listed by `vispred envs describe ENV`.
+//! What a setting is: a [`Key`] — name, [`Kind`] (type and range), meaning, and typed access
+//! to the field of [`Settings`] it sets — and how values are read from and written as text.
+//! The rows themselves are in [`super::table`]; a key's default is never written here or
+//! there, it is read from [`Settings::default`] through the key's getter.
 
 use std::time::Duration;
 
-use crate::cmd::setup::RunSettings;
+use vispred_plan::HeuristicKind;
+
+use super::settings::Settings;
 
 /// One setting.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 pub struct Key {
     pub name: &'static str,
-    /// What values it takes: for numbers the range `apply` enforces, printed from the same
+    /// What values it takes: for numbers the range parsing enforces, printed from the same
     /// value, so the documented range is the checked one.
     pub kind: Kind,
-    pub default: &'static str,
     pub doc: &'static str,
+    /// The word that leaves an optional setting unset (`never`, `none`), if it is one.
+    pub unset: Option<&'static str>,
+    /// Reads and writes the setting's field(s).
+    pub field: &'static dyn Access,
+    /// What else the default is, where one key sets fields with different defaults (the
+    /// planning timeout of evaluation and of exploration).
+    pub also: Option<fn(&Settings) -> String>,
+}
+
+impl std::fmt::Debug for Key {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Key").field("name", &self.name).field("kind", &self.kind).finish_non_exhaustive()
+    }
+}
+
+impl Key {
+    pub const fn new(name: &'static str, kind: Kind, doc: &'static str, field: &'static dyn Access) -> Key {
+        Key { name, kind, doc, unset: None, field, also: None }
+    }
+
+    /// An optional setting: `word` leaves it unset.
+    pub const fn unset_by(self, word: &'static str) -> Key {
+        Key { unset: Some(word), ..self }
+    }
+
+    pub const fn also(self, also: fn(&Settings) -> String) -> Key {
+        Key { also: Some(also), ..self }
+    }
+
+    /// The key's value in `s`, as text that setting it to reads back.
+    pub fn get(&self, s: &Settings) -> String {
+        self.field.show(s, self)
+    }
+
+    /// Sets the key in `s` from `text`, checked against its kind.
+    pub fn set(&self, s: &mut Settings, text: &str) -> Result<(), String> {
+        self.field.apply(s, self, text)
+    }
+
+    /// The values it takes, for people.
+    pub fn kind_text(&self) -> String {
+        match self.unset {
+            Some(word) => format!("{} | {word}", self.kind),
+            None => self.kind.to_string(),
+        }
+    }
+
+    /// The TOML types its values may be written as.
+    pub fn toml_types(&self) -> &'static [&'static str] {
+        match (self.kind, self.unset.is_some()) {
+            (Kind::Int(..), false) => &["integer"],
+            (Kind::Int(..), true) => &["integer", "string"],
+            (Kind::Secs(_) | Kind::Num(..), false) => &["integer", "float"],
+            (Kind::Secs(_) | Kind::Num(..), true) => &["integer", "float", "string"],
+            (Kind::Bool, _) => &["boolean"],
+            (Kind::Text(t), _) if t.starts_with("list") => &["array"],
+            (Kind::Text(_), _) => &["string"],
+        }
+    }
 }
 
 /// The values a setting takes.
@@ -44,132 +104,157 @@ impl std::fmt::Display for Kind {
     }
 }
 
-const fn key(name: &'static str, kind: Kind, default: &'static str, doc: &'static str) -> Key {
-    Key { name, kind, default, doc }
+/// How a key reads and writes [`Settings`] (object-safe, so the table can hold rows of every
+/// value type).
+pub trait Access: Sync {
+    fn show(&self, s: &Settings, key: &Key) -> String;
+    fn apply(&self, s: &mut Settings, key: &Key, text: &str) -> Result<(), String>;
 }
 
-/// The most tasks a run may ask for (`--num-tasks`, `experiment.num_tasks`,
-/// `learn.train_tasks`): every task is generated, kept and evaluated, so a mistyped count
-/// must end in a clear error, not in an allocation failure.
-pub const MAX_TASKS: u64 = 100_000;
-/// A week: the longest any single timeout may be.
-const WEEK: f64 = 604_800.0;
-/// The largest weight a score term may have.
-const MAX_WEIGHT: f64 = 1e6;
-const BOOL: Kind = Kind::Bool;
-const fn int(min: u64, max: u64) -> Kind {
-    Kind::Int(min, max)
-}
-const fn weight() -> Kind {
-    Kind::Num(0.0, MAX_WEIGHT)
+/// Typed access to a setting's field(s): `get` reads the value, `set` writes it (to every
+/// field the key sets).
+pub struct Field<T> {
+    pub get: fn(&Settings) -> T,
+    pub set: fn(&mut Settings, T),
 }
 
-/// The settings, grouped by table.
-pub const KEYS: &[Key] = &[
-    key(
-        "experiment.envs",
-        Kind::Text("list of cover, blocks, coffee, cover-heavy, balance"),
-        "all five",
-        "environments of a sweep",
-    ),
-    key(
-        "experiment.approaches",
-        Kind::Text("list of ours, sym-pred, ablate-op, no-invent, oracle, maple"),
-        "[\"ours\"]",
-        "approaches of a sweep",
-    ),
-    key("experiment.seeds", Kind::Text("list of integers >= 0"), "[1, 2, 3, 4, 5]", "seeds of a sweep (tune on 1-5)"),
-    key("experiment.num_tasks", int(1, MAX_TASKS), "the environment's (50)", "test tasks per run"),
-    key("experiment.proposer", Kind::Text("grammar | vlm | grammar+vlm"), "grammar", "who proposes predicates (learn)"),
-    key("experiment.perception", Kind::Text("sim | vlm | replay"), "sim", "who answers perception assertions"),
-    key(
-        "experiment.perception_profile",
-        Kind::Text("perfect | uniform-5 | uniform-10 | vlm-like | FILE"),
-        "perfect",
-        "simulated perception's errors",
-    ),
-    key(
-        "experiment.vlm",
-        Kind::Text("PROVIDER:MODEL"),
-        "none",
-        "the model for --proposer vlm, --perception vlm and ViLa",
-    ),
-    key("plan.protocol", Kind::Text("ours | paper"), "ours", "how test tasks are planned (see `eval --help`)"),
-    key("plan.distinct_objects", BOOL, "true", "ground HLAs only with distinct objects, as the reference does"),
-    key("plan.budget", int(1, 100_000), "8 (Coffee 100)", "plans tried per task (the paper's n_abstract)"),
-    key(
-        "plan.heuristic",
-        Kind::Text("ff | add | max | lmcut | goal-count | blind"),
-        "ff (paper protocol: lmcut)",
-        "the planner's heuristic",
-    ),
-    key("plan.timeout", Kind::Secs(WEEK), "300 (paper protocol, Blocks 30000)", "planning time per task"),
-    key("vlm.max_attempts", int(1, 100), "8", "attempts per VLM request (retries on 429, 5xx, timeouts)"),
-    key("vlm.backoff", Kind::Secs(3600.0), "1", "the first retry's delay (doubling, with jitter)"),
-    key("vlm.timeout", Kind::Secs(86_400.0), "180", "how long to wait for a reply"),
-    key("vlm.max_concurrent", int(1, 256), "4", "VLM requests in flight at once"),
-    key("vlm.max_requests", int(1, 1_000_000_000), "no limit", "replies proposing may use (cached ones too)"),
-    key("vlm.max_tokens", int(1, 1_000_000_000_000), "no limit", "tokens proposing may use (cached ones too)"),
-    key("vlm.repair_rounds", int(0, 100), "2", "how often failing code goes back with its errors"),
-    key(
-        "learn.train_tasks",
-        int(1, MAX_TASKS),
-        "Cover 5, Blocks 20, Coffee 5, Cover Heavy 10, Balance 10; maple 1000",
-        "training tasks",
-    ),
-    key("learn.iterations", int(1, 10_000), "10 (Cover Heavy 5)", "most iterations of the invention loop"),
-    key("learn.pool_cap", int(1, 10_000_000), "the learner's", "most candidates kept in the pool"),
-    key("learn.max_evals", int(1, 1_000_000_000), "the learner's", "most score evaluations per selection"),
-    key(
-        "learn.expected_nodes_after",
-        Kind::Text("solve rate in [0, 1] | never"),
-        "never",
-        "switch to the expected-nodes score above this solve rate (the paper: 0)",
-    ),
-    key("learn.hla_weight", weight(), "the learner's", "weight of HLA complexity in the score"),
-    key("learn.alpha", weight(), "the learner's", "weight of predicate cost in the score"),
-    key("learn.support", weight(), "0", "records an HLA needs to be kept"),
-    key("learn.relaxed_exploration", BOOL, "false", "explore a task with no plan with learned preconditions dropped"),
-    key("learn.extra_param_weight", weight(), "1", "penalty of an HLA parameter that is not a skill argument"),
-    key("learn.probes", int(0, 10_000), "4", "probes per exploration of a dropped precondition"),
-    key("maple.cycles", int(1, 100_000), "20", "MAPLE's online learning cycles"),
-    key(
-        "maple.episodes",
-        int(1, 10_000_000),
-        "Cover and Cover Heavy 40, Blocks 400, Coffee 500, Balance 100",
-        "MAPLE's episodes per cycle",
-    ),
-    key(
-        "maple.max_episode_steps",
-        int(1, 10_000_000),
-        "1000",
-        "an episode of cycle c runs at most min(2^(c+1), this) skills",
-    ),
-    key(
-        "maple.fit_iters",
-        int(1, 1_000_000_000),
-        "10000",
-        "most Adam steps per refit (the reference: 640000, on a GPU)",
-    ),
-    key("maple.no_change", int(1, 1_000_000_000), "5000", "stop a refit after this many steps without a lower loss"),
-    key("maple.batch", int(1, 1 << 20), "512", "minibatch size of a refit"),
-    key("maple.horizon", int(1, 10_000_000), "1000", "most skills the greedy policy runs per test task"),
-    key(
-        "maple.max_interactions",
-        int(1, 1_000_000_000_000),
-        "none",
-        "stop training after this many executed skills (MAPLE on another approach's interaction budget)",
-    ),
-];
+impl<T: Value> Access for Field<T> {
+    fn show(&self, s: &Settings, key: &Key) -> String {
+        (self.get)(s).show(key)
+    }
+
+    fn apply(&self, s: &mut Settings, key: &Key, text: &str) -> Result<(), String> {
+        let v = T::parse(key, text)?;
+        (self.set)(s, v);
+        Ok(())
+    }
+}
+
+/// Access for settings whose text has its own rules (lists, choices checked against a list).
+pub struct Custom {
+    pub get: fn(&Settings) -> String,
+    pub set: fn(&mut Settings, &str) -> Result<(), String>,
+}
+
+impl Access for Custom {
+    fn show(&self, s: &Settings, _: &Key) -> String {
+        (self.get)(s)
+    }
+
+    fn apply(&self, s: &mut Settings, _: &Key, text: &str) -> Result<(), String> {
+        (self.set)(s, text)
+    }
+}
+
+/// A type a setting holds, read and written as text in the key's range.
+pub trait Value: Sized {
+    fn parse(key: &Key, text: &str) -> Result<Self, String>;
+    fn show(&self, key: &Key) -> String;
+}
+
+/// `value` as a whole number in the range of `key`.
+pub fn whole(key: &Key, value: &str) -> Result<u64, String> {
+    let Kind::Int(min, max) = key.kind else { return Err(format!("`{}` is not an integer setting", key.name)) };
+    value
+        .parse::<u64>()
+        .ok()
+        .filter(|n| (min..=max).contains(n))
+        .ok_or_else(|| format!("must be a whole number in {min}..={max}"))
+}
+
+macro_rules! whole_value {
+    ($($ty:ty),+) => {
+        $(impl Value for $ty {
+            fn parse(key: &Key, text: &str) -> Result<Self, String> {
+                // The table's ranges fit the field's type (a test sets every key to its maximum).
+                whole(key, text).and_then(|n| <$ty>::try_from(n).map_err(|_| format!("{n} is too large")))
+            }
+            fn show(&self, _: &Key) -> String {
+                self.to_string()
+            }
+        })+
+    };
+}
+whole_value!(u32, u64, usize);
+
+impl Value for f64 {
+    fn parse(key: &Key, text: &str) -> Result<Self, String> {
+        let Kind::Num(min, max) = key.kind else { return Err(format!("`{}` is not a number setting", key.name)) };
+        text.parse::<f64>()
+            .ok()
+            .filter(|x| (min..=max).contains(x))
+            .ok_or_else(|| match key.unset {
+                Some(word) => format!("must be a number in [{min}, {max}] or `{word}`"),
+                None => format!("must be a number in [{min}, {max}]"),
+            })
+    }
+    fn show(&self, _: &Key) -> String {
+        self.to_string()
+    }
+}
+
+/// Checked before it becomes a `Duration`, which panics on values it cannot hold.
+impl Value for Duration {
+    fn parse(key: &Key, text: &str) -> Result<Self, String> {
+        let Kind::Secs(max) = key.kind else { return Err(format!("`{}` is not a duration setting", key.name)) };
+        text.parse::<f64>()
+            .ok()
+            .filter(|s| *s > 0.0 && *s <= max)
+            .map(Duration::from_secs_f64)
+            .ok_or_else(|| format!("must be a number of seconds in (0, {max}]"))
+    }
+    fn show(&self, _: &Key) -> String {
+        self.as_secs_f64().to_string()
+    }
+}
+
+impl Value for bool {
+    fn parse(_: &Key, text: &str) -> Result<Self, String> {
+        text.parse::<bool>().map_err(|_| "must be `true` or `false`".to_string())
+    }
+    fn show(&self, _: &Key) -> String {
+        self.to_string()
+    }
+}
+
+impl Value for HeuristicKind {
+    fn parse(_: &Key, text: &str) -> Result<Self, String> {
+        text.parse().map_err(|e| format!("{e}"))
+    }
+    fn show(&self, _: &Key) -> String {
+        self.to_string()
+    }
+}
+
+/// An optional setting: the key's `unset` word, or a value.
+impl<T: Value> Value for Option<T> {
+    fn parse(key: &Key, text: &str) -> Result<Self, String> {
+        match key.unset {
+            Some(word) if text == word => Ok(None),
+            _ => T::parse(key, text).map(Some),
+        }
+    }
+    fn show(&self, key: &Key) -> String {
+        match self {
+            Some(v) => v.show(key),
+            None => key.unset.unwrap_or("none").to_string(),
+        }
+    }
+}
 
 /// The setting called `name`.
 pub fn find(name: &str) -> Option<&'static Key> {
-    KEYS.iter().find(|k| k.name == name)
+    super::table::KEYS.iter().find(|k| k.name == name)
 }
 
 /// The known key nearest to `name` (for "did you mean").
 pub fn nearest(name: &str) -> Option<&'static str> {
-    KEYS.iter().map(|k| (edit_distance(k.name, name), k.name)).filter(|(d, _)| *d <= 3).min().map(|(_, n)| n)
+    super::table::KEYS
+        .iter()
+        .map(|k| (edit_distance(k.name, name), k.name))
+        .filter(|(d, _)| *d <= 3)
+        .min()
+        .map(|(_, n)| n)
 }
 
 fn edit_distance(a: &str, b: &str) -> usize {
@@ -185,118 +270,4 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
     }
     row[b.len()]
-}
-
-/// `value` as a whole number in the range of `key`.
-pub(crate) fn whole(key: &Key, value: &str) -> Result<u64, String> {
-    let Kind::Int(min, max) = key.kind else { return Err(format!("`{}` is not an integer setting", key.name)) };
-    value
-        .parse::<u64>()
-        .ok()
-        .filter(|n| (min..=max).contains(n))
-        .ok_or_else(|| format!("must be a whole number in {min}..={max}"))
-}
-
-/// `value` as a number in the range of `key`.
-fn number(key: &Key, value: &str) -> Result<f64, String> {
-    let Kind::Num(min, max) = key.kind else { return Err(format!("`{}` is not a number setting", key.name)) };
-    value
-        .parse::<f64>()
-        .ok()
-        .filter(|x| (min..=max).contains(x))
-        .ok_or_else(|| format!("must be a number in [{min}, {max}]"))
-}
-
-/// `value` as a duration in the range of `key`: checked before it becomes a `Duration`,
-/// which panics on values it cannot hold.
-fn secs(key: &Key, value: &str) -> Result<Duration, String> {
-    let Kind::Secs(max) = key.kind else { return Err(format!("`{}` is not a duration setting", key.name)) };
-    value
-        .parse::<f64>()
-        .ok()
-        .filter(|s| *s > 0.0 && *s <= max)
-        .map(Duration::from_secs_f64)
-        .ok_or_else(|| format!("must be a number of seconds in (0, {max}]"))
-}
-
-fn boolean(value: &str) -> Result<bool, String> {
-    value.parse::<bool>().map_err(|_| "must be `true` or `false`".to_string())
-}
-
-/// Sets `key` (a run setting, not `env.*` or `experiment.*`) in `run` from its text.
-pub(crate) fn apply(run: &mut RunSettings, key: &str, value: &str) -> Result<(), String> {
-    let Some(k) = find(key) else { return Err(format!("`{key}` is not a run setting")) };
-    let int = || whole(k, value);
-    let count = || whole(k, value).map(|n| n as usize);
-    match key {
-        "plan.protocol" => {
-            run.paper_protocol = match value {
-                "paper" => true,
-                "ours" => false,
-                _ => return Err("must be `ours` or `paper`".into()),
-            }
-        }
-        "plan.distinct_objects" => run.distinct_objects = Some(boolean(value)?),
-        "plan.budget" => run.budget = Some(count()?),
-        "plan.heuristic" => run.heuristic = Some(value.parse().map_err(|e: String| e)?),
-        "plan.timeout" => run.timeout = Some(secs(k, value)?),
-        "vlm.max_attempts" => run.vlm_max_attempts = Some(int()? as u32),
-        "vlm.backoff" => run.vlm_backoff = Some(secs(k, value)?),
-        "vlm.timeout" => run.vlm_timeout = Some(secs(k, value)?),
-        "vlm.max_concurrent" => run.vlm_max_concurrent = Some(count()?),
-        "vlm.max_requests" => run.vlm_max_requests = Some(int()?),
-        "vlm.max_tokens" => run.vlm_max_tokens = Some(int()?),
-        "vlm.repair_rounds" => run.vlm_repair_rounds = Some(count()?),
-        "learn.train_tasks" => run.train_tasks = Some(count()?),
-        "learn.iterations" => run.learn_iterations = Some(count()?),
-        "learn.pool_cap" => run.learn_pool_cap = Some(count()?),
-        "learn.max_evals" => run.learn_max_evals = Some(count()?),
-        "learn.expected_nodes_after" => {
-            run.learn_switch = Some(match value {
-                "never" => None,
-                v => Some(
-                    v.parse::<f64>()
-                        .ok()
-                        .filter(|x| (0.0..=1.0).contains(x))
-                        .ok_or("must be a solve rate in [0, 1] or `never`")?,
-                ),
-            })
-        }
-        "learn.alpha" => run.learn_alpha = Some(number(k, value)?),
-        "learn.relaxed_exploration" => run.learn_relaxed = Some(boolean(value)?),
-        "learn.extra_param_weight" => run.learn_extra_param_weight = Some(number(k, value)?),
-        "learn.probes" => run.learn_probes = Some(count()?),
-        "learn.support" => run.learn_support = Some(number(k, value)?),
-        "learn.hla_weight" => run.learn_hla_weight = Some(number(k, value)?),
-        "maple.cycles" => run.maple.cycles = Some(count()?),
-        "maple.episodes" => run.maple.episodes = Some(count()?),
-        "maple.max_episode_steps" => run.maple.max_episode_steps = Some(count()?),
-        "maple.fit_iters" => run.maple.fit_iters = Some(count()?),
-        "maple.no_change" => run.maple.no_change = Some(count()?),
-        "maple.batch" => run.maple.batch = Some(count()?),
-        "maple.horizon" => run.maple.horizon = Some(count()?),
-        "maple.max_interactions" => run.maple.max_interactions = Some(count()?),
-        other => return Err(format!("`{other}` is not a run setting")),
-    }
-    Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Every run setting of the list is one `apply` knows, and the other way round.
-    #[test]
-    fn the_list_and_apply_agree() {
-        for k in KEYS.iter().filter(|k| !k.name.starts_with("experiment.")) {
-            let mut run = RunSettings::default();
-            // Some value of the right type is accepted; `apply` knows the key either way.
-            let tried: Vec<Result<(), String>> =
-                ["1", "true", "ours", "ff", "0.5", "never"].iter().map(|v| apply(&mut run, k.name, v)).collect();
-            assert!(tried.iter().any(Result::is_ok), "{}: {tried:?}", k.name);
-            assert!(tried.iter().all(|r| r.as_ref().err().is_none_or(|e| !e.contains("is not a run setting"))));
-        }
-        assert_eq!(nearest("plan.budgte"), Some("plan.budget"));
-        assert_eq!(nearest("zzz"), None);
-    }
 }

@@ -1,30 +1,32 @@
 //! Experiment configuration: a TOML file (`--config F`) and `--set KEY=VALUE` overrides,
-//! checked against the list of settings in [`keys`] — an unknown key or a value of the wrong
-//! type is an error naming the file, line and key — and resolved into the environment's
-//! settings, the run's settings and the experiment grid. Every run directory gets the
+//! checked against the settings of [`table`] — an unknown key or a value of the wrong type is
+//! an error naming the file, line and key — and resolved, over the environment's defaults,
+//! into the environment's settings (`env.*`) and [`Settings`]. Every run directory gets the
 //! resolved configuration as `config.toml`, which `--config` reads back.
 //!
 //! In a file, `[plan]`, `[learn]`, `[vlm]`, `[maple]` and `[experiment]` hold their keys
 //! (`plan.budget = 8` as a dotted key works too); `[env]` holds environment settings for
 //! every environment and `[env.NAME]` for one (`[env.blocks] train_objects = [3, 4]`).
 
+pub mod docs;
+mod experiment;
 pub mod keys;
+pub mod settings;
+pub mod table;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
-use vispred_sim::EnvConfig;
+use vispred_sim::{ENV_NAMES, EnvConfig};
 
-use crate::Exit;
-use crate::cmd::setup::RunSettings;
+pub use experiment::{APPROACHES, Experiment};
+/// The environments: vispred-sim's list (the name `bench learn` still uses).
+pub use vispred_sim::ENV_NAMES as ENVS;
+pub use settings::Settings;
 
-/// The environments a config may name in `[env.NAME]` and `experiment.envs`.
-pub const ENVS: [&str; 5] = ["cover", "blocks", "coffee", "cover-heavy", "balance"];
-
-/// The approaches `experiment.approaches` may name.
-pub const APPROACHES: [&str; 6] = ["ours", "sym-pred", "ablate-op", "no-invent", "oracle", "maple"];
+use crate::exit::Exit;
 
 /// Where a setting came from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -54,40 +56,11 @@ impl Entry {
     }
 }
 
-/// The grid a sweep runs, and per-run defaults.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Experiment {
-    pub envs: Vec<String>,
-    pub approaches: Vec<String>,
-    pub seeds: Vec<u64>,
-    pub num_tasks: Option<usize>,
-    pub proposer: String,
-    pub perception: String,
-    pub perception_profile: String,
-    pub vlm: Option<String>,
-}
-
-impl Default for Experiment {
-    fn default() -> Self {
-        Experiment {
-            envs: ENVS.iter().map(|s| s.to_string()).collect(),
-            approaches: vec!["ours".into()],
-            seeds: (1..=5).collect(),
-            num_tasks: None,
-            proposer: "grammar".into(),
-            perception: "sim".into(),
-            perception_profile: "perfect".into(),
-            vlm: None,
-        }
-    }
-}
-
 /// A resolved configuration.
 #[derive(Clone, Debug, Default)]
 pub struct Loaded {
     pub env: EnvConfig,
-    pub run: RunSettings,
-    pub experiment: Experiment,
+    pub settings: Settings,
     /// What was set, file first, then `--set`, with environment tables of other
     /// environments left out.
     pub entries: Vec<Entry>,
@@ -107,8 +80,8 @@ impl Loaded {
     }
 }
 
-/// Reads `file` (if any), then `set`, for the environment `env` (which `[env.NAME]` tables
-/// apply; `None`: only `[env]`).
+/// Reads `file` (if any), then `set`, for the environment `env` (whose defaults apply, and
+/// which `[env.NAME]` tables; `None`: only `[env]`).
 pub fn load(file: Option<&Path>, set: &[String], env: Option<&str>) -> Result<Loaded, Exit> {
     let mut entries = match file {
         Some(path) => read_file(path, env)?,
@@ -121,12 +94,12 @@ pub fn load(file: Option<&Path>, set: &[String], env: Option<&str>) -> Result<Lo
             .ok_or_else(|| Exit::input(format!("--set {a}: expected KEY=VALUE")))?;
         entries.push(Entry { key: key.into(), value: value.into(), toml_type: None, origin: Origin::Set });
     }
-    resolve(entries)
+    resolve(entries, env)
 }
 
-/// Applies `entries` in order.
-fn resolve(entries: Vec<Entry>) -> Result<Loaded, Exit> {
-    let mut out = Loaded::default();
+/// The environment's defaults, then `entries` in order.
+fn resolve(entries: Vec<Entry>, env: Option<&str>) -> Result<Loaded, Exit> {
+    let mut out = Loaded { settings: Settings::for_env(env).map_err(Exit::input)?, ..Loaded::default() };
     for e in &entries {
         let fail = |msg: String| Exit::input(format!("{}: {msg}", e.place()));
         if e.key.starts_with("env.") {
@@ -140,21 +113,21 @@ fn resolve(entries: Vec<Entry>) -> Result<Loaded, Exit> {
                 e.key
             )));
         };
-        if let Some(written) = e.toml_type {
-            let expected = expected_types(k);
-            if !expected.contains(&written) {
-                return Err(fail(format!("`{}` is {}, written as a TOML {written}", e.key, k.kind)));
-            }
-        }
-        if e.key == "experiment.perception_profile"
-            && let Origin::File { path, .. } = &e.origin
+        if let Some(written) = e.toml_type
+            && !k.toml_types().contains(&written)
         {
-            out.experiment.perception_profile = profile_in_config(path, &e.value).map_err(fail)?;
-        } else if let Some(field) = e.key.strip_prefix("experiment.") {
-            experiment(&mut out.experiment, field, &e.value).map_err(fail)?;
-        } else {
-            keys::apply(&mut out.run, &e.key, &e.value).map_err(|m| fail(format!("`{}` {m}", e.key)))?;
+            return Err(fail(format!("`{}` is {}, written as a TOML {written}", e.key, k.kind_text())));
         }
+        let value = match &e.origin {
+            Origin::File { path, .. } if e.key == "experiment.perception_profile" => {
+                profile_in_config(path, &e.value).map_err(fail)?
+            }
+            _ => e.value.clone(),
+        };
+        // The experiment's messages name what is wrong themselves ("unknown environment ...").
+        out.settings.set_given(k, &value).map_err(|m| {
+            if e.key.starts_with("experiment.") { fail(m) } else { fail(format!("`{}` {m}", e.key)) }
+        })?;
     }
     out.entries = entries;
     Ok(out)
@@ -172,78 +145,13 @@ fn profile_in_config(config: &Path, value: &str) -> Result<String, String> {
     Ok(path.display().to_string())
 }
 
-/// The TOML types a key's values may be written as.
-fn expected_types(k: &keys::Key) -> &'static [&'static str] {
-    use keys::Kind;
-    match k.kind {
-        Kind::Int(..) => &["integer"],
-        Kind::Secs(_) | Kind::Num(..) => &["integer", "float"],
-        Kind::Bool => &["boolean"],
-        Kind::Text(t) if t.starts_with("list") => &["array"],
-        Kind::Text(t) if t.starts_with("solve rate") => &["integer", "float", "string"],
-        Kind::Text(_) => &["string"],
-    }
-}
-
-fn experiment(x: &mut Experiment, field: &str, value: &str) -> Result<(), String> {
-    let one_of = |v: &str, allowed: &[&str], what: &str| {
-        if allowed.contains(&v) {
-            Ok(v.to_string())
-        } else {
-            Err(format!("unknown {what} `{v}` (one of {})", allowed.join(", ")))
-        }
-    };
-    match field {
-        "envs" => x.envs = list(value).iter().map(|v| one_of(v, &ENVS, "environment")).collect::<Result<_, _>>()?,
-        "approaches" => {
-            x.approaches = list(value).iter().map(|v| one_of(v, &APPROACHES, "approach")).collect::<Result<_, _>>()?
-        }
-        "seeds" => {
-            x.seeds = list(value)
-                .iter()
-                .map(|v| v.parse::<u64>().map_err(|_| format!("seed `{v}` is not a whole number >= 0")))
-                .collect::<Result<_, _>>()?
-        }
-        "num_tasks" => {
-            let k = keys::find("experiment.num_tasks").expect("experiment.num_tasks is listed");
-            x.num_tasks = Some(keys::whole(k, value)? as usize)
-        }
-        "proposer" => x.proposer = one_of(value, &["grammar", "vlm", "grammar+vlm"], "proposer")?,
-        "perception" => x.perception = one_of(value, &["sim", "vlm", "replay"], "perception")?,
-        "perception_profile" => x.perception_profile = value.to_string(),
-        "vlm" => {
-            if !value.contains(':') {
-                return Err("is PROVIDER:MODEL, e.g. `openai:gpt-4o`".into());
-            }
-            x.vlm = Some(value.to_string())
-        }
-        _ => return Err(format!("`experiment.{field}` is not a setting")),
-    }
-    for (name, v) in [("envs", x.envs.len()), ("approaches", x.approaches.len()), ("seeds", x.seeds.len())] {
-        if v == 0 && field == name {
-            return Err("must not be empty".into());
-        }
-    }
-    Ok(())
-}
-
-/// The items of `[a, b]`, `a,b` or `a`, unquoted.
-fn list(value: &str) -> Vec<String> {
-    let inner = value.trim().trim_start_matches('[').trim_end_matches(']');
-    inner
-        .split(',')
-        .map(|s| s.trim().trim_matches('"').trim_matches('\'').to_string())
-        .filter(|s| !s.is_empty())
-        .collect()
-}
-
 /// The 1-based line of byte `offset` in `text`.
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
 }
 
 fn read_file(path: &Path, env: Option<&str>) -> Result<Vec<Entry>, Exit> {
-    let text = crate::cmd::read_text(path, vispred_core::input::Cap::CONFIG)?;
+    let text = vispred_core::input::read_text(path, vispred_core::input::Cap::CONFIG)?;
     let table = DeTable::parse(&text).map_err(|e| {
         let at = e.span().map(|s| format!("{}:", line_of(&text, s.start))).unwrap_or_default();
         Exit::input(format!("{}:{at} {}", path.display(), e.message().trim()))
@@ -271,11 +179,11 @@ impl Walk<'_> {
                 DeValue::Table(sub) => {
                     if prefix == "env" {
                         // `[env.NAME]`: one environment's settings.
-                        if !ENVS.contains(&name) {
+                        if !ENV_NAMES.contains(&name) {
                             return Err(Exit::input(format!(
                                 "{}:{line}: `[env.{name}]`: unknown environment (one of {})",
                                 self.path.display(),
-                                ENVS.join(", ")
+                                ENV_NAMES.join(", ")
                             )));
                         }
                         if self.env == Some(name) {
@@ -340,15 +248,15 @@ pub fn resolved_toml(loaded: &Loaded, facts: &[(&str, String)]) -> String {
         let _ = writeln!(out, "{} = {}  # {from}", e.key, toml_value(e));
     }
     out.push('\n');
-    for k in keys::KEYS.iter().filter(|k| !last.iter().any(|e| e.key == k.name)) {
-        let _ = writeln!(out, "# {} = … (default: {})", k.name, k.default);
+    for k in table::KEYS.iter().filter(|k| !last.iter().any(|e| e.key == k.name)) {
+        let _ = writeln!(out, "# {} = {}  # default", k.name, k.get(&loaded.settings));
     }
     out
 }
 
 /// An entry's value written as TOML of the type its key takes.
 fn toml_value(e: &Entry) -> String {
-    let ty = e.toml_type.unwrap_or_else(|| match keys::find(&e.key).map(expected_types) {
+    let ty = e.toml_type.unwrap_or_else(|| match keys::find(&e.key).map(keys::Key::toml_types) {
         Some(t) if t.contains(&"array") => "array",
         Some(t) if t.contains(&"integer") && e.value.parse::<f64>().is_ok() => "integer",
         Some(t) if t.contains(&"boolean") => "boolean",
@@ -365,7 +273,7 @@ fn toml_value(e: &Entry) -> String {
     match ty {
         "string" => format!("{:?}", e.value),
         "array" => {
-            let items: Vec<String> = list(&e.value)
+            let items: Vec<String> = experiment::list(&e.value)
                 .into_iter()
                 .map(|i| if i.parse::<f64>().is_ok() { i } else { format!("{i:?}") })
                 .collect();
@@ -373,28 +281,6 @@ fn toml_value(e: &Entry) -> String {
         }
         _ => e.value.clone(),
     }
-}
-
-/// `vispred config keys`.
-pub fn print_keys() -> String {
-    let mut out = String::from("| key | type | default | meaning |\n|---|---|---|---|\n");
-    for k in keys::KEYS {
-        let cell = |t: &str| t.replace('|', "\\|");
-        let _ = writeln!(out, "| {} | {} | {} | {} |", k.name, cell(&k.kind.to_string()), cell(k.default), cell(k.doc));
-    }
-    out.push_str(
-        "\nEnvironment settings (env.*) are listed by `vispred envs describe ENV`. In a config file, [env] sets them \
-         for every environment and [env.NAME] for one; --set KEY=VALUE overrides any key.\n",
-    );
-    out.push_str(
-        "\nInputs are refused above these sizes (a file also when it is not a regular file):\n\n| file | cap |\n|---|---|\n",
-    );
-    for cap in vispred_core::input::Cap::ALL {
-        let _ = writeln!(out, "| {} | {} |", cap.what, vispred_core::input::human(cap.bytes));
-    }
-    let reply = vispred_core::input::human(vispred_perception::vlm::MAX_REPLY_BYTES);
-    let _ = writeln!(out, "| VLM reply (body and text) | {reply} |");
-    out
 }
 
 #[cfg(test)]
@@ -425,10 +311,10 @@ mod tests {
              [env]\ntest_objects = [3]\n\n[env.blocks]\ntrain_objects = [3]\n",
         );
         let l = load(Some(&p), &["plan.budget=6".into()], Some("blocks")).unwrap();
-        assert_eq!(l.experiment.envs, ["cover", "blocks"]);
-        assert_eq!(l.experiment.seeds, [1, 2]);
-        assert_eq!(l.run.budget, Some(6), "--set wins over the file");
-        assert_eq!(l.run.learn_iterations, Some(3));
+        assert_eq!(l.settings.experiment.envs, ["cover", "blocks"]);
+        assert_eq!(l.settings.experiment.seeds, [1, 2]);
+        assert_eq!(l.settings.exec.max_plans, 6, "--set wins over the file");
+        assert_eq!(l.settings.invent.max_iterations, 3);
         assert!(l.env.get("env.train_objects").is_some() && l.env.get("env.test_objects").is_some());
         // [env.blocks] is for Blocks only.
         let cover = load(Some(&p), &[], Some("cover")).unwrap();
@@ -436,8 +322,8 @@ mod tests {
         // The resolved file reads back to the same settings.
         let again = file(&resolved_toml(&l, &[("command", "learn".into())]));
         let back = load(Some(&again), &[], Some("blocks")).unwrap();
-        assert_eq!(back.run.budget, Some(6));
-        assert_eq!(back.experiment, l.experiment);
+        assert_eq!(back.settings.exec.max_plans, 6);
+        assert_eq!(back.settings.experiment, l.settings.experiment);
         assert_eq!(back.env.get("env.train_objects"), l.env.get("env.train_objects"));
     }
 
@@ -506,7 +392,7 @@ mod tests {
 
             #[test]
             fn any_key_with_any_value_never_panics(
-                key in prop::sample::select(keys::KEYS.iter().map(|k| k.name).collect::<Vec<_>>()),
+                key in prop::sample::select(table::KEYS.iter().map(|k| k.name).collect::<Vec<_>>()),
                 value in prop_oneof![
                     Just("1e20".to_string()), Just("-0".to_string()), Just("nan".to_string()),
                     Just("inf".to_string()), Just("18446744073709551616".to_string()),
@@ -527,15 +413,15 @@ mod tests {
         let dir = p.parent().unwrap();
         std::fs::write(dir.join("mine.toml"), "name = \"mine\"\n").unwrap();
         let l = load(Some(&p), &[], None).unwrap();
-        assert_eq!(l.experiment.perception_profile, dir.join("mine.toml").display().to_string());
+        assert_eq!(l.settings.experiment.perception_profile, dir.join("mine.toml").display().to_string());
         let l = load(Some(&file("[experiment]\nperception_profile = \"vlm-like\"\n")), &[], None).unwrap();
-        assert_eq!(l.experiment.perception_profile, "vlm-like");
+        assert_eq!(l.settings.experiment.perception_profile, "vlm-like");
         for bad in ["../mine.toml", "/etc/passwd", "sub/../../x.toml"] {
             let e = error(load(Some(&file(&format!("[experiment]\nperception_profile = \"{bad}\"\n"))), &[], None));
             assert!(e.contains("exp.toml:2:") && e.contains(bad), "{e}");
         }
         // On the command line a path is the user's own, relative to where vispred runs.
         let l = load(None, &["experiment.perception_profile=../x.toml".into()], None).unwrap();
-        assert_eq!(l.experiment.perception_profile, "../x.toml");
+        assert_eq!(l.settings.experiment.perception_profile, "../x.toml");
     }
 }

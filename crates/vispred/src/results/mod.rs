@@ -11,7 +11,7 @@ use std::time::Duration;
 use rusqlite::{Connection, OptionalExtension, TransactionBehavior, params};
 use serde_json::Value;
 
-use crate::Exit;
+use crate::exit::Exit;
 
 /// The schema this code writes; older files are migrated on open.
 const SCHEMA_VERSION: i64 = 2;

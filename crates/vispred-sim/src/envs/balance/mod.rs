@@ -171,6 +171,18 @@ impl World for Balance {
         &self.base
     }
 
+    /// The paper's: proposing starts with S1 in 3 VLM batches a round (docs/design.md §3.1);
+    /// the reference's MAPLE episodes per cycle; goal-count for the paper's A*, as the model
+    /// has derived predicates that LM-cut does not take.
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        &[
+            ("learn.first_strategy", "discrimination"),
+            ("vlm.batches", "3"),
+            ("maple.episodes", "100"),
+            ("plan.paper_heuristic", "goal-count"),
+        ]
+    }
+
     fn view(&self) -> &View {
         &TABLE_VIEW
     }

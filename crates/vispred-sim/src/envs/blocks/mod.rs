@@ -202,6 +202,12 @@ impl World for BlocksWorld {
         &self.base
     }
 
+    /// The reference's MAPLE episodes per cycle; the paper's A* uses goal-count (the model
+    /// has derived predicates, which LM-cut does not take) and the reference's 30000 s.
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        &[("maple.episodes", "400"), ("plan.paper_heuristic", "goal-count"), ("plan.paper_timeout", "30000")]
+    }
+
     fn view(&self) -> &View {
         &TABLE_VIEW
     }

@@ -191,6 +191,12 @@ impl World for Coffee {
         &self.base
     }
 
+    /// The paper's planning budget (n_abstract) for Coffee, whose tasks take many more plans
+    /// to find one that works; the reference's MAPLE episodes per cycle.
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        &[("plan.budget", "100"), ("maple.episodes", "500")]
+    }
+
     fn view(&self) -> &View {
         &COFFEE_VIEW
     }

@@ -174,6 +174,15 @@ impl World for Cover {
         &self.base
     }
 
+    /// Cover Heavy: the paper's 5 iterations, proposing from S1 in 2 VLM batches a round
+    /// (docs/design.md §3.1). Cover keeps the settings' defaults.
+    fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
+        match self.variant {
+            Variant::Cover => &[],
+            Variant::Heavy => &[("learn.iterations", "5"), ("learn.first_strategy", "discrimination"), ("vlm.batches", "2")],
+        }
+    }
+
     fn view(&self) -> &View {
         &TABLE_VIEW
     }

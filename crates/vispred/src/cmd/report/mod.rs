@@ -9,9 +9,10 @@ mod plots;
 
 use std::fmt::Write as _;
 
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::ReportArgs;
-use crate::config::{APPROACHES, ENVS};
+use crate::config::APPROACHES;
+use vispred_sim::ENV_NAMES as ENVS;
 use crate::results::{CurveRow, Db, RunRow};
 use plots::{Bars, Curves, Figure};
 

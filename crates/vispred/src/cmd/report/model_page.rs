@@ -17,7 +17,7 @@ use vispred_learn::invent::Checkpoint;
 use vispred_learn::model::LearnedModel;
 use vispred_sim::{LearnerView, SimEnvironment};
 
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::PerceptionArgs;
 use crate::cmd::setup;
 
@@ -143,7 +143,7 @@ fn run_states(env: &dyn Environment, run_dir: &Path, results: &Value, seed: u64)
         .map_err(|e| Exit::input(format!("{}: not a learning checkpoint: {e}", path.display())))?;
     let n_train =
         results["learning"]["train_tasks"].as_u64().map_or_else(|| env.default_num_tasks(Split::Train), |n| n as usize);
-    let tasks = env.tasks(Split::Train, n_train, seed).map_err(|e| Exit::input(e.to_string()))?;
+    let tasks = env.tasks(Split::Train, n_train, seed).map_err(Exit::error)?;
     let mut data = Dataset::new(tasks.iter().map(|t| t.goal.clone()).collect());
     let mut renders = Renders::default();
     let last = cp.explorations.len().saturating_sub(1);
@@ -187,7 +187,7 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let env_name = results["env"].as_str().unwrap_or_default().to_string();
     let seed = results["seed"].as_u64().unwrap_or(1);
     let model_dir = run_dir.join("model");
-    let model = vispred_learn::model::load_model(&model_dir).map_err(|e| Exit::input(e.to_string()))?;
+    let model = vispred_learn::model::load_model(&model_dir).map_err(Exit::error)?;
     let loaded = crate::config::load(Some(&run_dir.join("config.toml")), &[], Some(&env_name))?;
     let sim: std::sync::Arc<dyn SimEnvironment> = setup::make_env(&env_name, &loaded.env)?;
     let view = LearnerView::new(sim.clone());
@@ -195,7 +195,7 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let states = run_states(env, run_dir, &results, seed)?;
     let perception = perception_of(&results);
     let cache = setup::open_cache()?;
-    let (backend, _) = setup::backend(&perception, &loaded.run, &sim, seed, &cache)?;
+    let (backend, _) = setup::backend(&perception, &loaded.settings, &sim, seed, &cache)?;
     let abstractor = super::super::learn::model_abstractor(env, &model, backend, &perception)?;
     // A state the model cannot classify (a program error, an answer missing from the cache)
     // is left out of the examples, and the page says so.

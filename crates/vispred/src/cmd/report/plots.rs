@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::Exit;
+use crate::exit::Exit;
 
 /// Grouped bars: one group per environment, one bar per approach, mean ± std.
 #[derive(Clone, Debug)]

@@ -8,7 +8,7 @@ use std::fs::File;
 use std::os::fd::AsRawFd;
 use std::path::Path;
 
-use crate::Exit;
+use crate::exit::Exit;
 
 /// A held claim; dropping it (closing the file) releases the lock.
 #[derive(Debug)]

@@ -11,7 +11,7 @@ use std::process::{Command, Stdio};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::SweepArgs;
 use crate::config::{self, Experiment, Loaded};
 use crate::results::{Db, RunRecord};
@@ -35,14 +35,14 @@ pub struct Cell {
 /// overriding it.
 fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
     let base = config::load(args.config.as_deref(), &args.set, None)?;
-    let mut x = base.experiment.clone();
+    let mut x = base.settings.experiment.clone();
     let split = |s: &str| s.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect::<Vec<_>>();
     if let Some(e) = &args.envs {
         x.envs = split(e);
-        if let Some(bad) = x.envs.iter().find(|e| !config::ENVS.contains(&e.as_str())) {
+        if let Some(bad) = x.envs.iter().find(|e| !vispred_sim::ENV_NAMES.contains(&e.as_str())) {
             return Err(Exit::input(format!(
                 "--envs: unknown environment `{bad}` (one of {})",
-                config::ENVS.join(", ")
+                vispred_sim::ENV_NAMES.join(", ")
             )));
         }
     }

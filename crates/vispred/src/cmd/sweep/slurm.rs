@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::Exit;
+use crate::exit::Exit;
 use crate::cli::SweepArgs;
 
 /// `s` quoted for a POSIX shell.
