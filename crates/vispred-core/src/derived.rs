@@ -8,7 +8,8 @@
 //! may only use lower strata.
 
 use std::collections::{HashMap, HashSet};
-use std::hash::BuildHasherDefault;
+
+use rustc_hash::FxHashSet;
 
 use crate::atom::{AbstractState, GroundAtom, MAX_ARITY};
 use crate::error::{CoreError, SyntaxError};
@@ -62,39 +63,6 @@ pub struct DerivedSet {
     /// to run again once it gains atoms.
     readers: HashMap<PredicateId, Vec<usize>>,
 }
-
-/// A fast, deterministic hasher for small integer keys (FxHash).
-#[derive(Default, Clone, Copy)]
-pub struct FxHasher(u64);
-
-impl std::hash::Hasher for FxHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for chunk in bytes.chunks(8) {
-            let mut v = [0u8; 8];
-            v[..chunk.len()].copy_from_slice(chunk);
-            self.write_u64(u64::from_le_bytes(v));
-        }
-    }
-    fn write_u8(&mut self, i: u8) {
-        self.write_u64(i as u64)
-    }
-    fn write_u32(&mut self, i: u32) {
-        self.write_u64(i as u64)
-    }
-    fn write_usize(&mut self, i: usize) {
-        self.write_u64(i as u64)
-    }
-    fn write_u64(&mut self, i: u64) {
-        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-}
-
-pub type FxBuild = BuildHasherDefault<FxHasher>;
-pub type FxHashSet<T> = HashSet<T, FxBuild>;
-pub type FxHashMap<K, V> = HashMap<K, V, FxBuild>;
 
 impl DerivedSet {
     pub fn empty() -> Self {

@@ -40,7 +40,7 @@ pub mod vocab;
 
 pub use abstraction::{Classifier, abstract_state};
 pub use atom::{AbstractState, Args, GroundAtom, MAX_ARITY};
-pub use derived::{DerivedRule, DerivedSet, FxHashMap, FxHashSet};
+pub use derived::{DerivedRule, DerivedSet};
 pub use env::{
     BBOX_FEATURES, EnvDescription, EnvError, Environment, Episode, GroundSkill, SettingInfo, SkillOutcome, SkillSpec,
     Split, Task, fill_bbox_features,
@@ -50,6 +50,8 @@ pub use formula::{CmpOp, CountExpr, Formula, LiftedAtom, Literal, Slot, Term, Va
 pub use model::{CondEffect, CostTerm, Domain, FunctionDecl, Goal, Hla, Problem, SkillCall};
 pub use object::{Object, ObjectId, Objects};
 pub use predicate::{Predicate, PredicateId, PredicateKind, PredicateTable};
+/// Fast, deterministic hash maps for small keys (integers, atoms): the hot paths' tables.
+pub use rustc_hash::{FxHashMap, FxHashSet};
 pub use state::{BBox, Coverage, History, Observation, Payload, State, StateError};
 pub use types::{Feature, Type, TypeId, TypeTable};
 pub use vocab::{Colour, Judge, JudgeError, Property, Relation, VisualQuery};
