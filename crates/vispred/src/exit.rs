@@ -20,6 +20,11 @@ impl Exit {
     pub fn error(e: impl Error) -> Self {
         Exit::input(chain(&e))
     }
+
+    /// `e` with its chain of sources after `what` (`task 3: ...`).
+    pub fn context(what: impl std::fmt::Display, e: impl Error) -> Self {
+        Exit::input(format!("{what}: {}", chain(&e)))
+    }
 }
 
 /// `e`'s message followed by each of its sources' (`top: caused by: source: caused by: ...`).

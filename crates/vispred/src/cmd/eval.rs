@@ -45,9 +45,9 @@ pub fn export_problems(
     write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(domain))?;
     for (i, task) in tasks.iter().enumerate() {
         let state = env.observe(&task.init).map_err(Exit::error)?;
-        let atoms = abstractor.abstract_state(&state).map_err(|e| Exit::input(format!("task {i}: {e}")))?;
+        let atoms = abstractor.abstract_state(&state).map_err(|e| Exit::context(format!("task {i}"), e))?;
         let mut problem = vispred_learn::problem::problem_for(env, task, domain, &state, &atoms)
-            .map_err(|e| Exit::input(format!("task {i}: {e}")))?;
+            .map_err(|e| Exit::context(format!("task {i}"), e))?;
         problem.name = format!("task-{i:03}");
         write_atomic(&dir.join(format!("task-{i:03}.pddl")), &vispred_plan::pddl::write_problem(&problem, domain))?;
     }

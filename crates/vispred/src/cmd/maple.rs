@@ -37,7 +37,7 @@ fn in_distribution(name: &str, env_config: &EnvConfig, set: &[String]) -> Result
             let test_key = format!("env.test_objects{rest}");
             let chosen = set.iter().any(|a| a.trim_start().starts_with(&format!("{test_key}=")));
             if !chosen {
-                config.set(&test_key, &s.value).map_err(|e| Exit::input(format!("{test_key}: {e}")))?;
+                config.set(&test_key, &s.value).map_err(|e| Exit::context(&test_key, e))?;
             }
         }
     }

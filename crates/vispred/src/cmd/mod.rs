@@ -40,7 +40,7 @@ pub fn run(cli: Cli) -> Result<u8, Exit> {
         }
         Command::NspWorker => {
             // stdout carries the worker protocol: nothing else may be printed here.
-            vispred_nsp::worker::serve_stdio().map_err(|e| Exit::input(format!("worker: {e}")))?;
+            vispred_nsp::worker::serve_stdio().map_err(|e| Exit::context("worker", e))?;
             Ok(0)
         }
     }

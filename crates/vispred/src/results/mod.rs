@@ -214,7 +214,7 @@ impl Db {
 
     fn open_with(path: &Path, create: bool) -> Result<Db, Exit> {
         let name = path.display().to_string();
-        let fail = |e: rusqlite::Error| Exit::input(format!("results database {name}: {e}"));
+        let fail = |e: rusqlite::Error| Exit::context(format!("results database {name}"), e);
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
                 .map_err(|e| Exit::input(format!("results database {name}: cannot create {}: {e}", dir.display())))?;
@@ -268,7 +268,7 @@ impl Db {
     }
 
     fn fail(&self, e: rusqlite::Error) -> Exit {
-        Exit::input(format!("results database {}: {e}", self.path))
+        Exit::context(format!("results database {}", self.path), e)
     }
 
     /// Whether a run with this key is stored.
@@ -284,7 +284,7 @@ impl Db {
     /// as it is (returns false).
     pub fn insert(&mut self, r: &RunRecord) -> Result<bool, Exit> {
         let path = self.path.clone();
-        let fail = |e: rusqlite::Error| Exit::input(format!("results database {path}: {e}"));
+        let fail = |e: rusqlite::Error| Exit::context(format!("results database {path}"), e);
         let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
         let exists =
             tx.query_row("SELECT 1 FROM runs WHERE key = ?1", [&r.key], |_| Ok(())).optional().map_err(fail)?;
@@ -402,7 +402,7 @@ impl Db {
         // Opening checks (or migrates) the source's schema first.
         drop(Db::open_existing(src)?);
         let path = self.path.clone();
-        let fail = |e: rusqlite::Error| Exit::input(format!("results database {path}: merging {}: {e}", src.display()));
+        let fail = |e: rusqlite::Error| Exit::context(format!("results database {path}: merging {}", src.display()), e);
         self.conn.execute("ATTACH DATABASE ?1 AS src", [src.display().to_string()]).map_err(fail)?;
         let result = (|| {
             let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;

@@ -153,7 +153,7 @@ fn run_states(env: &dyn Environment, run_dir: &Path, results: &Value, seed: u64)
         let Some(plans) = cp.plans(i) else { continue };
         let relaxed = cp.relaxed.get(i).cloned().unwrap_or_default();
         replay(env, &tasks[..plans.len().min(tasks.len())], &plans, &relaxed, &mut data, &mut renders)
-            .map_err(|e| Exit::input(format!("replaying {}: {e}", path.display())))?;
+            .map_err(|e| Exit::context(format!("replaying {}", path.display()), e))?;
     }
     Ok(data.states().to_vec())
 }
