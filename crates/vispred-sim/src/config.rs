@@ -422,7 +422,7 @@ mod tests {
         assert_eq!(Value::parse("0.5"), Ok(Value::Float(0.5)));
         assert_eq!(Value::parse("true"), Ok(Value::Bool(true)));
         assert_eq!(Value::parse("[1, 2"), Err(ValueError::UnclosedList { text: "[1, 2".into() }));
-        assert_eq!(Value::parse("[[1]]"), Err(ValueError::NestedList { text: "[1".into() }));
+        assert_eq!(Value::parse("[[1]]"), Err(ValueError::NestedList { text: "[1]".into() }));
         assert_eq!(Value::parse("inf"), Err(ValueError::NotFinite { text: "inf".into() }));
         assert_eq!(Value::parse("[1,,2]"), Err(ValueError::Empty));
     }
