@@ -1,5 +1,5 @@
-//! End-to-end tests of `vispred plan` and `vispred validate`: the bundled example, the shared
-//! benchmark sets (when `../shared` is present), exit codes, and bad input.
+//! End-to-end tests of `vispred plan` and `vispred validate`: the bundled example, the
+//! repository's benchmark sets (`benchmarks/pddl`), exit codes, and bad input.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -13,15 +13,9 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// The shared benchmark folder: `$VISPRED_SHARED`, or `../shared` beside the repository.
-fn shared() -> Option<PathBuf> {
-    let dir = std::env::var_os("VISPRED_SHARED").map(PathBuf::from).unwrap_or_else(|| root().join("../shared"));
-    if dir.join("pddl").is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("note: {} not found; shared-set checks skipped", dir.display());
-        None
-    }
+/// The planning sets committed with the repository.
+fn benchmarks() -> PathBuf {
+    root().join("benchmarks/pddl")
 }
 
 fn temp_path(name: &str) -> PathBuf {
@@ -83,11 +77,10 @@ fn problems(dir: &Path) -> Vec<PathBuf> {
 }
 
 #[test]
-fn solves_and_validates_every_shared_problem() {
-    let Some(shared) = shared() else { return };
-    let mut dirs: Vec<PathBuf> =
-        ["a", "b", "c", "c_strips"].iter().map(|v| shared.join("pddl/generated").join(v)).collect();
-    dirs.extend(["blocks", "gripper", "logistics00"].iter().map(|v| shared.join("pddl/ipc").join(v)));
+fn solves_and_validates_every_benchmark_problem() {
+    let sets = benchmarks();
+    let mut dirs: Vec<PathBuf> = ["a", "b", "c", "c_strips"].iter().map(|v| sets.join("generated").join(v)).collect();
+    dirs.extend(["blocks", "gripper", "logistics00"].iter().map(|v| sets.join("ipc").join(v)));
     for dir in dirs {
         let ps = problems(&dir);
         assert!(!ps.is_empty(), "{}", dir.display());
@@ -107,8 +100,7 @@ fn optimal_cost(domain: &Path, problem: &Path, heuristic: &str) -> u32 {
 
 #[test]
 fn optimal_lengths_agree_across_strips_and_derived_twins() {
-    let Some(shared) = shared() else { return };
-    let g = shared.join("pddl/generated");
+    let g = benchmarks().join("generated");
     for (strips, derived) in [("a", "b"), ("c_strips", "c")] {
         let (sd, dd) = (g.join(strips).join("domain.pddl"), g.join(derived).join("domain.pddl"));
         let mut total = 0;

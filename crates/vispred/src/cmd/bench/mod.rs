@@ -4,6 +4,7 @@ mod learn;
 mod plan;
 mod report;
 mod suite;
+mod suite_csv;
 mod suite_report;
 
 use crate::Exit;

@@ -1,11 +1,15 @@
-//! `vispred bench plan`: vispred, Fast Downward and pyperplan side by side on the shared
-//! planning sets, each run a whole process with a timeout and a memory cap; writes a markdown
-//! report. With `--suite FILE` it runs a list of external tasks instead (`suite.rs`).
+//! `vispred bench plan`: vispred, Fast Downward and pyperplan side by side on the planning
+//! sets of `benchmarks/pddl`, each run a whole process with a timeout and a memory cap; writes
+//! a markdown report. With `--suite FILE` it runs a list of external tasks instead
+//! (`suite.rs`). The sets and the scripts that install and run the other planners are files
+//! of the repository (`scripts/bench-setup.sh`, `scripts/pyperplan_run.py`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+use vispred_core::rlimit::ChildLimits;
 
 use crate::Exit;
 use crate::cli::BenchPlanArgs;
@@ -49,23 +53,41 @@ pub struct Run {
     pub note: String,
 }
 
-pub fn sets(shared: &Path, which: &[String]) -> Vec<Set> {
+/// The sets under `pddl` (the repository's `benchmarks/pddl` or `--pddl`) that `which` names.
+pub fn sets(pddl: &Path, which: &[String]) -> Vec<Set> {
     let mut out = Vec::new();
     for (name, sub, strips) in [
-        ("a", "pddl/generated/a", true),
-        ("b", "pddl/generated/b", false),
-        ("c", "pddl/generated/c", false),
-        ("c_strips", "pddl/generated/c_strips", true),
-        ("ipc/blocks", "pddl/ipc/blocks", true),
-        ("ipc/gripper", "pddl/ipc/gripper", true),
-        ("ipc/logistics00", "pddl/ipc/logistics00", true),
+        ("a", "generated/a", true),
+        ("b", "generated/b", false),
+        ("c", "generated/c", false),
+        ("c_strips", "generated/c_strips", true),
+        ("ipc/blocks", "ipc/blocks", true),
+        ("ipc/gripper", "ipc/gripper", true),
+        ("ipc/logistics00", "ipc/logistics00", true),
     ] {
         let group = if name.starts_with("ipc/") { "ipc" } else { "generated" };
         if which.iter().any(|w| w == group || w == name) {
-            out.push(Set { name: name.to_string(), dir: shared.join(sub), strips });
+            out.push(Set { name: name.to_string(), dir: pddl.join(sub), strips });
         }
     }
     out
+}
+
+/// A file of the vispred repository, absolute: of the checkout this binary was built from if
+/// it is still there, else under the current directory (a binary copied elsewhere and run
+/// from a checkout).
+pub fn repository_file(rel: &str) -> Result<PathBuf, Exit> {
+    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(rel);
+    for candidate in [built, PathBuf::from(rel)] {
+        if candidate.exists() {
+            return candidate.canonicalize().map_err(|e| Exit::input(format!("{}: {e}", candidate.display())));
+        }
+    }
+    Err(Exit::input(format!(
+        "{rel} not found: neither in the repository vispred was built from ({}) nor in the current directory; \
+         run from a vispred checkout",
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").display()
+    )))
 }
 
 pub fn problems(dir: &Path) -> Result<Vec<PathBuf>, Exit> {
@@ -85,24 +107,21 @@ pub struct Tools {
     pub pyperplan_runner: PathBuf,
 }
 
-/// Installs (first run) and locates Fast Downward and pyperplan with the shared scripts.
-pub fn tools(args: &BenchPlanArgs, shared: &Path) -> Result<Tools, Exit> {
+/// Installs (first run) and locates Fast Downward and pyperplan with the repository's scripts.
+pub fn tools(args: &BenchPlanArgs) -> Result<Tools, Exit> {
     let venv = &args.venv;
     let python = venv.join("bin/python");
     if !python.exists() {
         eprintln!("installing Fast Downward and pyperplan into {} (first run only)...", venv.display());
-        let root = venv.parent().unwrap_or(Path::new("/tmp"));
+        let setup = repository_file("scripts/bench-setup.sh")?;
         let status = Command::new("bash")
-            .arg(shared.join("bench/setup.sh"))
-            .env("ROOT", root)
+            .arg(&setup)
+            .arg(venv)
             .stdout(Stdio::null())
             .status()
-            .map_err(|e| Exit::input(format!("cannot run {}: {e}", shared.join("bench/setup.sh").display())))?;
+            .map_err(|e| Exit::input(format!("cannot run {}: {e}", setup.display())))?;
         if !status.success() || !python.exists() {
-            return Err(Exit::input(format!(
-                "{} failed (needs python3.11 and PyPI access)",
-                shared.join("bench/setup.sh").display()
-            )));
+            return Err(Exit::input(format!("{} failed (needs python3.11 and PyPI access)", setup.display())));
         }
     }
     let site = Command::new(&python)
@@ -114,7 +133,7 @@ pub fn tools(args: &BenchPlanArgs, shared: &Path) -> Result<Tools, Exit> {
     if !fd_driver.exists() {
         return Err(Exit::input(format!("Fast Downward driver not found at {}", fd_driver.display())));
     }
-    Ok(Tools { python, fd_driver, pyperplan_runner: shared.join("bench/pyperplan_run.py") })
+    Ok(Tools { python, fd_driver, pyperplan_runner: repository_file("scripts/pyperplan_run.py")? })
 }
 
 /// How a planner process ended.
@@ -137,33 +156,17 @@ pub fn timed(mut cmd: Command, timeout: Duration, memory: Option<u64>) -> Finish
     // reach it, and neither planner is given a time limit of its own; a CPU cap well past
     // the wall-clock kill (even for a few threads) keeps such an orphan from running on.
     let cpu_backstop = 4 * timeout.as_secs() + 30;
-    // SAFETY: the closure runs between fork and exec and only calls getrlimit and setrlimit,
-    // which are async-signal-safe; it touches no memory of the parent.
+    let limits = ChildLimits {
+        address_space_bytes: memory,
+        cpu_seconds: Some((cpu_backstop, cpu_backstop + 5)),
+        no_core_dumps: memory.is_some(),
+        // A batch system's caps may be lower; every run would fail above them.
+        within_current: true,
+    };
+    // SAFETY: `ChildLimits::apply` only calls getrlimit and setrlimit, which are
+    // async-signal-safe, and allocates nothing, as code between fork and exec must.
     unsafe {
-        cmd.pre_exec(move || {
-            // Never above the limit this process already has: raising a hard limit fails
-            // without privileges (e.g. under a batch system's caps), and every run with it.
-            let set = |resource, soft: u64, hard: u64| {
-                let mut now = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
-                if libc::getrlimit(resource, &mut now) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                let hard = (hard as libc::rlim_t).min(now.rlim_max);
-                let lim = libc::rlimit { rlim_cur: (soft as libc::rlim_t).min(hard), rlim_max: hard };
-                if libc::setrlimit(resource, &lim) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                Ok(())
-            };
-            // SIGXCPU at the soft limit, SIGKILL at the hard one.
-            set(libc::RLIMIT_CPU, cpu_backstop, cpu_backstop + 5)?;
-            if let Some(bytes) = memory {
-                set(libc::RLIMIT_AS, bytes, bytes)?;
-                // A process killed by the limit should not leave a multi-GiB core behind.
-                set(libc::RLIMIT_CORE, 0, 0)?;
-            }
-            Ok(())
-        });
+        cmd.pre_exec(move || limits.apply());
     }
     let t0 = Instant::now();
     let failed = |output: String, wall_s| Finished { code: None, signal: None, output, wall_s, timed_out: false };
@@ -286,13 +289,16 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
     if args.suite.is_some() {
         return super::suite::run(args);
     }
-    if !args.shared.join("pddl").is_dir() {
-        return Err(Exit::input(format!("{}: no pddl/ folder here (pass --shared DIR)", args.shared.display())));
-    }
     // Planners run in a scratch directory, so every path they get must be absolute.
-    let shared = &args.shared.canonicalize().map_err(|e| Exit::input(format!("{}: {e}", args.shared.display())))?;
-    let tools = tools(args, shared)?;
-    let sets = sets(shared, &args.sets);
+    let pddl = match &args.pddl {
+        Some(dir) if !dir.is_dir() => {
+            return Err(Exit::input(format!("--pddl {}: not a folder of planning sets", dir.display())));
+        }
+        Some(dir) => dir.canonicalize().map_err(|e| Exit::input(format!("--pddl {}: {e}", dir.display())))?,
+        None => repository_file("benchmarks/pddl")?,
+    };
+    let tools = tools(args)?;
+    let sets = sets(&pddl, &args.sets);
     if sets.is_empty() {
         return Err(Exit::input(
             "no benchmark sets selected (use --sets generated,ipc or set names like a,c,ipc/blocks)",

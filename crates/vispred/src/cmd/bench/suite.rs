@@ -1,17 +1,17 @@
 //! `vispred bench plan --suite FILE`: vispred against Fast Downward on a list of tasks from
 //! outside the repository (the IPC collections), satisficing and optimal, one whole process
 //! per run. Runs are appended to a CSV as they finish, so a suite that takes hours and is
-//! interrupted keeps what it measured (`--resume` continues it); the markdown report is
-//! `suite_report.rs`.
+//! interrupted keeps what it measured (`--resume` continues it; the CSV is `suite_csv.rs`);
+//! the markdown report is `suite_report.rs`.
 
 use std::collections::HashSet;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
 use super::plan::{Finished, Tools, memory_bytes, timed, tools};
+use super::suite_csv::{self, RunsCsv};
 use crate::Exit;
 use crate::cli::BenchPlanArgs;
 
@@ -42,7 +42,7 @@ impl Config {
         }
     }
 
-    fn parse(s: &str) -> Option<Config> {
+    pub(super) fn parse(s: &str) -> Option<Config> {
         [Config::Sat, Config::Opt].into_iter().find(|c| c.name() == s)
     }
 
@@ -79,7 +79,7 @@ impl System {
         }
     }
 
-    fn parse(s: &str) -> Option<System> {
+    pub(super) fn parse(s: &str) -> Option<System> {
         [System::Vispred, System::Fd].into_iter().find(|p| p.name() == s)
     }
 }
@@ -392,99 +392,6 @@ fn run_task(
     }
 }
 
-const CSV_HEADER: &str =
-    "group,domain,problem,config,planner,solved,wall_s,search_s,expansions,cost,exit,timeout_s,memory_gib,note";
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\"").replace(['\n', '\r'], " "))
-    } else {
-        s.to_string()
-    }
-}
-
-fn csv_row(r: &TaskRun, timeout: f64, memory_gib: f64) -> String {
-    let opt = |x: Option<String>| x.unwrap_or_default();
-    [
-        r.group.clone(),
-        r.domain.clone(),
-        r.problem.clone(),
-        r.config.name().into(),
-        r.planner.name().into(),
-        r.solved.to_string(),
-        format!("{:.4}", r.wall_s),
-        opt(r.search_s.map(|s| format!("{s:.6}"))),
-        opt(r.expansions.map(|e| e.to_string())),
-        opt(r.cost.map(|c| c.to_string())),
-        r.exit.clone(),
-        timeout.to_string(),
-        memory_gib.to_string(),
-        r.note.clone(),
-    ]
-    .iter()
-    .map(|f| csv_field(f))
-    .collect::<Vec<_>>()
-    .join(",")
-}
-
-/// Splits one CSV line as `csv_field` writes them (quotes doubled inside quoted fields).
-fn csv_split(line: &str) -> Vec<String> {
-    let (mut fields, mut cur, mut quoted, mut chars) = (Vec::new(), String::new(), false, line.chars().peekable());
-    while let Some(c) = chars.next() {
-        match c {
-            '"' if quoted && chars.peek() == Some(&'"') => {
-                cur.push('"');
-                chars.next();
-            }
-            '"' => quoted = !quoted,
-            ',' if !quoted => fields.push(std::mem::take(&mut cur)),
-            _ => cur.push(c),
-        }
-    }
-    fields.push(cur);
-    fields
-}
-
-/// Reads the rows of an earlier run for `--resume`; a row measured under other limits would
-/// mix two experiments, so it is an error rather than silently dropped or kept.
-fn read_csv(path: &Path, timeout: f64, memory_gib: f64) -> Result<Vec<TaskRun>, Exit> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
-    let mut runs = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1).filter(|(_, l)| !l.trim().is_empty()) {
-        let at = format!("{}:{}", path.display(), i + 1);
-        let f = csv_split(line);
-        let bad = || Exit::input(format!("{at}: not a row of `bench plan --suite` ({CSV_HEADER})"));
-        if f.len() != 14 {
-            return Err(bad());
-        }
-        let num = |s: &str| if s.is_empty() { Ok(None) } else { s.parse::<f64>().map(Some).map_err(|_| bad()) };
-        let int = |s: &str| if s.is_empty() { Ok(None) } else { s.parse::<u64>().map(Some).map_err(|_| bad()) };
-        let (t, m) = (num(&f[11])?, num(&f[12])?);
-        if t != Some(timeout) || m != Some(memory_gib) {
-            return Err(Exit::input(format!(
-                "{at}: measured with --timeout {} --memory-limit {}, not {timeout} and {memory_gib}; \
-                 use another --csv or drop --resume",
-                f[11], f[12]
-            )));
-        }
-        runs.push(TaskRun {
-            group: f[0].clone(),
-            domain: f[1].clone(),
-            problem: f[2].clone(),
-            config: Config::parse(&f[3]).ok_or_else(bad)?,
-            planner: System::parse(&f[4]).ok_or_else(bad)?,
-            solved: f[5].parse().map_err(|_| bad())?,
-            wall_s: num(&f[6])?.ok_or_else(bad)?,
-            search_s: num(&f[7])?,
-            expansions: int(&f[8])?,
-            cost: int(&f[9])?,
-            exit: f[10].clone(),
-            note: f[13].clone(),
-        });
-    }
-    Ok(runs)
-}
-
 fn default_csv(out: &Path) -> PathBuf {
     let stem = out.file_stem().map_or("benchmarks".into(), |s| s.to_string_lossy().into_owned());
     out.with_file_name(format!("{stem}-plan-suite.csv"))
@@ -540,11 +447,11 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
             planners.push(p);
         }
     }
-    let tools = if planners.contains(&System::Fd) { Some(tools(args, &args.shared)?) } else { None };
+    let tools = if planners.contains(&System::Fd) { Some(tools(args)?) } else { None };
     let csv_path = args.csv.clone().unwrap_or_else(|| default_csv(&args.out));
-    let mut runs = if args.resume { read_csv(&csv_path, args.timeout, args.memory_limit)? } else { Vec::new() };
+    let mut runs = if args.resume { suite_csv::read(&csv_path, args.timeout, args.memory_limit)? } else { Vec::new() };
     // Rows of tasks, configs or planners no longer asked for stay in the CSV but not in the report.
-    let mut csv = open_csv(&csv_path, args.resume && !runs.is_empty())?;
+    let mut csv = RunsCsv::open(&csv_path, args.resume && !runs.is_empty())?;
     eprintln!("runs are appended to {} as they finish", csv_path.display());
     let done: HashSet<(String, String, Config, System)> =
         runs.iter().map(|r| (r.domain.clone(), r.problem.clone(), r.config, r.planner)).collect();
@@ -561,9 +468,7 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
                     continue;
                 }
                 let r = run_task(planner, config, task, tools.as_ref(), &work, timeout, args.memory_limit);
-                writeln!(csv, "{}", csv_row(&r, args.timeout, args.memory_limit))
-                    .and_then(|_| csv.flush())
-                    .map_err(|e| Exit::input(format!("cannot write {}: {e}", csv_path.display())))?;
+                csv.append(&r, args.timeout, args.memory_limit)?;
                 eprintln!(
                     "[{n}/{total}] {} {} {} {}: {}",
                     task.group,
@@ -590,26 +495,6 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
     Ok(0)
 }
 
-fn open_csv(path: &Path, append: bool) -> Result<std::fs::File, Exit> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
-    }
-    let err = |e: std::io::Error| Exit::input(format!("cannot write {}: {e}", path.display()));
-    if append {
-        return std::fs::OpenOptions::new().append(true).open(path).map_err(err);
-    }
-    // Forgetting --resume after an interrupted run would otherwise lose hours of rows.
-    if path.is_file() {
-        let prev = PathBuf::from(format!("{}.prev", path.display()));
-        std::fs::rename(path, &prev)
-            .map_err(|e| Exit::input(format!("cannot move {} to {}: {e}", path.display(), prev.display())))?;
-        eprintln!("the previous {} is now {}", path.display(), prev.display());
-    }
-    let mut f = std::fs::File::create(path).map_err(err)?;
-    writeln!(f, "{CSV_HEADER}").map_err(err)?;
-    Ok(f)
-}
-
 /// One run as a progress line.
 fn brief(r: &TaskRun) -> String {
     let mut s = if r.solved { "solved".to_string() } else { "unsolved".to_string() };
@@ -626,13 +511,6 @@ fn brief(r: &TaskRun) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn csv_fields_round_trip() {
-        let fields = ["plain", "with, comma", "with \"quotes\"", ""];
-        let line = fields.iter().map(|f| csv_field(f)).collect::<Vec<_>>().join(",");
-        assert_eq!(csv_split(&line), fields);
-    }
 
     #[test]
     fn figures_come_from_the_last_matching_line() {
