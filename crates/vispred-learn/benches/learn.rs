@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use vispred_core::{Environment, GroundSkill, Judge, JudgeError, ObjectId, Split, State, VisualQuery};
-use vispred_learn::explore::{Renders, initial_state, record_run, run_plan};
+use vispred_learn::explore::{Renders, initial_state, run_plan};
 use vispred_learn::invent::{InventConfig, Invention, Quiet};
 use vispred_learn::propose::{Strategy, eligible};
 use vispred_learn::truth::Perception;
@@ -66,12 +66,12 @@ fn bench(name: &str) {
     let mut renders = Renders::default();
     let mut rng = Rng::new(7);
     let mut walks = 0usize;
-    while inv.data.num_transitions() < TRANSITIONS && walks < 200_000 {
+    while inv.data().num_transitions() < TRANSITIONS && walks < 200_000 {
         let task = walks % tasks.len();
         let init = initial_state(&view, &mut renders, &tasks[task]).expect("a rendered start");
         let plan = random_plan(&view, &init, &mut rng, 12);
         let run = run_plan(&view, &mut renders, &init, &plan, &tasks[task].goal).expect("skills run");
-        record_run(&mut inv.data, task, &run);
+        inv.record_run(task, &run);
         walks += 1;
     }
     let collect_s = t.elapsed().as_secs_f64();
@@ -79,7 +79,7 @@ fn bench(name: &str) {
     let t = Instant::now();
     inv.propose(1, Strategy::Transitions, &mut Quiet).expect("the grammar proposes");
     let propose_s = t.elapsed().as_secs_f64();
-    let eligible = eligible(&inv.pool, &inv.truths, &inv.data).len();
+    let eligible = eligible(inv.pool(), inv.truths(), inv.data()).len();
 
     // The step is repeated from the same model and the fastest run reported: on a shared
     // machine one run varies by ±20 %, and the work is the same each time.
@@ -90,7 +90,7 @@ fn bench(name: &str) {
         inv.set_model(set.clone(), hlas.clone());
         let t = Instant::now();
         let cpu = thread_cpu_s();
-        let (kind, score) = inv.select_and_learn(Strategy::Transitions, &mut Quiet);
+        let (kind, score) = inv.select_and_learn(1, Strategy::Transitions, &mut Quiet);
         runs.push((t.elapsed().as_secs_f64(), thread_cpu_s().zip(cpu).map(|(b, a)| b - a)));
         let o = (kind, score, inv.model());
         assert!(outcome.as_ref().is_none_or(|p| *p == o), "a repeated step learned the same model");
@@ -103,10 +103,10 @@ fn bench(name: &str) {
     println!(
         "{name:<12} transitions {:>5}  failures {:>5}  states {:>5}  pool {:>5}  eligible {:>5}  entering selection {:>3}  \
          collect {collect_s:>6.2} s  propose {propose_s:>6.2} s  select+HLAs {step_s:>6.3} s (cpu {}; median of {REPEATS} {median_s:.3} s) ({kind:?} score {score:.4})",
-        inv.data.num_transitions(),
-        inv.data.num_failures(),
-        inv.data.num_states(),
-        inv.pool.len(),
+        inv.data().num_transitions(),
+        inv.data().num_failures(),
+        inv.data().num_states(),
+        inv.pool().len(),
         eligible,
         eligible.min(POOL_CAP),
         step_cpu.map_or("unknown".to_string(), |c| format!("{c:.2} s")),

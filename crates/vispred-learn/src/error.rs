@@ -19,4 +19,7 @@ pub enum LearnError {
     /// Settings that cannot work (no training tasks, a skill with no groundings).
     #[error("{0}")]
     Config(String),
+    /// The VLM proposer failed (other than by spending its budget).
+    #[error("proposing predicates")]
+    Propose(#[source] crate::propose::vlm::dialogue::DialogueError),
 }

@@ -203,20 +203,54 @@ fn plan_and_execute(
         return Ok(());
     }
     let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
-    let mut first: Option<Plan> = None;
-    if let Some((kind, hk)) = cfg.first_plan {
-        let mut h = heuristic::make(hk, &space)?;
-        let (outcome, stats) = search_within(&space, kind, h.as_mut(), &limits, cfg.memory_limit)?;
-        out.nodes_expanded += stats.expanded;
-        out.nodes_generated += stats.generated;
-        match outcome {
-            Outcome::Solved(plan) => first = Some(plan),
+    let first = match cfg.first_plan {
+        Some((kind, hk)) => match first_plan(&space, kind, hk, &limits, cfg, out)? {
             // A complete search proved the model has no plan: the stream cannot find one either.
-            Outcome::Unsolvable => return Ok(()),
-            Outcome::Timeout | Outcome::LimitReached => {}
-        }
-    }
-    let (base_expanded, base_generated) = (out.nodes_expanded, out.nodes_generated);
+            FirstPlan::Unsolvable => return Ok(()),
+            FirstPlan::Found(plan) => Some(plan),
+            FirstPlan::None => None,
+        },
+        None => None,
+    };
+    let mut stream = plan_stream(&space, &init, limits, cfg)?;
+    let run = Attempts { env, task, domain, space: &space, init: &init, cfg };
+    run.try_plans(first, &mut stream, out)
+}
+
+/// What the satisficing search before the plan stream gave.
+enum FirstPlan {
+    Found(Plan),
+    Unsolvable,
+    None,
+}
+
+/// The satisficing search run before the plan stream (its nodes counted in `out`).
+fn first_plan(
+    space: &Space,
+    kind: SearchKind,
+    hk: HeuristicKind,
+    limits: &Limits,
+    cfg: &ExecConfig,
+    out: &mut TaskOutcome,
+) -> Result<FirstPlan, LearnError> {
+    let mut h = heuristic::make(hk, space)?;
+    let (outcome, stats) = search_within(space, kind, h.as_mut(), limits, cfg.memory_limit)?;
+    out.nodes_expanded += stats.expanded;
+    out.nodes_generated += stats.generated;
+    Ok(match outcome {
+        Outcome::Solved(plan) => FirstPlan::Found(plan),
+        Outcome::Unsolvable => FirstPlan::Unsolvable,
+        Outcome::Timeout | Outcome::LimitReached => FirstPlan::None,
+    })
+}
+
+/// The plan stream of the configured heuristic, memory limit and tie-breaking.
+fn plan_stream<'s>(
+    space: &'s Space,
+    init: &State,
+    limits: Limits,
+    cfg: &ExecConfig,
+) -> Result<PlanStream<'s>, LearnError> {
     let kind = if cfg.heuristic == HeuristicKind::LmCut && space.has_axioms() {
         // LM-cut cannot see axioms; the reference's LM-cut ignored derived atoms altogether,
         // which goal-count does too, so the paper's protocol falls back to it.
@@ -224,8 +258,8 @@ fn plan_and_execute(
     } else {
         cfg.heuristic
     };
-    let h = heuristic::make(kind, &space)?;
-    let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
+    let h = heuristic::make(kind, space)?;
+    let mut stream = PlanStream::new(space, h, cfg.max_plans, limits);
     if let Some(bytes) = cfg.memory_limit {
         stream = stream.with_memory_limit(bytes);
     }
@@ -234,40 +268,71 @@ fn plan_and_execute(
         let fp = init.fingerprint();
         stream = stream.with_random_ties(seed ^ u64::from_le_bytes(fp[..8].try_into().expect("8 bytes")));
     }
-    let mut pending_first = first.clone();
-    while out.plans_tried < cfg.max_plans {
-        let plan = match pending_first.take() {
-            Some(p) => p,
-            None => {
-                let item = stream.next_plan();
-                out.nodes_expanded = base_expanded + stream.stats().expanded;
-                out.nodes_generated = base_generated + stream.stats().generated;
-                let plan = match item {
-                    StreamItem::Plan(plan) => plan,
-                    StreamItem::OutOfMemory { limit, used } => {
-                        return Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
+    Ok(stream)
+}
+
+/// Executing one task's plans open loop until one reaches the goal.
+struct Attempts<'r> {
+    env: &'r dyn Environment,
+    task: &'r Task,
+    domain: &'r Domain,
+    space: &'r Space,
+    init: &'r State,
+    cfg: &'r ExecConfig,
+}
+
+impl Attempts<'_> {
+    /// Runs `first` (if any), then the stream's plans, until one reaches the goal or
+    /// `max_plans` were tried.
+    fn try_plans(
+        &self,
+        first: Option<Plan>,
+        stream: &mut PlanStream<'_>,
+        out: &mut TaskOutcome,
+    ) -> Result<(), LearnError> {
+        let (base_expanded, base_generated) = (out.nodes_expanded, out.nodes_generated);
+        let mut pending_first = first.clone();
+        while out.plans_tried < self.cfg.max_plans {
+            let plan = match pending_first.take() {
+                Some(p) => p,
+                None => {
+                    let item = stream.next_plan();
+                    out.nodes_expanded = base_expanded + stream.stats().expanded;
+                    out.nodes_generated = base_generated + stream.stats().generated;
+                    let plan = match item {
+                        StreamItem::Plan(plan) => plan,
+                        StreamItem::OutOfMemory { limit, used } => {
+                            return Err(
+                                PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into()
+                            );
+                        }
+                        _ => break,
+                    };
+                    if first.as_ref().is_some_and(|f| f.actions == plan.actions) {
+                        continue; // already tried
                     }
-                    _ => break,
-                };
-                if first.as_ref().is_some_and(|f| f.actions == plan.actions) {
-                    continue; // already tried
+                    plan
                 }
-                plan
+            };
+            out.plans_tried += 1;
+            if self.execute(&plan, out)? {
+                return Ok(());
             }
-        };
-        out.plans_tried += 1;
-        let mut episode = Episode::new(env, &init, cfg.observe_steps)?;
-        let skills = plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize]));
-        let mut attempt = execute_skills(&mut episode, skills, &mut out.skills_executed)?;
-        if attempt.failed_at.is_none() && env.goal_holds(episode.state(), &task.goal) {
-            attempt.reached_goal = true;
-            out.attempts.push(attempt);
-            out.solved = true;
-            return Ok(());
         }
-        out.attempts.push(attempt);
+        Ok(())
     }
-    Ok(())
+
+    /// Runs `plan` from the initial state; whether it reached the goal (recorded in `out`).
+    fn execute(&self, plan: &Plan, out: &mut TaskOutcome) -> Result<bool, LearnError> {
+        let mut episode = Episode::new(self.env, self.init, self.cfg.observe_steps)?;
+        let skills = plan.actions.iter().map(|&a| skill_of(self.domain, &self.space.task.actions[a as usize]));
+        let mut attempt = execute_skills(&mut episode, skills, &mut out.skills_executed)?;
+        let reached = attempt.failed_at.is_none() && self.env.goal_holds(episode.state(), &self.task.goal);
+        attempt.reached_goal = reached;
+        out.attempts.push(attempt);
+        out.solved |= reached;
+        Ok(reached)
+    }
 }
 
 /// The goal atoms of `task` as text for prompts: `Covers(block3, target6)`, objects by `id_name`.

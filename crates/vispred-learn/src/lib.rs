@@ -23,6 +23,7 @@ pub mod probe;
 pub mod problem;
 pub mod propose;
 pub mod select;
+pub mod trace;
 pub mod truth;
 pub mod vila;
 

@@ -9,7 +9,7 @@ use vispred_core::{FxHashMap, GroundAtom, GroundSkill, ObjectId, PredicateKind, 
 use crate::candidate::{CandId, Pool};
 use crate::data::{Dataset, StateIx};
 use crate::hla::{
-    Cluster, LearnedHla, Negative, PreSearch, Segment, cluster_and_intersect, learn_preconditions_keeping,
+    Cluster, LAtom, LearnedHla, Negative, PreSearch, Segment, cluster_and_intersect, learn_preconditions_keeping,
 };
 use crate::truth::Truths;
 
@@ -169,22 +169,24 @@ type NegativeDatum = (StateIx, Vec<GroundAtom>, Vec<ObjectId>);
 #[derive(Clone, Debug, PartialEq)]
 pub struct Intersected {
     pub hla: LearnedHla,
-    pub contexts: Vec<Vec<crate::hla::LAtom>>,
+    pub contexts: Vec<Vec<LAtom>>,
+    /// How many positive segments the cluster has (more than `contexts` when some look alike).
+    pub segments: usize,
 }
 
 impl Intersected {
     fn of(c: &Cluster, segs: &[Segment]) -> Self {
-        let mut contexts: Vec<Vec<crate::hla::LAtom>> =
+        let mut contexts: Vec<Vec<LAtom>> =
             c.members.iter().map(|(s, b)| crate::hla::cluster::lift_bound(segs[*s].init.iter(), b)).collect();
         contexts.sort();
         contexts.dedup();
-        Intersected { hla: c.hla.clone(), contexts }
+        Intersected { hla: c.hla.clone(), contexts, segments: c.members.len() }
     }
 }
 
 /// Whether precondition `q` of old HLA `old` says what atom `a` of new HLA `new` says: the
 /// same predicate, each skill argument in the same place, other variables free.
-fn corresponds(q: &crate::hla::LAtom, old: &LearnedHla, a: &crate::hla::LAtom, new: &LearnedHla) -> bool {
+fn corresponds(q: &LAtom, old: &LearnedHla, a: &LAtom, new: &LearnedHla) -> bool {
     q.pred == a.pred
         && q.args.len() == a.args.len()
         && q.args.iter().zip(a.args.iter()).all(|(&x, &y)| {
@@ -196,37 +198,70 @@ fn corresponds(q: &crate::hla::LAtom, old: &LearnedHla, a: &crate::hla::LAtom, n
         })
 }
 
-/// The final HLAs of a set: clusters of the learning trajectories, preconditions by `learner`;
-/// for the skills in `conservative`, the preconditions the `previous` HLAs had are kept.
-/// Skills without data keep the HLAs of `previous` (docs/design.md §6.4), appended last.
+/// What the final HLAs of a set are learned from.
+#[derive(Clone, Copy)]
+pub struct HlaInputs<'a> {
+    pub data: &'a Dataset,
+    pub truths: &'a Truths,
+    pub pool: &'a Pool,
+    /// The set, dependencies included (sorted).
+    pub set: &'a [CandId],
+    pub learner: FinalLearner,
+    /// The optimistic learner's weight of the preconditions' number.
+    pub alpha: f64,
+    pub source: SegmentSource,
+    /// The current HLAs: skills without data keep theirs.
+    pub previous: &'a [LearnedHla],
+    /// Skills whose preconditions in `previous` are kept (their HLAs classify every record right).
+    pub conservative: &'a [String],
+}
+
+/// The final HLAs of a set: clusters of the learning trajectories, preconditions by the
+/// learner; for the skills in `conservative`, the preconditions the `previous` HLAs had are
+/// kept. Skills without data keep the HLAs of `previous` (docs/design.md §6.4), appended last.
 ///
 /// Also returns the clusters' intersection HLAs: the `k`-th is the one the `k`-th final HLA
 /// was learned from (what probing compares them with).
-#[allow(clippy::too_many_arguments)]
-pub fn learn_hlas(
-    data: &Dataset,
-    truths: &Truths,
-    pool: &Pool,
-    set: &[CandId],
-    learner: FinalLearner,
-    alpha: f64,
-    source: SegmentSource,
-    previous: &[LearnedHla],
-    conservative: &[String],
-) -> (Vec<LearnedHla>, Vec<Intersected>) {
+pub fn learn_hlas(inputs: &HlaInputs<'_>) -> (Vec<LearnedHla>, Vec<Intersected>) {
+    let HlaInputs { data, truths, pool, set, .. } = *inputs;
     let mut abs = Abstracted::new(truths, set);
-    let segs = learning_segments(data, source, &mut abs, pool);
+    let segs = learning_segments(data, inputs.source, &mut abs, pool);
     let clusters = clusters(data, &segs);
     let intersection: Vec<Intersected> = clusters.iter().map(|c| Intersected::of(c, &segs)).collect();
     let mut out: Vec<LearnedHla> = clusters.iter().map(|c| c.hla.clone()).collect();
-    if let FinalLearner::Optimistic(search) = learner {
-        // Negatives per cluster: failures of its skill, and the other clusters' segments of it.
-        let negative_data: Vec<Vec<NegativeDatum>> = clusters
+    if let FinalLearner::Optimistic(search) = inputs.learner {
+        let learning = Optimistic { inputs, segs: &segs, clusters: &clusters, search };
+        let negatives = learning.negative_data(&mut abs);
+        for (h, pre) in out.iter_mut().zip(learning.preconditions(&negatives)) {
+            h.pre = pre;
+        }
+    }
+    for p in inputs.previous {
+        if !out.iter().any(|h| h.skill == p.skill) {
+            out.push(p.clone());
+        }
+    }
+    (out, intersection)
+}
+
+/// The optimistic learner's pass over one set's clusters.
+struct Optimistic<'a, 'b> {
+    inputs: &'b HlaInputs<'a>,
+    segs: &'b [Segment],
+    clusters: &'b [Cluster],
+    search: PreSearch,
+}
+
+impl Optimistic<'_, '_> {
+    /// Negatives per cluster: failures of its skill, and the other clusters' segments of it.
+    fn negative_data(&self, abs: &mut Abstracted<'_>) -> Vec<Vec<NegativeDatum>> {
+        let (clusters, segs) = (self.clusters, self.segs);
+        clusters
             .iter()
             .enumerate()
             .map(|(k, c)| {
                 let mut v: Vec<NegativeDatum> = Vec::new();
-                for f in data.failures().filter(|f| f.skill.name == c.hla.skill) {
+                for f in self.inputs.data.failures().filter(|f| f.skill.name == c.hla.skill) {
                     v.push((f.state, abs.of(f.state).to_vec(), f.skill.args.clone()));
                 }
                 for (j, other) in clusters.iter().enumerate() {
@@ -238,59 +273,67 @@ pub fn learn_hlas(
                 }
                 v
             })
+            .collect()
+    }
+
+    /// Cluster `k`'s preconditions, keeping whatever `keep` says must stay.
+    fn learn(&self, k: usize, negative_data: &[NegativeDatum], keep: &dyn Fn(&LAtom) -> bool) -> Vec<LAtom> {
+        let (c, segs, data) = (&self.clusters[k], self.segs, self.inputs.data);
+        let positives: Vec<(&[GroundAtom], &[ObjectId])> =
+            c.members.iter().map(|(s, b)| (&segs[*s].init[..], &b[..])).collect();
+        let object_lists: Vec<Box<dyn Fn(TypeId) -> Vec<ObjectId> + '_>> = negative_data
+            .iter()
+            .map(|(s, _, _)| {
+                let st = data.state(*s);
+                Box::new(move |t: TypeId| objects_of(st, t)) as Box<dyn Fn(TypeId) -> Vec<ObjectId>>
+            })
             .collect();
-        let learn = |k: usize, keep: &dyn Fn(&crate::hla::LAtom) -> bool| -> Vec<crate::hla::LAtom> {
-            let c = &clusters[k];
-            let positives: Vec<(&[GroundAtom], &[ObjectId])> =
-                c.members.iter().map(|(s, b)| (&segs[*s].init[..], &b[..])).collect();
-            let object_lists: Vec<Box<dyn Fn(TypeId) -> Vec<ObjectId> + '_>> = negative_data[k]
-                .iter()
-                .map(|(s, _, _)| {
-                    let st = data.state(*s);
-                    Box::new(move |t: TypeId| objects_of(st, t)) as Box<dyn Fn(TypeId) -> Vec<ObjectId>>
-                })
-                .collect();
-            let negatives: Vec<Negative<'_>> = negative_data[k]
-                .iter()
-                .zip(&object_lists)
-                .map(|((_, atoms, args), objs)| Negative { atoms, skill_args: args, objects_of: objs.as_ref() })
-                .collect();
-            learn_preconditions_keeping(&c.hla, &positives, &negatives, alpha, search, keep)
-        };
-        // A skill whose current HLAs are perfect keeps what they require.
-        let inherited = |h: &LearnedHla, a: &crate::hla::LAtom| {
-            conservative.contains(&h.skill)
-                && previous.iter().filter(|p| p.skill == h.skill).any(|p| p.pre.iter().any(|q| corresponds(q, p, a, h)))
-        };
-        let first: Vec<Vec<crate::hla::LAtom>> =
-            (0..clusters.len()).map(|k| learn(k, &|a| inherited(&clusters[k].hla, a))).collect();
-        // Second pass: what one HLA of a skill needs about the skill's arguments, its siblings
-        // keep too. Whether a skill can run is a property of the skill, and a sibling whose
-        // data happens to lack the failure that shows it would otherwise drop it.
-        for k in 0..clusters.len() {
-            let h = &clusters[k].hla;
-            let shared = |a: &crate::hla::LAtom| {
-                clusters.iter().enumerate().any(|(j, other)| {
-                    j != k && other.hla.skill == h.skill && first[j].iter().any(|q| corresponds(q, &other.hla, a, h))
-                })
-            };
-            out[k].pre = learn(k, &|a| inherited(h, a) || shared(a));
-            if std::env::var_os("VISPRED_DEBUG_FINAL").is_some() {
-                eprintln!(
-                    "   final {} ({} positives, {} negatives; first pass kept {} of {})",
-                    out[k].describe(pool.table(), pool.types()),
-                    clusters[k].members.len(),
-                    negative_data[k].len(),
-                    first[k].len(),
-                    h.pre.len()
+        let negatives: Vec<Negative<'_>> = negative_data
+            .iter()
+            .zip(&object_lists)
+            .map(|((_, atoms, args), objs)| Negative { atoms, skill_args: args, objects_of: objs.as_ref() })
+            .collect();
+        learn_preconditions_keeping(&c.hla, &positives, &negatives, self.inputs.alpha, self.search, keep)
+    }
+
+    /// Whether `a` of `h` says what a precondition of a previous HLA of a conservative skill says.
+    fn inherited(&self, h: &LearnedHla, a: &LAtom) -> bool {
+        let HlaInputs { previous, conservative, .. } = *self.inputs;
+        conservative.contains(&h.skill)
+            && previous.iter().filter(|p| p.skill == h.skill).any(|p| p.pre.iter().any(|q| corresponds(q, p, a, h)))
+    }
+
+    /// Every cluster's preconditions, in two passes: what one HLA of a skill needs about the
+    /// skill's arguments, its siblings keep too. Whether a skill can run is a property of the
+    /// skill, and a sibling whose data happens to lack the failure that shows it would
+    /// otherwise drop it.
+    fn preconditions(&self, negatives: &[Vec<NegativeDatum>]) -> Vec<Vec<LAtom>> {
+        let clusters = self.clusters;
+        let first: Vec<Vec<LAtom>> = (0..clusters.len())
+            .map(|k| self.learn(k, &negatives[k], &|a| self.inherited(&clusters[k].hla, a)))
+            .collect();
+        (0..clusters.len())
+            .map(|k| {
+                let h = &clusters[k].hla;
+                let shared = |a: &LAtom| {
+                    clusters.iter().enumerate().any(|(j, other)| {
+                        j != k
+                            && other.hla.skill == h.skill
+                            && first[j].iter().any(|q| corresponds(q, &other.hla, a, h))
+                    })
+                };
+                let pre = self.learn(k, &negatives[k], &|a| self.inherited(h, a) || shared(a));
+                tracing::debug!(
+                    skill = %h.skill,
+                    positives = clusters[k].members.len(),
+                    negatives = negatives[k].len(),
+                    first_pass = first[k].len(),
+                    kept = pre.len(),
+                    of = h.pre.len(),
+                    "final preconditions"
                 );
-            }
-        }
+                pre
+            })
+            .collect()
     }
-    for p in previous {
-        if !out.iter().any(|h| h.skill == p.skill) {
-            out.push(p.clone());
-        }
-    }
-    (out, intersection)
 }

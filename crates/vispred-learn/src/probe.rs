@@ -39,6 +39,28 @@ pub struct Probe {
     pub skill: GroundSkill,
 }
 
+/// A probe and the experiment it is: the HLA (an index into the final HLAs) whose dropped
+/// precondition `dropped` it tests.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Planned {
+    pub probe: Probe,
+    pub hla: usize,
+    pub dropped: LAtom,
+}
+
+/// What a probe's skill did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeResult {
+    /// It ran: the dropped precondition is not needed there.
+    Succeeded,
+    /// It failed: a negative the next learning step must explain.
+    Failed,
+    /// The replayed prefix did not reach the probe's state (or the skill-call cap stopped
+    /// it), so the skill never ran.
+    NotReached,
+}
+
 /// What running probes did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ProbeOutcome {
@@ -46,6 +68,8 @@ pub struct ProbeOutcome {
     pub failed: usize,
     /// Skills executed (the replayed prefixes included).
     pub interactions: usize,
+    /// Per probe, in order, what its skill did.
+    pub results: Vec<ProbeResult>,
 }
 
 /// Up to `max` probes of the dropped preconditions of `hlas` (the final HLAs), each against
@@ -60,15 +84,15 @@ pub fn plan_probes(
     hlas: &[LearnedHla],
     intersection: &[Intersected],
     max: usize,
-) -> Vec<Probe> {
-    let mut out: Vec<Probe> = Vec::new();
+) -> Vec<Planned> {
+    let mut out: Vec<Planned> = Vec::new();
     if max == 0 {
         return out;
     }
     let reached = reached_states(data);
     let mut tried: BTreeSet<(StateIx, GroundSkill)> = data.transitions().map(|t| (t.before, t.skill.clone())).collect();
     tried.extend(data.failures().map(|f| (f.state, f.skill.clone())));
-    for (h, ix) in hlas.iter().zip(intersection) {
+    for (k, (h, ix)) in hlas.iter().zip(intersection).enumerate() {
         let ih = &ix.hla;
         let siblings: Vec<&LearnedHla> = intersection.iter().map(|o| &o.hla).filter(|o| o.skill == h.skill).collect();
         for (i, d) in ih.pre.iter().enumerate() {
@@ -79,16 +103,9 @@ pub fn plan_probes(
                 continue;
             }
             let rest: Vec<LAtom> = ih.pre.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, a)| a.clone()).collect();
-            if let Some(p) = find_probe(data, abs, &reached, &mut tried, ix, &rest, d, &siblings) {
-                if std::env::var_os("VISPRED_DEBUG_PROBES").is_some() {
-                    eprintln!(
-                        "   probe {:?} at prefix {} of task {}: drops {d:?} of {ih:?}",
-                        p.skill,
-                        p.prefix.len(),
-                        p.task
-                    );
-                }
-                out.push(p);
+            if let Some(probe) = find_probe(data, abs, &reached, &mut tried, ix, &rest, d, &siblings) {
+                tracing::debug!(skill = ?probe.skill, prefix = probe.prefix.len(), task = probe.task, dropped = ?d, "probe planned");
+                out.push(Planned { probe, hla: k, dropped: d.clone() });
             }
         }
     }
@@ -243,10 +260,16 @@ pub fn run_probes(
         // Only the probed skill's own failure is an answer: a replayed skill failing would
         // be the simulator's nondeterminism, and a probe stopped by the skill-call cap never
         // ran its skill.
-        if ran == p.prefix.len() && run.executed == skills.len() {
+        let result = if ran == skills.len() {
+            ProbeResult::Succeeded
+        } else if ran == p.prefix.len() && run.executed == skills.len() {
             out.failed += 1;
             data.add_failure(Failure { state: ids[ran], skill: skills[ran].clone() });
-        }
+            ProbeResult::Failed
+        } else {
+            ProbeResult::NotReached
+        };
+        out.results.push(result);
     }
     Ok(out)
 }

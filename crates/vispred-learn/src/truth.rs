@@ -29,11 +29,75 @@ pub struct Perception {
 /// Runs candidates written as programs (a perceiver over the same backend).
 pub type ProgramRunner = Perceiver;
 
+/// Why a candidate could not be evaluated on some state: it is invalid from then on.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum Invalid {
+    /// The environment's ground truth of the given predicates failed.
+    #[error("{0}")]
+    Given(#[source] Arc<vispred_core::EnvError>),
+    #[error("the state has no image, so crop_to_objects cannot be used")]
+    NoImage,
+    /// The objects' image box could not be cut.
+    #[error("{0}")]
+    Crop(String),
+    /// A feature the candidate reads is missing or hidden.
+    #[error("{0}")]
+    Feature(#[source] vispred_core::StateError),
+    /// Perception could not answer one of its assertions.
+    #[error("`{text}`: {reason}")]
+    Assertion { text: String, reason: String },
+    /// Its program failed on some objects.
+    #[error("{0}")]
+    Program(#[source] Arc<vispred_nsp::CallError>),
+    /// The perceiver could not run the programs at all.
+    #[error("{0}")]
+    Perceiver(#[source] Arc<vispred_perception::PerceptionError>),
+    #[error("no program runner to evaluate it")]
+    NoRunner,
+    /// Its rule does not parse or check.
+    #[error("{0}")]
+    Rule(String),
+    /// Its rule uses an invalid candidate.
+    #[error("it uses `{0}`, which is invalid")]
+    Dependency(String),
+    /// The rules together do not stratify.
+    #[error("{0}")]
+    Rules(#[source] Arc<vispred_core::CoreError>),
+}
+
+/// One candidate's truth values: its true atoms on the states evaluated so far (always a
+/// prefix of the dataset's states), or why it is invalid.
 #[derive(Default)]
 struct Row {
-    invalid: Option<String>,
-    /// True atoms per state, for states `0..atoms.len()`.
+    invalid: Option<Invalid>,
     atoms: Vec<Box<[GroundAtom]>>,
+}
+
+impl Row {
+    fn is_live(&self) -> bool {
+        self.invalid.is_none()
+    }
+
+    /// How many states (`0..evaluated()`) have been evaluated.
+    fn evaluated(&self) -> usize {
+        self.atoms.len()
+    }
+
+    /// Whether the row is valid and state `s` still to be evaluated.
+    fn lacks(&self, s: usize) -> bool {
+        self.is_live() && self.evaluated() <= s
+    }
+}
+
+/// What evaluating truth values reads: the pool, the dataset, and who answers (the
+/// environment's ground truth for given predicates, perception, the program runner).
+#[derive(Clone, Copy)]
+pub struct TruthContext<'a> {
+    pub pool: &'a Pool,
+    pub data: &'a Dataset,
+    pub env: &'a dyn Environment,
+    pub perception: &'a Perception,
+    pub programs: Option<&'a ProgramRunner>,
 }
 
 /// The truth table of a pool on a dataset.
@@ -42,7 +106,16 @@ pub struct Truths {
     rows: Vec<Row>,
     rules: Vec<Option<DerivedRule>>,
     /// Requests made to the perception backend.
-    pub requests: usize,
+    requests: usize,
+}
+
+/// What one update evaluates: per candidate whether it is wanted, the given predicates as
+/// their own table, and the program candidates as one NSP set.
+struct Plan {
+    wanted: Vec<bool>,
+    given: Vec<CandId>,
+    given_table: PredicateTable,
+    programs: Option<(NspSet, Vec<CandId>)>,
 }
 
 impl Truths {
@@ -50,20 +123,25 @@ impl Truths {
         Self::default()
     }
 
+    /// Requests made to the perception backend so far.
+    pub fn requests(&self) -> usize {
+        self.requests
+    }
+
     pub fn is_valid(&self, c: CandId) -> bool {
-        self.rows.get(c as usize).is_some_and(|r| r.invalid.is_none())
+        self.rows.get(c as usize).is_some_and(Row::is_live)
     }
 
     /// Why the candidate is invalid, if it is.
-    pub fn invalid_reason(&self, c: CandId) -> Option<&str> {
-        self.rows.get(c as usize).and_then(|r| r.invalid.as_deref())
+    pub fn invalid_reason(&self, c: CandId) -> Option<&Invalid> {
+        self.rows.get(c as usize).and_then(|r| r.invalid.as_ref())
     }
 
     /// The candidate's true atoms in state `s` (empty for an invalid candidate).
     #[inline]
     pub fn atoms(&self, c: CandId, s: StateIx) -> &[GroundAtom] {
         match self.rows.get(c as usize) {
-            Some(r) if r.invalid.is_none() => r.atoms.get(s as usize).map_or(&[][..], |a| a),
+            Some(r) if r.is_live() => r.atoms.get(s as usize).map_or(&[][..], |a| a),
             _ => &[],
         }
     }
@@ -86,21 +164,37 @@ impl Truths {
         (0..n).map(|_| atoms.next().expect("as many atoms as counted")).collect()
     }
 
-    /// Brings every candidate of `pool` up to date on every state of `data`.
+    /// Brings every candidate of the pool up to date on every state of the dataset.
     /// `only` restricts the work to some candidates and their dependencies.
-    pub fn update(
-        &mut self,
-        pool: &Pool,
-        data: &Dataset,
-        env: &dyn Environment,
-        perception: &Perception,
-        programs: Option<&ProgramRunner>,
-        only: Option<&[CandId]>,
-    ) {
+    pub fn update(&mut self, ctx: &TruthContext<'_>, only: Option<&[CandId]>) {
+        let pool = ctx.pool;
         while self.rows.len() < pool.len() {
             self.rows.push(Row::default());
             self.rules.push(None);
         }
+        let plan = self.plan(ctx, only);
+        let n = ctx.data.num_states();
+        // The first state some wanted primitive still lacks.
+        let lo = pool
+            .iter()
+            .filter(|(c, cand)| plan.wanted[*c as usize] && !cand.template.is_derived())
+            .filter(|(c, _)| self.rows[*c as usize].is_live())
+            .map(|(c, _)| self.rows[c as usize].evaluated())
+            .min()
+            .unwrap_or(n);
+        for s in lo..n {
+            let needed = pool.iter().any(|(c, cand)| {
+                !cand.template.is_derived() && plan.wanted[c as usize] && self.rows[c as usize].lacks(s)
+            });
+            if needed {
+                self.update_state(ctx, &plan, s);
+            }
+        }
+        self.update_derived(pool, ctx.data, &plan.wanted);
+    }
+
+    fn plan(&self, ctx: &TruthContext<'_>, only: Option<&[CandId]>) -> Plan {
+        let pool = ctx.pool;
         let wanted: Vec<bool> = match only {
             None => vec![true; pool.len()],
             Some(list) => {
@@ -111,102 +205,101 @@ impl Truths {
                 w
             }
         };
-        let n = data.num_states();
         let given: Vec<CandId> = pool.iter().filter(|(_, c)| c.template == Template::Given).map(|(i, _)| i).collect();
         let given_table = sub_table(pool.table(), &given);
-        let program_set = programs.map(|_| program_set(pool, &self.rows));
-        // The first state some wanted primitive still lacks.
-        let lo = pool
-            .iter()
-            .filter(|(c, cand)| wanted[*c as usize] && !cand.template.is_derived())
-            .filter(|(c, _)| self.rows[*c as usize].invalid.is_none())
-            .map(|(c, _)| self.rows[c as usize].atoms.len())
-            .min()
-            .unwrap_or(n);
-        for s in lo..n {
-            let needs = |c: CandId, rows: &[Row]| {
-                wanted[c as usize] && rows[c as usize].invalid.is_none() && rows[c as usize].atoms.len() <= s
-            };
-            if !pool.iter().any(|(c, cand)| !cand.template.is_derived() && needs(c, &self.rows)) {
-                continue;
-            }
-            let state = data.state(s as StateIx);
-            // Given predicates: the environment's ground truth.
-            if given.iter().any(|&c| self.rows[c as usize].invalid.is_none() && self.rows[c as usize].atoms.len() <= s)
-            {
-                match env.classify_given(state, &given_table) {
-                    Ok(atoms) => {
-                        for (k, &c) in given.iter().enumerate() {
-                            let mine: Vec<GroundAtom> = atoms
-                                .iter()
-                                .filter(|a| a.pred.0 == k as u32)
-                                .map(|a| GroundAtom { pred: PredicateId(c), args: a.args })
-                                .collect();
-                            self.set(c, s, mine);
-                        }
-                    }
-                    Err(e) => given.iter().for_each(|&c| self.invalidate(c, e.to_string())),
-                }
-            }
-            let mut asked: Vec<(CandId, Vec<ObjectId>, Assertion)> = Vec::new();
-            let mut found: Vec<(CandId, Vec<GroundAtom>)> = Vec::new();
-            for (c, cand) in pool.iter() {
-                let elsewhere =
-                    matches!(cand.template, Template::Given | Template::Derived { .. } | Template::Program { .. });
-                if elsewhere || !needs(c, &self.rows) {
-                    continue;
-                }
-                match native(c, cand, state, &mut asked) {
-                    Ok(Some(atoms)) => found.push((c, atoms)),
-                    Ok(None) => found.push((c, Vec::new())),
-                    Err(e) => self.invalidate(c, e),
-                }
-            }
-            let answers = self.ask(state, &asked, perception);
-            for (c, atoms) in found {
-                self.set(c, s, atoms);
-            }
-            // Assertion answers: true atoms added to the (already stored, empty) rows.
-            for ((c, args, a), answer) in asked.iter().zip(answers) {
-                match answer {
-                    Ok(true) => {
-                        if let Some(row) = self.rows.get_mut(*c as usize).filter(|r| r.invalid.is_none()) {
-                            let mut v = row.atoms[s].to_vec();
-                            v.push(GroundAtom::new(PredicateId(*c), args));
-                            v.sort_unstable();
-                            row.atoms[s] = v.into_boxed_slice();
-                        }
-                    }
-                    Ok(false) => {}
-                    Err(e) => self.invalidate(*c, format!("`{}`: {e}", a.text)),
-                }
-            }
-            match (programs, &program_set) {
-                (Some(runner), Some((set, ids))) => self.run_programs(runner, set, ids, state, s),
-                _ => {
-                    for (c, cand) in pool.iter() {
-                        if wanted[c as usize] && matches!(cand.template, Template::Program { .. }) {
-                            self.invalidate(c, "no program runner to evaluate it".into());
-                        }
+        let programs = ctx.programs.map(|_| program_set(pool, &self.rows));
+        Plan { wanted, given, given_table, programs }
+    }
+
+    /// Evaluates state `s` for every wanted candidate that lacks it, but derived ones: given
+    /// predicates, grammar primitives (natively, assertions asked together), programs.
+    fn update_state(&mut self, ctx: &TruthContext<'_>, plan: &Plan, s: usize) {
+        let state = ctx.data.state(s as StateIx);
+        if plan.given.iter().any(|&c| self.rows[c as usize].lacks(s)) {
+            self.update_given(ctx.env, plan, state, s);
+        }
+        self.update_native(ctx, plan, state, s);
+        match (ctx.programs, &plan.programs) {
+            (Some(runner), Some((set, ids))) => self.run_programs(runner, set, ids, state, s),
+            _ => {
+                for (c, cand) in ctx.pool.iter() {
+                    if plan.wanted[c as usize] && matches!(cand.template, Template::Program { .. }) {
+                        self.invalidate(c, Invalid::NoRunner);
                     }
                 }
             }
         }
-        self.update_derived(pool, data, &wanted);
+    }
+
+    /// Given predicates: the environment's ground truth.
+    fn update_given(&mut self, env: &dyn Environment, plan: &Plan, state: &State, s: usize) {
+        match env.classify_given(state, &plan.given_table) {
+            Ok(atoms) => {
+                for (k, &c) in plan.given.iter().enumerate() {
+                    let mine: Vec<GroundAtom> = atoms
+                        .iter()
+                        .filter(|a| a.pred.0 == k as u32)
+                        .map(|a| GroundAtom { pred: PredicateId(c), args: a.args })
+                        .collect();
+                    self.set(c, s, mine);
+                }
+            }
+            Err(e) => {
+                let e = Arc::new(e);
+                plan.given.iter().for_each(|&c| self.invalidate(c, Invalid::Given(e.clone())))
+            }
+        }
+    }
+
+    /// Grammar primitives: decided natively, or by the assertions they would ask, answered
+    /// together (their true atoms added to the rows stored empty).
+    fn update_native(&mut self, ctx: &TruthContext<'_>, plan: &Plan, state: &State, s: usize) {
+        let mut asked: Vec<(CandId, Vec<ObjectId>, Assertion)> = Vec::new();
+        let mut found: Vec<(CandId, Vec<GroundAtom>)> = Vec::new();
+        for (c, cand) in ctx.pool.iter() {
+            let elsewhere =
+                matches!(cand.template, Template::Given | Template::Derived { .. } | Template::Program { .. });
+            if elsewhere || !(plan.wanted[c as usize] && self.rows[c as usize].lacks(s)) {
+                continue;
+            }
+            match native(c, cand, state, &mut asked) {
+                Ok(Some(atoms)) => found.push((c, atoms)),
+                Ok(None) => found.push((c, Vec::new())),
+                Err(e) => self.invalidate(c, e),
+            }
+        }
+        let answers = self.ask(state, &asked, ctx.perception);
+        for (c, atoms) in found {
+            self.set(c, s, atoms);
+        }
+        for ((c, args, a), answer) in asked.iter().zip(answers) {
+            match answer {
+                Ok(true) => {
+                    if let Some(row) = self.rows.get_mut(*c as usize).filter(|r| r.is_live()) {
+                        let mut v = row.atoms[s].to_vec();
+                        v.push(GroundAtom::new(PredicateId(*c), args));
+                        v.sort_unstable();
+                        row.atoms[s] = v.into_boxed_slice();
+                    }
+                }
+                Ok(false) => {}
+                Err(reason) => self.invalidate(*c, Invalid::Assertion { text: a.text.clone(), reason }),
+            }
+        }
     }
 
     fn set(&mut self, c: CandId, s: usize, mut atoms: Vec<GroundAtom>) {
         let row = &mut self.rows[c as usize];
-        if row.invalid.is_some() {
+        if !row.is_live() {
             return;
         }
         atoms.sort_unstable();
-        if row.atoms.len() == s {
+        if row.evaluated() == s {
             row.atoms.push(atoms.into_boxed_slice());
         }
     }
 
-    fn invalidate(&mut self, c: CandId, why: String) {
+    fn invalidate(&mut self, c: CandId, why: Invalid) {
         let row = &mut self.rows[c as usize];
         if row.invalid.is_none() {
             row.invalid = Some(why);
@@ -267,14 +360,14 @@ impl Truths {
     }
 
     fn run_programs(&mut self, runner: &ProgramRunner, set: &NspSet, ids: &[CandId], state: &State, s: usize) {
-        if ids.iter().all(|&c| !(self.rows[c as usize].invalid.is_none() && self.rows[c as usize].atoms.len() <= s)) {
+        if ids.iter().all(|&c| !self.rows[c as usize].lacks(s)) {
             return;
         }
         match runner.abstract_state_with(set, state) {
             Ok(a) => {
                 for e in a.errors() {
                     if let Some(k) = set.programs().iter().position(|p| p.name == e.predicate) {
-                        self.invalidate(ids[k], e.to_string());
+                        self.invalidate(ids[k], Invalid::Program(Arc::new(e.clone())));
                     }
                 }
                 for (k, &c) in ids.iter().enumerate() {
@@ -287,7 +380,10 @@ impl Truths {
                     self.set(c, s, atoms);
                 }
             }
-            Err(e) => ids.iter().for_each(|&c| self.invalidate(c, e.to_string())),
+            Err(e) => {
+                let e = Arc::new(e);
+                ids.iter().for_each(|&c| self.invalidate(c, Invalid::Perceiver(e.clone())))
+            }
         }
     }
 
@@ -296,7 +392,7 @@ impl Truths {
         let derived: Vec<CandId> =
             pool.iter().filter(|(i, c)| c.template.is_derived() && wanted[*i as usize]).map(|(i, _)| i).collect();
         for &c in &derived {
-            if self.rules[c as usize].is_none() && self.rows[c as usize].invalid.is_none() {
+            if self.rules[c as usize].is_none() && self.rows[c as usize].is_live() {
                 match parse_rule(pool, c) {
                     Ok(r) => self.rules[c as usize] = Some(r),
                     Err(e) => self.invalidate(c, e),
@@ -306,8 +402,7 @@ impl Truths {
             if let Template::Derived { deps, .. } = &pool.get(c).template
                 && let Some(bad) = deps.iter().find(|&&d| !self.is_valid(d))
             {
-                let why = format!("it uses `{}`, which is invalid", pool.get(*bad).name);
-                self.invalidate(c, why);
+                self.invalidate(c, Invalid::Dependency(pool.get(*bad).name.clone()));
             }
         }
         let live: Vec<CandId> = derived.iter().copied().filter(|&c| self.is_valid(c)).collect();
@@ -318,14 +413,15 @@ impl Truths {
         let set = match DerivedSet::new(rules, pool.table()) {
             Ok(s) => s,
             Err(e) => {
-                live.iter().for_each(|&c| self.invalidate(c, e.to_string()));
+                let e = Arc::new(e);
+                live.iter().for_each(|&c| self.invalidate(c, Invalid::Rules(e.clone())));
                 return;
             }
         };
         let base: Vec<CandId> =
             pool.iter().filter(|(i, c)| !c.template.is_derived() && self.is_valid(*i)).map(|(i, _)| i).collect();
         for s in 0..data.num_states() {
-            if live.iter().all(|&c| self.rows[c as usize].atoms.len() > s) {
+            if live.iter().all(|&c| self.rows[c as usize].evaluated() > s) {
                 continue;
             }
             let state = data.state(s as StateIx);
@@ -334,9 +430,9 @@ impl Truths {
             for &c in &live {
                 let row = &mut self.rows[c as usize];
                 let atoms: Vec<GroundAtom> = full.of_predicate(PredicateId(c)).to_vec();
-                if row.atoms.len() == s {
+                if row.evaluated() == s {
                     row.atoms.push(atoms.into_boxed_slice());
-                } else if row.atoms.len() > s {
+                } else if row.evaluated() > s {
                     row.atoms[s] = atoms.into_boxed_slice();
                 }
             }
@@ -360,7 +456,7 @@ fn program_set(pool: &Pool, rows: &[Row]) -> (NspSet, Vec<CandId>) {
     let mut ids = Vec::new();
     for (c, cand) in pool.iter() {
         if let Template::Program { source } = &cand.template
-            && rows[c as usize].invalid.is_none()
+            && rows[c as usize].is_live()
             && let Ok(p) = NspProgram::parse(&cand.name, source, pool.types(), &vispred_nsp::Limits::default())
         {
             programs.push(Arc::new(p));
@@ -374,12 +470,13 @@ fn program_set(pool: &Pool, rows: &[Row]) -> (NspSet, Vec<CandId>) {
     (set, ids)
 }
 
-fn parse_rule(pool: &Pool, c: CandId) -> Result<DerivedRule, String> {
-    let Template::Derived { rule, .. } = &pool.get(c).template else { return Err("not a derived candidate".into()) };
-    let (forms, _) = vispred_core::sexpr::parse_all(rule, &pool.get(c).name).map_err(|e| e.to_string())?;
-    let form = forms.first().ok_or("an empty rule")?;
+fn parse_rule(pool: &Pool, c: CandId) -> Result<DerivedRule, Invalid> {
+    let bad = |e: &dyn std::fmt::Display| Invalid::Rule(e.to_string());
+    let Template::Derived { rule, .. } = &pool.get(c).template else { return Err(bad(&"not a derived candidate")) };
+    let (forms, _) = vispred_core::sexpr::parse_all(rule, &pool.get(c).name).map_err(|e| bad(&e))?;
+    let form = forms.first().ok_or_else(|| bad(&"an empty rule"))?;
     vispred_core::derived::parse_derived_form(form, &pool.get(c).name, pool.types(), pool.table(), &Default::default())
-        .map_err(|e| e.to_string())
+        .map_err(|e| bad(&e))
 }
 
 /// A grammar primitive's atoms in `state`, decided natively; assertions it needs answered are
@@ -389,29 +486,30 @@ fn native(
     cand: &crate::candidate::Candidate,
     state: &State,
     asked: &mut Vec<(CandId, Vec<ObjectId>, Assertion)>,
-) -> Result<Option<Vec<GroundAtom>>, String> {
+) -> Result<Option<Vec<GroundAtom>>, Invalid> {
     let name = |o: ObjectId| state.objects.object(o).id_name(&state.types);
     let tuples = Pool::groundings(&state.types, &state.objects, &cand.params);
-    let get = |o: ObjectId, f: &str| state.get_visible(o, f).map_err(|e| e.to_string());
+    let get = |o: ObjectId, f: &str| state.get_visible(o, f).map_err(Invalid::Feature);
+    let crop = |obs: &vispred_core::Observation, t: &[ObjectId]| {
+        crop_box(obs, t, [DEFAULT_MARGIN; 4]).map_err(|e| Invalid::Crop(e.to_string()))
+    };
     match &cand.template {
         Template::Relation(rel) => {
-            let obs =
-                state.observation.as_deref().ok_or("the state has no image, so crop_to_objects cannot be used")?;
+            let obs = state.observation.as_deref().ok_or(Invalid::NoImage)?;
             for t in tuples {
                 if t[0] == t[1] {
                     continue;
                 }
-                let crop = crop_box(obs, &t, [DEFAULT_MARGIN; 4])?;
+                let crop = crop(obs, &t)?;
                 let text = rel.phrase(&name(t[0]), &name(t[1]));
                 asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None }));
             }
             Ok(None)
         }
         Template::Property(prop) => {
-            let obs =
-                state.observation.as_deref().ok_or("the state has no image, so crop_to_objects cannot be used")?;
+            let obs = state.observation.as_deref().ok_or(Invalid::NoImage)?;
             for t in tuples {
-                let crop = crop_box(obs, &t, [DEFAULT_MARGIN; 4])?;
+                let crop = crop(obs, &t)?;
                 let text = prop.phrase(&name(t[0]));
                 asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None }));
             }

@@ -113,9 +113,9 @@ pub fn vila_request(env: &dyn Environment, state: &State, task: &Task) -> Result
             ("goal", &goal.join("\n")),
         ],
     )
-    .map_err(LearnError::Model)?;
-    let img = images::crop(obs, None).map_err(LearnError::Perception)?;
-    let png = images::png(&img).map_err(LearnError::Perception)?;
+    .map_err(|e| LearnError::Model(e.to_string()))?;
+    let img = images::crop(obs, None).map_err(|e| LearnError::Perception(e.to_string()))?;
+    let png = images::png(&img).map_err(|e| LearnError::Perception(e.to_string()))?;
     Ok(Request {
         messages: vec![Message::user(vec![Part::Png(Arc::new(png)), Part::Text(text)])],
         temperature: 0.0,

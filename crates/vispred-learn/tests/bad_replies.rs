@@ -354,7 +354,10 @@ impl Model for Script {
             .last()
             .and_then(|m| m.parts.iter().find_map(|p| if let Part::Text(t) = p { Some(t.clone()) } else { None }));
         self.asked.borrow_mut().push(last.unwrap_or_default());
-        let text = self.replies.borrow_mut().pop().ok_or_else(|| VlmError::Cache("script ran out".into()))?;
+        let text =
+            self.replies.borrow_mut().pop().ok_or_else(|| {
+                VlmError::Cache(vispred_perception::vlm::ReplyCacheError::Other("script ran out".into()))
+            })?;
         Ok(Reply {
             text,
             usage: Usage { input_tokens: 1, output_tokens: 1 },

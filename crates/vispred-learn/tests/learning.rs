@@ -258,7 +258,7 @@ fn learn_gates() -> (vispred_learn::invent::Learned, String, Vec<(String, String
     };
     let mut inv = Invention::new(&env, tasks, cfg, perception(), None).unwrap();
     let learned = inv.run(None, &mut Quiet).unwrap();
-    let model = build_model(&inv.pool, &learned.set, &learned.hlas, "gates-learned").unwrap();
+    let model = build_model(inv.pool(), &learned.set, &learned.hlas, "gates-learned").unwrap();
     (learned, vispred_plan::pddl::write_domain(&model.domain), model.programs)
 }
 

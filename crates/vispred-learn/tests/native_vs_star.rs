@@ -11,7 +11,7 @@ use vispred_learn::data::Dataset;
 use vispred_learn::explore::{Renders, initial_state};
 use vispred_learn::initial::{given_predicates, initial_domain};
 use vispred_learn::propose::primitive::{PrimitiveCaps, from_features, vocabulary};
-use vispred_learn::truth::{Perception, Truths};
+use vispred_learn::truth::{Perception, TruthContext, Truths};
 use vispred_nsp::{Limits, LocalEngine, NspSet};
 use vispred_perception::{Perceiver, PerceiverConfig, SimBackend, SimConfig};
 use vispred_sim::{EnvConfig, LearnerView, SimEnvironment, make_env, reveal};
@@ -73,7 +73,7 @@ fn compare(name: &str) {
         ids.push(native.add(c.clone()).unwrap());
     }
     let mut nt = Truths::new();
-    nt.update(&native, &data, &view, &perception, None, None);
+    nt.update(&TruthContext { pool: &native, data: &data, env: &view, perception: &perception, programs: None }, None);
     // As programs, in the NSP runtime, asking the same backend.
     let mut star = Pool::new(types.clone(), &given);
     for c in &cands {
@@ -83,7 +83,10 @@ fn compare(name: &str) {
     let engine = Box::new(LocalEngine::new(Limits::default()).unwrap());
     let runner = Perceiver::new(NspSet::new(types.clone()), engine, backend, None, PerceiverConfig::default()).unwrap();
     let mut st = Truths::new();
-    st.update(&star, &data, &view, &perception, Some(&runner), None);
+    st.update(
+        &TruthContext { pool: &star, data: &data, env: &view, perception: &perception, programs: Some(&runner) },
+        None,
+    );
     let (mut valid, mut true_atoms) = (0, 0);
     for (&id, c) in ids.iter().zip(&cands) {
         assert_eq!(

@@ -109,7 +109,7 @@ fn learning_never_touches_the_oracle_the_judge_or_hidden_state() {
     assert!(learned.solve_rate > 0.0);
     assert!(learned.set.len() > 1, "something was learned");
     // The states the learner holds have no hidden values.
-    for s in inv.data.states() {
+    for s in inv.data().states() {
         let block = s.types.get("block").unwrap();
         for b in s.objects.of_type(&s.types, block) {
             assert_eq!(s.get(b, "grasp").unwrap(), 0.0, "hidden features read 0 in the learner's states");

@@ -13,9 +13,9 @@ use vispred_learn::hla::{LAtom, LearnedHla};
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
 use vispred_learn::model::model_domain;
 use vispred_learn::operators::{Abstracted, Intersected};
-use vispred_learn::probe::{Probe, plan_probes, run_probes};
+use vispred_learn::probe::{Planned, Probe, ProbeResult, plan_probes, run_probes};
 use vispred_learn::propose::{GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible};
-use vispred_learn::truth::Truths;
+use vispred_learn::truth::{TruthContext, Truths};
 
 struct World {
     env: Gates,
@@ -40,7 +40,8 @@ fn world() -> World {
     let given: Vec<CandId> = vec![0];
     let (domain, to_model) = model_domain(&pool, &given, &hlas).unwrap();
     let mut abstract_init = |d: &mut Dataset, s: u32| {
-        truths.update(&pool, d, &env, &perception(), None, None);
+        truths
+            .update(&TruthContext { pool: &pool, data: d, env: &env, perception: &perception(), programs: None }, None);
         let atoms: Vec<GroundAtom> = truths
             .state_atoms(&given, s)
             .into_iter()
@@ -64,7 +65,8 @@ fn world() -> World {
         strategy: Strategy::Discrimination,
     };
     GrammarProposer::new(config).propose(&mut pool, &mut truths, &input);
-    truths.update(&pool, &data, &env, &perception(), None, None);
+    truths
+        .update(&TruthContext { pool: &pool, data: &data, env: &env, perception: &perception(), programs: None }, None);
     World { env, tasks, pool, truths, data, renders }
 }
 
@@ -122,10 +124,19 @@ fn open_hla(pre: &[CandId]) -> LearnedHla {
     }
 }
 
+fn probes_of(planned: Vec<Planned>) -> Vec<Probe> {
+    assert!(planned.iter().all(|p| p.hla == 0), "every probe tests the first HLA's dropped atom");
+    planned.into_iter().map(|p| p.probe).collect()
+}
+
 /// The intersection HLA Open with precondition `c(gate)`, whose positives saw the gate closed
 /// and `c` true (so the context of a positive is `c(gate)` alone).
 fn intersected(c: CandId) -> Intersected {
-    Intersected { hla: open_hla(&[c]), contexts: vec![vec![LAtom { pred: Pool::pred_id(c), args: vec![1].into() }]] }
+    Intersected {
+        hla: open_hla(&[c]),
+        contexts: vec![vec![LAtom { pred: Pool::pred_id(c), args: vec![1].into() }]],
+        segments: 1,
+    }
 }
 
 #[test]
@@ -136,7 +147,7 @@ fn a_needed_precondition_probed_fails_and_is_recorded_as_a_failure() {
     let (transitions, failures) = (w.data.num_transitions(), w.data.num_failures());
     let probes = {
         let mut abs = Abstracted::new(&w.truths, &set);
-        plan_probes(&w.data, &mut abs, &[open_hla(&[])], &[intersected(unlocked)], 3)
+        probes_of(plan_probes(&w.data, &mut abs, &[open_hla(&[])], &[intersected(unlocked)], 3))
     };
     assert!(!probes.is_empty(), "exploration reached states with a closed, locked gate Open was not tried on");
     for p in &probes {
@@ -148,14 +159,18 @@ fn a_needed_precondition_probed_fails_and_is_recorded_as_a_failure() {
     }
     let out = run_probes(&w.env, &w.tasks, &probes, &mut w.data, &mut w.renders).unwrap();
     assert_eq!(out.failed, probes.len(), "Open fails on a locked gate");
+    assert!(out.results.iter().all(|r| *r == ProbeResult::Failed) && out.results.len() == probes.len());
     assert_eq!(w.data.num_failures(), failures + probes.len());
     assert_eq!(w.data.num_transitions(), transitions, "the replayed prefixes were recorded already");
     let interactions: usize = probes.iter().map(|p| p.prefix.len() + 1).sum();
     assert_eq!(out.interactions, interactions);
-    w.truths.update(&w.pool, &w.data, &w.env, &perception(), None, None);
+    w.truths.update(
+        &TruthContext { pool: &w.pool, data: &w.data, env: &w.env, perception: &perception(), programs: None },
+        None,
+    );
     let again = {
         let mut abs = Abstracted::new(&w.truths, &set);
-        plan_probes(&w.data, &mut abs, &[open_hla(&[])], &[intersected(unlocked)], 3)
+        probes_of(plan_probes(&w.data, &mut abs, &[open_hla(&[])], &[intersected(unlocked)], 3))
     };
     assert!(again.iter().all(|p| !probes.contains(p)), "a probe is never repeated");
 }
@@ -168,7 +183,7 @@ fn an_unneeded_precondition_probed_succeeds_and_is_recorded_as_a_positive() {
     let transitions = w.data.num_transitions();
     let probes = {
         let mut abs = Abstracted::new(&w.truths, &set);
-        plan_probes(&w.data, &mut abs, &[open_hla(&[])], &[intersected(locked)], 2)
+        probes_of(plan_probes(&w.data, &mut abs, &[open_hla(&[])], &[intersected(locked)], 2))
     };
     assert!(!probes.is_empty() && probes.len() <= 2);
     for p in &probes {
@@ -177,6 +192,7 @@ fn an_unneeded_precondition_probed_succeeds_and_is_recorded_as_a_positive() {
     }
     let out = run_probes(&w.env, &w.tasks, &probes, &mut w.data, &mut w.renders).unwrap();
     assert_eq!(out.failed, 0, "Open succeeds on an unlocked gate");
+    assert_eq!(out.results, vec![ProbeResult::Succeeded; probes.len()]);
     assert_eq!(w.data.num_transitions(), transitions + probes.len(), "each probe is a new positive");
 }
 
@@ -188,7 +204,7 @@ fn nothing_dropped_or_an_accepting_sibling_means_no_probe() {
     let kept = plan_probes(&w.data, &mut abs, &[open_hla(&[unlocked])], &[intersected(unlocked)], 5);
     assert!(kept.is_empty(), "the final HLA kept every precondition");
     // A sibling HLA of Open that needs nothing explains any outcome: nothing to learn.
-    let sibling = Intersected { hla: open_hla(&[]), contexts: vec![vec![]] };
+    let sibling = Intersected { hla: open_hla(&[]), contexts: vec![vec![]], segments: 1 };
     let explained =
         plan_probes(&w.data, &mut abs, &[open_hla(&[]), open_hla(&[])], &[intersected(unlocked), sibling], 5);
     assert!(explained.is_empty(), "{explained:?}");

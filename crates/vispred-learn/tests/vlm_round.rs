@@ -17,7 +17,7 @@ use vispred_learn::propose::vlm::dialogue::{DialogueError, Model};
 use vispred_learn::propose::vlm::round::{VlmConfig, VlmProposer};
 use vispred_learn::propose::{RoundInput, Strategy};
 use vispred_learn::select::classify_records;
-use vispred_learn::truth::ProgramRunner;
+use vispred_learn::truth::{ProgramRunner, TruthContext};
 use vispred_nsp::{Limits, LocalEngine, NspSet};
 use vispred_perception::vlm::{Part, Reply, Request, Usage, VlmError};
 use vispred_perception::{Perceiver, PerceiverConfig};
@@ -35,7 +35,10 @@ impl Model for Script {
             .last()
             .and_then(|m| m.parts.iter().find_map(|p| if let Part::Text(t) = p { Some(t.clone()) } else { None }));
         self.asked.borrow_mut().push(last.unwrap_or_default());
-        let text = self.replies.borrow_mut().pop().ok_or_else(|| VlmError::Cache("script ran out".into()))?;
+        let text =
+            self.replies.borrow_mut().pop().ok_or_else(|| {
+                VlmError::Cache(vispred_perception::vlm::ReplyCacheError::Other("script ran out".into()))
+            })?;
         Ok(Reply {
             text,
             usage: Usage { input_tokens: 1, output_tokens: 1 },
@@ -90,7 +93,10 @@ fn a_scripted_round_repairs_drops_and_adds_with_provenance() {
     let hlas = initial_hlas(&initial, &pool).unwrap();
     let truths = {
         let mut t = vispred_learn::truth::Truths::new();
-        t.update(&pool, &data, &env, &perception(), None, None);
+        t.update(
+            &TruthContext { pool: &pool, data: &data, env: &env, perception: &perception(), programs: None },
+            None,
+        );
         t
     };
     let mut abs = Abstracted::new(&truths, &given);
@@ -170,7 +176,10 @@ fn a_hostile_round_sends_bad_names_back_and_keeps_them_out_of_the_pool() {
     let hlas = initial_hlas(&initial, &pool).unwrap();
     let truths = {
         let mut t = vispred_learn::truth::Truths::new();
-        t.update(&pool, &data, &env, &perception(), None, None);
+        t.update(
+            &TruthContext { pool: &pool, data: &data, env: &env, perception: &perception(), programs: None },
+            None,
+        );
         t
     };
     let mut abs = Abstracted::new(&truths, &given);

@@ -331,21 +331,38 @@ impl LearnedHla {
 
     /// A readable one-line form, for logs.
     pub fn describe(&self, preds: &PredicateTable, types: &TypeTable) -> String {
-        let v = |i: u16| format!("?{}{i}", var_prefix(types.name(self.params[i as usize])));
-        let atom = |a: &LAtom| {
-            let args: Vec<String> = a.args.iter().map(|&x| v(x)).collect();
-            format!("{}({})", preds.name(a.pred), args.join(", "))
-        };
-        let list = |xs: &[LAtom]| xs.iter().map(atom).collect::<Vec<_>>().join(", ");
-        let args: Vec<String> = self.skill_args.iter().map(|&x| v(x)).collect();
+        let list = |xs: &[LAtom]| xs.iter().map(|a| self.atom_text(a, preds, types)).collect::<Vec<_>>().join(", ");
         format!(
             "{}({}): pre [{}] add [{}] del [{}]",
             self.skill,
-            args.join(", "),
+            self.skill_args_text(types).join(", "),
             list(&self.pre),
             list(&self.add),
             list(&self.del)
         )
+    }
+
+    /// The name of variable `i` as the model file writes it (`?b0`).
+    pub fn var_name(&self, i: u16, types: &TypeTable) -> String {
+        format!("?{}{i}", var_prefix(types.name(self.params[i as usize])))
+    }
+
+    /// `a` over this HLA's variables, readable (`Clear(?b1)`).
+    pub fn atom_text(&self, a: &LAtom, preds: &PredicateTable, types: &TypeTable) -> String {
+        let args: Vec<String> = a.args.iter().map(|&x| self.var_name(x, types)).collect();
+        format!("{}({})", preds.name(a.pred), args.join(", "))
+    }
+
+    /// The variables passed as the skill's arguments, by name.
+    pub fn skill_args_text(&self, types: &TypeTable) -> Vec<String> {
+        self.skill_args.iter().map(|&x| self.var_name(x, types)).collect()
+    }
+
+    /// The variables with their types (`?b0 - block`).
+    pub fn params_text(&self, types: &TypeTable) -> Vec<String> {
+        (0..self.params.len())
+            .map(|i| format!("{} - {}", self.var_name(i as u16, types), types.name(self.params[i])))
+            .collect()
     }
 }
 

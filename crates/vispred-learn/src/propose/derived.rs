@@ -93,9 +93,22 @@ pub fn propose(
     let mut m = Maker { pool, types: &types, iteration, strategy: strategy.map(str::to_string), out: Vec::new() };
     let cands: Vec<(CandId, &Candidate)> = base.iter().map(|&c| (c, pool.get(c))).collect();
     let core: Vec<(CandId, &Candidate)> = core.iter().map(|&c| (c, pool.get(c))).collect();
+    negations(&mut m, &cands, caps);
+    quantifiers(&mut m, &cands, caps);
+    // Transitive closure of a binary predicate over one type, and its composition with
+    // another binary predicate from that type: reachability along a chain.
+    let binary_same: Vec<(CandId, &Candidate)> =
+        core.iter().copied().filter(|(_, p)| p.arity() == 2 && p.params[0] == p.params[1]).collect();
+    closures(&mut m, &binary_same, caps);
+    chains(&mut m, &binary_same, &core, caps);
+    counts(&mut m, &core, caps);
+    m.out
+}
+
+/// Negation of each base candidate.
+fn negations(m: &mut Maker<'_>, cands: &[(CandId, &Candidate)], caps: &DerivedCaps) {
     let mut count = 0;
-    // Negation.
-    for &(c, p) in &cands {
+    for &(c, p) in cands {
         if count >= caps.per_template || p.name.starts_with("not_") {
             continue;
         }
@@ -110,10 +123,14 @@ pub fn propose(
         );
         count += 1;
     }
-    // Exists, forall and none over one argument.
+}
+
+/// Exists, forall and none over one argument of each base candidate.
+fn quantifiers(m: &mut Maker<'_>, cands: &[(CandId, &Candidate)], caps: &DerivedCaps) {
+    let types = m.types;
     for (kind, origin) in [("some", "exists"), ("all", "forall"), ("none", "none")] {
         let mut count = 0;
-        for &(c, p) in &cands {
+        for &(c, p) in cands {
             for i in 0..p.arity() {
                 if count >= caps.per_template {
                     break;
@@ -135,10 +152,11 @@ pub fn propose(
             }
         }
     }
-    // Transitive closure of a binary predicate over one type, and its composition with
-    // another binary predicate from that type: reachability along a chain.
-    let binary_same: Vec<(CandId, &Candidate)> =
-        core.iter().copied().filter(|(_, p)| p.arity() == 2 && p.params[0] == p.params[1]).collect();
+}
+
+/// The transitive closure of each binary predicate over one type.
+fn closures(m: &mut Maker<'_>, binary_same: &[(CandId, &Candidate)], caps: &DerivedCaps) {
+    let types = m.types;
     for &(c, p) in binary_same.iter().take(caps.per_template) {
         let t = types.name(p.params[0]);
         let name = fit_name(&format!("closure_{}", p.name));
@@ -146,9 +164,14 @@ pub fn propose(
         let params = vec![("?a".to_string(), p.params[0]), ("?b".to_string(), p.params[0])];
         m.push(name, &params, body, vec![c], "grammar:derived:closure");
     }
+}
+
+/// Reachability along a chain: a binary predicate over one type composed with another from it.
+fn chains(m: &mut Maker<'_>, binary_same: &[(CandId, &Candidate)], core: &[(CandId, &Candidate)], caps: &DerivedCaps) {
+    let types = m.types;
     let mut count = 0;
-    for &(c, p) in &binary_same {
-        for &(d, q) in &core {
+    for &(c, p) in binary_same {
+        for &(d, q) in core {
             if count >= caps.per_template || q.arity() != 2 || q.params[0] != p.params[0] || d == c {
                 continue;
             }
@@ -162,9 +185,13 @@ pub fn propose(
             }
         }
     }
-    // Count comparisons over a binary predicate, counting one argument per value of the other.
+}
+
+/// Count comparisons over a binary predicate, counting one argument per value of the other.
+fn counts(m: &mut Maker<'_>, core: &[(CandId, &Candidate)], caps: &DerivedCaps) {
+    let types = m.types;
     let mut count = 0;
-    for &(c, p) in &core {
+    for &(c, p) in core {
         if p.arity() != 2 {
             continue;
         }
@@ -191,7 +218,6 @@ pub fn propose(
             count += 1;
         }
     }
-    m.out
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use vispred_core::{Environment, FxHashMap, TypeId};
 use crate::candidate::{CandId, Candidate, Pool};
 use crate::data::Dataset;
 use crate::operators::Record;
-use crate::truth::{Perception, ProgramRunner, Truths};
+use crate::truth::{Perception, ProgramRunner, TruthContext, Truths};
 pub use derived::DerivedCaps;
 pub use focus::{Focus, Strategy, rank};
 pub use primitive::PrimitiveCaps;
@@ -65,6 +65,13 @@ pub struct RoundInput<'a> {
     pub strategy: Strategy,
 }
 
+impl<'a> RoundInput<'a> {
+    /// What evaluating truth values on this round's data reads, with the pool as it is now.
+    pub fn truth_context<'b>(&'b self, pool: &'b Pool) -> TruthContext<'b> {
+        TruthContext { pool, data: self.data, env: self.env, perception: self.perception, programs: self.programs }
+    }
+}
+
 /// Counts of what a round added.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RoundStats {
@@ -98,7 +105,7 @@ impl GrammarProposer {
             c.provenance.strategy = tag.clone();
             stats.primitives += pool.add(c).is_ok() as usize;
         }
-        truths.update(pool, input.data, input.env, input.perception, input.programs, None);
+        truths.update(&input.truth_context(pool), None);
         if self.config.derived_rules {
             let focus = Focus::new(input.data, input.classified);
             let primitives: Vec<CandId> = eligible(pool, truths, input.data)
@@ -128,7 +135,7 @@ impl GrammarProposer {
                     }
                 }
                 stats.derived += added.len();
-                truths.update(pool, input.data, input.env, input.perception, input.programs, None);
+                truths.update(&input.truth_context(pool), None);
                 // A chain whose truths another candidate already has (a vocabulary relation,
                 // say) joins the core through that one.
                 let (_, reps) = classes(pool, truths, input.data);

@@ -15,7 +15,7 @@ use vispred_learn::data::Dataset;
 use vispred_learn::explore::{ExploreConfig, Renders, explore};
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
 use vispred_learn::model::model_domain;
-use vispred_learn::truth::Truths;
+use vispred_learn::truth::{TruthContext, Truths};
 
 pub const INITIAL: &str = "(define (domain gates)
   (:requirements :strips :typing)
@@ -195,7 +195,7 @@ pub fn given_atoms(
     to_model: &dyn Fn(vispred_core::PredicateId) -> Option<vispred_core::PredicateId>,
     s: u32,
 ) -> AbstractState {
-    truths.update(pool, data, env, &perception(), None, None);
+    truths.update(&TruthContext { pool, data, env, perception: &perception(), programs: None }, None);
     let atoms: Vec<GroundAtom> = truths
         .state_atoms(given, s)
         .into_iter()

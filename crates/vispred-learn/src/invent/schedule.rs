@@ -1,0 +1,115 @@
+//! When the loop proposes, with which strategy, and when it stops (docs/design.md §1).
+
+use super::Learned;
+use crate::propose::Strategy;
+use crate::trace::StopReason;
+
+/// What an exploration measured: the solve rate ρ and the failed plans ν.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Outcome {
+    pub solve_rate: f64,
+    pub failed_plans: usize,
+}
+
+/// Proposal rounds run at the first iteration and after one that did not improve on the
+/// exploration before it (ρ fell, or tied without fewer failed plans); rounds alternate
+/// strategies, starting from the configured one. An iteration that does not propose ranks
+/// candidates by the last round's strategy.
+pub(super) struct Schedule {
+    first: Strategy,
+    rounds: usize,
+    strategy: Strategy,
+    last: Outcome,
+    stalled: bool,
+}
+
+impl Schedule {
+    /// The schedule after the first exploration, which measured `start`.
+    pub fn new(first: Strategy, start: Outcome) -> Self {
+        Schedule { first, rounds: 0, strategy: first, last: start, stalled: false }
+    }
+
+    /// Whether iteration `ite` (from 1) proposes, and the strategy it follows.
+    pub fn next(&mut self, ite: usize) -> (bool, Strategy) {
+        let proposes = ite == 1 || self.stalled;
+        if proposes {
+            self.strategy = if self.rounds.is_multiple_of(2) { self.first } else { other(self.first) };
+            self.rounds += 1;
+        }
+        (proposes, self.strategy)
+    }
+
+    /// The iteration's exploration measured `now`.
+    pub fn explored(&mut self, now: Outcome) {
+        self.stalled = now.solve_rate < self.last.solve_rate
+            || (now.solve_rate == self.last.solve_rate && now.failed_plans >= self.last.failed_plans);
+        self.last = now;
+    }
+}
+
+fn other(s: Strategy) -> Strategy {
+    match s {
+        Strategy::Discrimination => Strategy::Transitions,
+        Strategy::Transitions => Strategy::Discrimination,
+    }
+}
+
+/// Why the loop stops after an iteration whose exploration measured `now` (`best` already
+/// updated with it), if it does: no plan failed at the best solve rate, or the VLM's budget
+/// is spent.
+pub(super) fn stop_reason(now: Outcome, best: &Learned, vlm_spent: bool) -> Option<StopReason> {
+    if now.failed_plans == 0 && now.solve_rate == best.solve_rate {
+        Some(StopReason::NoFailedPlans)
+    } else if vlm_spent {
+        Some(StopReason::VlmBudgetSpent)
+    } else {
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(solve_rate: f64, failed_plans: usize) -> Outcome {
+        Outcome { solve_rate, failed_plans }
+    }
+
+    fn best(solve_rate: f64, failed_plans: usize) -> Learned {
+        Learned { set: vec![], hlas: vec![], solve_rate, failed_plans, iterations: 0, interactions: 0 }
+    }
+
+    #[test]
+    fn proposes_first_and_after_no_improvement_alternating_strategies() {
+        let mut s = Schedule::new(Strategy::Transitions, at(0.0, 5));
+        assert_eq!(s.next(1), (true, Strategy::Transitions));
+        s.explored(at(0.5, 3));
+        assert_eq!(s.next(2), (false, Strategy::Transitions), "it improved: no round");
+        s.explored(at(0.5, 3));
+        assert_eq!(s.next(3), (true, Strategy::Discrimination), "a tie without fewer failed plans stalls");
+        s.explored(at(0.25, 0));
+        assert_eq!(s.next(4), (true, Strategy::Transitions), "a lower solve rate stalls; rounds alternate");
+        s.explored(at(0.25, 0));
+        assert_eq!(s.next(5), (true, Strategy::Discrimination));
+        s.explored(at(0.5, 9));
+        assert_eq!(s.next(6), (false, Strategy::Discrimination), "a higher solve rate is progress whatever ν");
+    }
+
+    #[test]
+    fn stops_when_no_plan_fails_at_the_best_solve_rate_or_the_budget_is_spent() {
+        assert_eq!(stop_reason(at(1.0, 0), &best(1.0, 0), false), Some(StopReason::NoFailedPlans));
+        assert_eq!(stop_reason(at(0.5, 0), &best(1.0, 2), false), None, "below the best solve rate");
+        assert_eq!(stop_reason(at(1.0, 1), &best(1.0, 1), false), None, "a plan failed");
+        assert_eq!(stop_reason(at(1.0, 1), &best(1.0, 1), true), Some(StopReason::VlmBudgetSpent));
+        assert_eq!(stop_reason(at(1.0, 0), &best(1.0, 0), true), Some(StopReason::NoFailedPlans));
+    }
+
+    #[test]
+    fn a_model_is_beaten_by_a_higher_solve_rate_or_fewer_failed_plans() {
+        let b = best(0.5, 3);
+        assert!(b.beaten_by(at(0.75, 10)));
+        assert!(b.beaten_by(at(0.5, 2)));
+        assert!(!b.beaten_by(at(0.5, 3)));
+        assert!(!b.beaten_by(at(0.25, 0)));
+    }
+}

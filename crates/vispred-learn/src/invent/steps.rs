@@ -1,0 +1,340 @@
+//! The loop's steps: explore (and probe), propose, select and learn HLAs, record the curve.
+
+use vispred_core::{AbstractState, GroundAtom};
+
+use super::checkpoint::Recorded;
+use super::explain::{self, Tested};
+use super::schedule::Outcome;
+use super::{Invention, Iteration, Observer};
+use crate::candidate::CandId;
+use crate::data::{Dataset, StateIx};
+use crate::error::LearnError;
+use crate::explore::{ExploreOutcome, explore, replay};
+use crate::model::{model_domain, model_predicates};
+use crate::operators::{Abstracted, HlaInputs, learn_hlas};
+use crate::probe::{Probe, plan_probes, run_probes};
+use crate::propose::vlm::dialogue::DialogueError;
+use crate::propose::{Focus, RoundInput, Strategy, eligible, rank};
+use crate::select::{ScoreKind, Scorer, classify_records, select};
+use crate::trace::TraceEvent;
+
+/// What an iteration decided, for its line of the curve.
+pub(super) struct Decisions {
+    pub proposed: bool,
+    pub strategy: Strategy,
+    pub kind: ScoreKind,
+    pub score: f64,
+}
+
+impl Invention<'_> {
+    /// Explores with the current model, or (resuming) replays recorded plans; then runs the
+    /// probes, when the model looks done, and records the exploration in the checkpoint.
+    pub(super) fn explore(
+        &mut self,
+        ite: usize,
+        recorded: Option<Recorded<'_>>,
+        obs: &mut dyn Observer,
+    ) -> Result<ExploreOutcome, LearnError> {
+        obs.phase("exploration", self.world.tasks.len());
+        let mut out = match recorded {
+            Some(r) => {
+                replay(self.world.env, &self.world.tasks, r.plans, r.relaxed, &mut self.data, &mut self.renders)?
+            }
+            None => self.explore_with_model(obs)?,
+        };
+        // Probes test a model that looks done — no plan failed, at the best solve rate so
+        // far, so the loop would stop on it: before that, the failed plans are evidence
+        // enough, and probe failures in mid-learning only shifted the selection (Coffee,
+        // seeds 1–3, lost every test task).
+        let probes: Vec<(Probe, Option<Tested>)> = match recorded {
+            Some(r) => r.probes.iter().map(|p| (p.clone(), None)).collect(),
+            None if out.failed_plans == 0 && self.outcome(&out).solve_rate >= self.best.solve_rate => {
+                self.plan_probes()
+            }
+            None => Vec::new(),
+        };
+        let probes_only: Vec<Probe> = probes.iter().map(|(p, _)| p.clone()).collect();
+        let probed = run_probes(self.world.env, &self.world.tasks, &probes_only, &mut self.data, &mut self.renders)?;
+        out.interactions += probed.interactions;
+        out.failed_plans += probed.failed;
+        (out.probes, out.failed_probes) = (probes.len(), probed.failed);
+        self.log.interactions += out.interactions;
+        self.log.checkpoint.record_exploration(&out.plans, &out.relaxed, &probes_only);
+        for ((probe, why), result) in probes.iter().zip(&probed.results) {
+            obs.trace(&explain::probe(ite, &self.world.tasks, probe, why.as_ref(), *result));
+        }
+        obs.trace(&explain::explored(ite, &out, self.outcome(&out).solve_rate, &self.data));
+        Ok(out)
+    }
+
+    /// ρ and ν of an exploration.
+    pub(super) fn outcome(&self, out: &ExploreOutcome) -> Outcome {
+        let n = self.world.tasks.len().max(1) as f64;
+        Outcome { solve_rate: out.solved as f64 / n, failed_plans: out.failed_plans }
+    }
+
+    /// Streams plans from the current model for every task (and from the relaxed model, if
+    /// configured, where it finds none) and runs them.
+    fn explore_with_model(&mut self, obs: &mut dyn Observer) -> Result<ExploreOutcome, LearnError> {
+        let (domain, to_model) = model_domain(&self.pool, &self.model.set, &self.model.hlas)?;
+        let preds = model_predicates(&self.pool, &self.model.set, &self.model.hlas);
+        let relaxed = if self.cfg.explore.relaxed_when_stuck { self.relaxed_domain(&preds)? } else { None };
+        let (world, pool, truths) = (&self.world, &self.pool, &mut self.truths);
+        let mut abstract_init = |data: &mut Dataset, s: StateIx| -> Result<AbstractState, LearnError> {
+            truths.update(&world.truth_context(pool, data), Some(&preds));
+            let atoms: Vec<GroundAtom> = truths
+                .state_atoms(&preds, s)
+                .into_iter()
+                .filter_map(|a| to_model(a.pred).map(|p| GroundAtom { pred: p, args: a.args }))
+                .collect();
+            Ok(AbstractState::from_atoms(atoms))
+        };
+        explore(
+            world.env,
+            &world.tasks,
+            &domain,
+            relaxed.as_ref(),
+            &mut abstract_init,
+            &mut self.data,
+            &mut self.renders,
+            &self.cfg.explore,
+            |_| obs.tick(),
+        )
+    }
+
+    /// The probes of the current HLAs' dropped preconditions, on the data so far, with what
+    /// each tests.
+    fn plan_probes(&mut self) -> Vec<(Probe, Option<Tested>)> {
+        if self.cfg.explore.probes == 0 || self.model.intersection.is_empty() {
+            return Vec::new();
+        }
+        let preds = model_predicates(&self.pool, &self.model.set, &self.model.hlas);
+        self.update_truths(Some(&preds));
+        let mut abs = Abstracted::new(&self.truths, &preds);
+        let planned =
+            plan_probes(&self.data, &mut abs, &self.model.hlas, &self.model.intersection, self.cfg.explore.probes);
+        planned
+            .into_iter()
+            .map(|p| {
+                let why = Tested::of(&self.pool, &self.model.hlas, p.hla, &p.dropped);
+                (p.probe, Some(why))
+            })
+            .collect()
+    }
+
+    /// The current model with the preconditions over invented predicates dropped (those
+    /// over the given predicates Ψ0 kept), over the same predicates `preds`; `None` when no
+    /// precondition would be dropped.
+    fn relaxed_domain(&self, preds: &[CandId]) -> Result<Option<vispred_core::Domain>, LearnError> {
+        let mut hlas = self.model.hlas.clone();
+        let mut dropped = false;
+        for h in &mut hlas {
+            let n = h.pre.len();
+            h.pre.retain(|a| self.model.given.contains(&a.pred.0));
+            dropped |= h.pre.len() < n;
+        }
+        if !dropped {
+            return Ok(None);
+        }
+        Ok(Some(model_domain(&self.pool, preds, &hlas)?.0))
+    }
+
+    /// One proposal round of the loop: the grammar (or the VLM) adds candidates focused by
+    /// `strategy` on the data so far. Public so that benchmarks and tools can run the loop's
+    /// steps alone. A VLM that cannot be reached ends the run with the error; the checkpoint
+    /// of the last finished iteration stays, for `--resume`.
+    pub fn propose(&mut self, ite: usize, strategy: Strategy, obs: &mut dyn Observer) -> Result<(), LearnError> {
+        obs.phase("proposal", 1);
+        let before = self.pool.len();
+        self.update_truths(None);
+        let mut abs = Abstracted::new(&self.truths, &self.pool.closure(&self.model.set));
+        let classified = classify_records(&self.data, &self.model.hlas, &mut abs);
+        let input = RoundInput {
+            data: &self.data,
+            env: self.world.env,
+            perception: &self.world.perception,
+            programs: self.world.programs,
+            given: &self.model.given,
+            selection: &self.model.set,
+            classified: &classified,
+            iteration: ite,
+            strategy,
+        };
+        let proposers = &mut self.proposers;
+        match &mut proposers.vlm {
+            None => {
+                proposers.grammar.propose(&mut self.pool, &mut self.truths, &input);
+            }
+            Some((vlm, model)) => {
+                let mut added = Vec::new();
+                for batch in 0..self.cfg.vlm_batches.max(1) {
+                    let proposed = vlm.propose(*model, &mut self.pool, &input, batch);
+                    obs.proposed(vlm);
+                    match proposed {
+                        Ok(new) => {
+                            added.extend(new);
+                            if vlm.spent.is_some() {
+                                break;
+                            }
+                        }
+                        // A spent budget ends proposing, not the run: this iteration goes on with
+                        // what was proposed, and the loop stops after it.
+                        Err(DialogueError::Budget(why)) => {
+                            vlm.spent = Some(why);
+                            break;
+                        }
+                        Err(e) => return Err(LearnError::Propose(e)),
+                    }
+                }
+                self.truths.update(&input.truth_context(&self.pool), Some(&added));
+                if self.cfg.vlm_then_grammar {
+                    proposers.grammar.propose(&mut self.pool, &mut self.truths, &input);
+                }
+            }
+        }
+        obs.trace(&TraceEvent::Proposed {
+            iteration: ite,
+            strategy: strategy.tag().into(),
+            new_candidates: self.pool.len() - before,
+            pool_size: self.pool.len(),
+        });
+        obs.tick();
+        Ok(())
+    }
+
+    /// The candidates entering selection, best first by `strategy`'s ranking (the current
+    /// selection first: the search can keep or swap it), and how many were eligible.
+    fn ranked_candidates(&self, strategy: Strategy) -> (Vec<CandId>, usize) {
+        let elig = eligible(&self.pool, &self.truths, &self.data);
+        let cands: Vec<CandId> = elig.iter().copied().filter(|c| !self.model.given.contains(c)).collect();
+        let mut abs = Abstracted::new(&self.truths, &self.pool.closure(&self.model.set));
+        let classified = classify_records(&self.data, &self.model.hlas, &mut abs);
+        let focus = Focus::new(&self.data, &classified);
+        let mut ranked: Vec<CandId> =
+            self.pool.closure(&self.model.set).into_iter().filter(|c| cands.contains(c)).collect();
+        let keep = self.cfg.pool_cap.max(ranked.len());
+        for (c, _) in rank(&self.pool, &self.truths, &focus, &cands, strategy) {
+            if ranked.len() >= keep {
+                break;
+            }
+            if !ranked.contains(&c) {
+                ranked.push(c);
+            }
+        }
+        (ranked, cands.len())
+    }
+
+    /// The score selection uses: expected nodes once the best solve rate passed the
+    /// configured threshold and some task was solved, classification otherwise.
+    fn score_kind(&self) -> ScoreKind {
+        let switch = self.cfg.expected_nodes_after.is_some_and(|t| self.best.solve_rate > t);
+        if switch && self.data.any_solved() { ScoreKind::ExpectedNodes } else { ScoreKind::Classification }
+    }
+
+    /// Selects a set and learns its HLAs; the score used and the best score. The step the
+    /// performance target of one selection plus HLA learning measures.
+    pub fn select_and_learn(&mut self, ite: usize, strategy: Strategy, obs: &mut dyn Observer) -> (ScoreKind, f64) {
+        obs.phase("selection", 1);
+        let (ranked, eligible) = self.ranked_candidates(strategy);
+        let kind = self.score_kind();
+        tracing::debug!(iteration = ite, ?kind, ranked = ranked.len(), eligible, "selection");
+        let mut scorer = Scorer::new(&self.data, &self.truths, &self.pool, kind, self.cfg.select.clone())
+            .keeping_top(self.cfg.trace_top.max(2));
+        let sel = select(&mut scorer, &self.model.given, &ranked);
+        if obs.traces() {
+            let given = &self.model.given;
+            obs.trace(&explain::scored(ite, ranked.len(), &scorer, given, self.cfg.trace_top));
+            obs.trace(&explain::selected(ite, &sel, &scorer, given));
+        }
+        drop(scorer);
+        obs.tick();
+        obs.phase("HLA learning", 1);
+        self.learn_hlas(&sel.set);
+        if obs.traces() {
+            let full = self.pool.closure(&sel.set);
+            let mut abs = Abstracted::new(&self.truths, &full);
+            let (hlas, ix) = (&self.model.hlas, &self.model.intersection);
+            for e in explain::hlas(ite, &self.pool, &self.data, &mut abs, hlas, ix, self.cfg.trace_top) {
+                obs.trace(&e);
+            }
+        }
+        obs.tick();
+        self.log.last_evals = sel.evals;
+        (kind, sel.score)
+    }
+
+    /// Makes `set` the current selection and learns its final HLAs.
+    fn learn_hlas(&mut self, set: &[CandId]) {
+        let full = self.pool.closure(set);
+        // Skills the current HLAs already classify perfectly learn conservatively: the
+        // optimistic learner would drop preconditions no failure has needed yet, because the
+        // current model never let the planner try the skill where it fails.
+        let conservative = if self.cfg.keep_perfect_hlas { self.perfect_skills() } else { Vec::new() };
+        (self.model.hlas, self.model.intersection) = learn_hlas(&HlaInputs {
+            data: &self.data,
+            truths: &self.truths,
+            pool: &self.pool,
+            set: &full,
+            learner: self.cfg.final_learner,
+            alpha: self.cfg.select.alpha,
+            source: self.cfg.select.segments,
+            previous: &self.model.hlas,
+            conservative: &conservative,
+        });
+        self.model.set = set.to_vec();
+    }
+
+    /// The skills whose current HLAs classify every one of their records right.
+    fn perfect_skills(&self) -> Vec<String> {
+        let preds = model_predicates(&self.pool, &self.model.set, &self.model.hlas);
+        let mut abs = Abstracted::new(&self.truths, &preds);
+        let classified = classify_records(&self.data, &self.model.hlas, &mut abs);
+        let mut out: Vec<String> = Vec::new();
+        for h in &self.model.hlas {
+            let mut mine = classified.iter().filter(|(r, _)| r.skill.name == h.skill).peekable();
+            let some = mine.peek().is_some();
+            if some && mine.all(|(r, ok)| r.positive == *ok) && !out.contains(&h.skill) {
+                out.push(h.skill.clone());
+            }
+        }
+        out
+    }
+
+    /// Appends iteration `ite`'s line to the curve (`decided`: what it decided; `None` for
+    /// the first exploration) and tells the observer.
+    pub(super) fn push_curve(
+        &mut self,
+        ite: usize,
+        decided: Option<Decisions>,
+        out: &ExploreOutcome,
+        obs: &mut dyn Observer,
+    ) {
+        let it = Iteration {
+            iteration: ite,
+            candidates: self.pool.len(),
+            eligible: if ite == 0 {
+                self.model.given.len()
+            } else {
+                eligible(&self.pool, &self.truths, &self.data).len()
+            },
+            proposed: decided.as_ref().is_some_and(|d| d.proposed),
+            strategy: decided.as_ref().map(|d| d.strategy.tag().to_string()),
+            score_kind: decided.as_ref().map(|d| format!("{:?}", d.kind)),
+            score: decided.as_ref().map(|d| d.score),
+            score_evals: if ite == 0 { 0 } else { self.log.last_evals },
+            selected: self.model.set.iter().map(|&c| self.pool.get(c).name.clone()).collect(),
+            hlas: self.model.hlas.len(),
+            solve_rate: self.outcome(out).solve_rate,
+            failed_plans: out.failed_plans,
+            probes: out.probes,
+            failed_probes: out.failed_probes,
+            interactions: self.log.interactions,
+            states: self.data.num_states(),
+            transitions: self.data.num_transitions(),
+            failures: self.data.num_failures(),
+            wall_s: self.log.started.elapsed().as_secs_f64(),
+        };
+        self.log.checkpoint.curve.push(it);
+        obs.iteration(self.log.checkpoint.curve.last().expect("just pushed"), &self.log.checkpoint);
+    }
+}
