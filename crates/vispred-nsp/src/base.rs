@@ -56,3 +56,32 @@ pub(crate) fn panic_message(p: Box<dyn Any + Send>) -> String {
         .or_else(|| p.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "(no message)".to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_result_comes_back_from_the_big_stack() {
+        let data = [1, 2, 3];
+        assert_eq!(on_big_stack(8 << 20, || data.iter().sum::<i32>()).unwrap(), 6);
+    }
+
+    #[test]
+    fn a_deep_recursion_fits_on_the_big_stack() {
+        // About 4 KiB of frame per level, 4000 levels: more than a default 2 MiB thread has.
+        fn depth(n: u32) -> u32 {
+            let pad = std::hint::black_box([0u8; 4096]);
+            if n == 0 { u32::from(pad[0]) } else { 1 + depth(n - 1) }
+        }
+        assert_eq!(on_big_stack(64 << 20, || depth(4000)).unwrap(), 4000);
+    }
+
+    #[test]
+    fn a_panic_is_an_error_with_its_message() {
+        let e = on_big_stack(8 << 20, || -> u32 { panic!("limit {} hit", 7) }).unwrap_err();
+        assert!(matches!(&e, ThreadError::Panic(m) if m == "limit 7 hit"), "{e:?}");
+        let e = on_big_stack(8 << 20, || -> u32 { std::panic::panic_any(42u8) }).unwrap_err();
+        assert_eq!(e.to_string(), "(no message)");
+    }
+}

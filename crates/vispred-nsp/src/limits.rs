@@ -81,3 +81,31 @@ impl Limits {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_usable() {
+        assert_eq!(Limits::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_zero_limit_is_named() {
+        let limits = Limits { deadline_ms: 0, ..Limits::default() };
+        assert_eq!(limits.validate(), Err(LimitsError::NotPositive { name: "deadline_ms" }));
+        let limits = Limits { max_assertion_chars: 0, ..Limits::default() };
+        assert_eq!(limits.validate(), Err(LimitsError::NotPositive { name: "max_assertion_chars" }));
+    }
+
+    #[test]
+    fn the_call_stack_and_native_stack_have_bounds() {
+        let deep = Limits { max_callstack: MAX_CALLSTACK + 1, ..Limits::default() };
+        assert_eq!(deep.validate(), Err(LimitsError::CallStackTooDeep { got: MAX_CALLSTACK + 1 }));
+        assert_eq!(Limits { max_callstack: MAX_CALLSTACK, ..Limits::default() }.validate(), Ok(()));
+        let small = Limits { stack_bytes: (8 << 20) - 1, ..Limits::default() };
+        assert_eq!(small.validate(), Err(LimitsError::StackTooSmall { got: (8 << 20) - 1 }));
+        assert_eq!(Limits { stack_bytes: 8 << 20, ..Limits::default() }.validate(), Ok(()));
+    }
+}

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use vispred_core::{Predicate, PredicateId, PredicateKind, PredicateTable, TypeId, TypeTable};
+use vispred_core::{CoreError, Predicate, PredicateId, PredicateKind, PredicateTable, TypeId, TypeTable};
 
 use crate::program::NspProgram;
 
@@ -15,8 +15,9 @@ pub enum SetError {
     TypesDiffer(String),
     #[error("negation `{name}`: predicate #{of} is not a program of this set")]
     NotAProgram { name: String, of: u32 },
-    #[error("{0}")]
-    Table(String),
+    /// The program's predicate cannot be added to the table (e.g. a name clash).
+    #[error(transparent)]
+    Table(#[from] CoreError),
 }
 
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -55,7 +56,7 @@ impl NspSet {
         let mut set = NspSet::new(types);
         let mut table = PredicateTable::new();
         for p in programs {
-            let id = table.add(p.predicate()).map_err(|e| SetError::Table(e.to_string()))?;
+            let id = table.add(p.predicate())?;
             set.add_program(id, p)?;
         }
         Ok((set, table))

@@ -186,3 +186,43 @@ pub(crate) fn assert_simple<'v>(
     };
     call_ctx(eval)?.assertion(assertion, image)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image(width: u32, height: u32, bboxes: Vec<Option<BBox>>) -> Observation {
+        Observation { width, height, rgb: vec![], labelled: vec![], mask: vec![], bboxes, coverage: vec![] }
+    }
+
+    fn bbox(left: u32, lower: u32, right: u32, upper: u32) -> BBox {
+        BBox { left, lower, right, upper }
+    }
+
+    #[test]
+    fn the_crop_is_the_union_grown_by_the_margins() {
+        let obs = image(100, 80, vec![Some(bbox(10, 10, 20, 20)), Some(bbox(30, 5, 40, 15))]);
+        assert_eq!(crop_box(&obs, &[ObjectId(0), ObjectId(1)], [2, 3, 4, 5]), Ok(bbox(8, 2, 44, 25)));
+        assert_eq!(crop_box(&obs, &[ObjectId(1)], [0; 4]), Ok(bbox(30, 5, 40, 15)));
+    }
+
+    #[test]
+    fn the_crop_is_clipped_to_the_image() {
+        let obs = image(50, 40, vec![Some(bbox(2, 3, 45, 38))]);
+        assert_eq!(crop_box(&obs, &[ObjectId(0)], [DEFAULT_MARGIN; 4]), Ok(bbox(0, 0, 49, 39)));
+    }
+
+    #[test]
+    fn objects_out_of_view_give_the_whole_image() {
+        let obs = image(50, 40, vec![None, Some(bbox(1, 1, 2, 2))]);
+        assert_eq!(crop_box(&obs, &[ObjectId(0), ObjectId(7)], [5; 4]), Ok(bbox(0, 0, 49, 39)));
+        assert_eq!(crop_box(&obs, &[], [5; 4]), Ok(bbox(0, 0, 49, 39)));
+    }
+
+    #[test]
+    fn an_empty_image_or_crop_is_an_error() {
+        assert_eq!(crop_box(&image(0, 40, vec![]), &[], [0; 4]), Err(CropError::EmptyImage));
+        let obs = image(50, 40, vec![Some(bbox(10, 10, 12, 12))]);
+        assert_eq!(crop_box(&obs, &[ObjectId(0)], [-2, 0, -2, 0]), Err(CropError::EmptyCrop));
+    }
+}

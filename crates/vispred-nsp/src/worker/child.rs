@@ -297,3 +297,63 @@ fn classify(status: Option<ExitStatus>, stderr: &str, config: &WorkerConfig) -> 
         },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::os::unix::process::ExitStatusExt;
+
+    use super::*;
+    use crate::worker::WorkerCommand;
+
+    fn config() -> WorkerConfig {
+        WorkerConfig {
+            address_space_bytes: 1 << 28,
+            cpu_seconds_per_batch: 3,
+            ..WorkerConfig::new(WorkerCommand::new("w"))
+        }
+    }
+
+    /// An exit status as `wait` reports it: a signal number, or an exit code shifted up.
+    fn killed_by(signal: i32) -> Option<ExitStatus> {
+        Some(ExitStatus::from_raw(signal))
+    }
+
+    #[test]
+    fn an_allocation_failure_on_stderr_is_the_memory_limit() {
+        let stderr = "starting\nmemory allocation of 4294967296 bytes failed\nAborted\n";
+        assert_eq!(
+            classify(killed_by(libc::SIGABRT), stderr, &config()),
+            Fault::WorkerMemory { limit_bytes: 1 << 28, detail: "memory allocation of 4294967296 bytes failed".into() }
+        );
+    }
+
+    #[test]
+    fn sigxcpu_is_the_batch_cpu_limit_and_sigkill_names_its_likely_causes() {
+        assert_eq!(classify(killed_by(libc::SIGXCPU), "", &config()), Fault::WorkerCpu { limit_s: 3 });
+        let Fault::WorkerCrashed { detail } = classify(killed_by(libc::SIGKILL), "", &config()) else { panic!() };
+        assert!(detail.contains("SIGKILL") && detail.contains("lifetime CPU cap"), "{detail}");
+    }
+
+    #[test]
+    fn another_end_reports_the_last_lines_of_stderr() {
+        let stderr = "one\n\n  two  \nthree\nfour\n";
+        assert_eq!(
+            classify(killed_by(libc::SIGSEGV), stderr, &config()),
+            Fault::WorkerCrashed { detail: format!("killed by signal {}; stderr: two | three | four", libc::SIGSEGV) }
+        );
+        let Fault::WorkerCrashed { detail } = classify(Some(ExitStatus::from_raw(3 << 8)), "", &config()) else {
+            panic!()
+        };
+        assert_eq!(detail, "exited with exit status: 3; stderr: no message");
+        let Fault::WorkerCrashed { detail } = classify(None, "bye", &config()) else { panic!() };
+        assert_eq!(detail, "could not be reaped; stderr: bye");
+    }
+
+    #[test]
+    fn a_spawn_error_keeps_its_cause_for_the_fault_detail() {
+        let e = SpawnError::Start { program: "/no/such".into(), source: std::io::Error::other("not found") };
+        assert_eq!(vispred_core::error::chain(&e), "cannot start `/no/such`: not found");
+        let e = SpawnError::NotReady { program: "w".into(), problem: NotReady::Timeout(50), stderr: String::new() };
+        assert_eq!(e.to_string(), "worker `w` was not ready within 50 ms; stderr: ");
+    }
+}

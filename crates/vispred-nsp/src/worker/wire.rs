@@ -217,3 +217,79 @@ impl ProgramWire {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `robot` (visible `x`, hidden `secret`) and `block` (below `robot`, just to have a
+    /// parent) with two objects, and an image of their geometry.
+    fn state() -> State {
+        let mut types = TypeTable::new();
+        let robot =
+            types.add_with_features("robot", None, vec![Feature::visible("x"), Feature::hidden("secret")]).unwrap();
+        let block = types.add_with_features("block", Some(robot), vec![Feature::visible("x"), Feature::visible("y")]);
+        let block = block.unwrap();
+        let mut objects = Objects::new();
+        objects.add("r", robot, 1).unwrap();
+        objects.add("b", block, 4).unwrap();
+        let values = vec![vec![0.1, 42.0], vec![-3.5, f64::MIN_POSITIVE]];
+        let mut s = State::from_values(Arc::new(types), Arc::new(objects), values).unwrap();
+        s.observation = Some(Arc::new(Observation {
+            width: 64,
+            height: 48,
+            rgb: vec![1, 2, 3],
+            labelled: vec![],
+            mask: vec![],
+            bboxes: vec![None, Some(BBox { left: 1, lower: 2, right: 3, upper: 4 })],
+            coverage: vec![],
+        }));
+        s
+    }
+
+    #[test]
+    fn a_state_crosses_with_what_programs_may_see() {
+        let sent = state();
+        let wire: StateWire =
+            serde_json::from_str(&serde_json::to_string(&StateWire::from_state(&sent)).unwrap()).unwrap();
+        let got = wire.to_state().unwrap();
+        assert_eq!(*got.types, *sent.types);
+        assert_eq!(
+            got.objects.iter().map(|(_, o)| (o.name.clone(), o.ty, o.id)).collect::<Vec<_>>(),
+            [("r".to_string(), TypeId(1), 1), ("b".to_string(), TypeId(2), 4)]
+        );
+        // Visible values bit for bit; the hidden one as zero.
+        assert_eq!(got.values(vispred_core::ObjectId(0)), [0.1, 0.0]);
+        assert_eq!(got.values(vispred_core::ObjectId(1)), [-3.5, f64::MIN_POSITIVE]);
+        let obs = got.observation.as_deref().unwrap();
+        assert_eq!(
+            (obs.width, obs.height, obs.bboxes.clone()),
+            (64, 48, sent.observation.as_ref().unwrap().bboxes.clone())
+        );
+        assert!(obs.rgb.is_empty(), "pixels are not sent");
+    }
+
+    #[test]
+    fn an_object_of_an_unknown_type_is_refused() {
+        let mut wire = StateWire::from_state(&state());
+        wire.objects[1].1 = 9;
+        assert!(matches!(wire.to_state(), Err(WireError::UnknownObjectType { ty: 9, .. })));
+    }
+
+    #[test]
+    fn a_program_with_a_bad_hash_or_parameter_type_is_refused() {
+        let types = Arc::new(state().types.as_ref().clone());
+        let source = "# Near(?r: robot) — near\ndef holds(state, objects):\n    return True\n";
+        let program = NspProgram::parse("near.star", source, &types, &Limits::default()).unwrap();
+        let mut wire = ProgramWire::from_program(&program);
+        let back = wire.to_program(types.clone()).unwrap();
+        assert_eq!(
+            (back.name.as_str(), back.hash, back.params.clone()),
+            ("Near", program.hash, program.params.clone())
+        );
+        wire.params[0].1 = 7;
+        assert!(matches!(wire.to_program(types.clone()), Err(WireError::UnknownParamType { ty: 7 })));
+        wire.hash.pop();
+        assert!(matches!(wire.to_program(types), Err(WireError::HashLength)));
+    }
+}
