@@ -51,3 +51,18 @@ impl fmt::Display for Phase {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::{HeuristicKind, SearchKind, UnknownName};
+
+    #[test]
+    fn unknown_search_and_heuristic_names_list_the_known_ones() {
+        let e = "dfs".parse::<SearchKind>().unwrap_err();
+        assert_eq!(e, UnknownName { kind: "search", name: "dfs".into(), expected: SearchKind::NAMES });
+        assert_eq!(e.to_string(), format!("unknown search `dfs` (expected one of: {})", SearchKind::NAMES));
+        let e = "hcea".parse::<HeuristicKind>().unwrap_err();
+        assert_eq!(e.to_string(), format!("unknown heuristic `hcea` (expected one of: {})", HeuristicKind::NAMES));
+        assert_eq!("A*".parse::<SearchKind>(), Ok(SearchKind::Astar));
+    }
+}

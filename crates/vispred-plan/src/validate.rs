@@ -194,3 +194,29 @@ fn failed_condition(
     }
     format!("{} does not hold", fmt.formula(pre))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pddl::{parse_domain, parse_problem};
+    use crate::plan::parse_plan;
+
+    const DOMAIN: &str = "(define (domain d) (:requirements :strips :typing) (:types box)
+        (:predicates (open ?b - box) (full ?b - box))
+        (:action fill :parameters (?b - box) :precondition (open ?b) :effect (full ?b)))";
+    const PROBLEM: &str = "(define (problem p) (:domain d) (:objects a b - box) (:init (open a)) (:goal (full b)))";
+
+    #[test]
+    fn a_step_that_cannot_be_taken_names_its_failed_condition() {
+        let d = parse_domain(DOMAIN, "d.pddl").unwrap();
+        let p = parse_problem(PROBLEM, "p.pddl", &d).unwrap();
+        let steps = parse_plan("(fill a)\n(fill b)\n", "plan", &d, &p).unwrap();
+        let next = successor(&d, &p, &p.init, &steps[0]).unwrap();
+        assert_eq!(successor(&d, &p, &next, &steps[1]), Err(NotApplicable { reason: "(open b) is false".into() }));
+        let e = validate(&d, &p, &steps).unwrap_err();
+        assert!(matches!(&e, Invalid::Precondition { step: 1, .. }), "{e:?}");
+        assert_eq!(e.to_string(), "step 2 (fill b) is not applicable: (open b) is false");
+        assert_eq!(std::error::Error::source(&e).map(|s| s.to_string()).as_deref(), Some("(open b) is false"));
+        assert_eq!(validate(&d, &p, &steps[..1]), Err(Invalid::Goal { steps: 1 }));
+    }
+}
