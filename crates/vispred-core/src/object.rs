@@ -88,3 +88,40 @@ impl Objects {
         types.ids().map(|t| self.of_type(types, t)).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_looked_up_case_insensitively() {
+        let mut types = TypeTable::new();
+        let block = types.add("block", None).unwrap();
+        let mut objects = Objects::new();
+        let a = objects.add("BlockA", block, 3).unwrap();
+        assert_eq!(objects.get("blocka"), Some(a));
+        assert_eq!(objects.get("BLOCKA"), Some(a));
+        assert_eq!(objects.get("blockb"), None);
+        assert!(matches!(objects.add("blocka", block, 4), Err(CoreError::Duplicate { what: "object", .. })));
+        assert_eq!(objects.len(), 1);
+        assert_eq!(objects.object(a).id_name(&types), "block3");
+    }
+
+    #[test]
+    fn objects_of_a_type_include_subtypes_in_set_order() {
+        let mut types = TypeTable::new();
+        let item = types.add("item", None).unwrap();
+        let cup = types.add("cup", Some(item)).unwrap();
+        let robot = types.add("robot", None).unwrap();
+        let mut objects = Objects::new();
+        let c = objects.add("c", cup, 0).unwrap();
+        let r = objects.add("r", robot, 0).unwrap();
+        let i = objects.add("i", item, 1).unwrap();
+        assert_eq!(objects.of_type(&types, item), [c, i]);
+        assert_eq!(objects.of_type(&types, cup), [c]);
+        assert_eq!(objects.of_type(&types, TypeId::OBJECT), [c, r, i]);
+        let by_type = objects.by_type(&types);
+        assert_eq!(by_type.len(), types.len());
+        assert_eq!(by_type[robot.index()], [r]);
+    }
+}

@@ -97,3 +97,37 @@ impl PredicateTable {
         self.preds.iter().enumerate().map(|(i, p)| (PredicateId(i as u32), p))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pred(name: &str, arity: usize) -> Predicate {
+        Predicate {
+            name: name.into(),
+            params: vec![TypeId::OBJECT; arity],
+            param_names: vec![],
+            kind: PredicateKind::Primitive,
+        }
+    }
+
+    #[test]
+    fn predicates_get_dense_ids_and_unique_case_insensitive_names() {
+        let mut table = PredicateTable::new();
+        let on = table.add(pred("On", 2)).unwrap();
+        let clear = table.add(pred("clear", 1)).unwrap();
+        assert_eq!((on, clear), (PredicateId(0), PredicateId(1)));
+        assert_eq!(table.get("on"), Some(on));
+        assert_eq!(table.get("CLEAR"), Some(clear));
+        assert!(matches!(table.add(pred("ON", 1)), Err(CoreError::Duplicate { what: "predicate", .. })));
+        assert_eq!(table.len(), 2);
+    }
+
+    #[test]
+    fn an_arity_past_the_atom_size_is_refused() {
+        let mut table = PredicateTable::new();
+        assert!(table.add(pred("wide", crate::atom::MAX_ARITY)).is_ok());
+        assert!(matches!(table.add(pred("wider", crate::atom::MAX_ARITY + 1)), Err(CoreError::Invalid(_))));
+        assert_eq!(table.get("wider"), None);
+    }
+}

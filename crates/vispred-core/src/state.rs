@@ -209,3 +209,62 @@ impl State {
                 .all(|(a, b)| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::types::Feature;
+
+    fn state() -> State {
+        let mut types = TypeTable::new();
+        let robot =
+            types.add_with_features("robot", None, vec![Feature::visible("x"), Feature::hidden("fuel")]).unwrap();
+        let mut objects = Objects::new();
+        objects.add("r", robot, 1).unwrap();
+        State::from_values(Arc::new(types), Arc::new(objects), vec![vec![1.5, 7.0]]).unwrap()
+    }
+
+    #[test]
+    fn a_value_per_feature_of_its_type_is_required() {
+        let s = state();
+        let wrong = State::from_values(s.types.clone(), s.objects.clone(), vec![vec![1.0]]);
+        assert!(matches!(wrong, Err(StateError::Shape { got: 1, want: 2, .. })));
+        let none = State::from_values(s.types.clone(), s.objects.clone(), vec![]);
+        assert!(matches!(none, Err(StateError::Shape { got: 0, want: 2, .. })));
+    }
+
+    #[test]
+    fn hidden_features_are_refused_to_the_learner_only() {
+        let s = state();
+        let r = ObjectId(0);
+        assert_eq!(s.get(r, "fuel").unwrap(), 7.0);
+        assert!(matches!(s.get_visible(r, "fuel"), Err(StateError::Hidden { .. })));
+        assert_eq!(s.get_visible(r, "x").unwrap(), 1.5);
+        assert!(
+            matches!(s.get(r, "speed"), Err(StateError::NoSuchFeature { available, .. }) if available == "x, fuel")
+        );
+    }
+
+    #[test]
+    fn the_fingerprint_sees_every_bit_of_every_value() {
+        let a = state();
+        let mut b = state();
+        assert_eq!(a.fingerprint(), b.fingerprint());
+        assert!(a.same_features(&b));
+        b.set(ObjectId(0), "fuel", 7.0 + f64::EPSILON * 8.0).unwrap();
+        assert_ne!(a.fingerprint(), b.fingerprint());
+        assert!(!a.same_features(&b));
+        let mut c = state();
+        c.set(ObjectId(0), "x", -0.0).unwrap();
+        let mut d = state();
+        d.set(ObjectId(0), "x", 0.0).unwrap();
+        assert_ne!(c.fingerprint(), d.fingerprint(), "-0.0 and 0.0 differ bit for bit");
+    }
+
+    #[test]
+    fn the_visible_fraction_is_capped_and_1_for_an_object_out_of_frame() {
+        assert_eq!(Coverage { visible: 0, unoccluded: 0 }.visible_fraction(), 1.0);
+        assert_eq!(Coverage { visible: 5, unoccluded: 20 }.visible_fraction(), 0.25);
+        assert_eq!(Coverage { visible: 30, unoccluded: 20 }.visible_fraction(), 1.0);
+    }
+}
