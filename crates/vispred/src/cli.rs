@@ -76,7 +76,8 @@ pub enum EnvsCommand {
     List,
     /// Types, features (hidden ones in brackets), skills and settings of one environment.
     Describe {
-        /// cover, cover-heavy, blocks, coffee or balance.
+        /// The environment (`vispred envs list` lists them).
+        #[arg(value_parser = parse_env)]
         env: String,
         /// Environment settings, e.g. `--set env.test_objects=[10,12]`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -87,8 +88,8 @@ pub enum EnvsCommand {
 /// Which task of which environment.
 #[derive(Args, Debug, Clone)]
 pub struct TaskArgs {
-    /// cover, cover-heavy, blocks, coffee or balance.
-    #[arg(long)]
+    /// The environment (`vispred envs list` lists them).
+    #[arg(long, value_parser = parse_env)]
     pub env: String,
     /// Which task distribution.
     #[arg(long, default_value = "test", value_parser = ["train", "test"])]
@@ -161,8 +162,8 @@ pub enum PredicateCommand {
 
 #[derive(Args, Debug, Clone)]
 pub struct EvalArgs {
-    /// cover, cover-heavy, blocks, coffee or balance.
-    #[arg(long)]
+    /// The environment (`vispred envs list` lists them).
+    #[arg(long, value_parser = parse_env)]
     pub env: String,
     /// oracle: the hand-written model (its perception programs answered by --perception);
     /// no-invent: the paper's initial predicates and HLAs (ground-truth classifiers);
@@ -280,8 +281,8 @@ pub enum VlmCommand {
 
 #[derive(Args, Debug, Clone)]
 pub struct LearnArgs {
-    /// cover, cover-heavy, blocks, coffee or balance.
-    #[arg(long)]
+    /// The environment (`vispred envs list` lists them).
+    #[arg(long, value_parser = parse_env)]
     pub env: String,
     /// ours (the paper's approach), sym-pred (feature-only candidates: no perception
     /// assertions, no derived predicates), ablate-op (intersection preconditions as the final
@@ -547,6 +548,14 @@ fn parse_gib(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v > 0.0 && v <= 1024.0 => Ok(v),
         _ => Err(format!("`{s}` is not a number of GiB in (0, 1024]")),
+    }
+}
+
+/// An environment's name, one of vispred-sim's.
+fn parse_env(s: &str) -> Result<String, String> {
+    match vispred_sim::ENV_NAMES.contains(&s) {
+        true => Ok(s.to_string()),
+        false => Err(format!("unknown environment `{s}` (one of {})", vispred_sim::ENV_NAMES.join(", "))),
     }
 }
 
