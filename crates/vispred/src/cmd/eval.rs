@@ -6,114 +6,21 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use serde_json::{Value, json};
-use vispred_core::{Domain, Environment, Problem, Split, Task};
-use vispred_learn::eval::{EvalReport, TaskRecord};
+use vispred_core::{Domain, Environment, Split};
+use vispred_learn::eval::EvalReport;
 use vispred_learn::{Abstractor, GivenClassifier, ModelAbstractor, ProgramClassifier, evaluate};
 use vispred_perception::vlm::VlmClient;
 use vispred_sim::{LearnerView, SimEnvironment, TruthClassifier};
 
+use super::evaluate::{Revealed, evaluate_model, export_problems, model, print_task, solvable_flags, summary_line};
+use super::files::{RUN_DIR_FILES, make_out_dir, write_atomic};
 use super::setup;
-use crate::exit::Exit;
 use crate::cli::EvalArgs;
-
-/// Which model an approach plans with, read from the environment's model files.
-fn model(env: &dyn SimEnvironment, which: &str) -> Result<Domain, Exit> {
-    let models = env.models();
-    let (text, name) = match which {
-        "oracle" => (models.oracle, "oracle"),
-        _ => (models.initial, "initial"),
-    };
-    let source = format!("{}/{name}/domain.pddl", env.name());
-    vispred_plan::pddl::parse_domain(text, &source).map_err(Exit::error)
-}
+use crate::exit::Exit;
 
 /// `--approach`, or `model` for a saved model.
 fn approach_name(args: &EvalArgs) -> String {
     args.approach.clone().unwrap_or_else(|| "model".to_string())
-}
-
-/// Writes every task as a PDDL problem over `domain`'s predicates: the abstracted initial
-/// state and the goal (`DIR/task-NNN.pddl`, and the domain as `DIR/domain.pddl`).
-pub fn export_problems(
-    env: &dyn Environment,
-    tasks: &[Task],
-    domain: &Domain,
-    abstractor: &dyn Abstractor,
-    dir: &Path,
-) -> Result<(), Exit> {
-    super::make_out_dir("--export-problems", dir, &["domain.pddl"])?;
-    write_atomic(&dir.join("domain.pddl"), &vispred_plan::pddl::write_domain(domain))?;
-    for (i, task) in tasks.iter().enumerate() {
-        let state = env.observe(&task.init).map_err(Exit::error)?;
-        let atoms = abstractor.abstract_state(&state).map_err(|e| Exit::context(format!("task {i}"), e))?;
-        let mut problem = vispred_learn::problem::problem_for(env, task, domain, &state, &atoms)
-            .map_err(|e| Exit::context(format!("task {i}"), e))?;
-        problem.name = format!("task-{i:03}");
-        write_atomic(&dir.join(format!("task-{i:03}.pddl")), &vispred_plan::pddl::write_problem(&problem, domain))?;
-    }
-    println!("problems: {} ({} tasks)", dir.display(), tasks.len());
-    Ok(())
-}
-
-/// Per task, whether it has a solution at all (decided by the oracle model on the truth).
-pub fn solvable_flags(sim: &dyn SimEnvironment, tasks: &[Task]) -> Result<Vec<bool>, Exit> {
-    let oracle = model(sim, "oracle")?;
-    Ok(tasks.iter().map(|t| solvable(sim, &oracle, t)).collect())
-}
-
-/// The results table (header and one row).
-pub fn summary_line(env: &str, approach: &str, seed: u64, model: &str, r: &EvalReport, header: bool) -> String {
-    let mut out = String::new();
-    if header {
-        out.push_str("| env | approach | seed | model | solved | success | budget used | mean nodes | mean time s |\n");
-        out.push_str("|---|---|---|---|---|---|---|---|---|\n");
-    }
-    out.push_str(&format!(
-        "| {env} | {approach} | {seed} | {model} | {}/{} | {:.1}% | {:.1}% | {:.1} | {:.3} |",
-        r.solved,
-        r.num_tasks,
-        100.0 * r.success_rate,
-        r.budget_used_pct,
-        r.mean_nodes,
-        r.mean_time_s
-    ));
-    out
-}
-
-/// The oracle's ground truth on the true state behind a learner's view of it.
-struct Revealed<'a>(TruthClassifier<'a>);
-
-impl vispred_core::Classifier for Revealed<'_> {
-    type Error = std::convert::Infallible;
-
-    fn classify(&self, state: &vispred_core::State) -> Result<Vec<vispred_core::GroundAtom>, Self::Error> {
-        self.0.classify(vispred_sim::reveal(state).unwrap_or(state))
-    }
-}
-
-/// Whether a task has a solution at all: the oracle model on the true state does not prove
-/// its goal unreachable (Cover Heavy's tasks naming a heavy block have none).
-fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
-    let Ok(classifier) = TruthClassifier::new(env.name(), env.ground_truth(), &oracle.predicates, &oracle.types) else {
-        return true;
-    };
-    let abs = ModelAbstractor { domain: oracle, classifier: Revealed(classifier) };
-    let (Ok(init), Ok(goal)) =
-        (abs.abstract_state(&task.init), vispred_learn::execute::goal_in_model(env, task, oracle))
-    else {
-        return true;
-    };
-    let problem = Problem {
-        name: "check".into(),
-        domain_name: oracle.name.clone(),
-        objects: (*task.init.objects).clone(),
-        init: init.restricted(|p| oracle.predicates.pred(p).kind == vispred_core::PredicateKind::Primitive),
-        goal: vispred_core::Goal::atoms(&goal),
-        function_values: Default::default(),
-        metric: false,
-    };
-    let distinct = vispred_plan::GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false };
-    vispred_plan::ground_with(oracle, &problem, &distinct).map(|t| !t.goal_unreachable).unwrap_or(true)
 }
 
 pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
@@ -126,7 +33,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     if let Some(dir) = args.model.as_deref().filter(|d| super::maple::is_maple_model(d)) {
         let out_dir =
             args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-maple-s{}", args.env, args.seed)));
-        super::make_out_dir("--out", &out_dir, &super::RUN_DIR_FILES)?;
+        make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
         return super::maple::eval_saved(args, dir, &out_dir);
     }
     let t0 = Instant::now();
@@ -151,7 +58,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-{}-s{}", args.env, approach_name(args), args.seed)));
-    super::make_out_dir("--out", &out_dir, &super::RUN_DIR_FILES)?;
+    make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
     let facts = [
         ("command", "eval".to_string()),
         ("env", args.env.clone()),
@@ -170,7 +77,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
             let (backend, c) = setup::backend(&args.perception, &run, &sim, args.seed, &cache)?;
             client = c;
             write_model(&out_dir, &model.domain, &model.programs)?;
-            let report = super::learn::evaluate_model(
+            let report = evaluate_model(
                 env,
                 &model,
                 backend,
@@ -241,28 +148,6 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
     println!("results: {}", path.display());
     Ok(0)
-}
-
-pub fn print_task(i: usize, r: &TaskRecord) {
-    println!("{}", task_line(i, r));
-}
-
-/// One task's results line.
-pub fn task_line(i: usize, r: &TaskRecord) -> String {
-    let status = match (r.solved, r.proved_unreachable, r.solvable) {
-        (true, true, false) => "proved impossible",
-        (true, _, _) => "solved",
-        (false, _, _) if r.error.is_some() => "error",
-        _ => "failed",
-    };
-    let mut line = format!(
-        "task {i:>3}  {status:<17} plans {:>3}  nodes {:>7}  skills {:>4}  {:>8.3} s",
-        r.plans_tried, r.nodes, r.skills_executed, r.time_s
-    );
-    if let Some(e) = &r.error {
-        line.push_str(&format!("  ({e})"));
-    }
-    line
 }
 
 fn print_summary(args: &EvalArgs, r: &EvalReport, model: &str) {
@@ -355,13 +240,6 @@ fn write_model(out: &Path, domain: &Domain, programs: &[(String, String)]) -> Re
         write_atomic(path, text)?;
     }
     Ok(())
-}
-
-/// Writes via a temporary file and a rename, so a crash never leaves half a file.
-pub fn write_atomic(path: &Path, text: &str) -> Result<(), Exit> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| Exit::input(format!("cannot write {}: {e}", tmp.display())))?;
-    std::fs::rename(&tmp, path).map_err(|e| Exit::input(format!("cannot write {}: {e}", path.display())))
 }
 
 /// The oracle model's perception programs, as (file name, source).

@@ -13,10 +13,10 @@ use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Obse
 use vispred_learn::model::{LearnedModel, build_model, write_atomic};
 use vispred_learn::operators::FinalLearner;
 use vispred_learn::truth::Perception;
-use vispred_learn::{ModelAbstractor, ModelClassifier, ProgramClassifier, evaluate};
 use vispred_sim::{LearnerView, SimEnvironment};
 
-use super::eval::{solvable_flags, summary_line, task_line};
+use super::evaluate::{evaluate_model, solvable_flags, summary_line};
+use super::files::{RUN_DIR_FILES, make_out_dir};
 use super::setup;
 use crate::cli::LearnArgs;
 use crate::config::Settings;
@@ -72,7 +72,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
-    super::make_out_dir("--out", &out_dir, &super::RUN_DIR_FILES)?;
+    make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
     let facts = [
         ("command", "learn".to_string()),
         ("env", args.env.clone()),
@@ -450,62 +450,4 @@ fn write_curve(dir: &Path, curve: &[Iteration]) -> Result<(), Exit> {
     }
     write_atomic(&dir.join("learning_curve.csv"), &csv)?;
     Ok(())
-}
-
-/// How `model` sees states: its given predicates by the environment's ground truth, its
-/// learned primitives by their programs (sandboxed), its derived predicates by their rules.
-pub fn model_abstractor<'a>(
-    env: &'a dyn Environment,
-    model: &'a LearnedModel,
-    backend: Arc<dyn vispred_perception::Backend>,
-    perception: &crate::cli::PerceptionArgs,
-) -> Result<ModelAbstractor<'a, ModelClassifier<'a>>, Exit> {
-    let given: Vec<String> = model.predicates.iter().filter(|p| p.kind == "given").map(|p| p.name.clone()).collect();
-    let programs = if model.programs.is_empty() {
-        None
-    } else {
-        let loaded = setup::load_programs(env, &model.programs)?;
-        let cache = setup::open_cache()?;
-        // Programs of a saved model may come from anywhere: they run sandboxed.
-        let (perceiver, table) =
-            setup::perceiver(env, loaded, backend, cache, perception.max_per_request as usize, false)?;
-        Some(
-            ProgramClassifier::new(perceiver, &table, &model.domain.predicates)
-                .map_err(Exit::error)?,
-        )
-    };
-    let classifier = ModelClassifier::new(env, &model.domain.predicates, &given, programs)
-        .map_err(Exit::error)?;
-    Ok(ModelAbstractor { domain: &model.domain, classifier })
-}
-
-/// Evaluates a learned model on `tasks`: given predicates by ground truth, learned primitives
-/// by their perception programs, derived ones by their rules. Optionally exports the tasks as
-/// PDDL problems over the model first.
-#[allow(clippy::too_many_arguments)]
-pub fn evaluate_model(
-    env: &dyn Environment,
-    model: &LearnedModel,
-    backend: Arc<dyn vispred_perception::Backend>,
-    perception: &crate::cli::PerceptionArgs,
-    run: &Settings,
-    tasks: &[vispred_core::Task],
-    solvable: &[bool],
-    seed: u64,
-    export: Option<&Path>,
-    progress: &mut Progress,
-) -> Result<vispred_learn::EvalReport, Exit> {
-    let abstractor = model_abstractor(env, model, backend, perception)?;
-    vispred_learn::execute::check_skills(env, &model.domain).map_err(Exit::error)?;
-    if let Some(dir) = export {
-        super::eval::export_problems(env, tasks, &model.domain, &abstractor, dir)?;
-    }
-    let cfg = run.exec_config(true, seed);
-    progress.phase("evaluation", tasks.len());
-    let report = evaluate(env, tasks, &model.domain, &abstractor, &cfg, solvable, |i, r| {
-        progress.println(&task_line(i, r));
-        progress.tick();
-    });
-    progress.clear();
-    Ok(report)
 }

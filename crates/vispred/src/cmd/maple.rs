@@ -12,7 +12,8 @@ use vispred_core::{Environment, Split, Task};
 use vispred_learn::maple::{self, Cycle, MapleConfig, MapleModel, MapleObserver};
 use vispred_sim::{EnvConfig, LearnerView, SimEnvironment};
 
-use super::eval::{solvable_flags, write_atomic};
+use super::evaluate::solvable_flags;
+use super::files::{read_text, write_atomic};
 use super::setup;
 use crate::exit::Exit;
 use crate::cli::{EvalArgs, LearnArgs};
@@ -124,7 +125,7 @@ pub fn eval_saved(args: &EvalArgs, model_dir: &Path, out_dir: &Path) -> Result<u
     let (env_name, seed, set) = (args.env.as_str(), args.seed, &args.set);
     let t0 = Instant::now();
     let path = model_dir.join(MODEL_FILE);
-    let text = super::read_text(&path, vispred_core::input::Cap::JSON)?;
+    let text = read_text(&path, vispred_core::input::Cap::JSON)?;
     let saved: Value =
         serde_json::from_str(&text).map_err(|e| Exit::input(format!("{}: not a MAPLE model: {e}", path.display())))?;
     if saved["env"].as_str() != Some(env_name) {

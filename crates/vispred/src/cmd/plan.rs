@@ -15,7 +15,7 @@ use vispred_plan::{
     heuristic,
 };
 
-use super::read_pddl;
+use super::files::read_pddl;
 use crate::exit::Exit;
 use crate::cli::PlanArgs;
 

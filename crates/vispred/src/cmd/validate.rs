@@ -3,7 +3,7 @@
 use vispred_plan::plan::parse_plan;
 use vispred_plan::validate::{plan_cost, validate};
 
-use super::{read_pddl, read_text};
+use super::files::{read_pddl, read_text};
 use crate::exit::Exit;
 use crate::cli::ValidateArgs;
 

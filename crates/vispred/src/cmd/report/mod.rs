@@ -300,7 +300,7 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
     let table = markdown(&cells);
     print!("{table}");
     if let Some(dir) = &args.out {
-        crate::cmd::make_out_dir("--out", dir, &["report.md", "summary.csv", "runs.csv"])?;
+        crate::cmd::files::make_out_dir("--out", dir, &["report.md", "summary.csv", "runs.csv"])?;
         let md = format!(
             "# Results\n\nFrom `{}`: {} runs. Success is mean ± population std over seeds; budget used, nodes \
              (expanded by the plan stream) and time are means over the runs' test tasks; interactions are skills \
@@ -310,7 +310,7 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
         ) + &figures(dir, &runs, &db.curves()?)?
             + &model_pages(dir, &runs);
         for (name, text) in [("report.md", md), ("summary.csv", summary_csv(&cells)), ("runs.csv", runs_csv(&runs))] {
-            super::eval::write_atomic(&dir.join(name), &text)?;
+            crate::cmd::files::write_atomic(&dir.join(name), &text)?;
         }
         println!("report: {}", dir.join("report.md").display());
     }

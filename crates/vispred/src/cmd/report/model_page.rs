@@ -138,7 +138,7 @@ fn example_image(state: &State, args: &[ObjectId]) -> Option<RgbImage> {
 /// The states the run's learner saw: its first and last explorations replayed.
 fn run_states(env: &dyn Environment, run_dir: &Path, results: &Value, seed: u64) -> Result<Vec<State>, Exit> {
     let path = run_dir.join("checkpoint.json");
-    let text = crate::cmd::read_text(&path, vispred_core::input::Cap::JSON)?;
+    let text = crate::cmd::files::read_text(&path, vispred_core::input::Cap::JSON)?;
     let cp: Checkpoint = serde_json::from_str(&text)
         .map_err(|e| Exit::input(format!("{}: not a learning checkpoint: {e}", path.display())))?;
     let n_train =
@@ -181,7 +181,7 @@ fn perception_of(results: &Value) -> PerceptionArgs {
 
 /// Writes `out/NAME.html` (and its images under `out/NAME/`) for the run in `run_dir`.
 pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
-    let read = |p: PathBuf| crate::cmd::read_text(&p, vispred_core::input::Cap::JSON);
+    let read = |p: PathBuf| crate::cmd::files::read_text(&p, vispred_core::input::Cap::JSON);
     let results: Value = serde_json::from_str(&read(run_dir.join("results.json"))?)
         .map_err(|e| Exit::input(format!("{}: {e}", run_dir.join("results.json").display())))?;
     let env_name = results["env"].as_str().unwrap_or_default().to_string();
@@ -196,7 +196,7 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let perception = perception_of(&results);
     let cache = setup::open_cache()?;
     let (backend, _) = setup::backend(&perception, &loaded.settings, &sim, seed, &cache)?;
-    let abstractor = super::super::learn::model_abstractor(env, &model, backend, &perception)?;
+    let abstractor = crate::cmd::evaluate::model_abstractor(env, &model, backend, &perception)?;
     // A state the model cannot classify (a program error, an answer missing from the cache)
     // is left out of the examples, and the page says so.
     let (mut kept, mut abs, mut unclassified) = (Vec::new(), Vec::new(), (0usize, None));
@@ -226,7 +226,7 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
         html = html.replacen("<h2>Predicates</h2>", &note, 1);
     }
     let path = out.join(format!("{name}.html"));
-    super::super::eval::write_atomic(&path, &html)?;
+    crate::cmd::files::write_atomic(&path, &html)?;
     Ok(path)
 }
 

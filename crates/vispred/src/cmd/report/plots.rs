@@ -206,7 +206,7 @@ impl Figure {
         let fail = |e: String| Exit::input(format!("cannot draw {stem}: {e}"));
         let mut svg = String::new();
         self.draw(&SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area()).map_err(fail)?;
-        super::super::eval::write_atomic(&dir.join(format!("{stem}.svg")), &svg)?;
+        crate::cmd::files::write_atomic(&dir.join(format!("{stem}.svg")), &svg)?;
         let mut rgb = vec![255u8; (w * h * 3) as usize];
         self.draw(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area()).map_err(fail)?;
         let png = dir.join(format!("{stem}.png"));

@@ -93,8 +93,8 @@ pub fn submit(args: &SweepArgs, todo: &[usize]) -> Result<u8, Exit> {
     std::fs::create_dir_all(dir.join("db"))
         .map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
     let (array_path, merge_path) = (dir.join("array.sbatch"), dir.join("merge.sbatch"));
-    super::super::eval::write_atomic(&array_path, &array)?;
-    super::super::eval::write_atomic(&merge_path, &merge)?;
+    crate::cmd::files::write_atomic(&array_path, &array)?;
+    crate::cmd::files::write_atomic(&merge_path, &merge)?;
     let sbatch =
         |extra: &[String], script: &Path| -> Result<String, Exit> {
             let out =
