@@ -438,6 +438,7 @@ mod tests {
         let mut r = SettingsReader::new(&c, "blocks");
         let e = r.counts("env.train_objects", &[3, 4], RULE, "").unwrap_err();
         assert!(matches!(e, ConfigError::BadValue { .. }), "{e}");
+        assert!(e.to_string().starts_with("bad value `[0]` for `env.train_objects`: expected a list of counts"), "{e}");
 
         let c = EnvConfig::from_assignments(["env.colour=red"]).unwrap();
         let r = SettingsReader::new(&c, "blocks");

@@ -60,3 +60,42 @@ pub fn png(img: &RgbImage) -> Result<Vec<u8>, ImageError> {
     img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png).map_err(ImageError::Png)?;
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn observation(width: u32, height: u32) -> Observation {
+        let labelled: Vec<u8> = (0..width * height).flat_map(|i| [i as u8, 0, 0]).collect();
+        Observation {
+            width,
+            height,
+            rgb: labelled.clone(),
+            labelled,
+            mask: vec![0; (width * height) as usize],
+            bboxes: Vec::new(),
+            coverage: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn crops_count_rows_from_the_bottom() {
+        let obs = observation(4, 3);
+        // Columns 1-2 of the bottom two rows (image rows 1 and 2).
+        let img = crop(&obs, Some(BBox { left: 1, right: 2, lower: 0, upper: 1 })).unwrap();
+        assert_eq!(img.dimensions(), (2, 2));
+        assert_eq!(img.get_pixel(0, 0)[0], 5);
+        assert_eq!(img.get_pixel(1, 1)[0], 10);
+        assert_eq!(crop(&obs, None).unwrap().dimensions(), (4, 3));
+        assert!(png(&img).unwrap().starts_with(b"\x89PNG"));
+    }
+
+    #[test]
+    fn an_image_whose_bytes_do_not_fit_its_size_is_refused() {
+        let mut obs = observation(4, 3);
+        obs.labelled.pop();
+        let e = crop(&obs, None).unwrap_err();
+        assert!(matches!(e, ImageError::Size { bytes: 35, expected: 36 }), "{e:?}");
+        assert_eq!(e.to_string(), "the observation's labelled image has 35 bytes, expected 36");
+    }
+}

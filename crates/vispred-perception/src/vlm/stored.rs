@@ -84,3 +84,39 @@ fn describe(request: &Request) -> String {
     })
     .to_string()
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::vlm::Message;
+
+    fn stored() -> StoredReplies {
+        let cache = Arc::new(Cache::in_memory().unwrap());
+        StoredReplies { cache, provider: "openai".into(), model: "m".into() }
+    }
+
+    #[test]
+    fn a_reply_comes_back_as_stored_and_a_damaged_entry_is_an_error_naming_its_model() {
+        let s = stored();
+        let request = Request { messages: vec![Message::system("hi")], temperature: 0.0, max_tokens: 8, seed: None };
+        let reply = CachedReply { text: "1. yes".into(), usage: Usage { input_tokens: 3, output_tokens: 2 } };
+        assert!(s.get(&[1; 32]).unwrap().is_none());
+        s.put(&[1; 32], &request, &reply).unwrap();
+        assert_eq!(s.get(&[1; 32]).unwrap(), Some(reply));
+
+        let damaged = |response: &str| CachedResponse {
+            provider: "openai".into(),
+            model: "m".into(),
+            request: String::new(),
+            response: response.into(),
+        };
+        s.cache.put_response(&ResponseKey([2; 32]), &damaged("{not json")).unwrap();
+        let e = s.get(&[2; 32]).unwrap_err();
+        assert!(matches!(e, ReplyCacheError::Json { .. }) && e.to_string().contains("openai:m"), "{e}");
+        assert!(std::error::Error::source(&e).is_some());
+        s.cache.put_response(&ResponseKey([3; 32]), &damaged("{\"usage\": 1}")).unwrap();
+        assert!(matches!(s.get(&[3; 32]), Err(ReplyCacheError::NoText)));
+    }
+}

@@ -178,4 +178,23 @@ mod tests {
         assert_eq!(b[0], Some(BBox { left: 1, right: 1, lower: 1, upper: 2 }));
         assert_eq!(b[1], None);
     }
+
+    #[test]
+    fn a_png_that_cannot_be_written_names_its_path() {
+        let obs = Observation {
+            width: 2,
+            height: 1,
+            rgb: vec![0; 6],
+            labelled: vec![255; 6],
+            mask: vec![0; 2],
+            bboxes: Vec::new(),
+            coverage: Vec::new(),
+        };
+        assert!(png_bytes(&obs, true).unwrap().starts_with(b"\x89PNG"));
+        let path = Path::new("/nonexistent-vispred-dir/frame.png");
+        let e = save_png(&obs, false, path).unwrap_err();
+        assert!(matches!(&e, PngError::Write { path: p, .. } if p == path), "{e:?}");
+        assert!(e.to_string().starts_with("cannot write /nonexistent-vispred-dir/frame.png: "), "{e}");
+        assert!(std::error::Error::source(&e).is_some_and(|s| s.is::<std::io::Error>()));
+    }
 }
