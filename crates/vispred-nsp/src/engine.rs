@@ -129,3 +129,84 @@ impl Engine for LocalEngine {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use vispred_core::{Args, BBox, Feature, ObjectId, Objects, Observation, TypeTable};
+
+    use super::*;
+    use crate::query::QueryKey;
+
+    fn state() -> State {
+        let mut types = TypeTable::new();
+        let block = types.add_with_features("block", None, vec![Feature::visible("z")]).unwrap();
+        let mut objects = Objects::new();
+        objects.add("a", block, 1).unwrap();
+        objects.add("b", block, 2).unwrap();
+        let mut s = State::from_values(Arc::new(types), Arc::new(objects), vec![vec![0.5], vec![0.0]]).unwrap();
+        let bboxes = vec![Some(BBox { left: 0, lower: 0, right: 3, upper: 3 }), None];
+        let (rgb, labelled, mask, coverage) = (vec![], vec![], vec![], vec![]);
+        s.observation = Some(Arc::new(Observation { width: 8, height: 8, rgb, labelled, mask, bboxes, coverage }));
+        s
+    }
+
+    fn program(state: &State, source: &str) -> Arc<NspProgram> {
+        Arc::new(NspProgram::parse("test.star", source, &state.types, &Limits::default()).unwrap())
+    }
+
+    fn job(program: usize, o: u32) -> Job {
+        Job { program, args: Args::new(&[ObjectId(o)]) }
+    }
+
+    #[test]
+    fn bad_limits_make_no_engine() {
+        let limits = Limits { max_ticks: 0, ..Limits::default() };
+        assert!(matches!(LocalEngine::new(limits), Err(EngineError::Limits(LimitsError::NotPositive { .. }))));
+    }
+
+    #[test]
+    fn jobs_get_one_outcome_each_in_order() {
+        let s = state();
+        let lifted = program(
+            &s,
+            "# Lifted(?b: block) — above the table\ndef holds(state, objects):\n    return state.get(objects[0], 'z') > 0.1\n",
+        );
+        let mut engine = LocalEngine::new(Limits::default()).unwrap();
+        let out = engine.run(&s, &[lifted], &[job(0, 1), job(0, 0), job(1, 0)], &Answers::new());
+        assert_eq!(out[..2], [CallOutcome::Value(false), CallOutcome::Value(true)]);
+        assert!(
+            matches!(&out[2], CallOutcome::Failed(Fault::Runtime { message }) if message.contains("not in the batch"))
+        );
+    }
+
+    #[test]
+    fn an_assertion_waits_for_its_answer() {
+        let s = state();
+        let red = program(
+            &s,
+            "# Red(?b: block) — it is red\ndef holds(state, objects):\n    \
+             return state.evaluate_simple_assertion('it is red', state.crop_to_objects(objects))\n",
+        );
+        let mut engine = LocalEngine::new(Limits::default()).unwrap();
+        let CallOutcome::Pending(query) = engine.run(&s, &[red.clone()], &[job(0, 0)], &Answers::new()).remove(0)
+        else {
+            panic!("expected a pending assertion")
+        };
+        assert_eq!((query.text.as_str(), query.objects.as_slice()), ("it is red", &[ObjectId(0)][..]));
+        let answers: Answers =
+            [(QueryKey { text: query.text.clone(), crop: query.crop }, Ok(true))].into_iter().collect();
+        assert_eq!(engine.run(&s, &[red], &[job(0, 0)], &answers), [CallOutcome::Value(true)]);
+    }
+
+    #[test]
+    fn check_reports_a_program_whose_top_level_fails() {
+        let s = state();
+        let broken =
+            program(&s, "# Broken(?b: block) — never loads\nX = 1 // 0\ndef holds(state, objects):\n    return True\n");
+        let mut engine = LocalEngine::new(Limits::default()).unwrap();
+        let e = engine.check(&broken).unwrap_err();
+        assert!(matches!(e.kind, LoadErrorKind::TopLevel(_)), "{e}");
+        let out = engine.run(&s, &[broken], &[job(0, 0)], &Answers::new());
+        assert!(matches!(&out[0], CallOutcome::Failed(Fault::Load(_))), "{out:?}");
+    }
+}

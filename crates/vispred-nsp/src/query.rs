@@ -109,3 +109,45 @@ pub(crate) mod ids_serde {
         Ok(Vec::<u32>::deserialize(d)?.into_iter().map(ObjectId).collect())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key(text: &str, left: u32) -> QueryKey {
+        QueryKey { text: text.into(), crop: BBox { left, lower: 0, right: 9, upper: 9 } }
+    }
+
+    #[test]
+    fn answers_are_sorted_by_text_then_crop_for_the_wire() {
+        let answers: Answers =
+            [(key("b", 0), Ok(true)), (key("a", 5), Err("unclear".into())), (key("a", 1), Ok(false))]
+                .into_iter()
+                .collect();
+        let order: Vec<(String, u32)> = answers.sorted().into_iter().map(|(k, _)| (k.text, k.crop.left)).collect();
+        assert_eq!(order, [("a".to_string(), 1), ("a".to_string(), 5), ("b".to_string(), 0)]);
+    }
+
+    #[test]
+    fn the_same_text_on_another_crop_is_another_query() {
+        let mut answers = Answers::new();
+        answers.insert(key("is red", 0), Ok(true));
+        assert_eq!(answers.get(&key("is red", 0)), Some(&Ok(true)));
+        assert_eq!(answers.get(&key("is red", 1)), None);
+        answers.insert(key("is red", 0), Ok(false));
+        assert_eq!(answers.len(), 1);
+    }
+
+    #[test]
+    fn a_query_crosses_the_wire_as_plain_numbers() {
+        let q = AssertionQuery {
+            text: "x".into(),
+            crop: BBox { left: 1, lower: 2, right: 3, upper: 4 },
+            objects: vec![ObjectId(7)],
+        };
+        let json = serde_json::to_string(&q).unwrap();
+        assert_eq!(json, r#"{"text":"x","crop":[1,2,3,4],"objects":[7]}"#);
+        assert_eq!(serde_json::from_str::<AssertionQuery>(&json).unwrap(), q);
+        assert_eq!(q.key(), QueryKey { text: "x".into(), crop: q.crop });
+    }
+}

@@ -101,3 +101,16 @@ pub(crate) fn call(compiled: &Compiled, args: &[ObjectId], env: &BatchEnv) -> Ca
         Err(p) => CallOutcome::Failed(Fault::Panic { message: panic_message(p) }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_message_is_cut_at_a_character_boundary() {
+        assert_eq!(truncate("short".into(), 10), "short");
+        // "é" is two bytes: a cut at byte 3 would split the second one.
+        assert_eq!(truncate("aéé".into(), 4), "aé …");
+        assert_eq!(truncate("abcdef".into(), 3), "abc …");
+    }
+}
