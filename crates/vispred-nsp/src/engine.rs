@@ -188,7 +188,8 @@ mod tests {
              return state.evaluate_simple_assertion('it is red', state.crop_to_objects(objects))\n",
         );
         let mut engine = LocalEngine::new(Limits::default()).unwrap();
-        let CallOutcome::Pending(query) = engine.run(&s, &[red.clone()], &[job(0, 0)], &Answers::new()).remove(0)
+        let CallOutcome::Pending(query) =
+            engine.run(&s, std::slice::from_ref(&red), &[job(0, 0)], &Answers::new()).remove(0)
         else {
             panic!("expected a pending assertion")
         };
