@@ -288,92 +288,101 @@ impl VlmClient {
         // The URL holds the user's base URL and model name: shown escaped, and without a key
         // someone put in a query string.
         let url = self.detail(&wire.url);
+        let max_attempts = self.config.max_attempts.max(1);
         let mut last_transport = String::new();
-        for attempt in 1..=self.config.max_attempts.max(1) {
+        for attempt in 1..=max_attempts {
             if attempt > 1 {
                 self.account(|a| a.retries += 1);
             }
             self.account(|a| a.http_requests += 1);
-            let t0 = Instant::now();
-            let mut builder = self.agent.post(&wire.url);
-            for (k, v) in &wire.headers {
-                if !(k.eq_ignore_ascii_case("authorization") && self.key.0.is_empty()) {
-                    builder = builder.header(*k, v.as_str());
-                }
-            }
-            let outcome = builder.send(wire.body.as_str());
-            let wait = match outcome {
-                Ok(mut resp) => {
-                    let status = resp.status().as_u16();
-                    let retry_after =
-                        resp.headers().get("retry-after").and_then(|v| v.to_str().ok()).and_then(parse_retry_after);
-                    // The cap applies to the decoded body, so a compressed bomb stops at it too.
-                    let body = resp.body_mut().with_config().limit(MAX_REPLY_BYTES).read_to_string();
-                    match (status, body) {
-                        (200..=299, Ok(body)) => match guard::accept(provider, &self.redactor, req, &body) {
-                            Ok((text, usage)) => {
-                                return Ok(Reply {
-                                    text,
-                                    usage,
-                                    latency: t0.elapsed(),
-                                    cached: false,
-                                    attempts: attempt,
-                                });
-                            }
-                            Err(Rejected::Empty(detail)) => return Err(VlmError::Empty { provider, url, detail }),
-                            Err(Rejected::TooLarge) => return Err(self.too_large()),
-                            // A cut-off body is usually the connection's fault: try again.
-                            Err(Rejected::Malformed(detail)) => {
-                                if attempt == self.config.max_attempts.max(1) {
-                                    return Err(VlmError::Malformed { provider, url, detail });
-                                }
-                                last_transport = format!("malformed reply ({detail})");
-                                self.backoff(attempt, None)
-                            }
-                        },
-                        // Asking again would only fetch the same flood.
-                        (_, Err(ureq::Error::BodyExceedsLimit(_))) if (200..=299).contains(&status) => {
-                            return Err(self.too_large());
-                        }
-                        (200..=299, Err(e)) => {
-                            last_transport = format!("reading the reply failed ({})", self.detail(&e.to_string()));
-                            self.backoff(attempt, None)
-                        }
-                        (429 | 500 | 502 | 503 | 504 | 529, body) => {
-                            if attempt == self.config.max_attempts.max(1) {
-                                let detail = self.error_body(body);
-                                return Err(VlmError::Http { provider, status, url, detail });
-                            }
-                            last_transport = format!("HTTP {status}");
-                            self.backoff(attempt, retry_after)
-                        }
-                        (_, body) => {
-                            let detail = self.error_body(body);
-                            return Err(VlmError::Http { provider, status, url, detail });
-                        }
-                    }
-                }
-                Err(e) => {
-                    let retryable = matches!(
-                        e,
-                        ureq::Error::Timeout(_)
-                            | ureq::Error::Io(_)
-                            | ureq::Error::ConnectionFailed
-                            | ureq::Error::Protocol(_)
-                    );
-                    last_transport = self.detail(&transport_what(&e));
-                    if !retryable {
-                        return Err(VlmError::Transport { provider, what: last_transport, url, attempts: attempt });
-                    }
-                    self.backoff(attempt, None)
-                }
+            let this = Try { number: attempt, last: attempt == max_attempts };
+            let (what, retry_after) = match self.attempt(&wire, req, &url, this) {
+                Attempt::Done(result) => return result,
+                Attempt::Retry { what, retry_after } => (what, retry_after),
             };
-            if attempt < self.config.max_attempts.max(1) {
+            last_transport = what;
+            let wait = self.backoff(attempt, retry_after);
+            if attempt < max_attempts {
                 self.account(|a| a.backoff += wait);
                 std::thread::sleep(wait);
             }
         }
-        Err(VlmError::Transport { provider, what: last_transport, url, attempts: self.config.max_attempts.max(1) })
+        Err(VlmError::Transport { provider, what: last_transport, url, attempts: max_attempts })
+    }
+
+    /// One HTTP exchange.
+    fn attempt(&self, wire: &wire::WireRequest, req: &Request, url: &str, this: Try) -> Attempt {
+        let t0 = Instant::now();
+        let mut builder = self.agent.post(&wire.url);
+        for (k, v) in &wire.headers {
+            if !(k.eq_ignore_ascii_case("authorization") && self.key.0.is_empty()) {
+                builder = builder.header(*k, v.as_str());
+            }
+        }
+        match builder.send(wire.body.as_str()) {
+            Ok(mut resp) => {
+                let status = resp.status().as_u16();
+                let retry_after =
+                    resp.headers().get("retry-after").and_then(|v| v.to_str().ok()).and_then(parse_retry_after);
+                // The cap applies to the decoded body, so a compressed bomb stops at it too.
+                let body = resp.body_mut().with_config().limit(MAX_REPLY_BYTES).read_to_string();
+                self.response(req, url, (status, retry_after, body), t0, this)
+            }
+            Err(e) => {
+                let retryable = matches!(
+                    e,
+                    ureq::Error::Timeout(_)
+                        | ureq::Error::Io(_)
+                        | ureq::Error::ConnectionFailed
+                        | ureq::Error::Protocol(_)
+                );
+                let what = self.detail(&transport_what(&e));
+                if !retryable {
+                    let provider = self.spec.provider;
+                    return Attempt::Done(Err(VlmError::Transport {
+                        provider,
+                        what,
+                        url: url.to_string(),
+                        attempts: this.number,
+                    }));
+                }
+                Attempt::Retry { what, retry_after: None }
+            }
+        }
+    }
+
+    /// What a response to the request sent at `t0` comes to.
+    fn response(&self, req: &Request, url: &str, response: Response, t0: Instant, this: Try) -> Attempt {
+        let (status, retry_after, body) = response;
+        let Try { number: attempt, last } = this;
+        let provider = self.spec.provider;
+        let url = url.to_string();
+        let done = Attempt::Done;
+        match (status, body) {
+            (200..=299, Ok(body)) => match guard::accept(provider, &self.redactor, req, &body) {
+                Ok((text, usage)) => {
+                    done(Ok(Reply { text, usage, latency: t0.elapsed(), cached: false, attempts: attempt }))
+                }
+                Err(Rejected::Empty(detail)) => done(Err(VlmError::Empty { provider, url, detail })),
+                Err(Rejected::TooLarge) => done(Err(self.too_large())),
+                // A cut-off body is usually the connection's fault: try again.
+                Err(Rejected::Malformed(detail)) if last => done(Err(VlmError::Malformed { provider, url, detail })),
+                Err(Rejected::Malformed(detail)) => {
+                    Attempt::Retry { what: format!("malformed reply ({detail})"), retry_after: None }
+                }
+            },
+            // Asking again would only fetch the same flood.
+            (_, Err(ureq::Error::BodyExceedsLimit(_))) if (200..=299).contains(&status) => done(Err(self.too_large())),
+            (200..=299, Err(e)) => Attempt::Retry {
+                what: format!("reading the reply failed ({})", self.detail(&e.to_string())),
+                retry_after: None,
+            },
+            (429 | 500 | 502 | 503 | 504 | 529, body) if last => {
+                done(Err(VlmError::Http { provider, status, url, detail: self.error_body(body) }))
+            }
+            (429 | 500 | 502 | 503 | 504 | 529, _) => Attempt::Retry { what: format!("HTTP {status}"), retry_after },
+            (_, body) => done(Err(VlmError::Http { provider, status, url, detail: self.error_body(body) })),
+        }
     }
 
     /// What an error response says, for its message.
@@ -400,6 +409,27 @@ impl VlmClient {
         let frac = 0.5 + (noise % 1000) as f64 / 2000.0;
         capped.mul_f64(frac)
     }
+}
+
+/// Which attempt an exchange is, and whether it is the last one allowed.
+#[derive(Clone, Copy)]
+struct Try {
+    number: u32,
+    last: bool,
+}
+
+/// A response as [`VlmClient::response`] reads it: status, `Retry-After`, body.
+type Response = (u16, Option<Duration>, Result<String, ureq::Error>);
+
+/// What one HTTP attempt came to: the request's outcome, or a reason to try again.
+enum Attempt {
+    Done(Result<Reply, VlmError>),
+    /// `what` went wrong (for the error if no attempt succeeds); the server may say how long
+    /// to wait.
+    Retry {
+        what: String,
+        retry_after: Option<Duration>,
+    },
 }
 
 struct SlotGuard<'a> {
