@@ -159,7 +159,7 @@ pub fn build_model(pool: &Pool, set: &[CandId], hlas: &[LearnedHla], name: &str)
 /// half a file.
 pub fn write_atomic(path: &Path, text: &str) -> Result<(), LearnError> {
     let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|e| e.to_str()).unwrap_or("")));
-    let io = |e: std::io::Error, p: &Path| LearnError::Io(format!("cannot write {}: {e}", p.display()));
+    let io = |source: std::io::Error, p: &Path| LearnError::Write { path: p.to_path_buf(), source };
     {
         use std::io::Write;
         let mut f = std::fs::File::create(&tmp).map_err(|e| io(e, &tmp))?;
@@ -198,7 +198,7 @@ impl LearnedModel {
     pub fn write(&self, dir: &Path, extra: serde_json::Value) -> Result<(), LearnError> {
         let domain_text = self.validate()?;
         let pdir = dir.join("predicates");
-        std::fs::create_dir_all(&pdir).map_err(|e| LearnError::Io(format!("cannot create {}: {e}", pdir.display())))?;
+        std::fs::create_dir_all(&pdir).map_err(|source| LearnError::Write { path: pdir.clone(), source })?;
         write_atomic(&dir.join("domain.pddl"), &domain_text)?;
         for (file, src) in &self.programs {
             write_atomic(&pdir.join(file), src)?;

@@ -13,13 +13,25 @@ use crate::error::LearnError;
 use crate::eval::{EvalReport, TaskRecord, record, summarize};
 use crate::execute::{PlanAttempt, TaskOutcome, execute_skills, goal_in_model_names};
 
+/// Why a reply is not a ViLa plan.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum PlanReplyError {
+    #[error("the reply has no `Plan:` line")]
+    NoPlanLine,
+    #[error("the plan after `Plan:` is empty")]
+    Empty,
+    /// A line that does not name a skill and objects of the right types (`reason` says how).
+    #[error("plan line {line} `{text}`: {reason}")]
+    Line { line: usize, text: String, reason: String },
+}
+
 /// The plan in `reply`, or why it is not one.
-pub fn parse_vila_plan(reply: &str, skills: &[SkillSpec], state: &State) -> Result<Vec<GroundSkill>, String> {
+pub fn parse_vila_plan(reply: &str, skills: &[SkillSpec], state: &State) -> Result<Vec<GroundSkill>, PlanReplyError> {
     let lines: Vec<&str> = reply.lines().collect();
     let start = lines
         .iter()
         .rposition(|l| l.trim().trim_matches(['*', '#', ' ']).eq_ignore_ascii_case("plan:"))
-        .ok_or_else(|| "the reply has no `Plan:` line".to_string())?;
+        .ok_or(PlanReplyError::NoPlanLine)?;
     let mut plan = Vec::new();
     for (i, raw) in lines.iter().enumerate().skip(start + 1) {
         let line = raw.trim().trim_matches('`');
@@ -32,10 +44,11 @@ pub fn parse_vila_plan(reply: &str, skills: &[SkillSpec], state: &State) -> Resu
             Some((n, rest)) if !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) => rest.trim(),
             _ => line,
         };
-        plan.push(parse_step(line, skills, state).map_err(|e| format!("plan line {} `{}`: {e}", i + 1, raw.trim()))?);
+        let step = parse_step(line, skills, state);
+        plan.push(step.map_err(|reason| PlanReplyError::Line { line: i + 1, text: raw.trim().to_string(), reason })?);
     }
     if plan.is_empty() {
-        return Err("the plan after `Plan:` is empty".into());
+        return Err(PlanReplyError::Empty);
     }
     Ok(plan)
 }
@@ -86,10 +99,7 @@ fn parse_step(line: &str, skills: &[SkillSpec], state: &State) -> Result<GroundS
 /// The ViLa request for a task's (rendered) initial state: objects by `id_name`, the type
 /// hierarchy, the skills, the goal, and the labelled image.
 pub fn vila_request(env: &dyn Environment, state: &State, task: &Task) -> Result<Request, LearnError> {
-    let obs = state
-        .observation
-        .as_ref()
-        .ok_or_else(|| LearnError::Perception("ViLa needs a rendered initial state".into()))?;
+    let obs = state.observation.as_ref().ok_or(LearnError::NoImage)?;
     let types = &state.types;
     let objects: Vec<String> =
         state.objects.iter().map(|(_, o)| format!("{}:{}", o.id_name(types), types.name(o.ty))).collect();
@@ -112,10 +122,9 @@ pub fn vila_request(env: &dyn Environment, state: &State, task: &Task) -> Result
             ("skills", &skills.join("\n")),
             ("goal", &goal.join("\n")),
         ],
-    )
-    .map_err(|e| LearnError::Model(e.to_string()))?;
-    let img = images::crop(obs, None).map_err(|e| LearnError::Perception(e.to_string()))?;
-    let png = images::png(&img).map_err(|e| LearnError::Perception(e.to_string()))?;
+    )?;
+    let img = images::crop(obs, None)?;
+    let png = images::png(&img)?;
     Ok(Request {
         messages: vec![Message::user(vec![Part::Png(Arc::new(png)), Part::Text(text)])],
         temperature: 0.0,
@@ -144,7 +153,7 @@ fn vila_attempt(
 ) -> Result<(), LearnError> {
     let mut episode = Episode::new(env, &task.init, true)?;
     let request = vila_request(env, episode.state(), task)?;
-    let reply = client.complete(&request).map_err(|e| LearnError::Perception(e.to_string()))?;
+    let reply = client.complete(&request)?;
     out.plans_tried = 1;
     let plan = match parse_vila_plan(&reply.text, env.skills(), episode.state()) {
         Ok(p) => p,
@@ -152,7 +161,7 @@ fn vila_attempt(
             out.attempts.push(PlanAttempt {
                 skills: Vec::new(),
                 failed_at: Some(0),
-                failure: Some(why),
+                failure: Some(why.to_string()),
                 reached_goal: false,
             });
             return Ok(());
@@ -233,7 +242,7 @@ mod tests {
         ];
         for (reply, want) in cases {
             let e = parse_vila_plan(reply, &skills, &state).unwrap_err();
-            assert!(e.contains(want), "{reply}: {e}");
+            assert!(e.to_string().contains(want), "{reply}: {e}");
         }
     }
 }

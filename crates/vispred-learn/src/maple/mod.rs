@@ -128,11 +128,11 @@ pub fn train(
     obs: &mut dyn MapleObserver,
 ) -> Result<Trained, LearnError> {
     if train.is_empty() {
-        return Err(LearnError::Config("MAPLE needs training tasks".into()));
+        return Err(LearnError::NoTrainingTasks);
     }
     let encoder = Encoder::new(&env.types(), env.skills(), env.goal_predicates(), train);
     if encoder.options().is_empty() {
-        return Err(LearnError::Config("the skills have no groundings over the training objects".into()));
+        return Err(LearnError::NoGroundings);
     }
     let mut rng = Rng::new(cfg.seed ^ 0x6d61_706c_655f_7131);
     let mut net: Option<Mlp> = None;

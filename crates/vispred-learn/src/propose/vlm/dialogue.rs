@@ -18,8 +18,8 @@ use crate::candidate::Pool;
 pub enum DialogueError {
     #[error("the model: {0}")]
     Model(#[from] VlmError),
-    #[error("{0}")]
-    Prompt(String),
+    #[error(transparent)]
+    Prompt(#[from] super::prompts::PromptError),
     /// The run's request or token budget is spent (`vlm.max_requests`, `vlm.max_tokens`).
     #[error("{0}")]
     Budget(String),

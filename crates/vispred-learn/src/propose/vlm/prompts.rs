@@ -3,7 +3,21 @@
 //! every value used). A prompt keeps its template's name for the provenance of what it made.
 
 use vispred_core::TypeTable;
-use vispred_perception::vlm::template::render;
+use vispred_perception::vlm::template::{TemplateError, render};
+
+/// A prompt that could not be filled: a template missing, or one whose fields and values
+/// disagree (a bug in the code or the template file, never in outside input).
+#[derive(Debug, thiserror::Error)]
+pub enum PromptError {
+    #[error("no prompt template `{0}`")]
+    Missing(&'static str),
+    #[error("prompt template `{name}`")]
+    Render {
+        name: &'static str,
+        #[source]
+        source: TemplateError,
+    },
+}
 
 /// A filled prompt and the template it came from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -24,25 +38,25 @@ pub const TEMPLATES: [(&str, &str); 8] = [
     ("repair_specs", include_str!("../../../prompts/repair_specs.txt")),
 ];
 
-fn fill(name: &'static str, values: &[(&str, &str)]) -> Result<Prompt, String> {
-    let (_, text) = TEMPLATES.iter().find(|(n, _)| *n == name).ok_or_else(|| format!("no template `{name}`"))?;
-    let text = render(text, values).map_err(|e| format!("prompt template `{name}`: {e}"))?;
+fn fill(name: &'static str, values: &[(&str, &str)]) -> Result<Prompt, PromptError> {
+    let (_, text) = TEMPLATES.iter().find(|(n, _)| *n == name).ok_or(PromptError::Missing(name))?;
+    let text = render(text, values).map_err(|source| PromptError::Render { name, source })?;
     Ok(Prompt { template: name, text })
 }
 
 /// S1 step 0: properties that tell successes from failures (sent with the block's images).
-pub fn s1_properties(types: &TypeTable, performance: &str) -> Result<Prompt, String> {
+pub fn s1_properties(types: &TypeTable, performance: &str) -> Result<Prompt, PromptError> {
     fill("s1_properties", &[("types", &type_names(types)), ("performance", performance)])
 }
 
 /// S1 step 1, in the same chat: the properties as predicate specs.
-pub fn s1_specs(types: &TypeTable) -> Result<Prompt, String> {
+pub fn s1_specs(types: &TypeTable) -> Result<Prompt, PromptError> {
     fill("s1_specs", &[("types", &type_names(types))])
 }
 
 /// S2: specs of preconditions and effects from before/after states; `predicates` are the
 /// selected predicates' signatures.
-pub fn s2_specs(types: &TypeTable, predicates: &[String], performance: &str) -> Result<Prompt, String> {
+pub fn s2_specs(types: &TypeTable, predicates: &[String], performance: &str) -> Result<Prompt, PromptError> {
     fill(
         "s2_specs",
         &[("predicates", &predicates.join(", ")), ("types", &type_names(types)), ("performance", performance)],
@@ -50,7 +64,7 @@ pub fn s2_specs(types: &TypeTable, predicates: &[String], performance: &str) -> 
 }
 
 /// S3: logical concepts over `predicates` (each `Signature: meaning`), text only.
-pub fn s3_specs(types: &TypeTable, predicates: &[String]) -> Result<Prompt, String> {
+pub fn s3_specs(types: &TypeTable, predicates: &[String]) -> Result<Prompt, PromptError> {
     fill("s3_specs", &[("predicates", &predicates.join("\n")), ("types", &type_names(types))])
 }
 
@@ -65,7 +79,7 @@ pub struct CodeContext<'a> {
 }
 
 /// Step 2: a program per spec.
-pub fn code(types: &TypeTable, ctx: &CodeContext<'_>, specs: &[String]) -> Result<Prompt, String> {
+pub fn code(types: &TypeTable, ctx: &CodeContext<'_>, specs: &[String]) -> Result<Prompt, PromptError> {
     let examples = if ctx.examples.is_empty() {
         String::new()
     } else {
@@ -85,7 +99,7 @@ pub fn code(types: &TypeTable, ctx: &CodeContext<'_>, specs: &[String]) -> Resul
 }
 
 /// Step 3: specs of derived predicates as `:derived` rules over `predicates` (signatures).
-pub fn rules(types: &TypeTable, predicates: &[String], specs: &[String]) -> Result<Prompt, String> {
+pub fn rules(types: &TypeTable, predicates: &[String], specs: &[String]) -> Result<Prompt, PromptError> {
     fill(
         "rules",
         &[("predicates", &predicates.join("\n")), ("types", &type_names(types)), ("specs", &specs.join("\n"))],
@@ -93,13 +107,13 @@ pub fn rules(types: &TypeTable, predicates: &[String], specs: &[String]) -> Resu
 }
 
 /// The repair round: each problem on its own line.
-pub fn repair(errors: &[String]) -> Result<Prompt, String> {
+pub fn repair(errors: &[String]) -> Result<Prompt, PromptError> {
     let list: Vec<String> = errors.iter().map(|e| format!("- {e}")).collect();
     fill("repair", &[("errors", &list.join("\n"))])
 }
 
 /// The spec repair round: each unusable spec line with why.
-pub fn repair_specs(problems: &[String]) -> Result<Prompt, String> {
+pub fn repair_specs(problems: &[String]) -> Result<Prompt, PromptError> {
     let list: Vec<String> = problems.iter().map(|e| format!("- {e}")).collect();
     fill("repair_specs", &[("errors", &list.join("\n"))])
 }
