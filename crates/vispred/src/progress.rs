@@ -18,8 +18,7 @@ pub struct Progress {
 impl Progress {
     /// A bar that draws if standard error is a terminal.
     pub fn new() -> Self {
-        // SAFETY: isatty only reads the descriptor's state.
-        let enabled = unsafe { libc::isatty(2) } == 1;
+        let enabled = std::io::IsTerminal::is_terminal(&std::io::stderr());
         Progress { enabled, phase: String::new(), total: 0, done: 0, started: Instant::now(), last_draw: None }
     }
 

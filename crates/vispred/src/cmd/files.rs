@@ -1,5 +1,5 @@
-//! Files the commands read and write: capped text reads, PDDL pairs, run directories and
-//! atomic writes.
+//! Files the commands read and write: capped text reads, PDDL pairs, run directories,
+//! atomic writes and CSV text.
 
 use std::path::Path;
 
@@ -56,4 +56,15 @@ pub fn make_out_dir(flag: &str, dir: &Path, ours: &[&str]) -> Result<(), Exit> {
 /// Writes via a temporary file and a rename, so a crash never leaves half a file.
 pub fn write_atomic(path: &Path, text: &str) -> Result<(), Exit> {
     vispred_learn::model::write_atomic(path, text).map_err(Exit::error)
+}
+
+/// Rows as CSV text (the `csv` crate: fields quoted where they need it).
+pub fn csv_text<R: IntoIterator<Item = Vec<String>>>(header: &[&str], rows: R) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    // Writing to memory cannot fail.
+    w.write_record(header).expect("CSV to memory");
+    for row in rows {
+        w.write_record(&row).expect("CSV to memory");
+    }
+    String::from_utf8(w.into_inner().expect("CSV to memory")).expect("CSV of UTF-8 fields")
 }

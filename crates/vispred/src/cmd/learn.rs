@@ -423,31 +423,47 @@ fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), Exit> {
 /// `learning_curve.json` and `learning_curve.csv`.
 fn write_curve(dir: &Path, curve: &[Iteration]) -> Result<(), Exit> {
     write_atomic(&dir.join("learning_curve.json"), &serde_json::to_string_pretty(curve).expect("curves serialise"))?;
-    let mut csv = String::from(
-        "iteration,candidates,eligible,proposed,strategy,score_kind,score,score_evals,selected,hlas,solve_rate,failed_plans,interactions,states,transitions,failures,wall_s\n",
-    );
-    for it in curve {
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{:.3}\n",
-            it.iteration,
-            it.candidates,
-            it.eligible,
-            it.proposed,
+    let header = [
+        "iteration",
+        "candidates",
+        "eligible",
+        "proposed",
+        "strategy",
+        "score_kind",
+        "score",
+        "score_evals",
+        "selected",
+        "hlas",
+        "solve_rate",
+        "failed_plans",
+        "interactions",
+        "states",
+        "transitions",
+        "failures",
+        "wall_s",
+    ];
+    let rows = curve.iter().map(|it| {
+        vec![
+            it.iteration.to_string(),
+            it.candidates.to_string(),
+            it.eligible.to_string(),
+            it.proposed.to_string(),
             it.strategy.clone().unwrap_or_default(),
             it.score_kind.clone().unwrap_or_default(),
             it.score.map(|s| s.to_string()).unwrap_or_default(),
-            it.score_evals,
+            it.score_evals.to_string(),
             it.selected.join(" "),
-            it.hlas,
-            it.solve_rate,
-            it.failed_plans,
-            it.interactions,
-            it.states,
-            it.transitions,
-            it.failures,
-            it.wall_s
-        ));
-    }
+            it.hlas.to_string(),
+            it.solve_rate.to_string(),
+            it.failed_plans.to_string(),
+            it.interactions.to_string(),
+            it.states.to_string(),
+            it.transitions.to_string(),
+            it.failures.to_string(),
+            format!("{:.3}", it.wall_s),
+        ]
+    });
+    let csv = super::files::csv_text(&header, rows);
     write_atomic(&dir.join("learning_curve.csv"), &csv)?;
     Ok(())
 }

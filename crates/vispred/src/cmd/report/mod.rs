@@ -114,61 +114,82 @@ pub fn markdown(cells: &[Summary]) -> String {
     out
 }
 
-/// A CSV field: quoted when it holds a comma, quote or newline.
-fn csv(s: &str) -> String {
-    if s.contains([',', '"', '\n']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+/// An optional number as a CSV field (empty when absent).
+fn field(x: Option<f64>) -> String {
+    x.map_or(String::new(), |v| v.to_string())
 }
 
 fn summary_csv(cells: &[Summary]) -> String {
-    let mut out = String::from(
-        "env,approach,seeds,success_mean,success_std,budget_used_pct,nodes_expanded,nodes_generated,time_s,interactions,learn_wall_s\n",
-    );
-    let o = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
-    for c in cells {
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            csv(&c.env),
-            csv(&c.approach),
-            c.seeds,
-            c.success.0,
-            c.success.1,
-            o(c.budget_used),
-            o(c.nodes),
-            o(c.generated),
-            o(c.time_s),
-            o(c.interactions),
-            o(c.learn_wall_s)
-        );
-    }
-    out
+    let header = [
+        "env",
+        "approach",
+        "seeds",
+        "success_mean",
+        "success_std",
+        "budget_used_pct",
+        "nodes_expanded",
+        "nodes_generated",
+        "time_s",
+        "interactions",
+        "learn_wall_s",
+    ];
+    crate::cmd::files::csv_text(
+        &header,
+        cells.iter().map(|c| {
+            vec![
+                c.env.clone(),
+                c.approach.clone(),
+                c.seeds.to_string(),
+                c.success.0.to_string(),
+                c.success.1.to_string(),
+                field(c.budget_used),
+                field(c.nodes),
+                field(c.generated),
+                field(c.time_s),
+                field(c.interactions),
+                field(c.learn_wall_s),
+            ]
+        }),
+    )
 }
 
 fn runs_csv(runs: &[RunRow]) -> String {
-    let mut out = String::from(
-        "run,env,approach,seed,num_tasks,success_rate,budget_used_pct,mean_nodes,mean_nodes_generated,mean_time_s,interactions,iterations,learn_wall_s\n",
-    );
-    let o = |x: Option<f64>| x.map_or(String::new(), |v| v.to_string());
-    for r in runs {
-        let _ = writeln!(
-            out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.id,
-            csv(&r.env),
-            csv(&r.approach),
-            r.seed,
-            r.num_tasks,
-            r.success_rate,
-            o(r.budget_used_pct),
-            o(r.mean_nodes),
-            o(r.mean_nodes_generated),
-            o(r.mean_time_s),
-            r.interactions.map_or(String::new(), |x| x.to_string()),
-            r.iterations.map_or(String::new(), |x| x.to_string()),
-            o(r.learn_wall_s)
-        );
-    }
-    out
+    let header = [
+        "run",
+        "env",
+        "approach",
+        "seed",
+        "num_tasks",
+        "success_rate",
+        "budget_used_pct",
+        "mean_nodes",
+        "mean_nodes_generated",
+        "mean_time_s",
+        "interactions",
+        "iterations",
+        "learn_wall_s",
+    ];
+    let int = |x: Option<u64>| x.map_or(String::new(), |v| v.to_string());
+    crate::cmd::files::csv_text(
+        &header,
+        runs.iter().map(|r| {
+            vec![
+                r.id.to_string(),
+                r.env.clone(),
+                r.approach.clone(),
+                r.seed.to_string(),
+                r.num_tasks.to_string(),
+                r.success_rate.to_string(),
+                field(r.budget_used_pct),
+                field(r.mean_nodes),
+                field(r.mean_nodes_generated),
+                field(r.mean_time_s),
+                int(r.interactions),
+                int(r.iterations),
+                field(r.learn_wall_s),
+            ]
+        }),
+    )
 }
 
 /// Environments and approaches of `runs`, in the paper's order.
@@ -356,6 +377,7 @@ mod tests {
         assert_eq!(cells[0].nodes, None);
         let md = markdown(&cells);
         assert!(md.contains("| cover | ours | 2 | 75.0 ± 25.0 | 50.0 | — | — | 0.500 | 150 | — |"), "{md}");
-        assert_eq!(csv("a,b"), "\"a,b\"");
+        let text = crate::cmd::files::csv_text(&["a", "b"], [vec!["x,y".to_string(), "say \"hi\"\r".to_string()]]);
+        assert_eq!(text, "a,b\n\"x,y\",\"say \"\"hi\"\"\r\"\n");
     }
 }

@@ -50,8 +50,7 @@ fn cut(s: &str, n: usize) -> String {
 
 impl Board {
     pub fn new(total: usize, workers: usize) -> Board {
-        // SAFETY: isatty only reads the descriptor's state.
-        let tty = unsafe { libc::isatty(2) } == 1;
+        let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
         let state = State { done: 0, failed: 0, workers: (0..workers).map(|_| None).collect(), drawn: 0 };
         Board { total, tty, started: Instant::now(), state: Mutex::new(state) }
     }
