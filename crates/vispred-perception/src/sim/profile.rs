@@ -170,75 +170,15 @@ impl PerceptionProfile {
 
     /// Parses a profile's TOML text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, ProfileError> {
-        let err = |span: Option<Range<usize>>, message: String| ProfileError {
-            file: file.to_string(),
-            line: span.map_or(0, |s| line_of(text, s.start)),
-            message,
-            source: None,
-        };
-        let raw: FileProfile = toml::from_str(text).map_err(|e| err(e.span(), e.message().trim().to_string()))?;
-        let rate = |key: &str, v: &Spanned<f64>| -> Result<f64, ProfileError> {
-            let x = *v.get_ref();
-            if (0.0..=1.0).contains(&x) {
-                Ok(x)
-            } else {
-                Err(err(Some(v.span()), format!("`{key}` = {x}: a rate must be between 0 and 1")))
-            }
-        };
-        let known: Vec<&str> = Relation::ALL.iter().map(|r| r.key()).chain(Property::KEYS).collect();
-        let mut default_rate = 0.0;
-        let mut rates = BTreeMap::new();
-        for (k, v) in &raw.rates {
-            let key = k.get_ref().as_str();
-            let value = rate(&format!("rates.{key}"), v)?;
-            if key == "default" {
-                default_rate = value;
-            } else if known.contains(&key) {
-                rates.insert(key.to_string(), value);
-            } else {
-                return Err(err(
-                    Some(k.span()),
-                    format!("`rates.{key}`: unknown relation or property (known: default, {})", known.join(", ")),
-                ));
-            }
-        }
-        let mut difficulty = Difficulty::default();
-        if let Some(d) = &raw.difficulty {
-            if let Some(v) = &d.small_fraction {
-                difficulty.small_fraction = rate("difficulty.small_fraction", v)?;
-            }
-            if let Some(v) = &d.small_rate {
-                difficulty.small_rate = rate("difficulty.small_rate", v)?;
-            }
-            if let Some(v) = &d.occluded_rate {
-                difficulty.occluded_rate = rate("difficulty.occluded_rate", v)?;
-            }
-        }
-        let mut sight = Sight::default();
-        if let Some(s) = &raw.sight {
-            if let Some(v) = &s.min_in_crop {
-                sight.min_in_crop = rate("sight.min_in_crop", v)?;
-            }
-            if let Some(v) = &s.min_visible {
-                sight.min_visible = rate("sight.min_visible", v)?;
-            }
-            if let Some(v) = &s.unseen {
-                sight.unseen = match v.get_ref().as_str() {
-                    "no" => Unseen::No,
-                    "error" => Unseen::Error,
-                    other => {
-                        return Err(err(
-                            Some(v.span()),
-                            format!("`sight.unseen` = \"{other}\": expected \"no\" or \"error\""),
-                        ));
-                    }
-                }
-            }
-        }
+        let at = Located { text, file };
+        let raw: FileProfile = toml::from_str(text).map_err(|e| at.err(e.span(), e.message().trim().to_string()))?;
+        let (default_rate, rates) = at.rates(&raw.rates)?;
+        let difficulty = raw.difficulty.as_ref().map_or(Ok(Difficulty::default()), |d| at.difficulty(d))?;
+        let sight = raw.sight.as_ref().map_or(Ok(Sight::default()), |s| at.sight(s))?;
         if let Some(n) = &raw.name
             && n.get_ref().chars().any(char::is_control)
         {
-            return Err(err(Some(n.span()), "`name` contains a control character".into()));
+            return Err(at.err(Some(n.span()), "`name` contains a control character".into()));
         }
         let name = raw.name.as_ref().map(|n| n.get_ref().clone()).unwrap_or_else(|| file.to_string());
         let mut p = PerceptionProfile {
@@ -294,6 +234,93 @@ impl PerceptionProfile {
 }
 
 /// The 1-based line of byte `offset` in `text`.
+/// A profile's text and the name of its file: where errors are located.
+struct Located<'a> {
+    text: &'a str,
+    file: &'a str,
+}
+
+impl Located<'_> {
+    fn err(&self, span: Option<Range<usize>>, message: String) -> ProfileError {
+        ProfileError {
+            file: self.file.to_string(),
+            line: span.map_or(0, |s| line_of(self.text, s.start)),
+            message,
+            source: None,
+        }
+    }
+
+    fn rate(&self, key: &str, v: &Spanned<f64>) -> Result<f64, ProfileError> {
+        let x = *v.get_ref();
+        if (0.0..=1.0).contains(&x) {
+            Ok(x)
+        } else {
+            Err(self.err(Some(v.span()), format!("`{key}` = {x}: a rate must be between 0 and 1")))
+        }
+    }
+
+    /// `[rates]`: the default rate and the rate of each relation or property named.
+    fn rates(
+        &self,
+        raw: &BTreeMap<Spanned<String>, Spanned<f64>>,
+    ) -> Result<(f64, BTreeMap<String, f64>), ProfileError> {
+        let known: Vec<&str> = Relation::ALL.iter().map(|r| r.key()).chain(Property::KEYS).collect();
+        let mut default_rate = 0.0;
+        let mut rates = BTreeMap::new();
+        for (k, v) in raw {
+            let key = k.get_ref().as_str();
+            let value = self.rate(&format!("rates.{key}"), v)?;
+            if key == "default" {
+                default_rate = value;
+            } else if known.contains(&key) {
+                rates.insert(key.to_string(), value);
+            } else {
+                return Err(self.err(
+                    Some(k.span()),
+                    format!("`rates.{key}`: unknown relation or property (known: default, {})", known.join(", ")),
+                ));
+            }
+        }
+        Ok((default_rate, rates))
+    }
+
+    fn difficulty(&self, d: &FileDifficulty) -> Result<Difficulty, ProfileError> {
+        let mut difficulty = Difficulty::default();
+        if let Some(v) = &d.small_fraction {
+            difficulty.small_fraction = self.rate("difficulty.small_fraction", v)?;
+        }
+        if let Some(v) = &d.small_rate {
+            difficulty.small_rate = self.rate("difficulty.small_rate", v)?;
+        }
+        if let Some(v) = &d.occluded_rate {
+            difficulty.occluded_rate = self.rate("difficulty.occluded_rate", v)?;
+        }
+        Ok(difficulty)
+    }
+
+    fn sight(&self, s: &FileSight) -> Result<Sight, ProfileError> {
+        let mut sight = Sight::default();
+        if let Some(v) = &s.min_in_crop {
+            sight.min_in_crop = self.rate("sight.min_in_crop", v)?;
+        }
+        if let Some(v) = &s.min_visible {
+            sight.min_visible = self.rate("sight.min_visible", v)?;
+        }
+        if let Some(v) = &s.unseen {
+            sight.unseen = match v.get_ref().as_str() {
+                "no" => Unseen::No,
+                "error" => Unseen::Error,
+                other => {
+                    return Err(
+                        self.err(Some(v.span()), format!("`sight.unseen` = \"{other}\": expected \"no\" or \"error\""))
+                    );
+                }
+            }
+        }
+        Ok(sight)
+    }
+}
+
 fn line_of(text: &str, offset: usize) -> usize {
     text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
 }
