@@ -11,11 +11,12 @@ use vispred_learn::data::Dataset;
 use vispred_learn::explore::{ExploreConfig, Renders, explore, replay};
 use vispred_learn::hla::LAtom;
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
-use vispred_learn::invent::{InventConfig, Invention, Quiet};
+use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Observer, Quiet};
 use vispred_learn::model::{build_model, model_domain};
 use vispred_learn::operators::{Abstracted, SegmentSource, accepts, clusters, learning_segments, records};
 use vispred_learn::propose::{GrammarConfig, GrammarProposer, RoundInput, Strategy, eligible};
 use vispred_learn::select::{ScoreKind, Scorer, SelectConfig, classify_records, select};
+use vispred_learn::trace::{StopReason, TraceEvent};
 use vispred_learn::truth::Truths;
 
 /// A model that makes every gate task look impossible (Open needs the gate open already)
@@ -275,4 +276,108 @@ fn the_loop_learns_that_gates_open_once_unlocked_and_is_deterministic() {
     assert_eq!(pddl, pddl2);
     assert_eq!(programs, programs2);
     assert_eq!(learned.set, again.set);
+}
+
+/// Keeps every trace event and curve line.
+#[derive(Default)]
+struct Recorder {
+    events: Vec<TraceEvent>,
+    curve: Vec<Iteration>,
+}
+
+impl Observer for Recorder {
+    fn phase(&mut self, _: &str, _: usize) {}
+    fn tick(&mut self) {}
+    fn iteration(&mut self, it: &Iteration, _: &Checkpoint) {
+        self.curve.push(it.clone());
+    }
+    fn trace(&mut self, event: &TraceEvent) {
+        self.events.push(event.clone());
+    }
+}
+
+fn trace_gates() -> (Recorder, vispred_learn::invent::Learned, usize) {
+    let env = Gates::new(2);
+    let tasks = env.tasks(Split::Train, 6, 3).unwrap();
+    let cfg = InventConfig {
+        grammar: GrammarConfig { vocabulary: false, ..GrammarConfig::default() },
+        trace_top: 3,
+        ..InventConfig::default()
+    };
+    let mut inv = Invention::new(&env, tasks, cfg, perception(), None).unwrap();
+    let mut rec = Recorder::default();
+    let learned = inv.run(None, &mut rec).unwrap();
+    let given = inv.pool().iter().filter(|(_, c)| c.template == vispred_learn::candidate::Template::Given).count();
+    (rec, learned, given)
+}
+
+#[test]
+fn the_loop_traces_why_it_learned_what_it_learned() {
+    let (rec, learned, given) = trace_gates();
+    let ev = &rec.events;
+    assert!(
+        matches!(ev[0], TraceEvent::IterationStart { iteration: 0, strategy: None, proposes: false }),
+        "{:?}",
+        ev[0]
+    );
+    assert!(matches!(ev[1], TraceEvent::Explored { iteration: 0, .. }), "{:?}", ev[1]);
+    let last = rec.curve.len() - 1;
+    assert!(last >= 1, "the loop learned something");
+    for ite in 1..=last {
+        let of: Vec<&TraceEvent> = ev.iter().filter(|e| e.iteration() == ite).collect();
+        assert!(matches!(of[0], TraceEvent::IterationStart { proposes, .. } if *proposes == rec.curve[ite].proposed));
+        assert_eq!(
+            of.iter().filter(|e| matches!(e, TraceEvent::Proposed { .. })).count(),
+            rec.curve[ite].proposed as usize
+        );
+        let Some(TraceEvent::Scored { top, evaluations, .. }) =
+            of.iter().find(|e| matches!(e, TraceEvent::Scored { .. }))
+        else {
+            panic!("iteration {ite} scored nothing: {of:?}")
+        };
+        assert!(!top.is_empty() && top.len() <= 3, "{top:?}");
+        assert!(top.windows(2).all(|w| w[0].score <= w[1].score), "best first: {top:?}");
+        assert_eq!(*evaluations, rec.curve[ite].score_evals);
+        let Some(TraceEvent::Selected { set, score, why, per_skill, .. }) =
+            of.iter().find(|e| matches!(e, TraceEvent::Selected { .. }))
+        else {
+            panic!("iteration {ite} selected nothing")
+        };
+        assert_eq!(set[..], rec.curve[ite].selected[given..], "the selected set, Ψ0 omitted");
+        assert_eq!(*score, rec.curve[ite].score);
+        assert_eq!(top[0].score, *score, "the selected set is the best scored");
+        assert!(why.contains("lowest classification score"), "{why}");
+        assert!(!per_skill.is_empty());
+        let hlas = of.iter().filter(|e| matches!(e, TraceEvent::Hla { .. })).count();
+        assert_eq!(hlas, rec.curve[ite].hlas);
+        assert!(matches!(
+            of.iter().rev().find(|e| !matches!(e, TraceEvent::Stopped { .. })),
+            Some(TraceEvent::Explored { .. })
+        ));
+    }
+    let Some(TraceEvent::Stopped { reason, best_iteration, solve_rate, failed_plans, iteration }) = ev.last() else {
+        panic!("the trace ends with the stop: {:?}", ev.last())
+    };
+    assert_eq!(*reason, StopReason::NoFailedPlans);
+    assert_eq!((*iteration, *solve_rate, *failed_plans), (last, learned.solve_rate, learned.failed_plans));
+    assert!(*best_iteration <= last && *best_iteration >= 1);
+    // Open's lock precondition is there because failures on locked gates showed it.
+    let opens: Vec<&TraceEvent> = ev
+        .iter()
+        .filter(|e| matches!(e, TraceEvent::Hla { iteration, skill, .. } if *iteration == *best_iteration && skill == "Open"))
+        .collect();
+    let locked = opens.iter().find_map(|e| match e {
+        TraceEvent::Hla { preconditions, .. } => preconditions.iter().find(|p| p.atom.starts_with("locked_")),
+        _ => None,
+    });
+    let locked = locked.unwrap_or_else(|| panic!("Open needs the lock: {opens:?}"));
+    assert!(locked.rules_out > 0 && !locked.failures.is_empty(), "{locked:?}");
+    assert!(locked.failures.iter().all(|f| f.skill.starts_with("Open(")), "{locked:?}");
+    // Every event is one JSON line that reads back; a second run traces the same.
+    for e in ev {
+        let line = serde_json::to_string(e).unwrap();
+        assert!(!line.contains('\n'));
+        assert_eq!(&serde_json::from_str::<TraceEvent>(&line).unwrap(), e);
+    }
+    assert_eq!(trace_gates().0.events, rec.events, "the trace is deterministic");
 }
