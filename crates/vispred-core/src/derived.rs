@@ -73,10 +73,7 @@ impl DerivedSet {
     pub fn new(rules: Vec<DerivedRule>, preds: &PredicateTable) -> Result<Self, CoreError> {
         for r in &rules {
             if preds.pred(r.pred).kind != PredicateKind::Derived {
-                return Err(CoreError::Invalid(format!(
-                    "`{}` has a :derived rule but is not declared as a derived predicate",
-                    preds.name(r.pred)
-                )));
+                return Err(CoreError::NotDerived { pred: preds.name(r.pred).to_string() });
             }
         }
         let strata_of_preds = stratify(&rules, preds)?;

@@ -41,8 +41,16 @@ pub enum CoreError {
         "derived predicates are not stratifiable: {cycle} (negation, `forall`, `imply` and `count` must only look at lower strata)"
     )]
     NotStratifiable { cycle: String },
-    #[error("{0}")]
-    Invalid(String),
+    #[error("`{pred}` has a :derived rule but is not declared as a derived predicate")]
+    NotDerived { pred: String },
+    #[error("type {name}: parent type index {parent} does not exist")]
+    NoSuchParent { name: String, parent: u32 },
+    #[error("the root type `object` cannot have a parent")]
+    RootParent,
+    #[error("type hierarchy cycle: {ty} would become its own ancestor")]
+    TypeCycle { ty: String },
+    #[error("predicate {pred} has {arity} parameters; at most {max} are supported", max = crate::atom::MAX_ARITY)]
+    TooManyParams { pred: String, arity: usize },
 }
 
 /// An error and its sources on one line, `error: cause: root cause`, for where an error is

@@ -56,12 +56,7 @@ impl PredicateTable {
             return Err(CoreError::Duplicate { what: "predicate", name: pred.name });
         }
         if pred.params.len() > crate::atom::MAX_ARITY {
-            return Err(CoreError::Invalid(format!(
-                "predicate {} has {} parameters; at most {} are supported",
-                pred.name,
-                pred.params.len(),
-                crate::atom::MAX_ARITY
-            )));
+            return Err(CoreError::TooManyParams { arity: pred.params.len(), pred: pred.name });
         }
         let id = PredicateId(self.preds.len() as u32);
         self.by_name.insert(pred.name.to_lowercase(), id);
@@ -127,7 +122,11 @@ mod tests {
     fn an_arity_past_the_atom_size_is_refused() {
         let mut table = PredicateTable::new();
         assert!(table.add(pred("wide", crate::atom::MAX_ARITY)).is_ok());
-        assert!(matches!(table.add(pred("wider", crate::atom::MAX_ARITY + 1)), Err(CoreError::Invalid(_))));
+        let too_many = crate::atom::MAX_ARITY + 1;
+        assert_eq!(
+            table.add(pred("wider", too_many)),
+            Err(CoreError::TooManyParams { pred: "wider".into(), arity: too_many })
+        );
         assert_eq!(table.get("wider"), None);
     }
 }

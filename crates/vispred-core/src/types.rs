@@ -84,7 +84,7 @@ impl TypeTable {
         }
         let parent = parent.unwrap_or(TypeId::OBJECT);
         if parent.index() >= self.types.len() {
-            return Err(CoreError::Invalid(format!("type {name}: parent type index {} does not exist", parent.0)));
+            return Err(CoreError::NoSuchParent { name: name.to_string(), parent: parent.0 });
         }
         let id = TypeId(self.types.len() as u32);
         self.types.push(Type { name: name.to_string(), parent: Some(parent), features });
@@ -96,13 +96,10 @@ impl TypeTable {
     /// parent before declaring it. Refuses to create a cycle.
     pub fn set_parent(&mut self, ty: TypeId, parent: TypeId) -> Result<(), CoreError> {
         if ty == TypeId::OBJECT {
-            return Err(CoreError::Invalid("the root type `object` cannot have a parent".into()));
+            return Err(CoreError::RootParent);
         }
         if self.is_subtype(parent, ty) {
-            return Err(CoreError::Invalid(format!(
-                "type hierarchy cycle: {} would become its own ancestor",
-                self.name(ty)
-            )));
+            return Err(CoreError::TypeCycle { ty: self.name(ty).to_string() });
         }
         self.types[ty.index()].parent = Some(parent);
         Ok(())
