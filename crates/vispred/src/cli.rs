@@ -10,6 +10,11 @@ use vispred_plan::{HeuristicKind, SearchKind};
 #[derive(Parser, Debug)]
 #[command(name = "vispred", version, propagate_version = true)]
 pub struct Cli {
+    /// Show the libraries' log on standard error: -v info, -vv debug, -vvv trace (default:
+    /// warnings). RUST_LOG, as tracing-subscriber's EnvFilter reads it (`vispred_learn=debug`),
+    /// overrides it.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
     #[command(subcommand)]
     pub command: Command,
 }
