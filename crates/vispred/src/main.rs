@@ -44,6 +44,7 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(e) => return clap_exit(e),
     };
+    log_to_stderr(cli.verbose);
     match cmd::run(cli) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
@@ -51,6 +52,22 @@ fn main() -> ExitCode {
             ExitCode::from(e.code)
         }
     }
+}
+
+/// Library `tracing` events go to standard error (standard output may be a plan file or the
+/// sandbox worker's protocol), filtered by `RUST_LOG` if it is set, else by `-v`.
+fn log_to_stderr(verbose: u8) {
+    use tracing_subscriber::EnvFilter;
+    let level = match verbose {
+        0 => "warn",
+        1 => "info",
+        2 => "debug",
+        _ => "trace",
+    };
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
+    // A second subscriber cannot be set; there is none before this one.
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).try_init();
 }
 
 /// The longest error message printed whole; a longer one (a 10 KB name echoed back) is cut.

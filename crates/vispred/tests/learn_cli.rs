@@ -1,6 +1,7 @@
 //! End-to-end tests of `vispred learn` and `vispred eval --model`: a small learning run on
 //! Cover writes a model that plans, evaluates and exports; two runs give the same model byte
-//! for byte; a run killed with SIGKILL resumes to the same model; bad input is one clear line.
+//! for byte; a run killed with SIGKILL resumes to the same model and trace; bad input is one
+//! clear line.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -147,14 +148,21 @@ fn a_run_killed_with_sigkill_resumes_to_the_same_model() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert_eq!(model_files(&whole.join("model")), model_files(&killed.join("model")));
     assert_eq!(json(&whole.join("results.json"))["success_rate"], json(&killed.join("results.json"))["success_rate"]);
+    // The trace continues after the last finished iteration: the same events as the run
+    // that was not interrupted, each once.
+    let trace = |dir: &Path| std::fs::read_to_string(dir.join("trace.jsonl")).unwrap();
+    assert_eq!(trace(&whole), trace(&killed));
+    assert_eq!(trace(&whole).matches("\"event\":\"stopped\"").count(), 1);
     // The whole run probed a dropped precondition; resuming it from its finished record
     // replays every exploration, probes included, to the same model.
     let probes = json(&whole.join("checkpoint.json"))["probes"].clone();
     assert!(probes.as_array().unwrap().iter().any(|p| !p.as_array().unwrap().is_empty()), "{probes}");
     let model = model_files(&whole.join("model"));
+    let before = trace(&whole);
     let o = learn("blocks", &whole, &cache, &["--set", "learn.iterations=4", "--resume"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert_eq!(model, model_files(&whole.join("model")));
+    assert_eq!(before, trace(&whole), "a finished run's trace stays as it was");
 }
 
 #[test]

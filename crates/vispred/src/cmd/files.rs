@@ -23,7 +23,10 @@ pub fn read_pddl(domain: &Path, problem: &Path) -> Result<(vispred_core::Domain,
 }
 
 /// The files that mark a directory as one of vispred's run directories.
-pub const RUN_DIR_FILES: [&str; 5] = ["config.toml", "checkpoint.json", "results.json", "log.txt", ".lock"];
+pub const RUN_DIR_FILES: [&str; 6] = ["config.toml", "checkpoint.json", "results.json", "log.txt", ".lock", TRACE_FILE];
+
+/// The learning trace in a run directory (see `cmd::trace`).
+pub const TRACE_FILE: &str = "trace.jsonl";
 
 /// Creates the output directory `dir` (given with `flag`, e.g. `--out`) after checking it is one vispred may write
 /// into: a new or empty directory, or one that already has one of `ours` (a file vispred

@@ -1,7 +1,8 @@
 //! `vispred learn`: online predicate invention on an environment's training tasks, then
 //! evaluation of the learned model on its test tasks. The run directory gets the model
 //! (`model/domain.pddl`, `model/predicates/*.star`, `model/model.json`), the learning curve
-//! (`learning_curve.json`, `.csv`), a checkpoint for `--resume`, and `results.json`.
+//! (`learning_curve.json`, `.csv`), the learning trace (`trace.jsonl`), a checkpoint for
+//! `--resume`, and `results.json`.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -12,12 +13,14 @@ use vispred_core::{Environment, Split};
 use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Observer};
 use vispred_learn::model::{LearnedModel, build_model, write_atomic};
 use vispred_learn::operators::FinalLearner;
+use vispred_learn::trace::TraceEvent;
 use vispred_learn::truth::Perception;
 use vispred_sim::{LearnerView, SimEnvironment};
 
 use super::evaluate::{evaluate_model, solvable_flags, summary_line};
 use super::files::{RUN_DIR_FILES, make_out_dir};
 use super::setup;
+use super::trace::TraceWriter;
 use crate::cli::LearnArgs;
 use crate::config::Settings;
 use crate::exit::Exit;
@@ -139,10 +142,17 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     if let Some((client, _)) = &vlm {
         inv = inv.with_vlm(client.as_ref());
     }
+    let resumed_through = resume.as_ref().and_then(|c| c.curve.last()).map(|it| it.iteration);
+    let trace = TraceWriter::open(&out_dir, resumed_through)?;
     let mut printer = Printer { progress: Progress::new() };
     let learned = {
-        let mut obs =
-            CheckpointingObserver { inner: &mut printer, path: &checkpoint_path, out_dir: &out_dir, error: None };
+        let mut obs = CheckpointingObserver {
+            inner: &mut printer,
+            path: &checkpoint_path,
+            out_dir: &out_dir,
+            trace,
+            error: None,
+        };
         let result = inv.run(resume, &mut obs);
         // What the model was asked is kept whether or not the run finished.
         if let Some(p) = inv.vlm_proposer() {
@@ -376,12 +386,13 @@ fn profile_json(p: &crate::cli::PerceptionArgs, seed: u64) -> Value {
     }
 }
 
-/// Prints every finished iteration and saves the checkpoint after it.
+/// Prints every finished iteration and saves the checkpoint after it; writes the trace.
 struct CheckpointingObserver<'a> {
     inner: &'a mut Printer,
     path: &'a Path,
     /// Where `transcript.md` goes, rewritten after each proposal batch.
     out_dir: &'a Path,
+    trace: TraceWriter,
     error: Option<Exit>,
 }
 
@@ -400,6 +411,11 @@ impl Observer for CheckpointingObserver<'_> {
     }
     fn proposed(&mut self, proposer: &vispred_learn::propose::vlm::round::VlmProposer) {
         if let Err(e) = write_transcript(self.out_dir, proposer) {
+            self.error.get_or_insert(e);
+        }
+    }
+    fn trace(&mut self, event: &TraceEvent) {
+        if let Err(e) = self.trace.write(event) {
             self.error.get_or_insert(e);
         }
     }

@@ -13,6 +13,7 @@ mod render;
 mod report;
 pub mod setup;
 mod sweep;
+mod trace;
 mod validate;
 mod vlm;
 
