@@ -263,51 +263,14 @@ impl RelaxedTask {
         };
         // Every negative condition gets its fact (or is found free) before operators are built,
         // so actions know which `not p` facts their deletes add.
-        let mut needed: Vec<FactId> = task.goal_neg.clone();
-        for a in &task.actions {
-            needed.extend(&a.pre_neg);
-            a.effects.iter().for_each(|e| needed.extend(&e.cond_neg));
-        }
-        for s in &task.axiom_strata {
-            for r in s {
-                needed.extend(&r.neg);
-            }
-        }
-        needed.sort_unstable();
-        needed.dedup();
-        for &f in &needed {
+        for f in negated_conditions(task) {
             b.neg(f);
         }
         // Operators, then axioms, then negated axioms (Fast Downward's order; ties between
         // equally cheap supporters follow it).
         let duals = std::mem::take(&mut b.ops);
-        let mut ops = Vec::with_capacity(task.actions.len() + duals.len());
-        for (i, a) in task.actions.iter().enumerate() {
-            let mut pre: Vec<u32> = a.pre_pos.clone();
-            pre.extend(a.pre_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
-            let mut eff: Vec<u32> = a.add.clone();
-            eff.extend(a.del.iter().filter_map(|&f| b.neg_id[f as usize]));
-            // One operator per conditional effect, as Fast Downward's unary operators: the
-            // action's precondition plus the effect's condition.
-            let effect_ops: Vec<_> = a
-                .effects
-                .iter()
-                .map(|e| {
-                    let mut e_pre = pre.clone();
-                    e_pre.extend(&e.cond_pos);
-                    e_pre.extend(e.cond_neg.iter().filter_map(|&f| b.neg_id[f as usize]));
-                    let mut e_eff = e.add.clone();
-                    e_eff.extend(e.del.iter().filter_map(|&f| b.neg_id[f as usize]));
-                    (e_pre, e_eff, a.cost, i as u32)
-                })
-                .filter(|op| !op.1.is_empty())
-                .collect();
-            // An operator without effects supports nothing (goal relevance leaves many).
-            if !eff.is_empty() {
-                ops.push((pre, eff, a.cost, i as u32));
-            }
-            ops.extend(effect_ops);
-        }
+        let mut ops = action_ops(task, &b.neg_id);
+        ops.reserve(duals.len());
         for s in &task.axiom_strata {
             for r in s {
                 let mut pre: Vec<u32> = r.pos.clone();
@@ -417,6 +380,57 @@ impl RelaxedTask {
             }
         }
     }
+}
+
+/// The facts some condition needs false (the goal's, actions' and effects' negative
+/// conditions, and negated axiom bodies), ascending.
+fn negated_conditions(task: &GroundTask) -> Vec<FactId> {
+    let mut needed: Vec<FactId> = task.goal_neg.clone();
+    for a in &task.actions {
+        needed.extend(&a.pre_neg);
+        a.effects.iter().for_each(|e| needed.extend(&e.cond_neg));
+    }
+    for s in &task.axiom_strata {
+        for r in s {
+            needed.extend(&r.neg);
+        }
+    }
+    needed.sort_unstable();
+    needed.dedup();
+    needed
+}
+
+/// The actions' operators in action order: the action's own (when it has effects), then one
+/// per conditional effect. `neg_id[f]`: the fact standing for `not f`, if any.
+fn action_ops(task: &GroundTask, neg_id: &[Option<u32>]) -> Vec<(Vec<u32>, Vec<u32>, u32, u32)> {
+    let mut ops = Vec::with_capacity(task.actions.len());
+    for (i, a) in task.actions.iter().enumerate() {
+        let mut pre: Vec<u32> = a.pre_pos.clone();
+        pre.extend(a.pre_neg.iter().filter_map(|&f| neg_id[f as usize]));
+        let mut eff: Vec<u32> = a.add.clone();
+        eff.extend(a.del.iter().filter_map(|&f| neg_id[f as usize]));
+        // One operator per conditional effect, as Fast Downward's unary operators: the
+        // action's precondition plus the effect's condition.
+        let effect_ops: Vec<_> = a
+            .effects
+            .iter()
+            .map(|e| {
+                let mut e_pre = pre.clone();
+                e_pre.extend(&e.cond_pos);
+                e_pre.extend(e.cond_neg.iter().filter_map(|&f| neg_id[f as usize]));
+                let mut e_eff = e.add.clone();
+                e_eff.extend(e.del.iter().filter_map(|&f| neg_id[f as usize]));
+                (e_pre, e_eff, a.cost, i as u32)
+            })
+            .filter(|op| !op.1.is_empty())
+            .collect();
+        // An operator without effects supports nothing (goal relevance leaves many).
+        if !eff.is_empty() {
+            ops.push((pre, eff, a.cost, i as u32));
+        }
+        ops.extend(effect_ops);
+    }
+    ops
 }
 
 #[cfg(test)]
