@@ -65,6 +65,17 @@ pub(super) struct Schema<'a> {
     pub seed: Option<(usize, usize)>,
 }
 
+/// The schemas of a model: actions first, then rules (schema i < n_actions is action i), then
+/// conditional effects (schema n_actions + n_rules + k is `effect_of[k]`, an (action, effect)
+/// pair). `readers[p]`: the schemas joining predicate p; `seeded[a]`: the effect schemas of
+/// action a.
+struct Schemas<'a> {
+    schemas: Vec<Schema<'a>>,
+    effect_of: Vec<(usize, usize)>,
+    readers: Vec<Vec<usize>>,
+    seeded: Vec<Vec<usize>>,
+}
+
 pub(crate) struct Reach {
     pub facts: FactDb,
     /// Reachable (action, parameter binding) pairs, in discovery order.
@@ -211,17 +222,12 @@ impl<'a> Grounder<'a> {
         Schema { var_types, slots, pos: ordered, filters, seed }
     }
 
-    /// The reachable facts and instances, or the budget's error once `meter` runs out.
-    pub fn run(&self, meter: &mut Meter) -> Result<Reach, PlanError> {
+    /// Every schema the fixpoint joins, and whom to wake when a predicate gains a fact or an
+    /// action an instance.
+    fn schemas(&self) -> Schemas<'a> {
         let norm = self.norm;
-        let mut facts = FactDb::new(norm.preds.len());
-        let mut sorted_init: Vec<GroundAtom> = self.init.iter().copied().collect();
-        sorted_init.sort_unstable();
-        for a in sorted_init {
-            facts.insert(a);
-        }
         // Actions first, then rules: schema i < n_actions is action i.
-        let mut schemas: Vec<Schema<'_>> = Vec::new();
+        let mut schemas: Vec<Schema<'a>> = Vec::new();
         for a in &norm.actions {
             schemas.push(self.schema(&a.var_types, (0..a.num_params as Slot).collect(), &a.pre, None));
         }
@@ -238,11 +244,9 @@ impl<'a> Grounder<'a> {
                 effect_of.push((ai, ei));
             }
         }
-        let n_actions = norm.actions.len();
-        let n_rules = norm.rules.len();
         // Who joins again when a predicate gains a fact, or an action an instance.
         let mut readers: Vec<Vec<usize>> = vec![Vec::new(); norm.preds.len()];
-        let mut seeded: Vec<Vec<usize>> = vec![Vec::new(); n_actions];
+        let mut seeded: Vec<Vec<usize>> = vec![Vec::new(); norm.actions.len()];
         for (si, schema) in schemas.iter().enumerate() {
             for a in &schema.pos {
                 let r = &mut readers[a.pred as usize];
@@ -254,6 +258,21 @@ impl<'a> Grounder<'a> {
                 seeded[ai].push(si);
             }
         }
+        Schemas { schemas, effect_of, readers, seeded }
+    }
+
+    /// The reachable facts and instances, or the budget's error once `meter` runs out.
+    pub fn run(&self, meter: &mut Meter) -> Result<Reach, PlanError> {
+        let norm = self.norm;
+        let mut facts = FactDb::new(norm.preds.len());
+        let mut sorted_init: Vec<GroundAtom> = self.init.iter().copied().collect();
+        sorted_init.sort_unstable();
+        for a in sorted_init {
+            facts.insert(a);
+        }
+        let Schemas { schemas, effect_of, readers, seeded } = self.schemas();
+        let n_actions = norm.actions.len();
+        let n_rules = norm.rules.len();
         let mut seen_effects: FxHashSet<(usize, usize, Vec<u32>)> = FxHashSet::default();
         // Reachable parameter bindings of the actions that have conditional effects.
         let mut instances_of: Vec<Vec<Vec<u32>>> = vec![Vec::new(); n_actions];
