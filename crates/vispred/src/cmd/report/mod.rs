@@ -6,6 +6,7 @@
 
 mod model_page;
 mod plots;
+mod timeline;
 
 use std::fmt::Write as _;
 

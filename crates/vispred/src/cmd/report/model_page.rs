@@ -2,7 +2,8 @@
 //! rule, origin and cost), its HLAs in PDDL, and for each predicate a labelled example image
 //! where it is true and one where it is false. The examples come from the run's own data —
 //! the plans its checkpoint recorded, replayed in the simulator — classified by the model
-//! itself, as a robot running it would see them.
+//! itself, as a robot running it would see them. Last, the run's learning trace as a timeline
+//! ([`super::timeline`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -19,10 +20,11 @@ use vispred_sim::{LearnerView, SimEnvironment};
 
 use crate::exit::Exit;
 use crate::cli::PerceptionArgs;
+use crate::cmd::files::TRACE_FILE;
 use crate::cmd::setup;
 
 /// HTML-escapes `s`.
-fn esc(s: &str) -> String {
+pub(super) fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
@@ -225,6 +227,12 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
         );
         html = html.replacen("<h2>Predicates</h2>", &note, 1);
     }
+    let trace = match vispred_core::input::read_text(&run_dir.join(TRACE_FILE), vispred_core::input::Cap::JSON) {
+        Ok(text) => super::timeline::events(&text),
+        Err(vispred_core::input::InputError::NotFound { .. }) => Vec::new(),
+        Err(e) => return Err(e.into()),
+    };
+    html = html.replacen("</body>", &format!("{}</body>", super::timeline::section(&trace)), 1);
     let path = out.join(format!("{name}.html"));
     crate::cmd::files::write_atomic(&path, &html)?;
     Ok(path)
