@@ -7,7 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use common::temp_dir;
+use common::{temp_dir, text};
 
 /// Two rooms; `move` goes either way. A ball can be carried only if it starts in a room.
 const DOMAIN: &str = "(define (domain rooms)
@@ -35,10 +35,6 @@ fn vispred(args: &[&str]) -> Output {
         .env_remove("VISPRED_BENCHMARKS")
         .output()
         .expect("run vispred")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 fn s(p: &Path) -> &str {

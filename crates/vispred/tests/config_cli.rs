@@ -3,21 +3,12 @@
 //! files are one clear line naming the file, line and key (exit 2), and `config keys`.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
 
-use common::temp_dir;
+use common::{temp_dir, text, vispred_fresh};
 use serde_json::Value;
-
-fn vispred(args: &[&str]) -> Output {
-    let cache = temp_dir("config-cache");
-    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", &cache).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
 
 fn results(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
@@ -27,7 +18,7 @@ fn learn(config: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args =
         vec!["learn", "--env", "cover", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
-    vispred(&args)
+    vispred_fresh(&args)
 }
 
 #[test]
@@ -100,7 +91,7 @@ fn bad_config_files_are_one_line_naming_the_file_line_and_key() {
 
 #[test]
 fn config_keys_lists_every_setting_with_type_and_default() {
-    let o = vispred(&["config", "keys"]);
+    let o = vispred_fresh(&["config", "keys"]);
     assert_eq!(o.status.code(), Some(0));
     let t = text(&o);
     for key in ["plan.budget", "learn.iterations", "vlm.max_requests", "maple.cycles", "experiment.seeds"] {
@@ -131,7 +122,7 @@ fn documented() -> Vec<(String, String)> {
 /// `vispred config keys --markdown > docs/settings.md`.
 #[test]
 fn docs_settings_md_is_generated_from_the_table() {
-    let o = vispred(&["config", "keys", "--markdown"]);
+    let o = vispred_fresh(&["config", "keys", "--markdown"]);
     assert_eq!(o.status.code(), Some(0));
     let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/settings.md")).unwrap();
     assert!(
@@ -152,13 +143,13 @@ fn every_documented_key_is_accepted_and_every_accepted_key_documented() {
         for s in &sets {
             args.extend(["--set", s.as_str()]);
         }
-        let o = vispred(&args);
+        let o = vispred_fresh(&args);
         assert_eq!(o.status.code(), Some(0), "{env}: {}", text(&o));
     }
-    let o = vispred(&["envs", "describe", "cover", "--set", "learn.undocumented=1"]);
+    let o = vispred_fresh(&["envs", "describe", "cover", "--set", "learn.undocumented=1"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     // The keys the `--set` help of learn names are the documented ones of its tables.
-    let help = text(&vispred(&["learn", "--help"]));
+    let help = text(&vispred_fresh(&["learn", "--help"]));
     let named: Vec<&str> = help
         .lines()
         .filter_map(|l| l.trim().split_once(" = ").map(|(k, _)| k))

@@ -1,16 +1,12 @@
 //! End-to-end tests of the environment commands: `envs`, `render`, `predicate eval`, `eval`.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
 
-use common::temp_dir;
+use common::{temp_dir, vispred};
 use serde_json::Value;
-
-fn vispred(args: &[&str], cache: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", cache).output().unwrap()
-}
 
 fn out(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

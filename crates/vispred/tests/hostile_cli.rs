@@ -3,20 +3,12 @@
 //! are refused at once, settings out of range are one clear error, and nothing panics.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
 
-use common::temp_dir;
+use common::{temp_dir, text, vispred};
 use serde_json::Value;
-
-fn vispred(args: &[&str], cache: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", cache).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
 
 /// The command failed with exit 2 and one `error:` line containing `needle`, no panic.
 fn refused(o: &Output, needle: &str) {

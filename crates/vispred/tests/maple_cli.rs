@@ -4,21 +4,12 @@
 //! distribution only; bad settings are one clear line.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 mod common;
 
-use common::temp_dir;
+use common::{temp_dir, text, vispred_fresh};
 use serde_json::Value;
-
-fn vispred(args: &[&str]) -> Output {
-    let cache = temp_dir("maple-cache");
-    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", &cache).output().unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
 
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
@@ -59,7 +50,7 @@ fn learn_with(env: &str, seed: &str, num_tasks: &str, out: &Path, extra: &[&str]
     for e in extra {
         args.extend(["--set", e]);
     }
-    vispred(&args)
+    vispred_fresh(&args)
 }
 
 #[test]
@@ -78,7 +69,14 @@ fn maple_learns_in_every_environment_and_is_evaluated_in_distribution() {
         let interactions = r["learning"]["interactions"].as_u64().unwrap();
         // Episodes of cycle c run at most 2^(c+1) skills: 6·(2 + 4 + 8) at most.
         assert!(interactions > 0 && interactions <= 84, "{env}: {interactions}");
-        assert!(r["success_rate"].as_f64().unwrap() >= 0.0);
+        // The success rate is the share of the 8 task records that are solved, and the
+        // greedy policy ran at most `maple.horizon` (40) skills on each.
+        let tasks = r["tasks"].as_array().unwrap();
+        assert_eq!(tasks.len(), 8, "{env}");
+        let solved = tasks.iter().filter(|t| t["solved"] == true).count();
+        assert_eq!(r["solved"].as_u64(), Some(solved as u64), "{env}");
+        assert_eq!(r["success_rate"].as_f64(), Some(solved as f64 / 8.0), "{env}");
+        assert!(tasks.iter().all(|t| t["skills_executed"].as_u64().is_some_and(|n| n <= 40)), "{env}: {tasks:?}");
         assert!(out.join("model/maple.json").is_file());
     }
 }
@@ -108,7 +106,7 @@ fn the_same_seed_gives_the_same_weights_and_eval_reruns_the_saved_policy() {
     assert_ne!(weights(&a), weights(&c));
     let e = temp_dir("maple-eval");
     let model = a.join("model");
-    let o = vispred(&[
+    let o = vispred_fresh(&[
         "eval",
         "--env",
         "cover",
@@ -126,7 +124,7 @@ fn the_same_seed_gives_the_same_weights_and_eval_reruns_the_saved_policy() {
         |r: &Value| r["tasks"].as_array().unwrap().iter().map(|t| t["skills_executed"].clone()).collect::<Vec<_>>();
     assert_eq!(skills(&learned), skills(&evaluated));
     // The policy was trained on Cover.
-    let o = vispred(&["eval", "--env", "blocks", "--model", model.to_str().unwrap(), "--out", e.to_str().unwrap()]);
+    let o = vispred_fresh(&["eval", "--env", "blocks", "--model", model.to_str().unwrap(), "--out", e.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("trained on cover, not blocks"), "{}", text(&o));
 }
@@ -136,11 +134,11 @@ fn maple_settings_and_eval_misuse_are_clear_errors() {
     let out = temp_dir("maple-bad");
     for bad in ["maple.cycles=0", "maple.batch=x", "maple.speed=3"] {
         let o =
-            vispred(&["learn", "--env", "cover", "--approach", "maple", "--set", bad, "--out", out.to_str().unwrap()]);
+            vispred_fresh(&["learn", "--env", "cover", "--approach", "maple", "--set", bad, "--out", out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{bad}: {}", text(&o));
         assert!(text(&o).contains(bad.split('=').next().unwrap()), "{}", text(&o));
     }
-    let o = vispred(&["eval", "--env", "cover", "--approach", "maple"]);
+    let o = vispred_fresh(&["eval", "--env", "cover", "--approach", "maple"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("vispred learn --approach maple"), "{}", text(&o));
 }

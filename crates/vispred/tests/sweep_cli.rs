@@ -9,7 +9,7 @@ use std::time::Duration;
 
 mod common;
 
-use common::temp_dir;
+use common::{temp_dir, text};
 
 fn quick() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml")
@@ -19,10 +19,6 @@ fn cmd(cache: &Path, args: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_vispred"));
     c.args(args).env("VISPRED_CACHE_DIR", cache);
     c
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 /// A small grid: Cover, two baselines that learn nothing (fast) and `ours` for one seed.

@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use base64::Engine;
 mod common;
 
-use common::{Api, assert_no_key, temp_dir};
+use common::{Api, assert_no_key, temp_dir, text};
 use serde_json::{Value, json};
 
 const KEY: &str = "sk-eval-test-NEVER-WRITTEN-913";
@@ -129,10 +129,6 @@ fn eval(api: Api, base: &str, env: &str, extra: &[&str], cache: &Path, out: &Pat
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or(Value::Null);
     (o, results)
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 #[test]

@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 
 mod common;
 
-use common::{Api, temp_dir};
+use common::{Api, temp_dir, text};
 use serde_json::Value;
 
 const KEY: &str = "sk-names-test-key";
@@ -23,10 +23,6 @@ fn vispred(args: &[&str], cache: &Path) -> Output {
         .env("OPENAI_API_KEY", KEY)
         .output()
         .unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 fn json(path: &Path) -> Value {

@@ -1,13 +1,30 @@
-//! Helpers shared by the CLI tests: scratch directories, the three VLM APIs' reply formats,
-//! a check that no file holds an API key, and a scripted VLM server (`vlm_server`).
+//! Helpers shared by the CLI tests: running the binary, scratch directories, the three VLM
+//! APIs' reply formats, a check that no file holds an API key, and a scripted VLM server
+//! (`vlm_server`).
 #![allow(dead_code)]
 
 pub mod vlm_server;
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde_json::json;
+
+/// Runs the binary with `args`, its perception cache in `cache`.
+pub fn vispred(args: &[&str], cache: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", cache).output().unwrap()
+}
+
+/// Runs the binary with `args` and a cache of its own.
+pub fn vispred_fresh(args: &[&str]) -> Output {
+    vispred(args, &temp_dir("cache"))
+}
+
+/// What a run printed: standard output, then standard error.
+pub fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
 
 /// A fresh, empty directory under the system's temporary folder.
 pub fn temp_dir(name: &str) -> PathBuf {
