@@ -23,6 +23,8 @@ pub mod probe;
 pub mod problem;
 pub mod propose;
 pub mod select;
+#[cfg(test)]
+mod testkit;
 pub mod trace;
 pub mod truth;
 pub mod vila;

@@ -546,3 +546,7 @@ fn native(
         Template::Program { .. } | Template::Given | Template::Derived { .. } => Ok(Some(Vec::new())),
     }
 }
+
+#[cfg(test)]
+#[path = "truth_tests.rs"]
+mod tests;

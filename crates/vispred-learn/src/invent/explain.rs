@@ -218,3 +218,100 @@ fn ruled_out(data: &Dataset, abs: &mut Abstracted<'_>, h: &LearnedHla, i: usize)
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::select::{SelectConfig, select};
+    use crate::testkit::{COLOUR, IS_OPEN, LOCKED, UNLOCKED, gate_records};
+    use crate::trace::ScoredSet;
+
+    /// The `selected` event names the set selection chose, the best other set scored as the
+    /// runner-up (the same set with the distractor, as good but dearer), why it won, and how
+    /// the chosen set's HLAs classify each skill's records.
+    #[test]
+    fn the_selected_event_names_the_set_the_runner_up_and_why() {
+        let kit = gate_records();
+        let cfg = SelectConfig::default();
+        let mut scorer = Scorer::new(&kit.data, &kit.truths, &kit.pool, ScoreKind::Classification, cfg).keeping_top(2);
+        let sel = select(&mut scorer, &[IS_OPEN], &[LOCKED, COLOUR, UNLOCKED]);
+        let TraceEvent::Selected { iteration, set, score, runner_up, why, per_skill } =
+            selected(4, &sel, &scorer, &[IS_OPEN])
+        else {
+            panic!("a selected event")
+        };
+        assert_eq!((iteration, set), (4, vec!["Locked".to_string(), "Unlocked".to_string()]));
+        assert_eq!(score, Some(sel.score));
+        let runner = scorer.top()[1].score;
+        assert_eq!(
+            runner_up,
+            Some(ScoredSet {
+                predicates: vec!["Locked".into(), "Colour".into(), "Unlocked".into()],
+                score: Some(runner),
+                right: Some(7),
+                records: Some(7),
+            })
+        );
+        assert_eq!(
+            why,
+            format!(
+                "this set had the lowest classification score of 13 evaluations, {:.4} (7 of 7 records right), \
+                 against {runner:.4} (7 of 7 records right) for the runner-up (lower is better; of equal scores \
+                 the set found first is kept)",
+                sel.score
+            )
+        );
+        let confusion: Vec<(&str, [usize; 4])> = per_skill
+            .iter()
+            .map(|c| (c.skill.as_str(), [c.true_positives, c.false_negatives, c.false_positives, c.true_negatives]))
+            .collect();
+        assert_eq!(confusion, [("Open", [3, 0, 0, 2]), ("Unlock", [1, 0, 0, 1])]);
+    }
+
+    /// When only the given predicates were scored, there is no runner-up, and the sentence says so.
+    #[test]
+    fn a_lone_root_has_no_runner_up() {
+        let kit = gate_records();
+        let mut scorer =
+            Scorer::new(&kit.data, &kit.truths, &kit.pool, ScoreKind::Classification, SelectConfig::default());
+        let sel = select(&mut scorer, &[IS_OPEN], &[]);
+        let TraceEvent::Selected { set, runner_up, why, .. } = selected(1, &sel, &scorer, &[IS_OPEN]) else {
+            panic!("a selected event")
+        };
+        assert!(set.is_empty());
+        assert_eq!(runner_up, None);
+        assert_eq!(
+            why,
+            format!("the given predicates alone was the only set scored (classification score {:.4})", sel.score)
+        );
+    }
+
+    /// Per precondition of an HLA, the failures of its skill it rules out: Open's
+    /// `Unlocked(?g1)` rules out both failed Opens, Unlock's `Locked(?g1)` the failed Unlock.
+    #[test]
+    fn hla_events_name_the_failures_each_precondition_rules_out() {
+        let kit = gate_records();
+        let scorer = Scorer::new(&kit.data, &kit.truths, &kit.pool, ScoreKind::Classification, SelectConfig::default());
+        let set = [IS_OPEN, LOCKED, UNLOCKED];
+        let mut abs = Abstracted::new(&kit.truths, &set);
+        let hl = scorer.hlas(&mut abs);
+        let events = hlas(2, &kit.pool, &kit.data, &mut abs, &hl, &[], 1);
+        let got: Vec<(String, Vec<(String, usize, usize)>)> = events
+            .iter()
+            .map(|e| match e {
+                TraceEvent::Hla { name, preconditions, .. } => (
+                    name.clone(),
+                    preconditions.iter().map(|p| (p.atom.clone(), p.rules_out, p.failures.len())).collect(),
+                ),
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("Open0".to_string(), vec![("Unlocked(?g1)".to_string(), 2, 1)]),
+                ("Unlock0".to_string(), vec![("Locked(?g1)".to_string(), 1, 1)]),
+            ]
+        );
+    }
+}

@@ -230,3 +230,6 @@ pub fn classify_records(data: &Dataset, hlas: &[LearnedHla], abs: &mut Abstracte
 pub fn typed_objects(data: &Dataset, s: StateIx) -> impl Fn(TypeId) -> Vec<ObjectId> + '_ {
     move |t| objects_of(data.state(s), t)
 }
+
+#[cfg(test)]
+mod tests;
