@@ -124,7 +124,8 @@ fn the_same_seed_gives_the_same_weights_and_eval_reruns_the_saved_policy() {
         |r: &Value| r["tasks"].as_array().unwrap().iter().map(|t| t["skills_executed"].clone()).collect::<Vec<_>>();
     assert_eq!(skills(&learned), skills(&evaluated));
     // The policy was trained on Cover.
-    let o = vispred_fresh(&["eval", "--env", "blocks", "--model", model.to_str().unwrap(), "--out", e.to_str().unwrap()]);
+    let o =
+        vispred_fresh(&["eval", "--env", "blocks", "--model", model.to_str().unwrap(), "--out", e.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("trained on cover, not blocks"), "{}", text(&o));
 }
@@ -133,8 +134,17 @@ fn the_same_seed_gives_the_same_weights_and_eval_reruns_the_saved_policy() {
 fn maple_settings_and_eval_misuse_are_clear_errors() {
     let out = temp_dir("maple-bad");
     for bad in ["maple.cycles=0", "maple.batch=x", "maple.speed=3"] {
-        let o =
-            vispred_fresh(&["learn", "--env", "cover", "--approach", "maple", "--set", bad, "--out", out.to_str().unwrap()]);
+        let o = vispred_fresh(&[
+            "learn",
+            "--env",
+            "cover",
+            "--approach",
+            "maple",
+            "--set",
+            bad,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert_eq!(o.status.code(), Some(2), "{bad}: {}", text(&o));
         assert!(text(&o).contains(bad.split('=').next().unwrap()), "{}", text(&o));
     }

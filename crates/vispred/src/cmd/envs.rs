@@ -3,8 +3,8 @@
 use vispred_core::Split;
 
 use super::setup::{make_env, settings};
-use crate::exit::Exit;
 use crate::cli::EnvsCommand;
+use crate::exit::Exit;
 
 pub fn run(cmd: &EnvsCommand) -> Result<u8, Exit> {
     match cmd {

@@ -126,8 +126,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
                 let max = args.perception.max_per_request as usize;
                 let (perceiver, table) = setup::perceiver(env, programs, backend, cache, max, true)?;
                 write_model(&out_dir, &domain, &sources)?;
-                let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates)
-                    .map_err(Exit::error)?;
+                let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates).map_err(Exit::error)?;
                 Box::new(ModelAbstractor { domain: &domain, classifier })
             };
             // Perception programs look at the image; ground truth needs no render.
@@ -142,8 +141,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     };
     print_summary(args, &report, &model_note);
     let paper_protocol = run.plan.protocol == crate::config::settings::Protocol::Paper;
-    let results =
-        results_json(args, paper_protocol, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
+    let results = results_json(args, paper_protocol, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
     let path = out_dir.join("results.json");
     write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
     println!("results: {}", path.display());

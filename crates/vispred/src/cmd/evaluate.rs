@@ -144,13 +144,9 @@ pub fn model_abstractor<'a>(
         // Programs of a saved model may come from anywhere: they run sandboxed.
         let (perceiver, table) =
             setup::perceiver(env, loaded, backend, cache, perception.max_per_request as usize, false)?;
-        Some(
-            ProgramClassifier::new(perceiver, &table, &model.domain.predicates)
-                .map_err(Exit::error)?,
-        )
+        Some(ProgramClassifier::new(perceiver, &table, &model.domain.predicates).map_err(Exit::error)?)
     };
-    let classifier = ModelClassifier::new(env, &model.domain.predicates, &given, programs)
-        .map_err(Exit::error)?;
+    let classifier = ModelClassifier::new(env, &model.domain.predicates, &given, programs).map_err(Exit::error)?;
     Ok(ModelAbstractor { domain: &model.domain, classifier })
 }
 

@@ -137,8 +137,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     } else {
         None
     };
-    let mut inv = Invention::new(env, train, cfg.clone(), perception, vlm.as_ref().map(|(_, r)| r))
-        .map_err(Exit::error)?;
+    let mut inv =
+        Invention::new(env, train, cfg.clone(), perception, vlm.as_ref().map(|(_, r)| r)).map_err(Exit::error)?;
     if let Some((client, _)) = &vlm {
         inv = inv.with_vlm(client.as_ref());
     }
@@ -165,8 +165,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     };
     write_checkpoint(&checkpoint_path, inv.checkpoint())?;
     let learn_wall = t0.elapsed().as_secs_f64();
-    let model = build_model(inv.pool(), &learned.set, &learned.hlas, &format!("{}-learned", args.env))
-        .map_err(Exit::error)?;
+    let model =
+        build_model(inv.pool(), &learned.set, &learned.hlas, &format!("{}-learned", args.env)).map_err(Exit::error)?;
     let model_dir = out_dir.join("model");
     let provenance = json!({ "env": args.env, "approach": args.approach, "seed": args.seed });
     model.write(&model_dir, provenance).map_err(Exit::error)?;
@@ -320,9 +320,7 @@ fn run_oracle(
         .collect();
     let model = LearnedModel { domain, programs, predicates, env: Some(args.env.clone()) };
     let model_dir = out_dir.join("model");
-    model
-        .write(&model_dir, json!({ "env": args.env, "approach": "oracle" }))
-        .map_err(Exit::error)?;
+    model.write(&model_dir, json!({ "env": args.env, "approach": "oracle" })).map_err(Exit::error)?;
     let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
     let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
     let solvable = solvable_flags(sim.as_ref(), &tasks)?;
@@ -432,8 +430,7 @@ fn read_checkpoint(path: &Path) -> Result<Option<Checkpoint>, Exit> {
 }
 
 fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), Exit> {
-    write_atomic(path, &serde_json::to_string(c).expect("checkpoints serialise"))
-        .map_err(Exit::error)
+    write_atomic(path, &serde_json::to_string(c).expect("checkpoints serialise")).map_err(Exit::error)
 }
 
 /// `learning_curve.json` and `learning_curve.csv`.

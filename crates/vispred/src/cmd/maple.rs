@@ -15,9 +15,9 @@ use vispred_sim::{EnvConfig, LearnerView, SimEnvironment};
 use super::evaluate::solvable_flags;
 use super::files::{read_text, write_atomic};
 use super::setup;
-use crate::exit::Exit;
 use crate::cli::{EvalArgs, LearnArgs};
 use crate::config::Loaded;
+use crate::exit::Exit;
 use crate::progress::Progress;
 
 /// What `model/maple.json` holds: the trained agent and what it was trained with.
@@ -97,9 +97,7 @@ pub fn learn(args: &LearnArgs, loaded: &Loaded, out_dir: &Path, t0: Instant) -> 
     });
     let test_env = in_distribution(&args.env, env_config, &args.set)?;
     let n_test = args.num_tasks.unwrap_or_else(|| view.default_num_tasks(Split::Test));
-    let tasks = LearnerView::new(test_env.clone())
-        .tasks(Split::Test, n_test, args.seed)
-        .map_err(Exit::error)?;
+    let tasks = LearnerView::new(test_env.clone()).tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
     let results = evaluate(test_env, &trained.model, &tasks, cfg.horizon)?;
     finish(&args.env, args.seed, &model_dir, out_dir, results, learning, &args.set, t0)
 }
@@ -141,7 +139,8 @@ pub fn eval_saved(args: &EvalArgs, model_dir: &Path, out_dir: &Path) -> Result<u
     let loaded = crate::config::load(args.config.as_deref(), set, Some(env_name))?;
     let test_env = in_distribution(env_name, &loaded.env, set)?;
     let view = LearnerView::new(test_env.clone());
-    let n = args.num_tasks.or(loaded.settings.experiment.num_tasks).unwrap_or_else(|| view.default_num_tasks(Split::Test));
+    let n =
+        args.num_tasks.or(loaded.settings.experiment.num_tasks).unwrap_or_else(|| view.default_num_tasks(Split::Test));
     let tasks = view.tasks(Split::Test, n, seed).map_err(Exit::error)?;
     let report = evaluate(test_env, &model, &tasks, horizon)?;
     finish(env_name, seed, model_dir, out_dir, report, json!(null), set, t0)

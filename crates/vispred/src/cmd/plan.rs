@@ -16,8 +16,8 @@ use vispred_plan::{
 };
 
 use super::files::read_pddl;
-use crate::exit::Exit;
 use crate::cli::PlanArgs;
+use crate::exit::Exit;
 
 const EXIT_UNSOLVABLE: u8 = 12;
 const EXIT_OUT_OF_MEMORY: u8 = 22;

@@ -5,8 +5,8 @@ use std::sync::Arc;
 use vispred_nsp::{Limits, NspProgram};
 
 use super::setup::{backend, env_and_task, open_cache, perceiver};
-use crate::exit::Exit;
 use crate::cli::PredicateCommand;
+use crate::exit::Exit;
 
 pub fn run(cmd: &PredicateCommand) -> Result<u8, Exit> {
     let PredicateCommand::Eval { program, task, perception } = cmd;

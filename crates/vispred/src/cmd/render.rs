@@ -1,8 +1,8 @@
 //! `vispred render`: a task's initial state as PNG.
 
 use super::setup::env_and_task;
-use crate::exit::Exit;
 use crate::cli::RenderArgs;
+use crate::exit::Exit;
 
 pub fn run(args: &RenderArgs) -> Result<u8, Exit> {
     let (env, task) = env_and_task(&args.task)?;

@@ -115,15 +115,13 @@ pub fn backend(
     match args.perception.as_str() {
         "sim" => {
             let judge = Arc::new(EnvJudge(env.clone()));
-            let b =
-                SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
+            let b = SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
             Ok((Arc::new(b), None))
         }
         "replay" => {
             // Replays what the simulated backend with these settings answered before.
             let judge = Arc::new(EnvJudge(env.clone()));
-            let sim =
-                SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
+            let sim = SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
             let ns = match &args.vlm {
                 Some(_) => VlmBackend::new(vlm_client(args, settings, cache)?, VlmBackendConfig::default()).namespace(),
                 None => sim.namespace(),
@@ -144,9 +142,7 @@ pub fn load_programs(env: &dyn Environment, sources: &[(String, String)]) -> Res
     sources
         .iter()
         .map(|(name, text)| {
-            NspProgram::parse(name, text, &types, &Limits::default())
-                .map(Arc::new)
-                .map_err(Exit::error)
+            NspProgram::parse(name, text, &types, &Limits::default()).map(Arc::new).map_err(Exit::error)
         })
         .collect()
 }

@@ -63,8 +63,9 @@ impl TraceWriter {
     /// Writes `event` as a line, unless the file has it from the run being resumed.
     pub fn write(&mut self, event: &TraceEvent) -> Result<(), Exit> {
         if let Some(last) = self.kept_through {
-            let stop = matches!(event, TraceEvent::Stopped { .. });
-            if event.iteration() <= last && !(stop && !self.kept_stop) {
+            // A run cut after its last iteration's checkpoint has no end yet: that one is new.
+            let new_stop = matches!(event, TraceEvent::Stopped { .. }) && !self.kept_stop;
+            if event.iteration() <= last && !new_stop {
                 return Ok(());
             }
         }

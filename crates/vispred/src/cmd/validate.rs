@@ -4,8 +4,8 @@ use vispred_plan::plan::parse_plan;
 use vispred_plan::validate::{plan_cost, validate};
 
 use super::files::{read_pddl, read_text};
-use crate::exit::Exit;
 use crate::cli::ValidateArgs;
+use crate::exit::Exit;
 
 pub fn run(args: &ValidateArgs) -> Result<u8, Exit> {
     let (domain, problem) = read_pddl(&args.domain, &args.problem)?;

@@ -5,8 +5,8 @@ use std::sync::Arc;
 use vispred_core::text::{escape_control, for_message};
 use vispred_perception::vlm::{ClientConfig, Message, Part, Request, VlmClient};
 
-use crate::exit::Exit;
 use crate::cli::{VlmArgs, VlmCommand};
+use crate::exit::Exit;
 
 pub fn run(cmd: &VlmCommand) -> Result<u8, Exit> {
     match cmd {

@@ -19,7 +19,9 @@ fn default_text(k: &Key, s: &Settings) -> String {
 fn env_column(k: &Key, per_env: &[(&str, Vec<(&'static str, &'static str)>)]) -> String {
     let cells: Vec<String> = per_env
         .iter()
-        .filter_map(|(env, defaults)| defaults.iter().find(|(key, _)| *key == k.name).map(|(_, v)| format!("{env} {v}")))
+        .filter_map(|(env, defaults)| {
+            defaults.iter().find(|(key, _)| *key == k.name).map(|(_, v)| format!("{env} {v}"))
+        })
         .collect();
     cells.join(", ")
 }

@@ -180,13 +180,10 @@ whole_value!(u32, u64, usize);
 impl Value for f64 {
     fn parse(key: &Key, text: &str) -> Result<Self, String> {
         let Kind::Num(min, max) = key.kind else { return Err(format!("`{}` is not a number setting", key.name)) };
-        text.parse::<f64>()
-            .ok()
-            .filter(|x| (min..=max).contains(x))
-            .ok_or_else(|| match key.unset {
-                Some(word) => format!("must be a number in [{min}, {max}] or `{word}`"),
-                None => format!("must be a number in [{min}, {max}]"),
-            })
+        text.parse::<f64>().ok().filter(|x| (min..=max).contains(x)).ok_or_else(|| match key.unset {
+            Some(word) => format!("must be a number in [{min}, {max}] or `{word}`"),
+            None => format!("must be a number in [{min}, {max}]"),
+        })
     }
     fn show(&self, _: &Key) -> String {
         self.to_string()

@@ -22,9 +22,9 @@ use toml::de::{DeTable, DeValue};
 use vispred_sim::{ENV_NAMES, EnvConfig};
 
 pub use experiment::{APPROACHES, Experiment};
+pub use settings::Settings;
 /// The environments: vispred-sim's list (the name `bench learn` still uses).
 pub use vispred_sim::ENV_NAMES as ENVS;
-pub use settings::Settings;
 
 use crate::exit::Exit;
 
@@ -125,9 +125,9 @@ fn resolve(entries: Vec<Entry>, env: Option<&str>) -> Result<Loaded, Exit> {
             _ => e.value.clone(),
         };
         // The experiment's messages name what is wrong themselves ("unknown environment ...").
-        out.settings.set_given(k, &value).map_err(|m| {
-            if e.key.starts_with("experiment.") { fail(m) } else { fail(format!("`{}` {m}", e.key)) }
-        })?;
+        out.settings
+            .set_given(k, &value)
+            .map_err(|m| if e.key.starts_with("experiment.") { fail(m) } else { fail(format!("`{}` {m}", e.key)) })?;
     }
     out.entries = entries;
     Ok(out)

@@ -117,7 +117,7 @@ impl Settings {
 
     /// Whether a config file or `--set` gave `key`.
     pub fn given(&self, key: &str) -> bool {
-        self.given.iter().any(|k| *k == key)
+        self.given.contains(&key)
     }
 
     /// How evaluation plans: [`Settings::exec`], or the paper's protocol (only the stream,

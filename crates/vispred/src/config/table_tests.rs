@@ -43,7 +43,7 @@ fn integer_keys_hold_their_range() {
                 assert_eq!(k.get(&s), v.to_string(), "{}", k.name);
             }
             let over = format!("{}={}", k.name, max as u128 + 1);
-            assert!(load(None, &[over.clone()], None).is_err(), "{over}");
+            assert!(load(None, std::slice::from_ref(&over), None).is_err(), "{over}");
         }
     }
 }
@@ -83,7 +83,8 @@ fn environments_keep_their_settings() {
     let budget = |e| Settings::for_env(Some(e)).unwrap().exec.max_plans;
     for e in ENV_NAMES {
         assert_eq!(iterations(e), if e == "cover-heavy" { 5 } else { 10 }, "{e}");
-        let first = if matches!(e, "balance" | "cover-heavy") { Strategy::Discrimination } else { Strategy::Transitions };
+        let first =
+            if matches!(e, "balance" | "cover-heavy") { Strategy::Discrimination } else { Strategy::Transitions };
         assert_eq!(strategy(e), first, "{e}");
         assert_eq!(batches(e), [("cover-heavy", 2), ("balance", 3)].iter().find(|x| x.0 == e).map_or(1, |x| x.1));
         let eps = [("blocks", 400), ("coffee", 500), ("balance", 100)].iter().find(|x| x.0 == e).map_or(40, |x| x.1);
@@ -94,7 +95,10 @@ fn environments_keep_their_settings() {
         assert_eq!((s.invent.explore.max_plans, s.invent.explore.ground.distinct_objects), (plans, true), "{e}");
         // Ours.
         let x = s.exec_config(true, 7);
-        assert_eq!((x.heuristic, x.first_plan, x.random_ties), (HeuristicKind::Ff, Some((SearchKind::LazyGbfs, HeuristicKind::Ff)), None));
+        assert_eq!(
+            (x.heuristic, x.first_plan, x.random_ties),
+            (HeuristicKind::Ff, Some((SearchKind::LazyGbfs, HeuristicKind::Ff)), None)
+        );
         assert_eq!((x.plan_timeout, x.max_plans, x.ground.distinct_objects), (Duration::from_secs(300), plans, true));
         // The paper's.
         let p = set(Some(e), &["plan.protocol=paper"]);
@@ -115,10 +119,16 @@ fn given_planning_settings_win_over_the_protocol() {
         let s = set(Some("blocks"), &[order[0], order[1], "plan.timeout=2"]);
         let x = s.exec_config(true, 1);
         assert_eq!((x.heuristic, x.plan_timeout), (HeuristicKind::Add, Duration::from_secs(2)));
-        assert_eq!((s.invent.explore.heuristic, s.invent.explore.plan_timeout), (HeuristicKind::Add, Duration::from_secs(2)));
+        assert_eq!(
+            (s.invent.explore.heuristic, s.invent.explore.plan_timeout),
+            (HeuristicKind::Add, Duration::from_secs(2))
+        );
     }
     let d = Settings::default();
-    assert_eq!((d.invent.explore.heuristic, d.invent.explore.plan_timeout), (HeuristicKind::Max, Duration::from_secs(10)));
+    assert_eq!(
+        (d.invent.explore.heuristic, d.invent.explore.plan_timeout),
+        (HeuristicKind::Max, Duration::from_secs(10))
+    );
     // An environment's default is not a given setting.
     assert!(!Settings::for_env(Some("coffee")).unwrap().given("plan.budget"));
     assert!(set(None, &["plan.budget=3"]).given("plan.budget"));

@@ -98,15 +98,20 @@ pub struct RunRecord {
 impl RunRecord {
     /// The record of the run in `dir` (its `results.json`, `config.toml` and curve).
     pub fn from_dir(dir: &Path, key: &str) -> Result<RunRecord, Exit> {
-        let read = |name: &str| vispred_core::input::read_text(&dir.join(name), vispred_core::input::Cap::JSON).map_err(Exit::from);
+        let read = |name: &str| {
+            vispred_core::input::read_text(&dir.join(name), vispred_core::input::Cap::JSON).map_err(Exit::from)
+        };
         let results: Value = serde_json::from_str(&read("results.json")?)
             .map_err(|e| Exit::input(format!("{}: {e}", dir.join("results.json").display())))?;
         let config = read("config.toml").unwrap_or_default();
-        let curve = match vispred_core::input::read_text(&dir.join("learning_curve.json"), vispred_core::input::Cap::JSON).map_err(Exit::from) {
-            Ok(text) => serde_json::from_str::<Vec<Value>>(&text)
-                .map_err(|e| Exit::input(format!("{}: {e}", dir.join("learning_curve.json").display())))?,
-            Err(_) => maple_curve(&results),
-        };
+        let curve =
+            match vispred_core::input::read_text(&dir.join("learning_curve.json"), vispred_core::input::Cap::JSON)
+                .map_err(Exit::from)
+            {
+                Ok(text) => serde_json::from_str::<Vec<Value>>(&text)
+                    .map_err(|e| Exit::input(format!("{}: {e}", dir.join("learning_curve.json").display())))?,
+                Err(_) => maple_curve(&results),
+            };
         let text = |k: &str| results[k].as_str().map(str::to_string).unwrap_or_default();
         Ok(RunRecord {
             key: key.to_string(),

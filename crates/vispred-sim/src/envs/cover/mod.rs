@@ -179,7 +179,9 @@ impl World for Cover {
     fn setting_defaults(&self) -> &[(&'static str, &'static str)] {
         match self.variant {
             Variant::Cover => &[],
-            Variant::Heavy => &[("learn.iterations", "5"), ("learn.first_strategy", "discrimination"), ("vlm.batches", "2")],
+            Variant::Heavy => {
+                &[("learn.iterations", "5"), ("learn.first_strategy", "discrimination"), ("vlm.batches", "2")]
+            }
         }
     }
 

@@ -10,12 +10,12 @@ mod timeline;
 
 use std::fmt::Write as _;
 
-use crate::exit::Exit;
 use crate::cli::ReportArgs;
 use crate::config::APPROACHES;
-use vispred_sim::ENV_NAMES as ENVS;
+use crate::exit::Exit;
 use crate::results::{CurveRow, Db, RunRow};
 use plots::{Bars, Curves, Figure};
+use vispred_sim::ENV_NAMES as ENVS;
 
 /// One environment × approach cell: its runs' values.
 #[derive(Clone, Debug, PartialEq)]

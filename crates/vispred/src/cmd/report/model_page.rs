@@ -18,10 +18,10 @@ use vispred_learn::invent::Checkpoint;
 use vispred_learn::model::LearnedModel;
 use vispred_sim::{LearnerView, SimEnvironment};
 
-use crate::exit::Exit;
 use crate::cli::PerceptionArgs;
 use crate::cmd::files::TRACE_FILE;
 use crate::cmd::setup;
+use crate::exit::Exit;
 
 /// HTML-escapes `s`.
 pub(super) fn esc(s: &str) -> String {

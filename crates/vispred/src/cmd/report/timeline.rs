@@ -31,7 +31,9 @@ fn s(v: &Value, key: &str) -> String {
 fn list(v: &Value) -> String {
     match v.as_array() {
         Some(a) if a.is_empty() => "none".into(),
-        Some(a) => a.iter().map(|p| p.as_str().map_or_else(|| p.to_string(), str::to_string)).collect::<Vec<_>>().join(", "),
+        Some(a) => {
+            a.iter().map(|p| p.as_str().map_or_else(|| p.to_string(), str::to_string)).collect::<Vec<_>>().join(", ")
+        }
         None => "—".into(),
     }
 }
@@ -252,7 +254,10 @@ mod tests {
         assert_eq!(ev.len(), 5);
         let h = section(&ev);
         assert!(h.contains("<h3>Iteration 1, strategy S2, proposes</h3>"), "{h}");
-        assert!(h.contains("Selected</b> Holding (score -3.5000) over the runner-up (none invented) (score ∞, 3/5 right)"), "{h}");
+        assert!(
+            h.contains("Selected</b> Holding (score -3.5000) over the runner-up (none invented) (score ∞, 3/5 right)"),
+            "{h}"
+        );
         assert!(h.contains("it tells &lt;b&gt; apart") && !h.contains("<b> apart"), "{h}");
         assert!(h.contains("HandEmpty(?r): holds in all 4 positive segments; rules out 2 failures"), "{h}");
         assert!(h.contains("failure 0 in state 7, Pick(robot1:robot)"), "{h}");

@@ -11,9 +11,9 @@ use std::process::{Command, Stdio};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use crate::exit::Exit;
 use crate::cli::SweepArgs;
 use crate::config::{self, Experiment, Loaded};
+use crate::exit::Exit;
 use crate::results::{Db, RunRecord};
 
 mod board;

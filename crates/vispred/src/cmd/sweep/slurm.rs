@@ -8,8 +8,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::exit::Exit;
 use crate::cli::SweepArgs;
+use crate::exit::Exit;
 
 /// `s` quoted for a POSIX shell.
 pub fn shell_quote(s: &str) -> String {
