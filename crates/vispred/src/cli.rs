@@ -353,9 +353,9 @@ fn parse_vlm(s: &str) -> Result<vispred_perception::vlm::VlmSpec, String> {
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
     /// vispred vs Fast Downward (lazy greedy hFF with preferred operators) vs pyperplan (GBFS
-    /// hFF) on the shared planning sets, or with --suite on a list of IPC tasks (also A*
-    /// LM-cut). Installs both from PyPI into --venv on first use (with the shared
-    /// bench/setup.sh). Runs one whole process per (planner, problem).
+    /// hFF) on the planning sets of benchmarks/pddl, or with --suite on a list of IPC tasks
+    /// (also A* LM-cut). Installs both from PyPI into --venv on first use (with
+    /// scripts/bench-setup.sh). Runs one whole process per (planner, problem).
     Plan(BenchPlanArgs),
     /// Learning wall time and training interactions per environment and approach: one
     /// `vispred learn` process per (environment, approach, seed), one at a time; the table
@@ -387,10 +387,10 @@ pub struct BenchLearnArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchPlanArgs {
-    /// The shared folder holding pddl/ and bench/ (with --suite: only bench/setup.sh, to install
-    /// Fast Downward on first use).
-    #[arg(long, default_value = "../shared")]
-    pub shared: PathBuf,
+    /// The folder of the planning sets (`generated/a`, ..., `ipc/blocks`, ...) [default: the
+    /// repository's `benchmarks/pddl`].
+    #[arg(long, value_name = "DIR", conflicts_with = "suite")]
+    pub pddl: Option<PathBuf>,
     /// Which sets: `generated`, `ipc`, or names (a, b, c, c_strips, ipc/blocks, ...), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "generated,ipc", conflicts_with = "suite")]
     pub sets: Vec<String>,
@@ -411,7 +411,7 @@ pub struct BenchPlanArgs {
     /// as "memory limit".
     #[arg(long, value_name = "GIB", default_value_t = 8.0, value_parser = parse_gib)]
     pub memory_limit: f64,
-    /// Run the tasks listed in FILE (instead of the shared sets), vispred against Fast
+    /// Run the tasks listed in FILE (instead of the sets of --pddl), vispred against Fast
     /// Downward, and replace the `bench:plan-suite` section of --out.
     ///
     /// The suite file has one task per line: `GROUP DOMAIN_FILE PROBLEM_FILE`, separated by
