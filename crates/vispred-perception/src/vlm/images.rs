@@ -12,6 +12,9 @@ pub enum ImageError {
     /// The labelled image's bytes do not match its width and height.
     #[error("the observation's labelled image has {bytes} bytes, expected {expected}")]
     Size { bytes: usize, expected: u64 },
+    /// A crop was asked of an image without pixels.
+    #[error("cannot crop an empty ({width}x{height}) image")]
+    Empty { width: u32, height: u32 },
     #[error("PNG encoding failed: {0}")]
     Png(#[source] image::ImageError),
 }
@@ -28,6 +31,9 @@ pub fn crop(obs: &Observation, bbox: Option<BBox>) -> Result<RgbImage, ImageErro
     }
     let full: RgbImage = ImageBuffer::from_raw(w, h, obs.labelled.clone()).ok_or(size)?;
     let Some(b) = bbox else { return Ok(full) };
+    if w == 0 || h == 0 {
+        return Err(ImageError::Empty { width: w, height: h });
+    }
     let left = b.left.min(w - 1);
     let right = b.right.clamp(left, w - 1);
     let lower = b.lower.min(h - 1);
@@ -88,6 +94,14 @@ mod tests {
         assert_eq!(img.get_pixel(1, 1)[0], 10);
         assert_eq!(crop(&obs, None).unwrap().dimensions(), (4, 3));
         assert!(png(&img).unwrap().starts_with(b"\x89PNG"));
+    }
+
+    #[test]
+    fn a_crop_of_an_empty_image_is_an_error_not_a_panic() {
+        let obs = observation(0, 3);
+        let err = crop(&obs, Some(BBox { left: 0, right: 1, lower: 0, upper: 1 })).unwrap_err();
+        assert!(matches!(err, ImageError::Empty { width: 0, height: 3 }), "{err}");
+        assert_eq!(crop(&obs, None).unwrap().dimensions(), (0, 3));
     }
 
     #[test]
