@@ -333,3 +333,7 @@ pub fn replay(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+#[path = "explore_tests.rs"]
+mod tests;

@@ -337,3 +337,102 @@ impl Optimistic<'_, '_> {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::{IS_OPEN, Kit, UNLOCKED, gate_records};
+
+    /// The gate records with `Closed` (the gate is not open), which every Open and Unlock,
+    /// run or failed, found true: the set Ψ0 ∪ {Unlocked, Closed}.
+    fn with_closed() -> (Kit, Vec<CandId>) {
+        let mut kit = gate_records();
+        let closed = kit.threshold("Closed", "open", false, 0.5);
+        kit.update();
+        (kit, vec![IS_OPEN, UNLOCKED, closed])
+    }
+
+    fn inputs<'a>(kit: &'a Kit, set: &'a [CandId], learner: FinalLearner) -> HlaInputs<'a> {
+        HlaInputs {
+            data: &kit.data,
+            truths: &kit.truths,
+            pool: &kit.pool,
+            set,
+            learner,
+            alpha: 1e-4,
+            source: SegmentSource::Transitions,
+            previous: &[],
+            conservative: &[],
+        }
+    }
+
+    fn described(kit: &Kit, hlas: &[LearnedHla]) -> Vec<String> {
+        hlas.iter().map(|h| h.describe(kit.pool.table(), kit.pool.types())).collect()
+    }
+
+    const OPEN_INTERSECTED: &str =
+        "Open(?r0, ?g1): pre [Unlocked(?g1), Closed(?g1)] add [IsOpen(?g1)] del [Closed(?g1)]";
+    const UNLOCK_INTERSECTED: &str = "Unlock(?r0, ?g1): pre [Closed(?g1)] add [Unlocked(?g1)] del []";
+
+    /// Intersection keeps what every positive had; the optimistic learner drops `Closed`,
+    /// which no failure needs (the failed Opens and Unlock had closed gates too), and keeps
+    /// `Unlocked`, which the failed Opens lacked.
+    #[test]
+    fn the_optimistic_learner_drops_what_no_failure_needs_and_keeps_what_one_does() {
+        let (kit, set) = with_closed();
+        let (hlas, ix) = learn_hlas(&inputs(&kit, &set, FinalLearner::Intersection));
+        assert_eq!(described(&kit, &hlas), [OPEN_INTERSECTED, UNLOCK_INTERSECTED]);
+        assert_eq!(ix.iter().map(|i| i.hla.clone()).collect::<Vec<_>>(), hlas);
+        let (hlas, ix) = learn_hlas(&inputs(&kit, &set, FinalLearner::Optimistic(PreSearch::default())));
+        assert_eq!(
+            described(&kit, &hlas),
+            [
+                "Open(?r0, ?g1): pre [Unlocked(?g1)] add [IsOpen(?g1)] del [Closed(?g1)]",
+                "Unlock(?r0, ?g1): pre [] add [Unlocked(?g1)] del []",
+            ]
+        );
+        assert_eq!(
+            described(&kit, &ix.iter().map(|i| i.hla.clone()).collect::<Vec<_>>()),
+            [OPEN_INTERSECTED, UNLOCK_INTERSECTED]
+        );
+        // Open's three positives looked alike over the skill's objects: one context.
+        let lifted = |c: CandId| LAtom { pred: Pool::pred_id(c), args: vec![1].into() };
+        assert_eq!((ix[0].segments, ix[0].contexts.clone()), (3, vec![vec![lifted(UNLOCKED), lifted(set[2])]]));
+        assert_eq!((ix[1].segments, ix[1].contexts.clone()), (1, vec![vec![lifted(set[2])]]));
+    }
+
+    /// A conservative skill keeps the preconditions its previous HLA had; a skill without
+    /// data keeps its previous HLA, appended last; a previous HLA of a skill with data goes.
+    #[test]
+    fn previous_hlas_stand_for_skills_without_data_and_conservative_skills_keep_theirs() {
+        let (kit, set) = with_closed();
+        let (old, _) = learn_hlas(&inputs(&kit, &set, FinalLearner::Intersection));
+        let mut paint = old[0].clone();
+        paint.skill = "Paint".into();
+        let previous = vec![old[0].clone(), old[1].clone(), paint.clone()];
+        let conservative = vec!["Unlock".to_string()];
+        let learner = FinalLearner::Optimistic(PreSearch::default());
+        let (hlas, ix) =
+            learn_hlas(&HlaInputs { previous: &previous, conservative: &conservative, ..inputs(&kit, &set, learner) });
+        assert_eq!(hlas.len(), 3);
+        assert_eq!(ix.len(), 2, "the inherited HLA was not learned");
+        assert_eq!(hlas[2], paint);
+        assert_eq!(described(&kit, &hlas[1..2]), [UNLOCK_INTERSECTED], "Unlock is conservative");
+        assert_eq!(
+            described(&kit, &hlas[..1]),
+            ["Open(?r0, ?g1): pre [Unlocked(?g1)] add [IsOpen(?g1)] del [Closed(?g1)]"],
+            "Open is learned afresh"
+        );
+    }
+
+    /// The records of the data: transitions first, then failures, each with its skill.
+    #[test]
+    fn records_are_the_transitions_then_the_failures() {
+        let kit = gate_records();
+        let rs = records(&kit.data);
+        let kinds: Vec<(bool, &str)> = rs.iter().map(|r| (r.positive, r.skill.name.as_str())).collect();
+        assert_eq!(kinds.iter().filter(|k| k.0).count(), 4);
+        assert!(kinds[..4].iter().all(|k| k.0) && kinds[4..].iter().all(|k| !k.0));
+        assert_eq!(kinds.iter().filter(|k| k.1 == "Unlock").count(), 2);
+    }
+}

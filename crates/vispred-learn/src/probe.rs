@@ -273,3 +273,113 @@ pub fn run_probes(
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::candidate::{CandId, Pool};
+    use crate::hla::PreSearch;
+    use crate::operators::{FinalLearner, HlaInputs, SegmentSource, learn_hlas};
+    use crate::testkit::{Gates, IS_OPEN, Kit, open};
+
+    /// Two tasks where Open ran only on unlocked gates of a high colour, and never failed:
+    /// task 0 from P (g0 unlocked, colour 0.8; g1 locked, 0.9), goal g0, and task 1 from Q
+    /// (both unlocked; colours 0.3, 0.7), goal g1. Candidates `Unlocked` and `Colour`.
+    fn unchallenged() -> (Kit, Vec<CandId>) {
+        let mut env = Gates::new(2);
+        let p = env.task(env.state(&[false, true], &[0.8, 0.9]), 0);
+        let q = env.task(env.state(&[false, false], &[0.3, 0.7]), 1);
+        let mut kit = Kit::new(env);
+        let unlocked = kit.threshold("Unlocked", "locked", false, 0.5);
+        let colour = kit.threshold("Colour", "colour", true, 0.5);
+        kit.record(p, &[open(0)]);
+        kit.record(q, &[open(1)]);
+        kit.update();
+        (kit, vec![IS_OPEN, unlocked, colour])
+    }
+
+    fn learn(kit: &Kit, set: &[CandId]) -> (Vec<LearnedHla>, Vec<Intersected>) {
+        learn_hlas(&HlaInputs {
+            data: &kit.data,
+            truths: &kit.truths,
+            pool: &kit.pool,
+            set,
+            learner: FinalLearner::Optimistic(PreSearch::default()),
+            alpha: 1e-4,
+            source: SegmentSource::Transitions,
+            previous: &[],
+            conservative: &[],
+        })
+    }
+
+    fn lifted(c: CandId) -> LAtom {
+        LAtom { pred: Pool::pred_id(c), args: vec![1].into() }
+    }
+
+    fn planned(kit: &Kit, set: &[CandId], hlas: &[LearnedHla], ix: &[Intersected], max: usize) -> Vec<Planned> {
+        plan_probes(&kit.data, &mut Abstracted::new(&kit.truths, set), hlas, ix, max)
+    }
+
+    fn probe(task: usize, prefix: Vec<GroundSkill>, skill: GroundSkill, dropped: CandId) -> Planned {
+        Planned { probe: Probe { task, prefix, skill }, hla: 0, dropped: lifted(dropped) }
+    }
+
+    /// Without failures the optimistic learner drops both preconditions. Each is probed
+    /// where the skill's gate looks as in the positives but for it: the locked gate g1 of
+    /// colour 0.9 in P for `Unlocked`, the unlocked gate g0 of colour 0.3 in Q for `Colour`.
+    #[test]
+    fn each_dropped_precondition_is_probed_where_only_it_differs() {
+        let (kit, set) = unchallenged();
+        let (hlas, ix) = learn(&kit, &set);
+        assert!(hlas[0].pre.is_empty(), "{:?}", hlas[0]);
+        assert_eq!(ix[0].hla.pre, [lifted(set[1]), lifted(set[2])]);
+        let want = vec![probe(0, vec![], open(1), set[1]), probe(1, vec![], open(0), set[2])];
+        assert_eq!(planned(&kit, &set, &hlas, &ix, 4), want);
+        assert_eq!(planned(&kit, &set, &hlas, &ix, 1), want[..1]);
+        assert_eq!(planned(&kit, &set, &hlas, &ix, 0), []);
+        // A precondition the final HLA kept is not probed.
+        let mut kept = hlas.clone();
+        kept[0].pre = vec![lifted(set[1])];
+        assert_eq!(planned(&kit, &set, &kept, &ix, 4), want[1..]);
+    }
+
+    /// The failed probe is a failure that the next learning step explains by restoring
+    /// `Unlocked`; the successful one a positive without `Colour`, which is then no longer
+    /// in the intersection either. Probed (state, skill) pairs are not probed again: the
+    /// next probes go one step further along the recorded runs.
+    #[test]
+    fn a_failed_probe_restores_its_precondition_and_a_successful_one_confirms_the_drop() {
+        let (mut kit, set) = unchallenged();
+        let (hlas, ix) = learn(&kit, &set);
+        let probes: Vec<Probe> = planned(&kit, &set, &hlas, &ix, 4).into_iter().map(|p| p.probe).collect();
+        let tasks = kit.env.all_tasks().to_vec();
+        let out = run_probes(&kit.env, &tasks, &probes, &mut kit.data, &mut kit.renders).unwrap();
+        assert_eq!(
+            out,
+            ProbeOutcome { failed: 1, interactions: 2, results: vec![ProbeResult::Failed, ProbeResult::Succeeded] }
+        );
+        assert_eq!((kit.data.num_transitions(), kit.data.num_failures()), (3, 1));
+        kit.update();
+        let again = planned(&kit, &set, &hlas, &ix, 4);
+        assert_eq!(again, [probe(0, vec![open(0)], open(1), set[1]), probe(1, vec![open(1)], open(0), set[2])]);
+        let (hlas, ix) = learn(&kit, &set);
+        assert_eq!(hlas[0].pre, [lifted(set[1])], "Unlocked is back");
+        assert_eq!(ix[0].hla.pre, [lifted(set[1])], "Colour is gone from the intersection");
+    }
+
+    /// A probe whose prefix uses up the skill-call cap never runs its skill; a probe of a
+    /// task that does not exist is an error.
+    #[test]
+    fn a_probe_stopped_by_the_cap_is_not_reached_and_an_unknown_task_is_an_error() {
+        let (mut kit, _) = unchallenged();
+        kit.env.cap = Some(1);
+        let tasks = kit.env.all_tasks().to_vec();
+        let capped = Probe { task: 0, prefix: vec![open(0)], skill: open(1) };
+        let out = run_probes(&kit.env, &tasks, &[capped], &mut kit.data, &mut kit.renders).unwrap();
+        assert_eq!((out.failed, out.interactions, out.results), (0, 1, vec![ProbeResult::NotReached]));
+        assert_eq!(kit.data.num_failures(), 0, "a probe that did not run is no failure");
+        let lost = Probe { task: 7, prefix: vec![], skill: open(1) };
+        let err = run_probes(&kit.env, &tasks, &[lost], &mut kit.data, &mut kit.renders).unwrap_err();
+        assert!(matches!(err, LearnError::Model(_)), "{err}");
+    }
+}

@@ -353,4 +353,22 @@ mod tests {
         let cl = cluster_and_intersect(&[a, b], &|_, _| TypeId(1));
         assert_eq!(cl.len(), 1, "{cl:?}");
     }
+
+    /// Equal lifted effects of different skills are different clusters; clusters come in the
+    /// order of their first segment, and without segments the intersection is empty.
+    #[test]
+    fn clusters_are_per_skill_in_order_of_first_segment() {
+        let a = seg("Push", &[0, 1], vec![atom(4, &[1])], vec![atom(1, &[1])], vec![]);
+        let b = seg("Pull", &[0, 2], vec![atom(4, &[2])], vec![atom(1, &[2])], vec![]);
+        let c = seg("Push", &[0, 3], vec![atom(4, &[3]), atom(5, &[3])], vec![atom(1, &[3])], vec![]);
+        let cl = cluster_and_intersect(&[a.clone(), b.clone(), c.clone()], &|_, _| TypeId(1));
+        let summary: Vec<(&str, Vec<usize>)> =
+            cl.iter().map(|c| (c.hla.skill.as_str(), c.members.iter().map(|m| m.0).collect())).collect();
+        assert_eq!(summary, [("Push", vec![0, 2]), ("Pull", vec![1])]);
+        assert_eq!(cl[0].hla.pre, [LAtom { pred: PredicateId(4), args: vec![1].into() }], "atom 5 held once");
+        let effects = cluster_effects([&a, &b, &c].map(Effects::from), &|_, _| TypeId(1));
+        assert!(effects.iter().all(|c| c.hla.pre.is_empty()));
+        assert_eq!(effects.iter().map(|c| c.hla.clone().skill).collect::<Vec<_>>(), ["Push", "Pull"]);
+        assert_eq!(intersect(&[a], &[]), []);
+    }
 }

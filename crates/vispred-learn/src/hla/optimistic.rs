@@ -274,4 +274,56 @@ mod tests {
         let pre = learn_preconditions(&hla, &positives, &negatives, 1e-4, PreSearch::default());
         assert_eq!(pre.len(), 2, "both atoms are needed together: {pre:?}");
     }
+
+    /// Pre: P(?1), Q(?1). Four positives have both; one negative lacks P, another lacks Q.
+    fn two_needed() -> (LearnedHla, Vec<GroundAtom>, Vec<GroundAtom>, Vec<GroundAtom>) {
+        let (p, q) = (PredicateId(0), PredicateId(1));
+        let hla = LearnedHla {
+            skill: "S".into(),
+            params: vec![TypeId(1), TypeId(2)],
+            skill_args: vec![0, 1],
+            pre: vec![LAtom { pred: p, args: vec![1].into() }, LAtom { pred: q, args: vec![1].into() }],
+            add: vec![],
+            del: vec![],
+        };
+        let o = ObjectId(1);
+        (
+            hla,
+            vec![GroundAtom::new(p, &[o]), GroundAtom::new(q, &[o])],
+            vec![GroundAtom::new(q, &[o])],
+            vec![GroundAtom::new(p, &[o])],
+        )
+    }
+
+    /// J trades accuracy for size: a precondition that rules out one datum in six is worth
+    /// 1/6 of accuracy, kept at α = 0.1 and dropped at α = 0.2 (both searches agree).
+    #[test]
+    fn alpha_decides_whether_a_precondition_pays_for_itself() {
+        let (hla, good, no_p, no_q) = two_needed();
+        let binding = [ObjectId(0), ObjectId(1)];
+        let objects = |_t: TypeId| vec![];
+        let positives = vec![(&good[..], &binding[..]); 4];
+        let negatives = vec![
+            Negative { atoms: &no_p, skill_args: &binding, objects_of: &objects },
+            Negative { atoms: &no_q, skill_args: &binding, objects_of: &objects },
+        ];
+        for search in [PreSearch::default(), PreSearch::HillClimbing { depth: 2 }] {
+            assert_eq!(learn_preconditions(&hla, &positives, &negatives, 0.1, search), hla.pre, "{search:?}");
+            assert_eq!(learn_preconditions(&hla, &positives, &negatives, 0.2, search), [], "{search:?}");
+        }
+        // Only the first negative: Q is not needed, P is.
+        let pre = learn_preconditions(&hla, &positives, &negatives[..1], 1e-4, PreSearch::default());
+        assert_eq!(pre, hla.pre[..1]);
+    }
+
+    /// An atom `keep` names stays even when no datum needs it.
+    #[test]
+    fn kept_atoms_are_never_dropped() {
+        let (hla, good, _, _) = two_needed();
+        let binding = [ObjectId(0), ObjectId(1)];
+        let positives = vec![(&good[..], &binding[..])];
+        let keep_q = |a: &LAtom| a.pred == PredicateId(1);
+        let pre = learn_preconditions_keeping(&hla, &positives, &[], 1e-4, PreSearch::default(), &keep_q);
+        assert_eq!(pre, hla.pre[1..]);
+    }
 }

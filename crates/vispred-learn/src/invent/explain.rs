@@ -296,7 +296,9 @@ mod tests {
         let mut abs = Abstracted::new(&kit.truths, &set);
         let hl = scorer.hlas(&mut abs);
         let events = hlas(2, &kit.pool, &kit.data, &mut abs, &hl, &[], 1);
-        let got: Vec<(String, Vec<(String, usize, usize)>)> = events
+        // Per HLA, per precondition: the atom, the failures it rules out, those listed.
+        type Evidence = (String, Vec<(String, usize, usize)>);
+        let got: Vec<Evidence> = events
             .iter()
             .map(|e| match e {
                 TraceEvent::Hla { name, preconditions, .. } => (
