@@ -192,110 +192,131 @@ pub fn record_run(data: &mut Dataset, task: usize, run: &Run) {
     }
 }
 
-/// Explores every task once with `domain`; `abstract_init` gives the model's atoms of a
-/// (rendered) initial state, which is added to `data` first.
+/// The model exploration plans with: its domain, the relaxed domain for the tasks it finds
+/// no plan for (see [`explore`]), and how a (rendered) initial state looks to it.
+pub struct ExploreModel<'a> {
+    pub domain: &'a Domain,
+    pub relaxed: Option<&'a Domain>,
+    /// The model's atoms of an initial state, which is added to the dataset first.
+    pub abstract_init: &'a mut dyn FnMut(&mut Dataset, StateIx) -> Result<AbstractState, LearnError>,
+}
+
+/// Explores every task once with `model.domain`.
 ///
-/// A task `domain` finds no plan for is explored with `relaxed` (the same model with fewer
-/// preconditions) if given: a learned precondition can make a solvable task look impossible,
-/// and a model that plans nothing gathers no data against itself. The model did not solve
-/// such a task, so it is never counted solved; each relaxed plan counts as a failed plan
-/// (a relaxed plan that reaches the goal shows the model wrong to find none).
-#[allow(clippy::too_many_arguments)]
+/// A task the domain finds no plan for is explored with `model.relaxed` (the same model
+/// with fewer preconditions) if given: a learned precondition can make a solvable task look
+/// impossible, and a model that plans nothing gathers no data against itself. The model did
+/// not solve such a task, so it is never counted solved; each relaxed plan counts as a failed
+/// plan (a relaxed plan that reaches the goal shows the model wrong to find none).
 pub fn explore(
     env: &dyn Environment,
     tasks: &[Task],
-    domain: &Domain,
-    relaxed: Option<&Domain>,
-    abstract_init: &mut dyn FnMut(&mut Dataset, StateIx) -> Result<AbstractState, LearnError>,
+    model: ExploreModel<'_>,
     data: &mut Dataset,
     renders: &mut Renders,
     cfg: &ExploreConfig,
     mut progress: impl FnMut(usize),
 ) -> Result<ExploreOutcome, LearnError> {
-    let mut out = ExploreOutcome::default();
+    let ExploreModel { domain, relaxed, abstract_init } = model;
+    let mut x = Explorer { env, cfg, data, renders, out: ExploreOutcome::default() };
     for (t, task) in tasks.iter().enumerate() {
-        let init = initial_state(env, renders, task)?;
-        let ix = data.add_state(&init);
-        let atoms = abstract_init(data, ix)?;
+        let init = initial_state(env, x.renders, task)?;
+        let ix = x.data.add_state(&init);
+        let atoms = abstract_init(x.data, ix)?;
+        let start = Start { task, index: t, init: &init, atoms: &atoms };
         let mut plans = Vec::new();
-        let solved = try_plans(env, task, t, domain, false, &init, &atoms, data, renders, cfg, &mut plans, &mut out)?;
+        let solved = x.try_plans(&start, domain, false, &mut plans)?;
         if let (true, Some(relaxed)) = (plans.is_empty(), relaxed) {
-            if try_plans(env, task, t, relaxed, true, &init, &atoms, data, renders, cfg, &mut plans, &mut out)? {
-                out.failed_plans += 1;
+            if x.try_plans(&start, relaxed, true, &mut plans)? {
+                x.out.failed_plans += 1;
             }
             if !plans.is_empty() {
-                out.relaxed.push(t);
+                x.out.relaxed.push(t);
             }
         }
-        out.solved += solved as usize;
-        out.plans.push(plans);
+        x.out.solved += solved as usize;
+        x.out.plans.push(plans);
         progress(t);
     }
-    Ok(out)
+    Ok(x.out)
 }
 
-/// Streams plans for task `t` from `domain` and runs them until one reaches the goal or the
-/// budget is spent, recording every run; whether one reached the goal. With `novel_only`,
-/// plans tried before (in any exploration) are passed over: they would teach nothing new.
-#[allow(clippy::too_many_arguments)]
-fn try_plans(
-    env: &dyn Environment,
-    task: &Task,
-    t: usize,
-    domain: &Domain,
-    novel_only: bool,
-    init: &State,
-    atoms: &AbstractState,
-    data: &mut Dataset,
-    renders: &mut Renders,
-    cfg: &ExploreConfig,
-    plans: &mut Vec<Vec<GroundSkill>>,
-    out: &mut ExploreOutcome,
-) -> Result<bool, LearnError> {
-    let problem = problem_for(env, task, domain, init, atoms)?;
-    let deadline = Instant::now() + cfg.plan_timeout;
-    let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
-    let space = match ground_with_limits(domain, &problem, &cfg.ground, &budget) {
-        Ok(task) => Space::new(task),
-        // No plan within the planning time: the task is not explored this time.
-        Err(PlanError::Timeout { .. }) => return Ok(false),
-        Err(e) => return Err(e.into()),
-    };
-    if space.task.goal_unreachable {
-        return Ok(false);
-    }
-    let h = heuristic::make(cfg.heuristic, &space)?;
-    let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
-    let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
-    if let Some(bytes) = cfg.memory_limit {
-        stream = stream.with_memory_limit(bytes);
-    }
-    let mut tried = 0;
-    while tried < cfg.max_plans {
-        let plan = match stream.next_plan() {
-            StreamItem::Plan(plan) => plan,
-            StreamItem::OutOfMemory { limit, used } => {
-                return Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
-            }
-            _ => break,
+/// One exploration under way: where it runs and records, and what it has counted.
+struct Explorer<'a> {
+    env: &'a dyn Environment,
+    cfg: &'a ExploreConfig,
+    data: &'a mut Dataset,
+    renders: &'a mut Renders,
+    out: ExploreOutcome,
+}
+
+/// A task as exploration starts it: its index, its rendered initial state and the model's
+/// atoms of that state.
+struct Start<'a> {
+    task: &'a Task,
+    index: usize,
+    init: &'a State,
+    atoms: &'a AbstractState,
+}
+
+impl Explorer<'_> {
+    /// Streams plans for the task from `domain` and runs them until one reaches the goal or
+    /// the budget is spent, recording every run; whether one reached the goal. With
+    /// `novel_only`, plans tried before (in any exploration) are passed over: they would
+    /// teach nothing new.
+    fn try_plans(
+        &mut self,
+        start: &Start<'_>,
+        domain: &Domain,
+        novel_only: bool,
+        plans: &mut Vec<Vec<GroundSkill>>,
+    ) -> Result<bool, LearnError> {
+        let (env, cfg, t) = (self.env, self.cfg, start.index);
+        let problem = problem_for(env, start.task, domain, start.init, start.atoms)?;
+        let deadline = Instant::now() + cfg.plan_timeout;
+        let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
+        let space = match ground_with_limits(domain, &problem, &cfg.ground, &budget) {
+            Ok(task) => Space::new(task),
+            // No plan within the planning time: the task is not explored this time.
+            Err(PlanError::Timeout { .. }) => return Ok(false),
+            Err(e) => return Err(e.into()),
         };
-        let skills: Vec<GroundSkill> =
-            plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize])).collect();
-        tried += 1;
-        if novel_only && data.tasks()[t].plans_seen.contains(&skills) {
-            continue;
+        if space.task.goal_unreachable {
+            return Ok(false);
         }
-        let run = run_plan(env, renders, init, &skills, &task.goal)?;
-        out.interactions += run.executed;
-        record_run(data, t, &run);
-        data.task_mut(t).plans_seen.insert(skills.clone());
-        plans.push(skills);
-        if run.reached_goal {
-            return Ok(true);
+        let h = heuristic::make(cfg.heuristic, &space)?;
+        let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
+        let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
+        if let Some(bytes) = cfg.memory_limit {
+            stream = stream.with_memory_limit(bytes);
         }
-        out.failed_plans += 1;
+        let mut tried = 0;
+        while tried < cfg.max_plans {
+            let plan = match stream.next_plan() {
+                StreamItem::Plan(plan) => plan,
+                StreamItem::OutOfMemory { limit, used } => {
+                    return Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
+                }
+                _ => break,
+            };
+            let skills: Vec<GroundSkill> =
+                plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize])).collect();
+            tried += 1;
+            if novel_only && self.data.tasks()[t].plans_seen.contains(&skills) {
+                continue;
+            }
+            let run = run_plan(env, self.renders, start.init, &skills, &start.task.goal)?;
+            self.out.interactions += run.executed;
+            record_run(self.data, t, &run);
+            self.data.task_mut(t).plans_seen.insert(skills.clone());
+            plans.push(skills);
+            if run.reached_goal {
+                return Ok(true);
+            }
+            self.out.failed_plans += 1;
+        }
+        Ok(false)
     }
-    Ok(false)
 }
 
 /// Re-executes recorded plans (for resuming a run): the same data as exploring gave.

@@ -103,7 +103,8 @@ pub fn plan_probes(
                 continue;
             }
             let rest: Vec<LAtom> = ih.pre.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, a)| a.clone()).collect();
-            if let Some(probe) = find_probe(data, abs, &reached, &mut tried, ix, &rest, d, &siblings) {
+            let experiment = Experiment { ix, rest: &rest, d, siblings: &siblings };
+            if let Some(probe) = find_probe(data, abs, &reached, &mut tried, &experiment) {
                 tracing::debug!(skill = ?probe.skill, prefix = probe.prefix.len(), task = probe.task, dropped = ?d, "probe planned");
                 out.push(Planned { probe, hla: k, dropped: d.clone() });
             }
@@ -129,20 +130,26 @@ fn reached_states(data: &Dataset) -> Vec<(StateIx, usize, Vec<GroundSkill>)> {
     out
 }
 
+/// What one probe would test: a dropped precondition `d` of the intersection HLA of `ix`,
+/// with the rest of its preconditions and the intersection HLAs of the same skill.
+struct Experiment<'a> {
+    ix: &'a Intersected,
+    rest: &'a [LAtom],
+    d: &'a LAtom,
+    siblings: &'a [&'a LearnedHla],
+}
+
 /// The first reached state and binding of `ix`'s HLA under which the atoms over the bound
 /// objects are one of its positives' less `d` (so `rest` holds and `d` does not), whose skill
 /// no HLA in `siblings` accepts and which was not tried; marks it tried.
-#[allow(clippy::too_many_arguments)]
 fn find_probe(
     data: &Dataset,
     abs: &mut Abstracted<'_>,
     reached: &[(StateIx, usize, Vec<GroundSkill>)],
     tried: &mut BTreeSet<(StateIx, GroundSkill)>,
-    ix: &Intersected,
-    rest: &[LAtom],
-    d: &LAtom,
-    siblings: &[&LearnedHla],
+    experiment: &Experiment<'_>,
 ) -> Option<Probe> {
+    let Experiment { ix, rest, d, siblings } = *experiment;
     let ih = &ix.hla;
     for (s, task, prefix) in reached {
         let state = data.state(*s);
@@ -202,7 +209,6 @@ fn for_each_binding(
         return;
     }
     let domains: Vec<Vec<ObjectId>> = order.iter().map(|&v| objects(ih.params[v])).collect();
-    #[allow(clippy::too_many_arguments)]
     fn rec(
         depth: usize,
         order: &[usize],

@@ -8,7 +8,7 @@ use common::{Gates, given_atoms, perception, setup};
 use vispred_core::{Environment, Split};
 use vispred_learn::candidate::Pool;
 use vispred_learn::data::Dataset;
-use vispred_learn::explore::{ExploreConfig, Renders, explore, replay};
+use vispred_learn::explore::{ExploreConfig, ExploreModel, Renders, explore, replay};
 use vispred_learn::hla::LAtom;
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
 use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Observer, Quiet};
@@ -43,9 +43,8 @@ fn a_stuck_model_is_explored_relaxed_and_replay_agrees() {
         let mut data = Dataset::new(tasks.iter().map(|t| t.goal.clone()).collect());
         let mut abstract_init =
             |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, &env, &given, &to_model, s));
-        let out =
-            explore(&env, &tasks, &stuck, relax, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {})
-                .unwrap();
+        let model = ExploreModel { domain: &stuck, relaxed: relax, abstract_init: &mut abstract_init };
+        let out = explore(&env, &tasks, model, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
         (out, data)
     };
     let (plain, plain_data) = run(None);

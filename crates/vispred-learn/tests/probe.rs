@@ -8,7 +8,7 @@ use common::{Gates, perception};
 use vispred_core::{AbstractState, Environment, GroundAtom, ObjectId, PredicateId, Split, State, Task};
 use vispred_learn::candidate::{CandId, Pool};
 use vispred_learn::data::Dataset;
-use vispred_learn::explore::{ExploreConfig, Renders, explore, initial_state, run_plan};
+use vispred_learn::explore::{ExploreConfig, ExploreModel, Renders, explore, initial_state, run_plan};
 use vispred_learn::hla::{LAtom, LearnedHla};
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
 use vispred_learn::model::model_domain;
@@ -50,7 +50,8 @@ fn world() -> World {
         Ok(AbstractState::from_atoms(atoms))
     };
     let cfg = ExploreConfig::default();
-    explore(&env, &tasks, &domain, None, &mut abstract_init, &mut data, &mut renders, &cfg, |_| {}).unwrap();
+    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init };
+    explore(&env, &tasks, model, &mut data, &mut renders, &cfg, |_| {}).unwrap();
     let config = GrammarConfig { vocabulary: false, derived_rules: false, ..GrammarConfig::default() };
     let p = perception();
     let input = RoundInput {

@@ -202,7 +202,6 @@ impl LearnedHla {
         let mentioned: Vec<bool> = (0..n).map(|v| self.pre.iter().any(|a| a.args.contains(&(v as u16)))).collect();
         let mut out = Vec::new();
         let mut cur: Vec<Option<ObjectId>> = fixed.clone();
-        #[allow(clippy::too_many_arguments)]
         fn rec(
             i: usize,
             hla: &LearnedHla,

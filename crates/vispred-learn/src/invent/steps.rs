@@ -9,7 +9,7 @@ use super::{Invention, Iteration, Observer};
 use crate::candidate::CandId;
 use crate::data::{Dataset, StateIx};
 use crate::error::LearnError;
-use crate::explore::{ExploreOutcome, explore, replay};
+use crate::explore::{ExploreModel, ExploreOutcome, explore, replay};
 use crate::model::{model_domain, model_predicates};
 use crate::operators::{Abstracted, HlaInputs, learn_hlas};
 use crate::probe::{Probe, plan_probes, run_probes};
@@ -89,17 +89,8 @@ impl Invention<'_> {
                 .collect();
             Ok(AbstractState::from_atoms(atoms))
         };
-        explore(
-            world.env,
-            &world.tasks,
-            &domain,
-            relaxed.as_ref(),
-            &mut abstract_init,
-            &mut self.data,
-            &mut self.renders,
-            &self.cfg.explore,
-            |_| obs.tick(),
-        )
+        let model = ExploreModel { domain: &domain, relaxed: relaxed.as_ref(), abstract_init: &mut abstract_init };
+        explore(world.env, &world.tasks, model, &mut self.data, &mut self.renders, &self.cfg.explore, |_| obs.tick())
     }
 
     /// The probes of the current HLAs' dropped preconditions, on the data so far, with what

@@ -69,14 +69,22 @@ impl QNet<'_> {
     }
 }
 
+/// How a target looks one step ahead: `reward + discount · max Q(next, o)` over up to
+/// `lookahead` options `o` sampled from the next state's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lookahead {
+    pub discount: f64,
+    pub lookahead: usize,
+}
+
 /// The targets of `buffer` under `previous` (none before the first fit: every value is 0).
 pub fn targets(
     previous: Option<&QNet<'_>>,
     buffer: &VecDeque<Transition>,
-    discount: f64,
-    lookahead: usize,
+    ahead: Lookahead,
     rng: &mut Rng,
 ) -> Vec<f64> {
+    let Lookahead { discount, lookahead } = ahead;
     buffer
         .iter()
         .map(|t| {
@@ -108,18 +116,16 @@ fn sample(options: &[usize], k: usize, rng: &mut Rng) -> Vec<usize> {
 
 /// One cycle's fit: `net` (fresh) is fit to the targets of `buffer` under `previous`.
 /// Returns the last minibatch loss and the Adam steps taken.
-#[allow(clippy::too_many_arguments)]
 pub fn refit(
     net: &mut Mlp,
     option_offset: usize,
     previous: Option<&QNet<'_>>,
     buffer: &VecDeque<Transition>,
-    discount: f64,
-    lookahead: usize,
+    ahead: Lookahead,
     fit: &FitConfig,
     rng: &mut Rng,
 ) -> (f64, usize) {
-    let ys = targets(previous, buffer, discount, lookahead, rng);
+    let ys = targets(previous, buffer, ahead, rng);
     let layout = QNet { net, option_offset };
     let hots: Vec<Vec<usize>> = buffer.iter().map(|t| layout.hot(t.goal, t.option)).collect();
     let inputs: Vec<Input<'_>> = buffer.iter().zip(&hots).map(|(t, h)| Input { dense: &t.dense, hot: h }).collect();
@@ -179,8 +185,7 @@ mod tests {
                 1,
                 previous.as_ref(),
                 &buffer,
-                0.8,
-                5,
+                Lookahead { discount: 0.8, lookahead: 5 },
                 &FitConfig { seed: cycle, ..fit.clone() },
                 &mut rng,
             );
@@ -212,10 +217,10 @@ mod tests {
         };
         let buffer: VecDeque<Transition> = [t(true), t(false)].into_iter().collect();
         let mut rng = Rng::new(0);
-        let ys = targets(Some(&q), &buffer, 0.8, 5, &mut rng);
+        let ys = targets(Some(&q), &buffer, Lookahead { discount: 0.8, lookahead: 5 }, &mut rng);
         let best = q.values(&[1.0], Some(0), &[0, 1]).into_iter().fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(ys, vec![0.25, 0.25 + 0.8 * best]);
         // Before the first fit, every value is 0.
-        assert_eq!(targets(None, &buffer, 0.8, 5, &mut rng), vec![0.25, 0.25]);
+        assert_eq!(targets(None, &buffer, Lookahead { discount: 0.8, lookahead: 5 }, &mut rng), vec![0.25, 0.25]);
     }
 }

@@ -175,8 +175,7 @@ pub fn train(
             encoder.num_goals(),
             previous.as_ref(),
             &buffer,
-            cfg.discount,
-            cfg.lookahead,
+            fitted_q::Lookahead { discount: cfg.discount, lookahead: cfg.lookahead },
             &fit,
             &mut rng,
         );

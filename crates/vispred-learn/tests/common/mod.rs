@@ -12,7 +12,7 @@ use vispred_core::{
 };
 use vispred_learn::candidate::Pool;
 use vispred_learn::data::Dataset;
-use vispred_learn::explore::{ExploreConfig, Renders, explore};
+use vispred_learn::explore::{ExploreConfig, ExploreModel, Renders, explore};
 use vispred_learn::initial::{given_predicates, initial_domain, initial_hlas};
 use vispred_learn::model::model_domain;
 use vispred_learn::truth::{TruthContext, Truths};
@@ -217,6 +217,7 @@ pub fn setup(env: &Gates, n: usize) -> (Pool, Truths, Dataset, Vec<u32>) {
     let (domain, to_model) = model_domain(&pool, &given, &hlas).unwrap();
     let mut abstract_init = |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, env, &given, &to_model, s));
     let cfg = ExploreConfig::default();
-    explore(env, &tasks, &domain, None, &mut abstract_init, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
+    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init };
+    explore(env, &tasks, model, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
     (pool, truths, data, given)
 }

@@ -72,6 +72,15 @@ pub struct VlmProposer {
     pub spent: Option<String>,
 }
 
+/// One batch's S1 or S2 request: the seed of its chat and performance block, the
+/// strategy's tag and what the prompt asks for.
+#[derive(Clone, Copy)]
+struct Request {
+    seed: u64,
+    tag: &'static str,
+    purpose: Purpose,
+}
+
 impl VlmProposer {
     pub fn new(cfg: VlmConfig) -> Self {
         VlmProposer { cfg, ..VlmProposer::default() }
@@ -94,7 +103,7 @@ impl VlmProposer {
             Strategy::Transitions => ("S2", Purpose::Transitions),
         };
         let mut added = Vec::new();
-        let mut result = self.primitives(model, pool, input, seed, tag, purpose, &mut added);
+        let mut result = self.primitives(model, pool, input, Request { seed, tag, purpose }, &mut added);
         if result.is_ok() && self.spent.is_none() && self.cfg.concepts && batch == 0 {
             result = self.concepts(model, pool, input, seed, &mut added);
         }
@@ -113,17 +122,15 @@ impl VlmProposer {
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn primitives(
         &mut self,
         model: &dyn Model,
         pool: &mut Pool,
         input: &RoundInput<'_>,
-        seed: u64,
-        tag: &'static str,
-        purpose: Purpose,
+        request: Request,
         added: &mut Vec<CandId>,
     ) -> Result<(), DialogueError> {
+        let Request { seed, tag, purpose } = request;
         let data = input.data;
         let types = pool.types().clone();
         let block_cfg = BlockConfig { seed, ..self.cfg.block.clone() };
