@@ -57,13 +57,10 @@ macro_rules! from_errors {
 }
 
 from_errors!(
-    std::io::Error,
     vispred_core::input::InputError,
-    vispred_core::CoreError,
     vispred_core::SyntaxError,
     vispred_learn::LearnError,
     vispred_plan::PlanError,
-    rusqlite::Error,
 );
 
 #[cfg(test)]
