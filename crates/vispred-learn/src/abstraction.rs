@@ -2,8 +2,6 @@
 //! [`Classifier`] — perception programs, or an environment's ground truth) and complete the
 //! derived ones with the model's rules.
 
-use std::fmt::Display;
-
 use vispred_core::{AbstractState, Classifier, Domain, Environment, GroundAtom, PredicateId, PredicateTable, State};
 use vispred_perception::{Perceiver, PerceptionError};
 
@@ -20,10 +18,10 @@ pub struct ModelAbstractor<'d, C> {
 impl<C> Abstractor for ModelAbstractor<'_, C>
 where
     C: Classifier,
-    C::Error: Display,
+    C::Error: std::error::Error + Send + Sync + 'static,
 {
     fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
-        let atoms = self.classifier.classify(state).map_err(|e| LearnError::Perception(e.to_string()))?;
+        let atoms = self.classifier.classify(state).map_err(|e| LearnError::Perception(Box::new(e)))?;
         let primitive = AbstractState::from_atoms(atoms);
         Ok(if self.domain.derived.is_empty() {
             primitive
@@ -91,6 +89,17 @@ impl Classifier for ProgramClassifier {
     }
 }
 
+/// Why a learned model's classifier could not classify a state.
+#[derive(Debug, thiserror::Error)]
+pub enum ClassifyError {
+    /// The environment's ground truth of the given predicates failed.
+    #[error(transparent)]
+    Given(#[from] vispred_core::EnvError),
+    /// The perception programs failed.
+    #[error(transparent)]
+    Programs(#[from] PerceptionError),
+}
+
 /// A learned model's view of states: the given predicates by the environment's ground truth,
 /// the learned primitives by their perception programs (mapped to the model's ids by name).
 pub struct ModelClassifier<'e> {
@@ -122,22 +131,42 @@ impl<'e> ModelClassifier<'e> {
 }
 
 impl Classifier for ModelClassifier<'_> {
-    type Error = String;
+    type Error = ClassifyError;
 
-    fn classify(&self, state: &State) -> Result<Vec<GroundAtom>, String> {
+    fn classify(&self, state: &State) -> Result<Vec<GroundAtom>, ClassifyError> {
         let mut out: Vec<GroundAtom> = if self.given_ids.is_empty() {
             Vec::new()
         } else {
             self.given
-                .classify(state)
-                .map_err(|e| e.to_string())?
+                .classify(state)?
                 .into_iter()
                 .map(|a| GroundAtom { pred: self.given_ids[a.pred.index()], args: a.args })
                 .collect()
         };
         if let Some(p) = &self.programs {
-            out.extend(p.classify(state).map_err(|e| e.to_string())?);
+            out.extend(p.classify(state)?);
         }
         Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::Gates;
+
+    /// A classifier's error is the source of the abstractor's, not flattened to text.
+    #[test]
+    fn a_classifier_error_is_kept_as_the_source() {
+        let mut env = Gates::new(1);
+        env.given_fails = true;
+        let domain = crate::initial::initial_domain(&env).unwrap();
+        let state = env.state(&[false], &[0.0]);
+        let classifier = GivenClassifier { env: &env, preds: domain.predicates.clone() };
+        let err = ModelAbstractor { domain: &domain, classifier }.abstract_state(&state).unwrap_err();
+        assert_eq!(err.to_string(), "perception");
+        let source = std::error::Error::source(&err).expect("a source");
+        assert!(source.downcast_ref::<vispred_core::EnvError>().is_some(), "{source:?}");
+        assert!(source.to_string().contains("the ground truth is down"), "{source}");
     }
 }

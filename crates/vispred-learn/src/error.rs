@@ -8,10 +8,9 @@ pub enum LearnError {
     /// or malformed), said in words.
     #[error("model: {0}")]
     Model(String),
-    /// A classifier could not abstract a state (its error as it prints: classifiers only
-    /// promise `Display`).
-    #[error("perception: {0}")]
-    Perception(String),
+    /// A classifier could not abstract a state.
+    #[error("perception")]
+    Perception(#[source] Box<dyn std::error::Error + Send + Sync>),
     #[error("environment")]
     Env(#[from] vispred_core::EnvError),
     #[error("planner")]

@@ -29,7 +29,7 @@ pub mod trace;
 pub mod truth;
 pub mod vila;
 
-pub use abstraction::{GivenClassifier, ModelAbstractor, ModelClassifier, ProgramClassifier};
+pub use abstraction::{ClassifyError, GivenClassifier, ModelAbstractor, ModelClassifier, ProgramClassifier};
 pub use error::LearnError;
 pub use eval::{EvalReport, TaskRecord, evaluate};
 pub use execute::{Abstractor, ExecConfig, PlanAttempt, TaskOutcome, run_task};

@@ -25,6 +25,23 @@ pub enum DialogueError {
     Budget(String),
 }
 
+/// Why a checked program failed when run on recorded states; its text goes back to the model
+/// in the repair prompt.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("programs cannot be run in this session")]
+    NoRunner,
+    #[error(transparent)]
+    Load(#[from] vispred_nsp::LoadError),
+    #[error(transparent)]
+    Set(#[from] vispred_nsp::SetError),
+    #[error(transparent)]
+    Perceiver(#[from] vispred_perception::PerceptionError),
+    /// It failed on some objects of a recorded state (the error names them).
+    #[error("{0} (in one of the recorded states; the program must run in every state)")]
+    Failed(vispred_nsp::CallError),
+}
+
 /// What a run may spend on the model: replies and tokens (in plus out). A reply from the cache
 /// counts as much as a fresh one, so a budgeted rerun or a resumed run stops at the same
 /// question as the first run did and learns the same model; retried attempts of one question
@@ -188,7 +205,7 @@ pub struct RepairConfig<'a> {
     pub limits: &'a vispred_nsp::Limits,
     /// Runs a checked program or rule on the data's states (in the sandbox); `Err` says how
     /// it failed, with the objects and state where it can.
-    pub run: &'a dyn Fn(&Checked) -> Result<(), String>,
+    pub run: &'a dyn Fn(&Checked) -> Result<(), RunError>,
 }
 
 /// Asks `prompt` (a code or rules prompt) in `chat` and repairs what fails: each piece is
@@ -249,7 +266,7 @@ pub fn code_dialogue(
                             repairs: round,
                         });
                     }
-                    Err(e) => errors.push((name, bounded(&e))),
+                    Err(e) => errors.push((name, bounded(&e.to_string()))),
                 },
                 Err(Rejection::Duplicate(n)) => {
                     open.retain(|(m, _)| *m != name);
@@ -351,7 +368,7 @@ mod tests {
         Prompt { template: "code", text: "write Bare and Tall".into() }
     }
 
-    fn run_all(_: &Checked) -> Result<(), String> {
+    fn run_all(_: &Checked) -> Result<(), RunError> {
         Ok(())
     }
 
@@ -387,11 +404,21 @@ mod tests {
         let model = Script::new(&["I think Bare means nothing is on top.", &format!("```python\n{BARE}```")]);
         let mut chat = Chat::new(&model, 1000, None);
         let limits = vispred_nsp::Limits::default();
-        let fails = |c: &Checked| Err(format!("{}(block3): state.get: no feature `z`", c.name));
+        let fails = |c: &Checked| {
+            let message = "state.get: no feature `z`".to_string();
+            let fault = vispred_nsp::Fault::Runtime { message };
+            Err(RunError::Failed(vispred_nsp::CallError {
+                predicate: c.name.clone(),
+                objects: vec!["block3".into()],
+                fault,
+            }))
+        };
         let cfg = RepairConfig { rounds: 1, limits: &limits, run: &fails };
         let out = code_dialogue(&mut chat, prompt(), &[], &pool, &cfg).unwrap();
         assert!(out.proposed.is_empty());
-        assert_eq!(out.dropped, [("`Bare`".to_string(), "Bare(block3): state.get: no feature `z`".to_string())]);
+        let why = "Bare(block3): state.get: no feature `z` (in one of the recorded states; the program must run in \
+                   every state)";
+        assert_eq!(out.dropped, [("`Bare`".to_string(), why.to_string())]);
         let asked = model.asked.borrow();
         let Part::Text(repair) = &asked[1].messages[2].parts[0] else { panic!() };
         assert!(repair.contains("no program or rule was found"), "{repair}");

@@ -12,7 +12,9 @@ use vispred_nsp::{Limits, NspProgram, NspSet};
 use vispred_perception::vlm::{VlmError, images};
 
 use super::check::Checked;
-use super::dialogue::{Budget, Chat, DialogueError, Model, Outcome, RepairConfig, Turn, code_dialogue, used_by};
+use super::dialogue::{
+    Budget, Chat, DialogueError, Model, Outcome, RepairConfig, RunError, Turn, code_dialogue, used_by,
+};
 use super::performance::{BlockConfig, Purpose, examples, performance_block, state_dict};
 use super::prompts::{self, CodeContext};
 use super::specs::{Spec, SpecProblem, parse_specs};
@@ -418,15 +420,15 @@ fn run_on_states(
     limits: &Limits,
     data: &Dataset,
     states: &[StateIx],
-) -> Result<(), String> {
+) -> Result<(), RunError> {
     let Template::Program { source } = &c.template else { return Ok(()) };
-    let Some(runner) = runner else { return Err("programs cannot be run in this session".into()) };
-    let program = NspProgram::parse(&c.name, source, pool.types(), limits).map_err(|e| e.to_string())?;
-    let (set, _) = NspSet::from_programs(pool.types().clone(), [Arc::new(program)]).map_err(|e| e.to_string())?;
+    let Some(runner) = runner else { return Err(RunError::NoRunner) };
+    let program = NspProgram::parse(&c.name, source, pool.types(), limits)?;
+    let (set, _) = NspSet::from_programs(pool.types().clone(), [Arc::new(program)])?;
     for &s in states {
-        let a = runner.abstract_state_with(&set, data.state(s)).map_err(|e| e.to_string())?;
+        let a = runner.abstract_state_with(&set, data.state(s))?;
         if let Some(e) = a.errors().first() {
-            return Err(format!("{e} (in one of the recorded states; the program must run in every state)"));
+            return Err(RunError::Failed(e.clone()));
         }
     }
     Ok(())
