@@ -32,8 +32,9 @@ pub use envs::{Models, Sim, SimEnvironment, World};
 pub use truth::{GroundTruth, TruthClassifier, TruthError, TruthPredicate};
 pub use view::{LearnerView, reveal};
 
-/// The environment names, in the order `vispred envs list` shows them.
-pub const ENV_NAMES: [&str; 5] = ["cover", "cover-heavy", "blocks", "coffee", "balance"];
+/// The environment names in the paper's order (its tables list Cover, Blocks, Coffee, Cover
+/// Heavy, Balance), which `vispred envs list`, sweeps and reports follow.
+pub const ENV_NAMES: [&str; 5] = ["cover", "blocks", "coffee", "cover-heavy", "balance"];
 
 pub type CoverEnv = Sim<envs::cover::Cover>;
 pub type BlocksEnv = Sim<envs::blocks::BlocksWorld>;

@@ -15,7 +15,7 @@ fn every_environment_builds_and_unknown_ones_are_refused() {
     }
     let err = make_env("kitchen", &EnvConfig::new()).err().unwrap();
     assert!(matches!(err, ConfigError::UnknownEnv { .. }));
-    assert!(err.to_string().contains("cover, cover-heavy, blocks, coffee, balance"), "{err}");
+    assert!(err.to_string().contains("cover, blocks, coffee, cover-heavy, balance"), "{err}");
     assert_eq!(env_summaries().len(), 5);
 }
 
