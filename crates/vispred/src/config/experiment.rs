@@ -35,7 +35,7 @@ impl Default for Experiment {
 }
 
 /// `v` if it is one of `allowed`.
-pub fn one_of(v: &str, allowed: &[&str], what: &str) -> Result<String, String> {
+pub(crate) fn one_of(v: &str, allowed: &[&str], what: &str) -> Result<String, String> {
     if allowed.contains(&v) {
         Ok(v.to_string())
     } else {
@@ -44,7 +44,7 @@ pub fn one_of(v: &str, allowed: &[&str], what: &str) -> Result<String, String> {
 }
 
 /// The items of a non-empty list, each checked by `item`.
-pub fn items<T>(value: &str, item: impl Fn(&str) -> Result<T, String>) -> Result<Vec<T>, String> {
+pub(crate) fn items<T>(value: &str, item: impl Fn(&str) -> Result<T, String>) -> Result<Vec<T>, String> {
     let out = list(value).iter().map(|v| item(v)).collect::<Result<Vec<T>, String>>()?;
     if out.is_empty() {
         return Err("must not be empty".into());

@@ -52,7 +52,7 @@ impl Key {
     }
 
     /// Sets the key in `s` from `text`, checked against its kind.
-    pub fn set(&self, s: &mut Settings, text: &str) -> Result<(), String> {
+    pub(crate) fn set(&self, s: &mut Settings, text: &str) -> Result<(), String> {
         self.field.apply(s, self, text)
     }
 
@@ -153,7 +153,7 @@ pub trait Value: Sized {
 }
 
 /// `value` as a whole number in the range of `key`.
-pub fn whole(key: &Key, value: &str) -> Result<u64, String> {
+pub(crate) fn whole(key: &Key, value: &str) -> Result<u64, String> {
     let Kind::Int(min, max) = key.kind else { return Err(format!("`{}` is not an integer setting", key.name)) };
     value
         .parse::<u64>()

@@ -96,7 +96,7 @@ impl Default for Settings {
 impl Settings {
     /// The defaults with the environment `env`'s own defaults on top (none for an unknown
     /// environment, which is refused where it is built).
-    pub fn for_env(env: Option<&str>) -> Result<Settings, String> {
+    pub(crate) fn for_env(env: Option<&str>) -> Result<Settings, String> {
         let mut s = Settings::default();
         let Some(name) = env else { return Ok(s) };
         for &(key, value) in &env_defaults(name) {
@@ -107,7 +107,7 @@ impl Settings {
     }
 
     /// Sets `key` from a config file or `--set`.
-    pub fn set_given(&mut self, key: &'static Key, value: &str) -> Result<(), String> {
+    pub(crate) fn set_given(&mut self, key: &'static Key, value: &str) -> Result<(), String> {
         key.set(self, value)?;
         if !self.given.contains(&key.name) {
             self.given.push(key.name);

@@ -372,7 +372,7 @@ pub const KEYS: &[Key] = &[
 ];
 
 /// `--num-tasks`: a count in the range `experiment.num_tasks` documents.
-pub fn num_tasks(value: &str) -> Result<usize, String> {
+pub(crate) fn num_tasks(value: &str) -> Result<usize, String> {
     let key = super::keys::find("experiment.num_tasks").expect("experiment.num_tasks is listed");
     whole(key, value).map(|n| n as usize)
 }
