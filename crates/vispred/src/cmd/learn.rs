@@ -9,12 +9,14 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use serde_json::{Value, json};
-use vispred_core::{Environment, Split};
-use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Observer};
+use vispred_core::{Environment, Split, Task};
+use vispred_learn::invent::{Checkpoint, InventConfig, Invention, Iteration, Learned, Observer};
 use vispred_learn::model::{LearnedModel, build_model, write_atomic};
 use vispred_learn::operators::FinalLearner;
 use vispred_learn::trace::TraceEvent;
 use vispred_learn::truth::Perception;
+use vispred_perception::vlm::VlmClient;
+use vispred_perception::{Backend, Perceiver};
 use vispred_sim::{LearnerView, SimEnvironment};
 
 use super::evaluate::{evaluate_model, solvable_flags, summary_line};
@@ -22,7 +24,7 @@ use super::files::{RUN_DIR_FILES, make_out_dir};
 use super::setup;
 use super::trace::TraceWriter;
 use crate::cli::LearnArgs;
-use crate::config::Settings;
+use crate::config::{Loaded, Settings};
 use crate::exit::Exit;
 use crate::progress::Progress;
 
@@ -71,51 +73,15 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let sim: Arc<dyn SimEnvironment> = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     let view = LearnerView::new(sim.clone());
     let env: &dyn Environment = &view;
-    let out_dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
-    make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
-    let facts = [
-        ("command", "learn".to_string()),
-        ("env", args.env.clone()),
-        ("approach", args.approach.clone()),
-        ("seed", args.seed.to_string()),
-        ("proposer", args.proposer.clone()),
-        ("perception", args.perception.perception.clone()),
-    ];
-    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(&loaded, &facts))?;
+    let out_dir = open_run_dir(args, &loaded)?;
     if args.approach == "maple" {
         return super::maple::learn(args, &loaded, &out_dir, t0);
     }
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(Exit::error)?;
-    let mut cfg = invent_config(&args.approach, &run);
-    let with_vlm = args.proposer != "grammar";
-    if with_vlm && args.perception.vlm.is_none() {
-        return Err(Exit::input(format!(
-            "--proposer {} needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)",
-            args.proposer
-        )));
-    }
-    if with_vlm {
-        cfg.vlm = Some(run.vlm_config(args.seed));
-        if args.proposer == "grammar+vlm" {
-            cfg.vlm_then_grammar = true;
-            cfg.grammar.vocabulary = false;
-            cfg.grammar.features = false;
-        }
-    }
+    let cfg = learner_config(args, &run)?;
     let (backend, _) = setup::backend(&args.perception, &run, &sim, args.seed, &setup::open_cache()?)?;
-    let perception =
-        Perception { backend: backend.clone(), cache: None, max_per_request: args.perception.max_per_request as usize };
-    let checkpoint_path = out_dir.join("checkpoint.json");
-    let resume = if args.resume { read_checkpoint(&checkpoint_path)? } else { None };
-    if let Some(c) = &resume
-        && c.done
-    {
-        println!("note: the run in {} had finished; learning it again from its record", out_dir.display());
-    }
+    let resume = resume_from(args, &out_dir)?;
     println!(
         "learning on {} ({} training tasks, approach {}, seed {}, perception {})",
         args.env,
@@ -127,63 +93,18 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     if args.approach == "oracle" {
         return run_oracle(args, &sim, env, &out_dir, backend, &run, t0);
     }
-    // With a VLM proposer, its programs run in the sandbox, and its client is the one of --vlm.
-    let vlm = if with_vlm {
-        let cache = setup::open_cache()?;
-        let client = setup::vlm_client(&args.perception, &run, &cache)?;
-        let max = args.perception.max_per_request as usize;
-        let (runner, _) = setup::perceiver(env, Vec::new(), backend.clone(), cache, max, false)?;
-        Some((client, runner))
-    } else {
-        None
-    };
-    let mut inv =
-        Invention::new(env, train, cfg.clone(), perception, vlm.as_ref().map(|(_, r)| r)).map_err(Exit::error)?;
+    let vlm = vlm_proposer(args, &run, env, &backend)?;
+    let perception =
+        Perception { backend: backend.clone(), cache: None, max_per_request: args.perception.max_per_request as usize };
+    let mut inv = Invention::new(env, train, cfg, perception, vlm.as_ref().map(|(_, r)| r)).map_err(Exit::error)?;
     if let Some((client, _)) = &vlm {
         inv = inv.with_vlm(client.as_ref());
     }
-    let resumed_through = resume.as_ref().and_then(|c| c.curve.last()).map(|it| it.iteration);
-    let trace = TraceWriter::open(&out_dir, resumed_through)?;
     let mut printer = Printer { progress: Progress::new() };
-    let learned = {
-        let mut obs = CheckpointingObserver {
-            inner: &mut printer,
-            path: &checkpoint_path,
-            out_dir: &out_dir,
-            trace,
-            error: None,
-        };
-        let result = inv.run(resume, &mut obs);
-        // What the model was asked is kept whether or not the run finished.
-        if let Some(p) = inv.vlm_proposer() {
-            write_transcript(&out_dir, p)?;
-        }
-        if let Some(e) = obs.error {
-            return Err(e);
-        }
-        result.map_err(Exit::error)?
-    };
-    write_checkpoint(&checkpoint_path, inv.checkpoint())?;
+    let learned = learn(&mut inv, resume, &out_dir, &mut printer)?;
     let learn_wall = t0.elapsed().as_secs_f64();
-    let model =
-        build_model(inv.pool(), &learned.set, &learned.hlas, &format!("{}-learned", args.env)).map_err(Exit::error)?;
-    let model_dir = out_dir.join("model");
-    let provenance = json!({ "env": args.env, "approach": args.approach, "seed": args.seed });
-    model.write(&model_dir, provenance).map_err(Exit::error)?;
-    write_curve(&out_dir, inv.curve())?;
-    println!(
-        "learned: {} predicates ({} selected), {} HLAs after {} iterations and {} skill executions ({:.1} s)",
-        model.predicates.len(),
-        learned.set.len(),
-        model.domain.hlas.len(),
-        learned.iterations,
-        learned.interactions,
-        learn_wall
-    );
-    // Evaluation on the test tasks.
-    let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
-    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
-    let solvable = solvable_flags(sim.as_ref(), &tasks)?;
+    let model_dir = save_model(args, &inv, &learned, &out_dir, learn_wall)?;
+    let (tasks, solvable) = test_tasks(args, sim.as_ref(), env)?;
     // Evaluate the model as written: read back from its folder.
     let saved = vispred_learn::model::load_model(&model_dir).map_err(Exit::error)?;
     let report = evaluate_model(
@@ -198,12 +119,154 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         None,
         &mut printer.progress,
     )?;
-    let spent = vlm.as_ref().map(|(c, _)| c.accounting());
+    let learning = learning_json(&inv, &learned, vlm.as_ref().map(|(c, _)| c.as_ref()), n_train, learn_wall);
+    finish(args, &report, &model_dir, learning, t0)
+}
+
+/// Makes the run directory and writes the resolved settings into it (`config.toml`).
+fn open_run_dir(args: &LearnArgs, loaded: &Loaded) -> Result<PathBuf, Exit> {
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
+    make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
+    let facts = [
+        ("command", "learn".to_string()),
+        ("env", args.env.clone()),
+        ("approach", args.approach.clone()),
+        ("seed", args.seed.to_string()),
+        ("proposer", args.proposer.clone()),
+        ("perception", args.perception.perception.clone()),
+    ];
+    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(loaded, &facts))?;
+    Ok(out_dir)
+}
+
+/// The learner's settings for the approach and `--proposer`; a VLM proposer needs `--vlm`.
+fn learner_config(args: &LearnArgs, run: &Settings) -> Result<InventConfig, Exit> {
+    let mut cfg = invent_config(&args.approach, run);
+    if args.proposer == "grammar" {
+        return Ok(cfg);
+    }
+    if args.perception.vlm.is_none() {
+        return Err(Exit::input(format!(
+            "--proposer {} needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)",
+            args.proposer
+        )));
+    }
+    cfg.vlm = Some(run.vlm_config(args.seed));
+    if args.proposer == "grammar+vlm" {
+        cfg.vlm_then_grammar = true;
+        cfg.grammar.vocabulary = false;
+        cfg.grammar.features = false;
+    }
+    Ok(cfg)
+}
+
+/// With `--resume`, the checkpoint in the run directory, if there is one.
+fn resume_from(args: &LearnArgs, out_dir: &Path) -> Result<Option<Checkpoint>, Exit> {
+    let resume = if args.resume { read_checkpoint(&out_dir.join("checkpoint.json"))? } else { None };
+    if let Some(c) = &resume
+        && c.done
+    {
+        println!("note: the run in {} had finished; learning it again from its record", out_dir.display());
+    }
+    Ok(resume)
+}
+
+/// With a VLM proposer, its client (the one of `--vlm`) and the sandbox its programs run in.
+fn vlm_proposer(
+    args: &LearnArgs,
+    run: &Settings,
+    env: &dyn Environment,
+    backend: &Arc<dyn Backend>,
+) -> Result<Option<(Arc<VlmClient>, Perceiver)>, Exit> {
+    if args.proposer == "grammar" {
+        return Ok(None);
+    }
+    let cache = setup::open_cache()?;
+    let client = setup::vlm_client(&args.perception, run, &cache)?;
+    let max = args.perception.max_per_request as usize;
+    let (runner, _) = setup::perceiver(env, Vec::new(), backend.clone(), cache, max, false)?;
+    Ok(Some((client, runner)))
+}
+
+/// The learning loop, printing, checkpointing and tracing every iteration. What the model
+/// was asked is kept whether or not the run finished.
+fn learn(
+    inv: &mut Invention,
+    resume: Option<Checkpoint>,
+    out_dir: &Path,
+    printer: &mut Printer,
+) -> Result<Learned, Exit> {
+    let checkpoint_path = out_dir.join("checkpoint.json");
+    let resumed_through = resume.as_ref().and_then(|c| c.curve.last()).map(|it| it.iteration);
+    let trace = TraceWriter::open(out_dir, resumed_through)?;
+    let mut obs = CheckpointingObserver { inner: printer, path: &checkpoint_path, out_dir, trace, error: None };
+    let result = inv.run(resume, &mut obs);
+    if let Some(p) = inv.vlm_proposer() {
+        write_transcript(out_dir, p)?;
+    }
+    if let Some(e) = obs.error {
+        return Err(e);
+    }
+    let learned = result.map_err(Exit::error)?;
+    write_checkpoint(&checkpoint_path, inv.checkpoint())?;
+    Ok(learned)
+}
+
+/// Writes the learned model (`model/`) and the learning curve; returns the model's folder.
+fn save_model(
+    args: &LearnArgs,
+    inv: &Invention,
+    learned: &Learned,
+    out_dir: &Path,
+    learn_wall: f64,
+) -> Result<PathBuf, Exit> {
+    let model =
+        build_model(inv.pool(), &learned.set, &learned.hlas, &format!("{}-learned", args.env)).map_err(Exit::error)?;
+    let model_dir = out_dir.join("model");
+    let provenance = json!({ "env": args.env, "approach": args.approach, "seed": args.seed });
+    model.write(&model_dir, provenance).map_err(Exit::error)?;
+    write_curve(out_dir, inv.curve())?;
+    println!(
+        "learned: {} predicates ({} selected), {} HLAs after {} iterations and {} skill executions ({:.1} s)",
+        model.predicates.len(),
+        learned.set.len(),
+        model.domain.hlas.len(),
+        learned.iterations,
+        learned.interactions,
+        learn_wall
+    );
+    Ok(model_dir)
+}
+
+/// The test tasks and which of them are solvable.
+fn test_tasks(
+    args: &LearnArgs,
+    sim: &dyn SimEnvironment,
+    env: &dyn Environment,
+) -> Result<(Vec<Task>, Vec<bool>), Exit> {
+    let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
+    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
+    let solvable = solvable_flags(sim, &tasks)?;
+    Ok((tasks, solvable))
+}
+
+/// `results.json`'s `learning`: what learning cost. Notes a VLM budget that ran out.
+fn learning_json(
+    inv: &Invention,
+    learned: &Learned,
+    client: Option<&VlmClient>,
+    n_train: usize,
+    learn_wall: f64,
+) -> Value {
+    let spent = client.map(|c| c.accounting());
     let budget_spent = inv.vlm_proposer().and_then(|p| p.spent.clone());
     if let Some(why) = &budget_spent {
         println!("note: proposing stopped: {why}; the model learned so far was saved");
     }
-    let learning = json!({
+    json!({
         "iterations": learned.iterations,
         "interactions": learned.interactions,
         "wall_s": learn_wall,
@@ -217,8 +280,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         "failed_plans": learned.failed_plans,
         "candidates": inv.pool().len(),
         "perception_requests": inv.truths().requests(),
-    });
-    finish(args, &report, &model_dir, learning, t0)
+    })
 }
 
 /// `transcript.md` and, under `transcript/`, the images it names.
@@ -283,7 +345,7 @@ fn run_oracle(
     sim: &Arc<dyn SimEnvironment>,
     env: &dyn Environment,
     out_dir: &Path,
-    backend: Arc<dyn vispred_perception::Backend>,
+    backend: Arc<dyn Backend>,
     run: &Settings,
     t0: Instant,
 ) -> Result<u8, Exit> {
@@ -321,9 +383,7 @@ fn run_oracle(
     let model = LearnedModel { domain, programs, predicates, env: Some(args.env.clone()) };
     let model_dir = out_dir.join("model");
     model.write(&model_dir, json!({ "env": args.env, "approach": "oracle" })).map_err(Exit::error)?;
-    let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
-    let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
-    let solvable = solvable_flags(sim.as_ref(), &tasks)?;
+    let (tasks, solvable) = test_tasks(args, sim.as_ref(), env)?;
     let report = evaluate_model(
         env,
         &model,
