@@ -6,8 +6,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use serde_json::{Value, json};
-use vispred_core::{Domain, Environment, Split};
+use vispred_core::{Domain, Environment, Split, Task};
 use vispred_learn::eval::EvalReport;
+use vispred_learn::model::LearnedModel;
 use vispred_learn::{Abstractor, GivenClassifier, ModelAbstractor, ProgramClassifier, evaluate};
 use vispred_perception::vlm::VlmClient;
 use vispred_sim::{LearnerView, SimEnvironment, TruthClassifier};
@@ -16,6 +17,7 @@ use super::evaluate::{Revealed, evaluate_model, export_problems, model, print_ta
 use super::files::{RUN_DIR_FILES, make_out_dir, write_atomic};
 use super::setup;
 use crate::cli::EvalArgs;
+use crate::config::{Loaded, Settings};
 use crate::exit::Exit;
 
 /// `--approach`, or `model` for a saved model.
@@ -40,7 +42,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
     let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args.clone() };
     // What cannot work is refused before a run directory is made.
-    let mut saved = args.model.as_deref().map(|dir| load_saved_model(dir, &args.env)).transpose()?;
+    let saved = args.model.as_deref().map(|dir| load_saved_model(dir, &args.env)).transpose()?;
     let needs_vlm = approach_name(args) == "vila" || args.perception.perception == "vlm";
     if needs_vlm && args.perception.vlm.is_none() {
         return Err(Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"));
@@ -53,7 +55,26 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     let n = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
     let tasks = env.tasks(Split::Test, n, args.seed).map_err(Exit::error)?;
     let oracle = model(sim.as_ref(), "oracle")?;
-    let solvable_flags = solvable_flags(sim.as_ref(), &tasks)?;
+    let solvable = solvable_flags(sim.as_ref(), &tasks)?;
+    let out_dir = open_run_dir(args, &loaded)?;
+    let eval = Eval { args, run: &run, sim: &sim, env, tasks: &tasks, solvable: &solvable, out_dir: &out_dir };
+    let outcome = match approach_name(args).as_str() {
+        "model" => eval.saved_model(saved.expect("a model given with --model was loaded above"))?,
+        "vila" => eval.vila()?,
+        approach => eval.given_model(approach, &oracle)?,
+    };
+    print_summary(args, &outcome.report, &outcome.model_note);
+    let paper_protocol = run.plan.protocol == crate::config::settings::Protocol::Paper;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let results = results_json(args, paper_protocol, &outcome.report, outcome.client.as_deref(), &out_dir, wall_s);
+    let path = out_dir.join("results.json");
+    write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
+    println!("results: {}", path.display());
+    Ok(0)
+}
+
+/// Makes the run directory and writes the resolved settings into it (`config.toml`).
+fn open_run_dir(args: &EvalArgs, loaded: &Loaded) -> Result<PathBuf, Exit> {
     let out_dir = args
         .out
         .clone()
@@ -66,86 +87,116 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         ("seed", args.seed.to_string()),
         ("perception", args.perception.perception.clone()),
     ];
-    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(&loaded, &facts))?;
+    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(loaded, &facts))?;
+    Ok(out_dir)
+}
 
-    let mut client: Option<Arc<VlmClient>> = None;
-    let (report, model_note) = match approach_name(args).as_str() {
-        "model" => {
-            let dir = args.model.clone().expect("`model` is the approach only with --model");
-            let model = saved.take().expect("a model given with --model was loaded above");
-            let cache = setup::open_cache()?;
-            let (backend, c) = setup::backend(&args.perception, &run, &sim, args.seed, &cache)?;
-            client = c;
-            write_model(&out_dir, &model.domain, &model.programs)?;
-            let report = evaluate_model(
-                env,
-                &model,
-                backend,
-                &args.perception,
-                &run,
-                &tasks,
-                &solvable_flags,
-                args.seed,
-                args.export_problems.as_deref(),
-                &mut crate::progress::Progress::new(),
-            )?;
-            (report, format!("model {}", dir.display()))
+/// What every approach is evaluated with: the run's settings, environment, test tasks and
+/// run directory.
+struct Eval<'a> {
+    args: &'a EvalArgs,
+    run: &'a Settings,
+    sim: &'a Arc<dyn SimEnvironment>,
+    env: &'a dyn Environment,
+    tasks: &'a [Task],
+    solvable: &'a [bool],
+    out_dir: &'a Path,
+}
+
+/// An approach's results, what its model was (for the summary line) and the VLM client it
+/// used, if any (for its accounting in `results.json`).
+struct Outcome {
+    report: EvalReport,
+    model_note: String,
+    client: Option<Arc<VlmClient>>,
+}
+
+/// An abstractor and the VLM client its perception asks, if any.
+type Classifying<'d> = (Box<dyn Abstractor + 'd>, Option<Arc<VlmClient>>);
+
+impl<'a> Eval<'a> {
+    /// `--model DIR`: a saved model, with its perception programs.
+    fn saved_model(&self, model: LearnedModel) -> Result<Outcome, Exit> {
+        let args = self.args;
+        let dir = args.model.clone().expect("`model` is the approach only with --model");
+        let cache = setup::open_cache()?;
+        let (backend, client) = setup::backend(&args.perception, self.run, self.sim, args.seed, &cache)?;
+        write_model(self.out_dir, &model.domain, &model.programs)?;
+        let report = evaluate_model(
+            self.env,
+            &model,
+            backend,
+            &args.perception,
+            self.run,
+            self.tasks,
+            self.solvable,
+            args.seed,
+            args.export_problems.as_deref(),
+            &mut crate::progress::Progress::new(),
+        )?;
+        Ok(Outcome { report, model_note: format!("model {}", dir.display()), client })
+    }
+
+    /// `--approach vila`: open-loop plans from the VLM.
+    fn vila(&self) -> Result<Outcome, Exit> {
+        let cache = setup::open_cache()?;
+        let client = setup::vlm_client(&self.args.perception, self.run, &cache)?;
+        let report = vispred_learn::vila::evaluate_vila(self.env, self.tasks, self.solvable, &client, print_task);
+        Ok(Outcome { report, model_note: "open-loop VLM plans".to_string(), client: Some(client) })
+    }
+
+    /// The environment's oracle model (`oracle`) or its initial one (every other approach).
+    fn given_model(&self, approach: &str, oracle: &Domain) -> Result<Outcome, Exit> {
+        let args = self.args;
+        let domain = if approach == "oracle" { oracle.clone() } else { model(self.sim.as_ref(), "initial")? };
+        vispred_learn::execute::check_skills(self.env, &domain).map_err(Exit::error)?;
+        write_model(self.out_dir, &domain, &[])?;
+        let truth_only = approach == "no-invent" || args.perception.perception == "truth";
+        if approach == "no-invent" && args.perception.perception != "sim" {
+            eprintln!(
+                "note: no-invent's initial predicates are classified by the environment's ground truth; --perception is not used"
+            );
         }
-        "vila" => {
-            let cache = setup::open_cache()?;
-            let c = setup::vlm_client(&args.perception, &run, &cache)?;
-            client = Some(c.clone());
-            let report = vispred_learn::vila::evaluate_vila(env, &tasks, &solvable_flags, &c, print_task);
-            (report, "open-loop VLM plans".to_string())
+        let (abstractor, client) = self.abstractor(approach, truth_only, &domain)?;
+        // Perception programs look at the image; ground truth needs no render.
+        let cfg = self.run.exec_config(!truth_only, args.seed);
+        if let Some(dir) = &args.export_problems {
+            export_problems(self.env, self.tasks, &domain, abstractor.as_ref(), dir)?;
         }
-        approach => {
-            let domain = if approach == "oracle" { oracle.clone() } else { model(sim.as_ref(), "initial")? };
-            vispred_learn::execute::check_skills(env, &domain).map_err(Exit::error)?;
-            write_model(&out_dir, &domain, &[])?;
-            let truth_only = approach == "no-invent" || args.perception.perception == "truth";
-            if approach == "no-invent" && args.perception.perception != "sim" {
-                eprintln!(
-                    "note: no-invent's initial predicates are classified by the environment's ground truth; --perception is not used"
-                );
-            }
-            let abstractor: Box<dyn Abstractor + '_> = if approach == "no-invent" {
-                let classifier = GivenClassifier { env, preds: domain.predicates.clone() };
-                Box::new(ModelAbstractor { domain: &domain, classifier })
-            } else if truth_only {
-                let classifier =
-                    TruthClassifier::new(sim.name(), sim.ground_truth(), &domain.predicates, &domain.types)
-                        .map_err(Exit::error)?;
-                Box::new(ModelAbstractor { domain: &domain, classifier: Revealed(classifier) })
-            } else {
-                let sources = oracle_programs(sim.as_ref())?;
-                let cache = setup::open_cache()?;
-                let (backend, c) = setup::backend(&args.perception, &run, &sim, args.seed, &cache)?;
-                client = c;
-                let programs = setup::load_programs(env, &sources)?;
-                // The oracle's programs are hand-written and trusted: they run in process.
-                let max = args.perception.max_per_request as usize;
-                let (perceiver, table) = setup::perceiver(env, programs, backend, cache, max, true)?;
-                write_model(&out_dir, &domain, &sources)?;
-                let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates).map_err(Exit::error)?;
-                Box::new(ModelAbstractor { domain: &domain, classifier })
-            };
-            // Perception programs look at the image; ground truth needs no render.
-            let cfg = run.exec_config(!truth_only, args.seed);
-            if let Some(dir) = &args.export_problems {
-                export_problems(env, &tasks, &domain, abstractor.as_ref(), dir)?;
-            }
-            let report = evaluate(env, &tasks, &domain, abstractor.as_ref(), &cfg, &solvable_flags, print_task);
-            let note = if truth_only { "ground-truth classifiers" } else { "perception programs" };
-            (report, format!("{} model ({note})", if approach == "oracle" { "oracle" } else { "initial" }))
+        let report = evaluate(self.env, self.tasks, &domain, abstractor.as_ref(), &cfg, self.solvable, print_task);
+        let note = if truth_only { "ground-truth classifiers" } else { "perception programs" };
+        let model_note = format!("{} model ({note})", if approach == "oracle" { "oracle" } else { "initial" });
+        Ok(Outcome { report, model_note, client })
+    }
+
+    /// How `domain`'s predicates are classified: by the environment's ground truth
+    /// (`no-invent`, `--perception truth`), else by the oracle's perception programs.
+    fn abstractor<'d>(&self, approach: &str, truth_only: bool, domain: &'d Domain) -> Result<Classifying<'d>, Exit>
+    where
+        'a: 'd,
+    {
+        let args = self.args;
+        if approach == "no-invent" {
+            let classifier = GivenClassifier { env: self.env, preds: domain.predicates.clone() };
+            return Ok((Box::new(ModelAbstractor { domain, classifier }), None));
         }
-    };
-    print_summary(args, &report, &model_note);
-    let paper_protocol = run.plan.protocol == crate::config::settings::Protocol::Paper;
-    let results = results_json(args, paper_protocol, &report, client.as_deref(), &out_dir, t0.elapsed().as_secs_f64());
-    let path = out_dir.join("results.json");
-    write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
-    println!("results: {}", path.display());
-    Ok(0)
+        if truth_only {
+            let sim = self.sim;
+            let classifier = TruthClassifier::new(sim.name(), sim.ground_truth(), &domain.predicates, &domain.types)
+                .map_err(Exit::error)?;
+            return Ok((Box::new(ModelAbstractor { domain, classifier: Revealed(classifier) }), None));
+        }
+        let sources = oracle_programs(self.sim.as_ref())?;
+        let cache = setup::open_cache()?;
+        let (backend, client) = setup::backend(&args.perception, self.run, self.sim, args.seed, &cache)?;
+        let programs = setup::load_programs(self.env, &sources)?;
+        // The oracle's programs are hand-written and trusted: they run in process.
+        let max = args.perception.max_per_request as usize;
+        let (perceiver, table) = setup::perceiver(self.env, programs, backend, cache, max, true)?;
+        write_model(self.out_dir, domain, &sources)?;
+        let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates).map_err(Exit::error)?;
+        Ok((Box::new(ModelAbstractor { domain, classifier }), client))
+    }
 }
 
 fn print_summary(args: &EvalArgs, r: &EvalReport, model: &str) {
@@ -205,7 +256,7 @@ fn results_json(
 
 /// A saved model, read and checked (see `load_model`), refused if it was learned on another
 /// environment than the one it is evaluated on.
-fn load_saved_model(dir: &Path, env: &str) -> Result<vispred_learn::model::LearnedModel, Exit> {
+fn load_saved_model(dir: &Path, env: &str) -> Result<LearnedModel, Exit> {
     let model = vispred_learn::model::load_model(dir).map_err(Exit::error)?;
     match &model.env {
         Some(learned) if !learned.eq_ignore_ascii_case(env) => Err(Exit::input(format!(
