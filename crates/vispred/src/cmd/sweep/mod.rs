@@ -135,26 +135,10 @@ fn learn_args(args: &SweepArgs, x: &Experiment, cell: &Cell) -> Vec<String> {
 pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
     let (x, mut cells) = grid(args)?;
     if let Some(n) = args.cell {
-        if n >= cells.len() {
-            return Err(Exit::input(format!("--cell {n}: the grid has {} cells (0..{})", cells.len(), cells.len())));
-        }
-        cells = vec![cells.swap_remove(n)];
+        cells = vec![only_cell(cells, n)?];
     }
     let mut db = Db::open(&args.db)?;
-    let mut todo = VecDeque::new();
-    let mut todo_index = Vec::new();
-    for (i, c) in cells.iter().enumerate() {
-        if db.has(&c.key)? {
-            continue;
-        }
-        // A cell that finished but was not stored (the sweep stopped in between) is stored now.
-        if c.dir.join("results.json").is_file() && c.dir.join("config.toml").is_file() {
-            db.insert(&RunRecord::from_dir(&c.dir, &c.key)?)?;
-            continue;
-        }
-        todo.push_back(c.clone());
-        todo_index.push(i);
-    }
+    let (todo, todo_index) = pending(&mut db, &cells)?;
     if args.backend == "slurm" && args.cell.is_none() {
         println!(
             "sweep: {} cells, {} done, {} to submit to Slurm; results in {}",
@@ -183,78 +167,145 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
         return Ok(0);
     }
     let exe = std::env::current_exe().map_err(|e| Exit::input(format!("cannot find the vispred binary: {e}")))?;
-    let queue = Mutex::new(todo);
-    let db = Mutex::new(db);
-    let failed = Mutex::new(Vec::new());
-    let elsewhere = Mutex::new(Vec::new());
+    let ended = run_local(args, &x, &exe, todo, db);
+    if !ended.elsewhere.is_empty() {
+        println!(
+            "sweep: {} run(s) were running in another sweep and were left to it: {}",
+            ended.elsewhere.len(),
+            ended.elsewhere.join(", ")
+        );
+    }
+    if ended.failed.is_empty() {
+        println!("sweep: done; `vispred report --db {}` prints the tables", args.db.display());
+        Ok(0)
+    } else {
+        Err(Exit {
+            code: 1,
+            message: format!(
+                "sweep: {} run(s) failed (see their log.txt): {}",
+                ended.failed.len(),
+                ended.failed.join(", ")
+            ),
+        })
+    }
+}
+
+/// `--cell N`: the grid's cell `n` alone.
+fn only_cell(mut cells: Vec<Cell>, n: usize) -> Result<Cell, Exit> {
+    if n >= cells.len() {
+        return Err(Exit::input(format!("--cell {n}: the grid has {} cells (0..{})", cells.len(), cells.len())));
+    }
+    Ok(cells.swap_remove(n))
+}
+
+/// The cells still to run, and their indices in the grid. A cell that finished but was not
+/// stored (the sweep stopped in between) is stored now.
+fn pending(db: &mut Db, cells: &[Cell]) -> Result<(VecDeque<Cell>, Vec<usize>), Exit> {
+    let mut todo = VecDeque::new();
+    let mut todo_index = Vec::new();
+    for (i, c) in cells.iter().enumerate() {
+        if db.has(&c.key)? {
+            continue;
+        }
+        if c.dir.join("results.json").is_file() && c.dir.join("config.toml").is_file() {
+            db.insert(&RunRecord::from_dir(&c.dir, &c.key)?)?;
+            continue;
+        }
+        todo.push_back(c.clone());
+        todo_index.push(i);
+    }
+    Ok((todo, todo_index))
+}
+
+/// The runs a local sweep could not finish, by name.
+struct Ended {
+    failed: Vec<String>,
+    /// Running in another sweep, left to it.
+    elsewhere: Vec<String>,
+}
+
+/// What the local workers share: the queue of cells, the database and the board.
+struct Workers<'a> {
+    args: &'a SweepArgs,
+    x: &'a Experiment,
+    exe: &'a Path,
+    queue: Mutex<VecDeque<Cell>>,
+    db: Mutex<Db>,
+    failed: Mutex<Vec<String>>,
+    elsewhere: Mutex<Vec<String>>,
+    board: board::Board,
+    t0: Instant,
+}
+
+/// Runs `todo` on `--workers` threads, each taking the next cell from the queue.
+fn run_local(args: &SweepArgs, x: &Experiment, exe: &Path, todo: VecDeque<Cell>, db: Db) -> Ended {
+    let total = todo.len();
+    let (queue, db) = (Mutex::new(todo), Mutex::new(db));
+    let (failed, elsewhere) = (Mutex::new(Vec::new()), Mutex::new(Vec::new()));
     let workers = args.workers.clamp(1, total.max(1));
     let board = board::Board::new(total, workers);
-    let t0 = Instant::now();
+    let pool = Workers { args, x, exe, queue, db, failed, elsewhere, board, t0: Instant::now() };
     let running = std::sync::atomic::AtomicUsize::new(workers);
     std::thread::scope(|s| {
         // Moves the board's clocks and log lines between runs' ends.
         s.spawn(|| {
             while running.load(std::sync::atomic::Ordering::Relaxed) > 0 {
                 std::thread::sleep(std::time::Duration::from_millis(250));
-                board.tick();
+                pool.board.tick();
             }
         });
         for worker in 0..workers {
-            let (queue, db, failed, elsewhere, exe, x, board, running) =
-                (&queue, &db, &failed, &elsewhere, &exe, &x, &board, &running);
+            let (pool, running) = (&pool, &running);
             s.spawn(move || {
-                loop {
-                    let Some(cell) = queue.lock().unwrap_or_else(|e| e.into_inner()).pop_front() else { break };
-                    let what = format!("{} {} seed {}", cell.env, cell.approach, cell.seed);
-                    board.start(worker, &what, &cell.dir.join("log.txt"));
-                    let started = Instant::now();
-                    let outcome = claim_and_run(exe, args, x, &cell, db);
-                    match outcome {
-                        Ok(Claimed::Elsewhere) => {
-                            elsewhere.lock().unwrap_or_else(|e| e.into_inner()).push(what.clone());
-                            board.finish(worker, true, &format!("worker {worker}: {what}: running in another sweep"))
-                        }
-                        Ok(Claimed::Stored) => {
-                            board.finish(worker, true, &format!("worker {worker}: {what}: done by another sweep"))
-                        }
-                        Ok(Claimed::Ran(rate)) => board.finish(
-                            worker,
-                            true,
-                            &format!(
-                                "worker {worker}: {what}: {:.1}% in {:.1} s (elapsed {:.0} s)",
-                                100.0 * rate,
-                                started.elapsed().as_secs_f64(),
-                                t0.elapsed().as_secs_f64()
-                            ),
-                        ),
-                        Err(e) => {
-                            failed.lock().unwrap_or_else(|e| e.into_inner()).push(what.clone());
-                            board.finish(worker, false, &format!("worker {worker}: {what}: FAILED: {}", e.message))
-                        }
-                    };
-                }
+                pool.work(worker);
                 running.fetch_sub(1, std::sync::atomic::Ordering::Relaxed);
             });
         }
     });
-    board.clear();
-    let elsewhere = elsewhere.into_inner().unwrap_or_else(|e| e.into_inner());
-    if !elsewhere.is_empty() {
-        println!(
-            "sweep: {} run(s) were running in another sweep and were left to it: {}",
-            elsewhere.len(),
-            elsewhere.join(", ")
-        );
+    pool.board.clear();
+    let inner = |m: Mutex<Vec<String>>| m.into_inner().unwrap_or_else(|e| e.into_inner());
+    Ended { failed: inner(pool.failed), elsewhere: inner(pool.elsewhere) }
+}
+
+impl Workers<'_> {
+    /// One worker's loop: cells from the queue until it is empty.
+    fn work(&self, worker: usize) {
+        loop {
+            // The queue's lock is let go before the cell runs.
+            let Some(cell) = self.queue.lock().unwrap_or_else(|e| e.into_inner()).pop_front() else { break };
+            self.run_one(worker, &cell);
+        }
     }
-    let failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
-    if failed.is_empty() {
-        println!("sweep: done; `vispred report --db {}` prints the tables", args.db.display());
-        Ok(0)
-    } else {
-        Err(Exit {
-            code: 1,
-            message: format!("sweep: {} run(s) failed (see their log.txt): {}", failed.len(), failed.join(", ")),
-        })
+
+    /// Runs `cell` on `worker`, with its start and end on the board.
+    fn run_one(&self, worker: usize, cell: &Cell) {
+        let what = format!("{} {} seed {}", cell.env, cell.approach, cell.seed);
+        self.board.start(worker, &what, &cell.dir.join("log.txt"));
+        let started = Instant::now();
+        let outcome = claim_and_run(self.exe, self.args, self.x, cell, &self.db);
+        match outcome {
+            Ok(Claimed::Elsewhere) => {
+                self.elsewhere.lock().unwrap_or_else(|e| e.into_inner()).push(what.clone());
+                self.board.finish(worker, true, &format!("worker {worker}: {what}: running in another sweep"))
+            }
+            Ok(Claimed::Stored) => {
+                self.board.finish(worker, true, &format!("worker {worker}: {what}: done by another sweep"))
+            }
+            Ok(Claimed::Ran(rate)) => self.board.finish(
+                worker,
+                true,
+                &format!(
+                    "worker {worker}: {what}: {:.1}% in {:.1} s (elapsed {:.0} s)",
+                    100.0 * rate,
+                    started.elapsed().as_secs_f64(),
+                    self.t0.elapsed().as_secs_f64()
+                ),
+            ),
+            Err(e) => {
+                self.failed.lock().unwrap_or_else(|e| e.into_inner()).push(what.clone());
+                self.board.finish(worker, false, &format!("worker {worker}: {what}: FAILED: {}", e.message))
+            }
+        };
     }
 }
 
