@@ -7,12 +7,13 @@
 use std::io::Write;
 use std::time::Instant;
 
+use vispred_plan::heuristic::Heuristic;
 use vispred_plan::limits::{Bytes, default_memory_limit};
 use vispred_plan::plan::format_plan;
 use vispred_plan::search::search_within;
 use vispred_plan::{
-    Budget, GroundConfig, Limits, Outcome, Phase, PlanError, PlanStream, Space, StreamItem, ground_with_limits,
-    heuristic,
+    Budget, GroundConfig, GroundTask, Limits, Outcome, Phase, PlanError, PlanStream, Space, StreamItem,
+    ground_with_limits, heuristic,
 };
 
 use super::files::read_pddl;
@@ -57,10 +58,7 @@ fn cost_type<'a>(args: &'a PlanArgs, space: &Space) -> &'a str {
 pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
     let mut out = std::io::stdout().lock();
-    let mut budget = Budget::unlimited().with_memory(args.memory_limit.unwrap_or_else(default_memory_limit));
-    if let Some(secs) = args.timeout {
-        budget = budget.with_timeout(secs);
-    }
+    let budget = budget(args);
     let limits = Limits { deadline: budget.deadline, max_expansions: None };
     let (domain, problem) = read_pddl(&args.domain, &args.problem)?;
     // One plan: drop what the goal does not depend on, as Fast Downward's translator does. A
@@ -79,43 +77,13 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
     if let Err(e) = budget.check(Phase::Search) {
         return stopped(e, args, &mut out, t0);
     }
-    let mut h = match cost_type(args, &space) {
-        "one" | "plusone" if args.plans == 1 => {
-            // The heuristic is built over a copy with the transformed costs; it indexes the
-            // same actions and facts, so it evaluates the real task's states.
-            let plus = u32::from(cost_type(args, &space) == "plusone");
-            let mut seen = space.task.clone();
-            seen.actions.iter_mut().for_each(|a| a.cost = if plus == 1 { a.cost.saturating_add(1) } else { 1 });
-            heuristic::make(args.heuristic, &Space::new(seen))?
-        }
-        _ => heuristic::make(args.heuristic, &space)?,
-    };
+    let mut h = make_heuristic(args, &space)?;
     if let Err(e) = budget.check(Phase::Search) {
         return stopped(e, args, &mut out, t0);
     }
-    let t = &space.task;
     if !args.quiet {
-        let n_axioms: usize = t.axiom_strata.iter().map(|s| s.len()).sum();
-        writeln!(
-            out,
-            "; task: {} facts ({} derived), {} actions, {} axioms in {} strata; grounded in {:.4} s",
-            t.n_facts(),
-            t.n_derived(),
-            t.actions.len(),
-            n_axioms,
-            t.axiom_strata.len(),
-            translate_s
-        )
-        .ok();
-    }
-    if !args.quiet {
-        // As Fast Downward's "Initial heuristic value": the first thing to compare when two
-        // planners' searches differ.
-        let init = space.initial_state(&mut vispred_plan::axioms::AxiomScratch::default());
-        match h.evaluate(&space, &init, &mut Vec::new()) {
-            Some(v) => writeln!(out, "; initial h = {v} ({})", args.heuristic).ok(),
-            None => writeln!(out, "; initial h = infinity ({}: a dead end)", args.heuristic).ok(),
-        };
+        print_task(&mut out, &space.task, translate_s);
+        print_initial_h(&mut out, args, &space, h.as_mut());
     }
     if args.plans > 1 {
         return stream(args, &space, h, (limits, budget), t0, &mut out);
@@ -124,9 +92,69 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
         Ok(result) => result,
         Err(e) => return stopped(e, args, &mut out, t0),
     };
-    let code = match &outcome {
+    let code = print_outcome(args, &space, &outcome, &mut out)?;
+    if !args.quiet {
+        writeln!(out, "; search: {} with {}; {stats}", args.search, args.heuristic).ok();
+        writeln!(out, "; total time {:.4} s", t0.elapsed().as_secs_f64()).ok();
+    }
+    Ok(code)
+}
+
+/// The command's time and memory budget: `--timeout`, `--memory-limit` (or the default).
+fn budget(args: &PlanArgs) -> Budget {
+    let budget = Budget::unlimited().with_memory(args.memory_limit.unwrap_or_else(default_memory_limit));
+    match args.timeout {
+        Some(secs) => budget.with_timeout(secs),
+        None => budget,
+    }
+}
+
+/// The heuristic of `--heuristic`, with the cost transform of [`cost_type`].
+fn make_heuristic(args: &PlanArgs, space: &Space) -> Result<Box<dyn Heuristic>, Exit> {
+    Ok(match cost_type(args, space) {
+        "one" | "plusone" if args.plans == 1 => {
+            // The heuristic is built over a copy with the transformed costs; it indexes the
+            // same actions and facts, so it evaluates the real task's states.
+            let plus = u32::from(cost_type(args, space) == "plusone");
+            let mut seen = space.task.clone();
+            seen.actions.iter_mut().for_each(|a| a.cost = if plus == 1 { a.cost.saturating_add(1) } else { 1 });
+            heuristic::make(args.heuristic, &Space::new(seen))?
+        }
+        _ => heuristic::make(args.heuristic, space)?,
+    })
+}
+
+/// The ground task's size and how long grounding took.
+fn print_task(out: &mut impl Write, t: &GroundTask, translate_s: f64) {
+    let n_axioms: usize = t.axiom_strata.iter().map(|s| s.len()).sum();
+    writeln!(
+        out,
+        "; task: {} facts ({} derived), {} actions, {} axioms in {} strata; grounded in {:.4} s",
+        t.n_facts(),
+        t.n_derived(),
+        t.actions.len(),
+        n_axioms,
+        t.axiom_strata.len(),
+        translate_s
+    )
+    .ok();
+}
+
+/// As Fast Downward's "Initial heuristic value": the first thing to compare when two
+/// planners' searches differ.
+fn print_initial_h(out: &mut impl Write, args: &PlanArgs, space: &Space, h: &mut dyn Heuristic) {
+    let init = space.initial_state(&mut vispred_plan::axioms::AxiomScratch::default());
+    match h.evaluate(space, &init, &mut Vec::new()) {
+        Some(v) => writeln!(out, "; initial h = {v} ({})", args.heuristic).ok(),
+        None => writeln!(out, "; initial h = infinity ({}: a dead end)", args.heuristic).ok(),
+    };
+}
+
+/// Prints the plan found (and writes `--plan-file`) or why there is none; the exit code.
+fn print_outcome(args: &PlanArgs, space: &Space, outcome: &Outcome, out: &mut impl Write) -> Result<u8, Exit> {
+    Ok(match outcome {
         Outcome::Solved(plan) => {
-            let text = format_plan(&space, plan);
+            let text = format_plan(space, plan);
             out.write_all(text.as_bytes()).ok();
             if let Some(f) = &args.plan_file {
                 std::fs::write(f, &text).map_err(|e| Exit::input(format!("cannot write {}: {e}", f.display())))?;
@@ -146,18 +174,13 @@ pub fn run(args: &PlanArgs) -> Result<u8, Exit> {
             writeln!(out, "; no plan: time limit of {} s reached", args.timeout.unwrap_or_default()).ok();
             EXIT_TIMEOUT
         }
-    };
-    if !args.quiet {
-        writeln!(out, "; search: {} with {}; {stats}", args.search, args.heuristic).ok();
-        writeln!(out, "; total time {:.4} s", t0.elapsed().as_secs_f64()).ok();
-    }
-    Ok(code)
+    })
 }
 
 fn stream(
     args: &PlanArgs,
     space: &Space,
-    h: Box<dyn vispred_plan::heuristic::Heuristic>,
+    h: Box<dyn Heuristic>,
     (limits, budget): (Limits, Budget),
     t0: Instant,
     out: &mut impl Write,
