@@ -111,91 +111,124 @@ pub fn suite_report(
     planners: &[System],
     args: &BenchPlanArgs,
 ) -> String {
-    let fd_ran = planners.contains(&System::Fd);
     let mut groups: Vec<&str> = Vec::new();
     for t in tasks {
         if !groups.contains(&t.group.as_str()) {
             groups.push(&t.group);
         }
     }
+    let r = Report { runs, configs, fd_ran: planners.contains(&System::Fd), all: tasks.iter().collect(), groups };
     let mut s = String::new();
-    let suite = args.suite.as_deref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy()).unwrap_or_default();
-    let _ = writeln!(s, "## Planning suite `{suite}`: vispred vs Fast Downward\n");
-    let _ = writeln!(
-        s,
-        "Measured {} on {} by `{}` (release build; `--root` at a checkout of aibasel/downward-benchmarks): \
-         {} tasks in {} domain(s). Every run is a whole process, one at a time, killed after {} s, its address space \
-         limited to {} GiB; a plan counts as solved only if vispred's validator accepts it (except Fast Downward's \
-         plans for tasks vispred cannot read, counted unvalidated and marked). Configurations: sat — vispred \
-         `plan --search lazy-gbfs --heuristic ff --cost-type normal`, Fast Downward \
-         `let(h, ff(), lazy_greedy([h], preferred=[h]))`; opt — vispred \
-         `plan --search astar --heuristic lmcut --cost-type normal`, Fast Downward `astar(lmcut())`; Fast Downward 26.6 \
-         (PyPI `up-fast-downward` 1.0.0, driver, translator and search). Ratios are vispred / Fast Downward per task \
-         over the tasks both solve, and the tables give their median: wall is the whole process (for Fast Downward \
-         driver, translator and search), search is each planner's own report of its search alone (vispred's \
-         `search time`, Fast Downward's `Search time`; times under {} s count as {} s).\n",
-        today(),
-        machine(),
-        command(args),
-        tasks.len(),
-        groups.len(),
-        args.timeout,
-        args.memory_limit,
-        TIME_FLOOR_S,
-        TIME_FLOOR_S,
-    );
-    let mut head = "| domain | tasks |".to_string();
-    let mut rule = "|---|---|".to_string();
-    for c in configs {
-        let n = c.name();
-        let _ = write!(head, " {n} solved vispred / FD | {n} wall ratio | {n} search ratio |");
-        rule.push_str("---|---|---|");
-    }
-    let _ = writeln!(s, "{head} note |\n{rule}---|");
-    let all: Vec<&Task> = tasks.iter().collect();
-    let row = |name: &str, ts: &[&Task], note: &str| {
-        let mut r = format!("| {name} | {} |", ts.len());
-        for &c in configs {
-            let l = line(&pairs(runs, ts, c), fd_ran);
-            let fd = l.fd.map_or("-".into(), |n| n.to_string());
-            let _ = write!(r, " {} / {fd} | {} | {} |", l.vispred, ratio(l.wall), ratio(l.search));
-        }
-        let _ = write!(r, " {note} |");
-        r
-    };
-    for g in &groups {
-        let ts: Vec<&Task> = all.iter().copied().filter(|t| t.group == *g).collect();
-        let mut notes: Vec<&str> = ts.iter().map(|t| t.note.as_str()).filter(|n| !n.is_empty()).collect();
-        notes.dedup();
-        let _ = writeln!(s, "{}", row(g, &ts, &notes.join("; ")));
-    }
-    let _ = writeln!(s, "{}", row("**all**", &all, ""));
-
+    r.intro(&mut s, args);
+    r.table(&mut s);
     let _ = writeln!(s, "\nTargets:\n");
     for &c in configs {
+        r.targets(&mut s, c);
+    }
+    r.differences(&mut s);
+    s
+}
+
+/// What the report's sections read: the runs, the configurations, the tasks and their
+/// domains (in the suite's order).
+struct Report<'a> {
+    runs: &'a [TaskRun],
+    configs: &'a [Config],
+    fd_ran: bool,
+    all: Vec<&'a Task>,
+    groups: Vec<&'a str>,
+}
+
+impl Report<'_> {
+    /// The tasks of domain `g`.
+    fn group(&self, g: &str) -> Vec<&Task> {
+        self.all.iter().copied().filter(|t| t.group == g).collect()
+    }
+
+    /// The title and how the numbers were measured.
+    fn intro(&self, s: &mut String, args: &BenchPlanArgs) {
+        let suite = args.suite.as_deref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy()).unwrap_or_default();
+        let _ = writeln!(s, "## Planning suite `{suite}`: vispred vs Fast Downward\n");
+        let _ = writeln!(
+            s,
+            "Measured {} on {} by `{}` (release build; `--root` at a checkout of aibasel/downward-benchmarks): \
+             {} tasks in {} domain(s). Every run is a whole process, one at a time, killed after {} s, its address space \
+             limited to {} GiB; a plan counts as solved only if vispred's validator accepts it (except Fast Downward's \
+             plans for tasks vispred cannot read, counted unvalidated and marked). Configurations: sat — vispred \
+             `plan --search lazy-gbfs --heuristic ff --cost-type normal`, Fast Downward \
+             `let(h, ff(), lazy_greedy([h], preferred=[h]))`; opt — vispred \
+             `plan --search astar --heuristic lmcut --cost-type normal`, Fast Downward `astar(lmcut())`; Fast Downward 26.6 \
+             (PyPI `up-fast-downward` 1.0.0, driver, translator and search). Ratios are vispred / Fast Downward per task \
+             over the tasks both solve, and the tables give their median: wall is the whole process (for Fast Downward \
+             driver, translator and search), search is each planner's own report of its search alone (vispred's \
+             `search time`, Fast Downward's `Search time`; times under {} s count as {} s).\n",
+            today(),
+            machine(),
+            command(args),
+            self.all.len(),
+            self.groups.len(),
+            args.timeout,
+            args.memory_limit,
+            TIME_FLOOR_S,
+            TIME_FLOOR_S,
+        );
+    }
+
+    /// Coverage and median ratios per domain and over all tasks, one column group per
+    /// configuration.
+    fn table(&self, s: &mut String) {
+        let mut head = "| domain | tasks |".to_string();
+        let mut rule = "|---|---|".to_string();
+        for c in self.configs {
+            let n = c.name();
+            let _ = write!(head, " {n} solved vispred / FD | {n} wall ratio | {n} search ratio |");
+            rule.push_str("---|---|---|");
+        }
+        let _ = writeln!(s, "{head} note |\n{rule}---|");
+        let row = |name: &str, ts: &[&Task], note: &str| {
+            let mut r = format!("| {name} | {} |", ts.len());
+            for &c in self.configs {
+                let l = line(&pairs(self.runs, ts, c), self.fd_ran);
+                let fd = l.fd.map_or("-".into(), |n| n.to_string());
+                let _ = write!(r, " {} / {fd} | {} | {} |", l.vispred, ratio(l.wall), ratio(l.search));
+            }
+            let _ = write!(r, " {note} |");
+            r
+        };
+        for g in &self.groups {
+            let ts = self.group(g);
+            let mut notes: Vec<&str> = ts.iter().map(|t| t.note.as_str()).filter(|n| !n.is_empty()).collect();
+            notes.dedup();
+            let _ = writeln!(s, "{}", row(g, &ts, &notes.join("; ")));
+        }
+        let _ = writeln!(s, "{}", row("**all**", &self.all, ""));
+    }
+
+    /// Configuration `c`'s targets, met or not, with their numbers.
+    fn targets(&self, s: &mut String, c: Config) {
         let n = c.name();
-        if !fd_ran {
+        if !self.fd_ran {
             let _ = writeln!(s, "- {n}: not measured (Fast Downward was not run)");
-            continue;
+            return;
         }
         let mut short = Vec::new();
-        for g in &groups {
-            let ts: Vec<&Task> = all.iter().copied().filter(|t| t.group == *g).collect();
-            let l = line(&pairs(runs, &ts, c), true);
+        for g in &self.groups {
+            let l = line(&pairs(self.runs, &self.group(g), c), true);
             if l.vispred < l.fd.unwrap_or(0) {
                 short.push(format!("{g} {} vs {}", l.vispred, l.fd.unwrap_or(0)));
             }
         }
+        let groups = self.groups.len();
         let _ = writeln!(
             s,
             "- {n}: coverage ≥ Fast Downward's in every domain — {}",
             if short.is_empty() {
-                format!("met ({} domains)", groups.len())
+                format!("met ({groups} domains)")
             } else {
-                format!("**not met**: short in {} of {} domains ({})", short.len(), groups.len(), short.join(", "))
+                format!("**not met**: short in {} of {groups} domains ({})", short.len(), short.join(", "))
             }
         );
-        let ps = pairs(runs, &all, c);
+        let ps = pairs(self.runs, &self.all, c);
         let l = line(&ps, true);
         let both: Vec<(&TaskRun, &TaskRun)> = ps.iter().filter_map(Pair::both).collect();
         let vm = median(both.iter().map(|(v, _)| v.wall_s).collect());
@@ -217,7 +250,7 @@ pub fn suite_report(
             }
         );
         if c == Config::Opt {
-            let mismatches = ps.iter().filter_map(Pair::both).filter(|(v, f)| v.cost != f.cost).count();
+            let mismatches = both.iter().filter(|(v, f)| v.cost != f.cost).count();
             let _ = writeln!(
                 s,
                 "- opt: A* LM-cut costs equal Fast Downward's on every task both solve — {}",
@@ -230,47 +263,51 @@ pub fn suite_report(
         }
     }
 
-    let mut one = Vec::new();
-    let mut neither = Vec::new();
-    let mut costs = Vec::new();
-    for &c in configs {
-        for p in pairs(runs, &all, c) {
-            let (v, f) = (p.vispred.is_some_and(|r| r.solved), p.fd.is_some_and(|r| r.solved));
-            let task = format!("{} {} {}", c.name(), p.task.group, code(&p.task.problem));
-            if v != f && fd_ran {
-                let (who, other, r) = if v { ("vispred", "FD", p.fd) } else { ("FD", "vispred", p.vispred) };
-                let winner = if v { p.vispred } else { p.fd };
-                let mark = winner.filter(|r| !r.note.is_empty()).map_or(String::new(), |r| format!(" ({})", r.note));
-                one.push(format!("- {task}: {who} only{mark}; {other}: {}", why(r)));
-            } else if !v && !f {
-                let fd = if fd_ran { format!("; FD: {}", why(p.fd)) } else { String::new() };
-                neither.push(format!("- {task}: vispred: {}{fd}", why(p.vispred)));
+    /// The tasks behind the differences: solved by one planner only, by neither, and optimal
+    /// costs that differ.
+    fn differences(&self, s: &mut String) {
+        let mut one = Vec::new();
+        let mut neither = Vec::new();
+        let mut costs = Vec::new();
+        for &c in self.configs {
+            for p in pairs(self.runs, &self.all, c) {
+                let (v, f) = (p.vispred.is_some_and(|r| r.solved), p.fd.is_some_and(|r| r.solved));
+                let task = format!("{} {} {}", c.name(), p.task.group, code(&p.task.problem));
+                if v != f && self.fd_ran {
+                    let (who, other, r) = if v { ("vispred", "FD", p.fd) } else { ("FD", "vispred", p.vispred) };
+                    let winner = if v { p.vispred } else { p.fd };
+                    let mark =
+                        winner.filter(|r| !r.note.is_empty()).map_or(String::new(), |r| format!(" ({})", r.note));
+                    one.push(format!("- {task}: {who} only{mark}; {other}: {}", why(r)));
+                } else if !v && !f {
+                    let fd = if self.fd_ran { format!("; FD: {}", why(p.fd)) } else { String::new() };
+                    neither.push(format!("- {task}: vispred: {}{fd}", why(p.vispred)));
+                }
+                if let (Config::Opt, Some((vr, fr))) = (c, p.both())
+                    && vr.cost != fr.cost
+                {
+                    let n = |x: Option<u64>| x.map_or("?".into(), |x| x.to_string());
+                    costs.push(format!(
+                        "- {} {}: vispred {}, FD {}",
+                        p.task.group,
+                        code(&p.task.problem),
+                        n(vr.cost),
+                        n(fr.cost)
+                    ));
+                }
             }
-            if let (Config::Opt, Some((vr, fr))) = (c, p.both())
-                && vr.cost != fr.cost
-            {
-                let n = |x: Option<u64>| x.map_or("?".into(), |x| x.to_string());
-                costs.push(format!(
-                    "- {} {}: vispred {}, FD {}",
-                    p.task.group,
-                    code(&p.task.problem),
-                    n(vr.cost),
-                    n(fr.cost)
-                ));
+        }
+        for (title, list) in [
+            ("Solved by one planner only", &one),
+            (if self.fd_ran { "Solved by neither" } else { "Unsolved" }, &neither),
+            ("Optimal costs that differ", &costs),
+        ] {
+            if !list.is_empty() {
+                let _ = writeln!(s, "\n{title}:\n");
+                for l in list {
+                    let _ = writeln!(s, "{l}");
+                }
             }
         }
     }
-    for (title, list) in [
-        ("Solved by one planner only", &one),
-        (if fd_ran { "Solved by neither" } else { "Unsolved" }, &neither),
-        ("Optimal costs that differ", &costs),
-    ] {
-        if !list.is_empty() {
-            let _ = writeln!(s, "\n{title}:\n");
-            for l in list {
-                let _ = writeln!(s, "{l}");
-            }
-        }
-    }
-    s
 }
