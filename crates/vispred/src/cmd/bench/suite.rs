@@ -402,25 +402,8 @@ fn root(args: &BenchPlanArgs) -> Option<PathBuf> {
 }
 
 pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
-    if args.section.is_empty() || !args.section.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
-        return Err(Exit::input(format!("--section `{}`: use letters, digits and `-`", args.section)));
-    }
-    let Some(suite) = &args.suite else { return Err(Exit::input("--suite FILE is required here")) };
-    if !(args.timeout > 0.0 && args.timeout.is_finite()) {
-        return Err(Exit::input(format!("--timeout must be a positive number of seconds, not {}", args.timeout)));
-    }
-    if !(args.memory_limit > 0.0 && args.memory_limit.is_finite()) {
-        return Err(Exit::input(format!("--memory-limit must be a positive number of GiB, not {}", args.memory_limit)));
-    }
-    // Planners run in a scratch directory, so the root must be absolute.
-    let root = match root(args) {
-        Some(r) if args.extract_from.is_some() => {
-            std::fs::create_dir_all(&r).map_err(|e| Exit::input(format!("cannot create {}: {e}", r.display())))?;
-            Some(r.canonicalize().map_err(|e| Exit::input(format!("root {}: {e}", r.display())))?)
-        }
-        Some(r) => Some(r.canonicalize().map_err(|e| Exit::input(format!("root {}: {e}", r.display())))?),
-        None => None,
-    };
+    let suite = check_args(args)?;
+    let root = absolute_root(args)?;
     if let Some(gitdir) = &args.extract_from {
         let tasks = parse_suite(suite, root.as_deref(), false)?;
         let n = extract(&tasks, gitdir)?;
@@ -435,53 +418,16 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
     if let Some(n) = args.limit {
         tasks.truncate(n);
     }
-    let mut configs: Vec<Config> = Vec::new();
-    for c in args.configs.iter().filter_map(|c| Config::parse(c)) {
-        if !configs.contains(&c) {
-            configs.push(c);
-        }
-    }
-    let mut planners: Vec<System> = Vec::new();
-    for p in args.planners.iter().filter_map(|p| System::parse(p)) {
-        if !planners.contains(&p) {
-            planners.push(p);
-        }
-    }
+    let configs: Vec<Config> = unique(args.configs.iter().filter_map(|c| Config::parse(c)));
+    let planners: Vec<System> = unique(args.planners.iter().filter_map(|p| System::parse(p)));
     let tools = if planners.contains(&System::Fd) { Some(tools(args)?) } else { None };
     let csv_path = args.csv.clone().unwrap_or_else(|| default_csv(&args.out));
     let mut runs = if args.resume { suite_csv::read(&csv_path, args.timeout, args.memory_limit)? } else { Vec::new() };
     // Rows of tasks, configs or planners no longer asked for stay in the CSV but not in the report.
     let mut csv = RunsCsv::open(&csv_path, args.resume && !runs.is_empty())?;
     eprintln!("runs are appended to {} as they finish", csv_path.display());
-    let done: HashSet<(String, String, Config, System)> =
-        runs.iter().map(|r| (r.domain.clone(), r.problem.clone(), r.config, r.planner)).collect();
-    let work = std::env::temp_dir().join(format!("vispred-bench-suite-{}", std::process::id()));
-    std::fs::create_dir_all(&work).map_err(|e| Exit::input(format!("cannot create {}: {e}", work.display())))?;
-    let timeout = Duration::from_secs_f64(args.timeout);
-    let total = tasks.len() * configs.len() * planners.len();
-    let mut n = 0;
-    for task in &tasks {
-        for &config in &configs {
-            for &planner in &planners {
-                n += 1;
-                if done.contains(&(task.domain.clone(), task.problem.clone(), config, planner)) {
-                    continue;
-                }
-                let r = run_task(planner, config, task, tools.as_ref(), &work, timeout, args.memory_limit);
-                csv.append(&r, args.timeout, args.memory_limit)?;
-                eprintln!(
-                    "[{n}/{total}] {} {} {} {}: {}",
-                    task.group,
-                    task.problem,
-                    config.name(),
-                    planner.name(),
-                    brief(&r)
-                );
-                runs.push(r);
-            }
-        }
-    }
-    let _ = std::fs::remove_dir_all(&work);
+    let grid = Grid { tasks: &tasks, configs: &configs, planners: &planners };
+    grid.run(args, tools.as_ref(), &mut runs, &mut csv)?;
     let kept: HashSet<(&str, &str)> = tasks.iter().map(|t| (t.domain.as_str(), t.problem.as_str())).collect();
     runs.retain(|r| {
         kept.contains(&(r.domain.as_str(), r.problem.as_str()))
@@ -493,6 +439,95 @@ pub fn run(args: &BenchPlanArgs) -> Result<u8, Exit> {
     println!("{report}");
     println!("results: {} (section {})\nruns: {}", args.out.display(), args.section, csv_path.display());
     Ok(0)
+}
+
+/// Refuses a bad `--section`, `--timeout` or `--memory-limit`; the `--suite` file.
+fn check_args(args: &BenchPlanArgs) -> Result<&Path, Exit> {
+    if args.section.is_empty() || !args.section.chars().all(|c| c.is_ascii_alphanumeric() || c == '-') {
+        return Err(Exit::input(format!("--section `{}`: use letters, digits and `-`", args.section)));
+    }
+    let Some(suite) = &args.suite else { return Err(Exit::input("--suite FILE is required here")) };
+    if !(args.timeout > 0.0 && args.timeout.is_finite()) {
+        return Err(Exit::input(format!("--timeout must be a positive number of seconds, not {}", args.timeout)));
+    }
+    if !(args.memory_limit > 0.0 && args.memory_limit.is_finite()) {
+        return Err(Exit::input(format!("--memory-limit must be a positive number of GiB, not {}", args.memory_limit)));
+    }
+    Ok(suite)
+}
+
+/// The benchmarks' root made absolute, since planners run in a scratch directory; made
+/// first when tasks are to be extracted into it.
+fn absolute_root(args: &BenchPlanArgs) -> Result<Option<PathBuf>, Exit> {
+    Ok(match root(args) {
+        Some(r) if args.extract_from.is_some() => {
+            std::fs::create_dir_all(&r).map_err(|e| Exit::input(format!("cannot create {}: {e}", r.display())))?;
+            Some(r.canonicalize().map_err(|e| Exit::input(format!("root {}: {e}", r.display())))?)
+        }
+        Some(r) => Some(r.canonicalize().map_err(|e| Exit::input(format!("root {}: {e}", r.display())))?),
+        None => None,
+    })
+}
+
+/// The items in their first order, each once.
+fn unique<T: PartialEq>(items: impl Iterator<Item = T>) -> Vec<T> {
+    let mut out = Vec::new();
+    for x in items {
+        if !out.contains(&x) {
+            out.push(x);
+        }
+    }
+    out
+}
+
+/// Every task in every configuration by every planner.
+struct Grid<'a> {
+    tasks: &'a [Task],
+    configs: &'a [Config],
+    planners: &'a [System],
+}
+
+impl Grid<'_> {
+    /// Runs what `runs` does not hold yet, appending each run to `runs` and the CSV as it
+    /// finishes.
+    fn run(
+        &self,
+        args: &BenchPlanArgs,
+        tools: Option<&Tools>,
+        runs: &mut Vec<TaskRun>,
+        csv: &mut RunsCsv,
+    ) -> Result<(), Exit> {
+        let done: HashSet<(String, String, Config, System)> =
+            runs.iter().map(|r| (r.domain.clone(), r.problem.clone(), r.config, r.planner)).collect();
+        let work = std::env::temp_dir().join(format!("vispred-bench-suite-{}", std::process::id()));
+        std::fs::create_dir_all(&work).map_err(|e| Exit::input(format!("cannot create {}: {e}", work.display())))?;
+        let timeout = Duration::from_secs_f64(args.timeout);
+        let total = self.tasks.len() * self.configs.len() * self.planners.len();
+        let mut n = 0;
+        for task in self.tasks {
+            for &config in self.configs {
+                for &planner in self.planners {
+                    n += 1;
+                    if done.contains(&(task.domain.clone(), task.problem.clone(), config, planner)) {
+                        continue;
+                    }
+                    let r = run_task(planner, config, task, tools, &work, timeout, args.memory_limit);
+                    csv.append(&r, args.timeout, args.memory_limit)?;
+                    eprintln!(
+                        "[{n}/{total}] {} {} {} {}: {}",
+                        task.group,
+                        task.problem,
+                        config.name(),
+                        planner.name(),
+                        brief(&r)
+                    );
+                    runs.push(r);
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&work);
+        Ok(())
+    }
 }
 
 /// One run as a progress line.
