@@ -1,6 +1,7 @@
 //! Markdown for benchmark results, and updating one section of `docs/benchmarks.md` between
 //! markers so each `vispred bench ...` keeps the other sections intact.
 
+use std::collections::HashMap;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -105,59 +106,8 @@ pub fn plan_report(runs: &[Run], sets: &[Set], args: &BenchPlanArgs) -> String {
     let _ = writeln!(s, "|---|---|---|---|---|---|");
     let mut checks = Vec::new();
     for set in sets {
-        let mut med = std::collections::HashMap::new();
-        let mut cov = std::collections::HashMap::new();
-        for planner in [Planner::Vispred, Planner::FastDownward, Planner::Pyperplan] {
-            let rs: Vec<&Run> = runs.iter().filter(|r| r.set == set.name && r.planner == planner).collect();
-            if rs.is_empty() {
-                continue;
-            }
-            let m = summarize(&rs);
-            let _ = writeln!(
-                s,
-                "| {} | {} | {}/{} | {} / {} / {} | {} | {} |",
-                set.name,
-                planner.label(),
-                m.solved,
-                m.total,
-                f3(m.wall_med),
-                f3(m.wall_mean),
-                f3(m.wall_max),
-                f0(m.exp_med),
-                f0(m.len_med)
-            );
-            med.insert(planner, m.wall_med);
-            cov.insert(planner, (m.solved, m.total));
-        }
-        let v = med.get(&Planner::Vispred).copied().flatten();
-        let (vs, vt) = cov.get(&Planner::Vispred).copied().unwrap_or((0, 0));
-        checks.push(format!("{}: coverage {vs}/{vt} {}", set.name, mark(vs == vt)));
-        let ipc = set.name.starts_with("ipc/");
-        if let (Some(v), Some(Some(fd))) = (v, med.get(&Planner::FastDownward)) {
-            let limit = if ipc { 0.5 } else { 0.25 };
-            checks.push(format!(
-                "{}: median wall {:.3}× Fast Downward's (target ≤ {limit}×) {}",
-                set.name,
-                v / fd,
-                mark(v / fd <= limit)
-            ));
-        }
-        if ipc {
-            if let Some((fs, _)) = cov.get(&Planner::FastDownward) {
-                checks.push(format!(
-                    "{}: coverage {vs} vs Fast Downward's {fs} (target ≥) {}",
-                    set.name,
-                    mark(vs >= *fs)
-                ));
-            }
-        } else if let (Some(v), Some(Some(pp))) = (v, med.get(&Planner::Pyperplan)) {
-            checks.push(format!(
-                "{}: median wall {:.3}× pyperplan's (target ≤ 0.1×) {}",
-                set.name,
-                v / pp,
-                mark(v / pp <= 0.1)
-            ));
-        }
+        let summaries = set_rows(&mut s, runs, set);
+        checks.extend(set_checks(set, &summaries));
     }
     let _ = writeln!(s, "\nTargets:\n");
     for c in checks {
@@ -171,6 +121,67 @@ pub fn plan_report(runs: &[Run], sets: &[Set], args: &BenchPlanArgs) -> String {
         }
     }
     s
+}
+
+/// The table's rows of `set`, one per planner that ran on it; their summaries.
+fn set_rows(s: &mut String, runs: &[Run], set: &Set) -> HashMap<Planner, Summary> {
+    let mut summaries = HashMap::new();
+    for planner in [Planner::Vispred, Planner::FastDownward, Planner::Pyperplan] {
+        let rs: Vec<&Run> = runs.iter().filter(|r| r.set == set.name && r.planner == planner).collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let m = summarize(&rs);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {}/{} | {} / {} / {} | {} | {} |",
+            set.name,
+            planner.label(),
+            m.solved,
+            m.total,
+            f3(m.wall_med),
+            f3(m.wall_mean),
+            f3(m.wall_max),
+            f0(m.exp_med),
+            f0(m.len_med)
+        );
+        summaries.insert(planner, m);
+    }
+    summaries
+}
+
+/// `set`'s targets, met or missed: vispred's coverage, its median wall time against Fast
+/// Downward's, and on IPC sets its coverage against Fast Downward's, else its time against
+/// pyperplan's.
+fn set_checks(set: &Set, summaries: &HashMap<Planner, Summary>) -> Vec<String> {
+    let mut checks = Vec::new();
+    let wall_med = |p: Planner| summaries.get(&p).and_then(|m| m.wall_med);
+    let v = wall_med(Planner::Vispred);
+    let (vs, vt) = summaries.get(&Planner::Vispred).map_or((0, 0), |m| (m.solved, m.total));
+    checks.push(format!("{}: coverage {vs}/{vt} {}", set.name, mark(vs == vt)));
+    let ipc = set.name.starts_with("ipc/");
+    if let (Some(v), Some(fd)) = (v, wall_med(Planner::FastDownward)) {
+        let limit = if ipc { 0.5 } else { 0.25 };
+        checks.push(format!(
+            "{}: median wall {:.3}× Fast Downward's (target ≤ {limit}×) {}",
+            set.name,
+            v / fd,
+            mark(v / fd <= limit)
+        ));
+    }
+    if ipc {
+        if let Some(fs) = summaries.get(&Planner::FastDownward).map(|m| m.solved) {
+            checks.push(format!("{}: coverage {vs} vs Fast Downward's {fs} (target ≥) {}", set.name, mark(vs >= fs)));
+        }
+    } else if let (Some(v), Some(pp)) = (v, wall_med(Planner::Pyperplan)) {
+        checks.push(format!(
+            "{}: median wall {:.3}× pyperplan's (target ≤ 0.1×) {}",
+            set.name,
+            v / pp,
+            mark(v / pp <= 0.1)
+        ));
+    }
+    checks
 }
 
 fn mark(ok: bool) -> &'static str {
