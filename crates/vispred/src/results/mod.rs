@@ -296,75 +296,9 @@ impl Db {
         if exists.is_some() {
             return Ok(false);
         }
-        let v = &r.results;
-        let l = &v["learning"];
-        tx.execute(
-            "INSERT INTO runs (key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
-             mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
-             vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests) VALUES (?1, ?2, ?3, \
-             ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22)",
-            params![
-                r.key,
-                r.env,
-                r.approach,
-                r.seed as i64,
-                r.config,
-                v["num_tasks"].as_i64().unwrap_or(0),
-                v["solved"].as_i64().unwrap_or(0),
-                v["success_rate"].as_f64().unwrap_or(0.0),
-                v["budget_used_pct"].as_f64(),
-                v["mean_nodes"].as_f64(),
-                v["mean_time_s"].as_f64(),
-                v["wall_s"].as_f64(),
-                l["wall_s"].as_f64(),
-                l["iterations"].as_i64().or_else(|| l["cycles"].as_i64()),
-                l["interactions"].as_i64(),
-                l["vlm_requests"].as_i64(),
-                l["vlm_input_tokens"].as_i64(),
-                l["vlm_output_tokens"].as_i64(),
-                r.run_dir,
-                mean_generated(v),
-                l["vlm_cache_hits"].as_i64(),
-                l["perception_requests"].as_i64(),
-            ],
-        )
-        .map_err(fail)?;
-        let id = tx.last_insert_rowid();
-        for (i, t) in v["tasks"].as_array().map(Vec::as_slice).unwrap_or(&[]).iter().enumerate() {
-            tx.execute(
-                "INSERT INTO tasks (run_id, task, solved, plans_tried, nodes, nodes_generated, skills_executed, time_s, \
-                 error) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
-                params![
-                    id,
-                    t["index"].as_i64().unwrap_or(i as i64),
-                    t["solved"].as_bool().unwrap_or(false),
-                    t["plans_tried"].as_i64(),
-                    t["nodes"].as_i64(),
-                    t["nodes_generated"].as_i64(),
-                    t["skills_executed"].as_i64(),
-                    t["time_s"].as_f64(),
-                    t["error"].as_str(),
-                ],
-            )
-            .map_err(fail)?;
-        }
-        for c in &r.curve {
-            tx.execute(
-                "INSERT INTO curve (run_id, iteration, solve_rate, failed_plans, selected, candidates, interactions, \
-                 wall_s) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
-                params![
-                    id,
-                    c["iteration"].as_i64().unwrap_or(0),
-                    c["solve_rate"].as_f64(),
-                    c["failed_plans"].as_i64(),
-                    c["selected"].as_array().map(|s| s.len() as i64),
-                    c["candidates"].as_i64(),
-                    c["interactions"].as_i64(),
-                    c["wall_s"].as_f64(),
-                ],
-            )
-            .map_err(fail)?;
-        }
+        let id = insert_run(&tx, r).map_err(fail)?;
+        insert_tasks(&tx, id, &r.results).map_err(fail)?;
+        insert_curve(&tx, id, &r.curve).map_err(fail)?;
         tx.commit().map_err(fail)?;
         Ok(true)
     }
@@ -469,6 +403,86 @@ impl Db {
         };
         self.conn.query_row(sql, [], |r| r.get::<_, i64>(0)).map(|n| n as u64).map_err(|e| self.fail(e))
     }
+}
+
+/// The `runs` row of `r`; its row id.
+fn insert_run(conn: &Connection, r: &RunRecord) -> rusqlite::Result<i64> {
+    let v = &r.results;
+    let l = &v["learning"];
+    conn.execute(
+        "INSERT INTO runs (key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
+         mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
+         vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests) VALUES (?1, ?2, ?3, \
+         ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22)",
+        params![
+            r.key,
+            r.env,
+            r.approach,
+            r.seed as i64,
+            r.config,
+            v["num_tasks"].as_i64().unwrap_or(0),
+            v["solved"].as_i64().unwrap_or(0),
+            v["success_rate"].as_f64().unwrap_or(0.0),
+            v["budget_used_pct"].as_f64(),
+            v["mean_nodes"].as_f64(),
+            v["mean_time_s"].as_f64(),
+            v["wall_s"].as_f64(),
+            l["wall_s"].as_f64(),
+            l["iterations"].as_i64().or_else(|| l["cycles"].as_i64()),
+            l["interactions"].as_i64(),
+            l["vlm_requests"].as_i64(),
+            l["vlm_input_tokens"].as_i64(),
+            l["vlm_output_tokens"].as_i64(),
+            r.run_dir,
+            mean_generated(v),
+            l["vlm_cache_hits"].as_i64(),
+            l["perception_requests"].as_i64(),
+        ],
+    )?;
+    Ok(conn.last_insert_rowid())
+}
+
+/// The `tasks` rows of run `id`, from its results' `tasks`.
+fn insert_tasks(conn: &Connection, id: i64, v: &Value) -> rusqlite::Result<()> {
+    for (i, t) in v["tasks"].as_array().map(Vec::as_slice).unwrap_or(&[]).iter().enumerate() {
+        conn.execute(
+            "INSERT INTO tasks (run_id, task, solved, plans_tried, nodes, nodes_generated, skills_executed, time_s, \
+             error) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+            params![
+                id,
+                t["index"].as_i64().unwrap_or(i as i64),
+                t["solved"].as_bool().unwrap_or(false),
+                t["plans_tried"].as_i64(),
+                t["nodes"].as_i64(),
+                t["nodes_generated"].as_i64(),
+                t["skills_executed"].as_i64(),
+                t["time_s"].as_f64(),
+                t["error"].as_str(),
+            ],
+        )?;
+    }
+    Ok(())
+}
+
+/// The `curve` rows of run `id`, one per iteration.
+fn insert_curve(conn: &Connection, id: i64, curve: &[Value]) -> rusqlite::Result<()> {
+    for c in curve {
+        conn.execute(
+            "INSERT INTO curve (run_id, iteration, solve_rate, failed_plans, selected, candidates, interactions, \
+             wall_s) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+            params![
+                id,
+                c["iteration"].as_i64().unwrap_or(0),
+                c["solve_rate"].as_f64(),
+                c["failed_plans"].as_i64(),
+                c["selected"].as_array().map(|s| s.len() as i64),
+                c["candidates"].as_i64(),
+                c["interactions"].as_i64(),
+                c["wall_s"].as_f64(),
+            ],
+        )?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]
