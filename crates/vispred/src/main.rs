@@ -1,5 +1,18 @@
 //! The `vispred` command line.
 //!
+//! The top-level modules form layers; a module uses only modules below it, never one above
+//! (`tests/layering.rs` checks this against the sources):
+//!
+//! - `cmd`: one module per subcommand; the only layer that uses all the others.
+//! - `cli`: the command-line definitions (clap); uses `config` for the settings' help.
+//! - `results`: the results database.
+//! - `config`: settings from config files and `--set`.
+//! - `progress`: the progress bar on standard error.
+//! - `exit`: the error every command returns and its exit code; a leaf.
+//!
+//! `exit`, `config`, `cli` and `results` never use `cmd`: a command is built from them, not
+//! the other way round.
+//!
 //! Exit codes: 0 success; 1 a plan given to `validate` is invalid; 2 bad usage or bad input
 //! (the message names the file, line and column); for `plan`, 12 when the task is proven
 //! unsolvable, 22 out of memory and 23 on timeout, as Fast Downward does.
@@ -14,9 +27,6 @@ mod results;
 use std::process::ExitCode;
 
 use clap::Parser;
-
-/// Kept at the root for the modules that still name it `crate::Exit`.
-pub use exit::Exit;
 
 /// A closed standard output (`vispred ... | head`) ends the process quietly, as it ends
 /// other Unix tools. SIGPIPE stays ignored (Rust's default) because the sandbox talks to its

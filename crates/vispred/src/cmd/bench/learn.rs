@@ -9,9 +9,9 @@ use std::time::Instant;
 use serde_json::Value;
 
 use super::report::{machine, today, write_section};
-use crate::Exit;
 use crate::cli::BenchLearnArgs;
 use crate::cmd::report::mean_std;
+use crate::exit::Exit;
 
 /// One measured run.
 #[derive(Clone, Debug)]

@@ -7,8 +7,8 @@ mod suite;
 mod suite_csv;
 mod suite_report;
 
-use crate::Exit;
 use crate::cli::BenchCommand;
+use crate::exit::Exit;
 
 pub fn run(cmd: &BenchCommand) -> Result<u8, Exit> {
     match cmd {

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 
 use vispred_core::rlimit::ChildLimits;
 
-use crate::Exit;
 use crate::cli::BenchPlanArgs;
+use crate::exit::Exit;
 
 /// One planner configuration.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]

@@ -6,8 +6,8 @@ use std::fmt::Write;
 use std::path::Path;
 
 use super::plan::{Planner, Run, Set};
-use crate::Exit;
 use crate::cli::BenchPlanArgs;
+use crate::exit::Exit;
 
 pub(super) fn median(mut xs: Vec<f64>) -> Option<f64> {
     if xs.is_empty() {

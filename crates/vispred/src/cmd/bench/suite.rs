@@ -12,8 +12,8 @@ use std::time::Duration;
 
 use super::plan::{Finished, Tools, memory_bytes, timed, tools};
 use super::suite_csv::{self, RunsCsv};
-use crate::Exit;
 use crate::cli::BenchPlanArgs;
+use crate::exit::Exit;
 
 /// One line of the suite file.
 #[derive(Clone, Debug)]

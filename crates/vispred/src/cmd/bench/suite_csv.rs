@@ -7,7 +7,7 @@ use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use super::suite::{Config, System, TaskRun};
-use crate::Exit;
+use crate::exit::Exit;
 
 /// The columns, in order.
 pub const HEADER: [&str; 14] = [
