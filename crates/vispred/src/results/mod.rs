@@ -192,6 +192,29 @@ pub struct CurveRow {
     pub selected: Option<f64>,
 }
 
+/// How long a sweep waits for another one that holds the database.
+const BUSY_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// `f`, tried again while the database is busy, until [`BUSY_TIMEOUT`]. SQLite's busy handler
+/// does not cover every lock: switching a new file to WAL while another process opens it
+/// fails at once with "database is locked", so two sweeps started together on one new
+/// database would otherwise lose one of them.
+fn when_free<T>(mut f: impl FnMut() -> rusqlite::Result<T>) -> rusqlite::Result<T> {
+    let deadline = std::time::Instant::now() + BUSY_TIMEOUT;
+    let mut pause = Duration::from_millis(5);
+    loop {
+        match f() {
+            Err(rusqlite::Error::SqliteFailure(e, _))
+                if e.code == rusqlite::ErrorCode::DatabaseBusy && std::time::Instant::now() < deadline =>
+            {
+                std::thread::sleep(pause);
+                pause = (pause * 2).min(Duration::from_millis(200));
+            }
+            r => return r,
+        }
+    }
+}
+
 impl Db {
     /// Opens an existing results database for reading (`report`, a `--merge` source): a file
     /// that is missing, empty or another program's database is refused, and nothing is
@@ -230,7 +253,7 @@ impl Db {
             rusqlite::OpenFlags::default() - rusqlite::OpenFlags::SQLITE_OPEN_CREATE
         };
         let mut conn = Connection::open_with_flags(path, flags).map_err(fail)?;
-        conn.busy_timeout(Duration::from_secs(60)).map_err(fail)?;
+        conn.busy_timeout(BUSY_TIMEOUT).map_err(fail)?;
         // Whose database this is is read before anything is written (even the WAL switch
         // rewrites the file's header).
         let version: i64 = conn.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(fail)?;
@@ -248,7 +271,7 @@ impl Db {
                 return Err(Exit::input(format!("{name}: not a vispred results database ({what})")));
             }
         }
-        conn.pragma_update(None, "journal_mode", "WAL").map_err(fail)?;
+        when_free(|| conn.pragma_update(None, "journal_mode", "WAL")).map_err(fail)?;
         conn.pragma_update(None, "foreign_keys", "ON").map_err(fail)?;
         let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
         // Read again inside the transaction: another sweep may have created the schema since.
