@@ -58,11 +58,21 @@ pub enum CoreError {
 /// file). The message of an error with a `#[source]` names its own context only; this puts the
 /// causes back.
 pub fn chain(error: &dyn std::error::Error) -> String {
+    chain_with(error, ": ")
+}
+
+/// [`chain`] with `separator` between an error and each cause. A cause whose text the line
+/// already holds (an error that prints its cause itself, `#[error("...: {0}")]`) adds
+/// nothing, so no cause appears twice.
+pub fn chain_with(error: &dyn std::error::Error, separator: &str) -> String {
     let mut text = error.to_string();
     let mut source = error.source();
     while let Some(cause) = source {
-        text.push_str(": ");
-        text.push_str(&cause.to_string());
+        let more = cause.to_string();
+        if !more.is_empty() && !text.contains(&more) {
+            text.push_str(separator);
+            text.push_str(&more);
+        }
         source = cause.source();
     }
     text
@@ -90,6 +100,18 @@ mod tests {
         let e = Outer(std::io::Error::other("disk on fire"));
         assert_eq!(chain(&e), "cannot load the model: disk on fire");
         assert_eq!(chain(&std::io::Error::other("alone")), "alone");
+    }
+
+    /// Prints its cause itself, as `#[error("...: {0}")]` does.
+    #[derive(Debug, thiserror::Error)]
+    #[error("cannot read x: {0}")]
+    struct Inline(#[source] std::io::Error);
+
+    #[test]
+    fn a_cause_the_message_already_prints_is_not_repeated() {
+        let e = Inline(std::io::Error::other("no such file"));
+        assert_eq!(chain(&e), "cannot read x: no such file");
+        assert_eq!(chain_with(&Outer(std::io::Error::other("gone")), " | "), "cannot load the model | gone");
     }
 
     #[test]

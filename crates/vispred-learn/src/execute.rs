@@ -171,7 +171,7 @@ pub fn run_task(
     let t0 = Instant::now();
     let mut out = TaskOutcome::default();
     if let Err(e) = plan_and_execute(env, task, domain, abstractor, cfg, &mut out) {
-        out.error = Some(e.to_string());
+        out.error = Some(vispred_core::error::chain(&e));
         out.solved = false;
     }
     out.time_s = t0.elapsed().as_secs_f64();

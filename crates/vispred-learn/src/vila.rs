@@ -139,7 +139,7 @@ pub fn run_vila_task(env: &dyn Environment, task: &Task, client: &VlmClient) -> 
     let t0 = Instant::now();
     let mut out = TaskOutcome::default();
     if let Err(e) = vila_attempt(env, task, client, &mut out) {
-        out.error = Some(e.to_string());
+        out.error = Some(vispred_core::error::chain(&e));
     }
     out.time_s = t0.elapsed().as_secs_f64();
     out

@@ -27,21 +27,10 @@ impl Exit {
     }
 }
 
-/// `e`'s message followed by each of its sources' (`top: caused by: source: caused by: ...`).
-/// A source whose text the message already holds (an error that prints its cause itself) adds
-/// nothing, so no cause is printed twice.
+/// `e`'s message followed by each of its sources' (`top: caused by: source: caused by: ...`),
+/// each cause once (see [`vispred_core::error::chain_with`]).
 pub fn chain(e: &dyn Error) -> String {
-    let mut out = e.to_string();
-    let mut next = e.source();
-    while let Some(source) = next {
-        let text = source.to_string();
-        if !text.is_empty() && !out.contains(&text) {
-            out.push_str(": caused by: ");
-            out.push_str(&text);
-        }
-        next = source.source();
-    }
-    out
+    vispred_core::error::chain_with(e, ": caused by: ")
 }
 
 /// `From` for each error type that commands pass on with `?`: all bad input (exit code 2),

@@ -284,7 +284,7 @@ pub fn evaluate(env: &dyn Environment, model: &MapleModel, tasks: &[Task], horiz
                 match episode.run(&state, option) {
                     Ok(next) => state = next,
                     Err(e) => {
-                        error = Some(e.to_string());
+                        error = Some(vispred_core::error::chain(&e));
                         break;
                     }
                 }
