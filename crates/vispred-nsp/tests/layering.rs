@@ -2,128 +2,16 @@
 //! a module may use modules below it, never one above. This test reads the sources and fails
 //! on any `crate::` path that closes a cycle between top-level modules.
 
-use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+#[path = "support/module_graph.rs"]
+mod module_graph;
 
-/// Every `.rs` file under `dir`, recursively.
-fn sources(dir: &Path, out: &mut Vec<PathBuf>) {
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.is_dir() {
-            sources(&path, out);
-        } else if path.extension().is_some_and(|e| e == "rs") {
-            out.push(path);
-        }
-    }
-}
-
-/// The top-level module a file belongs to (`src/api/state.rs` → `api`, `src/engine.rs` →
-/// `engine`); `None` for the crate root and the binaries, which sit above every module.
-fn top_module(src: &Path, file: &Path) -> Option<String> {
-    let rel = file.strip_prefix(src).unwrap();
-    let first = rel.components().next()?.as_os_str().to_str()?.to_string();
-    match first.as_str() {
-        "lib.rs" | "bin" => None,
-        _ => Some(first.trim_end_matches(".rs").to_string()),
-    }
-}
-
-/// The top-level modules named by `crate::` paths in `text`, comments left out.
-fn crate_paths(text: &str) -> BTreeSet<String> {
-    let mut used = BTreeSet::new();
-    let ident = |s: &str| s.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect::<String>();
-    for line in text.lines() {
-        let code = line.split("//").next().unwrap_or("");
-        for (i, _) in code.match_indices("crate::") {
-            let before = code[..i].chars().next_back();
-            if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
-                continue; // e.g. `vispred_crate::`
-            }
-            let rest = &code[i + "crate::".len()..];
-            if let Some(group) = rest.strip_prefix('{') {
-                // `crate::{a::X, b}`: the first segment of each item at the group's top level.
-                let mut depth = 0;
-                let mut start = true;
-                for (j, c) in group.char_indices() {
-                    match c {
-                        '{' => depth += 1,
-                        '}' if depth == 0 => break,
-                        '}' => depth -= 1,
-                        ',' if depth == 0 => start = true,
-                        c if start && !c.is_whitespace() => {
-                            used.insert(ident(&group[j..]));
-                            start = false;
-                        }
-                        _ => {}
-                    }
-                }
-            } else {
-                used.insert(ident(rest));
-            }
-        }
-    }
-    used.retain(|m| !m.is_empty());
-    used
-}
-
-/// A cycle through `start` in `graph`, as a path of modules, if there is one.
-fn cycle_from(graph: &BTreeMap<String, BTreeSet<String>>, start: &str) -> Option<Vec<String>> {
-    let mut stack = vec![(start.to_string(), vec![start.to_string()])];
-    let mut seen = BTreeSet::new();
-    while let Some((node, path)) = stack.pop() {
-        for next in graph.get(&node).into_iter().flatten() {
-            if next == start {
-                let mut cycle = path.clone();
-                cycle.push(start.to_string());
-                return Some(cycle);
-            }
-            if seen.insert(next.clone()) {
-                let mut p = path.clone();
-                p.push(next.clone());
-                stack.push((next.clone(), p));
-            }
-        }
-    }
-    None
-}
-
-fn module_graph() -> BTreeMap<String, BTreeSet<String>> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
-    let mut files = Vec::new();
-    sources(&src, &mut files);
-    let mut graph: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for file in files {
-        let Some(module) = top_module(&src, &file) else { continue };
-        let text = std::fs::read_to_string(&file).unwrap();
-        let uses = graph.entry(module.clone()).or_default();
-        uses.extend(crate_paths(&text).into_iter().filter(|m| *m != module));
-    }
-    graph
-}
+use std::path::Path;
 
 #[test]
 fn top_level_modules_have_no_import_cycle() {
-    let graph = module_graph();
-    let cycles: Vec<String> = graph.keys().filter_map(|m| cycle_from(&graph, m)).map(|c| c.join(" → ")).collect();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let graph = module_graph::module_graph(&src, &["lib.rs", "bin"], |m| m);
+    assert!(graph.contains_key("engine") && graph.contains_key("api"), "the reader found the modules: {graph:?}");
+    let cycles = module_graph::cycles(&graph);
     assert!(cycles.is_empty(), "import cycles between top-level modules:\n{}", cycles.join("\n"));
-}
-
-#[test]
-fn the_reader_finds_plain_grouped_and_nested_paths() {
-    let text = "use crate::a::X;\nuse crate::{b::Y, c, d::{E, F}};\nlet z = crate::e::f(); // crate::g\n";
-    let found: Vec<String> = crate_paths(text).into_iter().collect();
-    assert_eq!(found, ["a", "b", "c", "d", "e"]);
-}
-
-#[test]
-fn a_cycle_is_reported_as_a_path() {
-    let graph: BTreeMap<String, BTreeSet<String>> = [
-        ("a".to_string(), BTreeSet::from(["b".to_string()])),
-        ("b".to_string(), BTreeSet::from(["c".to_string()])),
-        ("c".to_string(), BTreeSet::from(["a".to_string()])),
-    ]
-    .into();
-    assert_eq!(cycle_from(&graph, "a").unwrap(), ["a", "b", "c", "a"]);
-    let dag: BTreeMap<String, BTreeSet<String>> = [("a".to_string(), BTreeSet::from(["b".to_string()]))].into();
-    assert_eq!(cycle_from(&dag, "a"), None);
 }
