@@ -159,7 +159,8 @@ pub struct FailureRef {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
-    /// No plan failed at the best solve rate so far: the model looks done.
+    /// No plan failed at the best solve rate so far and no precondition that blocks a
+    /// training task is left untested (docs/design.md §1): the model looks done.
     NoFailedPlans,
     /// The configured number of iterations ran.
     IterationLimit,
@@ -167,6 +168,18 @@ pub enum StopReason {
     VlmBudgetSpent,
     /// Learning is off: the initial model was explored once.
     LearningOff,
+}
+
+impl StopReason {
+    /// The reason's name as results and the trace write it (`no_failed_plans`, ...).
+    pub fn tag(self) -> &'static str {
+        match self {
+            StopReason::NoFailedPlans => "no_failed_plans",
+            StopReason::IterationLimit => "iteration_limit",
+            StopReason::VlmBudgetSpent => "vlm_budget_spent",
+            StopReason::LearningOff => "learning_off",
+        }
+    }
 }
 
 /// Numbers read through `serde_json::Value`: the workspace's `serde_json/arbitrary_precision`
@@ -196,6 +209,15 @@ pub(crate) fn finite(score: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stop_reasons_tag_is_its_serialised_name() {
+        for r in
+            [StopReason::NoFailedPlans, StopReason::IterationLimit, StopReason::VlmBudgetSpent, StopReason::LearningOff]
+        {
+            assert_eq!(serde_json::to_string(&r).unwrap(), format!("\"{}\"", r.tag()));
+        }
+    }
 
     #[test]
     fn events_are_tagged_snake_case_and_round_trip() {

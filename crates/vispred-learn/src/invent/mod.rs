@@ -130,6 +130,8 @@ pub struct Learned {
     /// While learning, the iteration that learned it; at the end, the iterations run.
     pub iterations: usize,
     pub interactions: usize,
+    /// Why the loop ended (`None` while it runs).
+    pub stop_reason: Option<StopReason>,
 }
 
 impl Learned {
@@ -215,6 +217,7 @@ impl<'a> Invention<'a> {
             failed_plans: usize::MAX,
             iterations: 0,
             interactions: 0,
+            stop_reason: None,
         };
         Ok(Invention {
             world: World { env, tasks, perception, programs },
@@ -304,6 +307,7 @@ impl<'a> Invention<'a> {
         self.push_curve(0, None, &first, obs);
         if !self.cfg.learn {
             self.stop(0, StopReason::LearningOff, obs);
+            self.best.stop_reason = Some(StopReason::LearningOff);
             return Ok(self.best.clone());
         }
         let mut schedule = Schedule::new(self.cfg.first_strategy, start);
@@ -334,6 +338,7 @@ impl<'a> Invention<'a> {
         self.stop(last, reason, obs);
         self.best.interactions = self.log.interactions;
         self.best.iterations = self.curve().len() - 1;
+        self.best.stop_reason = Some(reason);
         self.log.checkpoint.done = true;
         Ok(self.best.clone())
     }
@@ -347,6 +352,7 @@ impl<'a> Invention<'a> {
             failed_plans: now.failed_plans,
             iterations: ite,
             interactions: self.log.interactions,
+            stop_reason: None,
         }
     }
 

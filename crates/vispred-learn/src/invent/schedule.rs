@@ -76,7 +76,15 @@ mod tests {
     }
 
     fn best(solve_rate: f64, failed_plans: usize) -> Learned {
-        Learned { set: vec![], hlas: vec![], solve_rate, failed_plans, iterations: 0, interactions: 0 }
+        Learned {
+            set: vec![],
+            hlas: vec![],
+            solve_rate,
+            failed_plans,
+            iterations: 0,
+            interactions: 0,
+            stop_reason: None,
+        }
     }
 
     #[test]
