@@ -253,7 +253,8 @@ fn test_tasks(
     Ok((tasks, solvable))
 }
 
-/// `results.json`'s `learning`: what learning cost. Notes a VLM budget that ran out.
+/// `results.json`'s `learning`: what learning cost and why the loop stopped (`stop_reason`,
+/// the trace's name of it). Notes a VLM budget that ran out.
 fn learning_json(
     inv: &Invention,
     learned: &Learned,
@@ -280,6 +281,7 @@ fn learning_json(
         "failed_plans": learned.failed_plans,
         "candidates": inv.pool().len(),
         "perception_requests": inv.truths().requests(),
+        "stop_reason": learned.stop_reason.map(|r| r.tag()),
     })
 }
 
@@ -396,7 +398,8 @@ fn run_oracle(
         None,
         &mut Progress::new(),
     )?;
-    let learning = json!({ "iterations": 0, "interactions": 0, "wall_s": 0.0, "vlm_requests": 0 });
+    // No loop ran, so there is no reason it stopped.
+    let learning = json!({ "iterations": 0, "interactions": 0, "wall_s": 0.0, "vlm_requests": 0, "stop_reason": null });
     finish(args, &report, &model_dir, learning, t0)
 }
 
