@@ -1,11 +1,13 @@
 //! `vispred report --db F [--out DIR]`: the paper's tables from a results database — success
 //! per environment × approach as mean ± std over seeds, planning budget used, nodes and time
 //! (appendix Table 3), training interactions and learning time — in the terminal, and as
-//! Markdown (`report.md`) and CSV (`summary.csv`, and `runs.csv` with one row per run); and
-//! the figures (`plots`) as PNG and SVG.
+//! Markdown (`report.md`) and CSV (`summary.csv`, and `runs.csv` with one row per run); the
+//! seed distribution (`seeds`: the worst seeds with their stop reasons, a strip of every
+//! seed); and the figures (`plots`) as PNG and SVG.
 
 mod model_page;
 mod plots;
+mod seeds;
 mod timeline;
 
 use std::fmt::Write as _;
@@ -14,7 +16,7 @@ use crate::cli::ReportArgs;
 use crate::config::APPROACHES;
 use crate::exit::Exit;
 use crate::results::{CurveRow, Db, RunRow};
-use plots::{Bars, Curves, Figure};
+use plots::{Bars, Curves, Figure, Strip};
 use vispred_sim::ENV_NAMES as ENVS;
 
 /// One environment × approach cell: its runs' values.
@@ -169,6 +171,7 @@ fn runs_csv(runs: &[RunRow]) -> String {
         "interactions",
         "iterations",
         "learn_wall_s",
+        "stop_reason",
     ];
     let int = |x: Option<u64>| x.map_or(String::new(), |v| v.to_string());
     crate::cmd::files::csv_text(
@@ -188,6 +191,7 @@ fn runs_csv(runs: &[RunRow]) -> String {
                 int(r.interactions),
                 int(r.iterations),
                 field(r.learn_wall_s),
+                r.stop_reason.clone().unwrap_or_default(),
             ]
         }),
     )
@@ -264,9 +268,13 @@ fn curves(env: &str, rows: &[CurveRow]) -> Option<Curves> {
 /// Writes the figures into `dir`; returns their Markdown.
 fn figures(dir: &std::path::Path, runs: &[RunRow], rows: &[CurveRow]) -> Result<String, Exit> {
     let mut md = String::from("\n## Figures\n\n");
-    Figure::Bars(bars(runs, "Test success rate", "success rate (%)", |r| Some(100.0 * r.success_rate)))
-        .save(dir, "success")?;
+    let success = bars(runs, "Test success rate", "success rate (%)", |r| Some(100.0 * r.success_rate));
+    Figure::Bars(success.clone()).save(dir, "success")?;
     md.push_str("![Test success rate per environment and approach, mean ± std over seeds](success.png)\n\n");
+    let points = seeds::strip_points(runs, &success.envs, &success.approaches);
+    let strip = Bars { title: "Test success rate per seed".into(), ..success };
+    Figure::Strip(Strip { bars: strip, points }).save(dir, "success_seeds")?;
+    md.push_str("![Test success rate of every seed (dots) over the mean (faded bars) ± std](success_seeds.png)\n\n");
     let budget = bars(runs, "Planning budget used", "budget used (%)", |r| r.budget_used_pct);
     if !budget.approaches.is_empty() {
         Figure::Bars(budget).save(dir, "budget_used")?;
@@ -329,7 +337,8 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
              executed in training.\n\n{table}",
             args.db.display(),
             runs.len()
-        ) + &figures(dir, &runs, &db.curves()?)?
+        ) + &seeds::markdown(&runs)
+            + &figures(dir, &runs, &db.curves()?)?
             + &model_pages(dir, &runs);
         for (name, text) in [("report.md", md), ("summary.csv", summary_csv(&cells)), ("runs.csv", runs_csv(&runs))] {
             crate::cmd::files::write_atomic(&dir.join(name), &text)?;
@@ -358,6 +367,7 @@ mod tests {
             learn_wall_s: None,
             interactions: Some(100 * seed),
             iterations: Some(1),
+            stop_reason: None,
             run_dir: String::new(),
         }
     }

@@ -1,7 +1,8 @@
 //! The report's figures, each as PNG and SVG: grouped bars per environment with error bars
-//! (success, paper Fig. 4 top; planning budget used, Fig. 4 bottom) and learning curves per
-//! environment (failed plans, solve rate and selected predicates per iteration, appendix
-//! Fig. 7). Text is set in DejaVu Sans, bundled, so no system fonts are needed.
+//! (success, paper Fig. 4 top; planning budget used, Fig. 4 bottom), the same bars faded
+//! under a strip of one dot per seed (success per seed, so that one failed seed shows as a
+//! dot, not only as a wider error bar), and learning curves per environment (failed plans,
+//! solve rate and selected predicates per iteration, appendix Fig. 7). Text is set in DejaVu Sans, bundled, so no system fonts are needed.
 
 use std::path::Path;
 use std::sync::Once;
@@ -23,6 +24,14 @@ pub struct Bars {
     pub approaches: Vec<String>,
     /// `values[e][a]`: (mean, std) of approach `a` in environment `e`, if it ran there.
     pub values: Vec<Vec<Option<(f64, f64)>>>,
+}
+
+/// Bars with a strip of dots over them: `points[e][a]` holds, per seed of approach `a` in
+/// environment `e`, its offset in [-0.5, 0.5) across the bar and its value.
+#[derive(Clone, Debug)]
+pub struct Strip {
+    pub bars: Bars,
+    pub points: Vec<Vec<Vec<(f64, f64)>>>,
 }
 
 /// One approach's line: its name and (x, y) points.
@@ -76,7 +85,8 @@ fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, size: u32) -> 
         .map_err(err)
 }
 
-fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) -> Result<(), String> {
+/// The bars' chart with its axes drawn.
+fn bar_chart<'a, DB: DrawingBackend + 'a>(root: &'a DrawingArea<DB, Shift>, b: &Bars) -> Result<Chart<'a, DB>, String> {
     root.fill(&WHITE).map_err(err)?;
     let n = b.envs.len().max(1) as f64;
     let top = b.values.iter().flatten().flatten().map(|(m, s)| m + s).fold(b.y_max, f64::max) * 1.22;
@@ -98,36 +108,87 @@ fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars) -> Res
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(err)?;
-    let k = b.approaches.len().max(1) as f64;
-    let width = 0.8 / k;
-    for (j, approach) in b.approaches.iter().enumerate() {
-        let c = colour(approach);
-        let bars: Vec<(f64, f64, f64)> = b
-            .values
-            .iter()
-            .enumerate()
-            .filter_map(|(i, row)| {
-                row.get(j).copied().flatten().map(|(m, s)| (i as f64 + 0.1 + j as f64 * width, m, s))
-            })
-            .collect();
-        chart
-            .draw_series(bars.iter().map(|&(x, m, _)| Rectangle::new([(x, 0.0), (x + width * 0.9, m)], c.filled())))
-            .map_err(err)?
-            .label(approach.as_str())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
-        // Error bars: ± one std, with caps.
-        let cap = width * 0.2;
-        chart
-            .draw_series(bars.iter().filter(|b| b.2 > 0.0).flat_map(|&(x, m, s)| {
-                let xc = x + width * 0.45;
-                let (lo, hi) = ((m - s).max(0.0), m + s);
-                [
-                    PathElement::new(vec![(xc, lo), (xc, hi)], BLACK.stroke_width(1)),
-                    PathElement::new(vec![(xc - cap, hi), (xc + cap, hi)], BLACK.stroke_width(1)),
-                    PathElement::new(vec![(xc - cap, lo), (xc + cap, lo)], BLACK.stroke_width(1)),
-                ]
-            }))
-            .map_err(err)?;
+    Ok(chart)
+}
+
+/// Bar `j`'s width and left edge in environment `i`.
+fn slot(b: &Bars, i: usize, j: usize) -> (f64, f64) {
+    let width = 0.8 / b.approaches.len().max(1) as f64;
+    (width, i as f64 + 0.1 + j as f64 * width)
+}
+
+/// `c` two-thirds of the way to white, opaque so that the grid does not show through.
+fn pale(c: RGBColor) -> RGBColor {
+    let up = |x: u8| x + ((255 - x) as f64 * 0.65) as u8;
+    RGBColor(up(c.0), up(c.1), up(c.2))
+}
+
+/// Approach `j`'s bars with their error bars (± one std, with caps); faded under a strip.
+fn approach_bars<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    b: &Bars,
+    j: usize,
+    faded: bool,
+) -> Result<(), String> {
+    let c = colour(&b.approaches[j]);
+    let fill = if faded { pale(c).filled() } else { c.filled() };
+    let width = slot(b, 0, j).0;
+    let bars: Vec<(f64, f64, f64)> = b
+        .values
+        .iter()
+        .enumerate()
+        .filter_map(|(i, row)| row.get(j).copied().flatten().map(|(m, s)| (slot(b, i, j).1, m, s)))
+        .collect();
+    chart
+        .draw_series(bars.iter().map(|&(x, m, _)| Rectangle::new([(x, 0.0), (x + width * 0.9, m)], fill)))
+        .map_err(err)?
+        .label(b.approaches[j].as_str())
+        .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
+    let cap = width * 0.2;
+    chart
+        .draw_series(bars.iter().filter(|b| b.2 > 0.0).flat_map(|&(x, m, s)| {
+            let xc = x + width * 0.45;
+            let (lo, hi) = ((m - s).max(0.0), m + s);
+            [
+                PathElement::new(vec![(xc, lo), (xc, hi)], BLACK.stroke_width(1)),
+                PathElement::new(vec![(xc - cap, hi), (xc + cap, hi)], BLACK.stroke_width(1)),
+                PathElement::new(vec![(xc - cap, lo), (xc + cap, lo)], BLACK.stroke_width(1)),
+            ]
+        }))
+        .map_err(err)?;
+    Ok(())
+}
+
+/// The strip's dots of approach `j`: its colour, outlined, spread across its bar.
+fn approach_dots<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, s: &Strip, j: usize) -> Result<(), String> {
+    let c = colour(&s.bars.approaches[j]);
+    let dots: Vec<(f64, f64)> = s
+        .points
+        .iter()
+        .enumerate()
+        .flat_map(|(i, row)| {
+            let (width, x) = slot(&s.bars, i, j);
+            row.get(j).into_iter().flatten().map(move |&(off, y)| (x + width * (0.45 + 0.7 * off), y))
+        })
+        .collect();
+    chart
+        .draw_series(
+            dots.iter().flat_map(|&p| [Circle::new(p, 4, c.filled()), Circle::new(p, 4, BLACK.stroke_width(1))]),
+        )
+        .map_err(err)?;
+    Ok(())
+}
+
+/// Grouped bars, and the strip's dots over them when there is one.
+fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars, strip: Option<&Strip>) -> Result<(), String> {
+    let mut chart = bar_chart(root, b)?;
+    for j in 0..b.approaches.len() {
+        approach_bars(&mut chart, b, j, strip.is_some())?;
+    }
+    if let Some(s) = strip {
+        for j in 0..b.approaches.len() {
+            approach_dots(&mut chart, s, j)?;
+        }
     }
     let style = ("sans-serif", 17).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
     for (i, env) in b.envs.iter().enumerate() {
@@ -181,20 +242,22 @@ fn draw_curves<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Curves) ->
 /// A figure of the report.
 pub enum Figure {
     Bars(Bars),
+    Strip(Strip),
     Curves(Curves),
 }
 
 impl Figure {
     fn size(&self) -> (u32, u32) {
         match self {
-            Figure::Bars(b) => ((240 + 150 * b.envs.len() as u32).max(640), 460),
+            Figure::Bars(b) | Figure::Strip(Strip { bars: b, .. }) => ((240 + 150 * b.envs.len() as u32).max(640), 460),
             Figure::Curves(c) => (380 * c.panels.len().max(1) as u32, 380),
         }
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         match self {
-            Figure::Bars(b) => draw_bars(root, b),
+            Figure::Bars(b) => draw_bars(root, b, None),
+            Figure::Strip(s) => draw_bars(root, &s.bars, Some(s)),
             Figure::Curves(c) => draw_curves(root, c),
         }
     }
@@ -246,6 +309,17 @@ mod tests {
             panels: vec![("failed plans".into(), vec![("ours".into(), vec![(0.0, 4.0), (1.0, 0.0)])])],
         });
         curves.save(&dir, "curves").unwrap();
+        let Figure::Bars(bars) = bars else { unreachable!() };
+        let strip = Figure::Strip(Strip {
+            points: vec![vec![vec![(-0.3, 70.0), (0.2, 90.0)], vec![(0.0, 100.0)]], vec![vec![], vec![(0.1, 80.0)]]],
+            bars,
+        });
+        strip.save(&dir, "strip").unwrap();
+        let svg = std::fs::read_to_string(dir.join("strip.svg")).unwrap();
+        // Each dot is a filled circle and its outline.
+        assert_eq!(svg.matches("<circle").count(), 8, "{svg}");
+        let png = image::open(dir.join("strip.png")).unwrap().to_rgb8();
+        assert!(png.pixels().any(|p| p.0 == [31, 119, 180]), "ours' dots in full colour over faded bars");
         assert!(std::fs::read_to_string(dir.join("curves.svg")).unwrap().contains("iteration"));
     }
 }
