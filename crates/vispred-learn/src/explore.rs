@@ -20,7 +20,7 @@ use vispred_plan::{
 
 use crate::data::{Dataset, Failure, StateIx, Trajectory, Transition};
 use crate::error::LearnError;
-use crate::problem::{problem_for, skill_of};
+use crate::problem::{problem_for, skill_call};
 
 #[derive(Clone, Debug)]
 pub struct ExploreConfig {
@@ -41,6 +41,9 @@ pub struct ExploreConfig {
     /// Most probes of dropped preconditions per exploration (see [`crate::probe`]); 0: none.
     /// Probes run only after an exploration in which no plan failed, at the best solve rate.
     pub probes: usize,
+    /// Most tests per exploration of preconditions that block training tasks (see
+    /// [`crate::blockers`]); 0: none. They run when the probes do.
+    pub blocker_tests: usize,
 }
 
 impl Default for ExploreConfig {
@@ -54,6 +57,7 @@ impl Default for ExploreConfig {
             ground: GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
             relaxed_when_stuck: false,
             probes: 4,
+            blocker_tests: 16,
         }
     }
 }
@@ -75,6 +79,12 @@ pub struct ExploreOutcome {
     /// counted in `failed_plans`).
     pub probes: usize,
     pub failed_probes: usize,
+    /// Tests of blocking preconditions run after the plans, and those whose skill succeeded
+    /// (the model was wrong to reject it; also counted in `failed_plans`).
+    pub blocker_tests: usize,
+    pub blockers_wrong: usize,
+    /// Whether untested blocking preconditions were left past the tests' cap.
+    pub blockers_left: bool,
 }
 
 /// Renders states once each.
@@ -273,34 +283,12 @@ impl Explorer<'_> {
     ) -> Result<bool, LearnError> {
         let (env, cfg, t) = (self.env, self.cfg, start.index);
         let problem = problem_for(env, start.task, domain, start.init, start.atoms)?;
-        let deadline = Instant::now() + cfg.plan_timeout;
-        let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
-        let space = match ground_with_limits(domain, &problem, &cfg.ground, &budget) {
-            Ok(task) => Space::new(task),
-            // No plan within the planning time: the task is not explored this time.
-            Err(PlanError::Timeout { .. }) => return Ok(false),
-            Err(e) => return Err(e.into()),
-        };
-        if space.task.goal_unreachable {
-            return Ok(false);
-        }
-        let h = heuristic::make(cfg.heuristic, &space)?;
-        let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
-        let mut stream = PlanStream::new(&space, h, cfg.max_plans, limits);
-        if let Some(bytes) = cfg.memory_limit {
-            stream = stream.with_memory_limit(bytes);
-        }
+        let Some(search) = PlanSearch::new(domain, &problem, cfg)? else { return Ok(false) };
+        let mut stream = search.stream(cfg.max_plans)?;
         let mut tried = 0;
         while tried < cfg.max_plans {
-            let plan = match stream.next_plan() {
-                StreamItem::Plan(plan) => plan,
-                StreamItem::OutOfMemory { limit, used } => {
-                    return Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
-                }
-                _ => break,
-            };
-            let skills: Vec<GroundSkill> =
-                plan.actions.iter().map(|&a| skill_of(domain, &space.task.actions[a as usize])).collect();
+            let Some(steps) = next_plan(&mut stream, &search.space)? else { break };
+            let skills: Vec<GroundSkill> = steps.iter().map(|(hla, args)| skill_call(domain, *hla, args)).collect();
             tried += 1;
             if novel_only && self.data.tasks()[t].plans_seen.contains(&skills) {
                 continue;
@@ -316,6 +304,72 @@ impl Explorer<'_> {
             self.out.failed_plans += 1;
         }
         Ok(false)
+    }
+}
+
+/// A grounded planning problem to stream plans from, within the exploration's limits.
+pub(crate) struct PlanSearch {
+    pub space: Space,
+    deadline: Instant,
+    max_expansions: Option<u64>,
+    memory_limit: Option<u64>,
+    heuristic: HeuristicKind,
+}
+
+/// A plan as ground HLAs: each step's HLA (an index into the domain's) and arguments.
+pub(crate) type HlaSteps = Vec<(usize, Vec<vispred_core::ObjectId>)>;
+
+impl PlanSearch {
+    /// Grounds `problem` in `domain`; `None` when the planning time ran out grounding or
+    /// the goal is unreachable in the relaxed sense (no plan to stream).
+    pub fn new(
+        domain: &Domain,
+        problem: &vispred_core::Problem,
+        cfg: &ExploreConfig,
+    ) -> Result<Option<Self>, LearnError> {
+        let deadline = Instant::now() + cfg.plan_timeout;
+        let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
+        let space = match ground_with_limits(domain, problem, &cfg.ground, &budget) {
+            Ok(task) => Space::new(task),
+            // No plan within the planning time: the task is not explored this time.
+            Err(PlanError::Timeout { .. }) => return Ok(None),
+            Err(e) => return Err(e.into()),
+        };
+        if space.task.goal_unreachable {
+            return Ok(None);
+        }
+        let (max_expansions, memory_limit, heuristic) = (cfg.max_expansions, cfg.memory_limit, cfg.heuristic);
+        Ok(Some(PlanSearch { space, deadline, max_expansions, memory_limit, heuristic }))
+    }
+
+    /// A stream of up to `max_plans` plans, best first.
+    pub fn stream(&self, max_plans: usize) -> Result<PlanStream<'_>, LearnError> {
+        let h = heuristic::make(self.heuristic, &self.space)?;
+        let limits = Limits { deadline: Some(self.deadline), max_expansions: self.max_expansions };
+        let mut stream = PlanStream::new(&self.space, h, max_plans, limits);
+        if let Some(bytes) = self.memory_limit {
+            stream = stream.with_memory_limit(bytes);
+        }
+        Ok(stream)
+    }
+}
+
+/// The stream's next plan, `None` when it has no more within its limits.
+pub(crate) fn next_plan(stream: &mut PlanStream<'_>, space: &Space) -> Result<Option<HlaSteps>, LearnError> {
+    match stream.next_plan() {
+        StreamItem::Plan(plan) => Ok(Some(
+            plan.actions
+                .iter()
+                .map(|&a| {
+                    let action = &space.task.actions[a as usize];
+                    (action.hla, action.args.to_vec())
+                })
+                .collect(),
+        )),
+        StreamItem::OutOfMemory { limit, used } => {
+            Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into())
+        }
+        _ => Ok(None),
     }
 }
 

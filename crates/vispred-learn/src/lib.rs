@@ -7,6 +7,7 @@
 //! through `vispred_core::Environment`.
 
 pub mod abstraction;
+pub mod blockers;
 pub mod candidate;
 pub mod data;
 pub mod error;

@@ -32,7 +32,7 @@ use crate::operators::{Abstracted, Intersected, objects_of};
 const MAX_BINDINGS: usize = 4_096;
 
 /// A skill to try in a state reached by replaying `prefix` from task `task`'s initial state.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Probe {
     pub task: usize,
     pub prefix: Vec<GroundSkill>,
@@ -242,13 +242,16 @@ fn for_each_binding(
 
 /// Runs `probes` (replaying each prefix from its task's initial state) and records each
 /// outcome in `data`: the replayed skills as the positives they were, the probed skill as a
-/// positive transition or a failure.
+/// positive transition or a failure. With `new_prefixes` the prefixes were never run before
+/// (blocker tests, [`crate::blockers`]), so a prefix skill that fails is recorded as the
+/// failure it is; a replayed prefix failing would be the simulator's nondeterminism.
 pub fn run_probes(
     env: &dyn Environment,
     tasks: &[Task],
     probes: &[Probe],
     data: &mut Dataset,
     renders: &mut Renders,
+    new_prefixes: bool,
 ) -> Result<ProbeOutcome, LearnError> {
     let mut out = ProbeOutcome::default();
     for p in probes {
@@ -273,6 +276,9 @@ pub fn run_probes(
             data.add_failure(Failure { state: ids[ran], skill: skills[ran].clone() });
             ProbeResult::Failed
         } else {
+            if new_prefixes && ran < p.prefix.len() && run.failed_at == Some(ran) && run.executed == ran + 1 {
+                data.add_failure(Failure { state: ids[ran], skill: skills[ran].clone() });
+            }
             ProbeResult::NotReached
         };
         out.results.push(result);
@@ -359,7 +365,7 @@ mod tests {
         let (hlas, ix) = learn(&kit, &set);
         let probes: Vec<Probe> = planned(&kit, &set, &hlas, &ix, 4).into_iter().map(|p| p.probe).collect();
         let tasks = kit.env.all_tasks().to_vec();
-        let out = run_probes(&kit.env, &tasks, &probes, &mut kit.data, &mut kit.renders).unwrap();
+        let out = run_probes(&kit.env, &tasks, &probes, &mut kit.data, &mut kit.renders, false).unwrap();
         assert_eq!(
             out,
             ProbeOutcome { failed: 1, interactions: 2, results: vec![ProbeResult::Failed, ProbeResult::Succeeded] }
@@ -381,11 +387,11 @@ mod tests {
         kit.env.cap = Some(1);
         let tasks = kit.env.all_tasks().to_vec();
         let capped = Probe { task: 0, prefix: vec![open(0)], skill: open(1) };
-        let out = run_probes(&kit.env, &tasks, &[capped], &mut kit.data, &mut kit.renders).unwrap();
+        let out = run_probes(&kit.env, &tasks, &[capped], &mut kit.data, &mut kit.renders, false).unwrap();
         assert_eq!((out.failed, out.interactions, out.results), (0, 1, vec![ProbeResult::NotReached]));
         assert_eq!(kit.data.num_failures(), 0, "a probe that did not run is no failure");
         let lost = Probe { task: 7, prefix: vec![], skill: open(1) };
-        let err = run_probes(&kit.env, &tasks, &[lost], &mut kit.data, &mut kit.renders).unwrap_err();
+        let err = run_probes(&kit.env, &tasks, &[lost], &mut kit.data, &mut kit.renders, false).unwrap_err();
         assert!(matches!(err, LearnError::Model(_)), "{err}");
     }
 }

@@ -82,9 +82,11 @@ pub fn problem_over(
 
 /// The ground skill an HLA instance runs.
 pub fn skill_of(domain: &Domain, action: &vispred_plan::task::GroundAction) -> GroundSkill {
-    let hla = &domain.hlas[action.hla];
-    GroundSkill {
-        name: hla.skill.name.clone(),
-        args: hla.skill.args.iter().map(|&s| action.args[s as usize]).collect(),
-    }
+    skill_call(domain, action.hla, &action.args)
+}
+
+/// The skill call of `domain`'s HLA `hla` under arguments `args` (all its variables).
+pub fn skill_call(domain: &Domain, hla: usize, args: &[vispred_core::ObjectId]) -> GroundSkill {
+    let h = &domain.hlas[hla];
+    GroundSkill { name: h.skill.name.clone(), args: h.skill.args.iter().map(|&s| args[s as usize]).collect() }
 }

@@ -16,13 +16,13 @@
 //! | `event` | fields |
 //! |---|---|
 //! | `iteration_start` | `strategy` (`"S1"`, `"S2"`; `null` at iteration 0), `proposes` (whether this iteration runs a proposal round) |
-//! | `explored` | `solve_rate` (ρ), `failed_plans` (ν, failed probes included), `tasks_without_plan`, `relaxed_tasks`, `interactions` (skills executed by this exploration, probes included), `states`, `transitions`, `failures` (the dataset after it) |
+//! | `explored` | `solve_rate` (ρ), `failed_plans` (ν, failed probes and refuted blockers included), `tasks_without_plan`, `relaxed_tasks`, `blocker_tests` (tests of preconditions blocking a task without a plan), `blockers_wrong` (those whose skill succeeded: the model was wrong), `interactions` (skills executed by this exploration, probes and tests included), `states`, `transitions`, `failures` (the dataset after it) |
 //! | `proposed` | `strategy`, `new_candidates`, `pool_size` |
 //! | `scored` | `score_kind` (`classification`, `expected_nodes`), `candidates` (entering selection), `evaluations`, `top`: the best sets scored, best first, each `{predicates, score, right, records}` (`right`/`records`: records the set's intersection HLAs classify right, of how many; classification only) |
 //! | `selected` | `set`, `score`, `runner_up` (`{predicates, score, right, records}` or `null`), `why` (a sentence), `per_skill` (`{skill, true_positives, false_negatives, false_positives, true_negatives}` of the set's intersection HLAs) |
 //! | `hla` | `name` (as in `domain.pddl`), `skill`, `skill_args`, `parameters` (`?b0 - block`), `preconditions` (`{atom, positives, rules_out, failures}`: every positive segment of the HLA has the atom; `rules_out` counts the failures of the skill that the HLA without this atom would accept, `failures` the first of them as `{failure, state, skill}`), `add`, `delete`, `segments` (positive segments the HLA was learned from; 0 for an HLA kept from the previous model) |
-//! | `probe` | `task`, `skill`, `hla` and `precondition` (the dropped precondition tested; `null` when replayed from a checkpoint), `outcome` (`succeeded`, `failed`, `not_reached`) |
-//! | `stopped` | `reason` (`no_failed_plans`, `iteration_limit`, `vlm_budget_spent`, `learning_off`), `best_iteration`, `solve_rate`, `failed_plans` (of the best model, the one kept) |
+//! | `probe` | `task`, `skill`, `hla` and `precondition` (the precondition tested; `null` when replayed from a checkpoint, or for a blocker test of several preconditions together), `outcome` (`succeeded`, `failed`, `not_reached`), `blocking` (`true`: a precondition that blocks a task, docs/design.md §2.1; `false`: one the optimistic learner dropped) |
+//! | `stopped` | `reason` (`no_failed_plans`: no plan failed and no blocking precondition was left untested; `iteration_limit`, `vlm_budget_spent`, `learning_off`), `best_iteration`, `solve_rate`, `failed_plans` (of the best model, the one kept) |
 
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +42,10 @@ pub enum TraceEvent {
         failed_plans: usize,
         tasks_without_plan: usize,
         relaxed_tasks: usize,
+        #[serde(default)]
+        blocker_tests: usize,
+        #[serde(default)]
+        blockers_wrong: usize,
         interactions: usize,
         states: usize,
         transitions: usize,
@@ -81,6 +85,10 @@ pub enum TraceEvent {
         hla: Option<String>,
         precondition: Option<String>,
         outcome: ProbeResult,
+        /// The precondition blocks a task the model found no plan for (a blocker test,
+        /// docs/design.md §2.1), rather than one the optimistic learner dropped.
+        #[serde(default)]
+        blocking: bool,
     },
     /// The loop ended.
     Stopped {
@@ -239,6 +247,7 @@ mod tests {
             hla: None,
             precondition: None,
             outcome: ProbeResult::NotReached,
+            blocking: false,
         };
         let json = serde_json::to_string(&p).unwrap();
         assert!(json.contains(r#""event":"probe""#) && json.contains(r#""outcome":"not_reached""#), "{json}");

@@ -61,6 +61,12 @@ pub struct Checkpoint {
     /// Per exploration, the probes run after its plans.
     #[serde(default)]
     pub probes: Vec<Vec<WireProbe>>,
+    /// Per exploration, the tests of blocking preconditions run after its plans (before the
+    /// probes), and whether untested ones were left.
+    #[serde(default)]
+    pub blocker_tests: Vec<Vec<WireProbe>>,
+    #[serde(default)]
+    pub blockers_left: Vec<bool>,
     /// The learning curve: one line per finished iteration.
     pub curve: Vec<Iteration>,
     pub done: bool,
@@ -72,23 +78,28 @@ impl Checkpoint {
         self.explorations.get(i).map(|e| from_wire(e))
     }
 
-    /// Records a finished exploration: its plans per task, the tasks explored relaxed, the
-    /// probes run after it.
-    pub(super) fn record_exploration(&mut self, plans: &[Vec<Vec<GroundSkill>>], relaxed: &[usize], probes: &[Probe]) {
-        self.explorations.push(to_wire(plans));
-        self.relaxed.push(relaxed.to_vec());
-        self.probes.push(probes.iter().map(probe_to_wire).collect());
+    /// Records a finished exploration.
+    pub(super) fn record_exploration(&mut self, e: Recorded<'_>) {
+        self.explorations.push(to_wire(e.plans));
+        self.relaxed.push(e.relaxed.to_vec());
+        self.probes.push(e.probes.iter().map(probe_to_wire).collect());
+        self.blocker_tests.push(e.tests.iter().map(probe_to_wire).collect());
+        self.blockers_left.push(e.blockers_left);
     }
 }
 
-/// A finished exploration to replay.
-#[derive(Clone, Copy)]
+/// A finished exploration, as recorded and replayed.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Recorded<'a> {
     /// Its plans, per task.
     pub plans: &'a [Vec<Vec<GroundSkill>>],
     /// The tasks explored with the relaxed model.
     pub relaxed: &'a [usize],
-    /// The probes run after the plans.
+    /// The tests of blocking preconditions run after the plans, and whether untested ones
+    /// were left.
+    pub tests: &'a [Probe],
+    pub blockers_left: bool,
+    /// The probes run after the tests.
     pub probes: &'a [Probe],
 }
 
@@ -98,6 +109,8 @@ pub(super) struct Replay {
     plans: Vec<Vec<Vec<Vec<GroundSkill>>>>,
     relaxed: Vec<Vec<usize>>,
     probes: Vec<Vec<Probe>>,
+    tests: Vec<Vec<Probe>>,
+    blockers_left: Vec<bool>,
 }
 
 impl Replay {
@@ -107,6 +120,8 @@ impl Replay {
             plans: c.explorations.iter().map(|e| from_wire(e)).collect(),
             relaxed: c.relaxed.clone(),
             probes: c.probes.iter().map(|p| p.iter().map(probe_from_wire).collect()).collect(),
+            tests: c.blocker_tests.iter().map(|p| p.iter().map(probe_from_wire).collect()).collect(),
+            blockers_left: c.blockers_left.clone(),
         }
     }
 
@@ -116,6 +131,8 @@ impl Replay {
             plans,
             relaxed: self.relaxed.get(i).map_or(&[][..], |r| &r[..]),
             probes: self.probes.get(i).map_or(&[][..], |r| &r[..]),
+            tests: self.tests.get(i).map_or(&[][..], |r| &r[..]),
+            blockers_left: self.blockers_left.get(i).copied().unwrap_or(false),
         })
     }
 }
@@ -157,8 +174,10 @@ mod tests {
         let plans = vec![vec![vec![skill("Pick", &[1]), skill("Place", &[1, 2])]], vec![]];
         let probe = Probe { task: 0, prefix: vec![skill("Pick", &[1])], skill: skill("Place", &[1, 3]) };
         let mut c = Checkpoint::default();
-        c.record_exploration(&plans, &[1], std::slice::from_ref(&probe));
-        c.record_exploration(&[], &[], &[]);
+        let test = Probe { task: 0, prefix: vec![], skill: skill("Pick", &[2]) };
+        let (probes, tests) = (std::slice::from_ref(&probe), std::slice::from_ref(&test));
+        c.record_exploration(Recorded { plans: &plans, relaxed: &[1], tests, blockers_left: true, probes });
+        c.record_exploration(Recorded { plans: &[], relaxed: &[], tests: &[], blockers_left: false, probes: &[] });
         let json = serde_json::to_string(&c).unwrap();
         let back: Checkpoint = serde_json::from_str(&json).unwrap();
         assert_eq!(back, c);
@@ -166,6 +185,7 @@ mod tests {
         let replay = Replay::of(Some(&back));
         let first = replay.at(0).expect("recorded");
         assert_eq!((first.plans, first.relaxed, first.probes), (&plans[..], &[1][..], &[probe][..]));
+        assert_eq!((first.tests, first.blockers_left), (&[test][..], true));
         assert!(replay.at(1).is_some_and(|r| r.plans.is_empty() && r.probes.is_empty()));
         assert!(replay.at(2).is_none());
         assert!(Replay::of(None).at(0).is_none());
@@ -178,6 +198,6 @@ mod tests {
         let replay = Replay::of(Some(&c));
         let r = replay.at(0).unwrap();
         assert_eq!(r.plans, &[vec![vec![skill("Pick", &[1])]]][..]);
-        assert!(r.relaxed.is_empty() && r.probes.is_empty());
+        assert!(r.relaxed.is_empty() && r.probes.is_empty() && r.tests.is_empty() && !r.blockers_left);
     }
 }

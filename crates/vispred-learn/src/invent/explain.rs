@@ -14,16 +14,18 @@ use crate::probe::{Probe, ProbeResult};
 use crate::select::{Evaluated, ScoreKind, Scorer, Selection, classify_records};
 use crate::trace::{Confusion, FailureRef, Precondition, ScoredSet, TraceEvent, finite};
 
-/// What a planned probe tests: the HLA (by its model name) and the dropped precondition.
+/// What a planned probe or blocker test tests: the HLA (by its model name) and the
+/// precondition.
 pub(super) struct Tested {
     hla: String,
-    precondition: String,
+    precondition: Option<String>,
 }
 
 impl Tested {
-    pub fn of(pool: &Pool, hlas: &[LearnedHla], k: usize, dropped: &LAtom) -> Self {
+    /// HLA `k`'s precondition `atom` (`None`: several of its preconditions together).
+    pub fn of(pool: &Pool, hlas: &[LearnedHla], k: usize, atom: Option<&LAtom>) -> Self {
         let h = &hlas[k];
-        Tested { hla: hla_name(hlas, k), precondition: h.atom_text(dropped, pool.table(), pool.types()) }
+        Tested { hla: hla_name(hlas, k), precondition: atom.map(|a| h.atom_text(a, pool.table(), pool.types())) }
     }
 }
 
@@ -40,6 +42,8 @@ pub(super) fn explored(ite: usize, out: &ExploreOutcome, solve_rate: f64, data: 
         failed_plans: out.failed_plans,
         tasks_without_plan: out.plans.iter().filter(|p| p.is_empty()).count(),
         relaxed_tasks: out.relaxed.len(),
+        blocker_tests: out.blocker_tests,
+        blockers_wrong: out.blockers_wrong,
         interactions: out.interactions,
         states: data.num_states(),
         transitions: data.num_transitions(),
@@ -53,6 +57,7 @@ pub(super) fn probe(
     probe: &Probe,
     why: Option<&Tested>,
     outcome: ProbeResult,
+    blocking: bool,
 ) -> TraceEvent {
     let skill = tasks.get(probe.task).map_or_else(|| probe.skill.name.clone(), |t| probe.skill.label(&t.init));
     TraceEvent::Probe {
@@ -60,8 +65,9 @@ pub(super) fn probe(
         task: probe.task,
         skill,
         hla: why.map(|w| w.hla.clone()),
-        precondition: why.map(|w| w.precondition.clone()),
+        precondition: why.and_then(|w| w.precondition.clone()),
         outcome,
+        blocking,
     }
 }
 

@@ -4,11 +4,14 @@ use super::Learned;
 use crate::propose::Strategy;
 use crate::trace::StopReason;
 
-/// What an exploration measured: the solve rate ρ and the failed plans ν.
+/// What an exploration measured: the solve rate ρ, the failed plans ν (blocking
+/// preconditions a test refuted included), and whether blocking preconditions were tested
+/// or left untested (either way the data may still change the model).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Outcome {
     pub solve_rate: f64,
     pub failed_plans: usize,
+    pub untested: bool,
 }
 
 /// Proposal rounds run at the first iteration and after one that did not improve on the
@@ -55,10 +58,10 @@ fn other(s: Strategy) -> Strategy {
 }
 
 /// Why the loop stops after an iteration whose exploration measured `now` (`best` already
-/// updated with it), if it does: no plan failed at the best solve rate, or the VLM's budget
-/// is spent.
+/// updated with it), if it does: no plan failed at the best solve rate and no blocking
+/// precondition is left untested, or the VLM's budget is spent.
 pub(super) fn stop_reason(now: Outcome, best: &Learned, vlm_spent: bool) -> Option<StopReason> {
-    if now.failed_plans == 0 && now.solve_rate == best.solve_rate {
+    if now.failed_plans == 0 && !now.untested && now.solve_rate == best.solve_rate {
         Some(StopReason::NoFailedPlans)
     } else if vlm_spent {
         Some(StopReason::VlmBudgetSpent)
@@ -72,7 +75,7 @@ mod tests {
     use super::*;
 
     fn at(solve_rate: f64, failed_plans: usize) -> Outcome {
-        Outcome { solve_rate, failed_plans }
+        Outcome { solve_rate, failed_plans, untested: false }
     }
 
     fn best(solve_rate: f64, failed_plans: usize) -> Learned {
@@ -110,6 +113,14 @@ mod tests {
         assert_eq!(stop_reason(at(1.0, 1), &best(1.0, 1), false), None, "a plan failed");
         assert_eq!(stop_reason(at(1.0, 1), &best(1.0, 1), true), Some(StopReason::VlmBudgetSpent));
         assert_eq!(stop_reason(at(1.0, 0), &best(1.0, 0), true), Some(StopReason::NoFailedPlans));
+    }
+
+    #[test]
+    fn the_loop_goes_on_while_blocking_preconditions_were_tested_or_are_left() {
+        let tested = Outcome { untested: true, ..at(0.4, 0) };
+        assert_eq!(stop_reason(tested, &best(0.4, 0), false), None, "a blocker test ran: the data changed");
+        assert_eq!(stop_reason(tested, &best(0.4, 0), true), Some(StopReason::VlmBudgetSpent));
+        assert_eq!(stop_reason(at(0.4, 0), &best(0.4, 0), false), Some(StopReason::NoFailedPlans));
     }
 
     #[test]

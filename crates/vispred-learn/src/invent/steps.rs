@@ -6,13 +6,14 @@ use super::checkpoint::Recorded;
 use super::explain::{self, Tested};
 use super::schedule::Outcome;
 use super::{Invention, Iteration, Observer};
+use crate::blockers::{Blocked, BlockerSearch, find_blocker_tests};
 use crate::candidate::CandId;
 use crate::data::{Dataset, StateIx};
 use crate::error::LearnError;
-use crate::explore::{ExploreModel, ExploreOutcome, explore, replay};
+use crate::explore::{ExploreModel, ExploreOutcome, explore, initial_state, replay};
 use crate::model::{model_domain, model_predicates};
 use crate::operators::{Abstracted, HlaInputs, learn_hlas};
-use crate::probe::{Probe, plan_probes, run_probes};
+use crate::probe::{Probe, ProbeResult, plan_probes, run_probes};
 use crate::propose::vlm::dialogue::DialogueError;
 use crate::propose::{Focus, RoundInput, Strategy, eligible, rank};
 use crate::select::{ScoreKind, Scorer, classify_records, select};
@@ -27,8 +28,9 @@ pub(super) struct Decisions {
 }
 
 impl Invention<'_> {
-    /// Explores with the current model, or (resuming) replays recorded plans; then runs the
-    /// probes, when the model looks done, and records the exploration in the checkpoint.
+    /// Explores with the current model, or (resuming) replays recorded plans; then, when the
+    /// model looks done, tests the preconditions that block tasks it found no plan for and
+    /// probes dropped ones, and records the exploration in the checkpoint.
     pub(super) fn explore(
         &mut self,
         ite: usize,
@@ -42,35 +44,127 @@ impl Invention<'_> {
             }
             None => self.explore_with_model(obs)?,
         };
-        // Probes test a model that looks done — no plan failed, at the best solve rate so
-        // far, so the loop would stop on it: before that, the failed plans are evidence
-        // enough, and probe failures in mid-learning only shifted the selection (Coffee,
-        // seeds 1–3, lost every test task).
-        let probes: Vec<(Probe, Option<Tested>)> = match recorded {
-            Some(r) => r.probes.iter().map(|p| (p.clone(), None)).collect(),
-            None if out.failed_plans == 0 && self.outcome(&out).solve_rate >= self.best.solve_rate => {
-                self.plan_probes()
+        // Tests and probes examine a model that looks done — no plan failed, at the best
+        // solve rate so far, so the loop would stop on it: before that, the failed plans are
+        // evidence enough, and probe failures in mid-learning only shifted the selection
+        // (Coffee, seeds 1–3, lost every test task).
+        let looks_done = out.failed_plans == 0 && self.outcome(&out).solve_rate >= self.best.solve_rate;
+        let (tests, probes) = match recorded {
+            Some(r) => {
+                out.blockers_left = r.blockers_left;
+                (
+                    r.tests.iter().map(|p| (p.clone(), None)).collect(),
+                    r.probes.iter().map(|p| (p.clone(), None)).collect(),
+                )
             }
-            None => Vec::new(),
+            None if looks_done => (self.blocker_tests(&mut out)?, self.plan_probes()),
+            None => (Vec::new(), Vec::new()),
         };
+        self.run_tests(ite, &tests, &mut out, obs)?;
         let probes_only: Vec<Probe> = probes.iter().map(|(p, _)| p.clone()).collect();
-        let probed = run_probes(self.world.env, &self.world.tasks, &probes_only, &mut self.data, &mut self.renders)?;
+        let probed =
+            run_probes(self.world.env, &self.world.tasks, &probes_only, &mut self.data, &mut self.renders, false)?;
         out.interactions += probed.interactions;
         out.failed_plans += probed.failed;
         (out.probes, out.failed_probes) = (probes.len(), probed.failed);
         self.log.interactions += out.interactions;
-        self.log.checkpoint.record_exploration(&out.plans, &out.relaxed, &probes_only);
+        let tests_only: Vec<Probe> = tests.iter().map(|(p, _)| p.clone()).collect();
+        self.log.checkpoint.record_exploration(Recorded {
+            plans: &out.plans,
+            relaxed: &out.relaxed,
+            tests: &tests_only,
+            blockers_left: out.blockers_left,
+            probes: &probes_only,
+        });
         for ((probe, why), result) in probes.iter().zip(&probed.results) {
-            obs.trace(&explain::probe(ite, &self.world.tasks, probe, why.as_ref(), *result));
+            obs.trace(&explain::probe(ite, &self.world.tasks, probe, why.as_ref(), *result, false));
         }
         obs.trace(&explain::explored(ite, &out, self.outcome(&out).solve_rate, &self.data));
         Ok(out)
     }
 
+    /// Runs blocker tests and counts them into `out`: a test whose skill succeeded refuted
+    /// the model, like a failed plan.
+    fn run_tests(
+        &mut self,
+        ite: usize,
+        tests: &[(Probe, Option<Tested>)],
+        out: &mut ExploreOutcome,
+        obs: &mut dyn Observer,
+    ) -> Result<(), LearnError> {
+        let probes: Vec<Probe> = tests.iter().map(|(p, _)| p.clone()).collect();
+        let ran = run_probes(self.world.env, &self.world.tasks, &probes, &mut self.data, &mut self.renders, true)?;
+        let wrong = ran.results.iter().filter(|r| **r == ProbeResult::Succeeded).count();
+        out.interactions += ran.interactions;
+        out.failed_plans += wrong;
+        (out.blocker_tests, out.blockers_wrong) = (tests.len(), wrong);
+        for ((probe, why), result) in tests.iter().zip(&ran.results) {
+            obs.trace(&explain::probe(ite, &self.world.tasks, probe, why.as_ref(), *result, true));
+        }
+        Ok(())
+    }
+
+    /// The tests of the preconditions that block the tasks `out` found no plan for, with
+    /// what each tests; notes in `out` whether untested ones were left past the cap.
+    fn blocker_tests(&mut self, out: &mut ExploreOutcome) -> Result<Vec<(Probe, Option<Tested>)>, LearnError> {
+        let max = self.cfg.explore.blocker_tests;
+        // A task gets at most the plan budget n_abstract of tests over the run, as it gets
+        // that many plans per exploration: past it, its blockers count as tested.
+        let mut tested = vec![0usize; out.plans.len()];
+        for p in self.log.checkpoint.blocker_tests.iter().flatten() {
+            tested[p.0] += 1;
+        }
+        let budget = self.cfg.explore.max_plans;
+        let unplanned: Vec<usize> =
+            (0..out.plans.len()).filter(|&t| out.plans[t].is_empty() && tested[t] < budget).collect();
+        if max == 0 || unplanned.is_empty() {
+            return Ok(Vec::new());
+        }
+        let (domain, to_model) = model_domain(&self.pool, &self.model.set, &self.model.hlas)?;
+        let preds = model_predicates(&self.pool, &self.model.set, &self.model.hlas);
+        self.update_truths(Some(&preds));
+        let mut blocked = Vec::new();
+        for t in unplanned {
+            let init = initial_state(self.world.env, &mut self.renders, &self.world.tasks[t])?;
+            let init = self.data.add_state(&init);
+            let atoms: Vec<GroundAtom> = self
+                .truths
+                .state_atoms(&preds, init)
+                .into_iter()
+                .filter_map(|a| to_model(a.pred).map(|p| GroundAtom { pred: p, args: a.args }))
+                .collect();
+            blocked.push(Blocked { task: t, init, atoms: AbstractState::from_atoms(atoms) });
+        }
+        let search = BlockerSearch {
+            env: self.world.env,
+            tasks: &self.world.tasks,
+            data: &self.data,
+            domain: &domain,
+            hlas: &self.model.hlas,
+            given: &self.model.given,
+            cfg: &self.cfg.explore,
+        };
+        let found = find_blocker_tests(&search, &blocked, max)?;
+        out.blockers_left = found.more;
+        let (pool, hlas) = (&self.pool, &self.model.hlas);
+        Ok(found
+            .tests
+            .into_iter()
+            .map(|b| {
+                let why = Tested::of(pool, hlas, b.hla, b.precondition.as_ref());
+                (b.probe, Some(why))
+            })
+            .collect())
+    }
+
     /// ρ and ν of an exploration.
     pub(super) fn outcome(&self, out: &ExploreOutcome) -> Outcome {
         let n = self.world.tasks.len().max(1) as f64;
-        Outcome { solve_rate: out.solved as f64 / n, failed_plans: out.failed_plans }
+        Outcome {
+            solve_rate: out.solved as f64 / n,
+            failed_plans: out.failed_plans,
+            untested: out.blocker_tests > 0 || out.blockers_left,
+        }
     }
 
     /// Streams plans from the current model for every task (and from the relaxed model, if
@@ -107,7 +201,7 @@ impl Invention<'_> {
         planned
             .into_iter()
             .map(|p| {
-                let why = Tested::of(&self.pool, &self.model.hlas, p.hla, &p.dropped);
+                let why = Tested::of(&self.pool, &self.model.hlas, p.hla, Some(&p.dropped));
                 (p.probe, Some(why))
             })
             .collect()

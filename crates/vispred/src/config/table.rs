@@ -335,6 +335,14 @@ pub const KEYS: &[Key] = &[
          at the best solve rate: the skill is tried where only that precondition is false (0: none)",
         at!(usize, invent.explore.probes),
     ),
+    key(
+        "learn.blocker_tests",
+        int(0, 10_000),
+        "most tests per exploration of a precondition that blocks a training task the model finds no plan for, \
+         run when the probes run: the skill is tried where the model with that precondition dropped would run it \
+         (docs/design.md §2.1; 0: none, and the loop may stop on a model that plans for few tasks)",
+        at!(usize, invent.explore.blocker_tests),
+    ),
     key("maple.cycles", int(1, 100_000), "MAPLE's online learning cycles", at!(usize, maple.cycles)),
     key("maple.episodes", int(1, 10_000_000), "MAPLE's episodes per cycle", at!(usize, maple.episodes_per_cycle)),
     key(
