@@ -158,7 +158,7 @@ fn a_needed_precondition_probed_fails_and_is_recorded_as_a_failure() {
         let s = w.data.lookup(&st).expect("a recorded state");
         assert!(!w.data.failures().any(|f| f.state == s && f.skill == p.skill), "not tried before");
     }
-    let out = run_probes(&w.env, &w.tasks, &probes, &mut w.data, &mut w.renders).unwrap();
+    let out = run_probes(&w.env, &w.tasks, &probes, &mut w.data, &mut w.renders, false).unwrap();
     assert_eq!(out.failed, probes.len(), "Open fails on a locked gate");
     assert!(out.results.iter().all(|r| *r == ProbeResult::Failed) && out.results.len() == probes.len());
     assert_eq!(w.data.num_failures(), failures + probes.len());
@@ -191,7 +191,7 @@ fn an_unneeded_precondition_probed_succeeds_and_is_recorded_as_a_positive() {
         let st = w.probe_state(p);
         assert!(!is_locked(&st, p.skill.args[1]) && !is_open(&st, p.skill.args[1]), "{p:?}");
     }
-    let out = run_probes(&w.env, &w.tasks, &probes, &mut w.data, &mut w.renders).unwrap();
+    let out = run_probes(&w.env, &w.tasks, &probes, &mut w.data, &mut w.renders, false).unwrap();
     assert_eq!(out.failed, 0, "Open succeeds on an unlocked gate");
     assert_eq!(out.results, vec![ProbeResult::Succeeded; probes.len()]);
     assert_eq!(w.data.num_transitions(), transitions + probes.len(), "each probe is a new positive");
