@@ -17,6 +17,14 @@ pub enum BenchCommand {
     /// `vispred learn` process per (environment, approach, seed), one at a time; the table
     /// replaces the `bench:learn` section of --out.
     Learn(BenchLearnArgs),
+    /// How learning cost grows: learning wall time, selection's score evaluations and
+    /// training interactions of `ours` against the number of training tasks (--scales times
+    /// each environment's default) and against the objects per training task (--objects),
+    /// one `vispred learn` process per point and seed, one at a time. Replaces the
+    /// `bench:growth` section of --out (a table per environment, with the fitted growth
+    /// exponents) and draws a log-log plot per environment into `figures/growth-ENV.png`
+    /// beside --out.
+    Growth(BenchGrowthArgs),
 }
 
 #[derive(Args, Debug)]
@@ -39,6 +47,69 @@ pub struct BenchLearnArgs {
     /// The markdown report to update (only its learn section is replaced).
     #[arg(long, default_value = "docs/benchmarks.md")]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchGrowthArgs {
+    /// Environments, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "cover,blocks,coffee,cover-heavy,balance")]
+    pub envs: Vec<String>,
+    /// Seeds: `1..3`, `1,2,7` or one.
+    #[arg(long, default_value = "1..3")]
+    pub seeds: String,
+    /// Training-task counts as multiples of each environment's default (`env.num_train_tasks`
+    /// after --set), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,4,8", value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub scales: Vec<u32>,
+    /// The object axis of one environment: `ENV:RANGES`, each range `LO-HI` (or one count) of
+    /// objects per training task, set as `env.train_objects`, at the default number of
+    /// training tasks; repeat for several environments; `none` for no object axis.
+    /// Environments not in --envs are left out.
+    #[arg(long, value_name = "ENV:RANGES", default_value = "blocks:3-4,6-8,10-12", value_parser = parse_object_axis)]
+    pub objects: Vec<ObjectAxis>,
+    /// A run still learning after this many seconds is stopped and reported as such; the
+    /// larger points of its axis are then not run.
+    #[arg(long, value_name = "SECS", default_value_t = 600.0, value_parser = parse_timeout)]
+    pub run_timeout: f64,
+    /// Settings for every run (see `vispred config keys`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Where the runs' directories go (replaced on each run), each with its `log.txt`.
+    #[arg(long, value_name = "DIR", default_value_os_t = std::env::temp_dir().join("vispred-bench-growth"))]
+    pub runs: PathBuf,
+    /// The markdown report to update (only its growth section is replaced); the plots go into
+    /// `figures/` beside it.
+    #[arg(long, default_value = "docs/benchmarks.md")]
+    pub out: PathBuf,
+}
+
+/// One environment's object axis: its ranges of objects per training task.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObjectAxis {
+    /// Empty for `none`.
+    pub env: String,
+    /// Inclusive (lowest, highest) counts.
+    pub ranges: Vec<(usize, usize)>,
+}
+
+/// `ENV:LO-HI,LO-HI,...` or `none`.
+fn parse_object_axis(s: &str) -> Result<ObjectAxis, String> {
+    if s == "none" {
+        return Ok(ObjectAxis { env: String::new(), ranges: Vec::new() });
+    }
+    let bad = || format!("`{s}` is not ENV:RANGES (e.g. blocks:3-4,6-8,10-12) or none");
+    let (env, ranges) = s.split_once(':').ok_or_else(bad)?;
+    let env = super::parse_env(env.trim())?;
+    let count = |v: &str| v.trim().parse::<usize>().ok().filter(|&n| n > 0);
+    let ranges = ranges
+        .split(',')
+        .map(|r| match r.split_once('-') {
+            Some((lo, hi)) => count(lo).zip(count(hi)).filter(|(lo, hi)| lo <= hi),
+            None => count(r).map(|n| (n, n)),
+        })
+        .collect::<Option<Vec<_>>>()
+        .ok_or_else(bad)?;
+    Ok(ObjectAxis { env, ranges })
 }
 
 #[derive(Args, Debug)]
@@ -131,4 +202,19 @@ fn parse_gib(s: &str) -> Result<f64, String> {
 /// Where `vispred bench learn` puts its runs by default.
 pub fn bench_learn_runs() -> PathBuf {
     std::env::temp_dir().join("vispred-bench-learn")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn object_axes_parse() {
+        let a = parse_object_axis("blocks:3-4,6-8,10").unwrap();
+        assert_eq!(a, ObjectAxis { env: "blocks".into(), ranges: vec![(3, 4), (6, 8), (10, 10)] });
+        assert!(parse_object_axis("none").unwrap().env.is_empty());
+        for bad in ["blocks", "blocks:4-3", "blocks:0-2", "blocks:", "nowhere:3-4", "blocks:3-x"] {
+            assert!(parse_object_axis(bad).is_err(), "{bad}");
+        }
+    }
 }

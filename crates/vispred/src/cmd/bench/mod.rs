@@ -1,5 +1,8 @@
 //! `vispred bench ...`: measured comparisons whose results go into `docs/benchmarks.md`.
 
+mod growth;
+mod growth_plot;
+mod growth_table;
 mod learn;
 mod plan;
 mod report;
@@ -14,5 +17,6 @@ pub fn run(cmd: &BenchCommand) -> Result<u8, Exit> {
     match cmd {
         BenchCommand::Plan(args) => plan::run(args),
         BenchCommand::Learn(args) => learn::run(args),
+        BenchCommand::Growth(args) => growth::run(args),
     }
 }
