@@ -177,6 +177,7 @@ fn test_for(
         if chosen.contains(&probe) {
             continue;
         }
+        tracing::debug!(task = b.task, hla = r.hla, prefix = ?probe.prefix, skill = ?probe.skill, "blocker test");
         let hla = if r.precondition.is_some() { r.hla } else { steps[j].0 };
         let precondition = r.precondition.map(|i| search.hlas[r.hla].pre[i].clone());
         return Ok(Some((Some(BlockerTest { probe, hla, precondition }), true)));

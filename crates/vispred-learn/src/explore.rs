@@ -44,6 +44,9 @@ pub struct ExploreConfig {
     /// Most tests per exploration of preconditions that block training tasks (see
     /// [`crate::blockers`]); 0: none. They run when the probes do.
     pub blocker_tests: usize,
+    /// Most blocker tests per training task over the whole run: past it, the task's
+    /// blockers count as tested (a task that stays impossible costs at most this many).
+    pub blocker_tests_per_task: usize,
 }
 
 impl Default for ExploreConfig {
@@ -58,6 +61,7 @@ impl Default for ExploreConfig {
             relaxed_when_stuck: false,
             probes: 4,
             blocker_tests: 16,
+            blocker_tests_per_task: 4,
         }
     }
 }
@@ -85,6 +89,8 @@ pub struct ExploreOutcome {
     pub blockers_wrong: usize,
     /// Whether untested blocking preconditions were left past the tests' cap.
     pub blockers_left: bool,
+    /// Whether plans tried before were passed over for novel ones (see [`explore`]).
+    pub novel: bool,
 }
 
 /// Renders states once each.
@@ -209,6 +215,24 @@ pub struct ExploreModel<'a> {
     pub relaxed: Option<&'a Domain>,
     /// The model's atoms of an initial state, which is added to the dataset first.
     pub abstract_init: &'a mut dyn FnMut(&mut Dataset, StateIx) -> Result<AbstractState, LearnError>,
+    /// Look further down the plan stream for plans not tried before (see [`explore`]).
+    pub novel: bool,
+}
+
+/// Plans streamed per task, as a multiple of `n_abstract`, when exploration looks for novel
+/// plans.
+const NOVEL_STREAM: usize = 4;
+
+/// How a task's plans are streamed and which are run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Streaming {
+    /// The model's first `n_abstract` plans, all run.
+    Model,
+    /// The model's first plan, then only plans not tried before, up to `n_abstract` run, from
+    /// a stream `NOVEL_STREAM` times longer.
+    Novel,
+    /// The relaxed model's first `n_abstract` plans, those tried before passed over.
+    Relaxed,
 }
 
 /// Explores every task once with `model.domain`.
@@ -218,6 +242,12 @@ pub struct ExploreModel<'a> {
 /// impossible, and a model that plans nothing gathers no data against itself. The model did
 /// not solve such a task, so it is never counted solved; each relaxed plan counts as a failed
 /// plan (a relaxed plan that reaches the goal shows the model wrong to find none).
+///
+/// With `model.novel` (the loop asks for it when an iteration changed nothing: the same
+/// selection, no better solve rate), each task still runs the model's first plan — it is the
+/// test of the model, and what ρ counts — but then plans already tried are passed over, down
+/// a longer stream: re-running the same failed plans would record nothing new, and the next
+/// selection would see the same data again.
 pub fn explore(
     env: &dyn Environment,
     tasks: &[Task],
@@ -227,7 +257,8 @@ pub fn explore(
     cfg: &ExploreConfig,
     mut progress: impl FnMut(usize),
 ) -> Result<ExploreOutcome, LearnError> {
-    let ExploreModel { domain, relaxed, abstract_init } = model;
+    let ExploreModel { domain, relaxed, abstract_init, novel } = model;
+    let first = if novel { Streaming::Novel } else { Streaming::Model };
     let mut x = Explorer { env, cfg, data, renders, out: ExploreOutcome::default() };
     for (t, task) in tasks.iter().enumerate() {
         let init = initial_state(env, x.renders, task)?;
@@ -235,9 +266,9 @@ pub fn explore(
         let atoms = abstract_init(x.data, ix)?;
         let start = Start { task, index: t, init: &init, atoms: &atoms };
         let mut plans = Vec::new();
-        let solved = x.try_plans(&start, domain, false, &mut plans)?;
+        let solved = x.try_plans(&start, domain, first, &mut plans)?;
         if let (true, Some(relaxed)) = (plans.is_empty(), relaxed) {
-            if x.try_plans(&start, relaxed, true, &mut plans)? {
+            if x.try_plans(&start, relaxed, Streaming::Relaxed, &mut plans)? {
                 x.out.failed_plans += 1;
             }
             if !plans.is_empty() {
@@ -270,28 +301,39 @@ struct Start<'a> {
 }
 
 impl Explorer<'_> {
-    /// Streams plans for the task from `domain` and runs them until one reaches the goal or
-    /// the budget is spent, recording every run; whether one reached the goal. With
-    /// `novel_only`, plans tried before (in any exploration) are passed over: they would
-    /// teach nothing new.
+    /// Streams plans for the task from `domain` and runs them, as `mode` says, until one
+    /// reaches the goal or the budget is spent, recording every run; whether one reached the
+    /// goal. Plans tried before (in any exploration) are passed over in the relaxed and the
+    /// novel modes: they would teach nothing new.
     fn try_plans(
         &mut self,
         start: &Start<'_>,
         domain: &Domain,
-        novel_only: bool,
+        mode: Streaming,
         plans: &mut Vec<Vec<GroundSkill>>,
     ) -> Result<bool, LearnError> {
         let (env, cfg, t) = (self.env, self.cfg, start.index);
         let problem = problem_for(env, start.task, domain, start.init, start.atoms)?;
         let Some(search) = PlanSearch::new(domain, &problem, cfg)? else { return Ok(false) };
-        let mut stream = search.stream(cfg.max_plans)?;
-        let mut tried = 0;
-        while tried < cfg.max_plans {
+        let streamed =
+            if mode == Streaming::Novel { cfg.max_plans.saturating_mul(NOVEL_STREAM) } else { cfg.max_plans };
+        let mut stream = search.stream(streamed)?;
+        let (mut tried, mut seen) = (0, 0);
+        while tried < cfg.max_plans && seen < streamed {
             let Some(steps) = next_plan(&mut stream, &search.space)? else { break };
             let skills: Vec<GroundSkill> = steps.iter().map(|(hla, args)| skill_call(domain, *hla, args)).collect();
-            tried += 1;
-            if novel_only && self.data.tasks()[t].plans_seen.contains(&skills) {
-                continue;
+            seen += 1;
+            let old = self.data.tasks()[t].plans_seen.contains(&skills);
+            match mode {
+                Streaming::Model => tried += 1,
+                Streaming::Relaxed => {
+                    tried += 1;
+                    if old {
+                        continue;
+                    }
+                }
+                Streaming::Novel if old && seen > 1 => continue,
+                Streaming::Novel => tried += 1,
             }
             let run = run_plan(env, self.renders, start.init, &skills, &start.task.goal)?;
             self.out.interactions += run.executed;

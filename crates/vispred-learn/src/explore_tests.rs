@@ -101,7 +101,7 @@ fn exploring_with_a_model_records_its_plans_and_counts() {
         Ok(AbstractState::from_atoms(atoms.collect()))
     };
     let mut ticks = Vec::new();
-    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init };
+    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init, novel: false };
     let out = explore(&*env, &tasks, model, data, renders, &cfg, |t| ticks.push(t)).unwrap();
     assert_eq!(ticks, [0, 1]);
     assert_eq!((out.solved, out.failed_plans, out.interactions), (1, 1, 2));

@@ -16,7 +16,7 @@
 //! | `event` | fields |
 //! |---|---|
 //! | `iteration_start` | `strategy` (`"S1"`, `"S2"`; `null` at iteration 0), `proposes` (whether this iteration runs a proposal round) |
-//! | `explored` | `solve_rate` (ρ), `failed_plans` (ν, failed probes and refuted blockers included), `tasks_without_plan`, `relaxed_tasks`, `blocker_tests` (tests of preconditions blocking a task without a plan), `blockers_wrong` (those whose skill succeeded: the model was wrong), `interactions` (skills executed by this exploration, probes and tests included), `states`, `transitions`, `failures` (the dataset after it) |
+//! | `explored` | `solve_rate` (ρ), `failed_plans` (ν, failed probes and refuted blockers included), `tasks_without_plan`, `relaxed_tasks`, `blocker_tests` (tests of preconditions blocking a task without a plan), `blockers_wrong` (those whose skill succeeded: the model was wrong), `novel` (plans tried before were passed over: the iteration before changed nothing), `interactions` (skills executed by this exploration, probes and tests included), `states`, `transitions`, `failures` (the dataset after it) |
 //! | `proposed` | `strategy`, `new_candidates`, `pool_size` |
 //! | `scored` | `score_kind` (`classification`, `expected_nodes`), `candidates` (entering selection), `evaluations`, `top`: the best sets scored, best first, each `{predicates, score, right, records}` (`right`/`records`: records the set's intersection HLAs classify right, of how many; classification only) |
 //! | `selected` | `set`, `score`, `runner_up` (`{predicates, score, right, records}` or `null`), `why` (a sentence), `per_skill` (`{skill, true_positives, false_negatives, false_positives, true_negatives}` of the set's intersection HLAs) |
@@ -46,6 +46,10 @@ pub enum TraceEvent {
         blocker_tests: usize,
         #[serde(default)]
         blockers_wrong: usize,
+        /// The exploration looked for plans not tried before (the last iteration changed
+        /// nothing).
+        #[serde(default)]
+        novel: bool,
         interactions: usize,
         states: usize,
         transitions: usize,

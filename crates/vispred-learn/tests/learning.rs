@@ -43,7 +43,7 @@ fn a_stuck_model_is_explored_relaxed_and_replay_agrees() {
         let mut data = Dataset::new(tasks.iter().map(|t| t.goal.clone()).collect());
         let mut abstract_init =
             |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, &env, &given, &to_model, s));
-        let model = ExploreModel { domain: &stuck, relaxed: relax, abstract_init: &mut abstract_init };
+        let model = ExploreModel { domain: &stuck, relaxed: relax, abstract_init: &mut abstract_init, novel: false };
         let out = explore(&env, &tasks, model, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
         (out, data)
     };

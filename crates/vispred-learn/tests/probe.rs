@@ -50,7 +50,7 @@ fn world() -> World {
         Ok(AbstractState::from_atoms(atoms))
     };
     let cfg = ExploreConfig::default();
-    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init };
+    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init, novel: false };
     explore(&env, &tasks, model, &mut data, &mut renders, &cfg, |_| {}).unwrap();
     let config = GrammarConfig { vocabulary: false, derived_rules: false, ..GrammarConfig::default() };
     let p = perception();

@@ -44,6 +44,7 @@ pub(super) fn explored(ite: usize, out: &ExploreOutcome, solve_rate: f64, data: 
         relaxed_tasks: out.relaxed.len(),
         blocker_tests: out.blocker_tests,
         blockers_wrong: out.blockers_wrong,
+        novel: out.novel,
         interactions: out.interactions,
         states: data.num_states(),
         transitions: data.num_transitions(),

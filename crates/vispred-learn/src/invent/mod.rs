@@ -301,7 +301,7 @@ impl<'a> Invention<'a> {
     pub fn run(&mut self, resume: Option<Checkpoint>, obs: &mut dyn Observer) -> Result<Learned, LearnError> {
         let replay = Replay::of(resume.as_ref());
         obs.trace(&TraceEvent::IterationStart { iteration: 0, strategy: None, proposes: false });
-        let first = self.explore(0, replay.at(0), obs)?;
+        let first = self.explore(0, replay.at(0), false, obs)?;
         let start = self.outcome(&first);
         self.best = self.learned(start, 0);
         self.push_curve(0, None, &first, obs);
@@ -322,10 +322,11 @@ impl<'a> Invention<'a> {
             } else {
                 self.update_truths(None);
             }
+            let before = self.model.set.clone();
             let (kind, score) = self.select_and_learn(ite, strategy, obs);
-            let out = self.explore(ite, replay.at(ite), obs)?;
+            let out = self.explore(ite, replay.at(ite), schedule.stagnant(), obs)?;
             let now = self.outcome(&out);
-            schedule.explored(now);
+            schedule.explored(now, self.model.set == before);
             if self.best.beaten_by(now) {
                 self.best = self.learned(now, ite);
             }

@@ -24,12 +24,13 @@ pub(super) struct Schedule {
     strategy: Strategy,
     last: Outcome,
     stalled: bool,
+    stagnant: bool,
 }
 
 impl Schedule {
     /// The schedule after the first exploration, which measured `start`.
     pub fn new(first: Strategy, start: Outcome) -> Self {
-        Schedule { first, rounds: 0, strategy: first, last: start, stalled: false }
+        Schedule { first, rounds: 0, strategy: first, last: start, stalled: false, stagnant: false }
     }
 
     /// Whether iteration `ite` (from 1) proposes, and the strategy it follows.
@@ -42,11 +43,20 @@ impl Schedule {
         (proposes, self.strategy)
     }
 
-    /// The iteration's exploration measured `now`.
-    pub fn explored(&mut self, now: Outcome) {
+    /// The iteration's exploration measured `now`; `kept` says whether its selection was
+    /// the previous one.
+    pub fn explored(&mut self, now: Outcome, kept: bool) {
         self.stalled = now.solve_rate < self.last.solve_rate
             || (now.solve_rate == self.last.solve_rate && now.failed_plans >= self.last.failed_plans);
+        self.stagnant = kept && now.solve_rate <= self.last.solve_rate;
         self.last = now;
+    }
+
+    /// Whether the last iteration changed nothing the model plans with — the same selection,
+    /// no better ρ — so that the next exploration must look for plans not tried before (the
+    /// same plans would record the same data, and the next selection would repeat it).
+    pub fn stagnant(&self) -> bool {
+        self.stagnant
     }
 }
 
@@ -94,16 +104,30 @@ mod tests {
     fn proposes_first_and_after_no_improvement_alternating_strategies() {
         let mut s = Schedule::new(Strategy::Transitions, at(0.0, 5));
         assert_eq!(s.next(1), (true, Strategy::Transitions));
-        s.explored(at(0.5, 3));
+        s.explored(at(0.5, 3), false);
         assert_eq!(s.next(2), (false, Strategy::Transitions), "it improved: no round");
-        s.explored(at(0.5, 3));
+        s.explored(at(0.5, 3), false);
         assert_eq!(s.next(3), (true, Strategy::Discrimination), "a tie without fewer failed plans stalls");
-        s.explored(at(0.25, 0));
+        s.explored(at(0.25, 0), false);
         assert_eq!(s.next(4), (true, Strategy::Transitions), "a lower solve rate stalls; rounds alternate");
-        s.explored(at(0.25, 0));
+        s.explored(at(0.25, 0), false);
         assert_eq!(s.next(5), (true, Strategy::Discrimination));
-        s.explored(at(0.5, 9));
+        s.explored(at(0.5, 9), false);
         assert_eq!(s.next(6), (false, Strategy::Discrimination), "a higher solve rate is progress whatever ν");
+    }
+
+    #[test]
+    fn an_iteration_that_kept_its_selection_without_a_better_solve_rate_is_stagnant() {
+        let mut s = Schedule::new(Strategy::Transitions, at(0.5, 10));
+        assert!(!s.stagnant(), "nothing ran yet");
+        s.explored(at(0.5, 8), true);
+        assert!(s.stagnant(), "the same selection, the same ρ (fewer failed plans do not count: the plans repeat)");
+        s.explored(at(0.75, 8), true);
+        assert!(!s.stagnant(), "ρ rose");
+        s.explored(at(0.5, 8), false);
+        assert!(!s.stagnant(), "the selection moved");
+        s.explored(at(0.25, 8), true);
+        assert!(s.stagnant(), "ρ fell with the same selection");
     }
 
     #[test]

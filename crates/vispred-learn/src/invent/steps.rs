@@ -35,6 +35,7 @@ impl Invention<'_> {
         &mut self,
         ite: usize,
         recorded: Option<Recorded<'_>>,
+        novel: bool,
         obs: &mut dyn Observer,
     ) -> Result<ExploreOutcome, LearnError> {
         obs.phase("exploration", self.world.tasks.len());
@@ -42,8 +43,9 @@ impl Invention<'_> {
             Some(r) => {
                 replay(self.world.env, &self.world.tasks, r.plans, r.relaxed, &mut self.data, &mut self.renders)?
             }
-            None => self.explore_with_model(obs)?,
+            None => self.explore_with_model(novel, obs)?,
         };
+        out.novel = novel;
         // Tests and probes examine a model that looks done — no plan failed, at the best
         // solve rate so far, so the loop would stop on it: before that, the failed plans are
         // evidence enough, and probe failures in mid-learning only shifted the selection
@@ -108,13 +110,11 @@ impl Invention<'_> {
     /// what each tests; notes in `out` whether untested ones were left past the cap.
     fn blocker_tests(&mut self, out: &mut ExploreOutcome) -> Result<Vec<(Probe, Option<Tested>)>, LearnError> {
         let max = self.cfg.explore.blocker_tests;
-        // A task gets at most the plan budget n_abstract of tests over the run, as it gets
-        // that many plans per exploration: past it, its blockers count as tested.
         let mut tested = vec![0usize; out.plans.len()];
         for p in self.log.checkpoint.blocker_tests.iter().flatten() {
             tested[p.0] += 1;
         }
-        let budget = self.cfg.explore.max_plans;
+        let budget = self.cfg.explore.blocker_tests_per_task;
         let unplanned: Vec<usize> =
             (0..out.plans.len()).filter(|&t| out.plans[t].is_empty() && tested[t] < budget).collect();
         if max == 0 || unplanned.is_empty() {
@@ -169,7 +169,7 @@ impl Invention<'_> {
 
     /// Streams plans from the current model for every task (and from the relaxed model, if
     /// configured, where it finds none) and runs them.
-    fn explore_with_model(&mut self, obs: &mut dyn Observer) -> Result<ExploreOutcome, LearnError> {
+    fn explore_with_model(&mut self, novel: bool, obs: &mut dyn Observer) -> Result<ExploreOutcome, LearnError> {
         let (domain, to_model) = model_domain(&self.pool, &self.model.set, &self.model.hlas)?;
         let preds = model_predicates(&self.pool, &self.model.set, &self.model.hlas);
         let relaxed = if self.cfg.explore.relaxed_when_stuck { self.relaxed_domain(&preds)? } else { None };
@@ -183,7 +183,8 @@ impl Invention<'_> {
                 .collect();
             Ok(AbstractState::from_atoms(atoms))
         };
-        let model = ExploreModel { domain: &domain, relaxed: relaxed.as_ref(), abstract_init: &mut abstract_init };
+        let model =
+            ExploreModel { domain: &domain, relaxed: relaxed.as_ref(), abstract_init: &mut abstract_init, novel };
         explore(world.env, &world.tasks, model, &mut self.data, &mut self.renders, &self.cfg.explore, |_| obs.tick())
     }
 

@@ -217,7 +217,7 @@ pub fn setup(env: &Gates, n: usize) -> (Pool, Truths, Dataset, Vec<u32>) {
     let (domain, to_model) = model_domain(&pool, &given, &hlas).unwrap();
     let mut abstract_init = |d: &mut Dataset, s: u32| Ok(given_atoms(&mut truths, &pool, d, env, &given, &to_model, s));
     let cfg = ExploreConfig::default();
-    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init };
+    let model = ExploreModel { domain: &domain, relaxed: None, abstract_init: &mut abstract_init, novel: false };
     explore(env, &tasks, model, &mut data, &mut Renders::default(), &cfg, |_| {}).unwrap();
     (pool, truths, data, given)
 }

@@ -343,6 +343,13 @@ pub const KEYS: &[Key] = &[
          (docs/design.md §2.1; 0: none, and the loop may stop on a model that plans for few tasks)",
         at!(usize, invent.explore.blocker_tests),
     ),
+    key(
+        "learn.blocker_tests_per_task",
+        int(0, 10_000),
+        "most blocker tests of one training task over the whole run: past it, the task's blocking preconditions \
+         count as tested (a task that is truly impossible costs at most this many)",
+        at!(usize, invent.explore.blocker_tests_per_task),
+    ),
     key("maple.cycles", int(1, 100_000), "MAPLE's online learning cycles", at!(usize, maple.cycles)),
     key("maple.episodes", int(1, 10_000_000), "MAPLE's episodes per cycle", at!(usize, maple.episodes_per_cycle)),
     key(
