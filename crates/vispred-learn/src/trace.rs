@@ -192,6 +192,18 @@ impl StopReason {
             StopReason::LearningOff => "learning_off",
         }
     }
+
+    /// The reason as a sentence, for the run's log.
+    pub fn describe(self) -> &'static str {
+        match self {
+            StopReason::NoFailedPlans => {
+                "no plan failed at the best solve rate and no precondition blocking a training task was left untested"
+            }
+            StopReason::IterationLimit => "the iteration limit (learn.iterations) was reached",
+            StopReason::VlmBudgetSpent => "the VLM's budget is spent",
+            StopReason::LearningOff => "learning is off: the initial model was explored once",
+        }
+    }
 }
 
 /// Numbers read through `serde_json::Value`: the workspace's `serde_json/arbitrary_precision`

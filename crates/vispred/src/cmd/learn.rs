@@ -238,6 +238,9 @@ fn save_model(
         learned.interactions,
         learn_wall
     );
+    if let Some(why) = learned.stop_reason {
+        println!("stopped ({}): {}", why.tag(), why.describe());
+    }
     Ok(model_dir)
 }
 
