@@ -63,8 +63,9 @@ pub(super) struct Measured {
 #[derive(Clone, Debug, PartialEq)]
 pub(super) enum Outcome {
     Done(Measured),
-    /// Stopped after this many seconds, still learning.
-    TimedOut(f64),
+    /// Stopped after this many seconds, still learning; how far it had got (empty if no
+    /// iteration had finished).
+    TimedOut(f64, String),
     /// The process failed: its last line of standard error.
     Failed(String),
 }
@@ -198,7 +199,7 @@ fn one(args: &BenchGrowthArgs, exe: &Path, env: &str, p: &Point, seed: u64) -> R
         if t0.elapsed() >= limit {
             let _ = child.kill();
             let _ = child.wait();
-            return Ok(Outcome::TimedOut(args.run_timeout));
+            return Ok(Outcome::TimedOut(args.run_timeout, progress(&out)));
         }
         std::thread::sleep(Duration::from_millis(50));
     };
@@ -208,6 +209,24 @@ fn one(args: &BenchGrowthArgs, exe: &Path, env: &str, p: &Point, seed: u64) -> R
         return Ok(Outcome::Failed(format!("{status}: {}", vispred_core::text::for_message(last, 200))));
     }
     measured(&out, p.tasks).map(Outcome::Done)
+}
+
+/// How far a stopped run had got, from the learning curve in its checkpoint.
+fn progress(dir: &Path) -> String {
+    let text = read_text(&dir.join("checkpoint.json"), Cap::JSON).unwrap_or_default();
+    let last = serde_json::from_str::<Value>(&text).ok().and_then(|c| c["curve"].as_array()?.last().cloned());
+    let Some(it) = last else { return String::new() };
+    format!(
+        "{} iterations done, training solve rate {:.0} %, {} interactions",
+        it["iteration"].as_u64().map_or(0, |i| i + 1),
+        100.0 * it["solve_rate"].as_f64().unwrap_or(0.0),
+        it["interactions"]
+    )
+}
+
+/// The 1-minute load average (`/proc/loadavg`), where the system has one.
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg").ok()?.split_whitespace().next()?.parse().ok()
 }
 
 /// A finished run's cost, from its `results.json` and `learning_curve.json`.
@@ -262,6 +281,7 @@ fn measure_env(
     env: &str,
     seeds: &[u64],
     cache: &mut HashMap<String, Outcome>,
+    loads: &mut Vec<f64>,
 ) -> Result<EnvGrowth, Exit> {
     let d = defaults(env, &args.set)?;
     let points = points(args, env, &d)?;
@@ -275,17 +295,20 @@ fn measure_env(
             let key = format!("{env} {:?} {seed}", p.extra);
             let outcome = match cache.get(&key) {
                 Some(o) => o.clone(),
-                None => one(args, exe, env, p, seed)?,
+                None => {
+                    loads.extend(load_average());
+                    one(args, exe, env, p, seed)?
+                }
             };
             println!("{env} {:?} {} seed {seed}: {}", p.axis, p.label, growth_table::outcome_text(&outcome));
-            if matches!(outcome, Outcome::TimedOut(_)) {
+            if matches!(outcome, Outcome::TimedOut(..)) {
                 stopped.push(p.axis);
             }
             cache.insert(key, outcome.clone());
             runs[i].push((seed, outcome));
         }
     }
-    Ok(EnvGrowth { env: env.to_string(), points, runs })
+    Ok(EnvGrowth { env: env.to_string(), seeds: seeds.to_vec(), points, runs })
 }
 
 /// Where the figures go: `figures/` beside the report.
@@ -301,14 +324,14 @@ pub fn run(args: &BenchGrowthArgs) -> Result<u8, Exit> {
         .map_err(|e| Exit::input(format!("cannot create {}: {e}", args.runs.display())))?;
     let figures = figures_dir(&args.out);
     std::fs::create_dir_all(&figures).map_err(|e| Exit::input(format!("cannot create {}: {e}", figures.display())))?;
-    let mut cache = HashMap::new();
+    let (mut cache, mut loads) = (HashMap::new(), Vec::new());
     let mut envs = Vec::new();
     for env in &args.envs {
-        let g = measure_env(args, &exe, env, &seeds, &mut cache)?;
+        let g = measure_env(args, &exe, env, &seeds, &mut cache, &mut loads)?;
         growth_plot::save(&figures.join(format!("growth-{env}.png")), &g)?;
         envs.push(g);
     }
-    let body = growth_table::section(&envs, args, &seeds);
+    let body = growth_table::section(&envs, args, &seeds, &loads);
     print!("{body}");
     write_section(&args.out, "growth", &body)?;
     println!("bench: wrote the growth section of {} and its figures in {}", args.out.display(), figures.display());

@@ -39,24 +39,43 @@ fn err(e: impl std::fmt::Display) -> String {
 /// One panel's lines: the cost, its exponent, its points relative to the first.
 type Lines = Vec<(Cost, Option<f64>, Vec<(f64, f64)>)>;
 
-fn lines(g: &EnvGrowth, axis: super::growth::Axis) -> Lines {
-    g.costs()
+/// A panel: its lines, and the sizes where learning was stopped with the time it had taken
+/// then relative to the first learning time (a lower bound).
+struct Panel {
+    lines: Lines,
+    stopped: Vec<(f64, f64)>,
+}
+
+fn panel(g: &EnvGrowth, axis: super::growth::Axis) -> Panel {
+    let mut learn_first = None;
+    let lines = g
+        .costs()
         .iter()
         .map(|&c| {
             let means = g.means(axis, c);
             let first = means.first().map_or(1.0, |p| p.1);
+            if c == Cost::Learn {
+                learn_first = Some(first);
+            }
             let rel = means.iter().filter(|p| p.1 > 0.0 && first > 0.0).map(|&(x, y)| (x, y / first)).collect();
             (c, g.exponent(axis, c), rel)
         })
-        .collect()
+        .collect();
+    let stopped = match learn_first {
+        Some(first) if first > 0.0 => g.stopped(axis).into_iter().map(|(x, s)| (x, s / first)).collect(),
+        _ => Vec::new(),
+    };
+    Panel { lines, stopped }
 }
 
 /// Draws in ln–ln coordinates (the axes label the sizes and ratios themselves), so the x
 /// axis can name exactly the sizes measured.
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, lines: &Lines) -> Result<(), String> {
-    let pts = || lines.iter().flat_map(|l| l.2.iter());
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, panel: &Panel) -> Result<(), String> {
+    let lines = &panel.lines;
+    let pts = || lines.iter().flat_map(|l| l.2.iter()).chain(&panel.stopped);
     let (x0, x1) = pts().fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
-    let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0, x1) } else { (1.0, 2.0) };
+    let one_size = !(x0.is_finite() && x1 > x0);
+    let (x0, x1) = if one_size { (x0.min(x1).max(1.0), x0.min(x1).max(1.0) * 2.0) } else { (x0, x1) };
     let y1 = pts().map(|p| p.1).fold(x1 / x0, f64::max);
     let y0 = pts().map(|p| p.1).fold(1.0, f64::min);
     let pad = 0.08 * (x1 / x0).ln();
@@ -79,7 +98,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, l
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(err)?;
-    let mut sizes: Vec<f64> = lines.iter().flat_map(|l| l.2.iter().map(|p| p.0)).collect();
+    let mut sizes: Vec<f64> = pts().map(|p| p.0).collect();
     sizes.sort_by(f64::total_cmp);
     sizes.dedup();
     let xl0 = x0.ln() - pad;
@@ -93,11 +112,13 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, l
     ticks(area, &chart, &doublings, |v| (xl0, v.ln()), (HPos::Right, VPos::Center), (-5, 0))?;
     let grey = RGBColor(150, 150, 150);
     let ln = |(x, y): (f64, f64)| (x.ln(), y.ln());
-    chart
-        .draw_series(DashedLineSeries::new([ln((x0, 1.0)), ln((x1, x1 / x0))], 6, 4, grey.stroke_width(1)))
-        .map_err(err)?
-        .label("slope 1")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], grey.stroke_width(1)));
+    if !one_size {
+        chart
+            .draw_series(DashedLineSeries::new([ln((x0, 1.0)), ln((x1, x1 / x0))], 6, 4, grey.stroke_width(1)))
+            .map_err(err)?
+            .label("slope 1")
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], grey.stroke_width(1)));
+    }
     for (cost, b, pts) in lines {
         let col = colour(*cost);
         let label = match b {
@@ -110,6 +131,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, l
             .label(label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
     }
+    stopped_marks(&mut chart, panel)?;
     chart
         .configure_series_labels()
         .label_font(("sans-serif", 13))
@@ -118,6 +140,25 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, l
         .position(SeriesLabelPosition::UpperLeft)
         .draw()
         .map_err(err)
+}
+
+/// Learning that was stopped: a hollow triangle at the time it had taken, joined dashed to
+/// the last finished point.
+fn stopped_marks<DB: DrawingBackend>(chart: &mut LnChart<'_, DB>, panel: &Panel) -> Result<(), String> {
+    let Some(&(x, y)) = panel.stopped.first() else { return Ok(()) };
+    let col = colour(Cost::Learn);
+    let last = panel.lines.iter().find(|l| l.0 == Cost::Learn).and_then(|l| l.2.last().copied());
+    if let Some((lx, ly)) = last {
+        chart
+            .draw_series(DashedLineSeries::new([(lx.ln(), ly.ln()), (x.ln(), y.ln())], 4, 4, col.stroke_width(1)))
+            .map_err(err)?;
+    }
+    chart
+        .draw_series(panel.stopped.iter().map(|&(x, y)| TriangleMarker::new((x.ln(), y.ln()), 7, col.stroke_width(2))))
+        .map_err(err)?
+        .label("learning stopped at the timeout (at least)")
+        .legend(move |(x, y)| TriangleMarker::new((x + 8, y), 6, col.stroke_width(2)));
+    Ok(())
 }
 
 type LnChart<'a, DB> =
@@ -152,7 +193,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, g: &EnvGrowth) -> Res
     let axes = g.axes();
     let areas = root.split_evenly((1, axes.len().max(1)));
     for (area, axis) in areas.iter().zip(axes) {
-        draw_panel(area, axis.name(), &lines(g, axis))?;
+        draw_panel(area, axis.name(), &panel(g, axis))?;
     }
     root.present().map_err(err)
 }
@@ -195,11 +236,19 @@ mod tests {
             |axis, size: f64| Point { axis, label: String::new(), tasks: 5, objects: vec![2], size, extra: Vec::new() };
         let g = EnvGrowth {
             env: "cover".into(),
+            seeds: vec![1],
             points: vec![p(Axis::Tasks, 5.0), p(Axis::Tasks, 10.0), p(Axis::Objects, 3.5), p(Axis::Objects, 7.0)],
-            runs: vec![vec![(1, m(1.0))], vec![(1, m(2.5))], vec![(1, m(1.0))], vec![(1, Outcome::TimedOut(600.0))]],
+            runs: vec![
+                vec![(1, m(1.0))],
+                vec![(1, m(2.5))],
+                vec![(1, m(1.0))],
+                vec![(1, Outcome::TimedOut(600.0, String::new()))],
+            ],
         };
-        let l = lines(&g, Axis::Tasks);
+        let l = panel(&g, Axis::Tasks).lines;
         assert_eq!(l[0].2, vec![(5.0, 1.0), (10.0, 2.5)]);
+        // Objects: learning stopped at 600 s where the first point took 1 s.
+        assert_eq!(panel(&g, Axis::Objects).stopped, vec![(7.0, 600.0)]);
         // No run recorded a selection time: no line for it.
         assert_eq!(l.iter().map(|l| l.0).collect::<Vec<_>>(), vec![Cost::Learn, Cost::Evals, Cost::Interactions]);
         let dir = std::env::temp_dir().join(format!("vispred-growth-plot-{}", std::process::id()));

@@ -9,11 +9,12 @@ use super::report::{machine, today};
 use crate::cli::BenchGrowthArgs;
 use crate::cmd::report::mean_std;
 
-/// One environment's points and, per point, the runs made at it (seed, outcome); a point
-/// with no runs was left out because a smaller one on its axis was stopped.
+/// One environment's points and, per point, the runs made at it (seed, outcome); a seed
+/// without a run was left out because a run at that point or a smaller one was stopped.
 #[derive(Clone, Debug)]
 pub(super) struct EnvGrowth {
     pub env: String,
+    pub seeds: Vec<u64>,
     pub points: Vec<Point>,
     pub runs: Vec<Vec<(u64, Outcome)>>,
 }
@@ -114,6 +115,20 @@ impl EnvGrowth {
             .collect()
     }
 
+    /// (size, seconds) of each point of `axis` whose runs were all stopped: learning there
+    /// took at least that long.
+    pub fn stopped(&self, axis: Axis) -> Vec<(f64, f64)> {
+        self.points
+            .iter()
+            .zip(&self.runs)
+            .filter(|(p, runs)| p.axis == axis && !runs.is_empty())
+            .filter_map(|(p, runs)| {
+                let secs = runs.iter().map(|(_, o)| if let Outcome::TimedOut(s, _) = o { Some(*s) } else { None });
+                secs.collect::<Option<Vec<f64>>>().map(|s| (p.size, s.into_iter().fold(0.0, f64::max)))
+            })
+            .collect()
+    }
+
     pub fn exponent(&self, axis: Axis, cost: Cost) -> Option<f64> {
         exponent(&self.samples(axis, cost))
     }
@@ -142,7 +157,7 @@ pub(super) fn outcome_text(o: &Outcome) -> String {
                 m.learn_s, m.score_evals, m.interactions, m.iterations
             )
         }
-        Outcome::TimedOut(s) => format!("stopped after {s:.0} s, still learning"),
+        Outcome::TimedOut(s, progress) => format!("stopped after {s:.0} s, still learning ({progress})"),
         Outcome::Failed(why) => format!("failed: {why}"),
     }
 }
@@ -177,19 +192,26 @@ fn mean_pm(xs: &[f64], digits: usize) -> String {
 
 /// A point's row: means over its finished runs; runs that did not finish are named in the
 /// first cost's cell.
-fn row(p: &Point, runs: &[(u64, Outcome)], costs: &[Cost]) -> String {
+fn row(p: &Point, runs: &[(u64, Outcome)], costs: &[Cost], seeds: &[u64]) -> String {
     let done: Vec<&Measured> =
         runs.iter().filter_map(|(_, o)| if let Outcome::Done(m) = o { Some(m) } else { None }).collect();
     let mut notes: Vec<String> = runs
         .iter()
         .filter_map(|(seed, o)| match o {
             Outcome::Done(_) => None,
-            Outcome::TimedOut(s) => Some(format!("seed {seed} stopped after {s:.0} s")),
+            Outcome::TimedOut(s, progress) => Some(match progress.as_str() {
+                "" => format!("seed {seed} stopped after {s:.0} s"),
+                p => format!("seed {seed} stopped after {s:.0} s, still learning: {p}"),
+            }),
             Outcome::Failed(why) => Some(format!("seed {seed} failed: {}", why.replace('|', "\\|"))),
         })
         .collect();
+    let left: Vec<String> =
+        seeds.iter().filter(|s| !runs.iter().any(|(r, _)| r == *s)).map(|s| s.to_string()).collect();
     if runs.is_empty() {
         notes.push("not run: a smaller point of this axis was stopped".into());
+    } else if !left.is_empty() {
+        notes.push(format!("seed{} {} not run", if left.len() > 1 { "s" } else { "" }, left.join(", ")));
     }
     let mut cells: Vec<String> =
         costs.iter().map(|&c| mean_pm(&done.iter().map(|m| c.of(m)).collect::<Vec<_>>(), c.column().1)).collect();
@@ -221,7 +243,7 @@ fn env_table(out: &mut String, g: &EnvGrowth) {
         "---:|".repeat(heads.len())
     );
     for (p, runs) in g.points.iter().zip(&g.runs) {
-        let _ = writeln!(out, "{}", row(p, runs, &costs));
+        let _ = writeln!(out, "{}", row(p, runs, &costs, &g.seeds));
     }
     let _ = writeln!(out, "\n![{}: learning cost against size, log-log](figures/growth-{}.png)\n", g.env, g.env);
 }
@@ -265,22 +287,46 @@ fn selection_text(envs: &[EnvGrowth]) -> &'static str {
     }
 }
 
+/// What the machine's load was while the runs went: other processes on its cores make every
+/// time longer.
+fn load_text(loads: &[f64]) -> String {
+    let mut l = loads.to_vec();
+    l.sort_by(f64::total_cmp);
+    match (l.first(), l.last()) {
+        (Some(lo), Some(hi)) => {
+            let range = if hi - lo < 0.05 {
+                format!("{lo:.1}")
+            } else {
+                format!("{lo:.1}–{hi:.1} (median {:.1})", super::report::median(l.clone()).unwrap_or(*lo))
+            };
+            format!(
+                " The 1-minute load average before each run was {range} on {} cores: above 1, other processes \
+                 shared the cores, and the times are longer than on an idle machine.",
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            )
+        }
+        _ => String::new(),
+    }
+}
+
 /// The section's Markdown.
-pub(super) fn section(envs: &[EnvGrowth], args: &BenchGrowthArgs, seeds: &[u64]) -> String {
+pub(super) fn section(envs: &[EnvGrowth], args: &BenchGrowthArgs, seeds: &[u64], loads: &[f64]) -> String {
     let mut out = format!(
         "## Learning: how its cost grows\n\n\
          Measured {} on {} by `{}` (release build): one `vispred learn --approach ours --num-tasks 1` process per \
-         point and seed, one at a time. The task axis multiplies each environment's default number of training \
+         point and seed, one at a time.{} The task axis multiplies each environment's default number of training \
          tasks; the object axis sets the objects per training task (`env.train_objects`) at the default number of \
          tasks. Learning s is `learning.wall_s` (exploration, proposal, selection and HLA learning, without the \
          test task). {} Means ± population std over the finished runs; a run still learning \
          after {} s is stopped, and the larger points of its axis are not run. The exponent b of each cost is the \
          least-squares slope of ln cost on ln size over every finished run (size: training tasks, or the mean \
-         objects per training task). The plots (cost over its value at the smallest size, log-log, with a dashed \
-         line of slope 1) are written by the command to `figures/` beside this file.\n\n",
+         objects per training task). The plots (each cost's mean over its value at the smallest size, log-log, \
+         with a dashed line of slope 1; a triangle where learning was stopped, at the time it had taken) are \
+         written by the command to `figures/` beside this file.\n\n",
         today(),
         machine(),
         command(args, seeds),
+        load_text(loads),
         selection_text(envs),
         args.run_timeout,
     );
@@ -318,10 +364,10 @@ mod tests {
             vec![(1, measured(4.0, 100.0)), (2, measured(4.0, 100.0))],
             vec![(1, measured(16.0, 200.0)), (2, Outcome::Failed("exit status: 2: error: x | y".into()))],
             vec![(1, measured(2.0, 10.0))],
-            vec![(1, Outcome::TimedOut(600.0))],
+            vec![(1, Outcome::TimedOut(600.0, "8 iterations done, training solve rate 0 %, 1639 interactions".into()))],
             vec![],
         ];
-        EnvGrowth { env: "cover".into(), points, runs }
+        EnvGrowth { env: "cover".into(), seeds: vec![1, 2], points, runs }
     }
 
     #[test]
@@ -345,6 +391,8 @@ mod tests {
         assert_eq!(g.exponent(Axis::Objects, Cost::Learn), None);
         assert_eq!(g.means(Axis::Tasks, Cost::Learn), vec![(5.0, 1.0), (10.0, 4.0), (20.0, 16.0)]);
         assert_eq!(g.axes(), vec![Axis::Tasks, Axis::Objects]);
+        assert_eq!(g.stopped(Axis::Objects), vec![(7.0, 600.0)]);
+        assert!(g.stopped(Axis::Tasks).is_empty());
     }
 
     #[test]
@@ -366,7 +414,7 @@ mod tests {
             "{out}"
         );
         assert!(
-            out.contains("| objects per training task | 7 | 5 | 6–8 | 0/1 | seed 1 stopped after 600 s | — | — | — |"),
+            out.contains("| objects per training task | 7 | 5 | 6–8 | 0/1 | seed 1 stopped after 600 s, still learning: 8 iterations done, training solve rate 0 %, 1639 interactions; seed 2 not run | — | — | — |"),
             "{out}"
         );
         assert!(out.contains("| 10–12 | 0/0 | not run: a smaller point of this axis was stopped |"), "{out}");
@@ -397,6 +445,9 @@ mod tests {
         );
         assert!(selection_text(&[g]).starts_with("Selection s is `learning.selection_s`"));
         assert!(selection_text(&[growth()]).starts_with("The learner records no selection time"));
+        assert!(load_text(&[2.0, 0.5, 3.0]).contains("was 0.5–3.0 (median 2.0) on "));
+        assert!(load_text(&[1.0, 1.02]).contains("was 1.0 on "));
+        assert_eq!(load_text(&[]), "");
     }
 
     #[test]
