@@ -61,7 +61,7 @@ impl Default for ExploreConfig {
             relaxed_when_stuck: false,
             probes: 4,
             blocker_tests: 16,
-            blocker_tests_per_task: 4,
+            blocker_tests_per_task: 3,
         }
     }
 }
