@@ -101,7 +101,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         inv = inv.with_vlm(client.as_ref());
     }
     let mut printer = Printer { progress: Progress::new() };
-    let learned = learn(&mut inv, resume, &out_dir, &mut printer)?;
+    let (learned, selection_s) = learn(&mut inv, resume, &out_dir, &mut printer)?;
     let learn_wall = t0.elapsed().as_secs_f64();
     let model_dir = save_model(args, &inv, &learned, &out_dir, learn_wall)?;
     let (tasks, solvable) = test_tasks(args, sim.as_ref(), env)?;
@@ -119,7 +119,8 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         None,
         &mut printer.progress,
     )?;
-    let learning = learning_json(&inv, &learned, vlm.as_ref().map(|(c, _)| c.as_ref()), n_train, learn_wall);
+    let wall = Wall { learning_s: learn_wall, selection_s };
+    let learning = learning_json(&inv, &learned, vlm.as_ref().map(|(c, _)| c.as_ref()), n_train, wall);
     finish(args, &report, &model_dir, learning, t0)
 }
 
@@ -191,19 +192,28 @@ fn vlm_proposer(
     Ok(Some((client, runner)))
 }
 
-/// The learning loop, printing, checkpointing and tracing every iteration. What the model
-/// was asked is kept whether or not the run finished.
+/// The learning loop, printing, checkpointing and tracing every iteration; the model and
+/// the seconds spent in selection (this process's, not a resumed run's earlier ones). What
+/// the model was asked is kept whether or not the run finished.
 fn learn(
     inv: &mut Invention,
     resume: Option<Checkpoint>,
     out_dir: &Path,
     printer: &mut Printer,
-) -> Result<Learned, Exit> {
+) -> Result<(Learned, f64), Exit> {
     let checkpoint_path = out_dir.join("checkpoint.json");
     let resumed_through = resume.as_ref().and_then(|c| c.curve.last()).map(|it| it.iteration);
     let trace = TraceWriter::open(out_dir, resumed_through)?;
-    let mut obs = CheckpointingObserver { inner: printer, path: &checkpoint_path, out_dir, trace, error: None };
+    let mut obs = CheckpointingObserver {
+        inner: printer,
+        path: &checkpoint_path,
+        out_dir,
+        trace,
+        error: None,
+        clock: PhaseClock::default(),
+    };
     let result = inv.run(resume, &mut obs);
+    let selection_s = obs.clock.stop();
     if let Some(p) = inv.vlm_proposer() {
         write_transcript(out_dir, p)?;
     }
@@ -212,7 +222,36 @@ fn learn(
     }
     let learned = result.map_err(Exit::error)?;
     write_checkpoint(&checkpoint_path, inv.checkpoint())?;
-    Ok(learned)
+    Ok((learned, selection_s))
+}
+
+/// Wall times of learning: the whole loop and its selections.
+struct Wall {
+    learning_s: f64,
+    selection_s: f64,
+}
+
+/// Time spent in the loop's selection phase, from the observer's phase changes.
+#[derive(Default)]
+struct PhaseClock {
+    current: Option<(bool, std::time::Instant)>,
+    selection: std::time::Duration,
+}
+
+impl PhaseClock {
+    /// A phase named `name` began: the one before it ended.
+    fn enter(&mut self, name: &str) {
+        self.stop();
+        self.current = Some((name == "selection", std::time::Instant::now()));
+    }
+
+    /// Ends the current phase; the seconds spent in selection so far.
+    fn stop(&mut self) -> f64 {
+        if let Some((true, t0)) = self.current.take() {
+            self.selection += t0.elapsed();
+        }
+        self.selection.as_secs_f64()
+    }
 }
 
 /// Writes the learned model (`model/`) and the learning curve; returns the model's folder.
@@ -258,13 +297,7 @@ fn test_tasks(
 
 /// `results.json`'s `learning`: what learning cost and why the loop stopped (`stop_reason`,
 /// the trace's name of it). Notes a VLM budget that ran out.
-fn learning_json(
-    inv: &Invention,
-    learned: &Learned,
-    client: Option<&VlmClient>,
-    n_train: usize,
-    learn_wall: f64,
-) -> Value {
+fn learning_json(inv: &Invention, learned: &Learned, client: Option<&VlmClient>, n_train: usize, wall: Wall) -> Value {
     let spent = client.map(|c| c.accounting());
     let budget_spent = inv.vlm_proposer().and_then(|p| p.spent.clone());
     if let Some(why) = &budget_spent {
@@ -273,7 +306,8 @@ fn learning_json(
     json!({
         "iterations": learned.iterations,
         "interactions": learned.interactions,
-        "wall_s": learn_wall,
+        "wall_s": wall.learning_s,
+        "selection_s": wall.selection_s,
         "vlm_requests": spent.as_ref().map_or(0, |a| a.http_requests),
         "vlm_cache_hits": spent.as_ref().map_or(0, |a| a.cache_hits),
         "vlm_input_tokens": spent.as_ref().map_or(0, |a| a.input_tokens),
@@ -458,10 +492,12 @@ struct CheckpointingObserver<'a> {
     out_dir: &'a Path,
     trace: TraceWriter,
     error: Option<Exit>,
+    clock: PhaseClock,
 }
 
 impl Observer for CheckpointingObserver<'_> {
     fn phase(&mut self, name: &str, total: usize) {
+        self.clock.enter(name);
         self.inner.progress.phase(name, total);
     }
     fn tick(&mut self) {
