@@ -112,7 +112,10 @@ impl Invention<'_> {
         let max = self.cfg.explore.blocker_tests;
         let mut tested = vec![0usize; out.plans.len()];
         for p in self.log.checkpoint.blocker_tests.iter().flatten() {
-            tested[p.0] += 1;
+            // A checkpoint's task index is input: one out of range counts for no task.
+            if let Some(n) = tested.get_mut(p.0) {
+                *n += 1;
+            }
         }
         let budget = self.cfg.explore.blocker_tests_per_task;
         let unplanned: Vec<usize> =

@@ -3,13 +3,13 @@
 //! slopes compare), with a dashed line of slope 1. Text is set in DejaVu Sans, bundled.
 
 use std::path::Path;
-use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::growth_table::{Cost, EnvGrowth};
+use crate::cmd::report::plots::{err, fonts};
 use crate::exit::Exit;
 
 const WIDTH: u32 = 460;
@@ -22,18 +22,6 @@ fn colour(c: Cost) -> RGBColor {
         Cost::Evals => RGBColor(44, 160, 44),
         Cost::Interactions => RGBColor(255, 127, 14),
     }
-}
-
-fn fonts() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        // DejaVu Sans is a valid font: registering it cannot fail.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
-    });
-}
-
-fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
 }
 
 /// One panel's lines: the cost, its exponent, its points relative to the first.

@@ -6,7 +6,7 @@
 //! seed); and the figures (`plots`) as PNG and SVG.
 
 mod model_page;
-mod plots;
+pub(crate) mod plots;
 mod seeds;
 mod timeline;
 

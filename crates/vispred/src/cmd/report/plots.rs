@@ -58,7 +58,8 @@ fn colour(approach: &str) -> RGBColor {
     }
 }
 
-fn fonts() {
+/// Registers the bundled font plotters draws text with (once per process).
+pub(crate) fn fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // DejaVu Sans is a valid font: registering it cannot fail.
@@ -66,7 +67,8 @@ fn fonts() {
     });
 }
 
-fn err(e: impl std::fmt::Display) -> String {
+/// A plotting error as the message the figure writers return.
+pub(crate) fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
