@@ -86,7 +86,7 @@ pub fn find_blocker_tests(search: &BlockerSearch<'_>, blocked: &[Blocked], max: 
             if r.precondition.is_none() && planned {
                 break;
             }
-            let Some((test, any)) = test_for(search, b, r, &known, &chosen)? else { continue };
+            let (test, any) = test_for(search, b, r, &known, &chosen)?;
             planned |= any;
             let Some(test) = test else { continue };
             if found.tests.len() == max {
@@ -146,20 +146,20 @@ fn dropping(domain: &Domain, drop: &dyn Fn(usize, usize) -> bool) -> Domain {
 }
 
 /// The first of `r`'s plans for `b` whose blocked step is untested, as a test; and whether
-/// `r` found any plan at all. `None` when planning found nothing in time.
+/// `r` found any plan at all.
 fn test_for(
     search: &BlockerSearch<'_>,
     b: &Blocked,
     r: &Relaxation,
     known: &Known,
     chosen: &FxHashSet<Probe>,
-) -> Result<Option<(Option<BlockerTest>, bool)>, LearnError> {
+) -> Result<(Option<BlockerTest>, bool), LearnError> {
     let task = &search.tasks[b.task];
     let init = search.data.state(b.init);
     let problem = problem_for(search.env, task, &r.domain, init, &b.atoms)?;
     let Some(plans) = PlanSearch::new(&r.domain, &problem, search.cfg)? else {
         tracing::debug!(task = b.task, hla = r.hla, pre = ?r.precondition, "relaxation: goal unreachable");
-        return Ok(None);
+        return Ok((None, false));
     };
     let mut stream = plans.stream(PLANS_PER_RELAXATION)?;
     let mut any = false;
@@ -180,9 +180,9 @@ fn test_for(
         tracing::debug!(task = b.task, hla = r.hla, prefix = ?probe.prefix, skill = ?probe.skill, "blocker test");
         let hla = if r.precondition.is_some() { r.hla } else { steps[j].0 };
         let precondition = r.precondition.map(|i| search.hlas[r.hla].pre[i].clone());
-        return Ok(Some((Some(BlockerTest { probe, hla, precondition }), true)));
+        return Ok((Some(BlockerTest { probe, hla, precondition }), true));
     }
-    Ok(Some((None, any)))
+    Ok((None, any))
 }
 
 /// The first step of `steps` the full model `domain` rejects, if one does.
