@@ -2,10 +2,15 @@
 //! configuration, success, nodes, time, training interactions, VLM use), a row per (run, test
 //! task), and a row per learning iteration. A run is written in one transaction, so a crash
 //! leaves no partial run, and runs are keyed by a hash of their resolved configuration, so a
-//! repeated sweep finds what is done. The schema is versioned (`PRAGMA user_version`), with
-//! a migration per version (`schema.rs`); `record.rs` reads a run directory and writes its rows.
+//! repeated sweep finds what is done. Each run also holds its run key (`run_key.rs`: the
+//! settings that decide its results, without seed or paths), by which `report` groups runs;
+//! a run stored twice — the same run key, environment, approach and seed, say from two
+//! sweeps that set a default differently or wrote elsewhere — is one row, the last stored.
+//! The schema is versioned (`PRAGMA user_version`), with a migration per version
+//! (`schema.rs`); `record.rs` reads a run directory and writes its rows.
 
 mod record;
+pub mod run_key;
 mod schema;
 
 use std::path::Path;
@@ -24,8 +29,19 @@ pub struct Db {
     path: String,
 }
 
+/// What [`Db::insert`] did with a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stored {
+    /// A run not stored before.
+    New,
+    /// It replaced the row of the same run (run key, environment, approach, seed).
+    Replaced,
+    /// Its sweep cell's key was stored already; nothing changed.
+    Kept,
+}
+
 /// A run's row, as `report` reads it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunRow {
     pub id: i64,
     pub env: String,
@@ -33,10 +49,18 @@ pub struct RunRow {
     pub seed: u64,
     pub num_tasks: u64,
     pub success_rate: f64,
+    /// Over all test tasks (an unsolved one counts its whole budget).
     pub budget_used_pct: Option<f64>,
+    /// Over the solved test tasks; none when none was solved (or the run does not plan).
     pub mean_nodes: Option<f64>,
+    /// Over the solved test tasks, as `mean_nodes`.
     pub mean_nodes_generated: Option<f64>,
+    /// Over the solved test tasks, as `mean_nodes`.
     pub mean_time_s: Option<f64>,
+    /// Over all test tasks; none for runs that do not plan (MAPLE).
+    pub mean_nodes_all: Option<f64>,
+    /// Over all test tasks.
+    pub mean_time_s_all: Option<f64>,
     pub learn_wall_s: Option<f64>,
     pub interactions: Option<u64>,
     pub iterations: Option<u64>,
@@ -44,6 +68,10 @@ pub struct RunRow {
     /// (oracle, MAPLE) and for runs stored before it was recorded.
     pub stop_reason: Option<String>,
     pub run_dir: String,
+    /// The hash of `run_settings` (see [`run_key`]).
+    pub run_key: String,
+    /// The settings that decide the run's results, a `key=value` line each.
+    pub run_settings: String,
 }
 
 /// One iteration of a run's learning curve, as `report` reads it.
@@ -52,6 +80,8 @@ pub struct CurveRow {
     pub env: String,
     pub approach: String,
     pub seed: u64,
+    /// The run's id (as [`RunRow::id`]), which ties the curve to its run's configuration.
+    pub run: i64,
     pub iteration: u64,
     pub solve_rate: Option<f64>,
     pub failed_plans: Option<f64>,
@@ -151,6 +181,7 @@ impl Db {
             for sql in steps {
                 tx.execute_batch(sql).map_err(fail)?;
             }
+            schema::backfill_run_keys(&tx).map_err(fail)?;
             tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(fail)?;
         }
         tx.commit().map_err(fail)?;
@@ -170,22 +201,40 @@ impl Db {
             .map_err(|e| self.fail(e))
     }
 
-    /// Stores a run with its tasks and curve in one transaction; a key already stored is left
-    /// as it is (returns false).
-    pub fn insert(&mut self, r: &RunRecord) -> Result<bool, Exit> {
+    /// Stores a run with its tasks and curve in one transaction. A sweep cell's key already
+    /// stored is left as it is ([`Stored::Kept`]: the cell is done); a run stored before with
+    /// the same run key, environment, approach and seed is replaced, so the last stored wins.
+    pub fn insert(&mut self, r: &RunRecord) -> Result<Stored, Exit> {
         let path = self.path.clone();
         let fail = |e: rusqlite::Error| Exit::context(format!("results database {path}"), e);
         let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate).map_err(fail)?;
         let exists =
             tx.query_row("SELECT 1 FROM runs WHERE key = ?1", [&r.key], |_| Ok(())).optional().map_err(fail)?;
         if exists.is_some() {
-            return Ok(false);
+            return Ok(Stored::Kept);
+        }
+        let twin: Option<i64> = tx
+            .query_row(
+                "SELECT id FROM runs WHERE run_key = ?1 AND env = ?2 AND approach = ?3 AND seed = ?4",
+                rusqlite::params![r.run_key, r.env, r.approach, r.seed as i64],
+                |row| row.get(0),
+            )
+            .optional()
+            .map_err(fail)?;
+        if let Some(old) = twin {
+            for sql in [
+                "DELETE FROM tasks WHERE run_id = ?1",
+                "DELETE FROM curve WHERE run_id = ?1",
+                "DELETE FROM runs WHERE id = ?1",
+            ] {
+                tx.execute(sql, [old]).map_err(fail)?;
+            }
         }
         let id = insert_run(&tx, r).map_err(fail)?;
         insert_tasks(&tx, id, &r.results).map_err(fail)?;
         insert_curve(&tx, id, &r.curve).map_err(fail)?;
         tx.commit().map_err(fail)?;
-        Ok(true)
+        Ok(if twin.is_some() { Stored::Replaced } else { Stored::New })
     }
 
     /// Every run, ordered by environment, approach and seed.
@@ -194,8 +243,8 @@ impl Db {
             .conn
             .prepare(
                 "SELECT id, env, approach, seed, num_tasks, success_rate, budget_used_pct, mean_nodes, mean_time_s, \
-                 learn_wall_s, interactions, iterations, run_dir, mean_nodes_generated, stop_reason FROM runs \
-                 ORDER BY env, approach, seed, id",
+                 learn_wall_s, interactions, iterations, run_dir, mean_nodes_generated, stop_reason, run_key, \
+                 run_settings, mean_nodes_all, mean_time_s_all FROM runs ORDER BY env, approach, seed, id",
             )
             .map_err(|e| self.fail(e))?;
         let rows = stmt
@@ -216,6 +265,10 @@ impl Db {
                     run_dir: r.get(12)?,
                     mean_nodes_generated: r.get(13)?,
                     stop_reason: r.get(14)?,
+                    run_key: r.get::<_, Option<String>>(15)?.unwrap_or_default(),
+                    run_settings: r.get::<_, Option<String>>(16)?.unwrap_or_default(),
+                    mean_nodes_all: r.get(17)?,
+                    mean_time_s_all: r.get(18)?,
                 })
             })
             .map_err(|e| self.fail(e))?;
@@ -223,7 +276,9 @@ impl Db {
     }
 
     /// Copies the runs of the database at `src` that this one does not hold (by key), with
-    /// their tasks and curves, in one transaction; returns how many were new.
+    /// their tasks and curves, in one transaction; returns how many were new. A copied run
+    /// replaces this database's run of the same run key, environment, approach and seed (the
+    /// source is the later one).
     pub fn merge(&mut self, src: &Path) -> Result<usize, Exit> {
         // Opening checks (or migrates) the source's schema first.
         drop(Db::open_existing(src)?);
@@ -234,6 +289,12 @@ impl Db {
             let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
             tx.execute_batch(&format!(
                 "CREATE TEMP TABLE new_keys AS SELECT key FROM src.runs WHERE key NOT IN (SELECT key FROM main.runs);
+                 CREATE TEMP TABLE replaced AS SELECT m.id FROM main.runs m JOIN src.runs s
+                   ON s.run_key = m.run_key AND s.env = m.env AND s.approach = m.approach AND s.seed = m.seed
+                   WHERE s.key IN (SELECT key FROM new_keys);
+                 DELETE FROM main.tasks WHERE run_id IN (SELECT id FROM temp.replaced);
+                 DELETE FROM main.curve WHERE run_id IN (SELECT id FROM temp.replaced);
+                 DELETE FROM main.runs WHERE id IN (SELECT id FROM temp.replaced);
                  INSERT INTO main.runs ({RUN_COLUMNS}) SELECT {RUN_COLUMNS} FROM src.runs WHERE key IN (SELECT key FROM new_keys);
                  INSERT INTO main.tasks SELECT m.id, t.task, t.solved, t.plans_tried, t.nodes, t.nodes_generated,
                      t.skills_executed, t.time_s, t.error
@@ -245,7 +306,7 @@ impl Db {
                    WHERE s.key IN (SELECT key FROM new_keys);"
             ))?;
             let n: i64 = tx.query_row("SELECT COUNT(*) FROM new_keys", [], |r| r.get(0))?;
-            tx.execute_batch("DROP TABLE temp.new_keys")?;
+            tx.execute_batch("DROP TABLE temp.new_keys; DROP TABLE temp.replaced")?;
             tx.commit()?;
             Ok(n as usize)
         })();
@@ -260,8 +321,8 @@ impl Db {
         let mut stmt = self
             .conn
             .prepare(
-                "SELECT r.env, r.approach, r.seed, c.iteration, c.solve_rate, c.failed_plans, c.selected \
-                 FROM curve c JOIN runs r ON r.id = c.run_id ORDER BY r.env, r.approach, r.seed, c.iteration",
+                "SELECT r.env, r.approach, r.seed, c.iteration, c.solve_rate, c.failed_plans, c.selected, r.id \
+                 FROM curve c JOIN runs r ON r.id = c.run_id ORDER BY r.env, r.approach, r.seed, r.id, c.iteration",
             )
             .map_err(|e| self.fail(e))?;
         let rows = stmt
@@ -274,6 +335,7 @@ impl Db {
                     solve_rate: r.get(4)?,
                     failed_plans: r.get::<_, Option<i64>>(5)?.map(|x| x as f64),
                     selected: r.get::<_, Option<i64>>(6)?.map(|x| x as f64),
+                    run: r.get(7)?,
                 })
             })
             .map_err(|e| self.fail(e))?;

@@ -21,6 +21,10 @@ pub struct RunRecord {
     /// The learning curve's iterations (`learning_curve.json`, or MAPLE's cycles).
     pub curve: Vec<Value>,
     pub run_dir: String,
+    /// The settings that decide the run's results ([`super::run_key::run_settings`]).
+    pub run_settings: String,
+    /// Their hash ([`super::run_key::run_key`]).
+    pub run_key: String,
 }
 
 impl RunRecord {
@@ -41,8 +45,11 @@ impl RunRecord {
                 Err(_) => maple_curve(&results),
             };
         let text = |k: &str| results[k].as_str().map(str::to_string).unwrap_or_default();
+        let run_settings = super::run_key::run_settings(&config, &text("env"), &results);
         Ok(RunRecord {
             key: key.to_string(),
+            run_key: super::run_key::run_key(&run_settings),
+            run_settings,
             env: text("env"),
             approach: text("approach"),
             seed: results["seed"].as_u64().unwrap_or(0),
@@ -54,16 +61,35 @@ impl RunRecord {
     }
 }
 
-/// The mean nodes generated over a run's solved tasks (as `mean_nodes` is over expanded);
-/// none when no task planned.
-fn mean_generated(results: &Value) -> Option<f64> {
+/// The mean of `field` over a run's tasks (only the solved ones with `solved_only`); none
+/// when there is no such task.
+fn task_mean(results: &Value, field: &str, solved_only: bool) -> Option<f64> {
     let xs: Vec<f64> = results["tasks"]
         .as_array()?
         .iter()
-        .filter(|t| t["solved"].as_bool() == Some(true))
-        .filter_map(|t| t["nodes_generated"].as_f64())
+        .filter(|t| !solved_only || t["solved"].as_bool() == Some(true))
+        .filter_map(|t| t[field].as_f64())
         .collect();
     (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
+}
+
+/// A run's mean of `what` (`nodes`, `time_s`) over its solved or all test tasks: the results'
+/// `mean_{what}_{solved|all}`, else (results written before those fields) the older
+/// `mean_{what}` for solved tasks — whose 0 meant "no task solved" — or the tasks' own values.
+/// Runs that do not plan (no budget: MAPLE) have no mean nodes.
+fn mean(v: &Value, what: &str, solved: bool) -> Option<f64> {
+    if what == "nodes" && v["budget_used_pct"].is_null() {
+        return None;
+    }
+    let name = format!("mean_{what}_{}", if solved { "solved" } else { "all" });
+    if v.get(&name).is_some() {
+        return v[&name].as_f64();
+    }
+    match v["tasks"].as_array() {
+        Some(_) => task_mean(v, what, solved),
+        None if solved && v["solved"].as_u64() != Some(0) => v[format!("mean_{what}")].as_f64(),
+        None => None,
+    }
 }
 
 /// MAPLE's cycles as curve rows: the share of training episodes that reached their goal.
@@ -90,8 +116,9 @@ pub(super) fn insert_run(conn: &Connection, r: &RunRecord) -> rusqlite::Result<i
     conn.execute(
         "INSERT INTO runs (key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
          mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
-         vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests, stop_reason) VALUES \
-         (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23)",
+         vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests, stop_reason, run_key, \
+         run_settings, mean_nodes_all, mean_time_s_all) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, \
+         ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27)",
         params![
             r.key,
             r.env,
@@ -102,8 +129,8 @@ pub(super) fn insert_run(conn: &Connection, r: &RunRecord) -> rusqlite::Result<i
             v["solved"].as_i64().unwrap_or(0),
             v["success_rate"].as_f64().unwrap_or(0.0),
             v["budget_used_pct"].as_f64(),
-            v["mean_nodes"].as_f64(),
-            v["mean_time_s"].as_f64(),
+            mean(v, "nodes", true),
+            mean(v, "time_s", true),
             v["wall_s"].as_f64(),
             l["wall_s"].as_f64(),
             l["iterations"].as_i64().or_else(|| l["cycles"].as_i64()),
@@ -112,10 +139,14 @@ pub(super) fn insert_run(conn: &Connection, r: &RunRecord) -> rusqlite::Result<i
             l["vlm_input_tokens"].as_i64(),
             l["vlm_output_tokens"].as_i64(),
             r.run_dir,
-            mean_generated(v),
+            if v["budget_used_pct"].is_null() { None } else { task_mean(v, "nodes_generated", true) },
             l["vlm_cache_hits"].as_i64(),
             l["perception_requests"].as_i64(),
             l["stop_reason"].as_str(),
+            r.run_key,
+            r.run_settings,
+            mean(v, "nodes", false),
+            mean(v, "time_s", false),
         ],
     )?;
     Ok(conn.last_insert_rowid())

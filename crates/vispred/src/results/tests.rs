@@ -1,6 +1,6 @@
 //! The database's migrations, round trips and merges.
 
-use super::schema::{MIGRATE_V2, SCHEMA_V1};
+use super::schema::{MIGRATE_V2, MIGRATE_V3, SCHEMA_V1};
 use super::*;
 
 /// A fresh scratch folder for one test.
@@ -26,6 +26,8 @@ fn record(key: &str) -> RunRecord {
         }),
         curve: vec![serde_json::json!({"iteration": 0, "solve_rate": 0.4, "selected": ["A", "B"]})],
         run_dir: "runs/x".into(),
+        run_settings: "plan.budget=8\n".into(),
+        run_key: "rk".into(),
     }
 }
 
@@ -69,11 +71,12 @@ fn a_version_2_database_gains_the_stop_reason_with_null_for_its_old_runs() {
     let mut db = Db::open(&path).unwrap();
     let v: i64 = db.conn.pragma_query_value(None, "user_version", |r| r.get(0)).unwrap();
     assert_eq!(v, SCHEMA_VERSION);
-    assert!(db.insert(&record("new")).unwrap());
+    assert_eq!(db.insert(&record("new")).unwrap(), Stored::New);
     // A run whose results name no stop reason (MAPLE has no learning loop) stores NULL.
     let mut maple = record("maple");
     (maple.approach, maple.results["learning"]) = ("maple".into(), serde_json::json!({"cycles": 2}));
-    assert!(db.insert(&maple).unwrap());
+    maple.results["budget_used_pct"] = serde_json::Value::Null;
+    assert_eq!(db.insert(&maple).unwrap(), Stored::New);
     let rows = db.runs().unwrap();
     let reasons: Vec<(&str, Option<&str>)> =
         rows.iter().map(|r| (r.approach.as_str(), r.stop_reason.as_deref())).collect();
@@ -102,8 +105,8 @@ fn a_run_is_stored_once_with_its_tasks_and_curve() {
     let dir = scratch("round-trip");
     let path = dir.join("r.sqlite");
     let mut db = Db::open(&path).unwrap();
-    assert!(db.insert(&record("k1")).unwrap());
-    assert!(!db.insert(&record("k1")).unwrap(), "a key already stored is left alone");
+    assert_eq!(db.insert(&record("k1")).unwrap(), Stored::New);
+    assert_eq!(db.insert(&record("k1")).unwrap(), Stored::Kept, "a key already stored is left alone");
     assert!(db.has("k1").unwrap() && !db.has("k2").unwrap());
     assert_eq!((db.count("runs").unwrap(), db.count("tasks").unwrap(), db.count("curve").unwrap()), (1, 2, 1));
     let rows = db.runs().unwrap();
@@ -121,7 +124,9 @@ fn a_run_is_stored_once_with_its_tasks_and_curve() {
     let other = dir.join("o.sqlite");
     let mut o = Db::open(&other).unwrap();
     o.insert(&record("k1")).unwrap();
-    o.insert(&record("k2")).unwrap();
+    let mut other_seed = record("k2");
+    other_seed.seed = 2;
+    o.insert(&other_seed).unwrap();
     let mut db = db;
     assert_eq!(db.merge(&other).unwrap(), 1);
     assert_eq!(db.merge(&other).unwrap(), 0);
@@ -131,4 +136,69 @@ fn a_run_is_stored_once_with_its_tasks_and_curve() {
     db.conn.pragma_update(None, "user_version", 9).unwrap();
     drop(db);
     assert!(Db::open(&path).err().unwrap().message.contains("schema version 9 is newer"));
+}
+
+#[test]
+fn a_run_stored_twice_is_one_row_the_last_stored() {
+    let dir = scratch("twice");
+    let mut db = Db::open(&dir.join("t.sqlite")).unwrap();
+    assert_eq!(db.insert(&record("cell-a")).unwrap(), Stored::New);
+    // The same run (run key, env, approach, seed) from another sweep cell: it replaces the first.
+    let mut again = record("cell-b");
+    (again.run_dir, again.results["success_rate"]) = ("elsewhere/x".into(), 1.0.into());
+    assert_eq!(db.insert(&again).unwrap(), Stored::Replaced);
+    assert_eq!((db.count("runs").unwrap(), db.count("tasks").unwrap(), db.count("curve").unwrap()), (1, 2, 1));
+    let rows = db.runs().unwrap();
+    assert_eq!((rows[0].run_dir.as_str(), rows[0].success_rate), ("elsewhere/x", 1.0), "the last stored wins");
+    // Another configuration of the same seed is another run.
+    let mut other = record("cell-c");
+    other.run_key = "rk2".into();
+    assert_eq!(db.insert(&other).unwrap(), Stored::New);
+    assert_eq!(db.count("runs").unwrap(), 2);
+    // Merging a source that holds the same run again replaces it too.
+    let src_path = dir.join("src.sqlite");
+    let mut src = Db::open(&src_path).unwrap();
+    let mut merged = record("cell-d");
+    merged.run_dir = "merged/x".into();
+    src.insert(&merged).unwrap();
+    drop(src);
+    assert_eq!(db.merge(&src_path).unwrap(), 1);
+    assert_eq!((db.count("runs").unwrap(), db.count("tasks").unwrap(), db.count("curve").unwrap()), (2, 4, 2));
+    let dirs: Vec<String> = db.runs().unwrap().into_iter().map(|r| r.run_dir).collect();
+    assert!(dirs.contains(&"merged/x".to_string()) && !dirs.contains(&"elsewhere/x".to_string()), "{dirs:?}");
+}
+
+#[test]
+fn a_version_3_database_gets_run_keys_and_its_runs_stored_twice_become_one() {
+    let path = scratch("v3").join("v3.sqlite");
+    {
+        let c = Connection::open(&path).unwrap();
+        for sql in [SCHEMA_V1, MIGRATE_V2, MIGRATE_V3] {
+            c.execute_batch(sql).unwrap();
+        }
+        c.pragma_update(None, "user_version", 3).unwrap();
+        // Two sweep cells of one configuration (a default written out in one of them), and
+        // one of another; their run directories are gone, so the stored config is read.
+        c.execute_batch(
+            "INSERT INTO runs (id, key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
+             run_dir) VALUES
+               (1, 'a', 'cover', 'ours', 1, 'plan.budget = 8', 2, 1, 0.5, 50.0, '/nonexistent/a'),
+               (2, 'b', 'cover', 'ours', 1, 'plan.budget = 8\nlearn.probes = 4', 2, 2, 1.0, 50.0, '/nonexistent/b'),
+               (3, 'c', 'cover', 'ours', 1, 'learn.iterations = 1', 2, 0, 0.0, 100.0, '/nonexistent/c');
+             INSERT INTO tasks (run_id, task, solved, nodes, time_s) VALUES (1, 0, 1, 3, 1.0), (1, 1, 0, 9, 3.0),
+               (2, 0, 1, 3, 1.0), (3, 0, 0, 5, 2.0);",
+        )
+        .unwrap();
+    }
+    let probes = super::run_key::default_value("cover", "learn.probes").unwrap();
+    assert_eq!(probes, "4", "the fixture writes learn.probes at its default");
+    let db = Db::open(&path).unwrap();
+    let rows = db.runs().unwrap();
+    let kept: Vec<(i64, &str)> = rows.iter().map(|r| (r.id, r.run_settings.as_str())).collect();
+    assert_eq!(kept.len(), 2, "{kept:?}");
+    assert!(kept.iter().any(|(id, _)| *id == 2), "the later of the two stored runs is kept: {kept:?}");
+    assert!(rows.iter().all(|r| r.run_key.len() == 16 && r.run_settings.contains("num_tasks=2")));
+    assert_eq!(db.count("tasks").unwrap(), 2, "the dropped run's tasks go with it");
+    let c = rows.iter().find(|r| r.id == 3).unwrap();
+    assert_eq!((c.mean_nodes_all, c.mean_time_s_all), (Some(5.0), Some(2.0)), "means over all tasks backfilled");
 }

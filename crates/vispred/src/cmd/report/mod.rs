@@ -368,7 +368,7 @@ mod tests {
             interactions: Some(100 * seed),
             iterations: Some(1),
             stop_reason: None,
-            run_dir: String::new(),
+            ..RunRow::default()
         }
     }
 

@@ -133,7 +133,7 @@ mod tests {
             interactions: None,
             iterations: None,
             stop_reason: reason.map(str::to_string),
-            run_dir: String::new(),
+            ..RunRow::default()
         }
     }
 
