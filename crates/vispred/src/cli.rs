@@ -206,6 +206,10 @@ pub struct EvalArgs {
     /// The run directory (default runs/eval-ENV-APPROACH-sSEED).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace the run in --out (the files an earlier run wrote there are removed first);
+    /// without it, a directory holding a run is refused.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -267,6 +271,16 @@ pub struct ReportArgs {
     /// holds already: how a Slurm sweep's per-run databases are gathered.
     #[arg(long, value_name = "DB", num_args = 1..)]
     pub merge: Vec<PathBuf>,
+    /// Only the runs whose KEY is VALUE (repeatable; all must hold): a setting
+    /// (`learn.iterations=1`; a run that does not set it has its default), `env`, `approach`,
+    /// `seed`, `run_key`, or what a run used (`num_tasks`, `perception`, `perception_profile`,
+    /// `proposer`, `vlm`).
+    #[arg(long = "where", value_name = "KEY=VALUE")]
+    pub filter: Vec<String>,
+    /// Rows by these keys' values (repeatable) instead of by the whole configuration: runs
+    /// that differ in other settings share a row, which names the settings that differ.
+    #[arg(long, value_name = "KEY")]
+    pub group_by: Vec<String>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -331,9 +345,14 @@ pub struct LearnArgs {
     /// The run directory (default runs/learn-ENV-APPROACH-sSEED).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Continue the run in --out after its last finished iteration.
+    /// Continue the run in --out after its last finished iteration (a run of the same
+    /// --env, --approach and --seed).
     #[arg(long)]
     pub resume: bool,
+    /// Replace the run in --out: the files an earlier run wrote there are removed first.
+    /// Without --resume or --force, a directory holding a run is refused.
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
 }
 
 /// Which model answers, and where.
@@ -441,7 +460,10 @@ fn parse_workers(s: &str) -> Result<usize, String> {
 fn parse_env(s: &str) -> Result<String, String> {
     match vispred_sim::ENV_NAMES.contains(&s) {
         true => Ok(s.to_string()),
-        false => Err(format!("unknown environment `{s}` (one of {})", vispred_sim::ENV_NAMES.join(", "))),
+        false => {
+            let hint = crate::config::keys::did_you_mean(s, vispred_sim::ENV_NAMES);
+            Err(format!("unknown environment `{s}`{hint} (one of {})", vispred_sim::ENV_NAMES.join(", ")))
+        }
     }
 }
 

@@ -104,11 +104,21 @@ fn clap_exit(e: clap::Error) -> ExitCode {
             }
         }
         _ => {
-            let text = e.render().to_string();
-            let line: Vec<&str> = text.lines().map(str::trim).take_while(|l| !l.is_empty()).collect();
-            let one = line.join(" ");
-            eprintln!("{} (see --help)", one.trim_end_matches('.'));
+            eprintln!("{}", usage_error_line(&e.render().to_string()));
             ExitCode::from(2)
         }
     }
+}
+
+/// clap's usage error as one line: its first paragraph, then its tips (clap's "a similar
+/// subcommand exists: 'learn'", the "did you mean" of mistyped subcommands, flags and values).
+fn usage_error_line(rendered: &str) -> String {
+    let lines: Vec<&str> = rendered.lines().map(str::trim).collect();
+    let first: Vec<&str> = lines.iter().copied().take_while(|l| !l.is_empty()).collect();
+    let tips: Vec<&str> = lines.iter().copied().filter(|l| l.starts_with("tip:")).collect();
+    let mut hint = tips.join("; ");
+    if !hint.is_empty() {
+        hint.push_str("; ");
+    }
+    format!("{} ({hint}see --help)", first.join(" ").trim_end_matches('.'))
 }

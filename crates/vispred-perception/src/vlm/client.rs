@@ -303,6 +303,11 @@ impl VlmClient {
             last_transport = what;
             let wait = self.backoff(attempt, retry_after);
             if attempt < max_attempts {
+                // A long run must not look hung while it waits for a server.
+                tracing::warn!(
+                    "{provider}: {last_transport} from {url}; attempt {attempt} of {max_attempts}, retrying in {:.1} s",
+                    wait.as_secs_f64()
+                );
                 self.account(|a| a.backoff += wait);
                 std::thread::sleep(wait);
             }
@@ -329,13 +334,7 @@ impl VlmClient {
                 self.response(req, url, (status, retry_after, body), t0, this)
             }
             Err(e) => {
-                let retryable = matches!(
-                    e,
-                    ureq::Error::Timeout(_)
-                        | ureq::Error::Io(_)
-                        | ureq::Error::ConnectionFailed
-                        | ureq::Error::Protocol(_)
-                );
+                let retryable = is_retryable(&e);
                 let what = self.detail(&transport_what(&e));
                 if !retryable {
                     let provider = self.spec.provider;
@@ -452,6 +451,15 @@ pub(crate) fn parse_retry_after(v: &str) -> Option<Duration> {
         return None;
     }
     Some(Duration::try_from_secs_f64(secs).unwrap_or(Duration::MAX))
+}
+
+/// Whether a transport error may pass if the request is sent again. A refused connection does
+/// not: nothing listens on that port, and waiting minutes to say so helps no one.
+fn is_retryable(e: &ureq::Error) -> bool {
+    match e {
+        ureq::Error::Io(io) => io.kind() != std::io::ErrorKind::ConnectionRefused,
+        _ => matches!(e, ureq::Error::Timeout(_) | ureq::Error::ConnectionFailed | ureq::Error::Protocol(_)),
+    }
 }
 
 fn transport_what(e: &ureq::Error) -> String {

@@ -20,7 +20,8 @@ use vispred_perception::{Backend, Perceiver};
 use vispred_sim::{LearnerView, SimEnvironment};
 
 use super::evaluate::{evaluate_model, solvable_flags, summary_line};
-use super::files::{RUN_DIR_FILES, make_out_dir};
+use super::learn_out::{write_curve, write_transcript};
+use super::run_dir::{Reuse, RunFacts, Used, make_run_dir};
 use super::setup;
 use super::trace::TraceWriter;
 use crate::cli::LearnArgs;
@@ -68,12 +69,12 @@ impl Printer {
 pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
     let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
-    let args = &LearnArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args.clone() };
+    let args = &with_config(args, &loaded)?;
     let (env_config, run) = (loaded.env.clone(), loaded.settings.clone());
     let sim: Arc<dyn SimEnvironment> = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
     let view = LearnerView::new(sim.clone());
     let env: &dyn Environment = &view;
-    let out_dir = open_run_dir(args, &loaded)?;
+    let out_dir = open_run_dir(args, &loaded, sim.as_ref())?;
     if args.approach == "maple" {
         return super::maple::learn(args, &loaded, &out_dir, t0);
     }
@@ -124,13 +125,42 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     finish(args, &report, &model_dir, learning, t0)
 }
 
+/// `args` with what the config's `experiment.*` keys give where the flags give nothing: so
+/// a run's `config.toml` alone (with --env, --approach and --seed) runs it again. A flag
+/// with a default (`--proposer grammar`, `--perception sim`) left at it yields to the config.
+fn with_config(args: &LearnArgs, loaded: &Loaded) -> Result<LearnArgs, Exit> {
+    let (x, given) = (&loaded.settings.experiment, |k: &str| loaded.settings.given(k));
+    let mut a = args.clone();
+    a.num_tasks = a.num_tasks.or(x.num_tasks);
+    if given("experiment.proposer") && a.proposer == "grammar" {
+        a.proposer = x.proposer.clone();
+    }
+    let p = &mut a.perception;
+    if given("experiment.perception") && p.perception == "sim" {
+        p.perception = x.perception.clone();
+    }
+    if given("experiment.perception_profile") && p.perception_profile.is_none() && p.error_rate.is_none() {
+        p.perception_profile = Some(x.perception_profile.clone());
+    }
+    if let (None, Some(v)) = (&p.vlm, &x.vlm) {
+        p.vlm = Some(v.parse().map_err(|e| Exit::input(format!("experiment.vlm = {v}: {e}")))?);
+    }
+    Ok(a)
+}
+
 /// Makes the run directory and writes the resolved settings into it (`config.toml`).
-fn open_run_dir(args: &LearnArgs, loaded: &Loaded) -> Result<PathBuf, Exit> {
+fn open_run_dir(args: &LearnArgs, loaded: &Loaded, sim: &dyn SimEnvironment) -> Result<PathBuf, Exit> {
     let out_dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/learn-{}-{}-s{}", args.env, args.approach, args.seed)));
-    make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
+    let this = RunFacts {
+        command: "learn".into(),
+        env: args.env.clone(),
+        approach: args.approach.clone(),
+        seed: args.seed.to_string(),
+    };
+    make_run_dir(&out_dir, Reuse::from_flags(args.resume, args.force), &this)?;
     let facts = [
         ("command", "learn".to_string()),
         ("env", args.env.clone()),
@@ -139,7 +169,8 @@ fn open_run_dir(args: &LearnArgs, loaded: &Loaded) -> Result<PathBuf, Exit> {
         ("proposer", args.proposer.clone()),
         ("perception", args.perception.perception.clone()),
     ];
-    write_atomic(&out_dir.join("config.toml"), &crate::config::resolved_toml(loaded, &facts))?;
+    let used = Used { num_tasks: args.num_tasks, proposer: Some(&args.proposer), perception: &args.perception };
+    super::run_dir::write_config(&out_dir, loaded, &facts, sim, &used)?;
     Ok(out_dir)
 }
 
@@ -322,61 +353,6 @@ fn learning_json(inv: &Invention, learned: &Learned, client: Option<&VlmClient>,
     })
 }
 
-/// `transcript.md` and, under `transcript/`, the images it names.
-fn write_transcript(out_dir: &Path, p: &vispred_learn::propose::vlm::round::VlmProposer) -> Result<(), Exit> {
-    let dir = out_dir.join("transcript");
-    for (k, e) in p.transcript.iter().enumerate() {
-        for (name, png) in e.turn.images.iter().zip(&e.turn.pngs) {
-            std::fs::create_dir_all(&dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
-            let path = dir.join(format!("{}-{name}", k + 1));
-            if path.is_file() {
-                continue;
-            }
-            std::fs::write(&path, png.as_slice())
-                .map_err(|e| Exit::input(format!("cannot write {}: {e}", path.display())))?;
-        }
-    }
-    Ok(write_atomic(&out_dir.join("transcript.md"), &transcript(p))?)
-}
-
-/// The VLM proposer's transcript: every exchange (images by their files under `transcript/`),
-/// then what was dropped.
-fn transcript(p: &vispred_learn::propose::vlm::round::VlmProposer) -> String {
-    let mut out = String::from("# Proposal transcript\n");
-    for (k, e) in p.transcript.iter().enumerate() {
-        let t = &e.turn;
-        out.push_str(&format!(
-            "\n## {} · iteration {} · {} · template `{}` · reply {}{}\n\n",
-            k + 1,
-            e.iteration,
-            e.strategy,
-            t.template,
-            t.reply_hash,
-            if t.cached { " (cached)" } else { "" }
-        ));
-        if !t.images.is_empty() {
-            let files: Vec<String> = t.images.iter().map(|n| format!("transcript/{}-{n}", k + 1)).collect();
-            out.push_str(&format!("Images: {}\n\n", files.join(", ")));
-        }
-        out.push_str(&format!(
-            "### Prompt\n\n````text\n{}\n````\n\n### Reply\n\n````text\n{}\n````\n",
-            t.prompt,
-            // A reply is the server's text: no escape sequence of it may reach a terminal
-            // that shows the transcript.
-            vispred_core::text::escape_control_keep_lines(&t.reply)
-        ));
-    }
-    if !p.dropped.is_empty() {
-        out.push_str("\n## Dropped\n\n");
-        for (ite, what, why) in &p.dropped {
-            let (what, why) =
-                (vispred_core::text::for_message(what, 200), vispred_core::text::escape_control_keep_lines(why));
-            out.push_str(&format!("- iteration {ite}: {what}: {}\n", why.replace('\n', "\n  ")));
-        }
-    }
-    out
-}
-
 /// `learn --approach oracle`: nothing is learned; the hand-written model (its perception
 /// programs answered by the same perception) is written and evaluated like a learned one.
 fn run_oracle(
@@ -533,52 +509,4 @@ fn read_checkpoint(path: &Path) -> Result<Option<Checkpoint>, Exit> {
 
 fn write_checkpoint(path: &Path, c: &Checkpoint) -> Result<(), Exit> {
     write_atomic(path, &serde_json::to_string(c).expect("checkpoints serialise")).map_err(Exit::error)
-}
-
-/// `learning_curve.json` and `learning_curve.csv`.
-fn write_curve(dir: &Path, curve: &[Iteration]) -> Result<(), Exit> {
-    write_atomic(&dir.join("learning_curve.json"), &serde_json::to_string_pretty(curve).expect("curves serialise"))?;
-    let header = [
-        "iteration",
-        "candidates",
-        "eligible",
-        "proposed",
-        "strategy",
-        "score_kind",
-        "score",
-        "score_evals",
-        "selected",
-        "hlas",
-        "solve_rate",
-        "failed_plans",
-        "interactions",
-        "states",
-        "transitions",
-        "failures",
-        "wall_s",
-    ];
-    let rows = curve.iter().map(|it| {
-        vec![
-            it.iteration.to_string(),
-            it.candidates.to_string(),
-            it.eligible.to_string(),
-            it.proposed.to_string(),
-            it.strategy.clone().unwrap_or_default(),
-            it.score_kind.clone().unwrap_or_default(),
-            it.score.map(|s| s.to_string()).unwrap_or_default(),
-            it.score_evals.to_string(),
-            it.selected.join(" "),
-            it.hlas.to_string(),
-            it.solve_rate.to_string(),
-            it.failed_plans.to_string(),
-            it.interactions.to_string(),
-            it.states.to_string(),
-            it.transitions.to_string(),
-            it.failures.to_string(),
-            format!("{:.3}", it.wall_s),
-        ]
-    });
-    let csv = super::files::csv_text(&header, rows);
-    write_atomic(&dir.join("learning_curve.csv"), &csv)?;
-    Ok(())
 }

@@ -93,7 +93,15 @@ pub fn vlm_client(args: &PerceptionArgs, settings: &Settings, cache: &Arc<Cache>
 /// Simulated perception's settings from `--error-rate` or `--perception-profile`.
 pub fn sim_config(args: &PerceptionArgs, seed: u64) -> Result<SimConfig, Exit> {
     let profile = match (&args.perception_profile, args.error_rate) {
-        (Some(spec), _) => PerceptionProfile::load(spec).map_err(Exit::error)?,
+        (Some(spec), _) => PerceptionProfile::load(spec).map_err(|e| {
+            // A name that is no file and near a preset is a mistyped preset.
+            let presets = vispred_perception::sim::PRESETS.map(|(n, _)| n);
+            let hint = match std::path::Path::new(spec).exists() {
+                true => String::new(),
+                false => crate::config::keys::did_you_mean(spec, presets),
+            };
+            Exit::input(format!("--perception-profile {spec}: {}{hint}", crate::exit::chain(&e)))
+        })?,
         (None, Some(rate)) if (0.0..=1.0).contains(&rate) => PerceptionProfile::uniform(rate),
         (None, Some(rate)) => return Err(Exit::input(format!("--error-rate {rate} must be between 0 and 1"))),
         (None, None) => PerceptionProfile::perfect(),

@@ -39,7 +39,8 @@ pub(crate) fn one_of(v: &str, allowed: &[&str], what: &str) -> Result<String, St
     if allowed.contains(&v) {
         Ok(v.to_string())
     } else {
-        Err(format!("unknown {what} `{v}` (one of {})", allowed.join(", ")))
+        let hint = super::keys::did_you_mean(v, allowed.iter().copied());
+        Err(format!("unknown {what} `{v}`{hint} (one of {})", allowed.join(", ")))
     }
 }
 

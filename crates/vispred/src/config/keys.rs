@@ -246,12 +246,23 @@ pub fn find(name: &str) -> Option<&'static Key> {
 
 /// The known key nearest to `name` (for "did you mean").
 pub fn nearest(name: &str) -> Option<&'static str> {
-    super::table::KEYS
-        .iter()
-        .map(|k| (edit_distance(k.name, name), k.name))
-        .filter(|(d, _)| *d <= 3)
+    closest(name, super::table::KEYS.iter().map(|k| k.name))
+}
+
+/// The one of `known` nearest to `name` in edit distance, if it is near enough to be what
+/// was meant (at most 3 edits, and fewer than `name` has characters), for "did you mean".
+pub fn closest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    known
+        .into_iter()
+        .map(|k| (edit_distance(k, name), k))
+        .filter(|(d, _)| *d <= 3 && *d < name.chars().count())
         .min()
         .map(|(_, n)| n)
+}
+
+/// ` (did you mean `x`?)` when one of `known` is near `name`, else nothing.
+pub fn did_you_mean<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> String {
+    closest(name, known).map(|n| format!(" (did you mean `{n}`?)")).unwrap_or_default()
 }
 
 fn edit_distance(a: &str, b: &str) -> usize {

@@ -31,8 +31,13 @@ use crate::exit::Exit;
 /// Where a setting came from.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Origin {
-    File { path: PathBuf, line: usize },
+    File {
+        path: PathBuf,
+        line: usize,
+    },
     Set,
+    /// A command-line flag that gives an `experiment.*` setting (`--num-tasks`).
+    Flag(&'static str),
 }
 
 /// One assignment, in the order given (a later one of a key wins).
@@ -52,6 +57,7 @@ impl Entry {
         match &self.origin {
             Origin::File { path, line } => format!("{}:{line}: {} = {}", path.display(), self.key, self.value),
             Origin::Set => format!("--set {}={}", self.key, self.value),
+            Origin::Flag(flag) => format!("{flag} {}", self.value),
         }
     }
 }
@@ -224,34 +230,69 @@ fn render(v: &DeValue<'_>) -> (String, &'static str) {
     }
 }
 
-/// The resolved configuration as a TOML file `--config` reads back: what was set, with where
-/// it came from, then every other setting as a comment with its default. `facts` (the
-/// command, environment, approach, seed) head the file as comments.
+/// The resolved configuration as a TOML file `--config` reads back: every setting with the
+/// value the run used and where it came from (`--set`, a file and line, a default), and the
+/// environment settings in `loaded.env` under `[env.NAME]` (`NAME` the `env` of `facts`). A
+/// key that sets fields with different defaults (`plan.timeout`: evaluation and exploration)
+/// is written only where it was given, since writing one value would set both. `facts` (the
+/// command, environment, approach, seed) head the file as `# key: value` comments.
 pub fn resolved_toml(loaded: &Loaded, facts: &[(&str, String)]) -> String {
-    let mut out = String::from("# The resolved configuration of this run (vispred reads it back with --config).\n");
+    let mut out = String::from(
+        "# The resolved configuration of this run: every setting as the run used it. `--config` reads it back:\n\
+         # with the same --env, --approach and --seed it runs the run again.\n",
+    );
     for (k, v) in facts {
         let _ = writeln!(out, "# {k}: {v}");
     }
     out.push('\n');
+    let env = facts.iter().find(|(k, _)| *k == "env").map(|(_, v)| v.as_str());
+    let env_defaults = env.map(settings::env_defaults).unwrap_or_default();
     // The last assignment of each key wins.
-    let mut last: Vec<&Entry> = Vec::new();
-    for e in &loaded.entries {
-        last.retain(|x| x.key != e.key);
-        last.push(e);
+    let from = |key: &str| match loaded.entries.iter().rev().find(|e| e.key == key).map(|e| &e.origin) {
+        Some(Origin::File { path, line }) => format!("{}:{line}", path.display()),
+        Some(Origin::Set) => "--set".into(),
+        Some(Origin::Flag(flag)) => (*flag).into(),
+        None if env_defaults.iter().any(|(k, _)| *k == key) => format!("{} default", env.unwrap_or("environment")),
+        None => "default".into(),
+    };
+    for k in table::KEYS {
+        let (value, origin) = (k.get(&loaded.settings), from(k.name));
+        match k.also {
+            Some(also) if !loaded.settings.given(k.name) => {
+                let _ = writeln!(
+                    out,
+                    "# {} = {value}  # {origin} ({}; setting it sets both)",
+                    k.name,
+                    also(&loaded.settings)
+                );
+            }
+            _ => {
+                let _ = writeln!(out, "{} = {}  # {origin}", k.name, toml_text(k.name, &value));
+            }
+        }
     }
-    last.sort_by(|a, b| a.key.cmp(&b.key));
-    for e in &last {
-        let from = match &e.origin {
-            Origin::File { path, line } => format!("{}:{line}", path.display()),
-            Origin::Set => "--set".into(),
+    let env_keys: Vec<&str> = loaded.env.keys().collect();
+    if !env_keys.is_empty() {
+        let _ = match env {
+            Some(name) => writeln!(out, "\n[env.{name}]"),
+            None => writeln!(out, "\n[env]"),
         };
-        let _ = writeln!(out, "{} = {}  # {from}", e.key, toml_value(e));
-    }
-    out.push('\n');
-    for k in table::KEYS.iter().filter(|k| !last.iter().any(|e| e.key == k.name)) {
-        let _ = writeln!(out, "# {} = {}  # default", k.name, k.get(&loaded.settings));
+        for key in env_keys {
+            let Some(value) = loaded.env.get(key) else { continue };
+            let short = key.strip_prefix("env.").unwrap_or(key);
+            let origin = match loaded.entries.iter().any(|e| e.key == key) {
+                true => from(key),
+                false => "the environment's default".into(),
+            };
+            let _ = writeln!(out, "{short} = {}  # {origin}", toml_text(key, &value.to_string()));
+        }
     }
     out
+}
+
+/// `value` of setting `key` as TOML of the type the key takes.
+fn toml_text(key: &str, value: &str) -> String {
+    toml_value(&Entry { key: key.into(), value: value.into(), toml_type: None, origin: Origin::Set })
 }
 
 /// An entry's value written as TOML of the type its key takes.
@@ -325,6 +366,30 @@ mod tests {
         assert_eq!(back.settings.exec.max_plans, 6);
         assert_eq!(back.settings.experiment, l.settings.experiment);
         assert_eq!(back.env.get("env.train_objects"), l.env.get("env.train_objects"));
+    }
+
+    /// What every key reads in `l`, and what else the keys with two defaults set.
+    fn every_value(l: &Loaded) -> Vec<String> {
+        table::KEYS
+            .iter()
+            .map(|k| format!("{}={} {:?}", k.name, k.get(&l.settings), k.also.map(|a| a(&l.settings))))
+            .collect()
+    }
+
+    #[test]
+    fn the_resolved_file_holds_every_value_and_reads_back_to_the_same_settings() {
+        for env in vispred_sim::ENV_NAMES {
+            let set = ["plan.budget=6".to_string(), "plan.timeout=3".into(), "env.num_train_tasks=4".into()];
+            let l = load(None, &set, Some(env)).unwrap();
+            let facts = [("command", "learn".to_string()), ("env", env.to_string())];
+            let text = resolved_toml(&l, &facts);
+            assert!(text.contains("learn.iterations = ") && !text.contains("# learn.iterations"), "{text}");
+            assert!(text.contains("plan.budget = 6  # --set") && text.contains(&format!("[env.{env}]")), "{text}");
+            assert!(text.contains("# plan.heuristic = "), "a key of two defaults not given stays a comment: {text}");
+            let back = load(Some(&file(&text)), &[], Some(env)).unwrap();
+            assert_eq!(every_value(&back), every_value(&l), "{env}: {text}");
+            assert_eq!(back.env.get("env.num_train_tasks"), l.env.get("env.num_train_tasks"));
+        }
     }
 
     #[test]

@@ -40,8 +40,9 @@ fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
     if let Some(e) = &args.envs {
         x.envs = split(e);
         if let Some(bad) = x.envs.iter().find(|e| !vispred_sim::ENV_NAMES.contains(&e.as_str())) {
+            let hint = config::keys::did_you_mean(bad, vispred_sim::ENV_NAMES);
             return Err(Exit::input(format!(
-                "--envs: unknown environment `{bad}` (one of {})",
+                "--envs: unknown environment `{bad}`{hint} (one of {})",
                 vispred_sim::ENV_NAMES.join(", ")
             )));
         }
@@ -49,8 +50,9 @@ fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
     if let Some(a) = &args.approaches {
         x.approaches = split(a);
         if let Some(bad) = x.approaches.iter().find(|a| !config::APPROACHES.contains(&a.as_str())) {
+            let hint = config::keys::did_you_mean(bad, config::APPROACHES);
             return Err(Exit::input(format!(
-                "--approaches: unknown approach `{bad}` (one of {})",
+                "--approaches: unknown approach `{bad}`{hint} (one of {})",
                 config::APPROACHES.join(", ")
             )));
         }
@@ -126,8 +128,12 @@ fn learn_args(args: &SweepArgs, x: &Experiment, cell: &Cell) -> Vec<String> {
     if let Some(v) = &x.vlm {
         a.extend(["--vlm".into(), v.clone()]);
     }
+    // The cell's directory is the sweep's: an interrupted run continues, anything else in
+    // it (a failed attempt) is replaced.
     if cell.dir.join("checkpoint.json").is_file() && !cell.dir.join("results.json").is_file() {
         a.push("--resume".into());
+    } else {
+        a.push("--force".into());
     }
     a
 }
@@ -137,8 +143,13 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
     if let Some(n) = args.cell {
         cells = vec![only_cell(cells, n)?];
     }
-    let mut db = Db::open(&args.db)?;
-    let (todo, todo_index) = pending(&mut db, &cells)?;
+    // A dry run writes nothing: no database is made, no finished run stored.
+    let mut db = match args.dry_run {
+        true if !args.db.exists() => None,
+        true => Some(Db::open_existing(&args.db)?),
+        false => Some(Db::open(&args.db)?),
+    };
+    let (todo, todo_index) = pending(db.as_mut(), &cells, !args.dry_run)?;
     if args.backend == "slurm" && args.cell.is_none() {
         println!(
             "sweep: {} cells, {} done, {} to submit to Slurm; results in {}",
@@ -166,6 +177,7 @@ pub fn run(args: &SweepArgs) -> Result<u8, Exit> {
         }
         return Ok(0);
     }
+    let Some(db) = db else { unreachable!("only a dry run has no database") };
     let exe = std::env::current_exe().map_err(|e| Exit::input(format!("cannot find the vispred binary: {e}")))?;
     let ended = run_local(args, &x, &exe, todo, db);
     if !ended.elsewhere.is_empty() {
@@ -199,16 +211,20 @@ fn only_cell(mut cells: Vec<Cell>, n: usize) -> Result<Cell, Exit> {
 }
 
 /// The cells still to run, and their indices in the grid. A cell that finished but was not
-/// stored (the sweep stopped in between) is stored now.
-fn pending(db: &mut Db, cells: &[Cell]) -> Result<(VecDeque<Cell>, Vec<usize>), Exit> {
+/// stored (the sweep stopped in between) counts as done, and with `store` is stored now.
+fn pending(mut db: Option<&mut Db>, cells: &[Cell], store: bool) -> Result<(VecDeque<Cell>, Vec<usize>), Exit> {
     let mut todo = VecDeque::new();
     let mut todo_index = Vec::new();
     for (i, c) in cells.iter().enumerate() {
-        if db.has(&c.key)? {
+        if let Some(db) = db.as_deref_mut()
+            && db.has(&c.key)?
+        {
             continue;
         }
         if c.dir.join("results.json").is_file() && c.dir.join("config.toml").is_file() {
-            db.insert(&RunRecord::from_dir(&c.dir, &c.key)?)?;
+            if let Some(db) = db.as_deref_mut().filter(|_| store) {
+                db.insert(&RunRecord::from_dir(&c.dir, &c.key)?)?;
+            }
             continue;
         }
         todo.push_back(c.clone());
