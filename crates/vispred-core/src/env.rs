@@ -41,7 +41,7 @@ impl GroundSkill {
         GroundSkill { name: name.into(), args: args.to_vec() }
     }
 
-    /// `Pick(robot1:robot, block3:block)`: the form option histories and prompts use.
+    /// `Pick(robby:robot, block0:block)`: the form option histories and prompts use.
     pub fn label(&self, state: &State) -> String {
         let args: Vec<String> = self
             .args
@@ -352,7 +352,7 @@ mod tests {
         assert_eq!(ep.state().get(crate::ObjectId(0), "n").unwrap(), 2.0);
         assert_eq!(ep.step(&inc), Err(EnvError::SkillCap { cap: 3 }));
         let h = ep.state().history.clone().unwrap();
-        assert_eq!(h.skills, vec!["Inc(thing7:thing)".to_string(); 2]);
+        assert_eq!(h.skills, vec!["Inc(c:thing)".to_string(); 2]);
         assert_eq!(h.prev.as_ref().unwrap().get(crate::ObjectId(0), "n").unwrap(), 1.0);
         assert!(ep.state().observation.is_some());
     }

@@ -20,14 +20,18 @@ pub struct Object {
     /// The object's name in its task (`block0`, `robby`, `plate1`).
     pub name: String,
     pub ty: TypeId,
-    /// The number drawn on the rendered image (set-of-marks label). `id_name` is
-    /// `{type}{id}`, e.g. `block3`: prompts and assertions name objects that way.
+    /// The reference's body id (kept in fingerprints and as a program's `obj.id`; not drawn).
     pub id: u32,
 }
 
 impl Object {
-    pub fn id_name(&self, types: &TypeTable) -> String {
-        format!("{}{}", types.name(self.ty), self.id)
+    /// The one name of the object everywhere a person or a VLM reads it: the set-of-marks
+    /// label drawn on the image, assertions, prompts, and PDDL atoms. It is the object's name,
+    /// so a question about `block0` is about the object `block0` of `(On block0 block1)` and
+    /// labelled `block0` in the image. The type table is unused; it is kept so call sites need
+    /// not change.
+    pub fn id_name(&self, _types: &TypeTable) -> String {
+        self.name.clone()
     }
 }
 
@@ -104,7 +108,7 @@ mod tests {
         assert_eq!(objects.get("blockb"), None);
         assert!(matches!(objects.add("blocka", block, 4), Err(CoreError::Duplicate { what: "object", .. })));
         assert_eq!(objects.len(), 1);
-        assert_eq!(objects.object(a).id_name(&types), "block3");
+        assert_eq!(objects.object(a).id_name(&types), "BlockA", "the label is the name");
     }
 
     #[test]

@@ -1,5 +1,7 @@
-//! Plain-text reports of an abstraction: the atoms that hold, the assertions asked with their
-//! answers and where the answers came from, and the predicates that failed.
+//! Plain-text reports of an abstraction: the atoms that hold with the questions behind each,
+//! the assertions asked with their answers, where the answers came from and the atoms that
+//! asked them, and the predicates that failed. Objects are named as everywhere else: by name,
+//! which is also the label drawn on the image.
 
 use std::fmt::Write;
 
@@ -14,22 +16,23 @@ pub fn format_abstraction(a: &Abstraction, preds: &PredicateTable, state: &State
     let _ = writeln!(out, "atoms that hold ({}):", atoms.len());
     for atom in atoms.iter() {
         let _ = writeln!(out, "  {}", atom.display(preds, &state.objects));
+        for q in a.assertions.iter().filter(|q| q.origins.contains(atom)) {
+            let _ = writeln!(out, "      asked \"{}\" -> {}", q.query.text, answer_text(q));
+        }
     }
     let _ = writeln!(out, "assertions asked ({}, {} request(s) to {backend}):", a.assertions.len(), a.requests);
     for q in &a.assertions {
         let c = &q.query.crop;
-        let answer = match &q.answer {
-            Some(Ok(b)) => b.to_string(),
-            Some(Err(e)) => format!("error: {e}"),
-            None => "unanswered".to_string(),
-        };
+        let answer = answer_text(q);
         let source = match q.source {
             AnswerSource::Cache => " (cached)",
             AnswerSource::Backend | AnswerSource::None => "",
         };
+        let origins: Vec<String> = q.origins.iter().map(|g| g.display(preds, &state.objects).to_string()).collect();
+        let asker = if origins.is_empty() { String::new() } else { format!("; asked for {}", origins.join(", ")) };
         let _ = writeln!(
             out,
-            "  \"{}\" [crop {},{} to {},{}] -> {answer}{source}",
+            "  \"{}\" [crop {},{} to {},{}] -> {answer}{source}{asker}",
             q.query.text, c.left, c.lower, c.right, c.upper
         );
     }
@@ -40,4 +43,12 @@ pub fn format_abstraction(a: &Abstraction, preds: &PredicateTable, state: &State
         }
     }
     out
+}
+
+fn answer_text(q: &crate::perceiver::AnsweredAssertion) -> String {
+    match &q.answer {
+        Some(Ok(b)) => b.to_string(),
+        Some(Err(e)) => format!("error: {e}"),
+        None => "unanswered".to_string(),
+    }
 }

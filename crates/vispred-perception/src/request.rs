@@ -30,7 +30,7 @@ pub struct AssertionRequest<'a> {
     pub state: &'a State,
     /// The state before the last executed skill, if any.
     pub prev_state: Option<&'a State>,
-    /// The last executed skill (`Pick(robot1:robot, block3:block)`); `None` at the start of a task.
+    /// The last executed skill (`Pick(robby:robot, block0:block)`); `None` at the start of a task.
     pub prev_action: Option<&'a str>,
     /// The smallest box holding every assertion's crop: the part of the image to show.
     pub image_box: Option<BBox>,

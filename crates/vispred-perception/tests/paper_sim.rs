@@ -76,7 +76,7 @@ fn open_gripper_and_upright_jug_held_by_the_robot() {
     assert_eq!(t("RobotHolding", &["robby", "jug0"]), Some(false));
     assert_eq!(t("JugInMachine", &["jug0", "machine"]), Some(false));
     let texts: Vec<&str> = a.assertions.iter().map(|q| q.query.text.as_str()).collect();
-    assert_eq!(texts, ["block3 is black.", "jug7 is placed inside coffee_machine8."]);
+    assert_eq!(texts, ["block0 is black.", "jug0 is placed inside machine."]);
 }
 
 #[test]

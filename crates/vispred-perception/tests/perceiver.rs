@@ -90,7 +90,7 @@ fn requests_hold_at_most_n_assertions() {
 #[test]
 fn context_carries_the_previous_action_image_and_truth_values() {
     let prev = state(2, &[]);
-    let s = with_history(state(2, &[]), prev, "Pick(robot1:robot, block3:block)");
+    let s = with_history(state(2, &[]), prev, "Pick(robby:robot, block0:block)");
     let rec = Arc::new(Recorder { seen: Mutex::new(Vec::new()), short: 0 });
     let p = perceiver(vec![is_red()], rec.clone(), None, 10);
     let a = p.abstract_state(&s).unwrap();
@@ -100,7 +100,7 @@ fn context_carries_the_previous_action_image_and_truth_values() {
     // First the previous state (no history of its own), then the current one.
     assert_eq!(seen.len(), 2);
     assert_eq!((seen[0].1.as_deref(), seen[0].2.as_slice()), (None, &[None, None][..]));
-    assert_eq!(seen[1].1.as_deref(), Some("Pick(robot1:robot, block3:block)"));
+    assert_eq!(seen[1].1.as_deref(), Some("Pick(robby:robot, block0:block)"));
     assert_eq!(seen[1].2, [Some(true), Some(true)]);
     // block0 and block1 are objects 1 and 2: their boxes in the previous image.
     assert_eq!(seen[1].3, Some(BBox { left: 8, lower: 6, right: 23, upper: 15 }));
@@ -117,7 +117,7 @@ fn a_reply_with_too_few_answers_fails_only_the_unanswered_assertions() {
     let e = a.errors()[0].to_string();
     assert!(
         e.starts_with(
-            "IsRed(block2): assertion `block5 is red` could not be answered: the backend's reply had no answer"
+            "IsRed(block2): assertion `block2 is red` could not be answered: the backend's reply had no answer"
         ),
         "{e}"
     );
@@ -136,17 +136,17 @@ fn unknown_phrasing_is_a_recorded_error_not_a_false() {
     assert!(a.atoms().is_empty());
     assert_eq!(a.evaluation.truth(&GroundAtom::new(vispred_core::PredicateId(0), &[id(&s, "block0")])), None);
     assert!(
-        matches!(&a.errors()[0].fault, Fault::Assertion { text, message } if text == "block3 is made of wood" && message.contains("vocabulary"))
+        matches!(&a.errors()[0].fault, Fault::Assertion { text, message } if text == "block0 is made of wood" && message.contains("vocabulary"))
     );
     // A relation the environment cannot judge is an error too.
     let touch = program(
         "Touch",
         "# Touch(?b: block) — x\ndef holds(state, objects):\n    \
-         return state.evaluate_simple_assertion(f\"{objects[0].id_name} is touching jug7\", state.crop_to_objects(objects))\n",
+         return state.evaluate_simple_assertion(f\"{objects[0].id_name} is touching jug0\", state.crop_to_objects(objects))\n",
     );
     let p = perceiver(vec![touch], sim(SimConfig::default()), None, 10);
     let e = p.abstract_state(&s).unwrap().errors()[0].to_string();
-    assert!(e.contains("the environment cannot judge touching(block3, jug7)"), "{e}");
+    assert!(e.contains("the environment cannot judge touching(block0, jug0)"), "{e}");
     // The strict classifier interface refuses a state with failed predicates.
     assert!(matches!(p.classify(&s), Err(PerceptionError::Predicates { errors, .. }) if errors.len() == 1));
 }
@@ -252,7 +252,9 @@ fn another_set_can_be_evaluated_with_the_same_perceiver_and_reported() {
     let a = p.abstract_state_with(&other, &s).unwrap();
     assert_eq!(a.atoms().len(), 1);
     let report = vispred_perception::format_abstraction(&a, &preds, &s, &p.backend().describe());
-    let expected = "atoms that hold (1):\n  (IsRed block0)\nassertions asked (4, 1 request(s) to simulated perception (test judge, profile perfect)):\n  \"block3 is on block4\" [crop 0,0 to 53,45] -> false\n";
+    // Each atom with the questions behind it, and each question with the atom that asked it,
+    // all naming objects as the image labels and PDDL do.
+    let expected = "atoms that hold (1):\n  (IsRed block0)\n      asked \"block0 is red\" -> true\nassertions asked (4, 1 request(s) to simulated perception (test judge, profile perfect)):\n  \"block0 is on block1\" [crop 0,0 to 53,45] -> false; asked for (On block0 block1)\n";
     assert!(report.starts_with(expected), "{report}");
-    assert!(report.contains("\"block3 is red\" [crop 0,0 to 45,43] -> true\n"), "{report}");
+    assert!(report.contains("\"block0 is red\" [crop 0,0 to 45,43] -> true; asked for (IsRed block0)\n"), "{report}");
 }

@@ -63,7 +63,7 @@ fn an_object_outside_the_crop_is_not_seen() {
     let unseen =
         a.errors().iter().find(|e| e.objects == ["block0", "block1"]).expect("an error for OnCropped(block0, block1)");
     assert!(
-        matches!(&unseen.fault, Fault::Assertion { text, message } if text == "block3 is on block4" && message.contains("cannot see block4 in the image crop")),
+        matches!(&unseen.fault, Fault::Assertion { text, message } if text == "block0 is on block1" && message.contains("cannot see block1 in the image crop")),
         "{unseen}"
     );
 }
@@ -104,7 +104,7 @@ fn an_unrendered_state_cannot_be_asked_about() {
     s.observation = None;
     let backend = SimBackend::new("test", Arc::new(TestJudge), SimConfig::default()).unwrap();
     let crop = BBox { left: 0, lower: 0, right: 10, upper: 10 };
-    let e = backend.answer_text(&s, &s.fingerprint(), crop, "block3 is on block4").unwrap_err();
+    let e = backend.answer_text(&s, &s.fingerprint(), crop, "block0 is on block1").unwrap_err();
     assert!(e.contains("no image"), "{e}");
 }
 
@@ -133,7 +133,7 @@ fn paraphrases_of_one_question_are_misjudged_together_at_every_rate() {
             let backend = SimBackend::new("test", Arc::new(TestJudge), SimConfig::uniform(seed, rate)).unwrap();
             let mut wrong = 0;
             for i in 0..blocks {
-                let k = format!("block{}", i + 3);
+                let k = format!("block{i}");
                 let [a, b, c, not] = paraphrases(&k).map(|t| backend.answer_text(&s, &fp, crop, &t).unwrap());
                 assert!(a == b && b == c && not != a, "rate {rate}, seed {seed}, {k}: {a} {b} {c} {not}");
                 wrong += usize::from(a != (i % 2 == 0));
@@ -152,7 +152,7 @@ fn relations_and_their_passive_wordings_are_misjudged_together() {
     let s = state(1, &[("block0", "held", 1.0)]);
     let fp = s.fingerprint();
     let crop = BBox { left: 0, lower: 0, right: 63, upper: 47 };
-    let wordings = ["robot1 is holding block3", "block3 is held by robot1", "the gripper of robot1 is grasping block3"];
+    let wordings = ["robby is holding block0", "block0 is held by robby", "the gripper of robby is grasping block0"];
     for seed in 0..40 {
         let backend = SimBackend::new("test", Arc::new(TestJudge), SimConfig::uniform(seed, 0.5)).unwrap();
         let answers: Vec<bool> = wordings.iter().map(|t| backend.answer_text(&s, &fp, crop, t).unwrap()).collect();

@@ -50,13 +50,13 @@ fn server(reply: impl Fn(usize, &str) -> String + Send + 'static) -> (String, Lo
     (base, log)
 }
 
-/// True exactly for `block0 is on block1` (block3 on block4 by id_name).
+/// True exactly for `block0 is on block1`.
 fn judge_lines(_n: usize, text: &str) -> String {
     text.lines()
         .filter_map(|l| {
             let (idx, rest) = l.split_once(". ")?;
             idx.parse::<usize>().ok()?;
-            let verdict = if rest.starts_with("block3 is on block4") { "True" } else { "False" };
+            let verdict = if rest.starts_with("block0 is on block1") { "True" } else { "False" };
             Some(format!("{idx}. {rest}: {verdict}"))
         })
         .collect::<Vec<_>>()
@@ -113,14 +113,14 @@ fn context_carries_the_previous_action_image_and_values() {
     let (base, log) = server(judge_lines);
     let prev = state(2, &[]);
     // A different state (answers are cached per state, as in the reference).
-    let s = with_history(state(2, &[("robby", "x", 0.5)]), prev, "Pick(robot1:robot, block3:block)");
+    let s = with_history(state(2, &[("robby", "x", 0.5)]), prev, "Pick(robby:robot, block0:block)");
     let (p, _) = perceiver(&base, Arc::new(Cache::in_memory().unwrap()), 10);
     p.abstract_state(&s).unwrap();
     let requests = log.lock().unwrap().clone();
     let last = requests.last().unwrap();
     assert_eq!(last.1, 2, "previous and current image");
     assert!(
-        last.0.contains("right after the robot has successfully executed the action Pick(robot1:robot, block3:block)")
+        last.0.contains("right after the robot has successfully executed the action Pick(robby:robot, block0:block)")
     );
     assert!(last.0.contains("(which was True before the successful execution of the previous action)"), "{}", last.0);
 }

@@ -163,7 +163,11 @@ fn ids_and_visible_features() {
     let e = balance();
     let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
     let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect();
-    assert_eq!(names[..5], ["robot1", "plate4", "plate3", "machine6", "block7"]);
+    // One name per object: the label drawn and the name questions use is the PDDL name; the
+    // reference's body ids stay as `id`.
+    assert_eq!(names[..5], ["robby", "plate1", "plate3", "mac", "block0"]);
+    let ids: Vec<u32> = t.init.objects.iter().map(|(_, o)| o.id).take(5).collect();
+    assert_eq!(ids, [1, 4, 3, 6, 7]);
     assert_eq!(t.init.objects.name(t.init.objects.get("plate1").unwrap()), "plate1");
     let types = e.types();
     for ty in ["block", "robot", "plate", "machine"] {

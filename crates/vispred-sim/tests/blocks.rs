@@ -238,7 +238,7 @@ fn ids_and_visible_features() {
     let e = blocks();
     let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
     let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect();
-    assert_eq!(names[..3], ["robot1", "table2", "block3"]);
+    assert_eq!(names[..3], ["robby", "table", "block0"], "labels and questions use the PDDL names");
     let types = e.types();
     let visible = |ty: &str| -> Vec<String> {
         types.ty(types.get(ty).unwrap()).features.iter().filter(|f| f.visible).map(|f| f.name.clone()).collect()

@@ -208,8 +208,11 @@ fn ids_follow_the_reference_bodies() {
         let t = tasks(e.as_ref(), split, 1, 1).remove(0);
         t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect::<Vec<_>>()
     };
-    assert_eq!(ids(Split::Train), ["robot1", "table2", "block3", "block4", "target6", "target7"]);
-    assert_eq!(ids(Split::Test), ["robot1", "table2", "block3", "block4", "block5", "target6", "target7", "target8"]);
+    assert_eq!(ids(Split::Train), ["robby", "table", "block0", "block1", "target0", "target1"]);
+    assert_eq!(ids(Split::Test), ["robby", "table", "block0", "block1", "block2", "target0", "target1", "target2"]);
+    let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
+    let bodies: Vec<u32> = t.init.objects.iter().map(|(_, o)| o.id).collect();
+    assert_eq!(bodies, [1, 2, 3, 4, 5, 6, 7, 8], "the reference's body ids stay as `id`");
 }
 
 #[test]

@@ -106,8 +106,7 @@ fn episodes_keep_the_history_and_can_observe() {
     let pick = GroundSkill::new("Pick", &[s.objects.get("robby").unwrap(), s.objects.get(&top).unwrap()]);
     let SkillOutcome::Success(n) = ep.step(&pick).unwrap() else { panic!("pick failed") };
     let h = n.history.clone().unwrap();
-    let id = s.objects.object(s.objects.get(&top).unwrap()).id;
-    assert_eq!(h.skills, vec![format!("Pick(robot1:robot, block{id}:block)")]);
+    assert_eq!(h.skills, vec![format!("Pick(robby:robot, {top}:block)")]);
     assert!(h.prev.as_ref().unwrap().same_features(ep.state().history.as_ref().unwrap().prev.as_ref().unwrap()));
     assert!(n.observation.is_some(), "observed episodes render every state");
     assert!(ok(e.as_ref(), &s, "Pick", &["robby", &top]).observation.is_none(), "execute alone does not render");

@@ -99,7 +99,7 @@ fn every_label_sits_on_its_own_mask_and_is_drawn() {
             assert_eq!(r.labels.len(), in_view, "{name}: every object in view is labelled");
             for l in &r.labels {
                 let obj = s.objects.object(ObjectId(u32::from(l.mask_value) - 1));
-                assert_eq!(l.text, obj.id.to_string(), "{name}: labels are the ids");
+                assert_eq!(l.text, obj.name, "{name}: labels are the objects' names, as in PDDL and questions");
                 assert_eq!(mask_value(obs, l.anchor.0, l.anchor.1), l.mask_value, "{name}: {} off its mask", obj.name);
                 let (x, y, w, h) = l.rect;
                 assert!(w > 0 && h > 0, "{name}: {} label outside the image", obj.name);

@@ -1,5 +1,5 @@
 //! Parsing assertion text into the generic visual vocabulary: find the objects it names (by
-//! `id_name` as drawn on the image, or by name), normalise the wording (articles, possessives,
+//! name, which is also the label drawn on the image), normalise the wording (articles, possessives,
 //! contractions, "the gripper of X", negation), and look the result up in the pattern table.
 
 use std::collections::HashMap;
@@ -13,7 +13,7 @@ use super::patterns::{FIRST, Meaning, SECOND, TYPE_WORD, table};
 /// characters: it comes from a program, which may have been written by a model.
 #[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
 pub enum ParseError {
-    #[error("`{0}` names no object of the state (objects are named by their label, e.g. block3)")]
+    #[error("`{0}` names no object of the state (objects are named as labelled in the image, e.g. block0)")]
     NoObject(String),
     #[error("`{0}` names {1} objects; an assertion is about one object or two")]
     TooManyObjects(String, usize),
@@ -118,16 +118,9 @@ impl AssertionParser {
     }
 }
 
-/// Every object's label and name, lowercase; labels win when a name collides with one.
+/// Every object's label (its name), lowercase.
 fn object_names(state: &State) -> HashMap<String, ObjectId> {
-    let mut names = HashMap::new();
-    for (id, o) in state.objects.iter() {
-        names.insert(o.id_name(&state.types).to_lowercase(), id);
-    }
-    for (id, o) in state.objects.iter() {
-        names.entry(o.name.to_lowercase()).or_insert(id);
-    }
-    names
+    state.objects.iter().map(|(id, o)| (o.id_name(&state.types).to_lowercase(), id)).collect()
 }
 
 /// Lowercase words with contractions and possessives split off.

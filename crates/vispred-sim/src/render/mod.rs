@@ -86,7 +86,8 @@ impl Renderer {
         Renderer { font }
     }
 
-    /// Draws `scene`; every object of `state` that is in view is labelled with its id.
+    /// Draws `scene`; every object of `state` that is in view is labelled with its name
+    /// (`Object::id_name`), the name assertions, prompts and PDDL atoms use.
     pub fn render(&self, scene: &Scene, view: &View, state: &State) -> Rendered {
         let camera = view.camera();
         let mut frame = Frame::new(view.width, view.height, BACKGROUND);
@@ -103,7 +104,7 @@ impl Renderer {
         let marks: Vec<(u16, String, i32)> = state
             .objects
             .iter()
-            .map(|(id, o)| (id.0 as u16 + 1, o.id.to_string(), type_offset(state.types.name(o.ty))))
+            .map(|(id, o)| (id.0 as u16 + 1, o.id_name(&state.types), type_offset(state.types.name(o.ty))))
             .collect();
         let Frame { width, height, rgb, mask, .. } = frame;
         // The buffer has exactly width × height RGB pixels by construction.
