@@ -1,22 +1,56 @@
 //! The replay backend: answers only what a previous run stored in the cache, under that run's
-//! backend namespace. A miss is an error for that assertion, never a guess.
+//! backend namespace. A miss is an error for that assertion, never a guess; the backend also
+//! keeps the first miss ([`ReplayBackend::first_miss`]), so that a run whose learner or
+//! evaluation takes an unanswered assertion as a failed predicate can still end in an error
+//! naming the question.
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use vispred_nsp::Answer;
 
 use crate::cache::{AssertionKey, Cache};
 use crate::request::{AssertionRequest, Backend, BackendError};
 
+/// The questions a replay could not answer: the first, and how many in all.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("`{question}` is not in the perception cache (replaying `{namespace}`){}", others(*.count))]
+pub struct ReplayMiss {
+    pub question: String,
+    pub namespace: String,
+    /// Misses in all, the first included.
+    pub count: usize,
+}
+
+fn others(count: usize) -> String {
+    match count {
+        0 | 1 => String::new(),
+        n => format!(", nor are {} other question(s)", n - 1),
+    }
+}
+
 pub struct ReplayBackend {
     cache: Arc<Cache>,
     namespace: String,
+    misses: Mutex<Option<ReplayMiss>>,
 }
 
 impl ReplayBackend {
     /// Replays the answers stored under `namespace` (a backend's [`Backend::namespace`]).
     pub fn new(cache: Arc<Cache>, namespace: &str) -> Self {
-        ReplayBackend { cache, namespace: namespace.to_string() }
+        ReplayBackend { cache, namespace: namespace.to_string(), misses: Mutex::new(None) }
+    }
+
+    /// The first question this backend could not answer, with the count of all of them.
+    pub fn first_miss(&self) -> Option<ReplayMiss> {
+        self.misses.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    fn missed(&self, question: &str) {
+        let mut m = self.misses.lock().unwrap_or_else(|e| e.into_inner());
+        match m.as_mut() {
+            Some(first) => first.count += 1,
+            None => *m = Some(ReplayMiss { question: question.into(), namespace: self.namespace.clone(), count: 1 }),
+        }
     }
 }
 
@@ -39,7 +73,13 @@ impl Backend for ReplayBackend {
         let found = self.cache.get_assertions(&keys)?;
         Ok(found
             .into_iter()
-            .map(|a| a.ok_or_else(|| format!("not in the perception cache (replaying `{}`)", self.namespace)))
+            .zip(&keys)
+            .map(|(a, key)| {
+                a.ok_or_else(|| {
+                    self.missed(&key.text);
+                    format!("not in the perception cache (replaying `{}`)", self.namespace)
+                })
+            })
             .collect())
     }
 }

@@ -58,7 +58,7 @@ fn main() -> ExitCode {
     match cmd::run(cli) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error: {}", error_text(&e.message));
+            cmd::run_log::error_line(&format!("error: {}", error_text(&e.message)));
             ExitCode::from(e.code)
         }
     }
@@ -74,10 +74,17 @@ fn log_to_stderr(verbose: u8) {
         2 => "debug",
         _ => "trace",
     };
+    use tracing_subscriber::prelude::*;
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(level));
-    // A second subscriber cannot be set; there is none before this one.
+    // A run's log.txt gets at least the info events, whatever the terminal shows.
+    let logged =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(if verbose == 0 { "info" } else { level }));
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_ansi(ansi).try_init();
+    let terminal = tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_ansi(ansi).with_filter(filter);
+    let file =
+        tracing_subscriber::fmt::layer().with_writer(cmd::run_log::LogWriter).with_ansi(false).with_filter(logged);
+    // A second subscriber cannot be set; there is none before this one.
+    let _ = tracing_subscriber::registry().with(terminal).with(file).try_init();
 }
 
 /// The longest error message printed whole; a longer one (a 10 KB name echoed back) is cut.

@@ -149,14 +149,35 @@ fn every_documented_key_is_accepted_and_every_accepted_key_documented() {
     let o = vispred_fresh(&["envs", "describe", "cover", "--set", "learn.undocumented=1"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     // The keys the `--set` help of learn names are the documented ones of its tables.
+    // It lists them per table (`plan.*  budget=8, ...`, continued on indented lines).
     let help = text(&vispred_fresh(&["learn", "--help"]));
-    let named: Vec<&str> = help
-        .lines()
-        .filter_map(|l| l.trim().split_once(" = ").map(|(k, _)| k))
-        .filter(|k| k.contains('.') && !k.contains(' '))
-        .collect();
+    let (mut named, mut table) = (Vec::new(), String::new());
+    for line in help.lines().map(str::trim) {
+        let items = match line.split_once(".*  ") {
+            Some((t, rest)) if !t.contains(' ') => {
+                table = t.to_string();
+                rest
+            }
+            _ if !table.is_empty() && line.contains('=') && !line.starts_with('-') => line,
+            _ => {
+                table.clear();
+                continue;
+            }
+        };
+        for item in items.split(", ").filter(|i| !i.is_empty()) {
+            named.push(format!("{table}.{}", item.split_once('=').map_or(item, |(k, _)| k)));
+        }
+    }
     let tables = ["plan.", "learn.", "vlm.", "maple."];
     let expected: Vec<&str> =
         rows.iter().map(|(k, _)| k.as_str()).filter(|k| tables.iter().any(|t| k.starts_with(t))).collect();
     assert_eq!(named, expected);
+    let set_help: Vec<&str> = help
+        .lines()
+        .map(str::trim)
+        .skip_while(|l| !l.starts_with("--set"))
+        .skip(1)
+        .take_while(|l| !l.starts_with("--"))
+        .collect();
+    assert!(set_help.len() > 5 && set_help.iter().all(|l| l.len() <= 100), "one paragraph? {set_help:#?}");
 }

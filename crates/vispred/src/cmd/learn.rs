@@ -44,26 +44,53 @@ fn invent_config(approach: &str, settings: &Settings) -> InventConfig {
     cfg
 }
 
-/// Prints iterations as they finish, with a bar for the phase under way.
+/// Prints iterations as they finish, under a header, with a bar for the phase under way.
 struct Printer {
     progress: Progress,
+    /// The cumulative wall time of the iteration printed last (`None` before the header).
+    last_wall: Option<f64>,
 }
 
+/// The iteration table's header and what its columns mean (80 columns wide).
+const ITERATION_HEADER: &str = "iter  solve %  failed  cands  eligible  sel  HLAs  interactions  iter s  total s";
+const ITERATION_LEGEND: &str = "solve %: training tasks solved; failed: failed plans; cands: candidate predicates;\n\
+     sel: predicates selected; interactions: skills run so far; iter s: the iteration's seconds, total s: all so far";
+
 impl Printer {
-    fn iteration(&mut self, it: &Iteration) {
-        self.progress.println(&format!(
-                "iteration {:>2}  solve rate {:>5.1}%  failed plans {:>4}  candidates {:>5} ({:>4} eligible)  selected {:>2}  HLAs {:>2}  interactions {:>6}  {:>6.1} s",
-                it.iteration,
-                100.0 * it.solve_rate,
-                it.failed_plans,
-                it.candidates,
-                it.eligible,
-                it.selected.len(),
-                it.hlas,
-            it.interactions,
-            it.wall_s
-        ));
+    fn new() -> Printer {
+        Printer { progress: Progress::new(), last_wall: None }
     }
+
+    fn iteration(&mut self, it: &Iteration) {
+        let this = (it.wall_s - self.last_wall.unwrap_or(0.0)).max(0.0);
+        let row = iteration_row(it, this);
+        let lines = match self.last_wall {
+            None => vec![ITERATION_LEGEND, ITERATION_HEADER, row.as_str()],
+            Some(_) => vec![row.as_str()],
+        };
+        for line in lines {
+            self.progress.println(line);
+            super::run_log::log_only(line);
+        }
+        self.last_wall = Some(it.wall_s);
+    }
+}
+
+/// An iteration's row under [`ITERATION_HEADER`]; `this_s` the iteration's own seconds.
+fn iteration_row(it: &Iteration, this_s: f64) -> String {
+    format!(
+        "{:>4}  {:>7.1}  {:>6}  {:>5}  {:>8}  {:>3}  {:>4}  {:>12}  {:>6.1}  {:>7.1}",
+        it.iteration,
+        100.0 * it.solve_rate,
+        it.failed_plans,
+        it.candidates,
+        it.eligible,
+        it.selected.len(),
+        it.hlas,
+        it.interactions,
+        this_s,
+        it.wall_s
+    )
 }
 
 pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
@@ -101,8 +128,9 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     if let Some((client, _)) = &vlm {
         inv = inv.with_vlm(client.as_ref());
     }
-    let mut printer = Printer { progress: Progress::new() };
+    let mut printer = Printer::new();
     let (learned, selection_s) = learn(&mut inv, resume, &out_dir, &mut printer)?;
+    setup::check_replay()?;
     let learn_wall = t0.elapsed().as_secs_f64();
     let model_dir = save_model(args, &inv, &learned, &out_dir, learn_wall)?;
     let (tasks, solvable) = test_tasks(args, sim.as_ref(), env)?;
@@ -122,7 +150,11 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     )?;
     let wall = Wall { learning_s: learn_wall, selection_s };
     let learning = learning_json(&inv, &learned, vlm.as_ref().map(|(c, _)| c.as_ref()), n_train, wall);
-    finish(args, &report, &model_dir, learning, t0)
+    let mut ending = super::learn_out::model_summary(&saved);
+    if let Some(why) = learned.stop_reason {
+        ending.push_str(&format!("stopped ({}): {}\n", why.tag(), why.describe()));
+    }
+    finish(args, &report, &model_dir, learning, t0, &ending)
 }
 
 /// `args` with what the config's `experiment.*` keys give where the flags give nothing: so
@@ -308,9 +340,6 @@ fn save_model(
         learned.interactions,
         learn_wall
     );
-    if let Some(why) = learned.stop_reason {
-        println!("stopped ({}): {}", why.tag(), why.describe());
-    }
     Ok(model_dir)
 }
 
@@ -413,38 +442,44 @@ fn run_oracle(
     )?;
     // No loop ran, so there is no reason it stopped.
     let learning = json!({ "iterations": 0, "interactions": 0, "wall_s": 0.0, "vlm_requests": 0, "stop_reason": null });
-    finish(args, &report, &model_dir, learning, t0)
+    finish(args, &report, &model_dir, learning, t0, "nothing learned: the oracle is the hand-written model\n")
 }
 
-/// Prints the results table and writes `results.json`.
+/// Prints the results table and `ending` (what was learned and why learning stopped), and
+/// writes `results.json`.
 fn finish(
     args: &LearnArgs,
     report: &vispred_learn::EvalReport,
     model_dir: &Path,
     learning: Value,
     t0: Instant,
+    ending: &str,
 ) -> Result<u8, Exit> {
+    setup::check_replay()?;
+    let model = match args.approach.as_str() {
+        "oracle" => "oracle model (perception programs)",
+        "no-invent" => "initial model (nothing invented)",
+        _ => "learned model",
+    };
     println!();
-    println!("{}", summary_line(&args.env, &args.approach, args.seed, "learned model", report, true));
-    let results = json!({
-        "env": args.env,
-        "approach": args.approach,
-        "seed": args.seed,
-        "split": "test",
-        "num_tasks": report.num_tasks,
-        "solved": report.solved,
-        "success_rate": report.success_rate,
-        "budget_used_pct": report.budget_used_pct,
-        "mean_nodes": report.mean_nodes,
-        "mean_time_s": report.mean_time_s,
-        "perception": args.perception.perception,
-        "perception_profile": profile_json(&args.perception, args.seed),
-        "settings": args.set,
-        "model": model_dir.display().to_string(),
-        "learning": learning,
-        "wall_s": t0.elapsed().as_secs_f64(),
-        "tasks": serde_json::to_value(&report.tasks).expect("task records serialise"),
-    });
+    println!("{}", summary_line(&args.env, &args.approach, args.seed, model, report, true));
+    println!("\n{ending}");
+    let results = crate::cmd::evaluate::with_metrics(
+        json!({
+            "env": args.env,
+            "approach": args.approach,
+            "seed": args.seed,
+            "split": "test",
+            "perception": args.perception.perception,
+            "perception_profile": profile_json(&args.perception, args.seed),
+            "settings": args.set,
+            "model": model_dir.display().to_string(),
+            "learning": learning,
+            "wall_s": t0.elapsed().as_secs_f64(),
+            "tasks": serde_json::to_value(&report.tasks).expect("task records serialise"),
+        }),
+        report,
+    );
     let path = model_dir.parent().unwrap_or(Path::new(".")).join("results.json");
     write_atomic(&path, &serde_json::to_string_pretty(&results).expect("JSON values serialise"))?;
     println!("results: {}", path.display());

@@ -1,5 +1,29 @@
 //! One module per subcommand.
 
+// Every line a command prints also goes to its run's `log.txt` (`run_log`): these shadow the
+// standard macros in every module below, so no print is left out of the log.
+macro_rules! println {
+    () => {
+        $crate::cmd::run_log::line("")
+    };
+    ($($arg:tt)*) => {
+        $crate::cmd::run_log::line(&format!($($arg)*))
+    };
+}
+macro_rules! print {
+    ($($arg:tt)*) => {
+        $crate::cmd::run_log::text(&format!($($arg)*))
+    };
+}
+macro_rules! eprintln {
+    () => {
+        $crate::cmd::run_log::error_line("")
+    };
+    ($($arg:tt)*) => {
+        $crate::cmd::run_log::error_line(&format!($($arg)*))
+    };
+}
+
 mod bench;
 mod envs;
 mod eval;
@@ -13,6 +37,7 @@ mod predicate;
 mod render;
 mod report;
 mod run_dir;
+pub mod run_log;
 pub mod setup;
 mod sweep;
 mod trace;

@@ -102,14 +102,11 @@ fn holds(dir: &Path) -> String {
     }
 }
 
-/// Whether `dir` has entries other than the ones a sweep makes before its run starts (the
-/// cell's lock and the log the run's output goes to).
+/// Whether `dir` holds what a run made: results, a checkpoint or a model. An attempt that
+/// failed before it learned anything (a mistyped setting) left only its `config.toml` and
+/// `log.txt`, which the next attempt may replace; so does a sweep's lock.
 fn has_run(dir: &Path) -> bool {
-    std::fs::read_dir(dir)
-        .into_iter()
-        .flatten()
-        .flatten()
-        .any(|e| !matches!(e.file_name().to_str(), Some(".lock" | "log.txt")))
+    ["results.json", "checkpoint.json", "model"].iter().any(|f| dir.join(f).exists())
 }
 
 /// The files and folders a run writes into its directory, which `--force` removes. The
@@ -131,14 +128,25 @@ const RUN_OUTPUTS: [&str; 10] = [
 /// Creates the run directory `dir` (given with `--out`) for the run `this`, refusing one
 /// that holds a run unless `reuse` says what to do with it.
 pub fn make_run_dir(dir: &Path, reuse: Reuse, this: &RunFacts) -> Result<(), Exit> {
+    claim(dir, reuse, this)?;
+    super::run_log::open(dir, reuse == Reuse::Resume)
+}
+
+/// [`make_run_dir`] but for the log.
+fn claim(dir: &Path, reuse: Reuse, this: &RunFacts) -> Result<(), Exit> {
     make_out_dir("--out", dir, &RUN_DIR_FILES)?;
-    if !has_run(dir) {
-        return Ok(());
+    match has_run(dir) {
+        true => reuse_run(dir, reuse, this),
+        false => Ok(()),
     }
+}
+
+/// What becomes of the run in `dir` (`reuse`) when `this` is to run there.
+fn reuse_run(dir: &Path, reuse: Reuse, this: &RunFacts) -> Result<(), Exit> {
     let shown = dir.display();
     match reuse {
         Reuse::Refuse => Err(Exit::input(format!(
-            "--out {shown} holds {} already; give --resume to continue it, --force to replace it, or another --out",
+            "--out {shown} holds {}; give --resume to continue it, --force to replace it, or another --out",
             holds(dir)
         ))),
         Reuse::Resume => match RunFacts::read(dir) {
@@ -267,31 +275,32 @@ mod tests {
     #[test]
     fn a_run_is_refused_resumed_only_as_itself_and_replaced_with_force() {
         let d = scratch("reuse");
-        make_run_dir(&d, Reuse::Refuse, &facts("blocks")).unwrap();
+        claim(&d, Reuse::Refuse, &facts("blocks")).unwrap();
         std::fs::write(d.join("config.toml"), "# command: learn\n# env: blocks\n# approach: ours\n# seed: 1\n")
             .unwrap();
         std::fs::write(d.join("results.json"), r#"{"solved": 3, "num_tasks": 4}"#).unwrap();
         std::fs::write(d.join("notes.txt"), "mine").unwrap();
-        let e = make_run_dir(&d, Reuse::Refuse, &facts("blocks")).unwrap_err().message;
+        let e = claim(&d, Reuse::Refuse, &facts("blocks")).unwrap_err().message;
         assert!(
             e.contains("holds a blocks learn run (approach ours, seed 1); finished: 3/4") && e.contains("--force"),
             "{e}"
         );
-        let e = make_run_dir(&d, Reuse::Resume, &facts("cover")).unwrap_err().message;
+        let e = claim(&d, Reuse::Resume, &facts("cover")).unwrap_err().message;
         assert!(e.contains("is a blocks learn run (approach ours, seed 1), not a cover learn run"), "{e}");
-        make_run_dir(&d, Reuse::Resume, &facts("blocks")).unwrap();
+        claim(&d, Reuse::Resume, &facts("blocks")).unwrap();
         assert!(d.join("results.json").is_file());
-        make_run_dir(&d, Reuse::Force, &facts("cover")).unwrap();
+        claim(&d, Reuse::Force, &facts("cover")).unwrap();
         assert!(!d.join("results.json").exists() && !d.join("config.toml").exists());
         assert!(d.join("notes.txt").is_file(), "--force removes only what a run writes");
     }
 
     #[test]
-    fn a_sweep_cells_lock_and_log_are_no_run() {
+    fn a_sweep_cells_lock_and_a_failed_attempt_are_no_run() {
         let d = scratch("sweep");
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(d.join(".lock"), "").unwrap();
         std::fs::write(d.join("log.txt"), "$ vispred learn\n").unwrap();
-        make_run_dir(&d, Reuse::Refuse, &facts("cover")).unwrap();
+        std::fs::write(d.join("config.toml"), "# env: cover\n").unwrap();
+        claim(&d, Reuse::Refuse, &facts("cover")).unwrap();
     }
 }

@@ -134,13 +134,32 @@ pub fn backend(
                 Some(_) => VlmBackend::new(vlm_client(args, settings, cache)?, VlmBackendConfig::default()).namespace(),
                 None => sim.namespace(),
             };
-            Ok((Arc::new(ReplayBackend::new(cache.clone(), &ns)), None))
+            let replay = Arc::new(ReplayBackend::new(cache.clone(), &ns));
+            REPLAYS.lock().unwrap_or_else(|e| e.into_inner()).push(replay.clone());
+            Ok((replay, None))
         }
         "vlm" => {
             let client = vlm_client(args, settings, cache)?;
             Ok((Arc::new(VlmBackend::new(client.clone(), VlmBackendConfig::default())), Some(client)))
         }
         other => Err(Exit::input(format!("--perception {other} does not run perception programs"))),
+    }
+}
+
+/// Every replay backend this process made. The learner and the evaluation take an assertion
+/// the cache cannot answer as a predicate that failed to evaluate, so a replay run would end
+/// as a run of failed tasks; [`check_replay`] turns the first miss into the run's error.
+static REPLAYS: std::sync::Mutex<Vec<Arc<ReplayBackend>>> = std::sync::Mutex::new(Vec::new());
+
+/// An error naming the first question a replay backend could not answer, if one missed.
+pub fn check_replay() -> Result<(), Exit> {
+    let replays = REPLAYS.lock().unwrap_or_else(|e| e.into_inner());
+    match replays.iter().find_map(|r| r.first_miss()) {
+        Some(miss) => Err(Exit::input(format!(
+            "--perception replay: {miss}; a run with the backend that answers them (--perception sim or vlm, with \
+             the same settings) fills the cache"
+        ))),
+        None => Ok(()),
     }
 }
 

@@ -70,16 +70,37 @@ pub fn print_keys(markdown: bool) -> String {
     out
 }
 
-/// The `--set` help of a command whose settings are the tables `groups` (`plan`, `learn`, ...).
+/// The width the `--set` help's lines keep to.
+const HELP_WIDTH: usize = 100;
+
+/// The `--set` help of a command whose settings are the tables `groups` (`plan`, `learn`, ...):
+/// where each setting is described, then per table its keys with their defaults, wrapped to
+/// [`HELP_WIDTH`] (the meanings are in `vispred config keys`, which would make this a page).
 pub fn set_help(groups: &[&str]) -> String {
     let defaults = Settings::default();
     let mut out = String::from(
-        "Settings, KEY=VALUE (repeatable; overrides --config): `env.*` for the environment (`vispred envs describe \
-         ENV`), and these, with their defaults (`vispred config keys` lists every setting with its type and the \
-         environments' own defaults):\n",
+        "Settings, KEY=VALUE (repeatable; overrides --config). `vispred config keys` lists every setting\n\
+         with its type, range, default and meaning (as docs/settings.md does), `vispred envs describe ENV`\n\
+         the environment's own (env.*). The keys, with their defaults:\n",
     );
-    for k in KEYS.iter().filter(|k| groups.iter().any(|g| k.name.split('.').next() == Some(g))) {
-        let _ = write!(out, "\n{} = {}: {}", k.name, default_text(k, &defaults), k.doc);
+    for g in groups {
+        let prefix = format!("{g}.");
+        let items: Vec<String> = KEYS
+            .iter()
+            .filter_map(|k| k.name.strip_prefix(&prefix).map(|short| format!("{short}={}", default_text(k, &defaults))))
+            .collect();
+        let indent = " ".repeat(prefix.len() + 3);
+        let mut line = format!("\n{prefix}*  ");
+        for (i, item) in items.iter().enumerate() {
+            let sep = if i + 1 < items.len() { ", " } else { "" };
+            if line.trim_start_matches('\n').len() + item.len() + sep.len() > HELP_WIDTH {
+                out.push_str(line.trim_end());
+                line = format!("\n{indent}");
+            }
+            line.push_str(item);
+            line.push_str(sep);
+        }
+        out.push_str(&line);
     }
     out
 }
