@@ -1,7 +1,10 @@
 //! The sweep's progress on a terminal: one overall bar (runs done of all, failures, elapsed)
 //! and one line per worker (its run, how long it has been going, the last line of its log),
 //! redrawn in place on standard error. Finished runs are printed above the board on standard
-//! output, so a log or a pipe gets those lines and nothing else.
+//! output, so a log or a pipe gets those lines and nothing else. Each redraw fits the
+//! terminal as it is then: lines cut to its width (`progress::fit`), and no more lines than
+//! its height allows (the rest of the workers summed up in one line), since the cursor cannot
+//! go back up past the top of the screen to erase them.
 
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -41,11 +44,6 @@ fn last_line(path: &Path) -> String {
 
 fn clock(s: u64) -> String {
     if s >= 3600 { format!("{}h{:02}m", s / 3600, s / 60 % 60) } else { format!("{}m{:02}s", s / 60, s % 60) }
-}
-
-/// `s` cut to `n` characters.
-fn cut(s: &str, n: usize) -> String {
-    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n.saturating_sub(1)).chain(['…']).collect() }
 }
 
 impl Board {
@@ -112,7 +110,18 @@ impl Board {
             return;
         }
         self.erase(s);
-        let width = 30usize;
+        let (cols, rows) = crate::progress::terminal_size();
+        let lines = self.lines(s, cols, rows);
+        let mut err = std::io::stderr().lock();
+        let _ = write!(err, "{}", lines.join("\n"));
+        let _ = err.flush();
+        s.drawn = lines.len();
+    }
+
+    /// The board for a terminal of `cols` × `rows`: every line shorter than `cols`, and at
+    /// most `rows - 1` lines (the row below is where the cursor waits).
+    fn lines(&self, s: &State, cols: usize, rows: usize) -> Vec<String> {
+        let width = 30usize.min(cols.saturating_sub(40)).max(10);
         let filled = (width * s.done).checked_div(self.total).unwrap_or(width);
         let mut lines = vec![format!(
             "sweep [{}{}] {}/{} runs{}, {}",
@@ -123,21 +132,25 @@ impl Board {
             if s.failed > 0 { format!(" ({} failed)", s.failed) } else { String::new() },
             clock(self.started.elapsed().as_secs())
         )];
-        for (w, slot) in s.workers.iter().enumerate() {
+        let room = rows.saturating_sub(2).max(1);
+        let shown = if s.workers.len() <= room { s.workers.len() } else { room - 1 };
+        for (w, slot) in s.workers.iter().enumerate().take(shown) {
             lines.push(match slot {
                 Some(slot) => format!(
                     "  worker {w}: {} {} | {}",
                     slot.what,
                     clock(slot.started.elapsed().as_secs()),
-                    cut(&last_line(&slot.log), 70)
+                    last_line(&slot.log)
                 ),
                 None => format!("  worker {w}: idle"),
             });
         }
-        let mut err = std::io::stderr().lock();
-        let _ = write!(err, "{}", lines.join("\n"));
-        let _ = err.flush();
-        s.drawn = lines.len();
+        let rest = &s.workers[shown..];
+        if !rest.is_empty() {
+            let busy = rest.iter().filter(|w| w.is_some()).count();
+            lines.push(format!("  … {} more workers ({busy} running)", rest.len()));
+        }
+        lines.into_iter().map(|l| crate::progress::fit(&l, cols)).collect()
     }
 }
 
@@ -154,6 +167,28 @@ mod tests {
         assert_eq!(last_line(&log), "iteration 2: solve rate 0.8");
         assert_eq!(last_line(&dir.join("none")), "");
         assert_eq!((clock(65), clock(3725)), ("1m05s".to_string(), "1h02m".to_string()));
-        assert_eq!(cut("abcdef", 4), "abc…");
+    }
+
+    #[test]
+    fn the_board_fits_the_terminal() {
+        let dir = std::env::temp_dir().join(format!("vispred-board-fit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("log.txt");
+        std::fs::write(&log, format!("iteration 3: {}\n", "x".repeat(300))).unwrap();
+        let board = Board::new(8, 30);
+        let mut s = board.lock();
+        for w in 0..30 {
+            s.workers[w] = Some(Slot { what: "coffee ours seed 12".into(), log: log.clone(), started: Instant::now() });
+        }
+        for (cols, rows) in [(80, 24), (200, 50), (20, 5)] {
+            let lines = board.lines(&s, cols, rows);
+            assert!(lines.len() < rows, "{cols}x{rows}: {} lines", lines.len());
+            assert!(lines.iter().all(|l| l.chars().count() < cols), "{cols}x{rows}: {lines:?}");
+            assert!(lines[1].ends_with('…'), "{lines:?}");
+            let summed = lines.last().unwrap().contains(" more ");
+            assert_eq!(summed, 31 > rows - 1, "{cols}x{rows}: {lines:?}");
+        }
+        drop(s);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
