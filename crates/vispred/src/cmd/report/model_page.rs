@@ -1,6 +1,8 @@
 //! An HTML page per learned model: its predicates (with their perception program or derived
-//! rule, origin and cost), its HLAs in PDDL, and for each predicate a labelled example image
-//! where it is true and one where it is false. The examples come from the run's own data —
+//! rule, origin, cost and a plain-words gloss of its definition, [`gloss`]), its HLAs in PDDL,
+//! and for each predicate a labelled example where it is true and one where it is false, each
+//! a crop of the frame around the atom's objects at the renderer's own scale, so the labels
+//! stay as legible as the VLM saw them. The examples come from the run's own data —
 //! the plans its checkpoint recorded, replayed in the simulator — classified by the model
 //! itself, as a robot running it would see them. Last, the run's learning trace as a timeline
 //! ([`super::timeline`]).
@@ -22,6 +24,8 @@ use crate::cli::PerceptionArgs;
 use crate::cmd::files::TRACE_FILE;
 use crate::cmd::setup;
 use crate::exit::Exit;
+
+mod gloss;
 
 /// HTML-escapes `s`.
 pub(super) fn esc(s: &str) -> String {
@@ -110,10 +114,36 @@ fn examples(states: &[State], abs: &[AbstractState], n_preds: usize) -> Vec<(Opt
 
 const BOX_COLOURS: [[u8; 3]; 4] = [[230, 30, 30], [30, 90, 230], [240, 160, 0], [20, 170, 60]];
 
-/// The state's labelled image with a box around each of `args` (by argument position).
+/// Margin around the objects of an example, and the smallest crop (pixels of the frame, shown
+/// one to one): wide enough for a label and what it stands on.
+const CROP_MARGIN: u32 = 40;
+const MIN_CROP: (u32, u32) = (280, 210);
+
+/// The part of a `width` × `height` frame to show for the boxes `(x0, y0, x1, y1)` (image
+/// rows, inclusive): their union with a margin, grown to [`MIN_CROP`] about its middle, inside
+/// the frame. No boxes: the whole frame.
+fn crop_rect(boxes: &[(u32, u32, u32, u32)], width: u32, height: u32) -> (u32, u32, u32, u32) {
+    let Some(u) = boxes.iter().copied().reduce(|a, b| (a.0.min(b.0), a.1.min(b.1), a.2.max(b.2), a.3.max(b.3))) else {
+        return (0, 0, width, height);
+    };
+    let span = |lo: u32, hi: u32, min: u32, size: u32| -> (u32, u32) {
+        let (lo, hi) = (lo.saturating_sub(CROP_MARGIN), (hi + CROP_MARGIN).min(size - 1));
+        let len = (hi - lo + 1).max(min.min(size));
+        let start = (lo + hi + 1).saturating_sub(len) / 2;
+        let start = start.min(size - len);
+        (start, len)
+    };
+    let (x, w) = span(u.0, u.2, MIN_CROP.0, width);
+    let (y, h) = span(u.1, u.3, MIN_CROP.1, height);
+    (x, y, w, h)
+}
+
+/// The state's labelled image with a box around each of `args` (by argument position),
+/// cropped to them.
 fn example_image(state: &State, args: &[ObjectId]) -> Option<RgbImage> {
     let obs = state.observation.as_ref()?;
     let mut img = RgbImage::from_raw(obs.width, obs.height, obs.labelled.clone())?;
+    let mut boxes = Vec::new();
     for (k, o) in args.iter().enumerate() {
         let Some(Some(b)) = obs.bboxes.get(o.index()) else { continue };
         let c = image::Rgb(BOX_COLOURS[k % BOX_COLOURS.len()]);
@@ -121,6 +151,7 @@ fn example_image(state: &State, args: &[ObjectId]) -> Option<RgbImage> {
         // Boxes count up from the bottom; image rows grow downwards.
         let (lo, hi) = (b.lower.min(b.upper).min(obs.height - 1), b.lower.max(b.upper).min(obs.height - 1));
         let (y0, y1) = (obs.height - 1 - hi, obs.height - 1 - lo);
+        boxes.push((x0, y0, x1, y1));
         for t in 0..3u32 {
             for x in x0..=x1 {
                 for y in [y0.saturating_add(t).min(y1), y1.saturating_sub(t).max(y0)] {
@@ -134,7 +165,17 @@ fn example_image(state: &State, args: &[ObjectId]) -> Option<RgbImage> {
             }
         }
     }
-    Some(img)
+    let (x, y, w, h) = crop_rect(&boxes, obs.width, obs.height);
+    Some(image::imageops::crop_imm(&img, x, y, w, h).to_image())
+}
+
+/// A number as a table shows it: integers bare, others to two decimals (`3`, `3.5`, `0.12`).
+fn round(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        return format!("{x:.0}");
+    }
+    let s = format!("{x:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// The states the run's learner saw: its first and last explorations replayed.
@@ -238,6 +279,12 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     Ok(path)
 }
 
+/// The plain-words gloss of a predicate's definition (its program's header, or its rule).
+fn meaning(model: &LearnedModel, p: &vispred_learn::model::PredicateInfo) -> Option<String> {
+    let program = p.program.as_ref().and_then(|f| model.programs.iter().find(|(g, _)| g == f)).map(|(_, s)| s.as_str());
+    gloss::gloss(program, p.rule.as_deref())
+}
+
 fn atom_text(model: &LearnedModel, pred: usize, state: &State, args: &[ObjectId]) -> String {
     let p = model.domain.predicates.pred(PredicateId(pred as u32));
     let names: Vec<&str> = args.iter().map(|o| state.objects.name(*o)).collect();
@@ -296,7 +343,8 @@ fn page(
          body {{ font-family: sans-serif; margin: 2em; max-width: 70em; }}\n\
          pre {{ background: #f4f4f4; padding: 0.6em; overflow-x: auto; }}\n\
          figure {{ display: inline-block; margin: 0.5em; vertical-align: top; }}\n\
-         figure img {{ max-width: 26em; height: auto; }}\n\
+         figure img {{ max-width: 36em; height: auto; }}\n\
+         td.gloss, p.gloss {{ color: #333; font-style: italic; }}\n\
          figure.true figcaption {{ color: #176317; }} figure.false figcaption {{ color: #8a1b1b; }}\n\
          table {{ border-collapse: collapse; }} td, th {{ border: 1px solid #ccc; padding: 0.2em 0.5em; }}\n\
          </style>\n</head>\n<body>\n<h1>{t}</h1>\n<p>Success on {n} test tasks: {sr:.1}%. Examples are states from this run's \
@@ -306,24 +354,28 @@ fn page(
         sr = 100.0 * results["success_rate"].as_f64().unwrap_or(0.0),
         ns = states.len(),
     );
-    h.push_str("<h2>Predicates</h2>\n<table>\n<tr><th>predicate</th><th>kind</th><th>origin</th><th>iteration</th><th>cost</th></tr>\n");
+    h.push_str("<h2>Predicates</h2>\n<table>\n<tr><th>predicate</th><th>meaning</th><th>kind</th><th>origin</th><th>iteration</th><th>cost</th></tr>\n");
     for p in &model.predicates {
         let _ = writeln!(
             h,
-            "<tr><td><a href=\"#{id}\">{n}</a>({a})</td><td>{k}</td><td>{o}</td><td>{i}</td><td>{c}</td></tr>",
+            "<tr><td><a href=\"#{id}\">{n}</a>({a})</td><td class=\"gloss\">{g}</td><td>{k}</td><td>{o}</td><td>{i}</td><td>{c}</td></tr>",
+            g = esc(&meaning(model, p).unwrap_or_default()),
             id = esc(&p.name),
             n = esc(&p.name),
             a = esc(&p.params.join(", ")),
             k = esc(&p.kind),
             o = esc(&format!("{}{}", p.origin, p.strategy.as_deref().map(|s| format!(" ({s})")).unwrap_or_default())),
             i = p.iteration,
-            c = p.cost
+            c = round(p.cost)
         );
     }
     h.push_str("</table>\n");
     for p in &model.predicates {
         let Some(id) = model.domain.predicates.get(&p.name) else { continue };
         let _ = writeln!(h, "<h3 id=\"{0}\">{0}({1})</h3>", esc(&p.name), esc(&p.params.join(", ")));
+        if let Some(g) = meaning(model, p) {
+            let _ = writeln!(h, "<p class=\"gloss\">True when {}.</p>", esc(&g));
+        }
         let source = match (&p.program, &p.rule) {
             (Some(file), _) => model.programs.iter().find(|(f, _)| f == file).map(|(_, s)| s.clone()),
             (None, Some(rule)) => Some(rule.clone()),
@@ -370,5 +422,23 @@ mod tests {
         assert!(blocks[0].ends_with("(p ?b)))"), "{}", blocks[0]);
         assert_eq!(blocks[1], "(:action B :parameters () :effect (and))");
         assert_eq!(esc("<a & \"b\">"), "&lt;a &amp; &quot;b&quot;&gt;");
+    }
+
+    #[test]
+    fn crops_frame_the_objects_at_least_the_minimum_size_inside_the_frame() {
+        // One small block near the left edge of an 800 x 900 frame.
+        let (x, y, w, h) = crop_rect(&[(5, 400, 45, 440)], 800, 900);
+        assert!(w >= MIN_CROP.0 && h >= MIN_CROP.1, "{w}x{h}");
+        assert!(x <= 5 && x + w > 45 && y <= 400 && y + h > 440 && x + w <= 800 && y + h <= 900);
+        // Two objects far apart: the crop holds both, with the margin.
+        let (x, _, w, _) = crop_rect(&[(100, 100, 150, 150), (600, 500, 700, 600)], 800, 900);
+        assert!(x <= 60 && x + w >= 740, "{x} {w}");
+        // A frame smaller than the minimum is shown whole; no objects, the whole frame.
+        assert_eq!(crop_rect(&[(1, 1, 2, 2)], 100, 50), (0, 0, 100, 50));
+        assert_eq!(crop_rect(&[], 800, 900), (0, 0, 800, 900));
+        assert_eq!(
+            (round(3.0), round(3.5), round(0.123456), round(12.3456)),
+            ("3".into(), "3.5".into(), "0.12".into(), "12.35".into())
+        );
     }
 }
