@@ -229,7 +229,11 @@ fn ids_and_visible_features() {
     let e = coffee();
     let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
     let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect();
-    assert_eq!(names[..5], ["robby", "table", "coffee_machine", "jug", "cup0"], "labels and questions use the PDDL names");
+    assert_eq!(
+        names[..5],
+        ["robby", "table", "coffee_machine", "jug", "cup0"],
+        "labels and questions use the PDDL names"
+    );
     let types = e.types();
     let visible = |ty: &str| -> Vec<String> {
         types.ty(types.get(ty).unwrap()).features.iter().filter(|f| f.visible).map(|f| f.name.clone()).collect()

@@ -74,13 +74,15 @@ fn program_gloss(src: &str) -> Option<String> {
     let mut i = 0;
     while i < words.len() {
         // "the F of ?v" → "?v's F"
-        if words[i] == "the" && i + 3 < words.len() && words[i + 2] == "of" {
-            if let Some(p) = var(words[i + 3]) {
-                pixels |= words[i + 1].starts_with("bbox_");
-                out.push(format!("{p}'s {}", feature_words(words[i + 1])));
-                i += 4;
-                continue;
-            }
+        if words[i] == "the"
+            && i + 3 < words.len()
+            && words[i + 2] == "of"
+            && let Some(p) = var(words[i + 3])
+        {
+            pixels |= words[i + 1].starts_with("bbox_");
+            out.push(format!("{p}'s {}", feature_words(words[i + 1])));
+            i += 4;
+            continue;
         }
         let w = words[i];
         let (core, tail) = w.split_at(w.trim_end_matches([',', '.', ';']).len());
