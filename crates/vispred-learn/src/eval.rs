@@ -29,16 +29,25 @@ pub struct TaskRecord {
     pub plan_failures: Vec<String>,
 }
 
+/// A task set's metrics. Each field's name says what it averages over: the success rate and
+/// the budget are over all tasks, the means over the solved tasks (`_solved`, none when no
+/// task was solved: a mean of nothing is not 0) or over all tasks (`_all`, none for no tasks).
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct EvalReport {
     pub num_tasks: usize,
     pub solved: usize,
+    /// Solved over all tasks.
     pub success_rate: f64,
-    /// % of the planning budget used (spec: unsolved tasks count the full budget).
+    /// % of the planning budget used over all tasks (an unsolved task counts the full budget).
     pub budget_used_pct: f64,
-    /// Means over solved tasks.
-    pub mean_nodes: f64,
-    pub mean_time_s: f64,
+    /// Nodes expanded, mean over the solved tasks.
+    pub mean_nodes_solved: Option<f64>,
+    /// Planning and execution time, mean over the solved tasks.
+    pub mean_time_s_solved: Option<f64>,
+    /// Nodes expanded, mean over all tasks (a failed task counts what it expanded).
+    pub mean_nodes_all: Option<f64>,
+    /// Time, mean over all tasks.
+    pub mean_time_s_all: Option<f64>,
     pub tasks: Vec<TaskRecord>,
 }
 
@@ -101,8 +110,9 @@ pub fn record(index: usize, out: &TaskOutcome, solvable: bool) -> TaskRecord {
 pub fn summarize(tasks: Vec<TaskRecord>, budget: usize) -> EvalReport {
     let n = tasks.len();
     let solved: Vec<&TaskRecord> = tasks.iter().filter(|t| t.solved).collect();
-    let mean = |f: &dyn Fn(&TaskRecord) -> f64| {
-        if solved.is_empty() { 0.0 } else { solved.iter().map(|t| f(t)).sum::<f64>() / solved.len() as f64 }
+    let all: Vec<&TaskRecord> = tasks.iter().collect();
+    let mean = |over: &[&TaskRecord], f: fn(&TaskRecord) -> f64| {
+        (!over.is_empty()).then(|| over.iter().map(|t| f(t)).sum::<f64>() / over.len() as f64)
     };
     // Planning budget: plans tried on solved tasks, the full budget on unsolved ones.
     let used: f64 = tasks.iter().map(|t| if t.solved { t.plans_tried.min(budget) as f64 } else { budget as f64 }).sum();
@@ -111,8 +121,45 @@ pub fn summarize(tasks: Vec<TaskRecord>, budget: usize) -> EvalReport {
         solved: solved.len(),
         success_rate: if n == 0 { 0.0 } else { solved.len() as f64 / n as f64 },
         budget_used_pct: if n == 0 || budget == 0 { 0.0 } else { 100.0 * used / (budget * n) as f64 },
-        mean_nodes: mean(&|t| t.nodes as f64),
-        mean_time_s: mean(&|t| t.time_s),
+        mean_nodes_solved: mean(&solved, |t| t.nodes as f64),
+        mean_time_s_solved: mean(&solved, |t| t.time_s),
+        mean_nodes_all: mean(&all, |t| t.nodes as f64),
+        mean_time_s_all: mean(&all, |t| t.time_s),
         tasks,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn task(index: usize, solved: bool, nodes: u64, time_s: f64) -> TaskRecord {
+        TaskRecord {
+            index,
+            solved,
+            plans_tried: 1,
+            failed_plans: 0,
+            nodes,
+            nodes_generated: 2 * nodes,
+            skills_executed: 3,
+            time_s,
+            proved_unreachable: false,
+            solvable: true,
+            error: None,
+            plan_failures: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn means_over_solved_tasks_are_none_without_one_and_all_tasks_count_failures() {
+        // No task solved (Coffee without invented predicates): nodes were expanded all the
+        // same, and the mean over solved tasks is undefined, not 0.
+        let r = summarize(vec![task(0, false, 107, 1.0), task(1, false, 138, 3.0)], 10);
+        assert_eq!((r.mean_nodes_solved, r.mean_time_s_solved), (None, None));
+        assert_eq!((r.mean_nodes_all, r.mean_time_s_all), (Some(122.5), Some(2.0)));
+        assert_eq!(r.budget_used_pct, 100.0);
+        let r = summarize(vec![task(0, true, 10, 1.0), task(1, false, 30, 3.0)], 10);
+        assert_eq!((r.mean_nodes_solved, r.mean_nodes_all), (Some(10.0), Some(20.0)));
+        assert_eq!(summarize(Vec::new(), 10).mean_nodes_all, None);
     }
 }

@@ -1,7 +1,8 @@
 //! End-to-end test of the report's seed distribution: runs record why their learning stopped
 //! (`results.json`'s `learning.stop_reason`, a column of the results database), and
 //! `vispred report` lists each environment × approach's worst seeds with it and draws every
-//! seed's success as a strip, also from a database written before the column existed.
+//! seed's success as a strip, also from a database written before the column (and the run
+//! keys) existed.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -105,7 +106,12 @@ fn the_report_lists_the_worst_seeds_with_their_stop_reasons_and_draws_every_seed
     let old = dir.join("old.sqlite");
     rusqlite::Connection::open(&db).unwrap().execute("VACUUM INTO ?1", [old.to_str().unwrap()]).unwrap();
     let c = rusqlite::Connection::open(&old).unwrap();
-    c.execute_batch("ALTER TABLE runs DROP COLUMN stop_reason; PRAGMA user_version = 2;").unwrap();
+    c.execute_batch(
+        "DROP INDEX runs_identity; ALTER TABLE runs DROP COLUMN run_key; ALTER TABLE runs DROP COLUMN run_settings;
+         ALTER TABLE runs DROP COLUMN mean_nodes_all; ALTER TABLE runs DROP COLUMN mean_time_s_all;
+         ALTER TABLE runs DROP COLUMN stop_reason; PRAGMA user_version = 2;",
+    )
+    .unwrap();
     drop(c);
     let md = report(&cache, &old, &dir.join("old-report"));
     assert!(md.lines().any(|l| l.starts_with("| cover | ours | 2 | 50.0 ± 50.0 |")), "{md}");

@@ -217,12 +217,6 @@ fn results_json(
         "approach": approach_name(args),
         "seed": args.seed,
         "split": "test",
-        "num_tasks": r.num_tasks,
-        "solved": r.solved,
-        "success_rate": r.success_rate,
-        "budget_used_pct": r.budget_used_pct,
-        "mean_nodes": r.mean_nodes,
-        "mean_time_s": r.mean_time_s,
         "wall_s": wall_s,
         "perception": args.perception.perception,
         "protocol": if paper_protocol { "paper" } else { "ours" },
@@ -230,6 +224,7 @@ fn results_json(
         "model": out.join("model").display().to_string(),
         "tasks": serde_json::to_value(&r.tasks).expect("task records serialise"),
     });
+    v = super::evaluate::with_metrics(v, r);
     if matches!(args.perception.perception.as_str(), "sim" | "replay")
         && !matches!(approach_name(args).as_str(), "no-invent" | "vila")
         && let Ok(sim) = setup::sim_config(&args.perception, args.seed)

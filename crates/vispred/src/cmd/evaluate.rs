@@ -58,23 +58,58 @@ pub fn solvable_flags(sim: &dyn SimEnvironment, tasks: &[Task]) -> Result<Vec<bo
     Ok(tasks.iter().map(|t| solvable(sim, &oracle, t)).collect())
 }
 
-/// The results table (header and one row).
+/// The results table (header and one row). Each column says what it averages over: the
+/// means over solved tasks are `—` when none was solved.
 pub fn summary_line(env: &str, approach: &str, seed: u64, model: &str, r: &EvalReport, header: bool) -> String {
     let mut out = String::new();
     if header {
-        out.push_str("| env | approach | seed | model | solved | success | budget used | mean nodes | mean time s |\n");
-        out.push_str("|---|---|---|---|---|---|---|---|---|\n");
+        out.push_str(
+            "| env | approach | seed | model | solved | success | budget used (all tasks) | mean nodes (solved) | \
+             mean nodes (all tasks) | mean time s (solved) | mean time s (all tasks) |\n",
+        );
+        out.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
     }
+    let num = |x: Option<f64>, digits: usize| x.map_or("—".to_string(), |v| format!("{v:.digits$}"));
     out.push_str(&format!(
-        "| {env} | {approach} | {seed} | {model} | {}/{} | {:.1}% | {:.1}% | {:.1} | {:.3} |",
+        "| {env} | {approach} | {seed} | {model} | {}/{} | {:.1}% | {:.1}% | {} | {} | {} | {} |",
         r.solved,
         r.num_tasks,
         100.0 * r.success_rate,
         r.budget_used_pct,
-        r.mean_nodes,
-        r.mean_time_s
+        num(r.mean_nodes_solved, 1),
+        num(r.mean_nodes_all, 1),
+        num(r.mean_time_s_solved, 3),
+        num(r.mean_time_s_all, 3)
     ));
     out
+}
+
+/// The metrics of `r` as `results.json` holds them, each name saying what it averages over
+/// (`averaged_over` says it in words).
+pub fn metrics_json(r: &EvalReport) -> serde_json::Value {
+    serde_json::json!({
+        "num_tasks": r.num_tasks,
+        "solved": r.solved,
+        "success_rate": r.success_rate,
+        "budget_used_pct": r.budget_used_pct,
+        "mean_nodes_solved": r.mean_nodes_solved,
+        "mean_time_s_solved": r.mean_time_s_solved,
+        "mean_nodes_all": r.mean_nodes_all,
+        "mean_time_s_all": r.mean_time_s_all,
+        "averaged_over": AVERAGED_OVER,
+    })
+}
+
+/// What each metric of `results.json` is over, as its `averaged_over` says.
+const AVERAGED_OVER: &str = "success_rate and budget_used_pct: all test tasks (an unsolved task uses its \
+    whole budget); *_solved: the solved test tasks (null when none was solved); *_all: all test tasks";
+
+/// `results` with the metrics of `r` merged in (see [`metrics_json`]).
+pub fn with_metrics(mut results: serde_json::Value, r: &EvalReport) -> serde_json::Value {
+    if let (Some(out), serde_json::Value::Object(m)) = (results.as_object_mut(), metrics_json(r)) {
+        out.extend(m);
+    }
+    results
 }
 
 /// The oracle's ground truth on the true state behind a learner's view of it.
@@ -175,6 +210,7 @@ pub fn evaluate_model(
     progress.phase("evaluation", tasks.len());
     let report = evaluate(env, tasks, &model.domain, &abstractor, &cfg, solvable, |i, r| {
         progress.println(&task_line(i, r));
+        super::run_log::log_only(&task_line(i, r));
         progress.tick();
     });
     progress.clear();

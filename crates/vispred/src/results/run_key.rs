@@ -33,8 +33,11 @@ pub fn parse_lines(settings: &str) -> Vec<(&str, &str)> {
 }
 
 /// The value setting `key` has in environment `env` when a run does not set it; none for
-/// keys without a default (environment settings, facts).
+/// keys without a default (facts, unknown keys).
 pub fn default_value(env: &str, key: &str) -> Option<String> {
+    if key.starts_with(vispred_sim::config::PREFIX) {
+        return env_defaults(env).into_iter().find(|(k, _)| k == key).map(|(_, v)| v);
+    }
     let k = config::keys::find(key)?;
     let defaults = config::load(None, &[], Some(env)).ok()?;
     Some(k.get(&defaults.settings))
@@ -43,6 +46,30 @@ pub fn default_value(env: &str, key: &str) -> Option<String> {
 /// Whether `key` names something a run's settings lines may hold.
 pub fn is_known(key: &str) -> bool {
     FACTS.contains(&key) || key.starts_with(vispred_sim::config::PREFIX) || config::keys::find(key).is_some()
+}
+
+/// An environment's own settings (`env.*`) at their defaults, as values print; none for an
+/// unknown environment. Made once per environment and process.
+fn env_defaults(env: &str) -> Vec<(String, String)> {
+    static MEMO: std::sync::Mutex<Vec<(String, Vec<(String, String)>)>> = std::sync::Mutex::new(Vec::new());
+    let mut memo = MEMO.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, d)) = memo.iter().find(|(e, _)| e == env) {
+        return d.clone();
+    }
+    let defaults: Vec<(String, String)> = vispred_sim::make_env(env, &vispred_sim::EnvConfig::new())
+        .map(|e| e.describe().settings.into_iter().map(|s| (s.key, normal(&s.value))).collect())
+        .unwrap_or_default();
+    memo.push((env.to_string(), defaults.clone()));
+    defaults
+}
+
+/// An environment setting's value in one spelling (`[2]` and `2`, `1.0` and `1` alike).
+fn normal(text: &str) -> String {
+    match vispred_sim::config::Value::parse(text) {
+        Ok(vispred_sim::config::Value::List(items)) if items.len() == 1 => items[0].to_string(),
+        Ok(v) => v.to_string(),
+        Err(_) => text.to_string(),
+    }
 }
 
 /// The grid's lists and the `experiment.*` defaults a sweep turns into the flags of its runs
@@ -100,7 +127,9 @@ fn resolved(written: &[(String, String)], env: &str) -> Option<Vec<(String, Stri
             (v != k.get(&defaults.settings)).then(|| (k.name.to_string(), v))
         })
         .collect();
-    out.extend(loaded.env.keys().filter_map(|k| Some((k.to_string(), loaded.env.get(k)?.to_string()))));
+    let env_defaults = env_defaults(env);
+    let set_here = loaded.env.keys().filter_map(|k| Some((k.to_string(), normal(&loaded.env.get(k)?.to_string()))));
+    out.extend(set_here.filter(|kv| !env_defaults.contains(kv)));
     Some(out)
 }
 

@@ -1,39 +1,28 @@
 //! `vispred report --db F [--out DIR]`: the paper's tables from a results database — success
 //! per environment × approach as mean ± std over seeds, planning budget used, nodes and time
 //! (appendix Table 3), training interactions and learning time — in the terminal, and as
-//! Markdown (`report.md`) and CSV (`summary.csv`, and `runs.csv` with one row per run); the
-//! seed distribution (`seeds`: the worst seeds with their stop reasons, a strip of every
-//! seed); and the figures (`plots`) as PNG and SVG.
+//! Markdown (`report.md`) and CSV (`summary.csv`, and `runs.csv` with one row per run); runs of
+//! different configurations are kept apart (`groups`: by run key, `--group-by`, `--where`);
+//! the seed distribution (`seeds`: the worst seeds with their stop reasons, a strip of every
+//! seed); and the figures (`plots`) as SVG and print-resolution PNG.
 
+mod curves;
+mod groups;
 mod model_page;
 pub(crate) mod plots;
 mod seeds;
+mod tables;
 mod timeline;
 
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 
 use crate::cli::ReportArgs;
-use crate::config::APPROACHES;
 use crate::exit::Exit;
 use crate::results::{CurveRow, Db, RunRow};
 use plots::{Bars, Curves, Figure, Strip};
+use tables::{AVERAGES, markdown, runs_csv, series_order, summarise, summary_csv};
 use vispred_sim::ENV_NAMES as ENVS;
-
-/// One environment × approach cell: its runs' values.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Summary {
-    pub env: String,
-    pub approach: String,
-    pub seeds: usize,
-    /// Mean and population std of the success rate, in %.
-    pub success: (f64, f64),
-    pub budget_used: Option<f64>,
-    pub nodes: Option<f64>,
-    pub generated: Option<f64>,
-    pub time_s: Option<f64>,
-    pub interactions: Option<f64>,
-    pub learn_wall_s: Option<f64>,
-}
 
 /// Mean and population std (0, 0 for none).
 pub(crate) fn mean_std(xs: &[f64]) -> (f64, f64) {
@@ -45,170 +34,23 @@ pub(crate) fn mean_std(xs: &[f64]) -> (f64, f64) {
     (mean, (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt())
 }
 
-fn mean_of(xs: impl Iterator<Item = Option<f64>>) -> Option<f64> {
-    let v: Vec<f64> = xs.flatten().collect();
-    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-}
-
 /// Rank of a name in the paper's order (unknown names last, by name).
 fn rank(list: &[&str], name: &str) -> usize {
     list.iter().position(|n| *n == name).unwrap_or(list.len())
 }
 
-/// The cells of `runs`, environments and approaches in the paper's order.
-pub fn summarise(runs: &[RunRow]) -> Vec<Summary> {
-    let mut keys: Vec<(String, String)> = runs.iter().map(|r| (r.env.clone(), r.approach.clone())).collect();
-    keys.sort_by(|a, b| {
-        (rank(&ENVS, &a.0), &a.0, rank(&APPROACHES, &a.1), &a.1).cmp(&(
-            rank(&ENVS, &b.0),
-            &b.0,
-            rank(&APPROACHES, &b.1),
-            &b.1,
-        ))
-    });
-    keys.dedup();
-    keys.into_iter()
-        .map(|(env, approach)| {
-            let rs: Vec<&RunRow> = runs.iter().filter(|r| r.env == env && r.approach == approach).collect();
-            let success: Vec<f64> = rs.iter().map(|r| 100.0 * r.success_rate).collect();
-            Summary {
-                seeds: rs.len(),
-                success: mean_std(&success),
-                budget_used: mean_of(rs.iter().map(|r| r.budget_used_pct)),
-                nodes: mean_of(rs.iter().map(|r| r.mean_nodes)),
-                generated: mean_of(rs.iter().map(|r| r.mean_nodes_generated)),
-                time_s: mean_of(rs.iter().map(|r| r.mean_time_s)),
-                interactions: mean_of(rs.iter().map(|r| r.interactions.map(|x| x as f64))),
-                learn_wall_s: mean_of(rs.iter().map(|r| r.learn_wall_s)),
-                env,
-                approach,
-            }
-        })
-        .collect()
-}
-
-fn opt(x: Option<f64>, digits: usize) -> String {
-    x.map_or("—".into(), |v| format!("{v:.digits$}"))
-}
-
-/// The Markdown table of `cells`.
-pub fn markdown(cells: &[Summary]) -> String {
-    let mut out = String::from(
-        "| environment | approach | seeds | success % | budget used % | nodes expanded | nodes generated | time s | interactions | learning s |\n\
-         |---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-    );
-    for c in cells {
-        let _ = writeln!(
-            out,
-            "| {} | {} | {} | {:.1} ± {:.1} | {} | {} | {} | {} | {} | {} |",
-            c.env,
-            c.approach,
-            c.seeds,
-            c.success.0,
-            c.success.1,
-            opt(c.budget_used, 1),
-            opt(c.nodes, 1),
-            opt(c.generated, 1),
-            opt(c.time_s, 3),
-            opt(c.interactions, 0),
-            opt(c.learn_wall_s, 1)
-        );
-    }
-    out
-}
-
-/// An optional number as a CSV field (empty when absent).
-fn field(x: Option<f64>) -> String {
-    x.map_or(String::new(), |v| v.to_string())
-}
-
-fn summary_csv(cells: &[Summary]) -> String {
-    let header = [
-        "env",
-        "approach",
-        "seeds",
-        "success_mean",
-        "success_std",
-        "budget_used_pct",
-        "nodes_expanded",
-        "nodes_generated",
-        "time_s",
-        "interactions",
-        "learn_wall_s",
-    ];
-    crate::cmd::files::csv_text(
-        &header,
-        cells.iter().map(|c| {
-            vec![
-                c.env.clone(),
-                c.approach.clone(),
-                c.seeds.to_string(),
-                c.success.0.to_string(),
-                c.success.1.to_string(),
-                field(c.budget_used),
-                field(c.nodes),
-                field(c.generated),
-                field(c.time_s),
-                field(c.interactions),
-                field(c.learn_wall_s),
-            ]
-        }),
-    )
-}
-
-fn runs_csv(runs: &[RunRow]) -> String {
-    let header = [
-        "run",
-        "env",
-        "approach",
-        "seed",
-        "num_tasks",
-        "success_rate",
-        "budget_used_pct",
-        "mean_nodes",
-        "mean_nodes_generated",
-        "mean_time_s",
-        "interactions",
-        "iterations",
-        "learn_wall_s",
-        "stop_reason",
-    ];
-    let int = |x: Option<u64>| x.map_or(String::new(), |v| v.to_string());
-    crate::cmd::files::csv_text(
-        &header,
-        runs.iter().map(|r| {
-            vec![
-                r.id.to_string(),
-                r.env.clone(),
-                r.approach.clone(),
-                r.seed.to_string(),
-                r.num_tasks.to_string(),
-                r.success_rate.to_string(),
-                field(r.budget_used_pct),
-                field(r.mean_nodes),
-                field(r.mean_nodes_generated),
-                field(r.mean_time_s),
-                int(r.interactions),
-                int(r.iterations),
-                field(r.learn_wall_s),
-                r.stop_reason.clone().unwrap_or_default(),
-            ]
-        }),
-    )
-}
-
-/// Environments and approaches of `runs`, in the paper's order.
+/// Environments and series of `runs`, in the paper's order.
 fn axes(runs: &[RunRow]) -> (Vec<String>, Vec<String>) {
     let mut envs: Vec<String> = runs.iter().map(|r| r.env.clone()).collect();
     let mut approaches: Vec<String> = runs.iter().map(|r| r.approach.clone()).collect();
     envs.sort_by(|a, b| (rank(&ENVS, a), a).cmp(&(rank(&ENVS, b), b)));
-    approaches.sort_by(|a, b| (rank(&APPROACHES, a), a).cmp(&(rank(&APPROACHES, b), b)));
+    approaches.sort_by(|a, b| series_order(a, b));
     envs.dedup();
     approaches.dedup();
     (envs, approaches)
 }
 
-/// Grouped bars of `value` (mean ± std over seeds); approaches without a value are left out.
+/// Grouped bars of `value` (mean ± std over seeds); series without a value are left out.
 fn bars(runs: &[RunRow], title: &str, y_desc: &str, value: impl Fn(&RunRow) -> Option<f64>) -> Bars {
     let (envs, all) = axes(runs);
     let approaches: Vec<String> =
@@ -229,38 +71,49 @@ fn bars(runs: &[RunRow], title: &str, y_desc: &str, value: impl Fn(&RunRow) -> O
     Bars { title: title.into(), y_desc: y_desc.into(), y_max: 100.0, envs, approaches, values }
 }
 
-/// An environment's learning curves: each approach's mean over seeds per iteration. MAPLE's
+/// One series' curve of `f`: per iteration (ascending, each once) the mean over the seeds
+/// that reached it, ± their std, and how many they were.
+fn line(series: &str, rows: &[&CurveRow], f: &dyn Fn(&CurveRow) -> Option<f64>) -> plots::Line {
+    let mine: Vec<&CurveRow> = rows.iter().copied().filter(|r| r.approach == series).collect();
+    let seeds = mine.iter().map(|r| r.run).collect::<HashSet<_>>().len();
+    let mut its: Vec<u64> = mine.iter().map(|r| r.iteration).collect();
+    its.sort_unstable();
+    its.dedup();
+    let points = its
+        .iter()
+        .filter_map(|&i| {
+            let xs: Vec<f64> = mine.iter().filter(|r| r.iteration == i).filter_map(|r| f(r)).collect();
+            (!xs.is_empty()).then(|| {
+                let (mean, std) = mean_std(&xs);
+                plots::CurvePoint { x: i as f64, mean, std, n: xs.len() }
+            })
+        })
+        .collect();
+    plots::Line { name: series.to_string(), seeds, points }
+}
+
+/// An environment's learning curves: each series' mean over seeds per iteration. MAPLE's
 /// cycles are not learning iterations and are left out.
 fn curves(env: &str, rows: &[CurveRow]) -> Option<Curves> {
-    let rows: Vec<&CurveRow> = rows.iter().filter(|r| r.env == env && r.approach != "maple").collect();
+    let rows: Vec<&CurveRow> =
+        rows.iter().filter(|r| r.env == env && groups::approach_of(&r.approach) != "maple").collect();
     if rows.is_empty() {
         return None;
     }
-    let mut approaches: Vec<&str> = rows.iter().map(|r| r.approach.as_str()).collect();
-    approaches.sort_by_key(|a| (rank(&APPROACHES, a), *a));
-    approaches.dedup();
-    let line = |a: &str, f: &dyn Fn(&CurveRow) -> Option<f64>| {
-        let mut its: Vec<u64> = rows.iter().filter(|r| r.approach == a).map(|r| r.iteration).collect();
-        its.dedup();
-        let pts: Vec<(f64, f64)> = its
-            .iter()
-            .filter_map(|&i| {
-                let xs: Vec<f64> =
-                    rows.iter().filter(|r| r.approach == a && r.iteration == i).filter_map(|r| f(r)).collect();
-                (!xs.is_empty()).then(|| (i as f64, mean_std(&xs).0))
-            })
-            .collect();
-        (a.to_string(), pts)
-    };
-    let panel = |label: &str, f: &dyn Fn(&CurveRow) -> Option<f64>| {
-        (label.to_string(), approaches.iter().map(|a| line(a, f)).filter(|l| !l.1.is_empty()).collect::<Vec<_>>())
+    let mut series: Vec<&str> = rows.iter().map(|r| r.approach.as_str()).collect();
+    series.sort_by(|a, b| series_order(a, b));
+    series.dedup();
+    let panel = |label: &str, scale: plots::Scale, f: &dyn Fn(&CurveRow) -> Option<f64>| plots::Panel {
+        label: label.to_string(),
+        scale,
+        lines: series.iter().map(|a| line(a, &rows, f)).filter(|l| !l.points.is_empty()).collect(),
     };
     Some(Curves {
-        title: format!("{env}: learning curves (mean over seeds)"),
+        title: format!("{env}: learning curves (mean ± std over seeds)"),
         panels: vec![
-            panel("failed plans", &|r| r.failed_plans),
-            panel("training solve rate (%)", &|r| r.solve_rate.map(|x| 100.0 * x)),
-            panel("selected predicates", &|r| r.selected),
+            panel("failed plans", plots::Scale::Count, &|r| r.failed_plans),
+            panel("training solve rate (%)", plots::Scale::Percent, &|r| r.solve_rate.map(|x| 100.0 * x)),
+            panel("selected predicates", plots::Scale::Count, &|r| r.selected),
         ],
     })
 }
@@ -278,12 +131,16 @@ fn figures(dir: &std::path::Path, runs: &[RunRow], rows: &[CurveRow]) -> Result<
     let budget = bars(runs, "Planning budget used", "budget used (%)", |r| r.budget_used_pct);
     if !budget.approaches.is_empty() {
         Figure::Bars(budget).save(dir, "budget_used")?;
-        md.push_str("![Share of the planning budget used on test tasks](budget_used.png)\n\n");
+        md.push_str("![Share of the planning budget used on all test tasks](budget_used.png)\n\n");
     }
     for env in axes(runs).0 {
         if let Some(c) = curves(&env, rows) {
             Figure::Curves(c).save(dir, &format!("learning_{env}"))?;
-            let _ = writeln!(md, "![{env}: learning curves](learning_{env}.png)\n");
+            let _ = writeln!(
+                md,
+                "![{env}: learning curves, mean (line) ± std (band) over the seeds that reached each iteration; \
+                 where fewer seeds remain the line is dashed and marked with their number](learning_{env}.png)\n"
+            );
         }
     }
     Ok(md)
@@ -313,6 +170,25 @@ fn model_pages(dir: &std::path::Path, runs: &[RunRow]) -> String {
     if md.is_empty() { md } else { format!("\n## Learned models\n\n{md}") }
 }
 
+/// The database's runs that `--where` keeps, with their configuration labels; an error when
+/// none is left.
+fn selected(args: &ReportArgs, db: &Db) -> Result<(Vec<RunRow>, HashMap<i64, String>), Exit> {
+    let all = db.runs()?;
+    if all.is_empty() {
+        return Err(Exit::input(format!("{}: the database holds no runs", args.db.display())));
+    }
+    let total = all.len();
+    let runs = groups::filter(all, &args.filter)?;
+    if runs.is_empty() {
+        return Err(Exit::input(format!(
+            "--where {}: none of the {total} runs matches",
+            args.filter.join(" --where ")
+        )));
+    }
+    let labels = groups::labels(&runs, &args.group_by)?;
+    Ok((runs, labels))
+}
+
 pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
     if !args.merge.is_empty() {
         let mut db = Db::open(&args.db)?;
@@ -322,73 +198,39 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
         }
     }
     let db = Db::open_existing(&args.db)?;
-    let runs = db.runs()?;
-    if runs.is_empty() {
-        return Err(Exit::input(format!("{}: the database holds no runs", args.db.display())));
-    }
-    let cells = summarise(&runs);
+    let (runs, labels) = selected(args, &db)?;
+    let label = |r: &RunRow| labels.get(&r.id).cloned().unwrap_or_default();
+    // Rows, seeds and figures go by series: an approach, and its configuration if several.
+    let series: Vec<RunRow> =
+        runs.iter().map(|r| RunRow { approach: groups::series(&r.approach, &label(r)), ..r.clone() }).collect();
+    let cells = summarise(&series);
     let table = markdown(&cells);
     print!("{table}");
+    let configs = runs.iter().map(|r| &r.run_key).collect::<HashSet<_>>().len();
+    if configs > 1 {
+        println!(
+            "report: {configs} configurations (run keys), kept apart and labelled by the settings that differ; \
+             --where KEY=VALUE keeps some, --group-by KEY pools by chosen keys"
+        );
+    }
     if let Some(dir) = &args.out {
         crate::cmd::files::make_out_dir("--out", dir, &["report.md", "summary.csv", "runs.csv"])?;
-        let md = format!(
-            "# Results\n\nFrom `{}`: {} runs. Success is mean ± population std over seeds; budget used, nodes \
-             (expanded by the plan stream) and time are means over the runs' test tasks; interactions are skills \
-             executed in training.\n\n{table}",
-            args.db.display(),
-            runs.len()
-        ) + &seeds::markdown(&runs)
-            + &figures(dir, &runs, &db.curves()?)?
+        let by_id: HashMap<i64, &str> = series.iter().map(|r| (r.id, r.approach.as_str())).collect();
+        let curve_rows: Vec<CurveRow> = db
+            .curves()?
+            .into_iter()
+            .filter_map(|c| Some(CurveRow { approach: by_id.get(&c.run)?.to_string(), ..c }))
+            .collect();
+        let md = format!("# Results\n\nFrom `{}`: {} runs. {AVERAGES}\n\n{table}", args.db.display(), runs.len())
+            + &groups::markdown(&runs)
+            + &seeds::markdown(&series)
+            + &figures(dir, &series, &curve_rows)?
             + &model_pages(dir, &runs);
-        for (name, text) in [("report.md", md), ("summary.csv", summary_csv(&cells)), ("runs.csv", runs_csv(&runs))] {
+        let csv = runs_csv(&runs, &label);
+        for (name, text) in [("report.md", md), ("summary.csv", summary_csv(&cells)), ("runs.csv", csv)] {
             crate::cmd::files::write_atomic(&dir.join(name), &text)?;
         }
         println!("report: {}", dir.join("report.md").display());
     }
     Ok(0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn row(env: &str, approach: &str, seed: u64, rate: f64) -> RunRow {
-        RunRow {
-            id: seed as i64,
-            env: env.into(),
-            approach: approach.into(),
-            seed,
-            num_tasks: 10,
-            success_rate: rate,
-            budget_used_pct: Some(50.0),
-            mean_nodes: None,
-            mean_nodes_generated: None,
-            mean_time_s: Some(0.5),
-            learn_wall_s: None,
-            interactions: Some(100 * seed),
-            iterations: Some(1),
-            stop_reason: None,
-            ..RunRow::default()
-        }
-    }
-
-    #[test]
-    fn cells_follow_the_papers_order_with_mean_and_population_std() {
-        let runs = [
-            row("blocks", "ours", 1, 1.0),
-            row("cover", "oracle", 1, 1.0),
-            row("cover", "ours", 1, 0.5),
-            row("cover", "ours", 2, 1.0),
-        ];
-        let cells = summarise(&runs);
-        let order: Vec<(&str, &str)> = cells.iter().map(|c| (c.env.as_str(), c.approach.as_str())).collect();
-        assert_eq!(order, [("cover", "ours"), ("cover", "oracle"), ("blocks", "ours")]);
-        assert_eq!(cells[0].success, (75.0, 25.0));
-        assert_eq!(cells[0].interactions, Some(150.0));
-        assert_eq!(cells[0].nodes, None);
-        let md = markdown(&cells);
-        assert!(md.contains("| cover | ours | 2 | 75.0 ± 25.0 | 50.0 | — | — | 0.500 | 150 | — |"), "{md}");
-        let text = crate::cmd::files::csv_text(&["a", "b"], [vec!["x,y".to_string(), "say \"hi\"\r".to_string()]]);
-        assert_eq!(text, "a,b\n\"x,y\",\"say \"\"hi\"\"\r\"\n");
-    }
 }

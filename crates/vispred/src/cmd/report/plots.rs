@@ -1,32 +1,43 @@
-//! The report's figures, each as PNG and SVG: grouped bars per environment with error bars
-//! (success, paper Fig. 4 top; planning budget used, Fig. 4 bottom), the same bars faded
-//! under a strip of one dot per seed (success per seed, so that one failed seed shows as a
-//! dot, not only as a wider error bar), and learning curves per environment (failed plans,
-//! solve rate and selected predicates per iteration, appendix Fig. 7). Text is set in DejaVu Sans, bundled, so no system fonts are needed.
+//! The report's figures, each as SVG and as PNG at print resolution (3× the SVG's pixels,
+//! fonts and strokes scaled alike, tagged 288 dpi so that it opens at the SVG's size):
+//! grouped bars per environment with error bars (success, paper Fig. 4 top; planning budget
+//! used, Fig. 4 bottom), the same bars faded under a strip of one dot per seed (so that one
+//! failed seed shows as a dot, not only as a wider error bar), and learning curves per
+//! environment (`curves.rs`). Percentages run from 0 to 100 %, counts have whole-number
+//! ticks, and legends sit beside the plot, where they cover no data. Text is set in DejaVu
+//! Sans, bundled, so no system fonts are needed.
 
 use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+pub use super::curves::{CurvePoint, Curves, Line, Panel, Scale};
 use crate::exit::Exit;
 
-/// Grouped bars: one group per environment, one bar per approach, mean ± std.
+/// How many PNG pixels stand for one SVG pixel.
+pub const PNG_SCALE: f64 = 3.0;
+/// The resolution the PNGs declare: the SVG's 96 px per inch, times [`PNG_SCALE`].
+pub const PNG_DPI: f64 = 96.0 * PNG_SCALE;
+
+/// Grouped bars: one group per environment, one bar per series, mean ± std.
 #[derive(Clone, Debug)]
 pub struct Bars {
     pub title: String,
     pub y_desc: String,
-    /// The y axis runs to this (100 for a percentage) unless a bar is taller.
+    /// The top of the y axis (100 for a percentage): error bars are cut there.
     pub y_max: f64,
     pub envs: Vec<String>,
+    /// The series: approaches, with their configuration when the report holds several.
     pub approaches: Vec<String>,
-    /// `values[e][a]`: (mean, std) of approach `a` in environment `e`, if it ran there.
+    /// `values[e][a]`: (mean, std) of series `a` in environment `e`, if it ran there.
     pub values: Vec<Vec<Option<(f64, f64)>>>,
 }
 
-/// Bars with a strip of dots over them: `points[e][a]` holds, per seed of approach `a` in
+/// Bars with a strip of dots over them: `points[e][a]` holds, per seed of series `a` in
 /// environment `e`, its offset in [-0.5, 0.5) across the bar and its value.
 #[derive(Clone, Debug)]
 pub struct Strip {
@@ -34,19 +45,28 @@ pub struct Strip {
     pub points: Vec<Vec<Vec<(f64, f64)>>>,
 }
 
-/// One approach's line: its name and (x, y) points.
-pub type Line = (String, Vec<(f64, f64)>);
+/// The sizes of one rendering: every length and font size of a figure goes through it, so
+/// the PNG is the SVG enlarged, not the SVG's layout with small text.
+#[derive(Clone, Copy, Debug)]
+pub struct Scaled(pub f64);
 
-/// One environment's learning curves: panels of (y label, lines).
-#[derive(Clone, Debug)]
-pub struct Curves {
-    pub title: String,
-    pub panels: Vec<(String, Vec<Line>)>,
+impl Scaled {
+    pub fn px(self, x: f64) -> i32 {
+        (x * self.0).round() as i32
+    }
+    pub fn u(self, x: f64) -> u32 {
+        (x * self.0).round().max(1.0) as u32
+    }
+    pub fn font(self, size: f64) -> FontDesc<'static> {
+        ("sans-serif", size * self.0).into_font()
+    }
 }
 
-/// A colour per approach, the same in every figure.
-fn colour(approach: &str) -> RGBColor {
-    match approach {
+/// A colour per approach, the same in every figure; a series of an approach's second or
+/// later configuration is that colour darkened or lightened.
+pub fn colour(series: &str, all: &[String]) -> RGBColor {
+    let approach = super::groups::approach_of(series);
+    let base = match approach {
         "ours" => RGBColor(31, 119, 180),
         "oracle" => RGBColor(44, 160, 44),
         "no-invent" => RGBColor(127, 127, 127),
@@ -55,7 +75,12 @@ fn colour(approach: &str) -> RGBColor {
         "vila" => RGBColor(214, 39, 40),
         "maple" => RGBColor(140, 86, 75),
         _ => RGBColor(23, 190, 207),
-    }
+    };
+    let siblings: Vec<&String> = all.iter().filter(|s| super::groups::approach_of(s) == approach).collect();
+    let k = siblings.iter().position(|s| *s == series).unwrap_or(0);
+    let shade = |x: u8, f: f64| if f < 0.0 { (x as f64 * (1.0 + f)) as u8 } else { x + ((255 - x) as f64 * f) as u8 };
+    let f = [0.0, -0.4, 0.45, -0.65, 0.7][k % 5];
+    RGBColor(shade(base.0, f), shade(base.1, f), shade(base.2, f))
 }
 
 /// Registers the bundled font plotters draws text with (once per process).
@@ -72,42 +97,135 @@ pub(crate) fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
-type Chart<'a, DB> =
-    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+/// A linear axis with ticks at given values only (plotters picks its own, fractional ones
+/// on a count axis).
+#[derive(Clone, Debug)]
+pub struct Axis {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
 
-/// The series' legend, boxed, at the upper right.
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, size: u32) -> Result<(), String> {
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", size))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(err)
+impl Ranged for Axis {
+    type ValueType = f64;
+    type FormatOption = DefaultFormatting;
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let t = if self.hi > self.lo { (v - self.lo) / (self.hi - self.lo) } else { 0.5 };
+        limit.0 + ((limit.1 - limit.0) as f64 * t).round() as i32
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        // The ticks are the bold mesh lines; no light lines between them.
+        if hint.weight().allow_light_points() { Vec::new() } else { self.ticks.clone() }
+    }
+}
+
+pub type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<Axis, Axis>>;
+
+/// Whole-number ticks from 0 covering `max`: a step of 1, 2 or 5 × 10^k giving at most
+/// `most` steps; the axis' top and its ticks.
+pub fn count_ticks(max: f64, most: usize) -> (f64, Vec<f64>) {
+    let max = max.max(1.0);
+    let mut step = 1.0;
+    'find: for p in 0..12 {
+        for m in [1.0, 2.0, 5.0] {
+            step = m * 10f64.powi(p);
+            if (max / step).ceil() as usize <= most {
+                break 'find;
+            }
+        }
+    }
+    let top = (max / step).ceil() * step;
+    (top, (0..=((top / step) as usize)).map(|i| i as f64 * step).collect())
+}
+
+/// A percentage axis: 0 to 100 in steps of 20.
+pub fn percent_ticks() -> (f64, Vec<f64>) {
+    (100.0, (0..=5).map(|i| i as f64 * 20.0).collect())
+}
+
+/// An axis over `0..top` with `ticks`.
+pub fn axis(top: f64, ticks: Vec<f64>) -> Axis {
+    Axis { lo: 0.0, hi: top, ticks }
+}
+
+/// The width of a legend of `labels` in font `size`, swatch and padding included.
+fn legend_width<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: Scaled, labels: &[String], size: f64) -> u32 {
+    let style = TextStyle::from(s.font(size));
+    let widest = labels.iter().filter_map(|l| root.estimate_text_size(l, &style).ok()).map(|(w, _)| w).max();
+    widest.unwrap_or(0) + s.u(48.0)
+}
+
+/// A legend entry's swatch: a filled box (bars) or a line (curves).
+#[derive(Clone, Copy)]
+pub enum Swatch {
+    Box,
+    Line,
+}
+
+/// Splits `root` into the plot and, on its right, a column for a legend of `labels`.
+pub fn with_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    s: Scaled,
+    labels: &[String],
+) -> (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>) {
+    let w = root.dim_in_pixel().0;
+    let lw = legend_width(root, s, labels, 14.0).min(w / 2);
+    root.split_horizontally(w - lw)
+}
+
+/// Draws a legend of `(label, colour)` entries into `area` (beside the plot, from its top).
+pub fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    s: Scaled,
+    entries: &[(String, RGBColor)],
+    swatch: Swatch,
+    top: i32,
+) -> Result<(), String> {
+    let style = s.font(14.0).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    for (i, (label, c)) in entries.iter().enumerate() {
+        let y = top + s.px(12.0 + 24.0 * i as f64);
+        let x = s.px(8.0);
+        match swatch {
+            Swatch::Box => area
+                .draw(&Rectangle::new([(x, y - s.px(6.0)), (x + s.px(16.0), y + s.px(6.0))], c.filled()))
+                .map_err(err)?,
+            Swatch::Line => area
+                .draw(&PathElement::new(vec![(x, y), (x + s.px(18.0), y)], c.stroke_width(s.u(2.5))))
+                .map_err(err)?,
+        }
+        area.draw(&Text::new(label.clone(), (x + s.px(26.0), y), style.clone())).map_err(err)?;
+    }
+    Ok(())
 }
 
 /// The bars' chart with its axes drawn.
-fn bar_chart<'a, DB: DrawingBackend + 'a>(root: &'a DrawingArea<DB, Shift>, b: &Bars) -> Result<Chart<'a, DB>, String> {
-    root.fill(&WHITE).map_err(err)?;
+fn bar_chart<'a, DB: DrawingBackend + 'a>(
+    area: &'a DrawingArea<DB, Shift>,
+    s: Scaled,
+    b: &Bars,
+) -> Result<Chart<'a, DB>, String> {
     let n = b.envs.len().max(1) as f64;
-    let top = b.values.iter().flatten().flatten().map(|(m, s)| m + s).fold(b.y_max, f64::max) * 1.22;
-    let mut chart = ChartBuilder::on(root)
-        .caption(&b.title, ("sans-serif", 24))
-        .margin(14)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0f64..n, 0f64..top)
+    let (top, ticks) = if b.y_max == 100.0 { percent_ticks() } else { count_ticks(b.y_max, 6) };
+    let mut chart = ChartBuilder::on(area)
+        .margin(s.u(14.0))
+        .x_label_area_size(s.u(62.0))
+        .y_label_area_size(s.u(64.0))
+        .build_cartesian_2d(axis(n, Vec::new()), axis(top, ticks))
         .map_err(err)?;
     chart
         .configure_mesh()
         .disable_x_mesh()
-        .x_labels(0)
         .y_desc(&b.y_desc)
         .y_label_formatter(&|y| format!("{y:.0}"))
         .x_desc("environment")
-        .axis_desc_style(("sans-serif", 17))
-        .label_style(("sans-serif", 15))
+        .axis_desc_style(s.font(17.0))
+        .label_style(s.font(15.0))
         .draw()
         .map_err(err)?;
     Ok(chart)
@@ -125,119 +243,95 @@ fn pale(c: RGBColor) -> RGBColor {
     RGBColor(up(c.0), up(c.1), up(c.2))
 }
 
-/// Approach `j`'s bars with their error bars (± one std, with caps); faded under a strip.
+/// Series `j`'s bars with their error bars (± one std, with caps, cut at the axis' ends);
+/// faded under a strip.
 fn approach_bars<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
+    s: Scaled,
     b: &Bars,
     j: usize,
     faded: bool,
 ) -> Result<(), String> {
-    let c = colour(&b.approaches[j]);
+    let c = colour(&b.approaches[j], &b.approaches);
     let fill = if faded { pale(c).filled() } else { c.filled() };
     let width = slot(b, 0, j).0;
     let bars: Vec<(f64, f64, f64)> = b
         .values
         .iter()
         .enumerate()
-        .filter_map(|(i, row)| row.get(j).copied().flatten().map(|(m, s)| (slot(b, i, j).1, m, s)))
+        .filter_map(|(i, row)| row.get(j).copied().flatten().map(|(m, sd)| (slot(b, i, j).1, m, sd)))
         .collect();
     chart
-        .draw_series(bars.iter().map(|&(x, m, _)| Rectangle::new([(x, 0.0), (x + width * 0.9, m)], fill)))
-        .map_err(err)?
-        .label(b.approaches[j].as_str())
-        .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
+        .draw_series(bars.iter().map(|&(x, m, _)| Rectangle::new([(x, 0.0), (x + width * 0.9, m.min(b.y_max))], fill)))
+        .map_err(err)?;
     let cap = width * 0.2;
+    let line = BLACK.stroke_width(s.u(1.0));
     chart
-        .draw_series(bars.iter().filter(|b| b.2 > 0.0).flat_map(|&(x, m, s)| {
+        .draw_series(bars.iter().filter(|b| b.2 > 0.0).flat_map(|&(x, m, sd)| {
             let xc = x + width * 0.45;
-            let (lo, hi) = ((m - s).max(0.0), m + s);
+            let (lo, hi) = ((m - sd).max(0.0), (m + sd).min(b.y_max));
             [
-                PathElement::new(vec![(xc, lo), (xc, hi)], BLACK.stroke_width(1)),
-                PathElement::new(vec![(xc - cap, hi), (xc + cap, hi)], BLACK.stroke_width(1)),
-                PathElement::new(vec![(xc - cap, lo), (xc + cap, lo)], BLACK.stroke_width(1)),
+                PathElement::new(vec![(xc, lo), (xc, hi)], line),
+                PathElement::new(vec![(xc - cap, hi), (xc + cap, hi)], line),
+                PathElement::new(vec![(xc - cap, lo), (xc + cap, lo)], line),
             ]
         }))
         .map_err(err)?;
     Ok(())
 }
 
-/// The strip's dots of approach `j`: its colour, outlined, spread across its bar.
-fn approach_dots<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, s: &Strip, j: usize) -> Result<(), String> {
-    let c = colour(&s.bars.approaches[j]);
-    let dots: Vec<(f64, f64)> = s
+/// The strip's dots of series `j`: its colour, outlined, spread across its bar.
+fn approach_dots<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    s: Scaled,
+    st: &Strip,
+    j: usize,
+) -> Result<(), String> {
+    let c = colour(&st.bars.approaches[j], &st.bars.approaches);
+    let dots: Vec<(f64, f64)> = st
         .points
         .iter()
         .enumerate()
         .flat_map(|(i, row)| {
-            let (width, x) = slot(&s.bars, i, j);
+            let (width, x) = slot(&st.bars, i, j);
             row.get(j).into_iter().flatten().map(move |&(off, y)| (x + width * (0.45 + 0.7 * off), y))
         })
         .collect();
+    let r = s.u(4.0);
     chart
         .draw_series(
-            dots.iter().flat_map(|&p| [Circle::new(p, 4, c.filled()), Circle::new(p, 4, BLACK.stroke_width(1))]),
+            dots.iter().flat_map(|&p| [Circle::new(p, r, c.filled()), Circle::new(p, r, BLACK.stroke_width(s.u(1.0)))]),
         )
         .map_err(err)?;
     Ok(())
 }
 
-/// Grouped bars, and the strip's dots over them when there is one.
-fn draw_bars<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, b: &Bars, strip: Option<&Strip>) -> Result<(), String> {
-    let mut chart = bar_chart(root, b)?;
+/// Grouped bars, and the strip's dots over them when there is one; the legend beside them.
+fn draw_bars<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    s: Scaled,
+    b: &Bars,
+    strip: Option<&Strip>,
+) -> Result<(), String> {
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.margin(s.u(8.0), 0, 0, 0).titled(&b.title, s.font(24.0)).map_err(err)?;
+    let (plot, side) = with_legend(&root, s, &b.approaches);
+    let mut chart = bar_chart(&plot, s, b)?;
     for j in 0..b.approaches.len() {
-        approach_bars(&mut chart, b, j, strip.is_some())?;
+        approach_bars(&mut chart, s, b, j, strip.is_some())?;
     }
-    if let Some(s) = strip {
+    if let Some(st) = strip {
         for j in 0..b.approaches.len() {
-            approach_dots(&mut chart, s, j)?;
+            approach_dots(&mut chart, s, st, j)?;
         }
     }
-    let style = ("sans-serif", 17).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+    let style = s.font(17.0).color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top));
     for (i, env) in b.envs.iter().enumerate() {
         let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
-        root.draw(&Text::new(env.clone(), (px, py + 6), style.clone())).map_err(err)?;
+        plot.draw(&Text::new(env.clone(), (px, py + s.px(6.0)), style.clone())).map_err(err)?;
     }
-    legend(&mut chart, 15)?;
-    root.present().map_err(err)
-}
-
-fn draw_curves<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Curves) -> Result<(), String> {
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(&c.title, ("sans-serif", 24)).map_err(err)?;
-    let areas = root.split_evenly((1, c.panels.len().max(1)));
-    for (k, (area, (label, lines))) in areas.iter().zip(&c.panels).enumerate() {
-        let points = lines.iter().flat_map(|(_, p)| p.iter());
-        let (x_max, y_max) = points.fold((1.0f64, 1.0f64), |(x, y), p| (x.max(p.0), y.max(p.1)));
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(56)
-            // Headroom for the legend, which the first panel carries (failed plans fall, so
-            // its upper right is free).
-            .build_cartesian_2d(0f64..x_max, 0f64..y_max * 1.3)
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("iteration")
-            .y_desc(label)
-            .x_labels((x_max as usize + 1).min(12))
-            .x_label_formatter(&|x| format!("{x:.0}"))
-            .axis_desc_style(("sans-serif", 16))
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(err)?;
-        for (approach, pts) in lines {
-            let col = colour(approach);
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)).point_size(3))
-                .map_err(err)?
-                .label(approach.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], col.stroke_width(2)));
-        }
-        if k == 0 {
-            legend(&mut chart, 14)?;
-        }
-    }
+    let entries: Vec<(String, RGBColor)> = b.approaches.iter().map(|a| (a.clone(), colour(a, &b.approaches))).collect();
+    draw_legend(&side, s, &entries, Swatch::Box, s.px(14.0))?;
     root.present().map_err(err)
 }
 
@@ -248,80 +342,94 @@ pub enum Figure {
     Curves(Curves),
 }
 
+/// A rough width of a legend of `labels`, in SVG pixels, before anything is drawn.
+fn legend_guess(labels: &[String]) -> u32 {
+    48 + 8 * labels.iter().map(|l| l.chars().count() as u32).max().unwrap_or(0)
+}
+
 impl Figure {
+    /// The SVG's size in pixels.
     fn size(&self) -> (u32, u32) {
         match self {
-            Figure::Bars(b) | Figure::Strip(Strip { bars: b, .. }) => ((240 + 150 * b.envs.len() as u32).max(640), 460),
-            Figure::Curves(c) => (380 * c.panels.len().max(1) as u32, 380),
+            Figure::Bars(b) | Figure::Strip(Strip { bars: b, .. }) => {
+                ((240 + 150 * b.envs.len() as u32).max(520) + legend_guess(&b.approaches), 460)
+            }
+            Figure::Curves(c) => (340 * c.panels.len().max(1) as u32 + legend_guess(&c.names()), 380),
         }
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: Scaled) -> Result<(), String> {
         match self {
-            Figure::Bars(b) => draw_bars(root, b, None),
-            Figure::Strip(s) => draw_bars(root, &s.bars, Some(s)),
-            Figure::Curves(c) => draw_curves(root, c),
+            Figure::Bars(b) => draw_bars(root, s, b, None),
+            Figure::Strip(st) => draw_bars(root, s, &st.bars, Some(st)),
+            Figure::Curves(c) => super::curves::draw(root, s, c),
         }
     }
 
-    /// Writes `dir/STEM.png` and `dir/STEM.svg`.
+    /// Writes `dir/STEM.svg` and `dir/STEM.png` (at [`PNG_SCALE`] × the SVG's size).
     pub fn save(&self, dir: &Path, stem: &str) -> Result<(), Exit> {
         fonts();
         let (w, h) = self.size();
         let fail = |e: String| Exit::input(format!("cannot draw {stem}: {e}"));
         let mut svg = String::new();
-        self.draw(&SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area()).map_err(fail)?;
+        self.draw(&SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area(), Scaled(1.0)).map_err(fail)?;
         crate::cmd::files::write_atomic(&dir.join(format!("{stem}.svg")), &svg)?;
-        let mut rgb = vec![255u8; (w * h * 3) as usize];
-        self.draw(&BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area()).map_err(fail)?;
+        let s = Scaled(PNG_SCALE);
+        let (pw, ph) = (s.u(w as f64), s.u(h as f64));
+        let mut rgb = vec![255u8; (pw * ph * 3) as usize];
+        self.draw(&BitMapBackend::with_buffer(&mut rgb, (pw, ph)).into_drawing_area(), s).map_err(fail)?;
         let png = dir.join(format!("{stem}.png"));
-        image::RgbImage::from_raw(w, h, rgb)
-            .expect("the buffer has w × h pixels")
-            .save(&png)
+        let image = image::RgbImage::from_raw(pw, ph, rgb).expect("the buffer has w × h pixels");
+        let mut bytes = Vec::new();
+        image
+            .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+            .map_err(|e| Exit::input(format!("cannot write {}: {e}", png.display())))?;
+        std::fs::write(&png, with_dpi(&bytes, PNG_DPI))
             .map_err(|e| Exit::input(format!("cannot write {}: {e}", png.display())))
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn figures_render_with_their_labels() {
-        let dir = std::env::temp_dir().join(format!("vispred-plots-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let bars = Figure::Bars(Bars {
-            title: "Success".into(),
-            y_desc: "success (%)".into(),
-            y_max: 100.0,
-            envs: vec!["cover".into(), "blocks".into()],
-            approaches: vec!["ours".into(), "oracle".into()],
-            values: vec![vec![Some((80.0, 5.0)), Some((100.0, 0.0))], vec![None, Some((90.0, 10.0))]],
-        });
-        bars.save(&dir, "bars").unwrap();
-        let svg = std::fs::read_to_string(dir.join("bars.svg")).unwrap();
-        for text in ["Success", "success (%)", "environment", "cover", "blocks", "ours", "oracle"] {
-            assert!(svg.contains(&format!(">{text}<")) || svg.contains(text), "{text} missing");
+/// The CRC-32 of PNG chunks (ISO 3309, as zlib computes it).
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 == 1 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
         }
-        let png = image::open(dir.join("bars.png")).unwrap().to_rgb8();
-        // Ours' blue is drawn somewhere.
-        assert!(png.pixels().any(|p| p.0 == [31, 119, 180]));
-        let curves = Figure::Curves(Curves {
-            title: "cover".into(),
-            panels: vec![("failed plans".into(), vec![("ours".into(), vec![(0.0, 4.0), (1.0, 0.0)])])],
-        });
-        curves.save(&dir, "curves").unwrap();
-        let Figure::Bars(bars) = bars else { unreachable!() };
-        let strip = Figure::Strip(Strip {
-            points: vec![vec![vec![(-0.3, 70.0), (0.2, 90.0)], vec![(0.0, 100.0)]], vec![vec![], vec![(0.1, 80.0)]]],
-            bars,
-        });
-        strip.save(&dir, "strip").unwrap();
-        let svg = std::fs::read_to_string(dir.join("strip.svg")).unwrap();
-        // Each dot is a filled circle and its outline.
-        assert_eq!(svg.matches("<circle").count(), 8, "{svg}");
-        let png = image::open(dir.join("strip.png")).unwrap().to_rgb8();
-        assert!(png.pixels().any(|p| p.0 == [31, 119, 180]), "ours' dots in full colour over faded bars");
-        assert!(std::fs::read_to_string(dir.join("curves.svg")).unwrap().contains("iteration"));
     }
+    !c
 }
+
+/// `png` with a `pHYs` chunk saying `dpi` after its header, so that viewers and TeX place it
+/// at its print size; the image encoder writes none.
+fn with_dpi(png: &[u8], dpi: f64) -> Vec<u8> {
+    // The signature (8 bytes) and the IHDR chunk (4 + 4 + 13 + 4 bytes) come first.
+    const AFTER_IHDR: usize = 33;
+    if png.len() < AFTER_IHDR || &png[12..16] != b"IHDR" {
+        return png.to_vec();
+    }
+    let per_metre = (dpi / 0.0254).round() as u32;
+    let mut chunk = b"pHYs".to_vec();
+    chunk.extend(per_metre.to_be_bytes());
+    chunk.extend(per_metre.to_be_bytes());
+    chunk.push(1);
+    let mut out = png[..AFTER_IHDR].to_vec();
+    out.extend(9u32.to_be_bytes());
+    out.extend(&chunk);
+    out.extend(crc32(&chunk).to_be_bytes());
+    out.extend(&png[AFTER_IHDR..]);
+    out
+}
+
+/// The resolution a PNG declares in its `pHYs` chunk, in dots per inch.
+#[cfg(test)]
+pub fn png_dpi(png: &[u8]) -> Option<f64> {
+    let at = png.windows(4).position(|w| w == b"pHYs")?;
+    let ppm = u32::from_be_bytes(png.get(at + 4..at + 8)?.try_into().ok()?);
+    (png.get(at + 12) == Some(&1)).then(|| ppm as f64 * 0.0254)
+}
+
+#[cfg(test)]
+#[path = "plots_tests.rs"]
+mod tests;
