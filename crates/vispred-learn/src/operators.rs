@@ -264,9 +264,11 @@ impl Optimistic<'_, '_> {
                 for f in self.inputs.data.failures().filter(|f| f.skill.name == c.hla.skill) {
                     v.push((f.state, abs.of(f.state).to_vec(), f.skill.args.clone()));
                 }
+                // A sibling's segment this HLA would predict right is no evidence against
+                // applying it there (docs/design.md §6.3).
                 for (j, other) in clusters.iter().enumerate() {
                     if j != k && other.hla.skill == c.hla.skill {
-                        for (s, _) in &other.members {
+                        for (s, _) in other.members.iter().filter(|(s, _)| !c.hla.predicts(&segs[*s])) {
                             v.push((segs[*s].state, segs[*s].init.to_vec(), segs[*s].skill.args.clone()));
                         }
                     }

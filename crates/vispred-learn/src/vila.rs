@@ -220,7 +220,7 @@ mod tests {
     #[test]
     fn reads_the_lines_after_plan() {
         let (skills, state) = world();
-        let reply = "The red block is on the table.\nPlan:\nPick(robot1:robot, block3:block)\nStack(robot1:robot, block4:block)[0.5]\n";
+        let reply = "The red block is on the table.\nPlan:\nPick(robby:robot, block0:block)\nStack(robby:robot, block1:block)[0.5]\n";
         let plan = parse_vila_plan(reply, &skills, &state).unwrap();
         assert_eq!(plan.len(), 2);
         assert_eq!(plan[0].name, "Pick");
@@ -233,12 +233,12 @@ mod tests {
         let cases = [
             ("no plan here", "no `Plan:` line"),
             ("Plan:\n", "empty"),
-            ("Plan:\nFly(robot1:robot)", "unknown skill `Fly`"),
-            ("Plan:\nPick(robot1:robot)", "takes 2 argument(s), got 1"),
-            ("Plan:\nPick(robot1:robot, block9:block)", "no object `block9`"),
-            ("Plan:\nPick(robot1:block, block3:block)", "`robot1` is a robot, not a block"),
-            ("Plan:\nPick(block3:block, robot1:robot)", "argument 1 of `Pick` must be a robot"),
-            ("Plan:\nPick(robot1, robot1)", "must be a block"),
+            ("Plan:\nFly(robby:robot)", "unknown skill `Fly`"),
+            ("Plan:\nPick(robby:robot)", "takes 2 argument(s), got 1"),
+            ("Plan:\nPick(robby:robot, block9:block)", "no object `block9`"),
+            ("Plan:\nPick(robby:block, block0:block)", "`robby` is a robot, not a block"),
+            ("Plan:\nPick(block0:block, robby:robot)", "argument 1 of `Pick` must be a robot"),
+            ("Plan:\nPick(robby, robby)", "must be a block"),
         ];
         for (reply, want) in cases {
             let e = parse_vila_plan(reply, &skills, &state).unwrap_err();

@@ -328,6 +328,36 @@ impl LearnedHla {
         rec(0, self, plan, objects, cur, holds, &ground)
     }
 
+    /// Whether this HLA, bound by the segment's skill arguments, predicts the segment's
+    /// outcome: the atoms it would add or delete that change anything are exactly the
+    /// segment's. An effect over a variable the skill does not bind cannot be checked, so it
+    /// predicts nothing.
+    pub fn predicts(&self, seg: &Segment) -> bool {
+        let Some(fixed) = self.fixed(&seg.skill.args) else { return false };
+        let ground = |a: &LAtom| -> Option<GroundAtom> {
+            let mut ids = [ObjectId(0); vispred_core::MAX_ARITY];
+            for (slot, &v) in ids.iter_mut().zip(a.args.iter()) {
+                *slot = fixed[v as usize]?;
+            }
+            Some(GroundAtom::new(a.pred, &ids[..a.args.len()]))
+        };
+        let (Some(add), Some(del)) = (
+            self.add.iter().map(ground).collect::<Option<Vec<_>>>(),
+            self.del.iter().map(ground).collect::<Option<Vec<_>>>(),
+        ) else {
+            return false;
+        };
+        let holds = |a: &GroundAtom| seg.init.binary_search(a).is_ok();
+        let mut added: Vec<GroundAtom> = add.iter().filter(|a| !holds(a)).copied().collect();
+        let mut deleted: Vec<GroundAtom> = del.iter().filter(|d| holds(d) && !add.contains(d)).copied().collect();
+        let (mut seen_add, mut seen_del) = (seg.add.clone(), seg.del.clone());
+        for v in [&mut added, &mut deleted, &mut seen_add, &mut seen_del] {
+            v.sort_unstable();
+            v.dedup();
+        }
+        added == seen_add && deleted == seen_del
+    }
+
     /// A readable one-line form, for logs.
     pub fn describe(&self, preds: &PredicateTable, types: &TypeTable) -> String {
         let list = |xs: &[LAtom]| xs.iter().map(|a| self.atom_text(a, preds, types)).collect::<Vec<_>>().join(", ");
@@ -383,4 +413,67 @@ pub struct Segment {
     pub del: Vec<GroundAtom>,
     /// The dataset state before the skill (for negatives and reports).
     pub state: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HELD: PredicateId = PredicateId(0);
+    const COVERS: PredicateId = PredicateId(1);
+    const FAR_RIGHT: PredicateId = PredicateId(2);
+
+    fn atom(p: PredicateId, args: &[u32]) -> GroundAtom {
+        GroundAtom::new(p, &args.iter().map(|&o| ObjectId(o)).collect::<Vec<_>>())
+    }
+
+    /// Place(?b0, ?t1) learned where the target was far right: it deletes `FarRight(?t1)`.
+    fn place() -> LearnedHla {
+        let l = |p: PredicateId, v: &[u16]| LAtom { pred: p, args: v.into() };
+        LearnedHla {
+            skill: "Place".into(),
+            params: vec![TypeId(0), TypeId(1)],
+            skill_args: vec![0, 1],
+            pre: vec![l(HELD, &[0]), l(FAR_RIGHT, &[1])],
+            add: vec![l(COVERS, &[0, 1])],
+            del: vec![l(HELD, &[0]), l(FAR_RIGHT, &[1])],
+        }
+    }
+
+    fn segment(init: Vec<GroundAtom>, add: Vec<GroundAtom>, del: Vec<GroundAtom>) -> Segment {
+        let mut init = init;
+        init.sort_unstable();
+        Segment {
+            skill: std::sync::Arc::new(GroundSkill::new("Place", &[ObjectId(5), ObjectId(7)])),
+            init: init.into(),
+            add,
+            del,
+            state: 0,
+        }
+    }
+
+    /// A placement on a target that was not far right changes what the HLA says except the
+    /// delete of an atom that was false: the HLA predicts it. One that left the block held
+    /// does not match.
+    #[test]
+    fn an_hla_predicts_a_segment_whose_changes_it_makes_up_to_no_ops() {
+        let h = place();
+        let elsewhere = segment(vec![atom(HELD, &[5])], vec![atom(COVERS, &[5, 7])], vec![atom(HELD, &[5])]);
+        assert!(h.predicts(&elsewhere));
+        let kept = segment(vec![atom(HELD, &[5])], vec![atom(COVERS, &[5, 7])], vec![]);
+        assert!(!h.predicts(&kept));
+        let far =
+            segment(vec![atom(HELD, &[5]), atom(FAR_RIGHT, &[7])], vec![atom(COVERS, &[5, 7])], vec![atom(HELD, &[5])]);
+        assert!(!h.predicts(&far), "FarRight(t) held and stayed: the HLA would delete it");
+    }
+
+    /// An effect over a variable the skill does not bind cannot be checked.
+    #[test]
+    fn an_effect_over_an_unbound_variable_predicts_nothing() {
+        let mut h = place();
+        h.params.push(TypeId(0));
+        h.add = vec![LAtom { pred: COVERS, args: vec![2, 1].into() }];
+        let seg = segment(vec![atom(HELD, &[5])], vec![atom(COVERS, &[5, 7])], vec![atom(HELD, &[5])]);
+        assert!(!h.predicts(&seg));
+    }
 }

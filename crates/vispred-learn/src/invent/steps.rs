@@ -327,6 +327,10 @@ impl Invention<'_> {
         let (ranked, eligible) = self.ranked_candidates(strategy);
         let kind = self.score_kind();
         tracing::debug!(iteration = ite, ?kind, ranked = ranked.len(), eligible, "selection");
+        if tracing::enabled!(tracing::Level::TRACE) {
+            let names: Vec<&str> = ranked.iter().map(|&c| self.pool.get(c).name.as_str()).collect();
+            tracing::trace!(iteration = ite, ?names, "candidates entering selection, best ranked first");
+        }
         let mut scorer = Scorer::new(&self.data, &self.truths, &self.pool, kind, self.cfg.select.clone())
             .keeping_top(self.cfg.trace_top.max(2));
         let sel = select(&mut scorer, &self.model.given, &ranked);

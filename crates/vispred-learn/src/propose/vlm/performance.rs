@@ -227,7 +227,7 @@ fn render(
 }
 
 /// The examples of `classified` (each record with whether the model accepts it), ground
-/// skills written with the objects' image labels (`Pick(robot0, block3)`); a successful run's
+/// skills written with the objects' image labels (`Pick(robby, block0)`, the objects' names); a successful run's
 /// next state is its transition's after.
 pub fn examples(data: &Dataset, classified: &[(Record, bool)]) -> Vec<Example> {
     let mut transitions = data.transitions().peekable();
@@ -417,13 +417,13 @@ mod tests {
         let (data, classified) = world();
         let e = examples(&data, &classified);
         assert_eq!(e.len(), 2);
-        assert_eq!(e[0].key, "Pick(robot0, block3)");
+        assert_eq!(e[0].key, "Pick(robby, cube)");
         assert_eq!((e[0].positive, e[0].next), (true, Some(1)));
         assert_eq!((e[1].positive, e[1].next, e[1].accepted), (false, None, true));
         let plain = state_dict(data.state(0), false);
-        assert_eq!(plain, r#"{"robot0": {"type": "robot"}, "block3": {"type": "block"}}"#);
+        assert_eq!(plain, r#"{"robby": {"type": "robot"}, "cube": {"type": "block"}}"#);
         let full = state_dict(data.state(0), true);
-        assert_eq!(full, r#"{"robot0": {"type": "robot", "fingers": 0.04}, "block3": {"type": "block", "z": 0.1}}"#);
+        assert_eq!(full, r#"{"robby": {"type": "robot", "fingers": 0.04}, "cube": {"type": "block", "z": 0.1}}"#);
         assert!(!full.contains("colour"), "hidden features never appear");
     }
 
