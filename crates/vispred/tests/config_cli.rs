@@ -35,7 +35,10 @@ fn a_config_file_sets_a_run_and_its_resolved_copy_reproduces_it() {
     assert_eq!(r["learning"]["iterations"], 1, "learn.iterations");
     let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(resolved.contains("plan.budget = 2  # --set"), "{resolved}");
-    assert!(resolved.contains("env.test_objects = [2]"), "only Cover's table applies: {resolved}");
+    assert!(
+        resolved.contains("[env.cover]") && resolved.contains("\ntest_objects = [2]  # "),
+        "only Cover's table applies: {resolved}"
+    );
     assert!(!resolved.contains("[9]"), "{resolved}");
     // The resolved file alone gives the same run.
     let again = temp_dir("config-again");

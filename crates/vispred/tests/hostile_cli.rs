@@ -221,11 +221,13 @@ fn out_must_be_new_empty_or_a_run_directory() {
     let file = project.join("notes.txt");
     let o = vispred(&["eval", "--env", "cover", "--approach", "oracle", "--out", file.to_str().unwrap()], &cache);
     refused(&o, "exists and is not a directory");
-    // A run directory vispred made is taken again (`--resume` and reruns need that).
+    // A run directory vispred made is taken again only when told to (`--force`; learn also
+    // `--resume`): a finished run is never silently replaced.
     let run = temp_dir("run");
     let r = run.to_str().unwrap();
-    for _ in 0..2 {
-        let o = vispred(&["eval", "--env", "cover", "--approach", "oracle", "--num-tasks", "1", "--out", r], &cache);
-        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let eval = ["eval", "--env", "cover", "--approach", "oracle", "--num-tasks", "1", "--out", r];
+    for (extra, code) in [(None, 0), (None, 2), (Some("--force"), 0)] {
+        let o = vispred(&[&eval[..], extra.as_slice()].concat(), &cache);
+        assert_eq!(o.status.code(), Some(code), "{}", text(&o));
     }
 }

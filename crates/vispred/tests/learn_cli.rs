@@ -44,7 +44,8 @@ fn learn_on_cover_writes_a_model_that_plans_and_is_deterministic() {
     let o = learn("cover", &run, &cache, &[]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let t = text(&o);
-    assert!(t.contains("iteration  1"), "{t}");
+    // The iteration table: a header, then a row per iteration.
+    assert!(t.contains("iter  solve %") && t.lines().any(|l| l.trim_start().starts_with("1 ")), "{t}");
     assert!(String::from_utf8_lossy(&o.stdout).lines().last().unwrap().starts_with("results: "));
     let r = json(&run.join("results.json"));
     for key in ["env", "approach", "seed", "success_rate", "num_tasks", "tasks", "model"] {

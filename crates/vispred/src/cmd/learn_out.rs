@@ -224,7 +224,7 @@ mod tests {
     fn actions_are_one_line_each_with_skill_preconditions_and_effects() {
         let pddl = "(define (domain d)\n  (:action Pick0\n    :parameters (?b0 - block)\n    :precondition (and)\n    \
                     :effect (and (H ?b0)))\n  ;; vispred: skill Place ?b0 ?t1\n  (:action Place1\n    :parameters (?b0 - \
-                    block ?t1 - target)\n    :precondition (and (H ?b0))\n    :effect (and (C ?b0 ?t1) (not (H ?b0)))))\n)\n";
+                    block ?t1 - target)\n    :precondition (and (H ?b0))\n    :effect (and (C ?b0 ?t1) (not (H ?b0))))\n)\n";
         assert_eq!(
             hla_lines(pddl),
             [

@@ -102,11 +102,12 @@ fn holds(dir: &Path) -> String {
     }
 }
 
-/// Whether `dir` holds what a run made: results, a checkpoint or a model. An attempt that
-/// failed before it learned anything (a mistyped setting) left only its `config.toml` and
-/// `log.txt`, which the next attempt may replace; so does a sweep's lock.
+/// Whether `dir` holds what a run made: results, or a checkpoint of learning. An attempt
+/// that failed before either (a mistyped setting, an evaluation that could not start) left
+/// only files the next attempt writes again, so that one may replace them; so does a
+/// sweep's lock.
 fn has_run(dir: &Path) -> bool {
-    ["results.json", "checkpoint.json", "model"].iter().any(|f| dir.join(f).exists())
+    ["results.json", "checkpoint.json"].iter().any(|f| dir.join(f).exists())
 }
 
 /// The files and folders a run writes into its directory, which `--force` removes. The
@@ -145,10 +146,13 @@ fn claim(dir: &Path, reuse: Reuse, this: &RunFacts) -> Result<(), Exit> {
 fn reuse_run(dir: &Path, reuse: Reuse, this: &RunFacts) -> Result<(), Exit> {
     let shown = dir.display();
     match reuse {
-        Reuse::Refuse => Err(Exit::input(format!(
-            "--out {shown} holds {}; give --resume to continue it, --force to replace it, or another --out",
-            holds(dir)
-        ))),
+        Reuse::Refuse => {
+            let resume = if this.command == "learn" { "--resume to continue it, " } else { "" };
+            Err(Exit::input(format!(
+                "--out {shown} holds {}; give {resume}--force to replace it, or another --out",
+                holds(dir)
+            )))
+        }
         Reuse::Resume => match RunFacts::read(dir) {
             Some(f) if (&f.env, &f.approach, &f.seed) != (&this.env, &this.approach, &this.seed) => {
                 Err(Exit::input(format!(

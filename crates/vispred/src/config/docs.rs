@@ -83,6 +83,9 @@ pub fn set_help(groups: &[&str]) -> String {
          with its type, range, default and meaning (as docs/settings.md does), `vispred envs describe ENV`\n\
          the environment's own (env.*). The keys, with their defaults:\n",
     );
+    // The tables in the order of the settings table, as `vispred config keys` lists them.
+    let mut groups = groups.to_vec();
+    groups.sort_by_key(|g| KEYS.iter().position(|k| k.name.split('.').next() == Some(g)));
     for g in groups {
         let prefix = format!("{g}.");
         let items: Vec<String> = KEYS
