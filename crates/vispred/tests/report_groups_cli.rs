@@ -100,3 +100,30 @@ fn two_configurations_in_one_database_are_two_rows_and_a_run_stored_twice_is_one
     let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
     assert!(csv.lines().next().unwrap().contains(",run_key,configuration,"), "{csv}");
 }
+
+#[test]
+fn eval_says_what_its_means_are_over_and_a_mean_of_no_solved_task_is_not_zero() {
+    // Coffee without invented predicates solves no test task, yet expands nodes on each.
+    let dir = temp_dir("eval-means");
+    let out = dir.join("run");
+    let args =
+        ["eval", "--env", "coffee", "--approach", "no-invent", "--num-tasks", "2", "--out", out.to_str().unwrap()];
+    let o = vispred(&args, &dir.join("cache"));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(stdout.contains("| mean nodes (solved) | mean nodes (all tasks) |"), "{stdout}");
+    let row = stdout.lines().find(|l| l.starts_with("| coffee | no-invent |")).unwrap_or_else(|| panic!("{stdout}"));
+    let cells: Vec<&str> = row.split(" | ").collect();
+    assert_eq!(cells[4], "0/2", "{row}");
+    assert_eq!(cells[7], "—", "no solved task: no mean over solved tasks, not 0.0: {row}");
+    assert!(cells[8].parse::<f64>().unwrap() > 0.0, "the mean over all tasks counts their nodes: {row}");
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert!(results["mean_nodes_solved"].is_null() && results["mean_time_s_solved"].is_null(), "{results}");
+    let per_task: Vec<f64> =
+        results["tasks"].as_array().unwrap().iter().map(|t| t["nodes"].as_f64().unwrap()).collect();
+    let all = results["mean_nodes_all"].as_f64().unwrap();
+    assert_eq!(all, per_task.iter().sum::<f64>() / per_task.len() as f64);
+    assert!(results["averaged_over"].as_str().unwrap().contains("*_solved: the solved test tasks"), "{results}");
+    assert!(results.get("mean_nodes").is_none(), "no field leaves its average unnamed");
+}

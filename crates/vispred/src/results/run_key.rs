@@ -51,7 +51,8 @@ pub fn is_known(key: &str) -> bool {
 /// An environment's own settings (`env.*`) at their defaults, as values print; none for an
 /// unknown environment. Made once per environment and process.
 fn env_defaults(env: &str) -> Vec<(String, String)> {
-    static MEMO: std::sync::Mutex<Vec<(String, Vec<(String, String)>)>> = std::sync::Mutex::new(Vec::new());
+    type Settings = Vec<(String, String)>;
+    static MEMO: std::sync::Mutex<Vec<(String, Settings)>> = std::sync::Mutex::new(Vec::new());
     let mut memo = MEMO.lock().unwrap_or_else(|e| e.into_inner());
     if let Some((_, d)) = memo.iter().find(|(e, _)| e == env) {
         return d.clone();

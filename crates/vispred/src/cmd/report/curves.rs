@@ -131,7 +131,7 @@ fn draw_line<'a, DB: DrawingBackend + 'a>(
         if let Some(next) = pts.get(k + 1).filter(|nx| !(full(q) && full(nx))) {
             let step = [(q.x, q.mean), (next.x, next.mean)];
             chart
-                .draw_series(DashedLineSeries::new(step, s.u(5.0), s.u(4.0), col.stroke_width(s.u(2.0)).into()))
+                .draw_series(DashedLineSeries::new(step, s.u(5.0), s.u(4.0), col.stroke_width(s.u(2.0))))
                 .map_err(err)?;
         }
     }

@@ -223,7 +223,6 @@ fn bar_chart<'a, DB: DrawingBackend + 'a>(
         .disable_x_mesh()
         .y_desc(&b.y_desc)
         .y_label_formatter(&|y| format!("{y:.0}"))
-        .x_desc("environment")
         .axis_desc_style(s.font(17.0))
         .label_style(s.font(15.0))
         .draw()
@@ -330,6 +329,11 @@ fn draw_bars<DB: DrawingBackend>(
         let (px, py) = chart.backend_coord(&(i as f64 + 0.5, 0.0));
         plot.draw(&Text::new(env.clone(), (px, py + s.px(6.0)), style.clone())).map_err(err)?;
     }
+    // The axis' name, drawn here rather than by plotters, which would set it over the
+    // environments' names.
+    let (left, bottom) = chart.backend_coord(&(0.0, 0.0));
+    let (right, _) = chart.backend_coord(&(b.envs.len().max(1) as f64, 0.0));
+    plot.draw(&Text::new("environment", ((left + right) / 2, bottom + s.px(32.0)), style.clone())).map_err(err)?;
     let entries: Vec<(String, RGBColor)> = b.approaches.iter().map(|a| (a.clone(), colour(a, &b.approaches))).collect();
     draw_legend(&side, s, &entries, Swatch::Box, s.px(14.0))?;
     root.present().map_err(err)
@@ -427,7 +431,7 @@ fn with_dpi(png: &[u8], dpi: f64) -> Vec<u8> {
 pub fn png_dpi(png: &[u8]) -> Option<f64> {
     let at = png.windows(4).position(|w| w == b"pHYs")?;
     let ppm = u32::from_be_bytes(png.get(at + 4..at + 8)?.try_into().ok()?);
-    (png.get(at + 12) == Some(&1)).then(|| ppm as f64 * 0.0254)
+    (png.get(at + 12) == Some(&1)).then_some(ppm as f64 * 0.0254)
 }
 
 #[cfg(test)]
