@@ -55,14 +55,14 @@ fn gripper_closed_holding_block0() {
     let s = state(2, &[("robby", "fingers", 0.0), ("jug0", "rot", 0.05), ("block0", "x", 0.5), ("block1", "x", 0.55)]);
     let (set, preds) = paper_set();
     let table = [
-        ("robot1 is holding block3", true),
-        ("robot1 is holding block4", false),
-        ("robot1 is gripping block3.", true),
-        ("robot1 is gripping block4.", false),
-        ("block3 is black.", true),
-        ("block4 is black.", false),
-        ("robot1 is holding jug7", false),
-        ("jug7 is placed inside coffee_machine8.", true),
+        ("robby is holding block0", true),
+        ("robby is holding block1", false),
+        ("robby is gripping block0.", true),
+        ("robby is gripping block1.", false),
+        ("block0 is black.", true),
+        ("block1 is black.", false),
+        ("robby is holding jug0", false),
+        ("jug0 is placed inside machine.", true),
     ];
     let e = evaluate(&s, &set, &table);
     assert!(e.errors.is_empty(), "{:?}", e.errors);
@@ -80,7 +80,7 @@ fn gripper_closed_holding_block0() {
     assert_eq!(h("Near", &["block0", "block0"]), Some(false));
     // JugInMachine needs RobotHolding's assertion answered before it reaches its own.
     assert_eq!(e.rounds, 3);
-    let jim = e.queries.iter().find(|q| q.query.text.starts_with("jug7 is placed")).unwrap();
+    let jim = e.queries.iter().find(|q| q.query.text.starts_with("jug0 is placed")).unwrap();
     assert_eq!(jim.query.objects, vec![id(&s, "jug0"), id(&s, "machine")]);
 }
 
@@ -88,7 +88,7 @@ fn gripper_closed_holding_block0() {
 fn gripper_open_needs_no_assertions_for_holding() {
     let s = state(1, &[("robby", "fingers", 1.0), ("jug0", "rot", -0.8)]);
     let (set, preds) = paper_set();
-    let e = evaluate(&s, &set, &[("block3 is black.", false), ("jug7 is placed inside coffee_machine8.", false)]);
+    let e = evaluate(&s, &set, &[("block0 is black.", false), ("jug0 is placed inside machine.", false)]);
     assert!(e.errors.is_empty(), "{:?}", e.errors);
     let h = |p, a: &[&str]| holds(&e, &preds, &s, p, a);
     assert_eq!(h("GripperOpen", &["robby"]), Some(true));
@@ -97,7 +97,7 @@ fn gripper_open_needs_no_assertions_for_holding() {
     assert_eq!(h("JugTilted", &["jug0"]), Some(true));
     assert_eq!(h("JugInMachine", &["jug0", "machine"]), Some(false));
     let texts: Vec<&str> = e.queries.iter().map(|q| q.query.text.as_str()).collect();
-    assert_eq!(texts, vec!["block3 is black.", "jug7 is placed inside coffee_machine8."]);
+    assert_eq!(texts, vec!["block0 is black.", "jug0 is placed inside machine."]);
 }
 
 #[test]
@@ -150,8 +150,8 @@ def holds(state: State, objects: List[Object]) -> bool:
     ok = ok and round(0.123456, 3) == 0.123 and pow(2, 10) == 1024 and pow(2, -1) == 0.5
     ok = ok and math.isclose(2 ** 0.5, math.sqrt(2)) and pow(3, 4, 5) == 1 and math.floor(-1.5) == -2
     ok = ok and math.isclose(math.hypot(3, 4), 5.0) and math.pi > 3.14
-    ok = ok and objects[0].name == 'robby' and objects[0].id_name == 'robot1' and objects[0].id == 1
-    ok = ok and f'{blocks[2]}' == 'block5' and blocks[0] in blocks and blocks[0] != blocks[1]
+    ok = ok and objects[0].name == 'robby' and objects[0].id_name == 'robby' and objects[0].id == 1
+    ok = ok and f'{blocks[2]}' == 'block2' and blocks[0] in blocks and blocks[0] != blocks[1]
     ok = ok and len({b: 1 for b in blocks}) == 3 and max(blocks, key=lambda b: state.get(b, 'x')) == blocks[2]
     ok = ok and annotated(set(blocks), {'x': 1.0}, state.crop_to_objects(blocks), _block_type, blocks[0], state)
     return ok and abs(-2) == 2 and type(pow(10, 40)) == 'float'
@@ -177,7 +177,7 @@ fn negations_are_decided_after_their_bodies() {
     set.add_negation(not_h, "NOT-Holding", h).unwrap_err();
     set.add_program(h, Arc::clone(&holding)).unwrap();
     set.add_negation(not_h, "NOT-Holding", h).unwrap();
-    let e = evaluate(&s, &set, &[("robot1 is holding block3", true)]);
+    let e = evaluate(&s, &set, &[("robby is holding block0", true)]);
     eprintln!("{:?}", e.errors);
     let robby = id(&s, "robby");
     assert_eq!(e.truth(&GroundAtom::new(not_h, &[robby, id(&s, "block0")])), Some(false));
@@ -186,7 +186,7 @@ fn negations_are_decided_after_their_bodies() {
     let errs: Vec<String> = e.errors.iter().map(|e| e.to_string()).collect();
     assert_eq!(errs.len(), 2, "{errs:?}");
     assert!(
-        errs[0].starts_with("Holding(robby, block1): assertion `robot1 is holding block4` could not be answered"),
+        errs[0].starts_with("Holding(robby, block1): assertion `robby is holding block1` could not be answered"),
         "{errs:?}"
     );
     assert!(errs[1].starts_with("NOT-Holding(robby, block1): the negated predicate Holding failed"), "{errs:?}");

@@ -93,7 +93,7 @@ fn predicate_eval_prints_atoms_assertions_and_answers() {
         assert_eq!(o.status.code(), Some(0), "{}", err(&o));
         let t = out(&o);
         assert!(t.contains("assertions asked (3, 1 request(s) to simulated perception"), "{t}");
-        assert!(t.contains("\"block3 is green\"") && (t.contains("-> true") || t.contains("-> false")), "{t}");
+        assert!(t.contains("\"block0 is green\"") && (t.contains("-> true") || t.contains("-> false")), "{t}");
         greens += t.lines().filter(|l| l.trim_start().starts_with("(IsGreen")).count();
     }
     assert!((1..9).contains(&greens), "light blocks are green, heavy ones are not: {greens} of 9");
@@ -210,6 +210,8 @@ fn eval_takes_perception_profiles_and_records_them() {
             format!("plan.protocol={protocol}"),
             "--out".into(),
             run.to_str().unwrap().to_string(),
+            // One run directory for every case: each replaces the one before.
+            "--force".into(),
         ]
     };
     let run_with = |profile: &str, protocol: &str| {

@@ -17,7 +17,7 @@ pub fn types() -> Arc<TypeTable> {
     Arc::new(t)
 }
 
-/// `robby` (robot1), `block0..` (block3, block4, ...), `jug0` (jug7), `machine` (coffee_machine8).
+/// `robby`, `block0..`, `jug0`, `machine` (ids 1, 3.., 7, 8; labels and questions use the names).
 pub fn objects(types: &TypeTable, blocks: usize) -> Arc<Objects> {
     let mut o = Objects::new();
     o.add("robby", types.get("robot").unwrap(), 1).unwrap();
