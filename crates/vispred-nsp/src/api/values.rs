@@ -27,7 +27,7 @@ pub(crate) struct ObjectInfo {
     pub type_name: Arc<str>,
 }
 
-/// An object: `.name`, `.id_name` (`block3`, the label drawn on the image), `.id`, `.type`.
+/// An object: `.name`, `.id_name` (`block0`, the label drawn on the image: the name), `.id`, `.type`.
 /// Its string form is the `id_name`, so `f"{block} is red"` names it as the image does.
 #[derive(Debug, ProvidesStaticType, NoSerialize, Allocative, StarlarkPagablePanic)]
 pub(crate) struct ObjectValue(#[allocative(skip)] pub Arc<ObjectInfo>);
