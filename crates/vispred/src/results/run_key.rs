@@ -2,6 +2,7 @@
 //! (every setting of its `config.toml` resolved over its environment's defaults, kept where it
 //! differs from them, and what the run used that is not a setting: test tasks, perception,
 //! profile, proposer, VLM), one `key=value` line each, sorted; and the run key, their hash.
+//! `maple.*` settings count for MAPLE runs only, the one approach that reads them.
 //! The seed, the environment, the approach and every path a run writes to are not part of
 //! it, so that two seeds of one configuration share a key and a rerun elsewhere is the same run.
 
@@ -16,6 +17,10 @@ pub const FACTS: [&str; 5] = ["num_tasks", "perception", "perception_profile", "
 pub fn run_settings(config_toml: &str, env: &str, results: &Value) -> String {
     let written = flatten(config_toml, env);
     let mut lines = resolved(&written, env).unwrap_or(written);
+    // Only MAPLE reads `maple.*`: another approach's run with other MAPLE settings is the same run.
+    if results["approach"].as_str() != Some("maple") {
+        lines.retain(|(k, _)| !k.starts_with("maple."));
+    }
     lines.extend(facts(config_toml, results));
     lines.sort();
     lines.dedup();

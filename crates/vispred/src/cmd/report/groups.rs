@@ -1,8 +1,9 @@
 //! Which configuration each run of a report belongs to, so that no row or figure pools runs
 //! made with different settings: runs are kept apart by their run key (the settings that
-//! decide their results, `results::run_key`), or by the values of `--group-by` keys; when a
-//! report holds more than one configuration, each row is labelled with the settings in which
-//! it differs from the others of its environment. `--where KEY=VALUE` keeps only some runs.
+//! decide their results, `results::run_key`), or by the values of `--group-by` keys; where an
+//! environment × approach holds more than one configuration, each of its rows is labelled
+//! with the settings in which it differs from the others, and the report's configurations
+//! section says which rows ran which configuration. `--where KEY=VALUE` keeps only some runs.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt::Write as _;
@@ -82,28 +83,28 @@ fn representatives<'a>(runs: impl Iterator<Item = &'a RunRow>) -> Vec<&'a RunRow
     by_key.into_values().collect()
 }
 
-/// Each run's configuration label, by run id: empty when the report holds one configuration
-/// (and no `--group-by`); else the settings in which its configuration differs from the
-/// others of its environment (or, alone in it, from all others), or the `--group-by` keys'
-/// values, with the settings that differ between the runs a row pools.
+/// Each run's configuration label, by run id: empty where its environment × approach holds
+/// one configuration (and no `--group-by`); else the settings in which its configuration
+/// differs from the others of its environment × approach, or the `--group-by` keys' values,
+/// with the settings that differ between the runs a row pools.
 pub fn labels(runs: &[RunRow], group_by: &[String]) -> Result<HashMap<i64, String>, Exit> {
     for k in group_by {
         check_key("--group-by", k)?;
     }
-    let all = representatives(runs.iter());
-    if group_by.is_empty() && all.len() <= 1 {
-        return Ok(runs.iter().map(|r| (r.id, String::new())).collect());
-    }
     let mut out = HashMap::new();
     if group_by.is_empty() {
-        let mut per_env: HashMap<&str, Vec<String>> = HashMap::new();
+        // Per environment × approach: how many configurations, and the keys they differ in.
+        let mut per_cell: HashMap<(&str, &str), (usize, Vec<String>)> = HashMap::new();
         for r in runs {
-            let keys = per_env.entry(&r.env).or_insert_with(|| {
-                let here = representatives(runs.iter().filter(|x| x.env == r.env));
-                if here.len() > 1 { varying(&here) } else { varying(&all) }
+            let (n, keys) = per_cell.entry((&r.env, &r.approach)).or_insert_with(|| {
+                let here = representatives(runs.iter().filter(|x| x.env == r.env && x.approach == r.approach));
+                (here.len(), if here.len() > 1 { varying(&here) } else { Vec::new() })
             });
-            let parts: Vec<String> = keys.iter().map(|k| shown(r, k)).collect();
-            let label = if parts.is_empty() { format!("run key {}", r.run_key) } else { parts.join(", ") };
+            let label = match (*n, keys.is_empty()) {
+                (0 | 1, _) => String::new(),
+                (_, true) => format!("run key {}", r.run_key),
+                (_, false) => keys.iter().map(|k| shown(r, k)).collect::<Vec<_>>().join(", "),
+            };
             out.insert(r.id, label);
         }
         return Ok(out);
@@ -155,12 +156,14 @@ pub fn markdown(runs: &[RunRow]) -> String {
         "The runs hold {} configurations (run keys: the settings that decide a run's results, without seed and \
          paths). Tables and figures keep them apart, each row labelled with the settings in which it differs; \
          `vispred report --where KEY=VALUE` keeps some, `--group-by KEY` pools by chosen keys.\n\n\
-         | run key | runs | settings |\n|---|---:|---|",
+         | run key | runs | environment × approach | settings |\n|---|---:|---|---|",
         reps.len()
     );
     for r in reps {
-        let n = runs.iter().filter(|x| x.run_key == r.run_key).count();
-        let _ = writeln!(out, "| `{}` | {n} | {} |", r.run_key, settings(r));
+        let mine: Vec<&RunRow> = runs.iter().filter(|x| x.run_key == r.run_key).collect();
+        let cells: BTreeSet<String> = mine.iter().map(|x| format!("{} {}", x.env, x.approach)).collect();
+        let cells = cells.into_iter().collect::<Vec<_>>().join(", ");
+        let _ = writeln!(out, "| `{}` | {} | {cells} | {} |", r.run_key, mine.len(), settings(r));
     }
     out
 }
@@ -192,8 +195,10 @@ mod tests {
         let iterations = default_value("cover", "learn.iterations").unwrap();
         assert_eq!(l[&1], format!("learn.iterations={iterations} (default)"));
         assert_eq!((l[&1] == l[&2], l[&3].as_str()), (true, "learn.iterations=1"));
-        // One configuration: no labels.
+        // One configuration per environment × approach: no labels.
         assert!(labels(&runs[..2], &[]).unwrap().values().all(String::is_empty));
+        let other = RunRow { approach: "oracle".into(), ..runs[2].clone() };
+        assert!(labels(&[runs[0].clone(), other], &[]).unwrap().values().all(String::is_empty));
         // Grouped by num_tasks, the two configurations share a row that says where they differ.
         let g = labels(&runs, &["num_tasks".into()]).unwrap();
         assert_eq!(g[&1], "num_tasks=2; pools 2 configurations differing in learn.iterations");
