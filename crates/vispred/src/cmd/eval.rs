@@ -14,7 +14,7 @@ use vispred_perception::vlm::VlmClient;
 use vispred_sim::{LearnerView, SimEnvironment, TruthClassifier};
 
 use super::evaluate::{Revealed, evaluate_model, export_problems, model, print_task, solvable_flags, summary_line};
-use super::files::{RUN_DIR_FILES, make_out_dir, write_atomic};
+use super::files::write_atomic;
 use super::setup;
 use crate::cli::EvalArgs;
 use crate::config::{Loaded, Settings};
@@ -35,7 +35,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     if let Some(dir) = args.model.as_deref().filter(|d| super::maple::is_maple_model(d)) {
         let out_dir =
             args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-maple-s{}", args.env, args.seed)));
-        make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
+        super::run_dir::make_eval_dir(&out_dir, args, "maple")?;
         return super::maple::eval_saved(args, dir, &out_dir);
     }
     let t0 = Instant::now();
@@ -63,6 +63,7 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         "vila" => eval.vila()?,
         approach => eval.given_model(approach, &oracle)?,
     };
+    super::setup::check_replay()?;
     print_summary(args, &outcome.report, &outcome.model_note);
     let paper_protocol = run.plan.protocol == crate::config::settings::Protocol::Paper;
     let wall_s = t0.elapsed().as_secs_f64();
@@ -79,7 +80,7 @@ fn open_run_dir(args: &EvalArgs, loaded: &Loaded) -> Result<PathBuf, Exit> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-{}-s{}", args.env, approach_name(args), args.seed)));
-    make_out_dir("--out", &out_dir, &RUN_DIR_FILES)?;
+    super::run_dir::make_eval_dir(&out_dir, args, &approach_name(args))?;
     let facts = [
         ("command", "eval".to_string()),
         ("env", args.env.clone()),

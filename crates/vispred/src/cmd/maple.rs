@@ -161,14 +161,16 @@ fn finish(
     println!();
     let mean_skills =
         report.tasks.iter().map(|t| t.skills_executed as f64).sum::<f64>() / report.num_tasks.max(1) as f64;
-    println!("| env | approach | seed | policy | solved | success | mean skills run | mean time s |");
+    println!(
+        "| env | approach | seed | policy | solved | success | mean skills run (all tasks) | mean time s (all tasks) |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     println!(
         "| {env} | maple | {seed} | greedy Q | {}/{} | {:.1}% | {mean_skills:.1} | {:.3} |",
         report.solved,
         report.num_tasks,
         100.0 * report.success_rate,
-        report.mean_time_s
+        report.mean_time_s_all.unwrap_or(0.0)
     );
     println!("note: {IN_DISTRIBUTION_ONLY}.");
     let results = json!({
@@ -182,8 +184,9 @@ fn finish(
         "solved": report.solved,
         "success_rate": report.success_rate,
         "budget_used_pct": Value::Null,
-        "mean_nodes": Value::Null,
-        "mean_time_s": report.mean_time_s,
+        "mean_nodes_solved": Value::Null,
+        "mean_time_s_solved": report.mean_time_s_solved,
+        "mean_time_s_all": report.mean_time_s_all,
         "settings": set,
         "model": model_dir.display().to_string(),
         "learning": learning,
