@@ -48,7 +48,7 @@ impl GroundSkill {
             .iter()
             .map(|&a| {
                 let o = state.objects.object(a);
-                format!("{}:{}", o.id_name(&state.types), state.types.name(o.ty))
+                format!("{}:{}", o.name, state.types.name(o.ty))
             })
             .collect();
         format!("{}({})", self.name, args.join(", "))

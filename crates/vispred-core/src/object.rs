@@ -17,22 +17,14 @@ impl ObjectId {
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Object {
-    /// The object's name in its task (`block0`, `robby`, `plate1`).
+    /// The object's name in its task (`block0`, `robby`, `plate1`): its one identifier
+    /// everywhere a person or a VLM reads it — the set-of-marks label drawn on the image,
+    /// assertions, prompts and PDDL atoms — so a question about `block0` is about the
+    /// `block0` of `(On block0 block1)`.
     pub name: String,
     pub ty: TypeId,
     /// The reference's body id (kept in fingerprints and as a program's `obj.id`; not drawn).
     pub id: u32,
-}
-
-impl Object {
-    /// The one name of the object everywhere a person or a VLM reads it: the set-of-marks
-    /// label drawn on the image, assertions, prompts, and PDDL atoms. It is the object's name,
-    /// so a question about `block0` is about the object `block0` of `(On block0 block1)` and
-    /// labelled `block0` in the image. The type table is unused; it is kept so call sites need
-    /// not change.
-    pub fn id_name(&self, _types: &TypeTable) -> String {
-        self.name.clone()
-    }
 }
 
 /// An ordered set of objects with name lookup. Domain constants come first when a PDDL problem
@@ -108,7 +100,7 @@ mod tests {
         assert_eq!(objects.get("blockb"), None);
         assert!(matches!(objects.add("blocka", block, 4), Err(CoreError::Duplicate { what: "object", .. })));
         assert_eq!(objects.len(), 1);
-        assert_eq!(objects.object(a).id_name(&types), "BlockA", "the label is the name");
+        assert_eq!(objects.object(a).name, "BlockA", "the label is the name");
     }
 
     #[test]

@@ -341,7 +341,7 @@ pub fn goal_in_model_names(env: &dyn Environment, task: &Task, state: &State) ->
     task.goal
         .iter()
         .map(|a| {
-            let args: Vec<String> = a.args.iter().map(|o| state.objects.object(o).id_name(&state.types)).collect();
+            let args: Vec<String> = a.args.iter().map(|o| state.objects.object(o).name.clone()).collect();
             format!("{}({})", preds.name(a.pred), args.join(", "))
         })
         .collect()

@@ -487,7 +487,7 @@ fn native(
     state: &State,
     asked: &mut Vec<(CandId, Vec<ObjectId>, Assertion)>,
 ) -> Result<Option<Vec<GroundAtom>>, Invalid> {
-    let name = |o: ObjectId| state.objects.object(o).id_name(&state.types);
+    let name = |o: ObjectId| state.objects.object(o).name.clone();
     let tuples = Pool::groundings(&state.types, &state.objects, &cand.params);
     let get = |o: ObjectId, f: &str| state.get_visible(o, f).map_err(Invalid::Feature);
     let crop = |obs: &vispred_core::Observation, t: &[ObjectId]| {

@@ -77,7 +77,7 @@ fn parse_step(line: &str, skills: &[SkillSpec], state: &State) -> Result<GroundS
         let (id, obj) = state
             .objects
             .iter()
-            .find(|(_, o)| o.id_name(&state.types).eq_ignore_ascii_case(obj_name))
+            .find(|(_, o)| o.name.eq_ignore_ascii_case(obj_name))
             .ok_or_else(|| format!("no object `{obj_name}` in the scene"))?;
         if let Some(t) = ty_name.filter(|t| !state.types.name(obj.ty).eq_ignore_ascii_case(t)) {
             return Err(format!("`{obj_name}` is a {}, not a {t}", state.types.name(obj.ty)));
@@ -101,8 +101,7 @@ fn parse_step(line: &str, skills: &[SkillSpec], state: &State) -> Result<GroundS
 pub fn vila_request(env: &dyn Environment, state: &State, task: &Task) -> Result<Request, LearnError> {
     let obs = state.observation.as_ref().ok_or(LearnError::NoImage)?;
     let types = &state.types;
-    let objects: Vec<String> =
-        state.objects.iter().map(|(_, o)| format!("{}:{}", o.id_name(types), types.name(o.ty))).collect();
+    let objects: Vec<String> = state.objects.iter().map(|(_, o)| format!("{}:{}", o.name, types.name(o.ty))).collect();
     let type_lines: Vec<String> = types
         .ids()
         .skip(1)

@@ -162,7 +162,7 @@ fn task_distributions() {
 fn ids_and_visible_features() {
     let e = balance();
     let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
-    let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect();
+    let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.name.clone()).collect();
     // One name per object: the label drawn and the name questions use is the PDDL name; the
     // reference's body ids stay as `id`.
     assert_eq!(names[..5], ["robby", "plate1", "plate3", "mac", "block0"]);

@@ -237,7 +237,7 @@ fn larger_tasks_use_the_whole_table() {
 fn ids_and_visible_features() {
     let e = blocks();
     let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
-    let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect();
+    let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.name.clone()).collect();
     assert_eq!(names[..3], ["robby", "table", "block0"], "labels and questions use the PDDL names");
     let types = e.types();
     let visible = |ty: &str| -> Vec<String> {

@@ -228,7 +228,7 @@ fn task_distributions() {
 fn ids_and_visible_features() {
     let e = coffee();
     let t = tasks(e.as_ref(), Split::Test, 1, 1).remove(0);
-    let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect();
+    let names: Vec<String> = t.init.objects.iter().map(|(_, o)| o.name.clone()).collect();
     assert_eq!(
         names[..5],
         ["robby", "table", "coffee_machine", "jug", "cup0"],

@@ -206,7 +206,7 @@ fn ids_follow_the_reference_bodies() {
     let e = cover();
     let ids = |split| {
         let t = tasks(e.as_ref(), split, 1, 1).remove(0);
-        t.init.objects.iter().map(|(_, o)| o.id_name(&t.init.types)).collect::<Vec<_>>()
+        t.init.objects.iter().map(|(_, o)| o.name.clone()).collect::<Vec<_>>()
     };
     assert_eq!(ids(Split::Train), ["robby", "table", "block0", "block1", "target0", "target1"]);
     assert_eq!(ids(Split::Test), ["robby", "table", "block0", "block1", "block2", "target0", "target1", "target2"]);

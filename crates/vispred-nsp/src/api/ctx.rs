@@ -86,7 +86,7 @@ impl<'a> BatchEnv<'a> {
                 Arc::new(ObjectInfo {
                     id,
                     name: o.name.clone(),
-                    id_name: o.id_name(&state.types),
+                    id_name: o.name.clone(),
                     number: o.id,
                     ty: o.ty,
                     type_name: type_names[o.ty.index()].clone(),

@@ -82,7 +82,7 @@ impl SimBackend {
         for o in query.objects() {
             let a = appearance(obs, crop, o);
             if a.in_crop < profile.sight.min_in_crop || a.visible < profile.sight.min_visible {
-                let name = state.objects.object(o).id_name(&state.types);
+                let name = state.objects.object(o).name.clone();
                 return match profile.sight.unseen {
                     Unseen::No => Ok(false),
                     Unseen::Error => Err(format!(
@@ -95,7 +95,7 @@ impl SimBackend {
             fill = fill.min(a.fill);
             visible = visible.min(a.visible);
         }
-        let name = |o| state.objects.object(o).id_name(&state.types);
+        let name = |o| state.objects.object(o).name.clone();
         let truth = self.judge.judge(state, query).map_err(|e| {
             let what = match *query {
                 VisualQuery::Relation { rel, a, b, .. } => format!("{}({}, {})", rel.key(), name(a), name(b)),

@@ -120,7 +120,7 @@ impl AssertionParser {
 
 /// Every object's label (its name), lowercase.
 fn object_names(state: &State) -> HashMap<String, ObjectId> {
-    state.objects.iter().map(|(id, o)| (o.id_name(&state.types).to_lowercase(), id)).collect()
+    state.objects.iter().map(|(id, o)| (o.name.to_lowercase(), id)).collect()
 }
 
 /// Lowercase words with contractions and possessives split off.

@@ -56,7 +56,7 @@ pub fn spatial(scene: &Scene, view: &View, state: &State, q: &VisualQuery) -> Op
 
 /// "cannot judge" for `q`, naming the objects as prompts do (`block3`).
 pub fn cannot(state: &State, q: &VisualQuery, why: &str) -> JudgeError {
-    let name = |o: ObjectId| state.objects.object(o).id_name(&state.types);
+    let name = |o: ObjectId| state.objects.object(o).name.clone();
     let what = match *q {
         VisualQuery::Relation { rel, a, b, .. } => format!("{rel:?}({}, {})", name(a), name(b)),
         VisualQuery::Property { prop, a, .. } => format!("{prop:?}({})", name(a)),

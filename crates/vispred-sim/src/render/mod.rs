@@ -104,7 +104,7 @@ impl Renderer {
         let marks: Vec<(u16, String, i32)> = state
             .objects
             .iter()
-            .map(|(id, o)| (id.0 as u16 + 1, o.id_name(&state.types), type_offset(state.types.name(o.ty))))
+            .map(|(id, o)| (id.0 as u16 + 1, o.name.clone(), type_offset(state.types.name(o.ty))))
             .collect();
         let Frame { width, height, rgb, mask, .. } = frame;
         // The buffer has exactly width × height RGB pixels by construction.

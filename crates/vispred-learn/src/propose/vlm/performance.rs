@@ -235,8 +235,7 @@ pub fn examples(data: &Dataset, classified: &[(Record, bool)]) -> Vec<Example> {
         .iter()
         .map(|(r, accepted)| {
             let state = data.state(r.state);
-            let names: Vec<String> =
-                r.skill.args.iter().map(|&o| state.objects.object(o).id_name(&state.types)).collect();
+            let names: Vec<String> = r.skill.args.iter().map(|&o| state.objects.object(o).name.clone()).collect();
             // Records list the positives in the order of the transitions.
             let next = match transitions.peek() {
                 Some(t) if r.positive && t.before == r.state && t.skill == r.skill => {
@@ -271,7 +270,7 @@ pub fn state_dict(state: &State, features: bool) -> String {
                 }
             }
         }
-        parts.push(format!("\"{}\": {{{}}}", o.id_name(&state.types), fields.join(", ")));
+        parts.push(format!("\"{}\": {{{}}}", o.name, fields.join(", ")));
     }
     format!("{{{}}}", parts.join(", "))
 }
