@@ -11,7 +11,7 @@ pub use bench::*;
 /// vispred: learn abstract world models (predicates + high-level actions) from interaction,
 /// and plan with them.
 #[derive(Parser, Debug)]
-#[command(name = "vispred", version, propagate_version = true)]
+#[command(name = "vispred", version, propagate_version = true, max_term_width = 100)]
 pub struct Cli {
     /// Show the libraries' log on standard error: -v info, -vv debug, -vvv trace (default:
     /// warnings). RUST_LOG, as tracing-subscriber's EnvFilter reads it (`vispred_learn=debug`),
