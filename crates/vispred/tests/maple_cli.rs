@@ -124,8 +124,16 @@ fn the_same_seed_gives_the_same_weights_and_eval_reruns_the_saved_policy() {
         |r: &Value| r["tasks"].as_array().unwrap().iter().map(|t| t["skills_executed"].clone()).collect::<Vec<_>>();
     assert_eq!(skills(&learned), skills(&evaluated));
     // The policy was trained on Cover.
-    let o =
-        vispred_fresh(&["eval", "--env", "blocks", "--model", model.to_str().unwrap(), "--out", e.to_str().unwrap()]);
+    let o = vispred_fresh(&[
+        "eval",
+        "--env",
+        "blocks",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        e.to_str().unwrap(),
+        "--force",
+    ]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("trained on cover, not blocks"), "{}", text(&o));
 }

@@ -428,7 +428,8 @@ fn limits_out_of_range_get_one_clear_line_and_exit_code_2() {
     }
     let o = vispred(&["plan", s(&d), s(&p), "--timeout", "86400", "--memory-limit", "8G"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let help = stdout(&vispred(&["plan", "--help"]));
+    // Help is wrapped to the terminal: compare with runs of white space as one space.
+    let help = stdout(&vispred(&["plan", "--help"])).split_whitespace().collect::<Vec<_>>().join(" ");
     assert!(help.contains("--memory-limit <SIZE>") && help.contains("3/4 of the machine's memory"), "{help}");
 }
 

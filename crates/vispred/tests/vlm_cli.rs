@@ -144,8 +144,9 @@ fn vila_plans_run_end_to_end_and_reruns_make_no_requests() {
         assert_eq!(log.lock().unwrap().len(), 6);
         // The prompt names the goal with id_names and lists the skills.
         assert!(log.lock().unwrap()[0].contains("Place(block, target)"));
-        let o = vispred(&args, &cache, api.key_var());
-        assert_eq!(o.status.code(), Some(0));
+        let rerun: Vec<&str> = args.iter().copied().chain(["--force"]).collect();
+        let o = vispred(&rerun, &cache, api.key_var());
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
         assert_eq!(log.lock().unwrap().len(), 6, "a rerun makes zero requests");
         let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
         assert_eq!(results["vlm"]["requests"].as_u64(), Some(0));

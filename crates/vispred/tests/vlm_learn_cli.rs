@@ -209,7 +209,8 @@ fn a_failing_vlm_stops_learning_with_a_clear_error_and_the_run_resumes() {
             &bad,
             &cache,
             &out,
-            &["--num-tasks", "5", "--set", "vlm.max_attempts=2", "--set", "vlm.backoff=0.01"],
+            // Each failure replaces the checkpoint the one before left.
+            &["--num-tasks", "5", "--set", "vlm.max_attempts=2", "--set", "vlm.backoff=0.01", "--force"],
         );
         let t = text(&o);
         assert_ne!(o.status.code(), Some(0), "{t}");
