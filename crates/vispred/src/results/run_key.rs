@@ -2,7 +2,8 @@
 //! (every setting of its `config.toml` resolved over its environment's defaults, kept where it
 //! differs from them, and what the run used that is not a setting: test tasks, perception,
 //! profile, proposer, VLM), one `key=value` line each, sorted; and the run key, their hash.
-//! `maple.*` settings count for MAPLE runs only, the one approach that reads them.
+//! `maple.*` settings count for MAPLE runs only, the one approach that reads them, and
+//! `learn.*` ones not for approaches that learn nothing (oracle, ViLa).
 //! The seed, the environment, the approach and every path a run writes to are not part of
 //! it, so that two seeds of one configuration share a key and a rerun elsewhere is the same run.
 
@@ -17,9 +18,14 @@ pub const FACTS: [&str; 5] = ["num_tasks", "perception", "perception_profile", "
 pub fn run_settings(config_toml: &str, env: &str, results: &Value) -> String {
     let written = flatten(config_toml, env);
     let mut lines = resolved(&written, env).unwrap_or(written);
-    // Only MAPLE reads `maple.*`: another approach's run with other MAPLE settings is the same run.
-    if results["approach"].as_str() != Some("maple") {
+    // Only MAPLE reads `maple.*`: another approach's run with other MAPLE settings is the same
+    // run. Approaches that learn nothing (the hand-written oracle, ViLa) read no `learn.*`.
+    let approach = results["approach"].as_str();
+    if approach != Some("maple") {
         lines.retain(|(k, _)| !k.starts_with("maple."));
+    }
+    if matches!(approach, Some("oracle" | "vila")) {
+        lines.retain(|(k, _)| !k.starts_with("learn."));
     }
     lines.extend(facts(config_toml, results));
     lines.sort();
@@ -187,6 +193,20 @@ mod tests {
         let other = run_settings("learn.iterations = 2\nplan.budget = 8\n# proposer: grammar\n", "cover", &results());
         assert_ne!(run_key(&other), run_key(&s));
         assert_eq!(run_key(&s).len(), 16);
+    }
+
+    /// An oracle run reads no learning setting: two sweeps that differ only in one store the
+    /// same oracle run; a learning approach's runs stay apart.
+    #[test]
+    fn learning_settings_do_not_split_the_runs_of_an_approach_that_learns_nothing() {
+        let with = |approach: &str, iterations: u32| {
+            let mut r = results();
+            r["approach"] = approach.into();
+            run_key(&run_settings(&format!("learn.iterations = {iterations}\n"), "cover", &r))
+        };
+        assert_eq!(with("oracle", 1), with("oracle", 3));
+        assert_eq!(with("vila", 1), with("vila", 3));
+        assert_ne!(with("ours", 1), with("ours", 3));
     }
 
     #[test]
