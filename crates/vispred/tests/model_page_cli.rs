@@ -2,16 +2,12 @@
 //! least 200 px wide in headless Chromium (measured in the laid-out page), numbers are
 //! rounded, and every learned predicate has a plain-words gloss of its definition.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 mod common;
 
-use common::{temp_dir, text};
-
-fn quick() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml")
-}
+use common::{CoverSweep, temp_dir, text};
 
 fn run(cache: &Path, args: &[&str]) {
     let o = Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", cache).output().unwrap();
@@ -29,31 +25,9 @@ fn model_pages_show_readable_crops_rounded_numbers_and_glosses() {
     let dir = temp_dir("model-page");
     let cache = dir.join("cache");
     let (db, runs, out) = (dir.join("r.db"), dir.join("runs"), dir.join("report"));
-    let cfg = quick().display().to_string();
-    run(
-        &cache,
-        &[
-            "sweep",
-            "--config",
-            &cfg,
-            "--envs",
-            "cover",
-            "--approaches",
-            "ours",
-            "--seeds",
-            "1",
-            "--set",
-            "experiment.num_tasks=3",
-            "--set",
-            "learn.iterations=1",
-            "--workers",
-            "1",
-            "--db",
-            db.to_str().unwrap(),
-            "--runs",
-            runs.to_str().unwrap(),
-        ],
-    );
+    let sweep = CoverSweep { approaches: "ours", seeds: "1", num_tasks: 3, workers: 1, sets: &["learn.iterations=1"] };
+    let args = sweep.args(&db, &runs);
+    run(&cache, &args.iter().map(String::as_str).collect::<Vec<_>>());
     run(&cache, &["report", "--db", db.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     let page = std::fs::read_dir(out.join("models"))
         .unwrap()

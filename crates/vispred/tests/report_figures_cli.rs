@@ -7,7 +7,7 @@ use std::path::Path;
 
 mod common;
 
-use common::{temp_dir, text, vispred};
+use common::{CoverSweep, temp_dir, text, vispred};
 
 /// An attribute's number in an SVG element's text.
 fn attr(el: &str, name: &str) -> Option<f64> {
@@ -48,29 +48,10 @@ fn png_size_dpi(path: &Path) -> (u32, Option<f64>) {
 fn figures_draw_curves_forward_on_axes_that_fit_at_print_resolution() {
     let dir = temp_dir("report-figures");
     let (cache, db, runs) = (dir.join("cache"), dir.join("r.sqlite"), dir.join("runs"));
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml");
-    let (c, d, r) = (cfg.to_str().unwrap(), db.to_str().unwrap(), runs.to_str().unwrap());
-    let sweep = [
-        "sweep",
-        "--config",
-        c,
-        "--envs",
-        "cover",
-        "--approaches",
-        "ours,oracle",
-        "--seeds",
-        "1,2",
-        "--set",
-        "experiment.num_tasks=1",
-        "--set",
-        "learn.iterations=2",
-        "--workers",
-        "2",
-        "--db",
-        d,
-        "--runs",
-        r,
-    ];
+    let sweep =
+        CoverSweep { approaches: "ours,oracle", seeds: "1,2", num_tasks: 1, workers: 2, sets: &["learn.iterations=2"] };
+    let sweep = sweep.args(&db, &runs);
+    let sweep: Vec<&str> = sweep.iter().map(String::as_str).collect();
     let o = vispred(&sweep, &cache);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let conn = rusqlite::Connection::open(&db).unwrap();
@@ -81,7 +62,7 @@ fn figures_draw_curves_forward_on_axes_that_fit_at_print_resolution() {
         .unwrap();
     assert!(iterations > 2, "two seeds with more than one iteration between them: {iterations}");
     let out = dir.join("report");
-    let o = vispred(&["report", "--db", d, "--out", out.to_str().unwrap()], &cache);
+    let o = vispred(&["report", "--db", db.to_str().unwrap(), "--out", out.to_str().unwrap()], &cache);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 
     let curves = std::fs::read_to_string(out.join("learning_cover.svg")).unwrap();

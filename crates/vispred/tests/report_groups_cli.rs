@@ -8,34 +8,13 @@ use std::path::Path;
 
 mod common;
 
-use common::{temp_dir, text, vispred};
+use common::{CoverSweep, temp_dir, text, vispred};
 
 /// A sweep of Cover without invented predicates (no learning: a second each) on seeds 1
 /// and 2, one test task each, with `sets` added.
 fn sweep(cache: &Path, db: &Path, runs: &Path, sets: &[&str]) {
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml");
-    let mut args = vec![
-        "sweep",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--envs",
-        "cover",
-        "--approaches",
-        "no-invent",
-        "--seeds",
-        "1,2",
-        "--set",
-        "experiment.num_tasks=1",
-        "--workers",
-        "2",
-        "--db",
-        db.to_str().unwrap(),
-        "--runs",
-        runs.to_str().unwrap(),
-    ];
-    for s in sets {
-        args.extend(["--set", s]);
-    }
+    let args = CoverSweep { approaches: "no-invent", seeds: "1,2", num_tasks: 1, workers: 2, sets }.args(db, runs);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = vispred(&args, cache);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 }

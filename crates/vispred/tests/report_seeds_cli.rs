@@ -9,7 +9,7 @@ use std::process::Command;
 
 mod common;
 
-use common::{temp_dir, text};
+use common::{CoverSweep, temp_dir, text};
 
 fn vispred(cache: &Path, args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_vispred")).args(args).env("VISPRED_CACHE_DIR", cache).output().unwrap()
@@ -17,28 +17,10 @@ fn vispred(cache: &Path, args: &[&str]) -> std::process::Output {
 
 /// A sweep of Cover with ours and oracle on seeds 1 and 2, one test task each.
 fn sweep(cache: &Path, db: &Path, runs: &Path) {
-    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml");
-    let args = [
-        "sweep",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--envs",
-        "cover",
-        "--approaches",
-        "ours,oracle",
-        "--seeds",
-        "1,2",
-        "--set",
-        "experiment.num_tasks=1",
-        "--set",
-        "learn.iterations=1",
-        "--workers",
-        "1",
-        "--db",
-        db.to_str().unwrap(),
-        "--runs",
-        runs.to_str().unwrap(),
-    ];
+    let sweep =
+        CoverSweep { approaches: "ours,oracle", seeds: "1,2", num_tasks: 1, workers: 1, sets: &["learn.iterations=1"] };
+    let args = sweep.args(db, runs);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let o = vispred(cache, &args);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
 }

@@ -8,12 +8,12 @@
 
 use std::io::Read;
 use std::os::fd::{FromRawFd, OwnedFd};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 
 mod common;
 
-use common::temp_dir;
+use common::{CoverSweep, temp_dir};
 
 /// Runs the binary with `args` on a new pseudo-terminal of `cols` × `rows` (standard output
 /// and standard error both on it) and returns everything it wrote.
@@ -188,10 +188,6 @@ fn replay(out: &[u8], cols: usize, rows: usize, redrawn: impl Fn(&str) -> Option
     (screen.rows(), most)
 }
 
-fn quick() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml")
-}
-
 /// The board's rows: the overall bar, and each worker's line by its number.
 fn board_row(row: &str) -> Option<String> {
     if row.starts_with("sweep [") {
@@ -204,31 +200,18 @@ fn board_row(row: &str) -> Option<String> {
 
 #[test]
 fn the_sweep_board_fits_80x24_and_200x50_and_leaves_nothing_behind() {
-    let cfg = quick().display().to_string();
     for (cols, rows) in [(80u16, 24u16), (200, 50)] {
         let dir = temp_dir("terminal");
         let (db, runs) = (dir.join("r.db"), dir.join("runs"));
-        let args = [
-            "sweep",
-            "--config",
-            &cfg,
-            "--envs",
-            "cover",
-            "--approaches",
-            "ours,no-invent",
-            "--seeds",
-            "1,2",
-            "--set",
-            "experiment.num_tasks=3",
-            "--set",
-            "learn.iterations=1",
-            "--workers",
-            "2",
-            "--db",
-            db.to_str().unwrap(),
-            "--runs",
-            runs.to_str().unwrap(),
-        ];
+        let sweep = CoverSweep {
+            approaches: "ours,no-invent",
+            seeds: "1,2",
+            num_tasks: 3,
+            workers: 2,
+            sets: &["learn.iterations=1"],
+        };
+        let args = sweep.args(&db, &runs);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let (code, out) = on_pty(cols, rows, &args, &dir.join("cache"));
         let text = String::from_utf8_lossy(&out);
         assert_eq!(code, Some(0), "{text}");

@@ -88,3 +88,30 @@ pub fn assert_no_key(dir: &Path, key: &str) {
         }
     }
 }
+
+/// A small sweep of Cover over `configs/quick.toml`, as the report and terminal tests run it.
+pub struct CoverSweep<'a> {
+    pub approaches: &'a str,
+    pub seeds: &'a str,
+    pub num_tasks: u32,
+    pub workers: u32,
+    /// More `--set KEY=VALUE` overrides.
+    pub sets: &'a [&'a str],
+}
+
+impl CoverSweep<'_> {
+    /// The `vispred sweep` arguments storing into `db`, run directories under `runs`.
+    pub fn args(&self, db: &Path, runs: &Path) -> Vec<String> {
+        let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/quick.toml");
+        let mut args: Vec<String> = ["sweep", "--config"].map(String::from).to_vec();
+        args.push(cfg.display().to_string());
+        args.extend(["--envs", "cover", "--approaches", self.approaches, "--seeds", self.seeds].map(String::from));
+        args.extend(["--set".to_string(), format!("experiment.num_tasks={}", self.num_tasks)]);
+        for s in self.sets {
+            args.extend(["--set".to_string(), s.to_string()]);
+        }
+        args.extend(["--workers".to_string(), self.workers.to_string()]);
+        args.extend(["--db".to_string(), db.display().to_string(), "--runs".to_string(), runs.display().to_string()]);
+        args
+    }
+}
