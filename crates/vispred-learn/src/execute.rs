@@ -45,6 +45,20 @@ pub struct ExecConfig {
     /// Break ties of the plan stream at random from this seed (the paper's planner) instead
     /// of by lower h.
     pub random_ties: Option<u64>,
+    /// How a task's plans are run: reset to the initial state per plan (the paper's
+    /// protocol), or one episode monitored and replanned ([`crate::closed_loop`]).
+    pub mode: ExecMode,
+}
+
+/// How plans are executed (docs/design.md §7).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ExecMode {
+    /// Every plan from the task's initial state, open loop.
+    #[default]
+    Reset,
+    /// One episode per task without resets: observe after every skill, replan on a mismatch
+    /// or a failed skill.
+    ClosedLoop,
 }
 
 impl Default for ExecConfig {
@@ -60,6 +74,7 @@ impl Default for ExecConfig {
             observe_steps: false,
             ground: GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
             random_ties: None,
+            mode: ExecMode::Reset,
         }
     }
 }
@@ -90,6 +105,10 @@ pub struct TaskOutcome {
     pub attempts: Vec<PlanAttempt>,
     /// Why the task could not even be planned (bad model, perception failure).
     pub error: Option<String>,
+    /// Closed loop: plans made after the first one (from a perceived state).
+    pub replans: usize,
+    /// Closed loop: steps after which the perceived state differed from the plan's.
+    pub mismatches: usize,
 }
 
 impl TaskOutcome {
@@ -170,7 +189,11 @@ pub fn run_task(
 ) -> TaskOutcome {
     let t0 = Instant::now();
     let mut out = TaskOutcome::default();
-    if let Err(e) = plan_and_execute(env, task, domain, abstractor, cfg, &mut out) {
+    let run = match cfg.mode {
+        ExecMode::Reset => plan_and_execute(env, task, domain, abstractor, cfg, &mut out),
+        ExecMode::ClosedLoop => crate::closed_loop::run_episode(env, task, domain, abstractor, cfg, &mut out),
+    };
+    if let Err(e) = run {
         out.error = Some(vispred_core::error::chain(&e));
         out.solved = false;
     }
@@ -191,17 +214,14 @@ fn plan_and_execute(
     let abs = abstractor.abstract_state(&init)?;
     let problem = crate::problem::problem_for(env, task, domain, &init, &abs)?;
     let deadline = Instant::now() + cfg.plan_timeout;
-    let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
-    let space = match ground_with_limits(domain, &problem, &cfg.ground, &budget) {
-        Ok(task) => Space::new(task),
-        // Out of planning time while grounding: no plan within the budget, as a search timeout.
-        Err(PlanError::Timeout { .. }) => return Ok(()),
-        Err(e) => return Err(e.into()),
+    let space = match ground_space(domain, &problem, cfg, deadline)? {
+        Grounding::Ready(space) => *space,
+        Grounding::Timeout => return Ok(()),
+        Grounding::Unreachable => {
+            out.proved_unreachable = true;
+            return Ok(());
+        }
     };
-    if space.task.goal_unreachable {
-        out.proved_unreachable = true;
-        return Ok(());
-    }
     let limits = Limits { deadline: Some(deadline), max_expansions: cfg.max_expansions };
     let first = match cfg.first_plan {
         Some((kind, hk)) => match first_plan(&space, kind, hk, &limits, cfg, out)? {
@@ -217,15 +237,40 @@ fn plan_and_execute(
     run.try_plans(first, &mut stream, out)
 }
 
+/// What grounding a problem gave.
+pub(crate) enum Grounding {
+    Ready(Box<Space>),
+    /// Out of planning time while grounding: no plan within the budget, as a search timeout.
+    Timeout,
+    /// The goal is unreachable in the delete relaxation: the model proves there is no plan.
+    Unreachable,
+}
+
+/// Grounds `problem` under the planning budget that ends at `deadline`.
+pub(crate) fn ground_space(
+    domain: &Domain,
+    problem: &vispred_core::Problem,
+    cfg: &ExecConfig,
+    deadline: Instant,
+) -> Result<Grounding, LearnError> {
+    let budget = Budget { deadline: Some(deadline), memory: cfg.memory_limit };
+    let space = match ground_with_limits(domain, problem, &cfg.ground, &budget) {
+        Ok(task) => Box::new(Space::new(task)),
+        Err(PlanError::Timeout { .. }) => return Ok(Grounding::Timeout),
+        Err(e) => return Err(e.into()),
+    };
+    Ok(if space.task.goal_unreachable { Grounding::Unreachable } else { Grounding::Ready(space) })
+}
+
 /// What the satisficing search before the plan stream gave.
-enum FirstPlan {
+pub(crate) enum FirstPlan {
     Found(Plan),
     Unsolvable,
     None,
 }
 
 /// The satisficing search run before the plan stream (its nodes counted in `out`).
-fn first_plan(
+pub(crate) fn first_plan(
     space: &Space,
     kind: SearchKind,
     hk: HeuristicKind,
@@ -245,7 +290,7 @@ fn first_plan(
 }
 
 /// The plan stream of the configured heuristic, memory limit and tie-breaking.
-fn plan_stream<'s>(
+pub(crate) fn plan_stream<'s>(
     space: &'s Space,
     init: &State,
     limits: Limits,

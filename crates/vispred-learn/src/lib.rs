@@ -1,7 +1,8 @@
 //! Running and learning abstract world models in environments. Running: the execution loop
 //! ([`execute::run_task`]) abstracts a task's initial state with a model, streams plans,
-//! executes their skills open-loop and checks the goal on the true state; [`eval`] does it
-//! over a task set. Learning: online invention ([`invent::Invention`], paper Alg. 1) —
+//! executes their skills open-loop and checks the goal on the true state (or, with
+//! `ExecMode::ClosedLoop`, runs one monitored episode that replans: [`closed_loop`]); [`eval`]
+//! does it over a task set. Learning: online invention ([`invent::Invention`], paper Alg. 1) —
 //! exploration, the grammar proposer, predicate selection, HLA learning and probing of
 //! dropped preconditions — and the ViLa baseline ([`vila`]). Environments are seen only
 //! through `vispred_core::Environment`.
@@ -9,6 +10,7 @@
 pub mod abstraction;
 pub mod blockers;
 pub mod candidate;
+pub mod closed_loop;
 pub mod data;
 pub mod error;
 pub mod eval;
@@ -33,4 +35,4 @@ pub mod vila;
 pub use abstraction::{ClassifyError, GivenClassifier, ModelAbstractor, ModelClassifier, ProgramClassifier};
 pub use error::LearnError;
 pub use eval::{EvalReport, TaskRecord, evaluate};
-pub use execute::{Abstractor, ExecConfig, PlanAttempt, TaskOutcome, run_task};
+pub use execute::{Abstractor, ExecConfig, ExecMode, PlanAttempt, TaskOutcome, run_task};

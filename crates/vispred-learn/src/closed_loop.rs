@@ -1,0 +1,368 @@
+//! Closed-loop execution (`ExecMode::ClosedLoop`, docs/design.md §7): one episode per task and
+//! no resets, as a robot would have to run. After every skill the state is perceived again and
+//! compared with what the plan expects; on a mismatch or a failed skill the task is replanned
+//! from the perceived state.
+//!
+//! What the monitor expects after a step: the executed action's unconditional add and delete
+//! effects, and the next step's preconditions (after the last step, the model's goal).
+//! Conditional effects are not checked: what they predict depends on the state the plan
+//! predicted, which a replan from a perceived state does not keep. A ground action whose skill
+//! failed is not the first step of a plan from the same perceived state again (the plan
+//! stream's plans that start with it are skipped), since the same view gives the same plan and
+//! the same failure otherwise.
+
+use std::collections::HashSet;
+use std::time::{Duration, Instant};
+
+use vispred_core::{
+    AbstractState, Domain, EnvError, Environment, Episode, GroundAtom, ObjectId, SkillOutcome, State, Task,
+};
+use vispred_plan::axioms::AxiomScratch;
+use vispred_plan::plan::PlanStep;
+use vispred_plan::state::Layout;
+use vispred_plan::task::{FactId, GroundAction};
+use vispred_plan::validate::{is_goal, successor};
+use vispred_plan::{Limits, Plan, PlanError, Space, StreamItem};
+
+use crate::error::LearnError;
+use crate::execute::{
+    Abstractor, ExecConfig, FirstPlan, Grounding, PlanAttempt, TaskOutcome, first_plan, ground_space, plan_stream,
+};
+use crate::problem::{goal_in_model, problem_over, skill_of};
+
+/// A ground action that failed from a perceived state: the state, the HLA and its arguments.
+type Forbidden = (AbstractState, usize, Vec<ObjectId>);
+
+/// Runs `task` in one episode, replanning from perceived states, until the goal holds (on the
+/// true state), no plan exists, the episode's skill cap is reached or `cfg.max_plans` plans
+/// were made. Fills `out` as [`crate::execute::run_task`] does, with `replans` and
+/// `mismatches`.
+pub(crate) fn run_episode(
+    env: &dyn Environment,
+    task: &Task,
+    domain: &Domain,
+    abstractor: &dyn Abstractor,
+    cfg: &ExecConfig,
+    out: &mut TaskOutcome,
+) -> Result<(), LearnError> {
+    // Perception may look at images after every step, not only at the initial state.
+    let mut episode = Episode::new(env, &task.init, cfg.observe || cfg.observe_steps)?;
+    let goal = goal_in_model(env, task, domain)?;
+    let mut run =
+        Loop { env, task, domain, abstractor, cfg, goal, forbidden: HashSet::new(), planning: Duration::ZERO };
+    let mut seen = abstractor.abstract_state(episode.state())?;
+    while out.plans_tried < cfg.max_plans {
+        let Some((space, plan)) = run.plan_from(&episode, &seen, out)? else {
+            return Ok(());
+        };
+        out.plans_tried += 1;
+        if out.plans_tried > 1 {
+            out.replans += 1;
+        }
+        match run.follow(&mut episode, &space, &plan, &mut seen, out)? {
+            Next::Solved | Next::Stop => return Ok(()),
+            Next::Replan => {
+                tracing::debug!(plans = out.plans_tried, "closed loop: replanning from the perceived state")
+            }
+        }
+    }
+    Ok(())
+}
+
+/// How following one plan ended.
+enum Next {
+    /// The goal holds in the true state.
+    Solved,
+    /// Nothing more to try: the skill cap, or the model sees its goal where the true goal
+    /// does not hold (a replan from that view would plan nothing).
+    Stop,
+    /// A failed skill or a mismatch: plan again from the perceived state.
+    Replan,
+}
+
+/// What the monitor found after a step.
+enum Check {
+    Goal,
+    AsExpected,
+    /// The expected atoms the perceived state contradicts.
+    Differs(Vec<String>),
+}
+
+/// One task's episode under way.
+struct Loop<'r> {
+    env: &'r dyn Environment,
+    task: &'r Task,
+    domain: &'r Domain,
+    abstractor: &'r dyn Abstractor,
+    cfg: &'r ExecConfig,
+    /// The task's goal in the model's predicates.
+    goal: Vec<GroundAtom>,
+    forbidden: HashSet<Forbidden>,
+    /// Planning time spent so far: `cfg.plan_timeout` bounds planning over all replans.
+    planning: Duration,
+}
+
+impl Loop<'_> {
+    /// A plan from the perceived state `seen` whose first step did not fail from it before;
+    /// `None` when there is none (proved unreachable, out of budget, stream exhausted).
+    fn plan_from(
+        &mut self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        out: &mut TaskOutcome,
+    ) -> Result<Option<(Space, Plan)>, LearnError> {
+        let t0 = Instant::now();
+        let deadline = t0 + self.cfg.plan_timeout.saturating_sub(self.planning);
+        let state = episode.state();
+        let problem = problem_over("task", self.domain, &state.objects, seen, &self.goal);
+        let space = match ground_space(self.domain, &problem, self.cfg, deadline)? {
+            Grounding::Ready(space) => *space,
+            Grounding::Timeout => return Ok(None),
+            Grounding::Unreachable => {
+                out.proved_unreachable = true;
+                return Ok(None);
+            }
+        };
+        let plan = self.search(&space, state, seen, deadline, out);
+        self.planning += t0.elapsed();
+        Ok(plan?.map(|p| (space, p)))
+    }
+
+    /// A plan from `space`'s initial state (the view `seen`) whose first step is allowed.
+    fn search(
+        &self,
+        space: &Space,
+        state: &State,
+        seen: &AbstractState,
+        deadline: Instant,
+        out: &mut TaskOutcome,
+    ) -> Result<Option<Plan>, LearnError> {
+        let (plan, skipped) = self.search_once(space, state, Some(seen), deadline, out)?;
+        if plan.is_some() || !skipped {
+            return Ok(plan);
+        }
+        // The stream holds only `max_plans` plans, and those that differ only after a
+        // forbidden first step can fill it: look one step ahead instead.
+        self.around_forbidden(space, state, seen, deadline, out)
+    }
+
+    /// The satisficing search's plan (if configured and allowed), else the stream's first
+    /// allowed plan; and whether a plan was skipped for its first step. Every plan is allowed
+    /// without `seen`.
+    fn search_once(
+        &self,
+        space: &Space,
+        state: &State,
+        seen: Option<&AbstractState>,
+        deadline: Instant,
+        out: &mut TaskOutcome,
+    ) -> Result<(Option<Plan>, bool), LearnError> {
+        let limits = Limits { deadline: Some(deadline), max_expansions: self.cfg.max_expansions };
+        let allowed = |plan: &Plan| seen.is_none_or(|seen| self.allowed(space, seen, plan));
+        let mut skipped = false;
+        if let Some((kind, hk)) = self.cfg.first_plan {
+            match first_plan(space, kind, hk, &limits, self.cfg, out)? {
+                // A complete search proved the model has no plan: the stream has none either.
+                FirstPlan::Unsolvable => return Ok((None, false)),
+                FirstPlan::Found(plan) if allowed(&plan) => return Ok((Some(plan), false)),
+                FirstPlan::Found(_) => skipped = true,
+                FirstPlan::None => {}
+            }
+        }
+        let mut stream = plan_stream(space, state, limits, self.cfg)?;
+        let found: Result<Option<Plan>, LearnError> = loop {
+            match stream.next_plan() {
+                StreamItem::Plan(plan) if allowed(&plan) => break Ok(Some(plan)),
+                StreamItem::Plan(_) => skipped = true,
+                StreamItem::OutOfMemory { limit, used } => {
+                    break Err(PlanError::OutOfMemory { phase: vispred_plan::Phase::Search, limit, used }.into());
+                }
+                _ => break Ok(None),
+            }
+        };
+        out.nodes_expanded += stream.stats().expanded;
+        out.nodes_generated += stream.stats().generated;
+        Ok((found?, skipped))
+    }
+
+    /// The cheapest plan that starts with an allowed step from `seen`: a plan from each model
+    /// successor of one (no regrounding: a successor's reachable facts and actions are among
+    /// its predecessor's).
+    fn around_forbidden(
+        &self,
+        space: &Space,
+        state: &State,
+        seen: &AbstractState,
+        deadline: Instant,
+        out: &mut TaskOutcome,
+    ) -> Result<Option<Plan>, LearnError> {
+        let mut scratch = AxiomScratch::default();
+        let bits = space.initial_state(&mut scratch);
+        let mut firsts = Vec::new();
+        space.applicable(&bits, &mut firsts);
+        let (mut best, mut next): (Option<Plan>, Vec<u64>) = (None, Vec::new());
+        for a in firsts {
+            let action = &space.task.actions[a as usize];
+            if self.forbidden.contains(&key(seen, action)) || Instant::now() >= deadline {
+                continue;
+            }
+            space.apply(&bits, a, &mut next, &mut scratch);
+            let mut task = space.task.clone();
+            task.init = (0..task.n_basic as FactId).filter(|&f| Layout::get(&next, f)).collect();
+            let Some(rest) = self.search_once(&Space::new(task), state, None, deadline, out)?.0 else {
+                continue;
+            };
+            let cost = action.cost + rest.cost;
+            if best.as_ref().is_none_or(|b| cost < b.cost) {
+                best = Some(Plan { actions: std::iter::once(a).chain(rest.actions).collect(), cost });
+            }
+        }
+        Ok(best)
+    }
+
+    /// Whether `plan`'s first step did not fail from `seen` before.
+    fn allowed(&self, space: &Space, seen: &AbstractState, plan: &Plan) -> bool {
+        plan.actions.first().is_none_or(|&a| !self.forbidden.contains(&key(seen, &space.task.actions[a as usize])))
+    }
+
+    /// Runs `plan` step by step under the monitor; its attempt is recorded in `out`.
+    fn follow(
+        &mut self,
+        episode: &mut Episode<'_>,
+        space: &Space,
+        plan: &Plan,
+        seen: &mut AbstractState,
+        out: &mut TaskOutcome,
+    ) -> Result<Next, LearnError> {
+        let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
+        let next = if plan.actions.is_empty() {
+            self.at_end(episode)
+        } else {
+            self.steps(episode, space, plan, seen, &mut attempt, out)?
+        };
+        attempt.reached_goal = matches!(next, Next::Solved);
+        out.solved |= attempt.reached_goal;
+        out.attempts.push(attempt);
+        Ok(next)
+    }
+
+    /// The plan ran and the model sees its goal: done if the true goal holds, else nothing
+    /// the robot can perceive is wrong.
+    fn at_end(&self, episode: &Episode<'_>) -> Next {
+        if self.env.goal_holds(episode.state(), &self.task.goal) { Next::Solved } else { Next::Stop }
+    }
+
+    fn steps(
+        &mut self,
+        episode: &mut Episode<'_>,
+        space: &Space,
+        plan: &Plan,
+        seen: &mut AbstractState,
+        attempt: &mut PlanAttempt,
+        out: &mut TaskOutcome,
+    ) -> Result<Next, LearnError> {
+        for (i, &a) in plan.actions.iter().enumerate() {
+            let action = &space.task.actions[a as usize];
+            let skill = skill_of(self.domain, action);
+            attempt.skills.push(skill.label(episode.state()));
+            if self.forbidden.contains(&key(seen, action)) {
+                // A later step the plan reached a view where it already failed: not run again.
+                attempt.failed_at = Some(i);
+                attempt.failure = Some("not run: this step failed from the same perceived state".into());
+                return Ok(Next::Replan);
+            }
+            match episode.step(&skill) {
+                Ok(SkillOutcome::Success(_)) => out.skills_executed += 1,
+                Ok(SkillOutcome::Failure { reason }) => {
+                    out.skills_executed += 1;
+                    attempt.failed_at = Some(i);
+                    attempt.failure = Some(reason);
+                    // Keyed by the view after the failure: the state did not change, and this
+                    // latest look at it is the one the replan starts from (the view before may
+                    // have been the misperception that made the step look possible).
+                    *seen = self.abstractor.abstract_state(episode.state())?;
+                    self.forbidden.insert(key(seen, action));
+                    return Ok(Next::Replan);
+                }
+                Err(EnvError::SkillCap { cap }) => {
+                    attempt.failed_at = Some(i);
+                    attempt.failure = Some(format!("skill-call cap of {cap} reached"));
+                    return Ok(Next::Stop);
+                }
+                Err(e) => return Err(e.into()),
+            }
+            *seen = self.abstractor.abstract_state(episode.state())?;
+            let next = plan.actions.get(i + 1).map(|&a| &space.task.actions[a as usize]);
+            match self.monitor(episode, action, next, seen) {
+                Check::Goal => return Ok(Next::Solved),
+                Check::AsExpected => {}
+                Check::Differs(wrong) => {
+                    out.mismatches += 1;
+                    tracing::debug!(step = i, atoms = ?wrong, "closed loop: the perceived state differs from the plan's");
+                    attempt.failed_at = Some(i);
+                    attempt.failure =
+                        Some(format!("perceived after this step, not as the plan expects: {}", wrong.join(", ")));
+                    return Ok(Next::Replan);
+                }
+            }
+        }
+        Ok(self.at_end(episode))
+    }
+
+    /// What the perceived state `seen` after `done` says of the plan, whose next step is `next`.
+    fn monitor(
+        &self,
+        episode: &Episode<'_>,
+        done: &GroundAction,
+        next: Option<&GroundAction>,
+        seen: &AbstractState,
+    ) -> Check {
+        // The robot stops once it sees its goal; whether it is done is the true state's say.
+        if self.goal.iter().all(|g| seen.contains(g)) && self.env.goal_holds(episode.state(), &self.task.goal) {
+            return Check::Goal;
+        }
+        let wrong = self.mismatched(episode, done, next, seen);
+        if wrong.is_empty() { Check::AsExpected } else { Check::Differs(wrong) }
+    }
+
+    /// What `seen` contradicts of the plan after `done`: an expected effect (`not (Locked g1)`
+    /// for an atom expected false), or the next step's precondition (after the last step, the
+    /// goal). Checked on the lifted model: the view the plan was grounded from may have folded
+    /// away a fact that the new view holds.
+    fn mismatched(
+        &self,
+        episode: &Episode<'_>,
+        done: &GroundAction,
+        next: Option<&GroundAction>,
+        seen: &AbstractState,
+    ) -> Vec<String> {
+        let objects = &episode.state().objects;
+        let show = |a: &GroundAtom| a.display(&self.domain.predicates, objects).to_string();
+        let h = &self.domain.hlas[done.hla];
+        let adds: Vec<GroundAtom> = h.add.iter().map(|a| a.ground(&done.args)).collect();
+        let mut wrong: Vec<String> = adds.iter().filter(|a| !seen.contains(a)).map(show).collect();
+        let dels = h.del.iter().map(|d| d.ground(&done.args)).filter(|d| !adds.contains(d));
+        wrong.extend(dels.filter(|d| seen.contains(d)).map(|d| format!("not {}", show(&d))));
+        let problem = problem_over("task", self.domain, objects, seen, &self.goal);
+        match next {
+            Some(n) => {
+                let step =
+                    PlanStep { hla: n.hla, args: n.args.clone(), span: Default::default(), text: n.name.clone() };
+                if let Err(e) = successor(self.domain, &problem, &problem.init, &step) {
+                    wrong.push(format!("before {}: {}", n.name, e.reason));
+                }
+            }
+            None if !is_goal(self.domain, &problem, &problem.init) => wrong.push("the goal".into()),
+            None => {}
+        }
+        wrong
+    }
+}
+
+fn key(seen: &AbstractState, action: &GroundAction) -> Forbidden {
+    (seen.clone(), action.hla, action.args.clone())
+}
+
+#[cfg(test)]
+#[path = "closed_loop_tests.rs"]
+mod tests;

@@ -1,0 +1,205 @@
+//! Closed loop in the gate world of `crate::testkit`, with hand-written models and an
+//! abstractor that reads the gates' features (and may misread the first state it is shown).
+
+use std::cell::Cell;
+
+use vispred_core::{AbstractState, Domain, Environment, GroundAtom, State, Task};
+
+use crate::error::LearnError;
+use crate::execute::{Abstractor, ExecConfig, ExecMode, TaskOutcome, run_task};
+use crate::testkit::{Gates, gate};
+
+/// The right model: a gate opens only when closed and unlocked.
+const RIGHT: &str = "(define (domain gates)
+  (:requirements :strips :typing :negative-preconditions)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate) (Locked ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate)
+    :precondition (and (not (Locked ?g)) (not (IsOpen ?g))) :effect (and (IsOpen ?g)))
+  ;; vispred: skill Unlock ?r ?g
+  (:action Unlock :parameters (?r - robot ?g - gate)
+    :precondition (and (Locked ?g)) :effect (and (not (Locked ?g)))))";
+
+/// A model that misses Open's precondition: it expects Open to work on a locked gate.
+const OPTIMISTIC: &str = "(define (domain gates)
+  (:requirements :strips :typing)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate) (Unlocked ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate) :precondition () :effect (and (IsOpen ?g)))
+  ;; vispred: skill Unlock ?r ?g
+  (:action Unlock :parameters (?r - robot ?g - gate) :precondition () :effect (and (Unlocked ?g))))";
+
+fn model(text: &str) -> Domain {
+    vispred_plan::pddl::parse_domain(text, "gates/test/domain.pddl").unwrap()
+}
+
+/// Reads `IsOpen`, `Locked` and `Unlocked` (those of them the model has) from the features;
+/// on its first call only it does not see the lock of gate `lie` (if set).
+struct Features<'d> {
+    domain: &'d Domain,
+    lie: Option<u32>,
+    calls: Cell<usize>,
+}
+
+impl<'d> Features<'d> {
+    fn new(domain: &'d Domain, lie: Option<u32>) -> Self {
+        Features { domain, lie, calls: Cell::new(0) }
+    }
+}
+
+impl Abstractor for Features<'_> {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
+        let first = self.calls.replace(self.calls.get() + 1) == 0;
+        let mut atoms = Vec::new();
+        for (o, obj) in state.objects.iter() {
+            if state.types.name(obj.ty) != "gate" {
+                continue;
+            }
+            let lied = first && self.lie.is_some_and(|g| gate(g) == o);
+            let locked = state.get(o, "locked").unwrap() > 0.5 && !lied;
+            let facts = [("IsOpen", state.get(o, "open").unwrap() > 0.5), ("Locked", locked), ("Unlocked", !locked)];
+            for (name, holds) in facts {
+                if let (true, Some(p)) = (holds, self.domain.predicates.get(name)) {
+                    atoms.push(GroundAtom::new(p, &[o]));
+                }
+            }
+        }
+        Ok(AbstractState::from_atoms(atoms))
+    }
+}
+
+fn closed_loop() -> ExecConfig {
+    ExecConfig { mode: ExecMode::ClosedLoop, observe: false, ..ExecConfig::default() }
+}
+
+/// A task over `env`'s gates (all closed, locked as `locked`) whose goal is every gate in
+/// `open` open.
+fn task(env: &Gates, locked: &[bool], open: &[u32]) -> Task {
+    let init = env.state(locked, &vec![0.5; locked.len()]);
+    Task { init, goal: open.iter().map(|&g| GroundAtom::new(vispred_core::PredicateId(0), &[gate(g)])).collect() }
+}
+
+fn run(env: &Gates, task: &Task, domain: &Domain, lie: Option<u32>) -> TaskOutcome {
+    let mut out = run_task(env, task, domain, &Features::new(domain, lie), &closed_loop());
+    out.time_s = 0.0;
+    out
+}
+
+#[test]
+fn the_default_mode_resets() {
+    assert_eq!(ExecConfig::default().mode, ExecMode::Reset);
+}
+
+#[test]
+fn a_misperceived_lock_fails_the_first_step_and_the_replan_reaches_the_goal() {
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
+    let domain = model(RIGHT);
+    let out = run(&env, &t, &domain, Some(0));
+    assert!(out.solved, "{out:?}");
+    assert_eq!((out.plans_tried, out.replans, out.skills_executed), (2, 1, 3));
+    assert_eq!(out.attempts[0].skills, ["Open(robby:robot, g0:gate)"]);
+    assert_eq!(out.attempts[0].failed_at, Some(0));
+    assert_eq!(out.attempts[1].skills, ["Unlock(robby:robot, g0:gate)", "Open(robby:robot, g0:gate)"]);
+    assert!(out.attempts[1].reached_goal);
+    // With resets the same misperception is seen again before every plan: no plan works.
+    let reset = ExecConfig { mode: ExecMode::Reset, ..closed_loop() };
+    let lying_always = run_task(&env, &t, &domain, &Features::new(&domain, Some(0)), &reset);
+    assert_eq!((lying_always.solved, lying_always.plans_tried), (false, 1));
+}
+
+#[test]
+fn the_monitor_catches_a_misperceived_precondition_after_a_step_that_worked() {
+    let env = Gates::new(2);
+    let t = task(&env, &[false, true], &[0, 1]);
+    let domain = model(RIGHT);
+    let out = run(&env, &t, &domain, Some(1));
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.plans_tried, 2);
+    // Open g0 worked; then g1 is seen locked, which the plan's next step rules out.
+    let first = &out.attempts[0];
+    assert_eq!(first.skills, ["Open(robby:robot, g0:gate)"]);
+    assert_eq!(first.failed_at, Some(0));
+    assert!(first.failure.as_deref().unwrap().contains("(Locked g1) is true"), "{first:?}");
+    assert_eq!(out.attempts[1].skills, ["Unlock(robby:robot, g1:gate)", "Open(robby:robot, g1:gate)"]);
+    assert_eq!((out.mismatches, out.replans, out.skills_executed), (1, 1, 3));
+}
+
+#[test]
+fn a_failed_skill_is_not_tried_again_from_the_same_perceived_state() {
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
+    let domain = model(OPTIMISTIC);
+    let out = run(&env, &t, &domain, None);
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts[0].skills, ["Open(robby:robot, g0:gate)"]);
+    assert_eq!(out.attempts[0].failed_at, Some(0));
+    // The cheapest plan from the same view is Open g0 again; it is skipped.
+    assert_eq!(out.attempts[1].skills, ["Unlock(robby:robot, g0:gate)", "Open(robby:robot, g0:gate)"]);
+    assert_eq!((out.plans_tried, out.mismatches, out.skills_executed), (2, 0, 3));
+}
+
+#[test]
+fn the_skill_cap_ends_the_episode() {
+    let mut env = Gates::new(1);
+    env.cap = Some(2);
+    let t = task(&env, &[true], &[0]);
+    let domain = model(RIGHT);
+    let out = run(&env, &t, &domain, Some(0));
+    assert!(!out.solved);
+    assert_eq!((out.plans_tried, out.skills_executed), (2, 2));
+    let last = out.attempts.last().unwrap();
+    assert_eq!(last.failed_at, Some(1));
+    assert!(last.failure.as_deref().unwrap().contains("cap of 2"), "{last:?}");
+}
+
+#[test]
+fn no_plan_from_the_perceived_state_ends_the_episode_as_proved_unreachable() {
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
+    // Without Unlock the model cannot open a gate it sees locked.
+    let domain =
+        model(&RIGHT.replace("(Locked ?g)) :effect (and (not (Locked ?g)))", "(Locked ?g) (IsOpen ?g)) :effect (and)"));
+    let out = run(&env, &t, &domain, Some(0));
+    assert!(!out.solved);
+    assert!(out.proved_unreachable, "{out:?}");
+    assert_eq!((out.plans_tried, out.skills_executed), (1, 1));
+}
+
+#[test]
+fn the_plan_budget_bounds_the_replans() {
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
+    let domain = model(RIGHT);
+    let cfg = ExecConfig { max_plans: 1, ..closed_loop() };
+    let out = run_task(&env, &t, &domain, &Features::new(&domain, Some(0)), &cfg);
+    assert!(!out.solved);
+    assert_eq!((out.plans_tried, out.replans, out.attempts.len()), (1, 0, 1));
+}
+
+#[test]
+fn closed_loop_runs_are_deterministic() {
+    let env = Gates::new(2);
+    let t = task(&env, &[true, true], &[0, 1]);
+    for text in [RIGHT, OPTIMISTIC] {
+        let domain = model(text);
+        let a = run(&env, &t, &domain, Some(1));
+        let b = run(&env, &t, &domain, Some(1));
+        assert!(a.solved, "{a:?}");
+        assert_eq!(a, b);
+    }
+}
+
+#[test]
+fn a_goal_seen_at_the_start_is_checked_on_the_true_state() {
+    let env = Gates::new(1);
+    let mut t = task(&env, &[false], &[0]);
+    t.init.set(gate(0), "open", 1.0).unwrap();
+    let domain = model(RIGHT);
+    let out = run(&env, &t, &domain, None);
+    assert!(out.solved && out.attempts[0].skills.is_empty(), "{out:?}");
+    assert_eq!((out.plans_tried, out.skills_executed), (1, 0));
+    assert!(env.goal_holds(&t.init, &t.goal));
+}
