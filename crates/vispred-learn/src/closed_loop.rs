@@ -3,10 +3,10 @@
 //! compared with what the plan expects; on a mismatch or a failed skill the task is replanned
 //! from the perceived state.
 //!
-//! What the monitor expects after a step: the executed action's unconditional add and delete
-//! effects, and the next step's preconditions (after the last step, the model's goal).
-//! Conditional effects are not checked: what they predict depends on the state the plan
-//! predicted, which a replan from a perceived state does not keep. A ground action whose skill
+//! What the monitor expects after a step: that the rest of the plan, simulated in the model from
+//! the perceived state, runs and reaches the goal. So an effect of the executed step that did
+//! not show is caught before the first step that needs it, the next step's preconditions at
+//! once. A ground action whose skill
 //! failed is not the first step of a plan from the same perceived state again (the plan
 //! stream's plans that start with it are skipped), since the same view gives the same plan and
 //! the same failure otherwise.
@@ -21,7 +21,7 @@ use vispred_plan::axioms::AxiomScratch;
 use vispred_plan::plan::PlanStep;
 use vispred_plan::state::Layout;
 use vispred_plan::task::{FactId, GroundAction};
-use vispred_plan::validate::{is_goal, successor};
+use vispred_plan::validate::{Invalid, validate};
 use vispred_plan::{Limits, Plan, PlanError, Space, StreamItem};
 
 use crate::error::LearnError;
@@ -85,7 +85,7 @@ enum Check {
     Goal,
     AsExpected,
     /// The expected atoms the perceived state contradicts.
-    Differs(Vec<String>),
+    Differs(String),
 }
 
 /// One task's episode under way.
@@ -292,16 +292,14 @@ impl Loop<'_> {
                 Err(e) => return Err(e.into()),
             }
             *seen = self.abstractor.abstract_state(episode.state())?;
-            let next = plan.actions.get(i + 1).map(|&a| &space.task.actions[a as usize]);
-            match self.monitor(episode, action, next, seen) {
+            match self.monitor(episode, space, &plan.actions[i + 1..], seen) {
                 Check::Goal => return Ok(Next::Solved),
                 Check::AsExpected => {}
                 Check::Differs(wrong) => {
                     out.mismatches += 1;
-                    tracing::debug!(step = i, atoms = ?wrong, "closed loop: the perceived state differs from the plan's");
+                    tracing::debug!(step = i, why = %wrong, "closed loop: the plan does not fit the perceived state");
                     attempt.failed_at = Some(i);
-                    attempt.failure =
-                        Some(format!("perceived after this step, not as the plan expects: {}", wrong.join(", ")));
+                    attempt.failure = Some(format!("perceived after this step: {wrong}"));
                     return Ok(Next::Replan);
                 }
             }
@@ -309,53 +307,40 @@ impl Loop<'_> {
         Ok(self.at_end(episode))
     }
 
-    /// What the perceived state `seen` after `done` says of the plan, whose next step is `next`.
-    fn monitor(
-        &self,
-        episode: &Episode<'_>,
-        done: &GroundAction,
-        next: Option<&GroundAction>,
-        seen: &AbstractState,
-    ) -> Check {
+    /// What the perceived state `seen` says of the plan's steps still to run, `rest`.
+    fn monitor(&self, episode: &Episode<'_>, space: &Space, rest: &[u32], seen: &AbstractState) -> Check {
         // The robot stops once it sees its goal; whether it is done is the true state's say.
         if self.goal.iter().all(|g| seen.contains(g)) && self.env.goal_holds(episode.state(), &self.task.goal) {
             return Check::Goal;
         }
-        let wrong = self.mismatched(episode, done, next, seen);
-        if wrong.is_empty() { Check::AsExpected } else { Check::Differs(wrong) }
+        match self.mismatch(episode, space, rest, seen) {
+            None => Check::AsExpected,
+            Some(wrong) => Check::Differs(wrong),
+        }
     }
 
-    /// What `seen` contradicts of the plan after `done`: an expected effect (`not (Locked g1)`
-    /// for an atom expected false), or the next step's precondition (after the last step, the
-    /// goal). Checked on the lifted model: the view the plan was grounded from may have folded
-    /// away a fact that the new view holds.
-    fn mismatched(
-        &self,
-        episode: &Episode<'_>,
-        done: &GroundAction,
-        next: Option<&GroundAction>,
-        seen: &AbstractState,
-    ) -> Vec<String> {
-        let objects = &episode.state().objects;
-        let show = |a: &GroundAtom| a.display(&self.domain.predicates, objects).to_string();
-        let h = &self.domain.hlas[done.hla];
-        let adds: Vec<GroundAtom> = h.add.iter().map(|a| a.ground(&done.args)).collect();
-        let mut wrong: Vec<String> = adds.iter().filter(|a| !seen.contains(a)).map(show).collect();
-        let dels = h.del.iter().map(|d| d.ground(&done.args)).filter(|d| !adds.contains(d));
-        wrong.extend(dels.filter(|d| seen.contains(d)).map(|d| format!("not {}", show(&d))));
-        let problem = problem_over("task", self.domain, objects, seen, &self.goal);
-        match next {
-            Some(n) => {
-                let step =
-                    PlanStep { hla: n.hla, args: n.args.clone(), span: Default::default(), text: n.name.clone() };
-                if let Err(e) = successor(self.domain, &problem, &problem.init, &step) {
-                    wrong.push(format!("before {}: {}", n.name, e.reason));
-                }
+    /// Why the rest of the plan would not reach the goal from `seen` in the model: the first
+    /// step whose precondition fails (the next one's when the executed step's effects did not
+    /// show), or the goal at the end. Simulated on the lifted model, so a fact the plan's view
+    /// folded away is still checked; an expected effect that no later step or the goal reads
+    /// is not a mismatch (Coffee's oracle HLAs have effects the skills do not always give,
+    /// and replanning for them only costs plans).
+    fn mismatch(&self, episode: &Episode<'_>, space: &Space, rest: &[u32], seen: &AbstractState) -> Option<String> {
+        let problem = problem_over("task", self.domain, &episode.state().objects, seen, &self.goal);
+        let steps: Vec<PlanStep> = rest
+            .iter()
+            .map(|&a| {
+                let n = &space.task.actions[a as usize];
+                PlanStep { hla: n.hla, args: n.args.clone(), span: Default::default(), text: n.name.clone() }
+            })
+            .collect();
+        match validate(self.domain, &problem, &steps) {
+            Ok(_) => None,
+            Err(Invalid::Precondition { step, action, reason }) => {
+                Some(format!("{action}, {} step(s) on, cannot run: {}", step + 1, reason.reason))
             }
-            None if !is_goal(self.domain, &problem, &problem.init) => wrong.push("the goal".into()),
-            None => {}
+            Err(Invalid::Goal { .. }) => Some("the goal would not hold at the end".into()),
         }
-        wrong
     }
 }
 
