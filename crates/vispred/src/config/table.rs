@@ -7,6 +7,7 @@
 //! Adding a setting: one row here (a [`Field`] reading and writing the library config field)
 //! and the code that uses the field.
 
+use vispred_learn::ExecMode;
 use vispred_learn::propose::Strategy;
 
 use super::experiment::{APPROACHES, items, one_of, show_list};
@@ -220,6 +221,27 @@ pub const KEYS: &[Key] = &[
         Kind::Secs(WEEK),
         "the paper protocol's planning time per task unless plan.timeout is set (the reference's per environment)",
         at!(std::time::Duration, plan.paper_timeout),
+    ),
+    key(
+        "exec.mode",
+        Kind::Text("reset | closed-loop"),
+        "how test tasks' plans are run: `reset`, each plan from the task's initial state, open loop (the \
+         paper's protocol); `closed-loop`, one episode per task that perceives after every skill and replans \
+         from the perceived state on a mismatch or a failed skill (plan.budget plans in all)",
+        &Custom {
+            get: |s| match s.exec.mode {
+                ExecMode::Reset => "reset".into(),
+                ExecMode::ClosedLoop => "closed-loop".into(),
+            },
+            set: |s, v| {
+                s.exec.mode = match v {
+                    "reset" => ExecMode::Reset,
+                    "closed-loop" => ExecMode::ClosedLoop,
+                    _ => return Err("must be `reset` or `closed-loop`".into()),
+                };
+                Ok(())
+            },
+        },
     ),
     key(
         "vlm.max_attempts",
