@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::growth_table::{Cost, EnvGrowth};
-use crate::cmd::report::plots::{err, fonts};
+use crate::cmd::report::plots::{PlotError, err, fonts};
 use crate::exit::Exit;
 
 const WIDTH: u32 = 460;
@@ -58,7 +58,7 @@ fn panel(g: &EnvGrowth, axis: super::growth::Axis) -> Panel {
 
 /// Draws in ln–ln coordinates (the axes label the sizes and ratios themselves), so the x
 /// axis can name exactly the sizes measured.
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, panel: &Panel) -> Result<(), String> {
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, panel: &Panel) -> Result<(), PlotError> {
     let lines = &panel.lines;
     let pts = || lines.iter().flat_map(|l| l.2.iter()).chain(&panel.stopped);
     let (x0, x1) = pts().fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
@@ -132,7 +132,7 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, x_desc: &str, p
 
 /// Learning that was stopped: a hollow triangle at the time it had taken, joined dashed to
 /// the last finished point.
-fn stopped_marks<DB: DrawingBackend>(chart: &mut LnChart<'_, DB>, panel: &Panel) -> Result<(), String> {
+fn stopped_marks<DB: DrawingBackend>(chart: &mut LnChart<'_, DB>, panel: &Panel) -> Result<(), PlotError> {
     let Some(&(x, y)) = panel.stopped.first() else { return Ok(()) };
     let col = colour(Cost::Learn);
     let last = panel.lines.iter().find(|l| l.0 == Cost::Learn).and_then(|l| l.2.last().copied());
@@ -161,7 +161,7 @@ fn ticks<DB: DrawingBackend>(
     at: impl Fn(f64) -> (f64, f64),
     anchor: (HPos, VPos),
     dir: (i32, i32),
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let (bx, by) = area.get_base_pixel();
     let style = ("sans-serif", 13).into_font().color(&BLACK).pos(Pos::new(anchor.0, anchor.1));
     for &v in values {
@@ -175,7 +175,7 @@ fn ticks<DB: DrawingBackend>(
     Ok(())
 }
 
-fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, g: &EnvGrowth) -> Result<(), String> {
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, g: &EnvGrowth) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(&format!("{}: how learning cost grows", g.env), ("sans-serif", 22)).map_err(err)?;
     let axes = g.axes();

@@ -9,7 +9,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::plots::{Chart, Scaled, Swatch, axis, colour, count_ticks, draw_legend, err, percent_ticks, with_legend};
+use super::plots::{
+    Chart, PlotError, Scaled, Swatch, axis, colour, count_ticks, draw_legend, err, percent_ticks, with_legend,
+};
 
 /// One iteration of a curve.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,7 +101,7 @@ fn draw_line<'a, DB: DrawingBackend + 'a>(
     line: &Line,
     col: RGBColor,
     top: f64,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let pts = &line.points;
     let hi = |q: &CurvePoint| (q.mean + q.std).min(top);
     let lo = |q: &CurvePoint| (q.mean - q.std).max(0.0);
@@ -148,7 +150,7 @@ fn draw_line<'a, DB: DrawingBackend + 'a>(
 }
 
 /// The figure: a panel per measure side by side, the legend beside them.
-pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: Scaled, c: &Curves) -> Result<(), String> {
+pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, s: Scaled, c: &Curves) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(err)?;
     let root = root.margin(s.u(8.0), 0, 0, 0).titled(&c.title, s.font(22.0)).map_err(err)?;
     let names = c.names();

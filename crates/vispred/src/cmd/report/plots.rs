@@ -92,9 +92,22 @@ pub(crate) fn fonts() {
     });
 }
 
-/// A plotting error as the message the figure writers return.
-pub(crate) fn err(e: impl std::fmt::Display) -> String {
-    e.to_string()
+/// What went wrong drawing a figure: plotters' backend errors are generic over the backend,
+/// so the figure writers keep their message.
+#[derive(Debug)]
+pub struct PlotError(String);
+
+impl std::fmt::Display for PlotError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+/// A plotting error as the figure writers return it.
+pub(crate) fn err(e: impl std::fmt::Display) -> PlotError {
+    PlotError(e.to_string())
 }
 
 /// A linear axis with ticks at given values only (plotters picks its own, fractional ones
@@ -186,7 +199,7 @@ pub fn draw_legend<DB: DrawingBackend>(
     entries: &[(String, RGBColor)],
     swatch: Swatch,
     top: i32,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let style = s.font(14.0).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center));
     for (i, (label, c)) in entries.iter().enumerate() {
         let y = top + s.px(12.0 + 24.0 * i as f64);
@@ -209,7 +222,7 @@ fn bar_chart<'a, DB: DrawingBackend + 'a>(
     area: &'a DrawingArea<DB, Shift>,
     s: Scaled,
     b: &Bars,
-) -> Result<Chart<'a, DB>, String> {
+) -> Result<Chart<'a, DB>, PlotError> {
     let n = b.envs.len().max(1) as f64;
     let (top, ticks) = if b.y_max == 100.0 { percent_ticks() } else { count_ticks(b.y_max, 6) };
     let mut chart = ChartBuilder::on(area)
@@ -250,7 +263,7 @@ fn approach_bars<'a, DB: DrawingBackend + 'a>(
     b: &Bars,
     j: usize,
     faded: bool,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let c = colour(&b.approaches[j], &b.approaches);
     let fill = if faded { pale(c).filled() } else { c.filled() };
     let width = slot(b, 0, j).0;
@@ -285,7 +298,7 @@ fn approach_dots<'a, DB: DrawingBackend + 'a>(
     s: Scaled,
     st: &Strip,
     j: usize,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let c = colour(&st.bars.approaches[j], &st.bars.approaches);
     let dots: Vec<(f64, f64)> = st
         .points
@@ -311,7 +324,7 @@ fn draw_bars<DB: DrawingBackend>(
     s: Scaled,
     b: &Bars,
     strip: Option<&Strip>,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     root.fill(&WHITE).map_err(err)?;
     let root = root.margin(s.u(8.0), 0, 0, 0).titled(&b.title, s.font(24.0)).map_err(err)?;
     let (plot, side) = with_legend(&root, s, &b.approaches);
@@ -362,7 +375,7 @@ impl Figure {
         }
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: Scaled) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, s: Scaled) -> Result<(), PlotError> {
         match self {
             Figure::Bars(b) => draw_bars(root, s, b, None),
             Figure::Strip(st) => draw_bars(root, s, &st.bars, Some(st)),
@@ -374,7 +387,7 @@ impl Figure {
     pub fn save(&self, dir: &Path, stem: &str) -> Result<(), Exit> {
         fonts();
         let (w, h) = self.size();
-        let fail = |e: String| Exit::input(format!("cannot draw {stem}: {e}"));
+        let fail = |e: PlotError| Exit::input(format!("cannot draw {stem}: {e}"));
         let mut svg = String::new();
         self.draw(&SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area(), Scaled(1.0)).map_err(fail)?;
         crate::cmd::files::write_atomic(&dir.join(format!("{stem}.svg")), &svg)?;
