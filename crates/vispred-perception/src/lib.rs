@@ -27,5 +27,5 @@ pub use error::PerceptionError;
 pub use perceiver::{Abstraction, AnswerSource, AnsweredAssertion, Perceiver, PerceiverConfig};
 pub use replay::ReplayBackend;
 pub use report::format_abstraction;
-pub use request::{Assertion, AssertionRequest, Backend, BackendError, union};
+pub use request::{Assertion, AssertionRequest, Backend, BackendError, Judged, union};
 pub use sim::{AssertionParser, ParseError, PerceptionProfile, ProfileError, SimBackend, SimConfig, Unseen};

@@ -22,6 +22,23 @@ pub struct Assertion {
     pub prev_value: Option<bool>,
 }
 
+/// One answer and how sure its backend is of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Judged {
+    pub answer: Answer,
+    /// The probability the backend gives the answer it gave, in [0.5, 1]: from a VLM's token
+    /// log-probabilities, or a simulated profile's calibrated draw. 1 when the backend says
+    /// nothing of it (the answer is taken as certain, as before confidences existed).
+    pub confidence: f64,
+}
+
+impl Judged {
+    /// An answer its backend gives no confidence for.
+    pub fn certain(answer: Answer) -> Self {
+        Judged { answer, confidence: 1.0 }
+    }
+}
+
 /// A batch of at most `max_per_request` assertions about one state.
 #[derive(Clone, Debug)]
 pub struct AssertionRequest<'a> {
@@ -76,6 +93,11 @@ pub trait Backend: Send + Sync {
 
     /// One answer per assertion, in order.
     fn answer(&self, request: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError>;
+
+    /// The answers with their confidences; backends that know none answer with certainty.
+    fn answer_judged(&self, request: &AssertionRequest<'_>) -> Result<Vec<Judged>, BackendError> {
+        Ok(self.answer(request)?.into_iter().map(Judged::certain).collect())
+    }
 }
 
 /// The smallest box holding all of `boxes`.
