@@ -77,6 +77,7 @@ fn fast_config(base: &str) -> ClientConfig {
         initial_backoff: Duration::from_millis(10),
         max_backoff: Duration::from_millis(200),
         max_concurrent: 4,
+        logprobs: true,
     }
 }
 

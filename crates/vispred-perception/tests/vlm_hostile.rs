@@ -87,6 +87,7 @@ fn config(base: &str) -> ClientConfig {
         initial_backoff: Duration::from_millis(5),
         max_backoff: Duration::from_millis(20),
         max_concurrent: 2,
+        logprobs: true,
     }
 }
 
@@ -172,7 +173,11 @@ struct OldCache(String);
 
 impl ReplyCache for OldCache {
     fn get(&self, _: &[u8; 32]) -> Result<Option<CachedReply>, ReplyCacheError> {
-        Ok(Some(CachedReply { text: self.0.clone(), usage: Usage { input_tokens: 0, output_tokens: 0 } }))
+        Ok(Some(CachedReply {
+            text: self.0.clone(),
+            usage: Usage { input_tokens: 0, output_tokens: 0 },
+            logprobs: None,
+        }))
     }
     fn put(&self, _: &[u8; 32], _: &Request, _: &CachedReply) -> Result<(), ReplyCacheError> {
         Ok(())

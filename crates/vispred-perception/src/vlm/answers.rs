@@ -2,6 +2,8 @@
 //! matched by their index, not their position, and every assertion gets its own verdict —
 //! a missing, unclear or contradictory answer is an error for that assertion only.
 
+use std::ops::Range;
+
 use vispred_core::text::for_message;
 
 /// How much of an unclear line its error quotes.
@@ -30,17 +32,31 @@ impl std::fmt::Display for AnswerError {
 
 /// The verdicts for assertions `1..=n`.
 pub fn parse_numbered_answers(reply: &str, n: usize) -> Vec<Result<bool, AnswerError>> {
-    let mut verdicts: Vec<Option<Result<bool, AnswerError>>> = vec![None; n];
-    for raw in reply.lines() {
+    verdicts_at(reply, n).into_iter().map(|v| v.map(|(b, _)| b)).collect()
+}
+
+/// [`parse_numbered_answers`] with, for each clear verdict, the byte range in `reply` of the
+/// word that gave it (`True`, `no`, …): where the model chose between true and false, which
+/// is what its token log-probabilities are read at. Where an index is answered more than
+/// once, the range is that of the line whose verdict stands.
+pub(crate) fn verdicts_at(reply: &str, n: usize) -> Vec<Result<(bool, Range<usize>), AnswerError>> {
+    let mut verdicts: Vec<Option<Result<(bool, Range<usize>), AnswerError>>> = vec![None; n];
+    let mut at = 0;
+    for raw in reply.split_inclusive('\n') {
+        let line_start = at;
+        at += raw.len();
         let Some((index, rest)) = split_index(raw) else { continue };
         if index == 0 || index > n {
             continue; // an extra line; the assertions we asked about are judged on their own
         }
-        let verdict = verdict_of(rest).ok_or_else(|| AnswerError::Unclear(for_message(raw.trim(), QUOTED_CHARS)));
+        let rest_start = line_start + (raw.len() - rest.len());
+        let verdict = verdict_of(rest)
+            .map(|(b, word)| (b, word.start + rest_start..word.end + rest_start))
+            .ok_or_else(|| AnswerError::Unclear(for_message(raw.trim(), QUOTED_CHARS)));
         let slot = &mut verdicts[index - 1];
         *slot = Some(match (slot.take(), verdict) {
             (None, v) => v,
-            (Some(Ok(a)), Ok(b)) if a == b => Ok(a),
+            (Some(Ok(a)), Ok(b)) if a.0 == b.0 => Ok(a),
             (Some(Ok(_)), Ok(_)) => Err(AnswerError::Conflicting),
             (Some(Err(AnswerError::Conflicting)), _) => Err(AnswerError::Conflicting),
             // A clear answer wins over an unclear repetition, and vice versa.
@@ -52,7 +68,8 @@ pub fn parse_numbered_answers(reply: &str, n: usize) -> Vec<Result<bool, AnswerE
     verdicts.into_iter().map(|v| v.unwrap_or(Err(AnswerError::Missing))).collect()
 }
 
-/// `  **3.** text` -> (3, "text"); lines that do not start with a number are prose.
+/// `  **3.** text` -> (3, "text"); lines that do not start with a number are prose. The text
+/// returned is a suffix of `line`.
 fn split_index(line: &str) -> Option<(usize, &str)> {
     let s = line.trim_start().trim_start_matches(['-', '*', '#', '>', ' ', '`', '(', '[']);
     let digits = s.bytes().take_while(u8::is_ascii_digit).count();
@@ -66,17 +83,31 @@ fn split_index(line: &str) -> Option<(usize, &str)> {
 }
 
 /// True/False from the text after the last colon (assertions may contain colons themselves),
-/// or from the whole line when it has none. "not true" and "true or false" are unclear.
-fn verdict_of(rest: &str) -> Option<bool> {
+/// or from the whole line when it has none, with the byte range in `rest` of the first word
+/// that says it. "not true" and "true or false" are unclear.
+fn verdict_of(rest: &str) -> Option<(bool, Range<usize>)> {
+    // ASCII lower-casing keeps every byte where it was, so ranges in `lower` are ranges in `rest`.
     let lower = rest.to_ascii_lowercase();
-    let tail = lower.rsplit_once(':').map_or(lower.as_str(), |(_, t)| t);
-    let words: Vec<&str> = tail.split(|c: char| !c.is_ascii_alphabetic()).filter(|w| !w.is_empty()).collect();
-    let yes = words.iter().any(|w| matches!(*w, "true" | "yes"));
-    let no = words.iter().any(|w| matches!(*w, "false" | "no"));
-    let negated = words.contains(&"not");
+    let tail_start = lower.rfind(':').map_or(0, |c| c + 1);
+    let mut words = Vec::new();
+    let mut start = None;
+    for (i, c) in lower[tail_start..].char_indices().chain(std::iter::once((lower.len() - tail_start, ' '))) {
+        match (c.is_ascii_alphabetic(), start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                words.push((&lower[tail_start + s..tail_start + i], tail_start + s..tail_start + i));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    let first = |wanted: [&str; 2]| words.iter().find(|(w, _)| wanted.contains(w)).map(|(_, r)| r.clone());
+    let yes = first(["true", "yes"]);
+    let no = first(["false", "no"]);
+    let negated = words.iter().any(|(w, _)| *w == "not");
     match (yes, no, negated) {
-        (true, false, false) => Some(true),
-        (false, true, _) => Some(false),
+        (Some(r), None, false) => Some((true, r)),
+        (None, Some(r), _) => Some((false, r)),
         _ => None,
     }
 }
@@ -117,6 +148,19 @@ mod tests {
     fn negated_or_mixed_verdicts_are_unclear() {
         let v = parse_numbered_answers("1. a: not true\n2. b: true or false", 2);
         assert!(matches!(v[0], Err(AnswerError::Unclear(_))) && matches!(v[1], Err(AnswerError::Unclear(_))));
+    }
+
+    #[test]
+    fn verdict_words_are_located_in_the_reply() {
+        let r = "Sure.\n**1.** ratio: 3 blocks: **False**\n2) b: maybe\n2) b: Yes, true\n3. c: TRUE\n3. c: true";
+        let v = verdicts_at(r, 3);
+        let word = |i: usize| v[i].as_ref().map(|(b, range)| (*b, &r[range.clone()])).unwrap();
+        assert_eq!(word(0), (false, "False"));
+        assert_eq!(word(1), (true, "Yes"), "the clear repetition stands, at its first verdict word");
+        assert_eq!(word(2), (true, "TRUE"), "an agreeing repetition keeps the first line");
+        let bare = verdicts_at("1. True\n2 no", 2);
+        assert_eq!(bare[0].as_ref().unwrap().1, 3..7);
+        assert_eq!(bare[1].as_ref().unwrap().1, 10..12);
     }
 
     #[test]

@@ -1,17 +1,20 @@
 //! The `vlm` perception backend: one batched interpretation request per group of assertions
 //! (paper appendix B.1) — the cropped current image, the previous image and action for
 //! context, each assertion with its previous truth value — and tolerant reading of the
-//! numbered answers, so a bad line is an error for its assertion only.
+//! numbered answers, so a bad line is an error for its assertion only. Judged answers carry
+//! the model's confidence, read from its token log-probabilities where the API gives them
+//! ([`super::confidence`]).
 
 use std::sync::Arc;
 
 use vispred_nsp::Answer;
 
 use super::answers::parse_numbered_answers;
+use super::confidence::answer_confidences;
 use super::images::{caption, crop, png};
 use super::template::render;
 use super::{Message, Part, Request, VlmClient};
-use crate::request::{AssertionRequest, Backend, BackendError};
+use crate::request::{AssertionRequest, Backend, BackendError, Judged};
 
 pub const SYSTEM: &str = include_str!("../../prompts/interpret_system.txt");
 pub const USER: &str = include_str!("../../prompts/interpret_user.txt");
@@ -45,6 +48,14 @@ impl VlmBackend {
 
     pub fn client(&self) -> &Arc<VlmClient> {
         &self.client
+    }
+
+    /// The numbered answers of a reply, an unusable one an error naming the model.
+    fn answers(&self, text: &str, n: usize) -> Vec<Answer> {
+        parse_numbered_answers(text, n)
+            .into_iter()
+            .map(|v| v.map_err(|e| format!("{}: {e}", self.client.spec())))
+            .collect()
     }
 
     /// The request for a batch: system instruction, then the images and the assertion text.
@@ -108,9 +119,22 @@ impl Backend for VlmBackend {
     fn answer(&self, req: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError> {
         let request = self.build_request(req)?;
         let reply = self.client.complete(&request)?;
-        Ok(parse_numbered_answers(&reply.text, req.assertions.len())
+        Ok(self.answers(&reply.text, req.assertions.len()))
+    }
+
+    /// The answers with their confidences: asks for log-probabilities, and an answer they
+    /// cannot be read for (none sent, none cached, not aligned) is certain.
+    fn answer_judged(&self, req: &AssertionRequest<'_>) -> Result<Vec<Judged>, BackendError> {
+        let request = self.build_request(req)?;
+        let scored = self.client.complete_scored(&request)?;
+        let n = req.assertions.len();
+        let text = &scored.reply.text;
+        let confidences = answer_confidences(text, scored.logprobs.as_deref().unwrap_or_default(), n);
+        Ok(self
+            .answers(text, n)
             .into_iter()
-            .map(|v| v.map_err(|e| format!("{}: {e}", self.client.spec())))
+            .zip(confidences)
+            .map(|(answer, confidence)| Judged { answer, confidence })
             .collect())
     }
 }

@@ -4,10 +4,12 @@
 //! through [`super::guard`] before it is cached, returned or put in an error.
 
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use super::guard::{self, MAX_REPLY_BYTES, Redactor, Rejected};
+use super::logprobs::TokenLogprob;
 use super::wire;
 use super::{Part, Provider, Reply, Request, Role, Usage, VlmError, VlmSpec};
 use crate::cache::CacheError;
@@ -25,6 +27,10 @@ pub struct ClientConfig {
     pub max_backoff: Duration,
     /// Requests in flight at once, across all threads using this client.
     pub max_concurrent: usize,
+    /// Ask for token log-probabilities in [`VlmClient::complete_scored`] (OpenAI-compatible
+    /// and Gemini; Anthropic has none). A server that rejects the request for them (HTTP 400
+    /// or 422 naming logprobs) is asked again without, and never again by this client.
+    pub logprobs: bool,
 }
 
 impl Default for ClientConfig {
@@ -37,15 +43,28 @@ impl Default for ClientConfig {
             initial_backoff: Duration::from_secs(1),
             max_backoff: Duration::from_secs(60),
             max_concurrent: 4,
+            logprobs: true,
         }
     }
 }
 
 /// A cached reply: what a request returned the first time it was made.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CachedReply {
     pub text: String,
     pub usage: Usage,
+    /// The tokens' log-probabilities as [`ScoredReply::logprobs`] gave them; `None` where the
+    /// reply had none (or was made by [`VlmClient::complete`], or cached before they were kept).
+    pub logprobs: Option<Vec<TokenLogprob>>,
+}
+
+/// A reply with the log-probabilities of its tokens.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScoredReply {
+    pub reply: Reply,
+    /// Placed on `reply.text` by byte ranges; `None` where the API gives none, the server sent
+    /// none it could be read from, or they were not asked for ([`ClientConfig::logprobs`]).
+    pub logprobs: Option<Vec<TokenLogprob>>,
 }
 
 /// Where replies are kept between runs (the SQLite cache implements it).
@@ -115,6 +134,8 @@ pub struct VlmClient {
     slot_free: Condvar,
     accounting: Mutex<Accounting>,
     cache: Option<Arc<dyn ReplyCache>>,
+    /// The server rejected a request for log-probabilities: none are asked for again.
+    logprobs_refused: AtomicBool,
 }
 
 impl fmt::Debug for VlmClient {
@@ -170,6 +191,7 @@ impl VlmClient {
             slot_free: Condvar::new(),
             accounting: Mutex::new(Accounting::default()),
             cache,
+            logprobs_refused: AtomicBool::new(false),
         })
     }
 
@@ -226,21 +248,44 @@ impl VlmClient {
     /// most [`MAX_REPLY_BYTES`]; its usage is [`guard::accounted_usage`]. A cached reply is
     /// checked the same way, so entries written before these checks come back clean.
     pub fn complete(&self, req: &Request) -> Result<Reply, VlmError> {
+        self.complete_with(req, false).map(|scored| scored.reply)
+    }
+
+    /// [`Self::complete`], asking for the tokens' log-probabilities too (where the API has
+    /// them and [`ClientConfig::logprobs`] is on). The cache key is the same as for
+    /// `complete`: a reply cached without log-probabilities comes back without them, so a
+    /// rerun from an older cache stays free (and its answers certain, as they were).
+    pub fn complete_scored(&self, req: &Request) -> Result<ScoredReply, VlmError> {
+        self.complete_with(req, true)
+    }
+
+    /// Whether requests for log-probabilities are sent: asked, on, possible, not refused.
+    fn wants_logprobs(&self, scored: bool) -> bool {
+        scored
+            && self.config.logprobs
+            && self.spec.provider != Provider::Anthropic
+            && !self.logprobs_refused.load(Ordering::Relaxed)
+    }
+
+    fn complete_with(&self, req: &Request, scored: bool) -> Result<ScoredReply, VlmError> {
         let key = self.cache_key(req);
         if let Some(cache) = &self.cache
             && let Some(hit) = cache.get(&key).map_err(VlmError::Cache)?
         {
             let text = guard::finish(&self.redactor, &hit.text).ok_or_else(|| self.too_large())?;
             let usage = guard::accounted_usage(req, &text, hit.usage);
+            // Ranges on a text that cleaning changed would point elsewhere.
+            let logprobs = hit.logprobs.filter(|_| scored && text == hit.text);
             self.account(|a| a.cache_hits += 1);
-            return Ok(Reply { text, usage, latency: Duration::ZERO, cached: true, attempts: 0 });
+            let reply = Reply { text, usage, latency: Duration::ZERO, cached: true, attempts: 0 };
+            return Ok(ScoredReply { reply, logprobs });
         }
         let reply = {
             let _slot = self.acquire();
-            self.send_with_retries(req)
+            self.send_with_retries(req, self.wants_logprobs(scored))
         };
         match &reply {
-            Ok(r) => {
+            Ok(ScoredReply { reply: r, logprobs }) => {
                 self.account(|a| {
                     a.answered += 1;
                     a.input_tokens = a.input_tokens.saturating_add(r.usage.input_tokens);
@@ -249,9 +294,8 @@ impl VlmClient {
                 });
                 if let Some(cache) = &self.cache {
                     let described = guard::redact_request(&self.redactor, req);
-                    cache
-                        .put(&key, &described, &CachedReply { text: r.text.clone(), usage: r.usage })
-                        .map_err(VlmError::Cache)?;
+                    let stored = CachedReply { text: r.text.clone(), usage: r.usage, logprobs: logprobs.clone() };
+                    cache.put(&key, &described, &stored).map_err(VlmError::Cache)?;
                 }
             }
             Err(_) => self.account(|a| a.failures += 1),
@@ -282,9 +326,30 @@ impl VlmClient {
         VlmError::TooLarge { provider: self.spec.provider, url: self.detail(&url), cap: MAX_REPLY_BYTES }
     }
 
-    fn send_with_retries(&self, req: &Request) -> Result<Reply, VlmError> {
+    /// The request sent until it is answered or the attempts run out; `logprobs` asks for
+    /// log-probabilities, and a server rejecting that is asked once more without.
+    fn send_with_retries(&self, req: &Request, logprobs: bool) -> Result<ScoredReply, VlmError> {
+        let result = self.send_attempts(req, logprobs);
+        match &result {
+            Err(VlmError::Http { status: 400 | 422, detail, url, .. })
+                if logprobs && detail.to_ascii_lowercase().contains("logprob") =>
+            {
+                self.logprobs_refused.store(true, Ordering::Relaxed);
+                tracing::warn!(
+                    "{}: {url} rejects requests for token log-probabilities ({detail}); asking without, and \
+                     answers are taken as certain (vlm.logprobs = false skips the rejected request)",
+                    self.spec.provider
+                );
+                self.account(|a| a.retries += 1);
+                self.send_attempts(req, false)
+            }
+            _ => result,
+        }
+    }
+
+    fn send_attempts(&self, req: &Request, logprobs: bool) -> Result<ScoredReply, VlmError> {
         let provider = self.spec.provider;
-        let wire = wire::build(provider, &self.base_url, &self.spec.model, &self.key.0, req);
+        let wire = wire::build(provider, &self.base_url, &self.spec.model, &self.key.0, req, logprobs);
         // The URL holds the user's base URL and model name: shown escaped, and without a key
         // someone put in a query string.
         let url = self.detail(&wire.url);
@@ -358,9 +423,10 @@ impl VlmClient {
         let url = url.to_string();
         let done = Attempt::Done;
         match (status, body) {
-            (200..=299, Ok(body)) => match guard::accept(provider, &self.redactor, req, &body) {
-                Ok((text, usage)) => {
-                    done(Ok(Reply { text, usage, latency: t0.elapsed(), cached: false, attempts: attempt }))
+            (200..=299, Ok(body)) => match guard::accept_scored(provider, &self.redactor, req, &body) {
+                Ok((text, usage, logprobs)) => {
+                    let reply = Reply { text, usage, latency: t0.elapsed(), cached: false, attempts: attempt };
+                    done(Ok(ScoredReply { reply, logprobs }))
                 }
                 Err(Rejected::Empty(detail)) => done(Err(VlmError::Empty { provider, url, detail })),
                 Err(Rejected::TooLarge) => done(Err(self.too_large())),
@@ -422,7 +488,7 @@ type Response = (u16, Option<Duration>, Result<String, ureq::Error>);
 
 /// What one HTTP attempt came to: the request's outcome, or a reason to try again.
 enum Attempt {
-    Done(Result<Reply, VlmError>),
+    Done(Result<ScoredReply, VlmError>),
     /// `what` went wrong (for the error if no attempt succeeds); the server may say how long
     /// to wait.
     Retry {

@@ -9,6 +9,7 @@ use std::borrow::Cow;
 use base64::Engine;
 use vispred_core::text::{escape_control_keep_lines, for_message};
 
+use super::logprobs::{self, TokenLogprob};
 use super::wire::{self, ParseError};
 use super::{Part, Provider, Request, Usage};
 
@@ -152,20 +153,34 @@ pub(crate) enum Rejected {
 }
 
 /// A 2xx body made into what callers see: its text cleaned ([`clean_text`]), without the key,
-/// bounded by [`MAX_REPLY_BYTES`], with [`accounted_usage`] as its token counts.
+/// bounded by [`MAX_REPLY_BYTES`], with [`accounted_usage`] as its token counts. (The client
+/// uses [`accept_scored`]; the fuzz tests check the text this way.)
+#[cfg(test)]
 pub(crate) fn accept(
     provider: Provider,
     redactor: &Redactor,
     request: &Request,
     body: &str,
 ) -> Result<(String, Usage), Rejected> {
-    let (text, reported) = wire::parse(provider, body).map_err(|e| match e {
+    accept_scored(provider, redactor, request, body).map(|(text, usage, _)| (text, usage))
+}
+
+/// [`accept`], with the reply's token log-probabilities placed on the text it returns
+/// ([`logprobs::place`]), where it has any.
+pub(crate) fn accept_scored(
+    provider: Provider,
+    redactor: &Redactor,
+    request: &Request,
+    body: &str,
+) -> Result<(String, Usage, Option<Vec<TokenLogprob>>), Rejected> {
+    let parsed = wire::parse(provider, body).map_err(|e| match e {
         ParseError::Malformed(d) => Rejected::Malformed(detail(redactor, &d)),
         ParseError::Empty(d) => Rejected::Empty(detail(redactor, &d)),
     })?;
-    let text = finish(redactor, &text).ok_or(Rejected::TooLarge)?;
-    let usage = accounted_usage(request, &text, reported);
-    Ok((text, usage))
+    let text = finish(redactor, &parsed.text).ok_or(Rejected::TooLarge)?;
+    let usage = accounted_usage(request, &text, parsed.usage);
+    let tokens = parsed.logprobs.and_then(|raw| logprobs::place(&text, &raw, redactor));
+    Ok((text, usage, tokens))
 }
 
 /// Reply text (fresh or from the cache) cleaned, redacted and checked against the cap; `None`

@@ -6,8 +6,10 @@
 pub mod answers;
 mod backend;
 pub(crate) mod client;
+pub mod confidence;
 pub(crate) mod guard;
 pub mod images;
+pub(crate) mod logprobs;
 mod stored;
 pub mod template;
 pub(crate) mod wire;
@@ -24,8 +26,10 @@ pub use backend::{VlmBackend, VlmBackendConfig};
 
 /// The ViLa planning prompt (objects, types, skills, goal; the labelled image goes with it).
 pub const VILA_PROMPT: &str = include_str!("../../prompts/vila.txt");
-pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, ReplyCacheError, VlmClient};
+pub use client::{Accounting, CachedReply, ClientConfig, ReplyCache, ReplyCacheError, ScoredReply, VlmClient};
+pub use confidence::answer_confidences;
 pub use guard::{MAX_REPLY_BYTES, accounted_usage};
+pub use logprobs::TokenLogprob;
 pub use stored::StoredReplies;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -5,6 +5,7 @@
 use base64::Engine;
 use serde_json::{Value, json};
 
+use super::logprobs::{self, RawToken, TOP_ASKED};
 use super::{Message, Part, Provider, Request, Role, Usage};
 
 pub(crate) struct WireRequest {
@@ -37,7 +38,16 @@ pub(crate) fn url(provider: Provider, base_url: &str, model: &str) -> String {
     }
 }
 
-pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, req: &Request) -> WireRequest {
+/// The HTTP request for `req`; `logprobs` asks for token log-probabilities (and the
+/// [`TOP_ASKED`] most likely tokens at each position) where the API has them.
+pub(crate) fn build(
+    provider: Provider,
+    base_url: &str,
+    model: &str,
+    key: &str,
+    req: &Request,
+    logprobs: bool,
+) -> WireRequest {
     let url = url(provider, base_url, model);
     match provider {
         Provider::OpenAi => {
@@ -50,6 +60,10 @@ pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, 
             });
             if let Some(seed) = req.seed {
                 body["seed"] = json!(seed);
+            }
+            if logprobs {
+                body["logprobs"] = json!(true);
+                body["top_logprobs"] = json!(TOP_ASKED);
             }
             WireRequest {
                 url,
@@ -86,6 +100,10 @@ pub(crate) fn build(provider: Provider, base_url: &str, model: &str, key: &str, 
             if let Some(seed) = req.seed {
                 // The API takes a 32-bit seed.
                 config["seed"] = json!(seed as u32 as i64);
+            }
+            if logprobs {
+                config["responseLogprobs"] = json!(true);
+                config["logprobs"] = json!(TOP_ASKED);
             }
             let mut body = json!({ "contents": contents, "generationConfig": config });
             if let Some(sys) = system_text(&req.messages) {
@@ -165,8 +183,18 @@ fn count(v: &Value) -> u64 {
     v.as_u64().unwrap_or(0)
 }
 
-/// The reply text and token usage of a successful response body.
-pub(crate) fn parse(provider: Provider, body: &str) -> Result<(String, Usage), ParseError> {
+/// What a successful response body says.
+#[derive(Debug, PartialEq)]
+pub(crate) struct Parsed {
+    pub text: String,
+    pub usage: Usage,
+    /// The tokens' log-probabilities, where the reply has any that can be read (never an
+    /// error: a reply is as good without them).
+    pub logprobs: Option<Vec<RawToken>>,
+}
+
+/// The reply text, token usage and log-probabilities of a successful response body.
+pub(crate) fn parse(provider: Provider, body: &str) -> Result<Parsed, ParseError> {
     let v: Value = serde_json::from_str(body).map_err(|e| ParseError::Malformed(format!("not JSON ({e})")))?;
     if !v.is_object() {
         return Err(ParseError::Malformed("the reply is not a JSON object".into()));
@@ -191,10 +219,14 @@ pub(crate) fn parse(provider: Provider, body: &str) -> Result<(String, Usage), P
                 _ => return Err(ParseError::Malformed("`message.content` is neither text nor parts".into())),
             };
             let u = v.get("usage").cloned().unwrap_or(Value::Null);
-            Ok((
+            Ok(Parsed {
                 text,
-                Usage { input_tokens: count(&u["prompt_tokens"]), output_tokens: count(&u["completion_tokens"]) },
-            ))
+                usage: Usage {
+                    input_tokens: count(&u["prompt_tokens"]),
+                    output_tokens: count(&u["completion_tokens"]),
+                },
+                logprobs: logprobs::read_openai(first),
+            })
         }
         Provider::Anthropic => {
             if v.get("type").and_then(Value::as_str) == Some("error") {
@@ -214,10 +246,12 @@ pub(crate) fn parse(provider: Provider, body: &str) -> Result<(String, Usage), P
                 return Err(ParseError::Empty(format!("no text block, stop_reason {reason}")));
             }
             let u = v.get("usage").cloned().unwrap_or(Value::Null);
-            Ok((
-                text.join(""),
-                Usage { input_tokens: count(&u["input_tokens"]), output_tokens: count(&u["output_tokens"]) },
-            ))
+            Ok(Parsed {
+                text: text.join(""),
+                usage: Usage { input_tokens: count(&u["input_tokens"]), output_tokens: count(&u["output_tokens"]) },
+                // The Messages API reports no log-probabilities.
+                logprobs: None,
+            })
         }
         Provider::Gemini => {
             let candidates = v.get("candidates").and_then(Value::as_array);
@@ -237,10 +271,14 @@ pub(crate) fn parse(provider: Provider, body: &str) -> Result<(String, Usage), P
                 return Err(ParseError::Empty(format!("no text part, finishReason {reason}")));
             }
             let u = v.get("usageMetadata").cloned().unwrap_or(Value::Null);
-            Ok((
-                text.join(""),
-                Usage { input_tokens: count(&u["promptTokenCount"]), output_tokens: count(&u["candidatesTokenCount"]) },
-            ))
+            Ok(Parsed {
+                text: text.join(""),
+                usage: Usage {
+                    input_tokens: count(&u["promptTokenCount"]),
+                    output_tokens: count(&u["candidatesTokenCount"]),
+                },
+                logprobs: logprobs::read_gemini(first),
+            })
         }
     }
 }
