@@ -5,7 +5,7 @@
 //! new query appears or the round bound is reached. Negations are decided last, from their
 //! bodies' final values.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use vispred_core::{Args, GroundAtom, ObjectId, State};
 
@@ -57,6 +57,8 @@ struct Call {
     entry: usize,
     args: Args,
     status: Status,
+    /// Whether it ran with answers in hand: it may then have read some without stopping.
+    saw_answers: bool,
 }
 
 /// The result of evaluating a set on a state.
@@ -92,6 +94,38 @@ pub struct Session<'a> {
 
 impl<'a> Session<'a> {
     pub fn new(state: &'a State, set: &'a NspSet, config: SessionConfig) -> Result<Self, SessionError> {
+        Self::build(state, set, config, |_| true)
+    }
+
+    /// A session that evaluates only the calls behind `wanted`: the program calls of wanted
+    /// atoms, and for a wanted negation `NOT-P(o…)` the call of its body `P(o…)` (a program
+    /// calling `_<Name>_NSP_holds` runs the called program inside its own call, so nothing
+    /// more is needed for it). Atoms of predicates outside the set, or with objects of the
+    /// wrong types, are ignored. The evaluation decides exactly the evaluated calls and the
+    /// negations of them, in the order a full session would.
+    pub fn for_atoms(
+        state: &'a State,
+        set: &'a NspSet,
+        config: SessionConfig,
+        wanted: &[GroundAtom],
+    ) -> Result<Self, SessionError> {
+        let wanted: HashSet<GroundAtom> = wanted.iter().copied().collect();
+        let entries = set.entries();
+        Self::build(state, set, config, |atom| {
+            wanted.contains(&atom)
+                || entries.iter().any(|e| {
+                    matches!(e.kind, EntryKind::Negation(b) if entries[b].pred == atom.pred)
+                        && wanted.contains(&GroundAtom { pred: e.pred, args: atom.args })
+                })
+        })
+    }
+
+    fn build(
+        state: &'a State,
+        set: &'a NspSet,
+        config: SessionConfig,
+        keep: impl Fn(GroundAtom) -> bool,
+    ) -> Result<Self, SessionError> {
         if config.max_rounds == 0 {
             return Err(SessionError::NoRounds);
         }
@@ -102,7 +136,10 @@ impl<'a> Session<'a> {
         for (entry, e) in set.entries().iter().enumerate() {
             if let EntryKind::Program(_) = e.kind {
                 for args in tuples(state, &e.params) {
-                    calls.push(Call { entry, args: Args::new(&args), status: Status::Todo });
+                    let args = Args::new(&args);
+                    if keep(GroundAtom { pred: e.pred, args }) {
+                        calls.push(Call { entry, args, status: Status::Todo, saw_answers: false });
+                    }
                 }
             }
         }
@@ -148,7 +185,9 @@ impl<'a> Session<'a> {
             .collect();
         let outcomes = engine.run(self.state, self.set.programs(), &jobs, &self.answers);
         self.rounds += 1;
+        let saw_answers = !self.answers.is_empty();
         for (k, &c) in runnable.iter().enumerate() {
+            self.calls[c].saw_answers |= saw_answers;
             let outcome = outcomes.get(k).cloned().unwrap_or_else(|| {
                 CallOutcome::Failed(Fault::Runtime { message: "the engine returned no outcome for this call".into() })
             });
@@ -204,6 +243,41 @@ impl<'a> Session<'a> {
         let rec = &mut self.queries[query];
         self.answers.insert(rec.query.key(), answer.clone());
         rec.answer = Some(answer);
+    }
+
+    /// Completes each query's `origins` with the atoms whose programs read its answer without
+    /// stopping at it (a program reaching an assertion already answered, by another call's
+    /// asking, reads the answer and runs on, so only the asking call is recorded as it runs).
+    /// Each decided call that ran with answers in hand is re-run with only the answers it is
+    /// known to read; an answered query it stops at joins them, until it completes. Exact,
+    /// at the cost of engine runs (one job each), so callers use it only when the origins
+    /// matter (answers of differing confidence). Values and faults are not changed.
+    pub fn trace_reads(&mut self, engine: &mut dyn Engine) {
+        for c in 0..self.calls.len() {
+            if !(self.calls[c].saw_answers && matches!(self.calls[c].status, Status::Done(_))) {
+                continue;
+            }
+            let atom = self.atom(c);
+            let call = &self.calls[c];
+            let EntryKind::Program(program) = self.set.entries()[call.entry].kind else { continue };
+            let job = Job { program, args: call.args };
+            // Each re-run either completes or adds a query to what it reads: bounded.
+            for _ in 0..=self.queries.len() {
+                let own: Answers = self
+                    .queries
+                    .iter()
+                    .filter(|q| q.origins.contains(&atom))
+                    .filter_map(|q| q.answer.clone().map(|a| (q.query.key(), a)))
+                    .collect();
+                let outcome = engine.run(self.state, self.set.programs(), &[job], &own).into_iter().next();
+                match outcome {
+                    Some(CallOutcome::Pending(q)) if self.answers.get(&q.key()).is_some() => {
+                        self.record(q, c);
+                    }
+                    _ => break,
+                }
+            }
+        }
     }
 
     /// Runs rounds until complete, asking `answer` for each round's queries (one answer per
@@ -301,3 +375,7 @@ pub fn tuples(state: &State, params: &[vispred_core::TypeId]) -> Vec<Vec<ObjectI
     }
     out
 }
+
+#[cfg(test)]
+#[path = "session_tests.rs"]
+mod tests;

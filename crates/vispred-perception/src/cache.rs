@@ -1,7 +1,11 @@
 //! The perception cache: one SQLite file shared by all runs, so a rerun asks nothing twice and
-//! replays bit-identically. Assertion answers are keyed by (backend namespace, state
-//! fingerprint, crop, text); VLM request/response pairs (used by the VLM client) by a hash of
-//! (provider, model, messages, parameters).
+//! replays bit-identically. Assertion answers, with the confidence their backend gave, are
+//! keyed by (backend namespace, state fingerprint, crop, text, view); VLM request/response
+//! pairs (used by the VLM client) by a hash of (provider, model, messages, parameters).
+//!
+//! Schema 2 added the view (0 = the program's own crop) to the key and the confidence to the
+//! answer; a schema-1 file is migrated in place on opening, its rows becoming view-0 answers
+//! with confidence 1 (they were stored as certain).
 //!
 //! WAL mode lets readers run while another process writes; every write is one transaction, so
 //! a crash leaves either the whole entry or none of it. Rows carry no timestamps: the same
@@ -15,9 +19,9 @@ use rusqlite::{Connection, OptionalExtension, TransactionBehavior, params};
 use vispred_core::BBox;
 
 /// The schema this code reads and writes (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = 1;
+pub const SCHEMA_VERSION: i64 = 2;
 
-const SCHEMA_V1: &str = "
+const ASSERTION_V2: &str = "
 CREATE TABLE assertion (
     namespace TEXT NOT NULL,
     state BLOB NOT NULL CHECK (length(state) = 32),
@@ -26,9 +30,14 @@ CREATE TABLE assertion (
     crop_right INTEGER NOT NULL,
     crop_upper INTEGER NOT NULL,
     text TEXT NOT NULL,
+    view INTEGER NOT NULL CHECK (view >= 0),
     answer INTEGER NOT NULL CHECK (answer IN (0, 1)),
-    PRIMARY KEY (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text)
+    confidence REAL NOT NULL CHECK (confidence >= 0.0 AND confidence <= 1.0),
+    PRIMARY KEY (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, view)
 ) WITHOUT ROWID;
+";
+
+const RESPONSE_V1: &str = "
 CREATE TABLE vlm_response (
     key BLOB PRIMARY KEY CHECK (length(key) = 32),
     provider TEXT NOT NULL,
@@ -36,6 +45,15 @@ CREATE TABLE vlm_response (
     request TEXT NOT NULL,
     response TEXT NOT NULL
 ) WITHOUT ROWID;
+";
+
+/// Schema 1 to 2: the assertion table rebuilt with a view and a confidence (SQLite cannot
+/// change a primary key in place); old rows are view 0, certain.
+const MIGRATE_V1: &str = "ALTER TABLE assertion RENAME TO assertion_v1;";
+const MIGRATE_V1_COPY: &str = "
+INSERT INTO assertion (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, view, answer, confidence)
+    SELECT namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, 0, answer, 1.0 FROM assertion_v1;
+DROP TABLE assertion_v1;
 ";
 
 #[derive(Debug, thiserror::Error)]
@@ -46,6 +64,9 @@ pub enum CacheError {
     Version { path: String, found: i64 },
     #[error("{path}: cannot create the cache directory: {source}")]
     Dir { path: String, source: std::io::Error },
+    /// An answer's confidence is not a number in [0, 1]; nothing of the batch was stored.
+    #[error("{path}: refusing to store `{text}` with confidence {confidence} (not in [0, 1])")]
+    Confidence { path: String, text: String, confidence: f64 },
 }
 
 /// The key of one cached assertion answer.
@@ -56,6 +77,23 @@ pub struct AssertionKey {
     pub state: [u8; 32],
     pub crop: BBox,
     pub text: String,
+    /// 0: asked on the program's own crop (the only view before re-asking existed, so old
+    /// rows keep answering); k > 0: the k-th re-ask, on a widened crop.
+    pub view: u32,
+}
+
+/// A cached answer and its backend's confidence in it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CachedAnswer {
+    pub answer: bool,
+    /// In [0, 1]; 1 for an answer given without one.
+    pub confidence: f64,
+}
+
+impl CachedAnswer {
+    pub fn certain(answer: bool) -> Self {
+        CachedAnswer { answer, confidence: 1.0 }
+    }
 }
 
 /// The key of a cached VLM exchange.
@@ -85,10 +123,11 @@ pub struct CachedResponse {
 }
 
 /// One cached assertion, as stored.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct AssertionRow {
     pub key: AssertionKey,
     pub answer: bool,
+    pub confidence: f64,
 }
 
 pub struct Cache {
@@ -159,7 +198,16 @@ impl Cache {
         let version: i64 = tx.pragma_query_value(None, "user_version", |r| r.get(0)).map_err(sql)?;
         match version {
             0 => {
-                tx.execute_batch(SCHEMA_V1).map_err(sql)?;
+                tx.execute_batch(ASSERTION_V2).map_err(sql)?;
+                tx.execute_batch(RESPONSE_V1).map_err(sql)?;
+                tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(sql)?;
+            }
+            // In the same transaction as the version check: a crash or a concurrent opener
+            // sees either the old file or the migrated one.
+            1 => {
+                tx.execute_batch(MIGRATE_V1).map_err(sql)?;
+                tx.execute_batch(ASSERTION_V2).map_err(sql)?;
+                tx.execute_batch(MIGRATE_V1_COPY).map_err(sql)?;
                 tx.pragma_update(None, "user_version", SCHEMA_VERSION).map_err(sql)?;
             }
             SCHEMA_VERSION => {}
@@ -179,8 +227,8 @@ impl Cache {
         f(&mut conn).map_err(|source| CacheError::Sqlite { path: self.path.clone(), source })
     }
 
-    /// The cached answers for `keys`, in order.
-    pub fn get_assertions(&self, keys: &[AssertionKey]) -> Result<Vec<Option<bool>>, CacheError> {
+    /// The cached answers for `keys`, in order, with their confidences.
+    pub fn get_assertions(&self, keys: &[AssertionKey]) -> Result<Vec<Option<CachedAnswer>>, CacheError> {
         if keys.is_empty() {
             return Ok(Vec::new());
         }
@@ -189,17 +237,18 @@ impl Cache {
             let mut out = Vec::with_capacity(keys.len());
             {
                 let mut stmt = tx.prepare_cached(
-                    "SELECT answer FROM assertion WHERE namespace = ?1 AND state = ?2 AND crop_left = ?3 \
-                     AND crop_lower = ?4 AND crop_right = ?5 AND crop_upper = ?6 AND text = ?7",
+                    "SELECT answer, confidence FROM assertion WHERE namespace = ?1 AND state = ?2 AND crop_left = ?3 \
+                     AND crop_lower = ?4 AND crop_right = ?5 AND crop_upper = ?6 AND text = ?7 AND view = ?8",
                 )?;
                 for k in keys {
                     let c = &k.crop;
-                    let a: Option<i64> = stmt
-                        .query_row(params![k.namespace, &k.state[..], c.left, c.lower, c.right, c.upper, k.text], |r| {
-                            r.get(0)
-                        })
+                    let a = stmt
+                        .query_row(
+                            params![k.namespace, &k.state[..], c.left, c.lower, c.right, c.upper, k.text, k.view],
+                            |r| Ok(CachedAnswer { answer: r.get::<_, i64>(0)? == 1, confidence: r.get(1)? }),
+                        )
                         .optional()?;
-                    out.push(a.map(|a| a == 1));
+                    out.push(a);
                 }
             }
             tx.commit()?;
@@ -208,18 +257,26 @@ impl Cache {
     }
 
     /// Stores answers in one transaction. An answer already stored is kept (the first answer
-    /// to a question is the answer).
-    pub fn put_assertions(&self, entries: &[(AssertionKey, bool)]) -> Result<(), CacheError> {
+    /// to a question is the answer). A confidence outside [0, 1] (or NaN) refuses the whole
+    /// batch before anything is written.
+    pub fn put_assertions(&self, entries: &[(AssertionKey, CachedAnswer)]) -> Result<(), CacheError> {
         if entries.is_empty() {
             return Ok(());
+        }
+        if let Some((k, a)) = entries.iter().find(|(_, a)| !(0.0..=1.0).contains(&a.confidence)) {
+            return Err(CacheError::Confidence {
+                path: self.path.clone(),
+                text: k.text.clone(),
+                confidence: a.confidence,
+            });
         }
         self.with(|conn| {
             let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
             {
                 let mut stmt = tx.prepare_cached(
                     "INSERT OR IGNORE INTO assertion \
-                     (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, answer) \
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                     (namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, view, answer, confidence) \
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
                 )?;
                 for (k, answer) in entries {
                     let c = &k.crop;
@@ -231,7 +288,9 @@ impl Cache {
                         c.right,
                         c.upper,
                         k.text,
-                        *answer as i64
+                        k.view,
+                        answer.answer as i64,
+                        answer.confidence
                     ])?;
                 }
             }
@@ -243,8 +302,8 @@ impl Cache {
     pub fn assertion_rows(&self) -> Result<Vec<AssertionRow>, CacheError> {
         self.with(|conn| {
             let mut stmt = conn.prepare(
-                "SELECT namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, answer FROM assertion \
-                 ORDER BY namespace, state, crop_left, crop_lower, crop_right, crop_upper, text",
+                "SELECT namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, view, answer, confidence \
+                 FROM assertion ORDER BY namespace, state, crop_left, crop_lower, crop_right, crop_upper, text, view",
             )?;
             let rows = stmt.query_map([], |r| {
                 let state: Vec<u8> = r.get(1)?;
@@ -254,8 +313,10 @@ impl Cache {
                         state: state.try_into().unwrap_or([0; 32]),
                         crop: BBox { left: r.get(2)?, lower: r.get(3)?, right: r.get(4)?, upper: r.get(5)? },
                         text: r.get(6)?,
+                        view: r.get(7)?,
                     },
-                    answer: r.get::<_, i64>(7)? == 1,
+                    answer: r.get::<_, i64>(8)? == 1,
+                    confidence: r.get(9)?,
                 })
             })?;
             rows.collect()

@@ -11,6 +11,7 @@
 //! * [`Perceiver`]: abstracts a state with a set of NSP programs, an engine, a backend and the
 //!   cache, reporting per-predicate errors; it is a [`vispred_core::Classifier`].
 
+pub mod abstraction;
 pub mod cache;
 pub mod error;
 #[cfg(test)]
@@ -22,9 +23,11 @@ pub mod request;
 pub mod sim;
 pub mod vlm;
 
-pub use cache::{AssertionKey, AssertionRow, Cache, CacheError, CachedResponse, ResponseKey, SCHEMA_VERSION};
+pub use cache::{
+    AssertionKey, AssertionRow, Cache, CacheError, CachedAnswer, CachedResponse, ResponseKey, SCHEMA_VERSION,
+};
 pub use error::PerceptionError;
-pub use perceiver::{Abstraction, AnswerSource, AnsweredAssertion, Perceiver, PerceiverConfig};
+pub use perceiver::{Abstraction, AnswerSource, AnsweredAssertion, Perceiver, PerceiverConfig, WIDEN_PER_VIEW, widen};
 pub use replay::ReplayBackend;
 pub use report::format_abstraction;
 pub use request::{Assertion, AssertionRequest, Backend, BackendError, Judged, union};

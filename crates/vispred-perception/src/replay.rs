@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 use vispred_nsp::Answer;
 
 use crate::cache::{AssertionKey, Cache};
-use crate::request::{AssertionRequest, Backend, BackendError};
+use crate::request::{AssertionRequest, Backend, BackendError, Judged};
 
 /// The questions a replay could not answer: the first, and how many in all.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -64,21 +64,33 @@ impl Backend for ReplayBackend {
     }
 
     fn answer(&self, request: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError> {
+        Ok(self.answer_judged(request)?.into_iter().map(|j| j.answer).collect())
+    }
+
+    /// The cached answers with the confidences stored with them.
+    fn answer_judged(&self, request: &AssertionRequest<'_>) -> Result<Vec<Judged>, BackendError> {
         let state = request.state.fingerprint();
         let keys: Vec<AssertionKey> = request
             .assertions
             .iter()
-            .map(|a| AssertionKey { namespace: self.namespace.clone(), state, crop: a.crop, text: a.text.clone() })
+            .map(|a| AssertionKey {
+                namespace: self.namespace.clone(),
+                state,
+                crop: a.crop,
+                text: a.text.clone(),
+                view: a.view,
+            })
             .collect();
         let found = self.cache.get_assertions(&keys)?;
         Ok(found
             .into_iter()
             .zip(&keys)
-            .map(|(a, key)| {
-                a.ok_or_else(|| {
+            .map(|(a, key)| match a {
+                Some(a) => Judged { answer: Ok(a.answer), confidence: a.confidence },
+                None => {
                     self.missed(&key.text);
-                    format!("not in the perception cache (replaying `{}`)", self.namespace)
-                })
+                    Judged::certain(Err(format!("not in the perception cache (replaying `{}`)", self.namespace)))
+                }
             })
             .collect())
     }

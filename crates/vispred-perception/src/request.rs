@@ -20,15 +20,21 @@ pub struct Assertion {
     pub objects: Vec<ObjectId>,
     /// The truth value of the atom that asked it, in the previous state (when known).
     pub prev_value: Option<bool>,
+    /// 0: the program's own crop; k > 0: the k-th re-ask, on a crop widened by
+    /// [`crate::perceiver::widen`]. Backends that draw answers (the simulated one) draw view
+    /// k > 0 afresh; the cache keys answers by it.
+    pub view: u32,
 }
 
 /// One answer and how sure its backend is of it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Judged {
     pub answer: Answer,
-    /// The probability the backend gives the answer it gave, in [0.5, 1]: from a VLM's token
-    /// log-probabilities, or a simulated profile's calibrated draw. 1 when the backend says
-    /// nothing of it (the answer is taken as certain, as before confidences existed).
+    /// The probability the backend gives the answer it gave, in [0, 1]: from a VLM's token
+    /// log-probabilities (then usually at least 0.5), or a simulated profile's calibrated draw
+    /// (which can fall below 0.5: the backend doubts its own answer). 1 when the backend says
+    /// nothing of it (the answer is taken as certain, as before confidences existed). The
+    /// perceiver clamps it into [0, 1] and turns a NaN into an error answer.
     pub confidence: f64,
 }
 
