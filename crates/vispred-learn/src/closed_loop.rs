@@ -21,7 +21,7 @@ use vispred_plan::axioms::AxiomScratch;
 use vispred_plan::plan::PlanStep;
 use vispred_plan::state::Layout;
 use vispred_plan::task::{FactId, GroundAction};
-use vispred_plan::validate::{Invalid, validate};
+use vispred_plan::validate::{Invalid, is_goal, successor, validate};
 use vispred_plan::{Limits, Plan, PlanError, Space, StreamItem};
 
 use crate::error::LearnError;
@@ -29,6 +29,7 @@ use crate::execute::{
     Abstractor, ExecConfig, FirstPlan, Grounding, PlanAttempt, TaskOutcome, first_plan, ground_space, plan_stream,
 };
 use crate::problem::{goal_in_model, problem_over, skill_of};
+use crate::watch::{Watch, primitive};
 
 /// A ground action that failed from a perceived state: the state, the HLA and its arguments.
 type Forbidden = (AbstractState, usize, Vec<ObjectId>);
@@ -261,16 +262,13 @@ impl Loop<'_> {
         attempt: &mut PlanAttempt,
         out: &mut TaskOutcome,
     ) -> Result<Next, LearnError> {
+        // What the robot believes: the model's prediction, corrected after each step by what it
+        // looks at (docs/design.md §7).
+        let mut belief = primitive(self.domain, seen);
         for (i, &a) in plan.actions.iter().enumerate() {
             let action = &space.task.actions[a as usize];
             let skill = skill_of(self.domain, action);
             attempt.skills.push(skill.label(episode.state()));
-            if self.forbidden.contains(&key(seen, action)) {
-                // A later step the plan reached a view where it already failed: not run again.
-                attempt.failed_at = Some(i);
-                attempt.failure = Some("not run: this step failed from the same perceived state".into());
-                return Ok(Next::Replan);
-            }
             match episode.step(&skill) {
                 Ok(SkillOutcome::Success(_)) => out.skills_executed += 1,
                 Ok(SkillOutcome::Failure { reason }) => {
@@ -291,8 +289,9 @@ impl Loop<'_> {
                 }
                 Err(e) => return Err(e.into()),
             }
-            *seen = self.abstractor.abstract_state(episode.state())?;
-            match self.monitor(episode, space, &plan.actions[i + 1..], seen) {
+            let next = plan.actions.get(i + 1).map(|&n| &space.task.actions[n as usize]);
+            belief = self.look(episode, &belief, action, next)?;
+            match self.monitor(episode, space, &plan.actions[i + 1..], &belief) {
                 Check::Goal => return Ok(Next::Solved),
                 Check::AsExpected => {}
                 Check::Differs(wrong) => {
@@ -300,48 +299,75 @@ impl Loop<'_> {
                     tracing::debug!(step = i, why = %wrong, "closed loop: the plan does not fit the perceived state");
                     attempt.failed_at = Some(i);
                     attempt.failure = Some(format!("perceived after this step: {wrong}"));
+                    // The replan starts from a whole new look, not from the belief.
+                    *seen = self.abstractor.abstract_state(episode.state())?;
                     return Ok(Next::Replan);
                 }
             }
         }
+        *seen = self.abstractor.abstract_state(episode.state())?;
         Ok(self.at_end(episode))
     }
 
-    /// What the perceived state `seen` says of the plan's steps still to run, `rest`.
-    fn monitor(&self, episode: &Episode<'_>, space: &Space, rest: &[u32], seen: &AbstractState) -> Check {
-        // The robot stops once it sees its goal; whether it is done is the true state's say.
-        if self.goal.iter().all(|g| seen.contains(g)) && self.env.goal_holds(episode.state(), &self.task.goal) {
+    /// The belief after `done` ran: the model's prediction from `belief`, with the atoms the
+    /// monitor watches (`done`'s effects, `next`'s preconditions) as perceived now.
+    fn look(
+        &self,
+        episode: &Episode<'_>,
+        belief: &AbstractState,
+        done: &GroundAction,
+        next: Option<&GroundAction>,
+    ) -> Result<AbstractState, LearnError> {
+        let state = episode.state();
+        let problem = problem_over("task", self.domain, &state.objects, belief, &self.goal);
+        let step = plan_step(done);
+        let predicted = successor(self.domain, &problem, belief, &step).unwrap_or_else(|_| belief.clone());
+        let hlas = &self.domain.hlas;
+        let watch =
+            Watch::after(self.domain, (&hlas[done.hla], &done.args), next.map(|g| (&hlas[g.hla], g.args.as_slice())));
+        if watch.is_empty() {
+            return Ok(predicted);
+        }
+        let wanted = watch.groundings(self.domain, &state.objects);
+        let perceived = self.abstractor.perceive(state, &wanted)?;
+        Ok(watch.update(&predicted, &perceived))
+    }
+
+    /// What the belief says of the plan's steps still to run, `rest`.
+    fn monitor(&self, episode: &Episode<'_>, space: &Space, rest: &[u32], belief: &AbstractState) -> Check {
+        let problem = problem_over("task", self.domain, &episode.state().objects, belief, &self.goal);
+        // The robot stops once it believes its goal holds; whether it is done is the true
+        // state's say.
+        if is_goal(self.domain, &problem, belief) && self.env.goal_holds(episode.state(), &self.task.goal) {
             return Check::Goal;
         }
-        match self.mismatch(episode, space, rest, seen) {
+        match mismatch(self.domain, &problem, space, rest) {
             None => Check::AsExpected,
             Some(wrong) => Check::Differs(wrong),
         }
     }
+}
 
-    /// Why the rest of the plan would not reach the goal from `seen` in the model: the first
-    /// step whose precondition fails (the next one's when the executed step's effects did not
-    /// show), or the goal at the end. Simulated on the lifted model, so a fact the plan's view
-    /// folded away is still checked; an expected effect that no later step or the goal reads
-    /// is not a mismatch (Coffee's oracle HLAs have effects the skills do not always give,
-    /// and replanning for them only costs plans).
-    fn mismatch(&self, episode: &Episode<'_>, space: &Space, rest: &[u32], seen: &AbstractState) -> Option<String> {
-        let problem = problem_over("task", self.domain, &episode.state().objects, seen, &self.goal);
-        let steps: Vec<PlanStep> = rest
-            .iter()
-            .map(|&a| {
-                let n = &space.task.actions[a as usize];
-                PlanStep { hla: n.hla, args: n.args.clone(), span: Default::default(), text: n.name.clone() }
-            })
-            .collect();
-        match validate(self.domain, &problem, &steps) {
-            Ok(_) => None,
-            Err(Invalid::Precondition { step, action, reason }) => {
-                Some(format!("{action}, {} step(s) on, cannot run: {}", step + 1, reason.reason))
-            }
-            Err(Invalid::Goal { .. }) => Some("the goal would not hold at the end".into()),
+/// Why the rest of the plan would not reach the goal from the problem's initial state (the
+/// belief) in the model: the first step whose precondition fails (the next one's when the
+/// executed step's effects did not show), or the goal at the end. Simulated on the lifted
+/// model, so a fact the plan's grounding folded away is still checked. Atoms the monitor did
+/// not look at are the model's prediction, so a frame the model gets wrong about an atom no
+/// step reads does not stop the plan (Coffee's oracle HLAs leave the jug "above a cup" while
+/// it sits in the machine, and the skills do not mind).
+fn mismatch(domain: &Domain, problem: &vispred_core::Problem, space: &Space, rest: &[u32]) -> Option<String> {
+    let steps: Vec<PlanStep> = rest.iter().map(|&a| plan_step(&space.task.actions[a as usize])).collect();
+    match validate(domain, problem, &steps) {
+        Ok(_) => None,
+        Err(Invalid::Precondition { step, action, reason }) => {
+            Some(format!("{action}, {} step(s) on, cannot run: {}", step + 1, reason.reason))
         }
+        Err(Invalid::Goal { .. }) => Some("the goal would not hold at the end".into()),
     }
+}
+
+fn plan_step(a: &GroundAction) -> PlanStep {
+    PlanStep { hla: a.hla, args: a.args.clone(), span: Default::default(), text: a.name.clone() }
 }
 
 fn key(seen: &AbstractState, action: &GroundAction) -> Forbidden {

@@ -18,6 +18,14 @@ pub struct TaskRecord {
     pub nodes: u64,
     pub nodes_generated: u64,
     pub skills_executed: usize,
+    /// Closed loop: plans made after the first one, from a perceived state.
+    pub replans: usize,
+    /// Closed loop: steps after which what the robot perceived did not fit its plan.
+    pub mismatches: usize,
+    /// Perception questions answered for the task (from the cache or a backend).
+    pub questions: u64,
+    /// Questions asked again from another view (closed loop, low confidence).
+    pub reasks: u64,
     pub time_s: f64,
     pub proved_unreachable: bool,
     pub solvable: bool,
@@ -48,6 +56,19 @@ pub struct EvalReport {
     pub mean_nodes_all: Option<f64>,
     /// Time, mean over all tasks.
     pub mean_time_s_all: Option<f64>,
+    /// Skills executed, mean over all tasks.
+    pub mean_skills_all: Option<f64>,
+    /// Replans, mean over all tasks (0 under the reset protocol).
+    pub mean_replans_all: Option<f64>,
+    /// Mismatches the closed-loop monitor found, mean over all tasks.
+    pub mean_mismatches_all: Option<f64>,
+    /// Perception questions over all tasks per solved task: what a success costs in
+    /// questions (none when no task was solved).
+    pub questions_per_solved: Option<f64>,
+    /// Questions re-asked, mean over all tasks.
+    pub mean_reasks_all: Option<f64>,
+    /// How the tasks were executed (`reset`, `closed-loop`); none for policies (MAPLE).
+    pub exec_mode: Option<&'static str>,
     pub tasks: Vec<TaskRecord>,
 }
 
@@ -74,7 +95,7 @@ pub fn evaluate(
         progress(i, &rec);
         records.push(rec);
     }
-    summarize(records, cfg.max_plans)
+    EvalReport { exec_mode: Some(cfg.mode.name()), ..summarize(records, cfg.max_plans) }
 }
 
 /// The results line of one task.
@@ -87,6 +108,10 @@ pub fn record(index: usize, out: &TaskOutcome, solvable: bool) -> TaskRecord {
         nodes: out.nodes_expanded,
         nodes_generated: out.nodes_generated,
         skills_executed: out.skills_executed,
+        replans: out.replans,
+        mismatches: out.mismatches,
+        questions: out.questions,
+        reasks: out.reasks,
         time_s: out.time_s,
         proved_unreachable: out.proved_unreachable,
         solvable,
@@ -125,6 +150,13 @@ pub fn summarize(tasks: Vec<TaskRecord>, budget: usize) -> EvalReport {
         mean_time_s_solved: mean(&solved, |t| t.time_s),
         mean_nodes_all: mean(&all, |t| t.nodes as f64),
         mean_time_s_all: mean(&all, |t| t.time_s),
+        mean_skills_all: mean(&all, |t| t.skills_executed as f64),
+        mean_replans_all: mean(&all, |t| t.replans as f64),
+        mean_mismatches_all: mean(&all, |t| t.mismatches as f64),
+        questions_per_solved: (!solved.is_empty())
+            .then(|| tasks.iter().map(|t| t.questions as f64).sum::<f64>() / solved.len() as f64),
+        mean_reasks_all: mean(&all, |t| t.reasks as f64),
+        exec_mode: None,
         tasks,
     }
 }
@@ -142,6 +174,10 @@ mod tests {
             nodes,
             nodes_generated: 2 * nodes,
             skills_executed: 3,
+            replans: 0,
+            mismatches: 0,
+            questions: 0,
+            reasks: 0,
             time_s,
             proved_unreachable: false,
             solvable: true,

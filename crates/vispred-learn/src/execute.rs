@@ -4,7 +4,9 @@
 
 use std::time::{Duration, Instant};
 
-use vispred_core::{AbstractState, Domain, EnvError, Environment, Episode, GroundSkill, SkillOutcome, State, Task};
+use vispred_core::{
+    AbstractState, Domain, EnvError, Environment, Episode, GroundAtom, GroundSkill, SkillOutcome, State, Task,
+};
 use vispred_plan::search::search_within;
 use vispred_plan::{
     Budget, GroundConfig, HeuristicKind, Limits, Outcome, Plan, PlanError, PlanStream, SearchKind, Space, StreamItem,
@@ -16,6 +18,22 @@ use crate::error::LearnError;
 /// How a model sees a state: the true atoms of its predicates (derived ones included).
 pub trait Abstractor {
     fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError>;
+
+    /// The true atoms among `wanted` (primitive atoms): the closed-loop monitor's look after
+    /// a step. Atoms outside `wanted` may be returned too and mean nothing. By default the
+    /// whole abstraction; a perceiver that asks questions asks only those `wanted` needs.
+    fn perceive(&self, state: &State, wanted: &[GroundAtom]) -> Result<AbstractState, LearnError> {
+        let all = self.abstract_state(state)?;
+        let wanted: std::collections::HashSet<&GroundAtom> = wanted.iter().collect();
+        Ok(AbstractState::from_atoms(all.iter().filter(|a| wanted.contains(a)).cloned().collect()))
+    }
+
+    /// Perception questions answered so far (from a cache or a backend), over the
+    /// abstractor's life: a task's count is the difference across it. 0 for classifiers that
+    /// ask none.
+    fn questions_asked(&self) -> u64 {
+        0
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -59,6 +77,16 @@ pub enum ExecMode {
     /// One episode per task without resets: observe after every skill, replan on a mismatch
     /// or a failed skill.
     ClosedLoop,
+}
+
+impl ExecMode {
+    /// The name `exec.mode` and `results.json` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            ExecMode::Reset => "reset",
+            ExecMode::ClosedLoop => "closed-loop",
+        }
+    }
 }
 
 impl Default for ExecConfig {
@@ -109,6 +137,11 @@ pub struct TaskOutcome {
     pub replans: usize,
     /// Closed loop: steps after which the perceived state differed from the plan's.
     pub mismatches: usize,
+    /// Perception questions answered for this task (cache hits included).
+    pub questions: u64,
+    /// Closed loop: questions asked again from another view because the first answer was
+    /// not confident enough.
+    pub reasks: u64,
 }
 
 impl TaskOutcome {
@@ -188,6 +221,7 @@ pub fn run_task(
     cfg: &ExecConfig,
 ) -> TaskOutcome {
     let t0 = Instant::now();
+    let asked = abstractor.questions_asked();
     let mut out = TaskOutcome::default();
     let run = match cfg.mode {
         ExecMode::Reset => plan_and_execute(env, task, domain, abstractor, cfg, &mut out),
@@ -198,6 +232,7 @@ pub fn run_task(
         out.solved = false;
     }
     out.time_s = t0.elapsed().as_secs_f64();
+    out.questions = abstractor.questions_asked().saturating_sub(asked);
     out
 }
 

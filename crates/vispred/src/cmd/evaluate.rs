@@ -96,13 +96,20 @@ pub fn metrics_json(r: &EvalReport) -> serde_json::Value {
         "mean_time_s_solved": r.mean_time_s_solved,
         "mean_nodes_all": r.mean_nodes_all,
         "mean_time_s_all": r.mean_time_s_all,
+        "exec_mode": r.exec_mode,
+        "mean_skills_all": r.mean_skills_all,
+        "mean_replans_all": r.mean_replans_all,
+        "mean_mismatches_all": r.mean_mismatches_all,
+        "questions_per_solved": r.questions_per_solved,
+        "mean_reasks_all": r.mean_reasks_all,
         "averaged_over": AVERAGED_OVER,
     })
 }
 
 /// What each metric of `results.json` is over, as its `averaged_over` says.
 const AVERAGED_OVER: &str = "success_rate and budget_used_pct: all test tasks (an unsolved task uses its \
-    whole budget); *_solved: the solved test tasks (null when none was solved); *_all: all test tasks";
+    whole budget); *_solved: the solved test tasks (null when none was solved); *_all: all test tasks; \
+    questions_per_solved: the perception questions of all test tasks over the solved ones";
 
 /// `results` with the metrics of `r` merged in (see [`metrics_json`]).
 pub fn with_metrics(mut results: serde_json::Value, r: &EvalReport) -> serde_json::Value {
@@ -156,6 +163,9 @@ pub fn task_line(i: usize, r: &TaskRecord) -> String {
         "task {i:>3}  {status:<17} plans {:>3}  nodes {:>7}  skills {:>4}  {:>8.3} s",
         r.plans_tried, r.nodes, r.skills_executed, r.time_s
     );
+    if r.replans > 0 || r.mismatches > 0 {
+        line.push_str(&format!("  replans {}  mismatches {}", r.replans, r.mismatches));
+    }
     if let Some(e) = &r.error {
         line.push_str(&format!("  ({e})"));
     }

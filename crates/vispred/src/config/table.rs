@@ -229,10 +229,7 @@ pub const KEYS: &[Key] = &[
          paper's protocol); `closed-loop`, one episode per task that perceives after every skill and replans \
          from the perceived state on a mismatch or a failed skill (plan.budget plans in all)",
         &Custom {
-            get: |s| match s.exec.mode {
-                ExecMode::Reset => "reset".into(),
-                ExecMode::ClosedLoop => "closed-loop".into(),
-            },
+            get: |s| s.exec.mode.name().into(),
             set: |s, v| {
                 s.exec.mode = match v {
                     "reset" => ExecMode::Reset,

@@ -21,7 +21,7 @@ use rusqlite::{Connection, OptionalExtension, TransactionBehavior};
 use crate::exit::Exit;
 pub use record::RunRecord;
 use record::{insert_curve, insert_run, insert_tasks};
-use schema::{RUN_COLUMNS, SCHEMA_VERSION};
+use schema::{RUN_COLUMNS, SCHEMA_VERSION, TASK_COLUMNS};
 
 /// An open results database.
 pub struct Db {
@@ -72,6 +72,21 @@ pub struct RunRow {
     pub run_key: String,
     /// The settings that decide the run's results, a `key=value` line each.
     pub run_settings: String,
+    pub exec: ExecRow,
+}
+
+/// How a run executed its test tasks, and what that cost (none where a run did not record it).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExecRow {
+    /// `reset` or `closed-loop`.
+    pub mode: Option<String>,
+    /// Skills executed per task.
+    pub mean_skills: Option<f64>,
+    pub mean_replans: Option<f64>,
+    pub mean_mismatches: Option<f64>,
+    /// Perception questions over all tasks per solved task.
+    pub questions_per_solved: Option<f64>,
+    pub mean_reasks: Option<f64>,
 }
 
 /// One iteration of a run's learning curve, as `report` reads it.
@@ -244,7 +259,8 @@ impl Db {
             .prepare(
                 "SELECT id, env, approach, seed, num_tasks, success_rate, budget_used_pct, mean_nodes, mean_time_s, \
                  learn_wall_s, interactions, iterations, run_dir, mean_nodes_generated, stop_reason, run_key, \
-                 run_settings, mean_nodes_all, mean_time_s_all FROM runs ORDER BY env, approach, seed, id",
+                 run_settings, mean_nodes_all, mean_time_s_all, exec_mode, mean_skills, mean_replans, mean_mismatches, \
+                 questions_per_solved, mean_reasks FROM runs ORDER BY env, approach, seed, id",
             )
             .map_err(|e| self.fail(e))?;
         let rows = stmt
@@ -269,6 +285,14 @@ impl Db {
                     run_settings: r.get::<_, Option<String>>(16)?.unwrap_or_default(),
                     mean_nodes_all: r.get(17)?,
                     mean_time_s_all: r.get(18)?,
+                    exec: ExecRow {
+                        mode: r.get(19)?,
+                        mean_skills: r.get(20)?,
+                        mean_replans: r.get(21)?,
+                        mean_mismatches: r.get(22)?,
+                        questions_per_solved: r.get(23)?,
+                        mean_reasks: r.get(24)?,
+                    },
                 })
             })
             .map_err(|e| self.fail(e))?;
@@ -287,6 +311,8 @@ impl Db {
         self.conn.execute("ATTACH DATABASE ?1 AS src", [src.display().to_string()]).map_err(fail)?;
         let result = (|| {
             let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            let task_columns =
+                TASK_COLUMNS.split(", ").map(|c| format!("t.{}", c.trim())).collect::<Vec<_>>().join(", ");
             tx.execute_batch(&format!(
                 "CREATE TEMP TABLE new_keys AS SELECT key FROM src.runs WHERE key NOT IN (SELECT key FROM main.runs);
                  CREATE TEMP TABLE replaced AS SELECT m.id FROM main.runs m JOIN src.runs s
@@ -296,8 +322,7 @@ impl Db {
                  DELETE FROM main.curve WHERE run_id IN (SELECT id FROM temp.replaced);
                  DELETE FROM main.runs WHERE id IN (SELECT id FROM temp.replaced);
                  INSERT INTO main.runs ({RUN_COLUMNS}) SELECT {RUN_COLUMNS} FROM src.runs WHERE key IN (SELECT key FROM new_keys);
-                 INSERT INTO main.tasks SELECT m.id, t.task, t.solved, t.plans_tried, t.nodes, t.nodes_generated,
-                     t.skills_executed, t.time_s, t.error
+                 INSERT INTO main.tasks (run_id, {TASK_COLUMNS}) SELECT m.id, {task_columns}
                    FROM src.tasks t JOIN src.runs s ON s.id = t.run_id JOIN main.runs m ON m.key = s.key
                    WHERE s.key IN (SELECT key FROM new_keys);
                  INSERT INTO main.curve SELECT m.id, c.iteration, c.solve_rate, c.failed_plans, c.selected, c.candidates,

@@ -117,8 +117,9 @@ pub(super) fn insert_run(conn: &Connection, r: &RunRecord) -> rusqlite::Result<i
         "INSERT INTO runs (key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
          mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
          vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests, stop_reason, run_key, \
-         run_settings, mean_nodes_all, mean_time_s_all) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, \
-         ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27)",
+         run_settings, mean_nodes_all, mean_time_s_all, exec_mode, mean_skills, mean_replans, mean_mismatches, \
+         questions_per_solved, mean_reasks) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, \
+         ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33)",
         params![
             r.key,
             r.env,
@@ -147,6 +148,12 @@ pub(super) fn insert_run(conn: &Connection, r: &RunRecord) -> rusqlite::Result<i
             r.run_settings,
             mean(v, "nodes", false),
             mean(v, "time_s", false),
+            v["exec_mode"].as_str(),
+            v["mean_skills_all"].as_f64(),
+            v["mean_replans_all"].as_f64(),
+            v["mean_mismatches_all"].as_f64(),
+            v["questions_per_solved"].as_f64(),
+            v["mean_reasks_all"].as_f64(),
         ],
     )?;
     Ok(conn.last_insert_rowid())
@@ -157,7 +164,8 @@ pub(super) fn insert_tasks(conn: &Connection, id: i64, v: &Value) -> rusqlite::R
     for (i, t) in v["tasks"].as_array().map(Vec::as_slice).unwrap_or(&[]).iter().enumerate() {
         conn.execute(
             "INSERT INTO tasks (run_id, task, solved, plans_tried, nodes, nodes_generated, skills_executed, time_s, \
-             error) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+             error, replans, mismatches, questions, reasks) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, \
+             ?12, ?13)",
             params![
                 id,
                 t["index"].as_i64().unwrap_or(i as i64),
@@ -168,6 +176,10 @@ pub(super) fn insert_tasks(conn: &Connection, id: i64, v: &Value) -> rusqlite::R
                 t["skills_executed"].as_i64(),
                 t["time_s"].as_f64(),
                 t["error"].as_str(),
+                t["replans"].as_i64(),
+                t["mismatches"].as_i64(),
+                t["questions"].as_i64(),
+                t["reasks"].as_i64(),
             ],
         )?;
     }

@@ -5,7 +5,7 @@
 use rusqlite::{Connection, params};
 
 /// The schema this code writes; older files are migrated on open.
-pub(super) const SCHEMA_VERSION: i64 = 4;
+pub(super) const SCHEMA_VERSION: i64 = 5;
 
 pub(super) const SCHEMA_V1: &str = "
 CREATE TABLE runs (
@@ -59,7 +59,12 @@ CREATE TABLE curve (
 pub(super) const RUN_COLUMNS: &str = "key, env, approach, seed, config, num_tasks, solved, success_rate, budget_used_pct, \
     mean_nodes, mean_time_s, wall_s, learn_wall_s, iterations, interactions, vlm_requests, vlm_input_tokens, \
     vlm_output_tokens, run_dir, mean_nodes_generated, vlm_cache_hits, perception_requests, stop_reason, run_key, \
-    run_settings, mean_nodes_all, mean_time_s_all";
+    run_settings, mean_nodes_all, mean_time_s_all, exec_mode, mean_skills, mean_replans, mean_mismatches, \
+    questions_per_solved, mean_reasks";
+
+/// The columns of `tasks` (what a merge copies, after the run id).
+pub(super) const TASK_COLUMNS: &str = "task, solved, plans_tried, nodes, nodes_generated, skills_executed, time_s, \
+    error, replans, mismatches, questions, reasks";
 
 /// Version 2: runs gain the mean nodes generated (solved tasks, as `mean_nodes`), the VLM
 /// cache hits and the perception requests of training; version-1 runs get the nodes
@@ -94,6 +99,28 @@ UPDATE runs SET
     mean_nodes_all = CASE WHEN budget_used_pct IS NULL THEN NULL
         ELSE (SELECT AVG(t.nodes) FROM tasks t WHERE t.run_id = runs.id) END,
     mean_time_s_all = (SELECT AVG(t.time_s) FROM tasks t WHERE t.run_id = runs.id);
+";
+
+/// Version 5: how test tasks were executed (`exec_mode`: `reset` or `closed-loop`; older
+/// runs were all `reset`) and what execution cost: per task the replans, the mismatches the
+/// closed-loop monitor found, the perception questions answered and re-asked; per run their
+/// means over all tasks (skills too) and the questions per solved task. Older runs keep NULL
+/// for what they did not record, but replans and mismatches, which the reset protocol never
+/// has.
+pub(super) const MIGRATE_V5: &str = "
+ALTER TABLE runs ADD COLUMN exec_mode TEXT;
+ALTER TABLE runs ADD COLUMN mean_skills REAL;
+ALTER TABLE runs ADD COLUMN mean_replans REAL;
+ALTER TABLE runs ADD COLUMN mean_mismatches REAL;
+ALTER TABLE runs ADD COLUMN questions_per_solved REAL;
+ALTER TABLE runs ADD COLUMN mean_reasks REAL;
+ALTER TABLE tasks ADD COLUMN replans INTEGER;
+ALTER TABLE tasks ADD COLUMN mismatches INTEGER;
+ALTER TABLE tasks ADD COLUMN questions INTEGER;
+ALTER TABLE tasks ADD COLUMN reasks INTEGER;
+UPDATE runs SET exec_mode = 'reset', mean_replans = 0, mean_mismatches = 0,
+    mean_skills = (SELECT AVG(t.skills_executed) FROM tasks t WHERE t.run_id = runs.id);
+UPDATE tasks SET replans = 0, mismatches = 0;
 ";
 
 /// The unique index that makes a run stored twice one row.
@@ -133,7 +160,7 @@ pub(super) fn backfill_run_keys(conn: &Connection) -> rusqlite::Result<()> {
 /// The SQL that brings a database at schema `version` to [`SCHEMA_VERSION`], in order
 /// (version 0 is a new file); none when the file is newer than this code.
 pub(super) fn upgrade(version: i64) -> Option<&'static [&'static str]> {
-    static STEPS: [&str; 4] = [SCHEMA_V1, MIGRATE_V2, MIGRATE_V3, MIGRATE_V4];
+    static STEPS: [&str; 5] = [SCHEMA_V1, MIGRATE_V2, MIGRATE_V3, MIGRATE_V4, MIGRATE_V5];
     usize::try_from(version).ok().and_then(|v| STEPS.get(v..))
 }
 
@@ -143,8 +170,8 @@ mod tests {
 
     #[test]
     fn each_version_runs_the_steps_after_it() {
-        assert_eq!(upgrade(0).unwrap(), [SCHEMA_V1, MIGRATE_V2, MIGRATE_V3, MIGRATE_V4]);
-        assert_eq!(upgrade(2).unwrap(), [MIGRATE_V3, MIGRATE_V4]);
+        assert_eq!(upgrade(0).unwrap(), [SCHEMA_V1, MIGRATE_V2, MIGRATE_V3, MIGRATE_V4, MIGRATE_V5]);
+        assert_eq!(upgrade(2).unwrap(), [MIGRATE_V3, MIGRATE_V4, MIGRATE_V5]);
         assert!(upgrade(SCHEMA_VERSION).unwrap().is_empty());
         assert_eq!((upgrade(SCHEMA_VERSION + 1), upgrade(-1)), (None, None));
     }

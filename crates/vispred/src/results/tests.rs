@@ -202,3 +202,53 @@ fn a_version_3_database_gets_run_keys_and_its_runs_stored_twice_become_one() {
     let c = rows.iter().find(|r| r.id == 3).unwrap();
     assert_eq!((c.mean_nodes_all, c.mean_time_s_all), (Some(5.0), Some(2.0)), "means over all tasks backfilled");
 }
+
+#[test]
+fn a_version_4_database_learns_its_runs_were_reset_runs_without_replans() {
+    let path = scratch("v4").join("v4.sqlite");
+    {
+        let c = Connection::open(&path).unwrap();
+        for sql in [SCHEMA_V1, MIGRATE_V2, MIGRATE_V3, super::schema::MIGRATE_V4] {
+            c.execute_batch(sql).unwrap();
+        }
+        c.pragma_update(None, "user_version", 4).unwrap();
+        c.execute_batch(
+            "INSERT INTO runs (id, key, env, approach, seed, config, num_tasks, solved, success_rate, run_dir, \
+             run_key, run_settings) VALUES (1, 'k', 'cover', 'oracle', 1, '', 2, 1, 0.5, 'runs/x', 'rk', '');
+             INSERT INTO tasks (run_id, task, solved, skills_executed) VALUES (1, 0, 1, 4), (1, 1, 0, 8);",
+        )
+        .unwrap();
+    }
+    let db = Db::open(&path).unwrap();
+    let e = &db.runs().unwrap()[0].exec;
+    assert_eq!(e.mode.as_deref(), Some("reset"));
+    assert_eq!((e.mean_skills, e.mean_replans, e.mean_mismatches), (Some(6.0), Some(0.0), Some(0.0)));
+    assert_eq!((e.questions_per_solved, e.mean_reasks), (None, None), "not recorded then");
+}
+
+#[test]
+fn a_closed_loop_runs_execution_costs_are_stored_and_merged() {
+    let dir = scratch("exec");
+    let mut r = record("cl");
+    let v = r.results.as_object_mut().unwrap();
+    for (k, x) in [
+        ("exec_mode", serde_json::json!("closed-loop")),
+        ("mean_skills_all", serde_json::json!(7.5)),
+        ("mean_replans_all", serde_json::json!(1.5)),
+        ("mean_mismatches_all", serde_json::json!(0.5)),
+        ("questions_per_solved", serde_json::json!(30.0)),
+        ("mean_reasks_all", serde_json::json!(2.0)),
+    ] {
+        v.insert(k.into(), x);
+    }
+    v["tasks"][0].as_object_mut().unwrap().insert("replans".into(), serde_json::json!(3));
+    let src = dir.join("src.sqlite");
+    Db::open(&src).unwrap().insert(&r).unwrap();
+    let mut db = Db::open(&dir.join("main.sqlite")).unwrap();
+    assert_eq!(db.merge(&src).unwrap(), 1);
+    let e = &db.runs().unwrap()[0].exec;
+    assert_eq!(e.mode.as_deref(), Some("closed-loop"));
+    assert_eq!((e.mean_replans, e.questions_per_solved, e.mean_reasks), (Some(1.5), Some(30.0), Some(2.0)));
+    let replans: i64 = db.conn.query_row("SELECT replans FROM tasks WHERE task = 0", [], |row| row.get(0)).unwrap();
+    assert_eq!(replans, 3, "the task rows keep their replans through a merge");
+}
