@@ -317,12 +317,13 @@ impl Truths {
             state: fingerprint,
             crop: a.crop,
             text: a.text.clone(),
+            view: a.view,
         };
         if let Some(cache) = &p.cache {
             let keys: Vec<AssertionKey> = asked.iter().map(|(_, _, a)| key(a)).collect();
             if let Ok(found) = cache.get_assertions(&keys) {
                 for (slot, hit) in answers.iter_mut().zip(found) {
-                    *slot = hit.map(Ok);
+                    *slot = hit.map(|h| Ok(h.answer));
                 }
             }
         }
@@ -347,7 +348,7 @@ impl Truths {
             for (k, &i) in chunk.iter().enumerate() {
                 let a = got.get(k).cloned().unwrap_or_else(|| Err("the backend's reply had no answer for it".into()));
                 if let Ok(b) = a {
-                    store.push((key(&asked[i].2), b));
+                    store.push((key(&asked[i].2), vispred_perception::CachedAnswer::certain(b)));
                 }
                 answers[i] = Some(a);
             }
@@ -502,7 +503,7 @@ fn native(
                 }
                 let crop = crop(obs, &t)?;
                 let text = rel.phrase(&name(t[0]), &name(t[1]));
-                asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None }));
+                asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None, view: 0 }));
             }
             Ok(None)
         }
@@ -511,7 +512,7 @@ fn native(
             for t in tuples {
                 let crop = crop(obs, &t)?;
                 let text = prop.phrase(&name(t[0]));
-                asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None }));
+                asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None, view: 0 }));
             }
             Ok(None)
         }
