@@ -299,6 +299,7 @@ proptest! {
 
 const PROFILE_SEEDS: &[&str] = &[
     include_str!("../profiles/vlm-like.toml"),
+    include_str!("../profiles/vlm-sticky.toml"),
     include_str!("../profiles/uniform-5.toml"),
     "name = \"x\"\n[rates]\ndefault = 0.1\nholding = 0.2\n[difficulty]\nsmall_fraction = 0.1\nsmall_rate = 0.2\n\
      occluded_rate = 0.4\n[sight]\nmin_in_crop = 0.3\nmin_visible = 0.3\nunseen = \"error\"\n",

@@ -194,7 +194,7 @@ fn same_programs_states_and_seed_give_identical_atoms_and_cache_contents() {
     assert_eq!(a1, a2);
     assert_eq!(c1, c2);
     assert!(!c1.is_empty());
-    assert!(c1.iter().all(|r| r.key.namespace.starts_with("sim2:test:seed=3:profile=uniform(0.2)#")));
+    assert!(c1.iter().all(|r| r.key.namespace.starts_with("sim3:test:seed=3:profile=uniform(0.2)#")));
 }
 
 #[test]

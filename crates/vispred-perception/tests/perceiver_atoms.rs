@@ -225,3 +225,33 @@ fn widening_adds_a_fifth_of_the_crop_per_side_per_view_within_the_image() {
     assert_eq!(widen(crop, 100, 50, 50), BBox { left: 0, lower: 0, right: 99, upper: 49 });
     assert_eq!(widen(crop, 100, 50, u32::MAX), BBox { left: 0, lower: 0, right: 99, upper: 49 });
 }
+
+fn sim(profile: &str) -> Arc<vispred_perception::SimBackend> {
+    let profile = vispred_perception::PerceptionProfile::parse(profile, "test.toml").unwrap();
+    let config = vispred_perception::SimConfig { seed: 4, profile };
+    Arc::new(vispred_perception::SimBackend::new("test", Arc::new(TestJudge), config).unwrap())
+}
+
+#[test]
+fn simulated_reasks_redraw_transient_misjudgements_but_not_persistent_ones() {
+    let set: Vec<(String, f64)> = (0..12).map(|i| (format!("block{i}"), colour_code(Colour::Red))).collect();
+    let set: Vec<(&str, &str, f64)> = set.iter().map(|(o, c)| (o.as_str(), "colour", *c)).collect();
+    let s = state(12, &set);
+    let atoms: Vec<GroundAtom> = (0..12).map(|i| atom(&s, RED, &[&format!("block{i}")])).collect();
+    let values = |p: &Perceiver, view| {
+        let a = p.reask(&s, &atoms, view).unwrap();
+        assert!(a.confidences().values().all(|c| (0.0..=1.0).contains(c)));
+        atoms.iter().map(|x| a.evaluation.truth(x)).collect::<Vec<_>>()
+    };
+    let transient = perceiver(sim("[rates]\ndefault = 0.5\n"), None);
+    let first = values(&transient, 0);
+    assert_ne!(first, vec![Some(true); 12], "some first looks are wrong");
+    assert!((1..4).any(|v| values(&transient, v) != first), "re-asks draw afresh");
+    let sticky = perceiver(sim("persistence = 1.0\n[rates]\ndefault = 0.5\n"), None);
+    let first = values(&sticky, 0);
+    assert_ne!(first, vec![Some(true); 12]);
+    assert!((1..4).all(|v| values(&sticky, v) == first), "no re-ask undoes a persistent misjudgement");
+    // Perfect perception stays certain.
+    let perfect = perceiver(sim("[rates]\ndefault = 0.0\n"), None).abstract_state(&s).unwrap();
+    assert!(perfect.confidences().values().all(|&c| c == 1.0) && !perfect.confidences().is_empty());
+}

@@ -7,7 +7,31 @@
 //! objects. Whether a question is misjudged is decided by hashing the seed, the state and the
 //! *parsed* question (without its negation), so paraphrases and negations of one question are
 //! misjudged together and the order of asking does not matter.
+//!
+//! # The model of errors and confidences
+//!
+//! Each question has a misjudgement rate r (the profile's rate for its relation or property,
+//! grown for small or occluded objects).
+//!
+//! * **Views.** A re-ask from view k > 0 (a widened crop) hashes k in as well, so it is a new
+//!   draw; view 0 hashes exactly as before views existed, so runs keep their answers.
+//! * **Persistence.** A profile's `persistence` p (default 0) is the share of misjudgements
+//!   that persist: with probability p·r the question is misjudged by a draw hashed from the
+//!   seed, the question and the appearance of its objects alone (their features to a
+//!   thousandth, the share of each not hidden to a twentieth) — not the rest of the state,
+//!   not the view — so it stays wrong across states in which those objects look the same, and
+//!   no re-ask undoes it. Otherwise it is misjudged with probability r(1 − p)/(1 − p·r), drawn
+//!   per state and view, which makes the total rate r (and is r, bit for bit, when p = 0).
+//! * **Confidence.** A latent s is drawn by hash in (0, 1): s = √u for a right answer and
+//!   1 − √u for a wrong one (u uniform), so s has density 2s given right and 2(1 − s) given
+//!   wrong. The reported confidence is the posterior that the answer is right,
+//!   c = (1 − r)s / ((1 − r)s + r(1 − s)): calibrated by construction (answers reported at c
+//!   are right a share c of the time), lower on average for wrong answers, and 1 when r = 0
+//!   (the `perfect` profile's answers stay certain). It can fall below 0.5: the backend
+//!   doubts its own answer. Answers about objects the crop does not show ("no") and errors
+//!   are certain.
 
+mod draw;
 mod parse;
 mod patterns;
 mod profile;
@@ -22,7 +46,7 @@ use vispred_core::{BBox, Judge, State, VisualQuery};
 use vispred_nsp::Answer;
 
 use crate::error::PerceptionError;
-use crate::request::{AssertionRequest, Backend, BackendError};
+use crate::request::{AssertionRequest, Backend, BackendError, Judged};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
@@ -55,8 +79,8 @@ impl SimBackend {
     pub fn new(environment: &str, judge: Arc<dyn Judge>, config: SimConfig) -> Result<Self, PerceptionError> {
         let p = &config.profile;
         let rates = std::iter::once(p.default_rate).chain(p.rates.values().copied());
-        if let Some(bad) = rates.into_iter().find(|r| !(0.0..=1.0).contains(r)) {
-            return Err(PerceptionError::Config(format!("error rates must be in [0, 1], got {bad}")));
+        if let Some(bad) = rates.chain([p.persistence]).find(|r| !(0.0..=1.0).contains(r)) {
+            return Err(PerceptionError::Config(format!("error rates and persistence must be in [0, 1], got {bad}")));
         }
         Ok(SimBackend { environment: environment.to_string(), judge, config, parser: AssertionParser::new() })
     }
@@ -66,16 +90,37 @@ impl SimBackend {
     }
 
     /// The answer to one assertion about `state` (`fingerprint` is its fingerprint), asked
-    /// about the image `crop`.
+    /// about the image `crop` from view 0.
     pub fn answer_text(&self, state: &State, fingerprint: &[u8; 32], crop: BBox, text: &str) -> Answer {
-        let query = self.parser.parse(text, state).map_err(|e| e.to_string())?;
-        self.answer_query(state, fingerprint, crop, &query)
+        self.judge_text(state, fingerprint, crop, text, 0).answer
     }
 
-    /// The answer to a parsed question about `crop` of `state`'s image.
+    /// The answer and its confidence, asked from `view` (0: the program's own crop).
+    pub fn judge_text(&self, state: &State, fingerprint: &[u8; 32], crop: BBox, text: &str, view: u32) -> Judged {
+        match self.parser.parse(text, state) {
+            Ok(query) => self.judge_query(state, fingerprint, crop, &query, view),
+            Err(e) => Judged::certain(Err(e.to_string())),
+        }
+    }
+
+    /// The answer to a parsed question about `crop` of `state`'s image, from view 0.
     pub fn answer_query(&self, state: &State, fingerprint: &[u8; 32], crop: BBox, query: &VisualQuery) -> Answer {
+        self.judge_query(state, fingerprint, crop, query, 0).answer
+    }
+
+    /// The answer to a parsed question and its confidence, asked from `view`.
+    pub fn judge_query(
+        &self,
+        state: &State,
+        fingerprint: &[u8; 32],
+        crop: BBox,
+        query: &VisualQuery,
+        view: u32,
+    ) -> Judged {
         let Some(obs) = state.observation.as_deref() else {
-            return Err("the state has no image: simulated perception sees only rendered states".into());
+            return Judged::certain(Err(
+                "the state has no image: simulated perception sees only rendered states".into()
+            ));
         };
         let profile = &self.config.profile;
         let (mut fill, mut visible) = (1.0f64, 1.0f64);
@@ -83,29 +128,32 @@ impl SimBackend {
             let a = appearance(obs, crop, o);
             if a.in_crop < profile.sight.min_in_crop || a.visible < profile.sight.min_visible {
                 let name = state.objects.object(o).name.clone();
-                return match profile.sight.unseen {
+                return Judged::certain(match profile.sight.unseen {
                     Unseen::No => Ok(false),
                     Unseen::Error => Err(format!(
                         "cannot see {name} in the image crop ({:.0}% of it inside the crop, {:.0}% not hidden)",
                         100.0 * a.in_crop,
                         100.0 * a.visible
                     )),
-                };
+                });
             }
             fill = fill.min(a.fill);
             visible = visible.min(a.visible);
         }
         let name = |o| state.objects.object(o).name.clone();
-        let truth = self.judge.judge(state, query).map_err(|e| {
-            let what = match *query {
-                VisualQuery::Relation { rel, a, b, .. } => format!("{}({}, {})", rel.key(), name(a), name(b)),
-                VisualQuery::Property { prop, a, .. } => format!("{}({})", prop.key(), name(a)),
-            };
-            format!("the environment cannot judge {what}: {e}")
-        })?;
+        let truth = match self.judge.judge(state, query) {
+            Ok(t) => t,
+            Err(e) => {
+                let what = match *query {
+                    VisualQuery::Relation { rel, a, b, .. } => format!("{}({}, {})", rel.key(), name(a), name(b)),
+                    VisualQuery::Property { prop, a, .. } => format!("{}({})", prop.key(), name(a)),
+                };
+                return Judged::certain(Err(format!("the environment cannot judge {what}: {e}")));
+            }
+        };
         let rate = profile.rate(query, fill, visible);
-        let wrong = misjudged(self.config.seed, fingerprint, state, query, rate);
-        Ok((truth != query.negated()) != wrong)
+        let d = draw::draw(self.config.seed, fingerprint, state, query, rate, profile.persistence, view);
+        Judged { answer: Ok((truth != query.negated()) != d.wrong), confidence: d.confidence }
     }
 
     pub fn parse(&self, text: &str, state: &State) -> Result<VisualQuery, ParseError> {
@@ -113,35 +161,16 @@ impl SimBackend {
     }
 }
 
-/// Whether the question behind `query` (its negation removed) is misjudged in the state with
-/// `fingerprint`, at `rate`.
-fn misjudged(seed: u64, fingerprint: &[u8; 32], state: &State, query: &VisualQuery, rate: f64) -> bool {
-    if rate <= 0.0 {
-        return false;
-    }
-    let mut h = blake3::Hasher::new();
-    h.update(b"vispred-sim-question\0");
-    h.update(&seed.to_le_bytes());
-    h.update(fingerprint);
-    h.update(query.key().as_bytes());
-    if let VisualQuery::Property { prop: vispred_core::Property::Colour(c), .. } = query {
-        h.update(c.name().as_bytes());
-    }
-    for o in query.question().objects() {
-        h.update(&[0]);
-        h.update(state.objects.object(o).name.as_bytes());
-    }
-    let bytes: [u8; 8] = h.finalize().as_bytes()[..8].try_into().expect("8 bytes");
-    // The top 53 bits as a uniform number in [0, 1).
-    let u = (u64::from_le_bytes(bytes) >> 11) as f64 / (1u64 << 53) as f64;
-    u < rate
-}
-
 impl Backend for SimBackend {
     fn namespace(&self) -> String {
         // `sim2`: answers depend on what the crop shows, unlike the first simulated backend's.
+        // `sim3`: answers carry confidences below 1; a profile that misjudges nothing keeps
+        // `sim2` (its answers are certain, as they were), so its cached answers keep hitting,
+        // while rows stored as certain before confidences existed are not taken for another
+        // profile's answers.
         let p = &self.config.profile;
-        format!("sim2:{}:seed={}:profile={}#{}", self.environment, self.config.seed, p.name, p.hash)
+        let version = if p.is_perfect() { 2 } else { 3 };
+        format!("sim{version}:{}:seed={}:profile={}#{}", self.environment, self.config.seed, p.name, p.hash)
     }
 
     fn describe(&self) -> String {
@@ -153,43 +182,15 @@ impl Backend for SimBackend {
     }
 
     fn answer(&self, request: &AssertionRequest<'_>) -> Result<Vec<Answer>, BackendError> {
-        let fingerprint = request.state.fingerprint();
-        Ok(request.assertions.iter().map(|a| self.answer_text(request.state, &fingerprint, a.crop, &a.text)).collect())
+        Ok(self.answer_judged(request)?.into_iter().map(|j| j.answer).collect())
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use std::sync::Arc;
-
-    use super::misjudged;
-    use vispred_core::{Colour, ObjectId, Objects, Property, State, TypeTable, VisualQuery};
-
-    #[test]
-    fn misjudgement_rate_is_roughly_the_configured_rate_and_deterministic() {
-        let mut types = TypeTable::new();
-        let t = types.add_with_features("block", None, vec![]).unwrap();
-        let mut objects = Objects::new();
-        for i in 0..100 {
-            objects.add(&format!("b{i}"), t, i).unwrap();
-        }
-        let s = State::zeros(Arc::new(types), Arc::new(objects));
-        let q = |i: u32, c| VisualQuery::Property { prop: Property::Colour(c), a: ObjectId(i), negated: false };
-        let mut n = 0;
-        for fp in 0..10u8 {
-            for i in 0..100 {
-                for c in Colour::ALL {
-                    n += misjudged(3, &[fp; 32], &s, &q(i, c), 0.2) as usize;
-                }
-            }
-        }
-        assert!((1620..1980).contains(&n), "{n} of 9000");
-        assert_eq!(
-            misjudged(3, &[1; 32], &s, &q(1, Colour::Red), 0.5),
-            misjudged(3, &[1; 32], &s, &q(1, Colour::Red), 0.5)
-        );
-        assert!(
-            !misjudged(3, &[1; 32], &s, &q(1, Colour::Red), 0.0) && misjudged(3, &[1; 32], &s, &q(1, Colour::Red), 1.0)
-        );
+    fn answer_judged(&self, request: &AssertionRequest<'_>) -> Result<Vec<Judged>, BackendError> {
+        let fingerprint = request.state.fingerprint();
+        Ok(request
+            .assertions
+            .iter()
+            .map(|a| self.judge_text(request.state, &fingerprint, a.crop, &a.text, a.view))
+            .collect())
     }
 }

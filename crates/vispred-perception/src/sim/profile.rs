@@ -1,7 +1,9 @@
 //! Perception profiles: how often simulated perception misjudges each kind of question, how
-//! much worse it gets for small or occluded objects, and what it can see at all. A profile is
-//! a TOML file; the presets (`perfect`, `uniform-5`, `uniform-10`, `vlm-like`) are compiled in
-//! from `profiles/*.toml`, whose comments say where their numbers come from.
+//! much worse it gets for small or occluded objects, how many of its misjudgements persist
+//! (`persistence`), and what it can see at all. A profile is a TOML file; the presets
+//! (`perfect`, `uniform-5`, `uniform-10`, `vlm-like`, `vlm-sticky`) are compiled in from
+//! `profiles/*.toml`, whose comments say where their numbers come from. How answers, their
+//! confidences and persistent misjudgements are drawn is in the `sim` module's doc.
 
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -14,11 +16,12 @@ use vispred_core::input::{Cap, InputError, read_text};
 use vispred_core::{Property, Relation, VisualQuery};
 
 /// The shipped presets, as (name, TOML text).
-pub const PRESETS: [(&str, &str); 4] = [
+pub const PRESETS: [(&str, &str); 5] = [
     ("perfect", include_str!("../../profiles/perfect.toml")),
     ("uniform-5", include_str!("../../profiles/uniform-5.toml")),
     ("uniform-10", include_str!("../../profiles/uniform-10.toml")),
     ("vlm-like", include_str!("../../profiles/vlm-like.toml")),
+    ("vlm-sticky", include_str!("../../profiles/vlm-sticky.toml")),
 ];
 
 /// A profile that cannot be used, located in its file.
@@ -94,6 +97,10 @@ pub struct PerceptionProfile {
     pub rates: BTreeMap<String, f64>,
     pub difficulty: Difficulty,
     pub sight: Sight,
+    /// The share of misjudgements, in [0, 1], that persist: decided by the question and what
+    /// the crop shows of its objects, not by the state or the view (0: every misjudgement is
+    /// drawn afresh per state and view).
+    pub persistence: f64,
     /// A hash of the profile's content, for cache namespaces.
     pub hash: String,
 }
@@ -108,6 +115,7 @@ struct FileProfile {
     rates: BTreeMap<Spanned<String>, Spanned<f64>>,
     difficulty: Option<FileDifficulty>,
     sight: Option<FileSight>,
+    persistence: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -143,6 +151,7 @@ impl PerceptionProfile {
             rates: BTreeMap::new(),
             difficulty: Difficulty::default(),
             sight: Sight::default(),
+            persistence: 0.0,
             hash: String::new(),
         };
         p.hash = p.content_hash();
@@ -175,6 +184,7 @@ impl PerceptionProfile {
         let (default_rate, rates) = at.rates(&raw.rates)?;
         let difficulty = raw.difficulty.as_ref().map_or(Ok(Difficulty::default()), |d| at.difficulty(d))?;
         let sight = raw.sight.as_ref().map_or(Ok(Sight::default()), |s| at.sight(s))?;
+        let persistence = raw.persistence.as_ref().map_or(Ok(0.0), |v| at.rate("persistence", v))?;
         if let Some(n) = &raw.name
             && n.get_ref().chars().any(char::is_control)
         {
@@ -188,6 +198,7 @@ impl PerceptionProfile {
             rates,
             difficulty,
             sight,
+            persistence,
             hash: String::new(),
         };
         p.hash = p.content_hash();
@@ -229,6 +240,12 @@ impl PerceptionProfile {
             h.update(&x.to_bits().to_le_bytes());
         }
         h.update(&[matches!(self.sight.unseen, Unseen::Error) as u8]);
+        // Only when set: profiles without persistence keep the hashes (and cache namespaces)
+        // they had before it existed.
+        if self.persistence != 0.0 {
+            h.update(b"persistence");
+            h.update(&self.persistence.to_bits().to_le_bytes());
+        }
         h.finalize().to_hex()[..12].to_string()
     }
 }
@@ -339,6 +356,22 @@ mod tests {
         assert!(PerceptionProfile::load("perfect").unwrap().is_perfect());
         assert_eq!(PerceptionProfile::load("perfect").unwrap().hash, PerceptionProfile::perfect().hash);
         assert!(!PerceptionProfile::load("vlm-like").unwrap().is_perfect());
+        let (like, sticky) =
+            (PerceptionProfile::load("vlm-like").unwrap(), PerceptionProfile::load("vlm-sticky").unwrap());
+        assert_eq!((like.persistence, sticky.persistence), (0.0, 0.5));
+        assert_eq!(
+            (&like.rates, like.default_rate, like.difficulty, like.sight),
+            (&sticky.rates, sticky.default_rate, sticky.difficulty, sticky.sight)
+        );
+    }
+
+    #[test]
+    fn hashes_without_persistence_are_the_ones_they_were() {
+        // Pinned: the cache namespaces of runs made before `persistence` existed.
+        assert_eq!(PerceptionProfile::perfect().hash, "de8cbfe676d8");
+        assert_eq!(PerceptionProfile::load("vlm-like").unwrap().hash, "5470e67b2d87");
+        let e = PerceptionProfile::parse("persistence = 1.5\n", "p.toml").unwrap_err();
+        assert!(e.line == 1 && e.message.contains("persistence"), "{e}");
     }
 
     #[test]
