@@ -1,7 +1,8 @@
 //! The `vlm` backend end to end at the perceiver: programs ask assertions, the backend sends
 //! batched interpretation requests to a local server speaking the OpenAI API, and the numbered
 //! answers come back per assertion — including replies with the wrong number of answers or
-//! prose, and reruns that make no requests at all.
+//! prose, and reruns that make no requests at all. Judged answers carry the confidence the
+//! server's token log-probabilities give, and a rerun from the stored reply repeats it exactly.
 
 mod common;
 
@@ -11,7 +12,7 @@ use common::*;
 use serde_json::{Value, json};
 use vispred_nsp::{Limits, LocalEngine, NspProgram, NspSet};
 use vispred_perception::vlm::{ClientConfig, StoredReplies, VlmBackend, VlmBackendConfig, VlmClient};
-use vispred_perception::{Backend, Cache, Perceiver, PerceiverConfig};
+use vispred_perception::{Assertion, AssertionRequest, Backend, Cache, Judged, Perceiver, PerceiverConfig};
 
 const KEY: &str = "sk-vlm-backend-test-KEY-42";
 
@@ -28,6 +29,15 @@ fn on() -> Arc<NspProgram> {
 type Log = Arc<Mutex<Vec<(String, usize)>>>;
 
 fn server(reply: impl Fn(usize, &str) -> String + Send + 'static) -> (String, Log) {
+    scored_server(reply, |_| None)
+}
+
+/// [`server`], answering with the log-probabilities `logprobs(answer)` gives (when it gives
+/// any, and the request asked for them).
+fn scored_server(
+    reply: impl Fn(usize, &str) -> String + Send + 'static,
+    logprobs: impl Fn(&str) -> Option<Value> + Send + 'static,
+) -> (String, Log) {
     let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
     let base = format!("http://{}/v1", server.server_addr().to_ip().unwrap());
     let log: Log = Arc::new(Mutex::new(Vec::new()));
@@ -43,7 +53,12 @@ fn server(reply: impl Fn(usize, &str) -> String + Send + 'static) -> (String, Lo
             let n = text.lines().filter(|l| l.split('.').next().is_some_and(|d| d.parse::<usize>().is_ok())).count();
             log2.lock().unwrap().push((text.clone(), images));
             let answer = reply(n, &text);
-            let resp = json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 5, "completion_tokens": 2}});
+            let mut resp = json!({"choices": [{"message": {"role": "assistant", "content": answer}}], "usage": {"prompt_tokens": 5, "completion_tokens": 2}});
+            if v["logprobs"] == json!(true)
+                && let Some(content) = logprobs(&answer)
+            {
+                resp["choices"][0]["logprobs"] = json!({ "content": content });
+            }
             let _ = rq.respond(tiny_http::Response::from_string(resp.to_string()));
         }
     });
@@ -148,4 +163,107 @@ fn wrong_numbers_of_answers_and_prose_are_per_assertion_errors() {
     let text = a.errors().iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n");
     assert!(text.contains("openai:test-vlm") && text.contains("no answer"), "{text}");
     assert!(a.atoms().is_empty());
+}
+
+/// OpenAI's `logprobs.content` for an answer of lines `N. text: Verdict`: each line is the
+/// tokens `N. text:`, the verdict (`True` split as ` Tr` + `ue`, ` False` whole) and `\n`. Line
+/// `i`'s verdict is chosen with probability `p(i)`, the opposite word listed with `0.99 - p(i)`.
+fn openai_logprobs(answer: &str, p: impl Fn(usize) -> f64) -> Value {
+    let token =
+        |t: &str, lp: f64, top: Value| json!({"token": t, "logprob": lp, "bytes": t.as_bytes(), "top_logprobs": top});
+    let mut content = Vec::new();
+    for (i, line) in answer.lines().enumerate() {
+        if i > 0 {
+            content.push(token("\n", 0.0, json!([])));
+        }
+        let (head, verdict) = line.rsplit_once(' ').unwrap();
+        content.push(token(head, -1e-4, json!([])));
+        let (p, q) = (p(i), 0.99 - p(i));
+        let (first, opposite) = if verdict == "True" { (" Tr", " False") } else { (" False", " Tr") };
+        let top = json!([{"token": first, "logprob": p.ln()}, {"token": opposite, "logprob": q.ln()}, {"token": " Maybe", "logprob": (0.01f64).ln()}]);
+        content.push(token(first, p.ln(), top));
+        if verdict == "True" {
+            content.push(token("ue", 0.0, json!([{"token": "ue", "logprob": 0.0}])));
+        }
+    }
+    Value::Array(content)
+}
+
+/// A request about `block0 is on blockK` for K in 1..=3 (block0 is on block1 only).
+fn on_requests(s: &vispred_core::State) -> AssertionRequest<'_> {
+    let crop = vispred_core::BBox { left: 0, lower: 0, right: 40, upper: 40 };
+    let assertions = (1..=3)
+        .map(|k| Assertion {
+            text: format!("block0 is on block{k}"),
+            crop,
+            objects: vec![id(s, "block0"), id(s, &format!("block{k}"))],
+            prev_value: None,
+            view: 0,
+        })
+        .collect();
+    AssertionRequest {
+        state: s,
+        prev_state: None,
+        prev_action: None,
+        image_box: Some(crop),
+        prev_image_box: None,
+        assertions,
+    }
+}
+
+fn backend(base: &str, cache: Arc<Cache>) -> (VlmBackend, Arc<VlmClient>) {
+    let config = ClientConfig { base_url: Some(base.to_string()), max_attempts: 2, ..ClientConfig::default() };
+    let stored = Arc::new(StoredReplies { cache, provider: "openai".into(), model: "test-vlm".into() });
+    let client =
+        Arc::new(VlmClient::new("openai:test-vlm".parse().unwrap(), config, Some(KEY.into()), Some(stored)).unwrap());
+    (VlmBackend::new(client.clone(), VlmBackendConfig::default()), client)
+}
+
+#[test]
+fn judged_answers_carry_the_models_confidence_and_a_rerun_from_the_stored_reply_repeats_it() {
+    let p = |i: usize| 0.6 + 0.1 * i as f64;
+    let (base, log) = scored_server(judge_lines, move |answer| Some(openai_logprobs(answer, p)));
+    let dir = std::env::temp_dir().join(format!("vispred-vlm-judged-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("cache.sqlite");
+    let _ = std::fs::remove_file(&path);
+    let s = state(4, &[]);
+    let first: Vec<Judged> = {
+        let (b, client) = backend(&base, Arc::new(Cache::open(&path).unwrap()));
+        let judged = b.answer_judged(&on_requests(&s)).unwrap();
+        assert_eq!(client.accounting().http_requests, 1);
+        judged
+    };
+    let answers: Vec<_> = first.iter().map(|j| j.answer.clone()).collect();
+    assert_eq!(answers, vec![Ok(true), Ok(false), Ok(false)]);
+    for (i, j) in first.iter().enumerate() {
+        let want = p(i) / 0.99;
+        assert!((j.confidence - want).abs() < 1e-9, "answer {}: {} instead of {want}", i + 1, j.confidence);
+    }
+    // Another process over the same cache file: no request, the same confidences to the bit.
+    let (b, client) = backend(&base, Arc::new(Cache::open(&path).unwrap()));
+    let again = b.answer_judged(&on_requests(&s)).unwrap();
+    assert_eq!(client.accounting().http_requests, 0);
+    assert_eq!(log.lock().unwrap().len(), 1);
+    let bits = |js: &[Judged]| js.iter().map(|j| (j.answer.clone(), j.confidence.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&again), bits(&first));
+    // The plain answers come from the same stored reply.
+    assert_eq!(b.answer(&on_requests(&s)).unwrap(), answers);
+    assert_eq!(client.accounting().http_requests, 0);
+}
+
+#[test]
+fn a_reply_without_log_probabilities_gives_certain_answers() {
+    let (base, log) = server(judge_lines);
+    let s = state(4, &[]);
+    let (b, _) = backend(&base, Arc::new(Cache::in_memory().unwrap()));
+    let judged = b.answer_judged(&on_requests(&s)).unwrap();
+    assert_eq!(judged.iter().map(|j| j.confidence).collect::<Vec<_>>(), vec![1.0; 3]);
+    assert_eq!(judged[0].answer, Ok(true));
+    // Log-probabilities a server sends that do not fit the reply leave it certain too.
+    let (base, _) = scored_server(judge_lines, |_| Some(json!([{"token": "unrelated", "logprob": -2.0}])));
+    let (b, _) = backend(&base, Arc::new(Cache::in_memory().unwrap()));
+    let judged = b.answer_judged(&on_requests(&s)).unwrap();
+    assert_eq!(judged.iter().map(|j| j.confidence).collect::<Vec<_>>(), vec![1.0; 3]);
+    assert_eq!(log.lock().unwrap().len(), 1);
 }

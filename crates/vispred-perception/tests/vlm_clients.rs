@@ -401,3 +401,103 @@ fn the_concurrency_cap_holds_and_more_slots_run_more_at_once() {
         }
     }
 }
+
+/// A token's text, log-probability and alternatives.
+type Piece<'a> = (&'a str, f64, &'a [(&'a str, f64)]);
+
+/// An OpenAI reply whose tokens are `tokens`.
+fn openai_scored(tokens: &[Piece<'_>]) -> String {
+    let text: String = tokens.iter().map(|t| t.0).collect();
+    let content: Vec<Value> = tokens
+        .iter()
+        .map(|(t, lp, top)| {
+            let top: Vec<Value> = top.iter().map(|(a, l)| json!({"token": a, "logprob": l, "bytes": null})).collect();
+            json!({"token": t, "logprob": lp, "bytes": t.as_bytes(), "top_logprobs": top})
+        })
+        .collect();
+    let mut v: Value = serde_json::from_str(&openai_ok(&text)).unwrap();
+    v["choices"][0]["logprobs"] = json!({"content": content, "refusal": null});
+    v.to_string()
+}
+
+#[test]
+fn log_probabilities_are_asked_for_where_the_api_has_them_and_read_back() {
+    let (p, q) = (0.8f64, 0.15f64);
+    let reply = openai_scored(&[
+        ("1", 0.0, &[]),
+        (". x:", 0.0, &[]),
+        (" True", p.ln(), &[(" True", p.ln()), (" False", q.ln())]),
+    ]);
+    let (base, log) = serve(move |_, _| (200, vec![], reply.clone()));
+    let c = VlmClient::new("openai:m".parse().unwrap(), fast_config(&base), Some(KEY.into()), None).unwrap();
+    let scored = c.complete_scored(&request()).unwrap();
+    assert_eq!(scored.reply.text, "1. x: True");
+    let tokens = scored.logprobs.unwrap();
+    assert_eq!(tokens.len(), 3);
+    let c1 = answer_confidences(&scored.reply.text, &tokens, 1)[0];
+    assert!((c1 - p / (p + q)).abs() < 1e-12, "{c1}");
+    // `complete` does not ask for them; `complete_scored` does, with five alternatives.
+    let mut other = request();
+    other.seed = Some(8);
+    c.complete(&other).unwrap();
+    let seen = log.lock().unwrap().clone();
+    assert_eq!((seen[0].body["logprobs"].as_bool(), seen[0].body["top_logprobs"].as_u64()), (Some(true), Some(5)));
+    assert!(seen[1].body.get("logprobs").is_none() && seen[1].body.get("top_logprobs").is_none());
+    // Switched off, they are not asked for.
+    let off = ClientConfig { logprobs: false, ..fast_config(&base) };
+    let c = VlmClient::new("openai:m".parse().unwrap(), off, Some(KEY.into()), None).unwrap();
+    assert_eq!(c.complete_scored(&request()).unwrap().logprobs, None);
+    assert!(log.lock().unwrap()[2].body.get("logprobs").is_none());
+
+    // Gemini: `responseLogprobs` and `logprobs` in the generation config; the reply's
+    // `logprobsResult`, with a zero log-probability left out as protobuf JSON does.
+    let (base, log) = serve(|_, _| {
+        let chosen = json!([{"token": "1. x:", "tokenId": 1}, {"token": " Fal", "tokenId": 2, "logProbability": (0.9f64).ln()}, {"token": "se", "tokenId": 3}]);
+        let top = json!([{"candidates": [{"token": "1. x:"}]}, {"candidates": [{"token": " Fal", "logProbability": (0.9f64).ln()}, {"token": " True", "logProbability": (0.05f64).ln()}]}, {"candidates": []}]);
+        (200, vec![], json!({"candidates": [{"content": {"role": "model", "parts": [{"text": "1. x: "}, {"text": "False"}]}, "finishReason": "STOP", "avgLogprobs": -0.03, "logprobsResult": {"topCandidates": top, "chosenCandidates": chosen}}], "usageMetadata": {"promptTokenCount": 30, "candidatesTokenCount": 3}}).to_string())
+    });
+    let c =
+        VlmClient::new("gemini:gemini-2.0-flash".parse().unwrap(), fast_config(&base), Some(KEY.into()), None).unwrap();
+    let scored = c.complete_scored(&request()).unwrap();
+    let config = &log.lock().unwrap()[0].body["generationConfig"];
+    assert_eq!((config["responseLogprobs"].as_bool(), config["logprobs"].as_u64()), (Some(true), Some(5)));
+    let c1 = answer_confidences(&scored.reply.text, scored.logprobs.as_deref().unwrap(), 1)[0];
+    assert!((c1 - 0.9 / 0.95).abs() < 1e-12, "{c1}");
+
+    // Anthropic has none: nothing is asked for, the answer stays certain.
+    let (base, log) = serve(|_, _| {
+        (200, vec![], json!({"type": "message", "content": [{"type": "text", "text": "1. x: True"}], "usage": {"input_tokens": 20, "output_tokens": 4}}).to_string())
+    });
+    let c = VlmClient::new("anthropic:m".parse().unwrap(), fast_config(&base), Some(KEY.into()), None).unwrap();
+    let scored = c.complete_scored(&request()).unwrap();
+    assert_eq!(scored.logprobs, None);
+    assert_eq!(answer_confidences(&scored.reply.text, &[], 1), vec![1.0]);
+    assert!(!log.lock().unwrap()[0].body.to_string().contains("logprob"));
+}
+
+#[test]
+fn a_server_rejecting_log_probabilities_is_asked_again_without_and_not_asked_again() {
+    let (base, log) = serve(|_, seen| {
+        if seen.body.get("logprobs").is_some() {
+            let e = json!({"error": {"message": "logprobs is not supported with this model", "type": "invalid_request_error", "param": "logprobs"}});
+            return (400, vec![], e.to_string());
+        }
+        (200, vec![], openai_ok("1. x: True"))
+    });
+    let c = VlmClient::new("openai:m".parse().unwrap(), fast_config(&base), Some(KEY.into()), None).unwrap();
+    let scored = c.complete_scored(&request()).unwrap();
+    assert_eq!((scored.reply.text.as_str(), scored.logprobs), ("1. x: True", None));
+    let mut other = request();
+    other.seed = Some(9);
+    c.complete_scored(&other).unwrap();
+    let asked: Vec<bool> = log.lock().unwrap().iter().map(|s| s.body.get("logprobs").is_some()).collect();
+    assert_eq!(asked, vec![true, false, false], "once rejected, never asked again");
+    let a = c.accounting();
+    assert_eq!((a.http_requests, a.retries, a.answered, a.failures), (3, 1, 2, 0));
+    // A 400 about something else is the error it was, sent once.
+    let (base, log) = serve(|_, _| (400, vec![], json!({"error": {"message": "max_tokens is too large"}}).to_string()));
+    let c = VlmClient::new("openai:m".parse().unwrap(), fast_config(&base), Some(KEY.into()), None).unwrap();
+    let e = c.complete_scored(&request()).unwrap_err().to_string();
+    assert!(e.contains("HTTP 400") && e.contains("max_tokens"), "{e}");
+    assert_eq!(log.lock().unwrap().len(), 1);
+}

@@ -323,3 +323,53 @@ fn model_names_with_control_characters_are_refused_and_not_echoed_raw() {
     let e = c.complete(&request("q")).unwrap_err().to_string();
     assert!(!e.chars().any(char::is_control) && leaks(e.as_bytes()).is_empty(), "{e}");
 }
+
+/// An OpenAI reply with `logprobs` as given (any JSON at all).
+fn openai_with_logprobs(text: &str, logprobs: Value) -> Vec<u8> {
+    let mut v: Value = serde_json::from_slice(&openai(text, json!({}))).unwrap();
+    v["choices"][0]["logprobs"] = logprobs;
+    v.to_string().into_bytes()
+}
+
+#[test]
+fn hostile_log_probabilities_never_break_a_reply_and_never_carry_the_key() {
+    let text = format!("1. a: True\n2. b: False\nkey {KEY} \u{1b}[2J");
+    let token = |t: &str, lp: Value, top: Value| json!({"token": t, "logprob": lp, "top_logprobs": top});
+    let key_alts: Vec<Value> = echoes().iter().map(|e| json!({"token": e, "logprob": -0.1})).collect();
+    let many: Vec<Value> = (0..60_000).map(|_| token(" True", json!(-0.1), json!([]))).collect();
+    let hostile = vec![
+        json!(null),
+        json!("logprobs"),
+        json!({"content": {"token": "True"}}),
+        json!({"content": [1, null, [], {"token": null}, {"logprob": -1}]}),
+        json!({"content": [token("1. a:", json!("-0"), json!("x")), token(" True", json!(-1e308), json!([{"token": " False"}]))]}),
+        // The key as tokens (the text's copy is redacted, so they match nothing) and as
+        // alternatives of the verdict; control characters in tokens.
+        json!({"content": [token("1. a:", json!(0), json!([])), token(" True", json!(-0.2), Value::Array(key_alts.clone())), token(KEY, json!(-0.1), Value::Array(key_alts)), token("\u{1b}[2J", json!(0), json!([]))]}),
+        json!({"content": many}),
+    ];
+    let n = hostile.len();
+    let bodies: Vec<Vec<u8>> = hostile.into_iter().map(|l| openai_with_logprobs(&text, l)).collect();
+    let (base, _) = serve(move |k, _| (200, vec![], bodies[k % n].clone()));
+    let dir = temp("logprobs");
+    let cache = Arc::new(Cache::open(&dir.join("cache.sqlite")).unwrap());
+    let stored = Arc::new(StoredReplies { cache: cache.clone(), provider: "openai".into(), model: "m".into() });
+    let c = client("openai:m", &base, Some(stored.clone()));
+    for k in 0..n {
+        let r = c.complete_scored(&request(&format!("question {k}"))).unwrap_or_else(|e| panic!("case {k}: {e}"));
+        assert!(r.reply.text.starts_with("1. a: True\n2. b: False\nkey <redacted>"), "case {k}: {}", r.reply.text);
+        let tokens = r.logprobs.unwrap_or_default();
+        assert!(tokens.len() <= 16_384, "case {k}: {} tokens kept", tokens.len());
+        for t in &tokens {
+            assert!(t.start < t.end && t.end <= r.reply.text.len(), "case {k}: {t:?}");
+            assert!(t.top.iter().all(|(a, _)| leaks(a.as_bytes()).is_empty()), "case {k}: {t:?}");
+        }
+        let confidences = answer_confidences(&r.reply.text, &tokens, 2);
+        assert!(confidences.iter().all(|c| (0.5..=1.0).contains(c)), "case {k}: {confidences:?}");
+    }
+    drop(c);
+    drop(stored);
+    drop(cache);
+    let bytes = all_bytes(&dir);
+    assert!(leaks(&bytes).is_empty(), "{:?} in the cache file", leaks(&bytes));
+}

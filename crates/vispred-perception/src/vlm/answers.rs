@@ -35,12 +35,15 @@ pub fn parse_numbered_answers(reply: &str, n: usize) -> Vec<Result<bool, AnswerE
     verdicts_at(reply, n).into_iter().map(|v| v.map(|(b, _)| b)).collect()
 }
 
+/// A verdict and where its word is, or why there is none.
+pub(crate) type Located = Result<(bool, Range<usize>), AnswerError>;
+
 /// [`parse_numbered_answers`] with, for each clear verdict, the byte range in `reply` of the
 /// word that gave it (`True`, `no`, …): where the model chose between true and false, which
 /// is what its token log-probabilities are read at. Where an index is answered more than
 /// once, the range is that of the line whose verdict stands.
-pub(crate) fn verdicts_at(reply: &str, n: usize) -> Vec<Result<(bool, Range<usize>), AnswerError>> {
-    let mut verdicts: Vec<Option<Result<(bool, Range<usize>), AnswerError>>> = vec![None; n];
+pub(crate) fn verdicts_at(reply: &str, n: usize) -> Vec<Located> {
+    let mut verdicts: Vec<Option<Located>> = vec![None; n];
     let mut at = 0;
     for raw in reply.split_inclusive('\n') {
         let line_start = at;

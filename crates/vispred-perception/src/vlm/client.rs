@@ -362,7 +362,12 @@ impl VlmClient {
             self.account(|a| a.http_requests += 1);
             let this = Try { number: attempt, last: attempt == max_attempts };
             let (what, retry_after) = match self.attempt(&wire, req, &url, this) {
-                Attempt::Done(result) => return result,
+                // Log-probabilities nobody asked for (a server that always sends them) are
+                // not kept: switched off means off.
+                Attempt::Done(result) => {
+                    return result
+                        .map(|scored| if logprobs { scored } else { ScoredReply { logprobs: None, ..scored } });
+                }
                 Attempt::Retry { what, retry_after } => (what, retry_after),
             };
             last_transport = what;

@@ -40,7 +40,7 @@ fn confidence(text: &str, tokens: &[TokenLogprob], verdict: bool, word: std::ops
         return None;
     }
     let inside = text.get(word.start..first.end.min(word.end))?;
-    if class_of(inside) != Some(verdict) {
+    if verdict_class(inside) != Some(verdict) {
         return None;
     }
     let p_word: f64 = covering.map(|t| t.logprob.exp()).product();
@@ -52,7 +52,7 @@ fn confidence(text: &str, tokens: &[TokenLogprob], verdict: bool, word: std::ops
             continue;
         }
         seen.push(alt);
-        match class_of(alt) {
+        match verdict_class(alt) {
             Some(c) if c == verdict => given += lp.exp(),
             Some(_) => opposite += lp.exp(),
             None => {}
@@ -63,7 +63,7 @@ fn confidence(text: &str, tokens: &[TokenLogprob], verdict: bool, word: std::ops
 }
 
 /// What a token says, by its first run of letters: true, false, or neither.
-fn class_of(token: &str) -> Option<bool> {
+pub(crate) fn verdict_class(token: &str) -> Option<bool> {
     let letters = token.trim_start_matches(|c: char| !c.is_ascii_alphabetic());
     let end = letters.find(|c: char| !c.is_ascii_alphabetic()).unwrap_or(letters.len());
     let run = letters[..end].to_ascii_lowercase();
@@ -84,7 +84,10 @@ mod tests {
 
     /// Tokens spelling `text` in the pieces given, each with its log-probability and
     /// alternatives.
-    fn tokens(pieces: &[(&str, f64, &[(&str, f64)])]) -> (String, Vec<TokenLogprob>) {
+    /// A token's text, log-probability and alternatives.
+    type Piece<'a> = (&'a str, f64, &'a [(&'a str, f64)]);
+
+    fn tokens(pieces: &[Piece<'_>]) -> (String, Vec<TokenLogprob>) {
         let mut text = String::new();
         let mut out = Vec::new();
         for (piece, lp, top) in pieces {
@@ -160,7 +163,7 @@ mod tests {
             ("Maybe", None),
             ("", None),
         ] {
-            assert_eq!(class_of(t), c, "{t:?}");
+            assert_eq!(verdict_class(t), c, "{t:?}");
         }
     }
 }

@@ -1,12 +1,15 @@
 //! Token log-probabilities as the OpenAI-compatible and Gemini APIs report them, made safe to
 //! keep: each token is placed on the reply text it produced (a byte range, so no server text
 //! is kept that the reply text does not already hold), the alternatives listed at a position
-//! are kept only when short, and every number is checked. Malformed or hostile fields never
+//! are kept only when they are short and could start a verdict (what perception reads; the
+//! rest is text the reply never held, and would only fill the cache), and every number is
+//! checked. Malformed or hostile fields never
 //! fail a reply: a token that cannot be read or placed has no log-probability, and a reply
 //! none of whose tokens can be read has none at all.
 
 use serde_json::{Value, json};
 
+use super::confidence::verdict_class;
 use super::guard::{Redactor, clean_text};
 
 /// Alternatives asked for per position (OpenAI's `top_logprobs`, Gemini's `logprobs`): five
@@ -17,15 +20,15 @@ const MAX_TOKENS: usize = 16_384;
 /// Alternatives kept per position at most.
 const MAX_TOP: usize = 20;
 /// Alternatives longer than this (in bytes, cleaned) are dropped: a verdict word's token is
-/// short, and a long alternative is text the reply never held.
+/// short.
 const MAX_ALT_BYTES: usize = 16;
 /// How far past the previous token (in bytes) a token may be found in the text: servers
 /// sometimes report tokens the text renders slightly differently (a space, a marker).
 const SLACK: usize = 8;
 
-/// One generated token: where it is in the reply text, its log-probability, and the most
-/// likely tokens at its position with theirs (as the server listed them; the chosen token is
-/// usually among them).
+/// One generated token: where it is in the reply text, its log-probability, and those of the
+/// most likely tokens at its position that could start a true/false word
+/// ([`super::confidence`]), with theirs (the chosen token may be among them).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TokenLogprob {
     /// Byte range in [`super::Reply::text`].
@@ -131,12 +134,16 @@ pub(crate) fn place(text: &str, raw: &[RawToken], redactor: &Redactor) -> Option
             .take(MAX_TOP)
             .filter_map(|(alt, lp)| {
                 let alt = redactor.reply(&clean_text(alt)).into_owned();
-                (alt.len() <= MAX_ALT_BYTES).then_some((alt, *lp))
+                kept_alternative(&alt).then_some((alt, *lp))
             })
             .collect();
         placed.push(TokenLogprob { start, end: pos, logprob: t.logprob, top });
     }
     (!placed.is_empty()).then_some(placed)
+}
+
+fn kept_alternative(alt: &str) -> bool {
+    alt.len() <= MAX_ALT_BYTES && verdict_class(alt).is_some()
 }
 
 /// Where `token` starts in `text` at `pos` or at most [`SLACK`] bytes after it.
@@ -183,7 +190,7 @@ pub(crate) fn from_json(v: &Value, text: &str) -> Option<Vec<TokenLogprob>> {
             return None;
         }
         let alternative = |a: &Value| {
-            let alt = a.get(0)?.as_str().filter(|alt| alt.len() <= MAX_ALT_BYTES)?;
+            let alt = a.get(0)?.as_str().filter(|alt| kept_alternative(alt))?;
             Some((alt.to_string(), checked(a.get(1))?))
         };
         let top = top.iter().map(alternative).collect::<Option<Vec<_>>>()?;
@@ -229,6 +236,7 @@ mod tests {
             json!([[0, 1, 0.5, []]]),
             json!([[0, 1, "x", []]]),
             json!([[0, 1, -0.1, [["a-very-long-alternative", -1]]]]),
+            json!([[0, 1, -0.1, [["Maybe", -1]]]]),
             json!({"start": 0}),
             json!([]),
         ] {
@@ -258,5 +266,160 @@ mod tests {
         let read = read_gemini(&gemini).unwrap();
         assert_eq!(read[0].logprob, 0.0, "protobuf JSON leaves a zero out");
         assert_eq!(read[0].top, vec![("True".into(), 0.0), ("False".into(), -4.5)]);
+    }
+
+    mod fuzz {
+        use proptest::prelude::*;
+        use proptest::test_runner::{Config, RngSeed};
+
+        use super::*;
+        use crate::vlm::confidence::answer_confidences;
+
+        const KEY: &str = "sk-fuzz-logprobs/KEY+0123456789";
+
+        fn config(cases: u32) -> Config {
+            Config { cases, rng_seed: RngSeed::Fixed(0x10_9b05), failure_persistence: None, ..Config::default() }
+        }
+
+        const TEXTS: &[&str] = &["1. a: True\n2. b: False", "1. é: **TRUE**\r\n2) ü: no", "", "2. x: yes\n1. y: False"];
+        const PIECES: &[&str] = &[
+            "True",
+            " True",
+            "Tr",
+            "ue",
+            "False",
+            " Fal",
+            "se",
+            " no",
+            "yes",
+            "\n",
+            "1.",
+            ":",
+            " ",
+            "",
+            "é",
+            "\u{1b}[2J",
+            "\r",
+            "\u{202e}",
+            KEY,
+            "sk-fuzz",
+            "Maybe",
+        ];
+
+        const NAMES: &[&str] = &[
+            "token",
+            "logprob",
+            "top_logprobs",
+            "logProbability",
+            "candidates",
+            "chosenCandidates",
+            "topCandidates",
+            "content",
+            "bytes",
+            "x",
+        ];
+
+        /// Any JSON, biased towards the field names and values log-probabilities have.
+        fn json_value() -> impl Strategy<Value = Value> {
+            let leaf = prop_oneof![
+                Just(Value::Null),
+                any::<bool>().prop_map(Value::from),
+                any::<f64>().prop_map(|f| json!(f)),
+                (-30.0f64..1.0).prop_map(|f| json!(f)),
+                any::<i64>().prop_map(Value::from),
+                prop::sample::select(PIECES).prop_map(Value::from),
+                ".{0,12}".prop_map(Value::from),
+            ];
+            leaf.prop_recursive(4, 64, 6, |inner| {
+                prop_oneof![
+                    prop::collection::vec(inner.clone(), 0..6).prop_map(Value::Array),
+                    prop::collection::vec((prop::sample::select(NAMES), inner), 0..5)
+                        .prop_map(|kv| { Value::Object(kv.into_iter().map(|(k, v)| (k.to_string(), v)).collect()) }),
+                ]
+            })
+        }
+
+        /// Whatever is placed is well formed, survives the cache unchanged, and gives
+        /// confidences in [0.5, 1], one per answer.
+        fn check(text: &str, raw: Option<Vec<RawToken>>) -> Result<(), TestCaseError> {
+            let redactor = Redactor::new(KEY);
+            let Some(placed) = raw.and_then(|raw| place(text, &raw, &redactor)) else { return Ok(()) };
+            let mut pos = 0;
+            for t in &placed {
+                prop_assert!(pos <= t.start && t.start < t.end && t.end <= text.len(), "{t:?} in {} bytes", text.len());
+                prop_assert!(text.is_char_boundary(t.start) && text.is_char_boundary(t.end));
+                prop_assert!(t.logprob.is_finite() && t.logprob <= 0.0);
+                prop_assert!(t.top.iter().all(|(a, lp)| a.len() <= MAX_ALT_BYTES && !a.contains(KEY) && *lp <= 0.0));
+                pos = t.end;
+            }
+            let stored: Value = serde_json::from_str(&to_json(&placed).to_string()).unwrap();
+            prop_assert_eq!(from_json(&stored, text), Some(placed.clone()));
+            for c in answer_confidences(text, &placed, 3) {
+                prop_assert!((0.5..=1.0).contains(&c), "{c}");
+            }
+            Ok(())
+        }
+
+        proptest! {
+            #![proptest_config(config(3_000))]
+
+            #[test]
+            fn hostile_log_probability_fields_never_break_a_reply(v in json_value(), t in 0..TEXTS.len()) {
+                let text = TEXTS[t].replace("\r\n", "\n");
+                check(&text, read_openai(&json!({"logprobs": v.clone()})))?;
+                check(&text, read_openai(&json!({"logprobs": {"content": v.clone()}})))?;
+                check(&text, read_gemini(&json!({"logprobsResult": v.clone()})))?;
+                check(&text, read_gemini(&json!({"logprobsResult": {"chosenCandidates": v.clone(), "topCandidates": v}})))?;
+            }
+
+            #[test]
+            fn tokens_of_any_split_and_value_align_or_are_left_out(
+                t in 0..TEXTS.len(),
+                cuts in prop::collection::vec(0usize..40, 0..12),
+                lps in prop::collection::vec(prop_oneof![Just(0.0), -20.0f64..0.0, Just(-9999.0)], 12),
+                alts in prop::collection::vec((prop::sample::select(PIECES), -20.0f64..0.0), 0..4),
+                noise in prop::sample::select(PIECES),
+            ) {
+                let text = TEXTS[t].replace("\r\n", "\n");
+                let mut cuts: Vec<usize> = cuts.into_iter().filter(|c| *c < text.len() && text.is_char_boundary(*c)).collect();
+                cuts.extend([0, text.len()]);
+                cuts.sort_unstable();
+                cuts.dedup();
+                let mut raw: Vec<RawToken> = cuts
+                    .windows(2)
+                    .zip(lps.iter().cycle())
+                    .map(|(w, lp)| RawToken {
+                        token: text[w[0]..w[1]].to_string(),
+                        logprob: *lp,
+                        top: alts.iter().map(|(a, l)| (a.to_string(), *l)).collect(),
+                    })
+                    .collect();
+                raw.insert(raw.len() / 2, RawToken { token: noise.to_string(), logprob: -1.0, top: vec![] });
+                check(&text, Some(raw.clone()))?;
+                // Certain tokens with nothing listed: certain answers.
+                let certain: Vec<RawToken> = raw.into_iter().map(|r| RawToken { logprob: 0.0, top: vec![], ..r }).collect();
+                if let Some(placed) = place(&text, &certain, &Redactor::new(KEY)) {
+                    prop_assert_eq!(answer_confidences(&text, &placed, 3), vec![1.0; 3]);
+                }
+            }
+
+            #[test]
+            fn any_token_list_gives_confidences_in_range(
+                t in 0..TEXTS.len(),
+                tokens in prop::collection::vec(
+                    (0usize..64, 0usize..64, prop_oneof![any::<f64>(), -5.0f64..0.0], prop::collection::vec((prop::sample::select(PIECES), any::<f64>()), 0..3)),
+                    0..10,
+                ),
+            ) {
+                let text = TEXTS[t];
+                let tokens: Vec<TokenLogprob> = tokens
+                    .into_iter()
+                    .map(|(start, end, logprob, top)| TokenLogprob { start, end, logprob, top: top.into_iter().map(|(a, l)| (a.to_string(), l)).collect() })
+                    .collect();
+                let c = answer_confidences(text, &tokens, 3);
+                prop_assert_eq!(c.len(), 3);
+                prop_assert!(c.iter().all(|c| (0.5..=1.0).contains(c)), "{c:?}");
+            }
+        }
     }
 }

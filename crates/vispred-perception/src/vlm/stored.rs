@@ -136,7 +136,7 @@ mod tests {
     fn log_probabilities_are_kept_bit_for_bit_and_old_or_damaged_entries_read_without() {
         let s = stored();
         let request = Request { messages: vec![Message::system("hi")], temperature: 0.0, max_tokens: 8, seed: None };
-        let lp = -0.301_029_995_663_981_2_f64;
+        let lp = -0.287_682_072_451_780_9_f64;
         let tokens = vec![
             TokenLogprob { start: 0, end: 3, logprob: -1e-9, top: vec![] },
             TokenLogprob { start: 3, end: 6, logprob: lp, top: vec![(" no".into(), -1.386_294_361_119_890_6)] },
