@@ -45,9 +45,13 @@ pub fn format_abstraction(a: &Abstraction, preds: &PredicateTable, state: &State
     out
 }
 
+/// The answer; a doubted one with its confidence, a re-ask's with its view (certain answers
+/// of the first look print as they always did).
 fn answer_text(q: &crate::perceiver::AnsweredAssertion) -> String {
+    let view = if q.view > 0 { format!(" from view {}", q.view) } else { String::new() };
     match &q.answer {
-        Some(Ok(b)) => b.to_string(),
+        Some(Ok(b)) if q.confidence < 1.0 => format!("{b} (confidence {:.2}){view}", q.confidence),
+        Some(Ok(b)) => format!("{b}{view}"),
         Some(Err(e)) => format!("error: {e}"),
         None => "unanswered".to_string(),
     }

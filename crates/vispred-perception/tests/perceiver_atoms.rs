@@ -255,3 +255,20 @@ fn simulated_reasks_redraw_transient_misjudgements_but_not_persistent_ones() {
     let perfect = perceiver(sim("[rates]\ndefault = 0.0\n"), None).abstract_state(&s).unwrap();
     assert!(perfect.confidences().values().all(|&c| c == 1.0) && !perfect.confidences().is_empty());
 }
+
+#[test]
+fn the_report_shows_doubted_answers_with_their_confidence_and_reasks_with_their_view() {
+    let s = scene();
+    let p = perceiver(Judging::new(vec![true, true, false]), None);
+    let (_, preds) = {
+        let (mut set, mut table) = NspSet::from_programs(types(), [is_red(), both_red()]).unwrap();
+        let red = table.get("IsRed").unwrap();
+        let not = table.add(NspSet::negation_predicate("NOT-IsRed", table.pred(red))).unwrap();
+        set.add_negation(not, "NOT-IsRed", red).unwrap();
+        (set, table)
+    };
+    let a = p.reask(&s, &[atom(&s, RED, &["block2"])], 2).unwrap();
+    let report = vispred_perception::format_abstraction(&a, &preds, &s, "judging");
+    assert!(report.contains("\"block2 is red\" [crop "), "{report}");
+    assert!(report.contains("-> false (confidence 0.77) from view 2; asked for (IsRed block2)"), "{report}");
+}
