@@ -115,8 +115,9 @@ pub(crate) fn read_gemini(candidate: &Value) -> Option<Vec<RawToken>> {
 
 /// The tokens placed on `text` (the reply text as callers see it: cleaned and redacted), in
 /// order: each token, cleaned the way the text was, is looked for where the previous one
-/// ended, or a few bytes further. Tokens that are not found (a redacted key, text the server
-/// did not send) are left out; alternatives are cleaned, redacted and kept when short.
+/// ended, or a few bytes further, and failing that without its leading and trailing spaces.
+/// Tokens that are not found (a redacted key, text the server did not send) are left out;
+/// alternatives are cleaned, redacted, and kept when short and verdict-like.
 /// `None` when no token is placed.
 pub(crate) fn place(text: &str, raw: &[RawToken], redactor: &Redactor) -> Option<Vec<TokenLogprob>> {
     let mut pos = 0;
@@ -126,8 +127,13 @@ pub(crate) fn place(text: &str, raw: &[RawToken], redactor: &Redactor) -> Option
         if token.is_empty() {
             continue;
         }
-        let Some(start) = find_near(text, pos, &token) else { continue };
-        pos = start + token.len();
+        // A server may render a token's spaces differently from the text it returns.
+        let trimmed = token.trim();
+        let found = find_near(text, pos, &token)
+            .map(|at| (at, token.len()))
+            .or_else(|| (!trimmed.is_empty()).then(|| find_near(text, pos, trimmed).map(|at| (at, trimmed.len())))?);
+        let Some((start, len)) = found else { continue };
+        pos = start + len;
         let top = t
             .top
             .iter()
@@ -220,6 +226,9 @@ mod tests {
         let spans: Vec<&str> = placed.iter().map(|t| &text[t.start..t.end]).collect();
         assert_eq!(spans, ["1.", " a:"], "` False` is beyond the slack from where `a:` ended");
         assert!(place(text, &[raw("zzz", 0.0)], &Redactor::new("")).is_none());
+        // Spaces the text does not have.
+        let placed = place("1.True", &[raw("1.", 0.0), raw(" True ", -0.5)], &Redactor::new("")).unwrap();
+        assert_eq!((placed[1].start, placed[1].end), (2, 6));
     }
 
     #[test]
