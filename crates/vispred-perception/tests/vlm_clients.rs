@@ -486,7 +486,7 @@ fn a_server_rejecting_log_probabilities_is_asked_again_without_and_not_asked_aga
     });
     let c = VlmClient::new("openai:m".parse().unwrap(), fast_config(&base), Some(KEY.into()), None).unwrap();
     let scored = c.complete_scored(&request()).unwrap();
-    assert_eq!((scored.reply.text.as_str(), scored.logprobs), ("1. x: True", None));
+    assert_eq!((scored.reply.text.as_str(), scored.logprobs, scored.reply.attempts), ("1. x: True", None, 2));
     let mut other = request();
     other.seed = Some(9);
     c.complete_scored(&other).unwrap();

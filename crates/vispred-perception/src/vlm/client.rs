@@ -341,7 +341,10 @@ impl VlmClient {
                     self.spec.provider
                 );
                 self.account(|a| a.retries += 1);
-                self.send_attempts(req, false)
+                self.send_attempts(req, false).map(|mut scored| {
+                    scored.reply.attempts += 1;
+                    scored
+                })
             }
             _ => result,
         }
