@@ -216,7 +216,7 @@ fn replay_answers_from_the_cache_and_a_miss_is_an_error() {
     assert!(
         missed.errors()[0]
             .to_string()
-            .contains("not in the perception cache (replaying `sim2:test:seed=0:profile=perfect#")
+            .contains("not in the perception cache (replaying `sim3:test:seed=0:profile=perfect#")
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

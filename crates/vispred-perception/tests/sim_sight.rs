@@ -54,6 +54,11 @@ fn an_object_outside_the_crop_is_not_seen() {
     // Cropped to block0 alone (no margin), block1 is outside the crop: a cautious "no".
     let wrong = perceiver(vec![on_cropped_to("[a]")], SimConfig::default());
     assert_eq!(truth_of(&wrong, &s, 0, &["block0", "block1"]), Some(false));
+    // That "no" is a guess, under the perfect profile too: as unsure as an answer can be,
+    // where the seen relation is certain.
+    let atom = GroundAtom::new(PredicateId(0), &[id(&s, "block0"), id(&s, "block1")]);
+    assert_eq!(wrong.abstract_state(&s).unwrap().confidences().get(&atom), Some(&0.5));
+    assert_eq!(both.abstract_state(&s).unwrap().confidences().get(&atom), Some(&1.0));
     // Configured to say so, it is a per-assertion error naming the unseen object.
     let strict = SimConfig { seed: 0, profile: profile("[sight]\nunseen = \"error\"\n") };
     let p = perceiver(vec![on_cropped_to("[a]")], strict);

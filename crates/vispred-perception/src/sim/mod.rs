@@ -28,8 +28,10 @@
 //!   c = (1 − r)s / ((1 − r)s + r(1 − s)): calibrated by construction (answers reported at c
 //!   are right a share c of the time), lower on average for wrong answers, and 1 when r = 0
 //!   (the `perfect` profile's answers stay certain). It can fall below 0.5: the backend
-//!   doubts its own answer. Answers about objects the crop does not show ("no") and errors
-//!   are certain.
+//!   doubts its own answer. An answer about an object the crop does not show ("no") has
+//!   confidence 0.5 under every profile, `perfect` included: it is a guess, and a robot that
+//!   looks again from elsewhere, or keeps what it predicted, does better than one that
+//!   believes it. Errors are certain.
 
 mod draw;
 mod parse;
@@ -128,14 +130,15 @@ impl SimBackend {
             let a = appearance(obs, crop, o);
             if a.in_crop < profile.sight.min_in_crop || a.visible < profile.sight.min_visible {
                 let name = state.objects.object(o).name.clone();
-                return Judged::certain(match profile.sight.unseen {
-                    Unseen::No => Ok(false),
-                    Unseen::Error => Err(format!(
+                return match profile.sight.unseen {
+                    // A guess: the backend says no, and is as unsure as it can be.
+                    Unseen::No => Judged { answer: Ok(false), confidence: UNSEEN_CONFIDENCE },
+                    Unseen::Error => Judged::certain(Err(format!(
                         "cannot see {name} in the image crop ({:.0}% of it inside the crop, {:.0}% not hidden)",
                         100.0 * a.in_crop,
                         100.0 * a.visible
-                    )),
-                });
+                    ))),
+                };
             }
             fill = fill.min(a.fill);
             visible = visible.min(a.visible);
@@ -161,16 +164,17 @@ impl SimBackend {
     }
 }
 
+/// The confidence of an answer about an object the crop does not show.
+pub const UNSEEN_CONFIDENCE: f64 = 0.5;
+
 impl Backend for SimBackend {
     fn namespace(&self) -> String {
         // `sim2`: answers depend on what the crop shows, unlike the first simulated backend's.
-        // `sim3`: answers carry confidences below 1; a profile that misjudges nothing keeps
-        // `sim2` (its answers are certain, as they were), so its cached answers keep hitting,
-        // while rows stored as certain before confidences existed are not taken for another
-        // profile's answers.
+        // `sim3`: answers carry confidences (below 1 for guesses about unseen objects under
+        // every profile), so rows stored as certain before confidences existed are not taken
+        // for them.
         let p = &self.config.profile;
-        let version = if p.is_perfect() { 2 } else { 3 };
-        format!("sim{version}:{}:seed={}:profile={}#{}", self.environment, self.config.seed, p.name, p.hash)
+        format!("sim3:{}:seed={}:profile={}#{}", self.environment, self.config.seed, p.name, p.hash)
     }
 
     fn describe(&self) -> String {
