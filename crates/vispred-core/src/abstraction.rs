@@ -12,6 +12,35 @@ pub trait Classifier {
     type Error;
     /// Every true ground atom of the classifier's predicates in `state`.
     fn classify(&self, state: &State) -> Result<Vec<GroundAtom>, Self::Error>;
+
+    /// A look at `wanted` (every atom when `None`): the true atoms among them (others may come
+    /// along and mean nothing), and those whose answers were too unsure to decide after any
+    /// re-asks. By default [`classify`](Self::classify), sure of everything.
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, Self::Error> {
+        let mut atoms = self.classify(state)?;
+        if let Some(wanted) = wanted {
+            let wanted: std::collections::HashSet<&GroundAtom> = wanted.iter().collect();
+            atoms.retain(|a| wanted.contains(a));
+        }
+        Ok(Look { atoms, ..Look::default() })
+    }
+
+    /// Perception questions answered so far over the classifier's life (0 for classifiers
+    /// that ask none): a task's count is the difference across it.
+    fn questions_asked(&self) -> u64 {
+        0
+    }
+}
+
+/// What a [`Classifier::look`] saw.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Look {
+    /// True atoms.
+    pub atoms: Vec<GroundAtom>,
+    /// Atoms whose answers stayed below the confidence asked for: neither true nor false.
+    pub unsure: Vec<GroundAtom>,
+    /// Questions asked again from another view for this look.
+    pub reasks: u64,
 }
 
 /// The abstract state of `state`: the classifier's primitive atoms plus all derived atoms.

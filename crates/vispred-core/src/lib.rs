@@ -38,7 +38,7 @@ pub mod text;
 pub mod types;
 pub mod vocab;
 
-pub use abstraction::{Classifier, abstract_state};
+pub use abstraction::{Classifier, Look, abstract_state};
 pub use atom::{AbstractState, Args, GroundAtom, MAX_ARITY};
 pub use derived::{DerivedRule, DerivedSet};
 pub use env::{

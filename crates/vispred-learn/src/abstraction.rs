@@ -2,11 +2,15 @@
 //! [`Classifier`] — perception programs, or an environment's ground truth) and complete the
 //! derived ones with the model's rules.
 
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::sync::atomic::{AtomicU64, Ordering};
 use vispred_core::{AbstractState, Classifier, Domain, Environment, GroundAtom, PredicateId, PredicateTable, State};
-use vispred_perception::{Perceiver, PerceptionError};
+
+use vispred_core::Look;
+use vispred_perception::{Abstraction, Perceiver, PerceptionError};
 
 use crate::error::LearnError;
-use crate::execute::Abstractor;
+use crate::execute::{Abstractor, View};
 
 /// A model's view of states: `classifier` decides the primitive atoms (with the model's
 /// predicate ids), the model's derived rules the rest.
@@ -22,12 +26,29 @@ where
 {
     fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
         let atoms = self.classifier.classify(state).map_err(|e| LearnError::Perception(Box::new(e)))?;
-        let primitive = AbstractState::from_atoms(atoms);
-        Ok(if self.domain.derived.is_empty() {
+        Ok(self.complete(state, AbstractState::from_atoms(atoms)))
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let look = self.classifier.look(state, wanted).map_err(|e| LearnError::Perception(Box::new(e)))?;
+        let primitive = AbstractState::from_atoms(look.atoms);
+        // A partial look is of primitive atoms: the monitor completes derived ones itself.
+        let atoms = if wanted.is_some() { primitive } else { self.complete(state, primitive) };
+        Ok(View { atoms, unsure: look.unsure, reasks: look.reasks })
+    }
+
+    fn questions_asked(&self) -> u64 {
+        self.classifier.questions_asked()
+    }
+}
+
+impl<C> ModelAbstractor<'_, C> {
+    fn complete(&self, state: &State, primitive: AbstractState) -> AbstractState {
+        if self.domain.derived.is_empty() {
             primitive
         } else {
             self.domain.derived.evaluate(&primitive, &state.objects, &state.types, &self.domain.predicates)
-        })
+        }
     }
 }
 
@@ -46,11 +67,32 @@ impl Classifier for GivenClassifier<'_> {
     }
 }
 
+/// When a look asks again (docs/design.md §7): an answer whose confidence is below `below`
+/// is asked again from up to `max` other views (wider crops), the most confident answer
+/// kept; one still below `below` is unsure.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reask {
+    pub below: f64,
+    pub max: u32,
+}
+
+impl Default for Reask {
+    /// Never: every answer is taken as it comes, as the paper does.
+    fn default() -> Self {
+        Reask { below: 0.0, max: 0 }
+    }
+}
+
 /// Perception programs as a classifier of a model's predicates: the perceiver's atoms are over
 /// its own predicate table, mapped to the model's by name.
 pub struct ProgramClassifier {
     pub perceiver: Perceiver,
     to_model: Vec<Option<PredicateId>>,
+    /// Model predicate id to the perceiver's.
+    from_model: HashMap<PredicateId, PredicateId>,
+    /// Questions answered over the classifier's life.
+    asked: AtomicU64,
+    reask: Reask,
 }
 
 impl ProgramClassifier {
@@ -71,7 +113,72 @@ impl ProgramClassifier {
             }
             to_model.push(Some(id));
         }
-        Ok(ProgramClassifier { perceiver, to_model })
+        let from_model =
+            to_model.iter().enumerate().filter_map(|(i, m)| Some(((*m)?, PredicateId(i as u32)))).collect();
+        Ok(ProgramClassifier { perceiver, to_model, from_model, asked: AtomicU64::new(0), reask: Reask::default() })
+    }
+
+    /// The same classifier, re-asking unsure answers as `reask` says when it looks.
+    pub fn with_reask(self, reask: Reask) -> Self {
+        ProgramClassifier { reask, ..self }
+    }
+
+    fn to_model(&self, atoms: impl IntoIterator<Item = GroundAtom>) -> Vec<GroundAtom> {
+        atoms
+            .into_iter()
+            .filter_map(|a| {
+                self.to_model.get(a.pred.index()).copied().flatten().map(|pred| GroundAtom { pred, args: a.args })
+            })
+            .collect()
+    }
+
+    fn counted(&self, a: Abstraction) -> Abstraction {
+        self.asked.fetch_add(a.questions() as u64, Ordering::Relaxed);
+        a
+    }
+
+    /// The atoms of a look, re-asked as [`Reask`] says: (true atoms, unsure atoms, questions
+    /// re-asked), over the perceiver's predicates.
+    fn look_programs(
+        &self,
+        state: &State,
+        wanted: Option<&[GroundAtom]>,
+    ) -> Result<(Vec<GroundAtom>, Vec<GroundAtom>, u64), PerceptionError> {
+        let first = self.counted(match wanted {
+            Some(w) => self.perceiver.abstract_atoms(state, w)?,
+            None => self.perceiver.abstract_state(state)?,
+        });
+        let mut truth: BTreeMap<GroundAtom, (bool, f64)> = BTreeMap::new();
+        let held: HashSet<&GroundAtom> = first.atoms().iter().collect();
+        for (atom, c) in first.confidences() {
+            truth.insert(atom, (held.contains(&atom), c));
+        }
+        let mut atoms: Vec<GroundAtom> = first.atoms().to_vec();
+        let mut reasks = 0;
+        let low = |truth: &BTreeMap<GroundAtom, (bool, f64)>| -> Vec<GroundAtom> {
+            truth.iter().filter(|(_, (_, c))| *c < self.reask.below).map(|(a, _)| *a).collect()
+        };
+        for view in 1..=self.reask.max {
+            let unsure = low(&truth);
+            if unsure.is_empty() {
+                break;
+            }
+            let again = self.counted(self.perceiver.reask(state, &unsure, view)?);
+            reasks += again.questions() as u64;
+            let held: HashSet<&GroundAtom> = again.atoms().iter().collect();
+            for (atom, c) in again.confidences() {
+                if let Some(t) = truth.get_mut(&atom).filter(|t| c > t.1) {
+                    *t = (held.contains(&atom), c);
+                }
+            }
+        }
+        if reasks > 0 {
+            // The re-asked atoms hold as their most confident answer says.
+            atoms.retain(|a| truth.get(a).is_none_or(|t| t.0));
+            let now: HashSet<GroundAtom> = atoms.iter().cloned().collect();
+            atoms.extend(truth.iter().filter(|(a, t)| t.0 && !now.contains(*a)).map(|(a, _)| *a));
+        }
+        Ok((atoms, low(&truth), reasks))
     }
 }
 
@@ -79,13 +186,25 @@ impl Classifier for ProgramClassifier {
     type Error = PerceptionError;
 
     fn classify(&self, state: &State) -> Result<Vec<GroundAtom>, PerceptionError> {
-        let atoms = self.perceiver.classify(state)?;
-        Ok(atoms
-            .into_iter()
-            .filter_map(|a| {
-                self.to_model.get(a.pred.index()).copied().flatten().map(|pred| GroundAtom { pred, args: a.args })
-            })
-            .collect())
+        let a = self.counted(self.perceiver.abstract_state(state)?);
+        if !a.evaluation.errors.is_empty() {
+            return Err(PerceptionError::Predicates { errors: a.evaluation.errors, atoms: a.evaluation.atoms });
+        }
+        Ok(self.to_model(a.evaluation.atoms))
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, PerceptionError> {
+        let ours: Option<Vec<GroundAtom>> = wanted.map(|w| {
+            w.iter()
+                .filter_map(|a| self.from_model.get(&a.pred).map(|&pred| GroundAtom { pred, args: a.args }))
+                .collect()
+        });
+        let (atoms, unsure, reasks) = self.look_programs(state, ours.as_deref())?;
+        Ok(Look { atoms: self.to_model(atoms), unsure: self.to_model(unsure), reasks })
+    }
+
+    fn questions_asked(&self) -> u64 {
+        self.asked.load(Ordering::Relaxed)
     }
 }
 
@@ -147,6 +266,32 @@ impl Classifier for ModelClassifier<'_> {
             out.extend(p.classify(state)?);
         }
         Ok(out)
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, ClassifyError> {
+        let mut look = match &self.programs {
+            Some(p) => p.look(state, wanted)?,
+            None => Look::default(),
+        };
+        if !self.given_ids.is_empty() {
+            // The given predicates are the environment's truth: sure, and asked of nobody.
+            let mut atoms: Vec<GroundAtom> = self
+                .given
+                .classify(state)?
+                .into_iter()
+                .map(|a| GroundAtom { pred: self.given_ids[a.pred.index()], args: a.args })
+                .collect();
+            if let Some(w) = wanted {
+                let w: HashSet<&GroundAtom> = w.iter().collect();
+                atoms.retain(|a| w.contains(a));
+            }
+            look.atoms.extend(atoms);
+        }
+        Ok(look)
+    }
+
+    fn questions_asked(&self) -> u64 {
+        self.programs.as_ref().map_or(0, |p| p.questions_asked())
     }
 }
 

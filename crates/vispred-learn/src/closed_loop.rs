@@ -51,7 +51,7 @@ pub(crate) fn run_episode(
     let goal = goal_in_model(env, task, domain)?;
     let mut run =
         Loop { env, task, domain, abstractor, cfg, goal, forbidden: HashSet::new(), planning: Duration::ZERO };
-    let mut seen = abstractor.abstract_state(episode.state())?;
+    let mut seen = run.look_all(&episode, None, out)?;
     while out.plans_tried < cfg.max_plans {
         let Some((space, plan)) = run.plan_from(&episode, &seen, out)? else {
             return Ok(());
@@ -278,7 +278,7 @@ impl Loop<'_> {
                     // Keyed by the view after the failure: the state did not change, and this
                     // latest look at it is the one the replan starts from (the view before may
                     // have been the misperception that made the step look possible).
-                    *seen = self.abstractor.abstract_state(episode.state())?;
+                    *seen = self.look_all(episode, Some(&belief), out)?;
                     self.forbidden.insert(key(seen, action));
                     return Ok(Next::Replan);
                 }
@@ -290,7 +290,7 @@ impl Loop<'_> {
                 Err(e) => return Err(e.into()),
             }
             let next = plan.actions.get(i + 1).map(|&n| &space.task.actions[n as usize]);
-            belief = self.look(episode, &belief, action, next)?;
+            belief = self.look(episode, &belief, action, next, out)?;
             match self.monitor(episode, space, &plan.actions[i + 1..], &belief) {
                 Check::Goal => return Ok(Next::Solved),
                 Check::AsExpected => {}
@@ -300,12 +300,11 @@ impl Loop<'_> {
                     attempt.failed_at = Some(i);
                     attempt.failure = Some(format!("perceived after this step: {wrong}"));
                     // The replan starts from a whole new look, not from the belief.
-                    *seen = self.abstractor.abstract_state(episode.state())?;
+                    *seen = self.look_all(episode, Some(&belief), out)?;
                     return Ok(Next::Replan);
                 }
             }
         }
-        *seen = self.abstractor.abstract_state(episode.state())?;
         Ok(self.at_end(episode))
     }
 
@@ -317,20 +316,50 @@ impl Loop<'_> {
         belief: &AbstractState,
         done: &GroundAction,
         next: Option<&GroundAction>,
+        out: &mut TaskOutcome,
     ) -> Result<AbstractState, LearnError> {
         let state = episode.state();
         let problem = problem_over("task", self.domain, &state.objects, belief, &self.goal);
         let step = plan_step(done);
         let predicted = successor(self.domain, &problem, belief, &step).unwrap_or_else(|_| belief.clone());
         let hlas = &self.domain.hlas;
-        let watch =
-            Watch::after(self.domain, (&hlas[done.hla], &done.args), next.map(|g| (&hlas[g.hla], g.args.as_slice())));
+        let watch = Watch::after(
+            self.domain,
+            &state.objects,
+            (&hlas[done.hla], &done.args),
+            next.map(|g| (&hlas[g.hla], g.args.as_slice())),
+        );
         if watch.is_empty() {
             return Ok(predicted);
         }
         let wanted = watch.groundings(self.domain, &state.objects);
-        let perceived = self.abstractor.perceive(state, &wanted)?;
-        Ok(watch.update(&predicted, &perceived))
+        let view = self.abstractor.look(state, Some(&wanted))?;
+        out.reasks += view.reasks;
+        Ok(watch.update(&predicted, &view.atoms, &view.unsure))
+    }
+
+    /// A whole new look at the episode's state (the view a replan starts from). An atom
+    /// perception stays unsure of keeps what `belief` (the model's prediction) says of it,
+    /// when there is one; else it is false, as an atom no program found true.
+    fn look_all(
+        &self,
+        episode: &Episode<'_>,
+        belief: Option<&AbstractState>,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let state = episode.state();
+        let view = self.abstractor.look(state, None)?;
+        out.reasks += view.reasks;
+        let Some(belief) = belief.filter(|_| !view.unsure.is_empty()) else { return Ok(view.atoms) };
+        let mut atoms: Vec<GroundAtom> =
+            primitive(self.domain, &view.atoms).iter().filter(|a| !view.unsure.contains(a)).cloned().collect();
+        atoms.extend(view.unsure.iter().filter(|a| belief.contains(a)).cloned());
+        let primitive = AbstractState::from_atoms(atoms);
+        Ok(if self.domain.derived.is_empty() {
+            primitive
+        } else {
+            self.domain.derived.evaluate(&primitive, &state.objects, &state.types, &self.domain.predicates)
+        })
     }
 
     /// What the belief says of the plan's steps still to run, `rest`.

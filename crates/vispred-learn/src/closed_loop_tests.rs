@@ -6,7 +6,7 @@ use std::cell::Cell;
 use vispred_core::{AbstractState, Domain, Environment, GroundAtom, State, Task};
 
 use crate::error::LearnError;
-use crate::execute::{Abstractor, ExecConfig, ExecMode, TaskOutcome, run_task};
+use crate::execute::{Abstractor, ExecConfig, ExecMode, TaskOutcome, View, run_task};
 use crate::testkit::{Gates, gate};
 
 /// The right model: a gate opens only when closed and unlocked.
@@ -202,4 +202,69 @@ fn a_goal_seen_at_the_start_is_checked_on_the_true_state() {
     assert!(out.solved && out.attempts[0].skills.is_empty(), "{out:?}");
     assert_eq!((out.plans_tried, out.skills_executed), (1, 0));
     assert!(env.goal_holds(&t.init, &t.goal));
+}
+
+/// Sees what it is asked about right; what it is not asked about it gets wrong (every lock
+/// the other way round). With `closed`, it sees every gate it is asked about closed, and
+/// says it is unsure of that when `closed` is `Some(true)`.
+struct Blinkered<'d> {
+    eyes: Features<'d>,
+    closed: Option<bool>,
+}
+
+impl Abstractor for Blinkered<'_> {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
+        self.eyes.abstract_state(state)
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let truth = self.eyes.abstract_state(state)?;
+        let Some(wanted) = wanted else { return Ok(View { atoms: truth, ..View::default() }) };
+        let (open, locked) = (self.eyes.domain.predicates.get("IsOpen"), self.eyes.domain.predicates.get("Locked"));
+        let mut atoms: Vec<GroundAtom> = truth.iter().filter(|a| wanted.contains(a)).cloned().collect();
+        let mut unsure = Vec::new();
+        for (o, _) in state.objects.iter().filter(|(_, obj)| state.types.name(obj.ty) == "gate") {
+            let lock = GroundAtom::new(locked.unwrap(), &[o]);
+            if !wanted.contains(&lock) && !truth.contains(&lock) {
+                atoms.push(lock);
+            }
+            let is_open = GroundAtom::new(open.unwrap(), &[o]);
+            if let Some(unsure_of_it) = self.closed.filter(|_| wanted.contains(&is_open)) {
+                atoms.retain(|a| *a != is_open);
+                if unsure_of_it {
+                    unsure.push(is_open);
+                }
+            }
+        }
+        Ok(View { atoms: AbstractState::from_atoms(atoms), unsure, reasks: 0 })
+    }
+}
+
+#[test]
+fn what_the_monitor_does_not_look_at_is_what_the_model_predicts() {
+    let env = Gates::new(2);
+    let t = task(&env, &[true, false], &[0, 1]);
+    let domain = model(RIGHT);
+    let eyes = Blinkered { eyes: Features::new(&domain, None), closed: None };
+    let out = run_task(&env, &t, &domain, &eyes, &closed_loop());
+    // Every look after a step gets the unwatched locks wrong; the plan goes on regardless.
+    assert!(out.solved, "{out:?}");
+    assert_eq!((out.plans_tried, out.mismatches, out.skills_executed), (1, 0, 3));
+}
+
+#[test]
+fn an_atom_perception_is_unsure_of_keeps_what_the_model_predicts() {
+    let env = Gates::new(1);
+    let t = task(&env, &[false], &[0]);
+    let domain = model(RIGHT);
+    let unsure = Blinkered { eyes: Features::new(&domain, None), closed: Some(true) };
+    let out = run_task(&env, &t, &domain, &unsure, &closed_loop());
+    // The gate opened, perception cannot tell: the robot believes its model, and is right.
+    assert!(out.solved, "{out:?}");
+    assert_eq!((out.plans_tried, out.mismatches), (1, 0));
+    // The same "no" said surely is a mismatch, and the replan's whole new look sees it open.
+    let sure = Blinkered { eyes: Features::new(&domain, None), closed: Some(false) };
+    let out = run_task(&env, &t, &domain, &sure, &closed_loop());
+    assert!(out.solved, "{out:?}");
+    assert_eq!((out.plans_tried, out.mismatches), (2, 1));
 }

@@ -19,13 +19,18 @@ use crate::error::LearnError;
 pub trait Abstractor {
     fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError>;
 
-    /// The true atoms among `wanted` (primitive atoms): the closed-loop monitor's look after
-    /// a step. Atoms outside `wanted` may be returned too and mean nothing. By default the
-    /// whole abstraction; a perceiver that asks questions asks only those `wanted` needs.
-    fn perceive(&self, state: &State, wanted: &[GroundAtom]) -> Result<AbstractState, LearnError> {
-        let all = self.abstract_state(state)?;
-        let wanted: std::collections::HashSet<&GroundAtom> = wanted.iter().collect();
-        Ok(AbstractState::from_atoms(all.iter().filter(|a| wanted.contains(a)).cloned().collect()))
+    /// A look at `wanted` (primitive atoms; every atom, derived ones completed, when `None`):
+    /// the closed-loop monitor's look after a step, and its full look before replanning.
+    /// Atoms outside `wanted` may come along and mean nothing. By default the whole
+    /// abstraction, sure of everything; a perceiver that asks questions asks only those
+    /// `wanted` needs, and re-asks unsure answers.
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let mut atoms = self.abstract_state(state)?;
+        if let Some(wanted) = wanted {
+            let wanted: std::collections::HashSet<&GroundAtom> = wanted.iter().collect();
+            atoms = AbstractState::from_atoms(atoms.iter().filter(|a| wanted.contains(a)).cloned().collect());
+        }
+        Ok(View { atoms, unsure: Vec::new(), reasks: 0 })
     }
 
     /// Perception questions answered so far (from a cache or a backend), over the
@@ -34,6 +39,16 @@ pub trait Abstractor {
     fn questions_asked(&self) -> u64 {
         0
     }
+}
+
+/// What an [`Abstractor::look`] saw.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct View {
+    pub atoms: AbstractState,
+    /// Atoms perception could not decide with the confidence asked for, after re-asks.
+    pub unsure: Vec<GroundAtom>,
+    /// Questions asked again from another view.
+    pub reasks: u64,
 }
 
 #[derive(Clone, Debug)]
@@ -66,6 +81,8 @@ pub struct ExecConfig {
     /// How a task's plans are run: reset to the initial state per plan (the paper's
     /// protocol), or one episode monitored and replanned ([`crate::closed_loop`]).
     pub mode: ExecMode,
+    /// When a closed-loop look asks an unsure answer again (perception programs only).
+    pub reask: crate::abstraction::Reask,
 }
 
 /// How plans are executed (docs/design.md §7).
@@ -103,6 +120,7 @@ impl Default for ExecConfig {
             ground: GroundConfig { distinct_objects: true, goal_relevance: false, sort_by_name: false },
             random_ties: None,
             mode: ExecMode::Reset,
+            reask: crate::abstraction::Reask::default(),
         }
     }
 }

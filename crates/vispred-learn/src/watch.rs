@@ -8,7 +8,7 @@ use std::collections::BTreeSet;
 
 use vispred_core::{
     AbstractState, CountExpr, Domain, Formula, GroundAtom, Hla, LiftedAtom, ObjectId, Objects, PredicateId,
-    PredicateKind, Term,
+    PredicateKind, Slot, Term, VarDecl,
 };
 
 /// The atoms to perceive: ground atoms, and predicates to perceive whole (an atom under a
@@ -22,9 +22,15 @@ pub struct Watch {
 
 impl Watch {
     /// What to perceive after running `done` with `done_args`, when `next` (if any) is the
-    /// plan's next step.
-    pub fn after(domain: &Domain, done: (&Hla, &[ObjectId]), next: Option<(&Hla, &[ObjectId])>) -> Watch {
+    /// plan's next step, in a state with `objects`.
+    pub fn after(
+        domain: &Domain,
+        objects: &Objects,
+        done: (&Hla, &[ObjectId]),
+        next: Option<(&Hla, &[ObjectId])>,
+    ) -> Watch {
         let mut w = Watch::default();
+        let by_type = objects.by_type(&domain.types);
         let (hla, args) = done;
         for a in hla.add.iter().chain(&hla.del) {
             w.lifted(a, hla.num_params, args);
@@ -36,9 +42,12 @@ impl Watch {
             }
         }
         if let Some((hla, args)) = next {
-            w.formula(&hla.pre, hla.num_params, args, false);
+            let mut binding = vec![ObjectId(0); hla.vars.len()];
+            binding[..args.len()].copy_from_slice(args);
+            let mut g = Grounder { domain, by_type: &by_type, out: &mut w, expanded: BTreeSet::new() };
+            g.formula(&hla.pre, &hla.vars, &mut binding);
         }
-        w.expand_derived(domain);
+        w.expand_derived(domain, &by_type);
         w
     }
 
@@ -73,11 +82,12 @@ impl Watch {
         out.into_iter().collect()
     }
 
-    /// `belief` with what `seen` says of the watched atoms (both primitive atom sets).
-    pub fn update(&self, belief: &AbstractState, seen: &AbstractState) -> AbstractState {
-        let mut out: Vec<GroundAtom> =
-            belief.iter().filter(|a| !self.preds.contains(&a.pred) && !self.atoms.contains(a)).cloned().collect();
-        out.extend(seen.iter().filter(|a| self.preds.contains(&a.pred) || self.atoms.contains(a)).cloned());
+    /// `belief` with what `seen` says of the watched atoms (both primitive atom sets), but
+    /// for those perception was `unsure` of: there the belief stays.
+    pub fn update(&self, belief: &AbstractState, seen: &AbstractState, unsure: &[GroundAtom]) -> AbstractState {
+        let watched = |a: &GroundAtom| (self.preds.contains(&a.pred) || self.atoms.contains(a)) && !unsure.contains(a);
+        let mut out: Vec<GroundAtom> = belief.iter().filter(|a| !watched(a)).cloned().collect();
+        out.extend(seen.iter().filter(|a| watched(a)).cloned());
         AbstractState::from_atoms(out)
     }
 
@@ -93,37 +103,16 @@ impl Watch {
         }
     }
 
-    /// The atoms of a precondition; `nested` once inside a quantifier or a count.
-    fn formula(&mut self, f: &Formula, num_params: usize, args: &[ObjectId], nested: bool) {
-        match f {
-            Formula::Atom(a) if !nested => self.lifted(a, num_params, args),
-            Formula::Atom(a) => {
-                self.preds.insert(a.pred);
-            }
-            Formula::Eq(..) => {}
-            Formula::Not(g) => self.formula(g, num_params, args, nested),
-            Formula::And(gs) | Formula::Or(gs) => gs.iter().for_each(|g| self.formula(g, num_params, args, nested)),
-            Formula::Imply(a, b) => {
-                self.formula(a, num_params, args, nested);
-                self.formula(b, num_params, args, nested);
-            }
-            Formula::Exists(_, g) | Formula::Forall(_, g) => self.formula(g, num_params, args, true),
-            Formula::Compare(_, a, b) => {
-                for c in [a, b] {
-                    if let CountExpr::Count { body, .. } = c {
-                        self.formula(body, num_params, args, true);
-                    }
-                }
-            }
-        }
-    }
-
-    /// Replaces derived predicates (ground or whole) by the predicates their rules read,
-    /// transitively.
-    fn expand_derived(&mut self, domain: &Domain) {
+    /// Replaces derived atoms by the primitive atoms their rules read under the atom's
+    /// binding, and derived predicates watched whole by the predicates they read.
+    fn expand_derived(&mut self, domain: &Domain, by_type: &[Vec<ObjectId>]) {
         let derived = |p: PredicateId| domain.predicates.pred(p).kind != PredicateKind::Primitive;
-        let mut todo: Vec<PredicateId> =
-            self.atoms.iter().map(|a| a.pred).chain(self.preds.iter().copied()).filter(|&p| derived(p)).collect();
+        let ground: Vec<GroundAtom> = self.atoms.iter().filter(|a| derived(a.pred)).cloned().collect();
+        let mut g = Grounder { domain, by_type, out: self, expanded: BTreeSet::new() };
+        for a in ground {
+            g.derived(&a);
+        }
+        let mut todo: Vec<PredicateId> = self.preds.iter().copied().filter(|&p| derived(p)).collect();
         let mut done = BTreeSet::new();
         while let Some(p) = todo.pop() {
             if !done.insert(p) {
@@ -141,6 +130,70 @@ impl Watch {
         }
         self.atoms.retain(|a| !derived(a.pred));
         self.preds.retain(|&p| !derived(p));
+    }
+}
+
+/// Grounds what a formula reads under a binding, quantifiers and counts over every object
+/// of their types, derived atoms through their rules.
+struct Grounder<'a> {
+    domain: &'a Domain,
+    by_type: &'a [Vec<ObjectId>],
+    out: &'a mut Watch,
+    /// Derived atoms already expanded (recursive rules, such as a transitive closure).
+    expanded: BTreeSet<GroundAtom>,
+}
+
+impl Grounder<'_> {
+    fn formula(&mut self, f: &Formula, vars: &[VarDecl], binding: &mut [ObjectId]) {
+        match f {
+            Formula::Atom(a) => {
+                let atom = a.ground(binding);
+                if self.domain.predicates.pred(atom.pred).kind == PredicateKind::Primitive {
+                    self.out.atoms.insert(atom);
+                } else {
+                    self.derived(&atom);
+                }
+            }
+            Formula::Eq(..) => {}
+            Formula::Not(g) => self.formula(g, vars, binding),
+            Formula::And(gs) | Formula::Or(gs) => gs.iter().for_each(|g| self.formula(g, vars, binding)),
+            Formula::Imply(a, b) => {
+                self.formula(a, vars, binding);
+                self.formula(b, vars, binding);
+            }
+            Formula::Exists(slots, g) | Formula::Forall(slots, g) => self.each(slots, g, vars, binding),
+            Formula::Compare(_, a, b) => {
+                for c in [a, b] {
+                    if let CountExpr::Count { vars: slots, body } = c {
+                        self.each(slots, body, vars, binding);
+                    }
+                }
+            }
+        }
+    }
+
+    /// `f` under every binding of `slots`.
+    fn each(&mut self, slots: &[Slot], f: &Formula, vars: &[VarDecl], binding: &mut [ObjectId]) {
+        let Some((&first, rest)) = slots.split_first() else { return self.formula(f, vars, binding) };
+        let ty = vars[first as usize].ty;
+        for &o in self.by_type.get(ty.index()).map(Vec::as_slice).unwrap_or(&[]) {
+            binding[first as usize] = o;
+            self.each(rest, f, vars, binding);
+        }
+    }
+
+    /// What the rules of a derived atom read.
+    fn derived(&mut self, atom: &GroundAtom) {
+        if !self.expanded.insert(*atom) {
+            return;
+        }
+        for rule in self.domain.derived.rules().iter().filter(|r| r.pred == atom.pred) {
+            let mut binding = vec![ObjectId(0); rule.vars.len()];
+            for (slot, o) in binding.iter_mut().zip(atom.args.iter()) {
+                *slot = o;
+            }
+            self.formula(&rule.body, &rule.vars, &mut binding);
+        }
     }
 }
 
@@ -170,14 +223,18 @@ mod tests {
     fn the_effects_and_the_next_preconditions_are_watched_over_their_objects() {
         let d = domain();
         let (fill, close) = (&d.hlas[0], &d.hlas[1]);
-        let b = [ObjectId(1)];
-        let w = Watch::after(&d, (fill, &b), Some((close, &b)));
+        let box_ty = d.types.get("box").unwrap();
+        let mut objects = vispred_core::Objects::new();
+        let b1 = objects.add("b1", box_ty, 0).unwrap();
+        let b2 = objects.add("b2", box_ty, 1).unwrap();
+        let w = Watch::after(&d, &objects, (fill, &[b1]), Some((close, &[b1])));
         let p = |n: &str| d.predicates.get(n).unwrap();
-        // fill's effect (full b1) and close's (open b1) ground; the derived `anyfull` is read
-        // through `full`, which it quantifies over: `full` whole.
-        assert_eq!(w.atoms, [GroundAtom::new(p("full"), &b), GroundAtom::new(p("open"), &b)].into_iter().collect());
-        assert_eq!(w.preds, [p("full")].into_iter().collect());
-        assert!(!w.preds.contains(&p("anyfull")));
+        // fill's effect (full b1) and close's (open b1); the derived `anyfull` is read through
+        // `full` of every box, which its rule quantifies over.
+        let atom = |n: &str, o| GroundAtom::new(p(n), &[o]);
+        assert_eq!(w.atoms, [atom("full", b1), atom("full", b2), atom("open", b1)].into_iter().collect());
+        assert!(w.preds.is_empty(), "{:?}", w.preds);
+        assert!(!w.atoms.iter().any(|a| a.pred == p("anyfull")));
     }
 
     #[test]
@@ -189,7 +246,9 @@ mod tests {
         let belief = AbstractState::from_atoms(vec![GroundAtom::new(p("open"), &b1), GroundAtom::new(p("shut"), &b2)]);
         // The view says b1 is not open and b2 is not shut: only the watched atom changes.
         let seen = AbstractState::from_atoms(vec![GroundAtom::new(p("open"), &b2)]);
-        let after = w.update(&belief, &seen);
+        let after = w.update(&belief, &seen, &[]);
         assert_eq!(after, AbstractState::from_atoms(vec![GroundAtom::new(p("shut"), &b2)]));
+        // Unsure of b1's lid: the belief keeps it open.
+        assert_eq!(w.update(&belief, &seen, &[GroundAtom::new(p("open"), &b1)]), belief);
     }
 }

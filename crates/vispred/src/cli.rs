@@ -140,7 +140,7 @@ pub struct PerceptionArgs {
     pub error_rate: Option<f64>,
     /// Simulated perception: error rates per relation and property, growth for small or
     /// occluded objects, and sight limits, from a TOML file or a preset (perfect, uniform-5,
-    /// uniform-10, vlm-like). Default: perfect.
+    /// uniform-10, vlm-like, vlm-sticky). Default: perfect.
     #[arg(long, value_name = "FILE|PRESET")]
     pub perception_profile: Option<String>,
     /// PROVIDER:MODEL for --perception vlm (and ViLa), e.g. openai:gpt-4o.

@@ -195,7 +195,9 @@ impl<'a> Eval<'a> {
         let max = args.perception.max_per_request as usize;
         let (perceiver, table) = setup::perceiver(self.env, programs, backend, cache, max, true)?;
         write_model(self.out_dir, domain, &sources)?;
-        let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates).map_err(Exit::error)?;
+        let classifier = ProgramClassifier::new(perceiver, &table, &domain.predicates)
+            .map_err(Exit::error)?
+            .with_reask(self.run.exec.reask);
         Ok((Box::new(ModelAbstractor { domain, classifier }), client))
     }
 }

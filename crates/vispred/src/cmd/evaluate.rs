@@ -179,6 +179,7 @@ pub fn model_abstractor<'a>(
     model: &'a LearnedModel,
     backend: Arc<dyn vispred_perception::Backend>,
     perception: &PerceptionArgs,
+    reask: vispred_learn::abstraction::Reask,
 ) -> Result<ModelAbstractor<'a, ModelClassifier<'a>>, Exit> {
     let given: Vec<String> = model.predicates.iter().filter(|p| p.kind == "given").map(|p| p.name.clone()).collect();
     let programs = if model.programs.is_empty() {
@@ -189,7 +190,9 @@ pub fn model_abstractor<'a>(
         // Programs of a saved model may come from anywhere: they run sandboxed.
         let (perceiver, table) =
             setup::perceiver(env, loaded, backend, cache, perception.max_per_request as usize, false)?;
-        Some(ProgramClassifier::new(perceiver, &table, &model.domain.predicates).map_err(Exit::error)?)
+        Some(
+            ProgramClassifier::new(perceiver, &table, &model.domain.predicates).map_err(Exit::error)?.with_reask(reask),
+        )
     };
     let classifier = ModelClassifier::new(env, &model.domain.predicates, &given, programs).map_err(Exit::error)?;
     Ok(ModelAbstractor { domain: &model.domain, classifier })
@@ -211,7 +214,7 @@ pub fn evaluate_model(
     export: Option<&Path>,
     progress: &mut Progress,
 ) -> Result<vispred_learn::EvalReport, Exit> {
-    let abstractor = model_abstractor(env, model, backend, perception)?;
+    let abstractor = model_abstractor(env, model, backend, perception, run.exec.reask)?;
     vispred_learn::execute::check_skills(env, &model.domain).map_err(Exit::error)?;
     if let Some(dir) = export {
         export_problems(env, tasks, &model.domain, &abstractor, dir)?;

@@ -8,10 +8,11 @@
 
 use std::time::Duration;
 
-use vispred_learn::ExecConfig;
+use vispred_learn::abstraction::Reask;
 use vispred_learn::invent::InventConfig;
 use vispred_learn::maple::MapleConfig;
 use vispred_learn::propose::vlm::round::VlmConfig;
+use vispred_learn::{ExecConfig, ExecMode};
 use vispred_perception::vlm::ClientConfig;
 use vispred_plan::{HeuristicKind, SearchKind};
 
@@ -76,10 +77,13 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             invent: InventConfig::default(),
-            // Evaluation's own protocol: a satisficing plan first, then the plan stream.
+            // Evaluation's own protocol: a satisficing plan first, then the plan stream, run
+            // closed loop with unsure answers asked again (docs/design.md §7).
             exec: ExecConfig {
                 heuristic: HeuristicKind::Ff,
                 first_plan: Some((SearchKind::LazyGbfs, HeuristicKind::Ff)),
+                mode: ExecMode::ClosedLoop,
+                reask: Reask { below: 0.8, max: 2 },
                 ..ExecConfig::default()
             },
             plan: PlanOptions::default(),
@@ -121,10 +125,12 @@ impl Settings {
     }
 
     /// How evaluation plans: [`Settings::exec`], or the paper's protocol (only the stream,
-    /// ties broken at random from `seed`, its heuristic and timeout unless set).
+    /// ties broken at random from `seed`, its heuristic and timeout unless set, every plan
+    /// from the initial state).
     pub fn exec_config(&self, observe: bool, seed: u64) -> ExecConfig {
         let mut cfg = ExecConfig { observe, ..self.exec.clone() };
         if self.plan.protocol == Protocol::Paper {
+            cfg.mode = ExecMode::Reset;
             cfg.first_plan = None;
             cfg.random_ties = Some(seed);
             if !self.given("plan.heuristic") {

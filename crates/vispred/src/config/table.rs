@@ -113,7 +113,7 @@ pub const KEYS: &[Key] = &[
     ),
     key(
         "experiment.perception_profile",
-        Kind::Text("perfect | uniform-5 | uniform-10 | vlm-like | FILE"),
+        Kind::Text("perfect | uniform-5 | uniform-10 | vlm-like | vlm-sticky | FILE"),
         "simulated perception's errors (a FILE in a config is found beside it)",
         &Custom {
             get: |s| s.experiment.perception_profile.clone(),
@@ -225,9 +225,10 @@ pub const KEYS: &[Key] = &[
     key(
         "exec.mode",
         Kind::Text("reset | closed-loop"),
-        "how test tasks' plans are run: `reset`, each plan from the task's initial state, open loop (the \
-         paper's protocol); `closed-loop`, one episode per task that perceives after every skill and replans \
-         from the perceived state on a mismatch or a failed skill (plan.budget plans in all)",
+        "how test tasks' plans are run: `closed-loop`, one episode per task that looks after every skill at \
+         the atoms the plan needs and replans from a new look on a mismatch or a failed skill (plan.budget \
+         plans in all); `reset`, each plan from the task's initial state, open loop (the paper's protocol, \
+         which plan.protocol=paper implies)",
         &Custom {
             get: |s| s.exec.mode.name().into(),
             set: |s, v| {
@@ -239,6 +240,27 @@ pub const KEYS: &[Key] = &[
                 Ok(())
             },
         },
+    ),
+    key(
+        "perception.reask_below",
+        Kind::Num(0.0, 1.0),
+        "closed loop: an answer less confident than this is asked again from a wider view, and one that \
+         stays below it is unsure (the robot keeps what its model predicts); answers without a confidence \
+         are sure",
+        at!(f64, exec.reask.below),
+    ),
+    key(
+        "perception.max_reasks",
+        int(0, 8),
+        "closed loop: how many other views an unsure answer is asked from, at most (0: never again)",
+        at!(u32, exec.reask.max),
+    ),
+    key(
+        "vlm.logprobs",
+        Kind::Bool,
+        "ask OpenAI-compatible and Gemini servers for token log-probabilities, which give VLM answers their \
+         confidence (a server that rejects the field is asked again without it, and its answers are certain)",
+        at!(bool, client.logprobs),
     ),
     key(
         "vlm.max_attempts",

@@ -239,7 +239,7 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let perception = perception_of(&results);
     let cache = setup::open_cache()?;
     let (backend, _) = setup::backend(&perception, &loaded.settings, &sim, seed, &cache)?;
-    let abstractor = crate::cmd::evaluate::model_abstractor(env, &model, backend, &perception)?;
+    let abstractor = crate::cmd::evaluate::model_abstractor(env, &model, backend, &perception, Default::default())?;
     // A state the model cannot classify (a program error, an answer missing from the cache)
     // is left out of the examples, and the page says so.
     let (mut kept, mut abs, mut unclassified) = (Vec::new(), Vec::new(), (0usize, None));
