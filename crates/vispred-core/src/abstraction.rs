@@ -25,6 +25,13 @@ pub trait Classifier {
         Ok(Look { atoms, ..Look::default() })
     }
 
+    /// `atoms` asked again from another view (`view` > 0: the view-th re-ask); by default a
+    /// look at them (a classifier without views answers the same).
+    fn reask(&self, state: &State, atoms: &[GroundAtom], view: u32) -> Result<Look, Self::Error> {
+        let _ = view;
+        self.look(state, Some(atoms))
+    }
+
     /// Perception questions answered so far over the classifier's life (0 for classifiers
     /// that ask none): a task's count is the difference across it.
     fn questions_asked(&self) -> u64 {
@@ -33,7 +40,7 @@ pub trait Classifier {
 }
 
 /// What a [`Classifier::look`] saw.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Look {
     /// True atoms.
     pub atoms: Vec<GroundAtom>,
@@ -41,6 +48,8 @@ pub struct Look {
     pub unsure: Vec<GroundAtom>,
     /// Questions asked again from another view for this look.
     pub reasks: u64,
+    /// The confidence of each atom answered with less than certainty (the others are sure).
+    pub confidences: Vec<(GroundAtom, f64)>,
 }
 
 /// The abstract state of `state`: the classifier's primitive atoms plus all derived atoms.

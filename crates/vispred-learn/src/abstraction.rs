@@ -34,7 +34,22 @@ where
         let primitive = AbstractState::from_atoms(look.atoms);
         // A partial look is of primitive atoms: the monitor completes derived ones itself.
         let atoms = if wanted.is_some() { primitive } else { self.complete(state, primitive) };
-        Ok(View { atoms, unsure: look.unsure, reasks: look.reasks })
+        Ok(View {
+            atoms,
+            unsure: look.unsure,
+            reasks: look.reasks,
+            confidences: look.confidences.into_iter().collect(),
+        })
+    }
+
+    fn reask(&self, state: &State, atoms: &[GroundAtom], view: u32) -> Result<View, LearnError> {
+        let look = self.classifier.reask(state, atoms, view).map_err(|e| LearnError::Perception(Box::new(e)))?;
+        Ok(View {
+            atoms: AbstractState::from_atoms(look.atoms),
+            unsure: look.unsure,
+            reasks: look.reasks,
+            confidences: look.confidences.into_iter().collect(),
+        })
     }
 
     fn questions_asked(&self) -> u64 {
@@ -139,11 +154,7 @@ impl ProgramClassifier {
 
     /// The atoms of a look, re-asked as [`Reask`] says: (true atoms, unsure atoms, questions
     /// re-asked), over the perceiver's predicates.
-    fn look_programs(
-        &self,
-        state: &State,
-        wanted: Option<&[GroundAtom]>,
-    ) -> Result<(Vec<GroundAtom>, Vec<GroundAtom>, u64), PerceptionError> {
+    fn look_programs(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, PerceptionError> {
         let first = self.counted(match wanted {
             Some(w) => self.perceiver.abstract_atoms(state, w)?,
             None => self.perceiver.abstract_state(state)?,
@@ -178,7 +189,22 @@ impl ProgramClassifier {
             let now: HashSet<GroundAtom> = atoms.iter().cloned().collect();
             atoms.extend(truth.iter().filter(|(a, t)| t.0 && !now.contains(*a)).map(|(a, _)| *a));
         }
-        Ok((atoms, low(&truth), reasks))
+        let confidences = truth.iter().filter(|(_, t)| t.1 < 1.0).map(|(a, t)| (*a, t.1)).collect();
+        Ok(Look { atoms, unsure: low(&truth), reasks, confidences })
+    }
+
+    /// A look over the perceiver's predicates in the model's.
+    fn in_model(&self, look: Look) -> Look {
+        let confidences =
+            look.confidences.into_iter().filter_map(|(a, c)| self.to_model([a]).pop().map(|a| (a, c))).collect();
+        Look { atoms: self.to_model(look.atoms), unsure: self.to_model(look.unsure), reasks: look.reasks, confidences }
+    }
+
+    fn ours(&self, atoms: &[GroundAtom]) -> Vec<GroundAtom> {
+        atoms
+            .iter()
+            .filter_map(|a| self.from_model.get(&a.pred).map(|&pred| GroundAtom { pred, args: a.args }))
+            .collect()
     }
 }
 
@@ -194,13 +220,17 @@ impl Classifier for ProgramClassifier {
     }
 
     fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, PerceptionError> {
-        let ours: Option<Vec<GroundAtom>> = wanted.map(|w| {
-            w.iter()
-                .filter_map(|a| self.from_model.get(&a.pred).map(|&pred| GroundAtom { pred, args: a.args }))
-                .collect()
-        });
-        let (atoms, unsure, reasks) = self.look_programs(state, ours.as_deref())?;
-        Ok(Look { atoms: self.to_model(atoms), unsure: self.to_model(unsure), reasks })
+        let ours = wanted.map(|w| self.ours(w));
+        let look = self.look_programs(state, ours.as_deref())?;
+        Ok(self.in_model(look))
+    }
+
+    fn reask(&self, state: &State, atoms: &[GroundAtom], view: u32) -> Result<Look, PerceptionError> {
+        let again = self.counted(self.perceiver.reask(state, &self.ours(atoms), view)?);
+        let confidences = again.confidences().into_iter().filter(|(_, c)| *c < 1.0).collect();
+        let look =
+            Look { atoms: again.atoms().to_vec(), unsure: Vec::new(), reasks: again.questions() as u64, confidences };
+        Ok(self.in_model(look))
     }
 
     fn questions_asked(&self) -> u64 {
@@ -268,13 +298,37 @@ impl Classifier for ModelClassifier<'_> {
         Ok(out)
     }
 
+    fn reask(&self, state: &State, atoms: &[GroundAtom], view: u32) -> Result<Look, ClassifyError> {
+        // The given predicates are the environment's truth: asking again changes nothing.
+        let mut look = self.given_look(state, Some(atoms))?;
+        if let Some(p) = &self.programs {
+            let again = p.reask(state, atoms, view)?;
+            look.atoms.extend(again.atoms);
+            look = Look { reasks: again.reasks, confidences: again.confidences, unsure: again.unsure, ..look };
+        }
+        Ok(look)
+    }
+
     fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, ClassifyError> {
         let mut look = match &self.programs {
             Some(p) => p.look(state, wanted)?,
             None => Look::default(),
         };
+        look.atoms.extend(self.given_look(state, wanted)?.atoms);
+        Ok(look)
+    }
+
+    fn questions_asked(&self) -> u64 {
+        self.programs.as_ref().map_or(0, |p| p.questions_asked())
+    }
+}
+
+impl ModelClassifier<'_> {
+    /// The given predicates' atoms among `wanted`: the environment's truth, sure, and asked
+    /// of nobody.
+    fn given_look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<Look, ClassifyError> {
+        let mut look = Look::default();
         if !self.given_ids.is_empty() {
-            // The given predicates are the environment's truth: sure, and asked of nobody.
             let mut atoms: Vec<GroundAtom> = self
                 .given
                 .classify(state)?
@@ -288,10 +342,6 @@ impl Classifier for ModelClassifier<'_> {
             look.atoms.extend(atoms);
         }
         Ok(look)
-    }
-
-    fn questions_asked(&self) -> u64 {
-        self.programs.as_ref().map_or(0, |p| p.questions_asked())
     }
 }
 

@@ -11,11 +11,12 @@
 //! stream's plans that start with it are skipped), since the same view gives the same plan and
 //! the same failure otherwise.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::time::{Duration, Instant};
 
 use vispred_core::{
-    AbstractState, Domain, EnvError, Environment, Episode, GroundAtom, ObjectId, SkillOutcome, State, Task,
+    AbstractState, Domain, EnvError, Environment, Episode, GroundAtom, ObjectId, PredicateKind, SkillOutcome, State,
+    Task,
 };
 use vispred_plan::axioms::AxiomScratch;
 use vispred_plan::plan::PlanStep;
@@ -26,7 +27,7 @@ use vispred_plan::{Limits, Plan, PlanError, Space, StreamItem};
 
 use crate::error::LearnError;
 use crate::execute::{
-    Abstractor, ExecConfig, FirstPlan, Grounding, PlanAttempt, TaskOutcome, first_plan, ground_space, plan_stream,
+    Abstractor, ExecConfig, FirstPlan, Grounding, PlanAttempt, TaskOutcome, View, first_plan, ground_space, plan_stream,
 };
 use crate::problem::{goal_in_model, problem_over, skill_of};
 use crate::watch::{Watch, primitive};
@@ -52,9 +53,23 @@ pub(crate) fn run_episode(
     let mut run =
         Loop { env, task, domain, abstractor, cfg, goal, forbidden: HashSet::new(), planning: Duration::ZERO };
     let mut seen = run.look_all(&episode, None, out)?;
+    let mut relooks = 0;
     while out.plans_tried < cfg.max_plans {
         let Some((space, plan)) = run.plan_from(&episode, &seen, out)? else {
-            return Ok(());
+            // No plan from this view: if perception was unsure of some of it, look again
+            // from other views before giving up (a misjudged atom can hide every plan).
+            if relooks >= cfg.reask.max {
+                return Ok(());
+            }
+            relooks += 1;
+            match run.relook(&episode, &seen, relooks, out)? {
+                Some(view) => {
+                    seen = view;
+                    out.proved_unreachable = false;
+                    continue;
+                }
+                None => return Ok(()),
+            }
         };
         out.plans_tried += 1;
         if out.plans_tried > 1 {
@@ -237,7 +252,8 @@ impl Loop<'_> {
     ) -> Result<Next, LearnError> {
         let mut attempt = PlanAttempt { skills: Vec::new(), failed_at: None, failure: None, reached_goal: false };
         let next = if plan.actions.is_empty() {
-            self.at_end(episode)
+            let belief = primitive(self.domain, seen);
+            self.at_end(episode, &belief, seen, out)?
         } else {
             self.steps(episode, space, plan, seen, &mut attempt, out)?
         };
@@ -247,10 +263,24 @@ impl Loop<'_> {
         Ok(next)
     }
 
-    /// The plan ran and the model sees its goal: done if the true goal holds, else nothing
-    /// the robot can perceive is wrong.
-    fn at_end(&self, episode: &Episode<'_>) -> Next {
-        if self.env.goal_holds(episode.state(), &self.task.goal) { Next::Solved } else { Next::Stop }
+    /// The plan ran (or was empty) and the model sees its goal: done if the true goal holds.
+    /// Else the belief is wrong somewhere, likely about the goal: look again, and doubt what
+    /// the look says of the goal's atoms.
+    fn at_end(
+        &self,
+        episode: &Episode<'_>,
+        belief: &AbstractState,
+        seen: &mut AbstractState,
+        out: &mut TaskOutcome,
+    ) -> Result<Next, LearnError> {
+        if self.env.goal_holds(episode.state(), &self.task.goal) {
+            return Ok(Next::Solved);
+        }
+        *seen = self.look_all(episode, Some(belief), out)?;
+        let objects = &episode.state().objects;
+        let goal = Watch::of(self.domain, objects, &self.goal).groundings(self.domain, objects);
+        *seen = self.doubt(episode, seen, &goal, out)?;
+        Ok(Next::Replan)
     }
 
     fn steps(
@@ -279,6 +309,7 @@ impl Loop<'_> {
                     // latest look at it is the one the replan starts from (the view before may
                     // have been the misperception that made the step look possible).
                     *seen = self.look_all(episode, Some(&belief), out)?;
+                    *seen = self.doubt_step(episode, seen, action, out)?;
                     self.forbidden.insert(key(seen, action));
                     return Ok(Next::Replan);
                 }
@@ -305,7 +336,7 @@ impl Loop<'_> {
                 }
             }
         }
-        Ok(self.at_end(episode))
+        self.at_end(episode, &belief, seen, out)
     }
 
     /// The belief after `done` ran: the model's prediction from `belief`, with the atoms the
@@ -335,7 +366,145 @@ impl Loop<'_> {
         let wanted = watch.groundings(self.domain, &state.objects);
         let view = self.abstractor.look(state, Some(&wanted))?;
         out.reasks += view.reasks;
-        Ok(watch.update(&predicted, &view.atoms, &view.unsure))
+        let within: HashSet<GroundAtom> = wanted.into_iter().collect();
+        let seen = self.confirm(state, &predicted, &view, Some(&within), out)?;
+        Ok(watch.update(&predicted, &seen, &view.unsure))
+    }
+
+    /// The primitive atoms of `view`, where each atom the view contradicts `belief` on, and
+    /// is not sure of, was asked again from `cfg.reask.max` other views: the view's answer
+    /// stands only if every look gives it, else the belief's does. `within`: the atoms
+    /// the view looked at (all when `None`).
+    fn confirm(
+        &self,
+        state: &State,
+        belief: &AbstractState,
+        view: &View,
+        within: Option<&HashSet<GroundAtom>>,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let atoms = primitive(self.domain, &view.atoms);
+        let differs: Vec<GroundAtom> = atoms
+            .iter()
+            .filter(|a| !belief.contains(a))
+            .chain(belief.iter().filter(|a| !atoms.contains(a)))
+            .filter(|a| within.is_none_or(|w| w.contains(a)))
+            .filter(|a| !view.unsure.contains(a) && view.confidences.contains_key(a))
+            .copied()
+            .collect();
+        if differs.is_empty() || self.cfg.reask.max == 0 {
+            return Ok(atoms);
+        }
+        let mut against: HashMap<GroundAtom, u32> = differs.iter().map(|a| (*a, 1)).collect();
+        for k in 1..=self.cfg.reask.max {
+            let again = self.abstractor.reask(state, &differs, k)?;
+            out.reasks += again.reasks;
+            for a in &differs {
+                if again.atoms.contains(a) != belief.contains(a) {
+                    *against.entry(*a).or_default() += 1;
+                }
+            }
+        }
+        tracing::debug!(?differs, ?against, "closed loop: looks that contradict the belief");
+        // The model's prediction after a skill that ran is evidence too: only a view every
+        // look agrees on overrules it.
+        let looks = 1 + self.cfg.reask.max;
+        let overruled: HashSet<GroundAtom> = differs.into_iter().filter(|a| against[a] < looks).collect();
+        let mut kept: Vec<GroundAtom> = atoms.iter().filter(|a| !overruled.contains(a)).copied().collect();
+        kept.extend(overruled.iter().filter(|a| belief.contains(a)));
+        Ok(AbstractState::from_atoms(kept))
+    }
+
+    /// After `failed`'s skill failed from `seen`: some precondition the robot saw did not hold.
+    fn doubt_step(
+        &self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        failed: &GroundAction,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let objects = &episode.state().objects;
+        let watch = Watch::before(self.domain, objects, (&self.domain.hlas[failed.hla], &failed.args));
+        self.doubt(episode, seen, &watch.groundings(self.domain, objects), out)
+    }
+
+    /// The atoms in `doubtful` asked again from up to `cfg.reask.max` other views; each takes
+    /// what most looks (`seen`'s included) say of it.
+    fn doubt(
+        &self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        doubtful: &[GroundAtom],
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let state = episode.state();
+        if doubtful.is_empty() || self.cfg.reask.max == 0 {
+            return Ok(seen.clone());
+        }
+        let mut holds: HashMap<GroundAtom, u32> = doubtful.iter().map(|a| (*a, u32::from(seen.contains(a)))).collect();
+        for k in 1..=self.cfg.reask.max {
+            let again = self.abstractor.reask(state, doubtful, k)?;
+            out.reasks += again.reasks;
+            for a in doubtful {
+                *holds.entry(*a).or_default() += u32::from(again.atoms.contains(a));
+            }
+        }
+        let looks = 1 + self.cfg.reask.max;
+        let mut atoms = primitive(self.domain, seen);
+        for (a, n) in holds {
+            if 2 * n > looks {
+                atoms.insert(a);
+            } else {
+                atoms.remove(&a);
+            }
+        }
+        Ok(if self.domain.derived.is_empty() {
+            atoms
+        } else {
+            self.domain.derived.evaluate(&atoms, &state.objects, &state.types, &self.domain.predicates)
+        })
+    }
+
+    /// `seen` with every atom perception was less than sure of asked again from view `k`, the
+    /// more confident answer kept; `None` when nothing was unsure or nothing changed.
+    fn relook(
+        &self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        k: u32,
+        out: &mut TaskOutcome,
+    ) -> Result<Option<AbstractState>, LearnError> {
+        let state = episode.state();
+        let first = self.abstractor.look(state, None)?;
+        out.reasks += first.reasks;
+        let doubtful: Vec<GroundAtom> = first
+            .confidences
+            .keys()
+            .filter(|a| self.domain.predicates.pred(a.pred).kind == PredicateKind::Primitive)
+            .copied()
+            .collect();
+        if doubtful.is_empty() {
+            return Ok(None);
+        }
+        let again = self.abstractor.reask(state, &doubtful, k)?;
+        out.reasks += again.reasks;
+        let mut atoms = primitive(self.domain, &first.atoms);
+        for a in &doubtful {
+            let (before, now) = (first.confidences[a], again.confidences.get(a).copied().unwrap_or(1.0));
+            if now > before {
+                if again.atoms.contains(a) {
+                    atoms.insert(*a);
+                } else {
+                    atoms.remove(a);
+                }
+            }
+        }
+        let view = if self.domain.derived.is_empty() {
+            atoms
+        } else {
+            self.domain.derived.evaluate(&atoms, &state.objects, &state.types, &self.domain.predicates)
+        };
+        Ok((view != *seen).then_some(view))
     }
 
     /// A whole new look at the episode's state (the view a replan starts from). An atom
@@ -350,10 +519,10 @@ impl Loop<'_> {
         let state = episode.state();
         let view = self.abstractor.look(state, None)?;
         out.reasks += view.reasks;
-        let Some(belief) = belief.filter(|_| !view.unsure.is_empty()) else { return Ok(view.atoms) };
-        let mut atoms: Vec<GroundAtom> =
-            primitive(self.domain, &view.atoms).iter().filter(|a| !view.unsure.contains(a)).cloned().collect();
-        atoms.extend(view.unsure.iter().filter(|a| belief.contains(a)).cloned());
+        let Some(belief) = belief else { return Ok(view.atoms) };
+        let confirmed = self.confirm(state, belief, &view, None, out)?;
+        let mut atoms: Vec<GroundAtom> = confirmed.iter().filter(|a| !view.unsure.contains(a)).copied().collect();
+        atoms.extend(view.unsure.iter().filter(|a| belief.contains(a)).copied());
         let primitive = AbstractState::from_atoms(atoms);
         Ok(if self.domain.derived.is_empty() {
             primitive

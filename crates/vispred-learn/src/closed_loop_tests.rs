@@ -236,7 +236,7 @@ impl Abstractor for Blinkered<'_> {
                 }
             }
         }
-        Ok(View { atoms: AbstractState::from_atoms(atoms), unsure, reasks: 0 })
+        Ok(View { atoms: AbstractState::from_atoms(atoms), unsure, ..View::default() })
     }
 }
 
@@ -267,4 +267,105 @@ fn an_atom_perception_is_unsure_of_keeps_what_the_model_predicts() {
     let out = run_task(&env, &t, &domain, &sure, &closed_loop());
     assert!(out.solved, "{out:?}");
     assert_eq!((out.plans_tried, out.mismatches), (2, 1));
+}
+
+/// Sees everything right but for one atom, which its first look (view 0) gets wrong and is
+/// unsure of (confidence 0.6); any other view gets it right. With `spare_first`, its very
+/// first look (the task's initial state) is right too.
+struct Squint<'d> {
+    eyes: Features<'d>,
+    atom: GroundAtom,
+    spare_first: bool,
+    looks: Cell<usize>,
+}
+
+impl<'d> Squint<'d> {
+    fn new(domain: &'d Domain, atom: GroundAtom, spare_first: bool) -> Self {
+        Squint { eyes: Features::new(domain, None), atom, spare_first, looks: Cell::new(0) }
+    }
+}
+
+impl Squint<'_> {
+    fn truth(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<AbstractState, LearnError> {
+        let all = self.eyes.abstract_state(state)?;
+        Ok(AbstractState::from_atoms(all.iter().filter(|a| wanted.is_none_or(|w| w.contains(a))).copied().collect()))
+    }
+}
+
+impl Abstractor for Squint<'_> {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
+        self.eyes.abstract_state(state)
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let mut atoms = self.truth(state, wanted)?;
+        let first = self.looks.replace(self.looks.get() + 1) == 0;
+        if first && self.spare_first {
+            return Ok(View { atoms, ..View::default() });
+        }
+        if !atoms.remove(&self.atom) {
+            atoms.insert(self.atom);
+        }
+        let confidences = [(self.atom, 0.6)].into_iter().collect();
+        Ok(View { atoms, confidences, ..View::default() })
+    }
+
+    fn reask(&self, state: &State, atoms: &[GroundAtom], _view: u32) -> Result<View, LearnError> {
+        Ok(View { atoms: self.truth(state, Some(atoms))?, reasks: atoms.len() as u64, ..View::default() })
+    }
+}
+
+fn reasking() -> ExecConfig {
+    ExecConfig { reask: crate::abstraction::Reask { below: 0.5, max: 2 }, ..closed_loop() }
+}
+
+#[test]
+fn a_failed_step_makes_its_preconditions_doubtful_and_other_views_set_them_right() {
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
+    let domain = model(RIGHT);
+    let locked = GroundAtom::new(domain.predicates.get("Locked").unwrap(), &[gate(0)]);
+    // The first look always misses the lock: Open fails, and only other views tell why.
+    let out = run_task(&env, &t, &domain, &Squint::new(&domain, locked, false), &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts[0].skills, ["Open(robby:robot, g0:gate)"]);
+    assert_eq!(out.attempts[1].skills, ["Unlock(robby:robot, g0:gate)", "Open(robby:robot, g0:gate)"]);
+    assert!(out.reasks > 0);
+    // Without other views the robot never learns why Open failed.
+    let once = ExecConfig { reask: crate::abstraction::Reask { below: 0.5, max: 0 }, ..closed_loop() };
+    let blind = run_task(&env, &t, &domain, &Squint::new(&domain, locked, false), &once);
+    assert!(!blind.solved, "{blind:?}");
+}
+
+#[test]
+fn a_look_overrules_what_the_model_predicts_only_when_every_view_agrees() {
+    let env = Gates::new(2);
+    let t = task(&env, &[false, false], &[0, 1]);
+    let domain = model(RIGHT);
+    let open0 = GroundAtom::new(domain.predicates.get("IsOpen").unwrap(), &[gate(0)]);
+    // After the initial look, every first look gets g0's door wrong; the other views do not
+    // agree with it, so the prediction stands.
+    let out = run_task(&env, &t, &domain, &Squint::new(&domain, open0, true), &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!((out.plans_tried, out.mismatches), (1, 0), "{out:?}");
+    assert!(out.reasks > 0);
+    // Taking the first look at its word, the robot sees a mismatch and replans.
+    let once = ExecConfig { reask: crate::abstraction::Reask { below: 0.5, max: 0 }, ..closed_loop() };
+    let gullible = run_task(&env, &t, &domain, &Squint::new(&domain, open0, true), &once);
+    assert!(gullible.mismatches > 0, "{gullible:?}");
+}
+
+#[test]
+fn a_goal_the_robot_sees_but_does_not_reach_is_doubted_and_looked_at_again() {
+    let env = Gates::new(1);
+    let t = task(&env, &[false], &[0]);
+    let domain = model(RIGHT);
+    let open0 = GroundAtom::new(domain.predicates.get("IsOpen").unwrap(), &[gate(0)]);
+    // The first look sees the closed gate open: nothing to do, says the model; the task is not
+    // done, so the goal's atoms are asked again from other views, which see it closed.
+    let out = run_task(&env, &t, &domain, &Squint::new(&domain, open0, false), &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts.len(), 2);
+    assert!(out.attempts[0].skills.is_empty());
+    assert_eq!(out.attempts[1].skills, ["Open(robby:robot, g0:gate)"]);
 }

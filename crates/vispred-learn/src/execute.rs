@@ -30,7 +30,14 @@ pub trait Abstractor {
             let wanted: std::collections::HashSet<&GroundAtom> = wanted.iter().collect();
             atoms = AbstractState::from_atoms(atoms.iter().filter(|a| wanted.contains(a)).cloned().collect());
         }
-        Ok(View { atoms, unsure: Vec::new(), reasks: 0 })
+        Ok(View { atoms, ..View::default() })
+    }
+
+    /// `atoms` asked again from another view (`view` > 0), primitive atoms only; by default
+    /// a look at them.
+    fn reask(&self, state: &State, atoms: &[GroundAtom], view: u32) -> Result<View, LearnError> {
+        let _ = view;
+        self.look(state, Some(atoms))
     }
 
     /// Perception questions answered so far (from a cache or a backend), over the
@@ -49,6 +56,8 @@ pub struct View {
     pub unsure: Vec<GroundAtom>,
     /// Questions asked again from another view.
     pub reasks: u64,
+    /// The confidence of each atom answered with less than certainty (the others are sure).
+    pub confidences: std::collections::BTreeMap<GroundAtom, f64>,
 }
 
 #[derive(Clone, Debug)]

@@ -51,6 +51,26 @@ impl Watch {
         w
     }
 
+    /// The preconditions of `step` over its objects: what a failed skill makes doubtful.
+    pub fn before(domain: &Domain, objects: &Objects, step: (&Hla, &[ObjectId])) -> Watch {
+        let mut w = Watch::default();
+        let by_type = objects.by_type(&domain.types);
+        let (hla, args) = step;
+        let mut binding = vec![ObjectId(0); hla.vars.len()];
+        binding[..args.len()].copy_from_slice(args);
+        let mut g = Grounder { domain, by_type: &by_type, out: &mut w, expanded: BTreeSet::new() };
+        g.formula(&hla.pre, &hla.vars, &mut binding);
+        w.expand_derived(domain, &by_type);
+        w
+    }
+
+    /// `atoms` (derived ones through their rules).
+    pub fn of(domain: &Domain, objects: &Objects, atoms: &[GroundAtom]) -> Watch {
+        let mut w = Watch { atoms: atoms.iter().copied().collect(), preds: BTreeSet::new() };
+        w.expand_derived(domain, &objects.by_type(&domain.types));
+        w
+    }
+
     /// Whether nothing is to be perceived.
     pub fn is_empty(&self) -> bool {
         self.atoms.is_empty() && self.preds.is_empty()

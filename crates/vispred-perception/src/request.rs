@@ -30,9 +30,9 @@ pub struct Assertion {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Judged {
     pub answer: Answer,
-    /// The probability the backend gives the answer it gave, in [0, 1]: from a VLM's token
-    /// log-probabilities (then usually at least 0.5), or a simulated profile's calibrated draw
-    /// (which can fall below 0.5: the backend doubts its own answer). 1 when the backend says
+    /// The probability the backend gives the answer it gave: from a VLM's token
+    /// log-probabilities, or a simulated profile's calibrated draw, both in [0.5, 1] (a
+    /// backend answers what it finds likelier). 1 when the backend says
     /// nothing of it (the answer is taken as certain, as before confidences existed). The
     /// perceiver clamps it into [0, 1] and turns a NaN into an error answer.
     pub confidence: f64,

@@ -194,7 +194,7 @@ fn same_programs_states_and_seed_give_identical_atoms_and_cache_contents() {
     assert_eq!(a1, a2);
     assert_eq!(c1, c2);
     assert!(!c1.is_empty());
-    assert!(c1.iter().all(|r| r.key.namespace.starts_with("sim3:test:seed=3:profile=uniform(0.2)#")));
+    assert!(c1.iter().all(|r| r.key.namespace.starts_with("sim4:test:seed=3:profile=uniform(0.2)#")));
 }
 
 #[test]
@@ -216,7 +216,7 @@ fn replay_answers_from_the_cache_and_a_miss_is_an_error() {
     assert!(
         missed.errors()[0]
             .to_string()
-            .contains("not in the perception cache (replaying `sim3:test:seed=0:profile=perfect#")
+            .contains("not in the perception cache (replaying `sim4:test:seed=0:profile=perfect#")
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -35,15 +35,36 @@ pub(super) fn draw(
         transient(seed, fingerprint, state, query, view) < rest
     };
     let u = latent(seed, fingerprint, state, query, view);
-    let s = if wrong { 1.0 - u.sqrt() } else { u.sqrt() };
-    Draw { wrong, confidence: confidence(rate, s) }
+    Draw { wrong, confidence: confidence(rate, wrong, u) }
 }
 
-/// The posterior that an answer is right at misjudgement rate `rate`, given the latent `s`
-/// (density 2s for right answers, 2(1 − s) for wrong ones): calibrated by construction.
-pub(super) fn confidence(rate: f64, s: f64) -> f64 {
-    let (right, wrong) = ((1.0 - rate) * s, rate * (1.0 - s));
-    if right + wrong > 0.0 { right / (right + wrong) } else { 1.0 - rate }
+/// The confidence of an answer at misjudgement rate `rate`, from the uniform `u`: in
+/// [0.5, 1], as a VLM's probability of the answer it gave is, and calibrated (among answers
+/// of confidence c, a share c is right). The model: a base distribution of doubt
+/// y = 1 − c = w^k / 2 (w uniform) whose mean is `rate` (k = 1/(2·rate) − 1); an answer of
+/// doubt y is wrong with probability y. Given right or wrong, y is drawn from the base
+/// distribution weighted by 1 − y or by y (inverse transform on w).
+pub(super) fn confidence(rate: f64, wrong: bool, u: f64) -> f64 {
+    if rate <= 0.0 {
+        return 1.0;
+    }
+    // At rates of one half and more every answer is a coin (k = 0): no answer can be less
+    // sure than that, so such rates are not calibrated.
+    let k = (0.5 / rate - 1.0).max(0.0);
+    let w = if wrong {
+        // Density ∝ w^k: the inverse of w^(k+1).
+        u.powf(1.0 / (k + 1.0))
+    } else {
+        // Density ∝ 1 − w^k / 2, CDF ∝ w − w^(k+1) / (2(k+1)): increasing, so bisect.
+        let cdf = |w: f64| (w - w.powf(k + 1.0) / (2.0 * (k + 1.0))) / (1.0 - 1.0 / (2.0 * (k + 1.0)));
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if cdf(mid) < u { lo = mid } else { hi = mid }
+        }
+        0.5 * (lo + hi)
+    };
+    1.0 - 0.5 * w.powf(k)
 }
 
 /// Whether the question behind `query` is misjudged in the state with `fingerprint`, at

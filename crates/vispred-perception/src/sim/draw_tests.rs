@@ -109,7 +109,8 @@ fn confidences_are_calibrated_and_lower_for_wrong_answers() {
             assert!((mean - share).abs() < 0.05, "rate {rate}, bin {k}: mean confidence {mean}, right {share} of {n}");
         }
         let (mean_right, mean_wrong) = (right.0 / right.1 as f64, wrong.0 / wrong.1 as f64);
-        assert!(mean_wrong + 0.2 < mean_right, "rate {rate}: right {mean_right}, wrong {mean_wrong}");
+        assert!(mean_wrong + 0.05 < mean_right, "rate {rate}: right {mean_right}, wrong {mean_wrong}");
+        assert!(bins[..5].iter().all(|b| b.2 == 0), "no answer is less sure than a coin");
     }
 }
 
@@ -160,10 +161,18 @@ fn persistent_misjudgements_survive_a_state_change_that_leaves_the_objects_uncha
 }
 
 #[test]
-fn the_confidence_is_the_posterior_of_a_right_answer() {
-    assert_eq!(confidence(0.0, 0.3), 1.0);
-    assert!((confidence(0.2, 0.5) - 0.8).abs() < 1e-12);
-    assert!(confidence(0.2, 0.9) > 0.97 && confidence(0.2, 0.1) < 0.31);
-    assert_eq!(confidence(1.0, 0.5), 0.0);
-    assert_eq!(confidence(1.0, 1.0), 0.0);
+fn confidences_lie_between_a_coin_and_certainty() {
+    assert_eq!(confidence(0.0, true, 0.3), 1.0);
+    for rate in [0.01, 0.1, 0.3, 0.5, 0.9] {
+        for wrong in [false, true] {
+            for u in [0.0, 0.001, 0.3, 0.5, 0.999, 1.0] {
+                let c = confidence(rate, wrong, u);
+                assert!((0.5..=1.0).contains(&c), "rate {rate}, wrong {wrong}, u {u}: {c}");
+            }
+        }
+        // The least sure wrong answers are coins; below a rate of one half, a right answer
+        // drawn low in doubt is near certain; at one half and above every answer is a coin.
+        assert!(confidence(rate, true, 1.0) <= 0.5 + 1e-9);
+        assert!(if rate < 0.5 { confidence(rate, false, 0.0) > 0.99 } else { confidence(rate, false, 0.0) == 0.5 });
+    }
 }

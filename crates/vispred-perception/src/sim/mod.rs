@@ -22,13 +22,14 @@
 //!   not the view — so it stays wrong across states in which those objects look the same, and
 //!   no re-ask undoes it. Otherwise it is misjudged with probability r(1 − p)/(1 − p·r), drawn
 //!   per state and view, which makes the total rate r (and is r, bit for bit, when p = 0).
-//! * **Confidence.** A latent s is drawn by hash in (0, 1): s = √u for a right answer and
-//!   1 − √u for a wrong one (u uniform), so s has density 2s given right and 2(1 − s) given
-//!   wrong. The reported confidence is the posterior that the answer is right,
-//!   c = (1 − r)s / ((1 − r)s + r(1 − s)): calibrated by construction (answers reported at c
-//!   are right a share c of the time), lower on average for wrong answers, and 1 when r = 0
-//!   (the `perfect` profile's answers stay certain). It can fall below 0.5: the backend
-//!   doubts its own answer. An answer about an object the crop does not show ("no") has
+//! * **Confidence**, in [0.5, 1] as a VLM's probability of the answer it gave is, and
+//!   calibrated (among answers reported at c, a share c is right): a base distribution of
+//!   doubt y = 1 − c = w^k / 2 (w uniform, k = 1/(2r) − 1, so its mean is r), in which an
+//!   answer of doubt y is wrong with probability y. Whether an answer is wrong is drawn as
+//!   above; its doubt is then drawn from the base distribution weighted by y (wrong) or 1 − y
+//!   (right), so wrong answers are less sure on average. c = 1 when r = 0 (the `perfect`
+//!   profile's answers stay certain); at r ≥ 1/2 every answer is a coin (c = 0.5, not
+//!   calibrated). An answer about an object the crop does not show ("no") has
 //!   confidence 0.5 under every profile, `perfect` included: it is a guess, and a robot that
 //!   looks again from elsewhere, or keeps what it predicted, does better than one that
 //!   believes it. Errors are certain.
@@ -170,11 +171,11 @@ pub const UNSEEN_CONFIDENCE: f64 = 0.5;
 impl Backend for SimBackend {
     fn namespace(&self) -> String {
         // `sim2`: answers depend on what the crop shows, unlike the first simulated backend's.
-        // `sim3`: answers carry confidences (below 1 for guesses about unseen objects under
-        // every profile), so rows stored as certain before confidences existed are not taken
-        // for them.
+        // `sim4`: answers carry confidences in [0.5, 1] (below 1 for guesses about unseen
+        // objects under every profile), so rows stored before (certain, or by the first
+        // confidence model) are not taken for them.
         let p = &self.config.profile;
-        format!("sim3:{}:seed={}:profile={}#{}", self.environment, self.config.seed, p.name, p.hash)
+        format!("sim4:{}:seed={}:profile={}#{}", self.environment, self.config.seed, p.name, p.hash)
     }
 
     fn describe(&self) -> String {
