@@ -17,7 +17,7 @@ use crate::request::{Assertion, AssertionRequest, Backend, Judged, union};
 
 /// How much each re-ask widens a crop: this share of the crop's width (height) is added on
 /// each side per view, so view k is (1 + 2·0.2·k) times as wide, clamped to the image.
-pub const WIDEN_PER_VIEW: f64 = 0.2;
+pub const WIDEN_PER_VIEW: f64 = 0.05;
 
 /// The crop asked for at `view` of a program's `crop` in a `width` × `height` image: view 0
 /// is the crop itself; view k > 0 adds ⌈0.2·k·w⌉ pixels left and right and ⌈0.2·k·h⌉ below

@@ -11,26 +11,27 @@
 //! stream's plans that start with it are skipped), since the same view gives the same plan and
 //! the same failure otherwise.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeMap, HashSet};
 use std::time::{Duration, Instant};
 
 use vispred_core::{
-    AbstractState, Domain, EnvError, Environment, Episode, GroundAtom, ObjectId, PredicateKind, SkillOutcome, State,
-    Task,
+    AbstractState, Domain, EnvError, Environment, Episode, GroundAtom, ObjectId, SkillOutcome, State, Task,
 };
 use vispred_plan::axioms::AxiomScratch;
 use vispred_plan::plan::PlanStep;
 use vispred_plan::state::Layout;
 use vispred_plan::task::{FactId, GroundAction};
-use vispred_plan::validate::{Invalid, is_goal, successor, validate};
+use vispred_plan::validate::{Invalid, is_goal, validate};
 use vispred_plan::{Limits, Plan, PlanError, Space, StreamItem};
 
 use crate::error::LearnError;
 use crate::execute::{
-    Abstractor, ExecConfig, FirstPlan, Grounding, PlanAttempt, TaskOutcome, View, first_plan, ground_space, plan_stream,
+    Abstractor, ExecConfig, FirstPlan, Grounding, PlanAttempt, TaskOutcome, first_plan, ground_space, plan_stream,
 };
 use crate::problem::{goal_in_model, problem_over, skill_of};
-use crate::watch::{Watch, primitive};
+use crate::watch::primitive;
+
+mod looks;
 
 /// A ground action that failed from a perceived state: the state, the HLA and its arguments.
 type Forbidden = (AbstractState, usize, Vec<ObjectId>);
@@ -50,27 +51,24 @@ pub(crate) fn run_episode(
     // Perception may look at images after every step, not only at the initial state.
     let mut episode = Episode::new(env, &task.init, cfg.observe || cfg.observe_steps)?;
     let goal = goal_in_model(env, task, domain)?;
-    let mut run =
-        Loop { env, task, domain, abstractor, cfg, goal, forbidden: HashSet::new(), planning: Duration::ZERO };
+    let mut run = Loop {
+        env,
+        task,
+        domain,
+        abstractor,
+        cfg,
+        goal,
+        forbidden: HashSet::new(),
+        planning: Duration::ZERO,
+        doubts: BTreeMap::new(),
+    };
     let mut seen = run.look_all(&episode, None, out)?;
-    let mut relooks = 0;
     while out.plans_tried < cfg.max_plans {
-        let Some((space, plan)) = run.plan_from(&episode, &seen, out)? else {
-            // No plan from this view: if perception was unsure of some of it, look again
-            // from other views before giving up (a misjudged atom can hide every plan).
-            if relooks >= cfg.reask.max {
-                return Ok(());
-            }
-            relooks += 1;
-            match run.relook(&episode, &seen, relooks, out)? {
-                Some(view) => {
-                    seen = view;
-                    out.proved_unreachable = false;
-                    continue;
-                }
-                None => return Ok(()),
-            }
+        let found = match run.plan_from(&episode, &seen, out)? {
+            Some(found) => Some(found),
+            None => run.dead_end(&episode, &mut seen, out)?,
         };
+        let Some((space, plan)) = found else { return Ok(()) };
         out.plans_tried += 1;
         if out.plans_tried > 1 {
             out.replans += 1;
@@ -116,9 +114,54 @@ struct Loop<'r> {
     forbidden: HashSet<Forbidden>,
     /// Planning time spent so far: `cfg.plan_timeout` bounds planning over all replans.
     planning: Duration,
+    /// The confidence of each atom the last whole look was less than sure of.
+    doubts: BTreeMap<GroundAtom, f64>,
 }
 
 impl Loop<'_> {
+    /// No plan from the view `seen`: perception may have misjudged what hides every plan. Look
+    /// again from other views; if there is still none, assume in turn each atom perception
+    /// stays unsure of (below `perception.reask_below`) the other way round, and take the first
+    /// view so changed that has a plan (executing it tests the assumption).
+    fn dead_end(
+        &mut self,
+        episode: &Episode<'_>,
+        seen: &mut AbstractState,
+        out: &mut TaskOutcome,
+    ) -> Result<Option<(Space, Plan)>, LearnError> {
+        if self.cfg.reask.max == 0 {
+            return Ok(None);
+        }
+        if let Some(view) = self.relook(episode, seen, out)? {
+            *seen = view;
+            out.proved_unreachable = false;
+            if let Some(found) = self.plan_from(episode, seen, out)? {
+                return Ok(Some(found));
+            }
+        }
+        let unsure: Vec<GroundAtom> =
+            self.doubts.iter().filter(|(_, c)| **c < self.cfg.reask.below).map(|(a, _)| *a).take(16).collect();
+        for a in unsure {
+            let mut view = primitive(self.domain, seen);
+            if !view.remove(&a) {
+                view.insert(a);
+            }
+            let state = episode.state();
+            let view = if self.domain.derived.is_empty() {
+                view
+            } else {
+                self.domain.derived.evaluate(&view, &state.objects, &state.types, &self.domain.predicates)
+            };
+            if let Some(found) = self.plan_from(episode, &view, out)? {
+                tracing::debug!(assumed = ?a, "closed loop: planning on an unsure atom the other way round");
+                *seen = view;
+                out.proved_unreachable = false;
+                return Ok(Some(found));
+            }
+        }
+        Ok(None)
+    }
+
     /// A plan from the perceived state `seen` whose first step did not fail from it before;
     /// `None` when there is none (proved unreachable, out of budget, stream exhausted).
     fn plan_from(
@@ -267,7 +310,7 @@ impl Loop<'_> {
     /// Else the belief is wrong somewhere, likely about the goal: look again, and doubt what
     /// the look says of the goal's atoms.
     fn at_end(
-        &self,
+        &mut self,
         episode: &Episode<'_>,
         belief: &AbstractState,
         seen: &mut AbstractState,
@@ -277,9 +320,7 @@ impl Loop<'_> {
             return Ok(Next::Solved);
         }
         *seen = self.look_all(episode, Some(belief), out)?;
-        let objects = &episode.state().objects;
-        let goal = Watch::of(self.domain, objects, &self.goal).groundings(self.domain, objects);
-        *seen = self.doubt(episode, seen, &goal, out)?;
+        *seen = self.doubt_goal(episode, seen, out)?;
         Ok(Next::Replan)
     }
 
@@ -339,198 +380,6 @@ impl Loop<'_> {
         self.at_end(episode, &belief, seen, out)
     }
 
-    /// The belief after `done` ran: the model's prediction from `belief`, with the atoms the
-    /// monitor watches (`done`'s effects, `next`'s preconditions) as perceived now.
-    fn look(
-        &self,
-        episode: &Episode<'_>,
-        belief: &AbstractState,
-        done: &GroundAction,
-        next: Option<&GroundAction>,
-        out: &mut TaskOutcome,
-    ) -> Result<AbstractState, LearnError> {
-        let state = episode.state();
-        let problem = problem_over("task", self.domain, &state.objects, belief, &self.goal);
-        let step = plan_step(done);
-        let predicted = successor(self.domain, &problem, belief, &step).unwrap_or_else(|_| belief.clone());
-        let hlas = &self.domain.hlas;
-        let watch = Watch::after(
-            self.domain,
-            &state.objects,
-            (&hlas[done.hla], &done.args),
-            next.map(|g| (&hlas[g.hla], g.args.as_slice())),
-        );
-        if watch.is_empty() {
-            return Ok(predicted);
-        }
-        let wanted = watch.groundings(self.domain, &state.objects);
-        let view = self.abstractor.look(state, Some(&wanted))?;
-        out.reasks += view.reasks;
-        let within: HashSet<GroundAtom> = wanted.into_iter().collect();
-        let seen = self.confirm(state, &predicted, &view, Some(&within), out)?;
-        Ok(watch.update(&predicted, &seen, &view.unsure))
-    }
-
-    /// The primitive atoms of `view`, where each atom the view contradicts `belief` on, and
-    /// is not sure of, was asked again from `cfg.reask.max` other views: the view's answer
-    /// stands only if every look gives it, else the belief's does. `within`: the atoms
-    /// the view looked at (all when `None`).
-    fn confirm(
-        &self,
-        state: &State,
-        belief: &AbstractState,
-        view: &View,
-        within: Option<&HashSet<GroundAtom>>,
-        out: &mut TaskOutcome,
-    ) -> Result<AbstractState, LearnError> {
-        let atoms = primitive(self.domain, &view.atoms);
-        let differs: Vec<GroundAtom> = atoms
-            .iter()
-            .filter(|a| !belief.contains(a))
-            .chain(belief.iter().filter(|a| !atoms.contains(a)))
-            .filter(|a| within.is_none_or(|w| w.contains(a)))
-            .filter(|a| !view.unsure.contains(a) && view.confidences.contains_key(a))
-            .copied()
-            .collect();
-        if differs.is_empty() || self.cfg.reask.max == 0 {
-            return Ok(atoms);
-        }
-        let mut against: HashMap<GroundAtom, u32> = differs.iter().map(|a| (*a, 1)).collect();
-        for k in 1..=self.cfg.reask.max {
-            let again = self.abstractor.reask(state, &differs, k)?;
-            out.reasks += again.reasks;
-            for a in &differs {
-                if again.atoms.contains(a) != belief.contains(a) {
-                    *against.entry(*a).or_default() += 1;
-                }
-            }
-        }
-        tracing::debug!(?differs, ?against, "closed loop: looks that contradict the belief");
-        // The model's prediction after a skill that ran is evidence too: only a view every
-        // look agrees on overrules it.
-        let looks = 1 + self.cfg.reask.max;
-        let overruled: HashSet<GroundAtom> = differs.into_iter().filter(|a| against[a] < looks).collect();
-        let mut kept: Vec<GroundAtom> = atoms.iter().filter(|a| !overruled.contains(a)).copied().collect();
-        kept.extend(overruled.iter().filter(|a| belief.contains(a)));
-        Ok(AbstractState::from_atoms(kept))
-    }
-
-    /// After `failed`'s skill failed from `seen`: some precondition the robot saw did not hold.
-    fn doubt_step(
-        &self,
-        episode: &Episode<'_>,
-        seen: &AbstractState,
-        failed: &GroundAction,
-        out: &mut TaskOutcome,
-    ) -> Result<AbstractState, LearnError> {
-        let objects = &episode.state().objects;
-        let watch = Watch::before(self.domain, objects, (&self.domain.hlas[failed.hla], &failed.args));
-        self.doubt(episode, seen, &watch.groundings(self.domain, objects), out)
-    }
-
-    /// The atoms in `doubtful` asked again from up to `cfg.reask.max` other views; each takes
-    /// what most looks (`seen`'s included) say of it.
-    fn doubt(
-        &self,
-        episode: &Episode<'_>,
-        seen: &AbstractState,
-        doubtful: &[GroundAtom],
-        out: &mut TaskOutcome,
-    ) -> Result<AbstractState, LearnError> {
-        let state = episode.state();
-        if doubtful.is_empty() || self.cfg.reask.max == 0 {
-            return Ok(seen.clone());
-        }
-        let mut holds: HashMap<GroundAtom, u32> = doubtful.iter().map(|a| (*a, u32::from(seen.contains(a)))).collect();
-        for k in 1..=self.cfg.reask.max {
-            let again = self.abstractor.reask(state, doubtful, k)?;
-            out.reasks += again.reasks;
-            for a in doubtful {
-                *holds.entry(*a).or_default() += u32::from(again.atoms.contains(a));
-            }
-        }
-        let looks = 1 + self.cfg.reask.max;
-        let mut atoms = primitive(self.domain, seen);
-        for (a, n) in holds {
-            if 2 * n > looks {
-                atoms.insert(a);
-            } else {
-                atoms.remove(&a);
-            }
-        }
-        Ok(if self.domain.derived.is_empty() {
-            atoms
-        } else {
-            self.domain.derived.evaluate(&atoms, &state.objects, &state.types, &self.domain.predicates)
-        })
-    }
-
-    /// `seen` with every atom perception was less than sure of asked again from view `k`, the
-    /// more confident answer kept; `None` when nothing was unsure or nothing changed.
-    fn relook(
-        &self,
-        episode: &Episode<'_>,
-        seen: &AbstractState,
-        k: u32,
-        out: &mut TaskOutcome,
-    ) -> Result<Option<AbstractState>, LearnError> {
-        let state = episode.state();
-        let first = self.abstractor.look(state, None)?;
-        out.reasks += first.reasks;
-        let doubtful: Vec<GroundAtom> = first
-            .confidences
-            .keys()
-            .filter(|a| self.domain.predicates.pred(a.pred).kind == PredicateKind::Primitive)
-            .copied()
-            .collect();
-        if doubtful.is_empty() {
-            return Ok(None);
-        }
-        let again = self.abstractor.reask(state, &doubtful, k)?;
-        out.reasks += again.reasks;
-        let mut atoms = primitive(self.domain, &first.atoms);
-        for a in &doubtful {
-            let (before, now) = (first.confidences[a], again.confidences.get(a).copied().unwrap_or(1.0));
-            if now > before {
-                if again.atoms.contains(a) {
-                    atoms.insert(*a);
-                } else {
-                    atoms.remove(a);
-                }
-            }
-        }
-        let view = if self.domain.derived.is_empty() {
-            atoms
-        } else {
-            self.domain.derived.evaluate(&atoms, &state.objects, &state.types, &self.domain.predicates)
-        };
-        Ok((view != *seen).then_some(view))
-    }
-
-    /// A whole new look at the episode's state (the view a replan starts from). An atom
-    /// perception stays unsure of keeps what `belief` (the model's prediction) says of it,
-    /// when there is one; else it is false, as an atom no program found true.
-    fn look_all(
-        &self,
-        episode: &Episode<'_>,
-        belief: Option<&AbstractState>,
-        out: &mut TaskOutcome,
-    ) -> Result<AbstractState, LearnError> {
-        let state = episode.state();
-        let view = self.abstractor.look(state, None)?;
-        out.reasks += view.reasks;
-        let Some(belief) = belief else { return Ok(view.atoms) };
-        let confirmed = self.confirm(state, belief, &view, None, out)?;
-        let mut atoms: Vec<GroundAtom> = confirmed.iter().filter(|a| !view.unsure.contains(a)).copied().collect();
-        atoms.extend(view.unsure.iter().filter(|a| belief.contains(a)).copied());
-        let primitive = AbstractState::from_atoms(atoms);
-        Ok(if self.domain.derived.is_empty() {
-            primitive
-        } else {
-            self.domain.derived.evaluate(&primitive, &state.objects, &state.types, &self.domain.predicates)
-        })
-    }
-
     /// What the belief says of the plan's steps still to run, `rest`.
     fn monitor(&self, episode: &Episode<'_>, space: &Space, rest: &[u32], belief: &AbstractState) -> Check {
         let problem = problem_over("task", self.domain, &episode.state().objects, belief, &self.goal);
@@ -573,5 +422,4 @@ fn key(seen: &AbstractState, action: &GroundAction) -> Forbidden {
 }
 
 #[cfg(test)]
-#[path = "closed_loop_tests.rs"]
 mod tests;

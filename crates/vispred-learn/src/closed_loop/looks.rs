@@ -1,0 +1,219 @@
+//! The closed loop's looks (docs/design.md §7): what the robot perceives after a step and
+//! before a replan, and how it weighs a look against its model's prediction and against
+//! other views of the same state.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+use vispred_core::{AbstractState, Episode, GroundAtom, PredicateKind, State};
+use vispred_plan::task::GroundAction;
+use vispred_plan::validate::successor;
+
+use super::{Loop, plan_step};
+use crate::error::LearnError;
+use crate::execute::{TaskOutcome, View};
+use crate::problem::problem_over;
+use crate::watch::{Watch, primitive};
+
+impl Loop<'_> {
+    /// The belief after `done` ran: the model's prediction from `belief`, with the atoms the
+    /// monitor watches (`done`'s effects, `next`'s preconditions) as perceived now.
+    pub(super) fn look(
+        &self,
+        episode: &Episode<'_>,
+        belief: &AbstractState,
+        done: &GroundAction,
+        next: Option<&GroundAction>,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let state = episode.state();
+        let problem = problem_over("task", self.domain, &state.objects, belief, &self.goal);
+        let step = plan_step(done);
+        let predicted = successor(self.domain, &problem, belief, &step).unwrap_or_else(|_| belief.clone());
+        let hlas = &self.domain.hlas;
+        let watch = Watch::after(
+            self.domain,
+            &state.objects,
+            (&hlas[done.hla], &done.args),
+            next.map(|g| (&hlas[g.hla], g.args.as_slice())),
+        );
+        if watch.is_empty() {
+            return Ok(predicted);
+        }
+        let wanted = watch.groundings(self.domain, &state.objects);
+        let view = self.abstractor.look(state, Some(&wanted))?;
+        out.reasks += view.reasks;
+        let within: HashSet<GroundAtom> = wanted.into_iter().collect();
+        let seen = self.confirm(state, &predicted, &view, Some(&within), out)?;
+        Ok(watch.update(&predicted, &seen, &view.unsure))
+    }
+
+    /// The primitive atoms of `view`, where each atom the view contradicts `belief` on, and
+    /// is not sure of, was asked again from `cfg.reask.max` other views: the view's answer
+    /// stands only if every look gives it, else the belief's does. `within`: the atoms
+    /// the view looked at (all when `None`).
+    fn confirm(
+        &self,
+        state: &State,
+        belief: &AbstractState,
+        view: &View,
+        within: Option<&HashSet<GroundAtom>>,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let atoms = primitive(self.domain, &view.atoms);
+        let differs: Vec<GroundAtom> = atoms
+            .iter()
+            .filter(|a| !belief.contains(a))
+            .chain(belief.iter().filter(|a| !atoms.contains(a)))
+            .filter(|a| within.is_none_or(|w| w.contains(a)))
+            .filter(|a| !view.unsure.contains(a) && view.confidences.contains_key(a))
+            .copied()
+            .collect();
+        if differs.is_empty() || self.cfg.reask.max == 0 {
+            return Ok(atoms);
+        }
+        let mut against: HashMap<GroundAtom, u32> = differs.iter().map(|a| (*a, 1)).collect();
+        for k in 1..=self.cfg.reask.max {
+            let again = self.abstractor.reask(state, &differs, k)?;
+            out.reasks += again.reasks;
+            for a in &differs {
+                if again.atoms.contains(a) != belief.contains(a) {
+                    *against.entry(*a).or_default() += 1;
+                }
+            }
+        }
+        tracing::debug!(?differs, ?against, "closed loop: looks that contradict the belief");
+        // The model's prediction after a skill that ran is evidence too: only a view every
+        // look agrees on overrules it.
+        let looks = 1 + self.cfg.reask.max;
+        let overruled: HashSet<GroundAtom> = differs.into_iter().filter(|a| against[a] < looks).collect();
+        let mut kept: Vec<GroundAtom> = atoms.iter().filter(|a| !overruled.contains(a)).copied().collect();
+        kept.extend(overruled.iter().filter(|a| belief.contains(a)));
+        Ok(AbstractState::from_atoms(kept))
+    }
+
+    /// After `failed`'s skill failed from `seen`: some precondition the robot saw did not hold.
+    pub(super) fn doubt_step(
+        &self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        failed: &GroundAction,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let objects = &episode.state().objects;
+        let watch = Watch::before(self.domain, objects, (&self.domain.hlas[failed.hla], &failed.args));
+        self.doubt(episode, seen, &self.doubts, &watch.groundings(self.domain, objects), out)
+    }
+
+    /// After a plan that ran (or was empty) without reaching the goal: the goal's atoms in
+    /// `seen` are doubtful.
+    pub(super) fn doubt_goal(
+        &self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let objects = &episode.state().objects;
+        let goal = Watch::of(self.domain, objects, &self.goal).groundings(self.domain, objects);
+        self.doubt(episode, seen, &self.doubts, &goal, out)
+    }
+
+    /// The atoms in `doubtful` asked again from up to `cfg.reask.max` other views; each takes
+    /// what the looks (`seen`'s, of confidences `sure`, included) say of it, weighed by their
+    /// confidences: the sum of each answer's log-odds, ±ln(c / (1 − c)), which is what
+    /// independent calibrated answers make of it; a tie keeps `seen`'s.
+    fn doubt(
+        &self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        sure: &BTreeMap<GroundAtom, f64>,
+        doubtful: &[GroundAtom],
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let state = episode.state();
+        if doubtful.is_empty() || self.cfg.reask.max == 0 {
+            return Ok(seen.clone());
+        }
+        let vote = |holds: bool, c: Option<&f64>| if holds { log_odds(c) } else { -log_odds(c) };
+        let mut score: HashMap<GroundAtom, f64> =
+            doubtful.iter().map(|a| (*a, vote(seen.contains(a), sure.get(a)))).collect();
+        for k in 1..=self.cfg.reask.max {
+            let again = self.abstractor.reask(state, doubtful, k)?;
+            out.reasks += again.reasks;
+            for a in doubtful {
+                *score.entry(*a).or_default() += vote(again.atoms.contains(a), again.confidences.get(a));
+            }
+        }
+        let mut atoms = primitive(self.domain, seen);
+        for (a, x) in score {
+            if x > 0.0 {
+                atoms.insert(a);
+            } else if x < 0.0 {
+                atoms.remove(&a);
+            }
+        }
+        Ok(if self.domain.derived.is_empty() {
+            atoms
+        } else {
+            self.domain.derived.evaluate(&atoms, &state.objects, &state.types, &self.domain.predicates)
+        })
+    }
+
+    /// A new look in which every atom perception was less than sure of is asked again from
+    /// other views, each taking what most looks say of it; `None` when nothing was unsure or
+    /// the view is `seen` again.
+    pub(super) fn relook(
+        &mut self,
+        episode: &Episode<'_>,
+        seen: &AbstractState,
+        out: &mut TaskOutcome,
+    ) -> Result<Option<AbstractState>, LearnError> {
+        let state = episode.state();
+        let first = self.abstractor.look(state, None)?;
+        out.reasks += first.reasks;
+        self.doubts.clone_from(&first.confidences);
+        let doubtful: Vec<GroundAtom> = first
+            .confidences
+            .keys()
+            .filter(|a| self.domain.predicates.pred(a.pred).kind == PredicateKind::Primitive)
+            .copied()
+            .collect();
+        if doubtful.is_empty() {
+            return Ok(None);
+        }
+        let view = self.doubt(episode, &first.atoms, &first.confidences, &doubtful, out)?;
+        tracing::debug!(doubtful = doubtful.len(), changed = view != *seen, "closed loop: no plan, looked again");
+        Ok((view != *seen).then_some(view))
+    }
+
+    /// A whole new look at the episode's state (the view a replan starts from). An atom
+    /// perception stays unsure of keeps what `belief` (the model's prediction) says of it,
+    /// when there is one; else it is false, as an atom no program found true.
+    pub(super) fn look_all(
+        &mut self,
+        episode: &Episode<'_>,
+        belief: Option<&AbstractState>,
+        out: &mut TaskOutcome,
+    ) -> Result<AbstractState, LearnError> {
+        let state = episode.state();
+        let view = self.abstractor.look(state, None)?;
+        out.reasks += view.reasks;
+        self.doubts.clone_from(&view.confidences);
+        let Some(belief) = belief else { return Ok(view.atoms) };
+        let confirmed = self.confirm(state, belief, &view, None, out)?;
+        let mut atoms: Vec<GroundAtom> = confirmed.iter().filter(|a| !view.unsure.contains(a)).copied().collect();
+        atoms.extend(view.unsure.iter().filter(|a| belief.contains(a)).copied());
+        let primitive = AbstractState::from_atoms(atoms);
+        Ok(if self.domain.derived.is_empty() {
+            primitive
+        } else {
+            self.domain.derived.evaluate(&primitive, &state.objects, &state.types, &self.domain.predicates)
+        })
+    }
+}
+
+/// How much an answer of confidence `c` says (none: sure), capped so that a sure answer does
+/// not outvote every other look.
+fn log_odds(c: Option<&f64>) -> f64 {
+    let c = c.copied().unwrap_or(1.0).clamp(0.5, 0.99);
+    (c / (1.0 - c)).ln()
+}
