@@ -16,19 +16,23 @@ use crate::error::PerceptionError;
 use crate::request::{Assertion, AssertionRequest, Backend, Judged, union};
 
 /// How much each re-ask widens a crop: this share of the crop's width (height) is added on
-/// each side per view, so view k is (1 + 2·0.2·k) times as wide, clamped to the image.
+/// each side per view, so view k is (1 + 2·0.05·k) times as wide, clamped to the image. Little:
+/// a re-ask is another look at the same thing, and a much wider crop makes small objects
+/// smaller (simulated perception misjudges them more, as a VLM would).
 pub const WIDEN_PER_VIEW: f64 = 0.05;
 
 /// The crop asked for at `view` of a program's `crop` in a `width` × `height` image: view 0
-/// is the crop itself; view k > 0 adds ⌈0.2·k·w⌉ pixels left and right and ⌈0.2·k·h⌉ below
-/// and above (w, h the crop's size), clamped to the image. A wider look shows more of the
+/// is the crop itself; view k > 0 adds ⌈0.05·j·w⌉ pixels left and right and ⌈0.05·j·h⌉ below
+/// and above (w, h the crop's size; j = 1 + (k − 1) mod 4), clamped to the image. A wider look shows more of the
 /// objects' surroundings (and of objects the crop cut), as a VLM asked again would see.
 pub fn widen(crop: BBox, width: u32, height: u32, view: u32) -> BBox {
     if view == 0 || width == 0 || height == 0 {
         return crop;
     }
-    // Integer percent: the same crop on every platform.
-    let percent = (WIDEN_PER_VIEW * 100.0).round() as u64 * u64::from(view);
+    // Integer percent: the same crop on every platform. Views past the fourth cycle through
+    // the first four crops (each view still asks afresh), so many re-asks do not shrink the
+    // objects in view without end.
+    let percent = (WIDEN_PER_VIEW * 100.0).round() as u64 * u64::from(1 + (view - 1) % 4);
     let grow = |size: u32| (u64::from(size).saturating_mul(percent).div_ceil(100)).min(u64::from(u32::MAX)) as u32;
     let (dx, dy) = (grow(crop.right.saturating_sub(crop.left) + 1), grow(crop.upper.saturating_sub(crop.lower) + 1));
     BBox {

@@ -217,13 +217,16 @@ fn a_reask_asks_on_a_widened_crop_under_its_own_view_and_cache_key() {
 }
 
 #[test]
-fn widening_adds_a_fifth_of_the_crop_per_side_per_view_within_the_image() {
+fn widening_adds_a_twentieth_of_the_crop_per_side_per_view_within_the_image() {
     let crop = BBox { left: 20, lower: 10, right: 29, upper: 14 };
     assert_eq!(widen(crop, 100, 50, 0), crop);
-    assert_eq!(widen(crop, 100, 50, 1), BBox { left: 18, lower: 9, right: 31, upper: 15 });
-    assert_eq!(widen(crop, 100, 50, 3), BBox { left: 14, lower: 7, right: 35, upper: 17 });
-    assert_eq!(widen(crop, 100, 50, 50), BBox { left: 0, lower: 0, right: 99, upper: 49 });
-    assert_eq!(widen(crop, 100, 50, u32::MAX), BBox { left: 0, lower: 0, right: 99, upper: 49 });
+    assert_eq!(widen(crop, 100, 50, 1), BBox { left: 19, lower: 9, right: 30, upper: 15 });
+    assert_eq!(widen(crop, 100, 50, 3), BBox { left: 18, lower: 9, right: 31, upper: 15 });
+    // Past the fourth view the crops come round again.
+    assert_eq!(widen(crop, 100, 50, 5), widen(crop, 100, 50, 1));
+    assert_eq!(widen(crop, 100, 50, u32::MAX), widen(crop, 100, 50, 3));
+    let big = BBox { left: 2, lower: 2, right: 97, upper: 47 };
+    assert_eq!(widen(big, 100, 50, 4), BBox { left: 0, lower: 0, right: 99, upper: 49 }, "within the image");
 }
 
 fn sim(profile: &str) -> Arc<vispred_perception::SimBackend> {

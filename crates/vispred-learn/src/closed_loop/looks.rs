@@ -93,7 +93,7 @@ impl Loop<'_> {
 
     /// After `failed`'s skill failed from `seen`: some precondition the robot saw did not hold.
     pub(super) fn doubt_step(
-        &self,
+        &mut self,
         episode: &Episode<'_>,
         seen: &AbstractState,
         failed: &GroundAction,
@@ -101,20 +101,22 @@ impl Loop<'_> {
     ) -> Result<AbstractState, LearnError> {
         let objects = &episode.state().objects;
         let watch = Watch::before(self.domain, objects, (&self.domain.hlas[failed.hla], &failed.args));
-        self.doubt(episode, seen, &self.doubts, &watch.groundings(self.domain, objects), out)
+        let sure = self.doubts.clone();
+        self.doubt(episode, seen, &sure, &watch.groundings(self.domain, objects), out)
     }
 
     /// After a plan that ran (or was empty) without reaching the goal: the goal's atoms in
     /// `seen` are doubtful.
     pub(super) fn doubt_goal(
-        &self,
+        &mut self,
         episode: &Episode<'_>,
         seen: &AbstractState,
         out: &mut TaskOutcome,
     ) -> Result<AbstractState, LearnError> {
         let objects = &episode.state().objects;
         let goal = Watch::of(self.domain, objects, &self.goal).groundings(self.domain, objects);
-        self.doubt(episode, seen, &self.doubts, &goal, out)
+        let sure = self.doubts.clone();
+        self.doubt(episode, seen, &sure, &goal, out)
     }
 
     /// The atoms in `doubtful` asked again from up to `cfg.reask.max` other views; each takes
@@ -122,7 +124,7 @@ impl Loop<'_> {
     /// confidences: the sum of each answer's log-odds, ±ln(c / (1 − c)), which is what
     /// independent calibrated answers make of it; a tie keeps `seen`'s.
     fn doubt(
-        &self,
+        &mut self,
         episode: &Episode<'_>,
         seen: &AbstractState,
         sure: &BTreeMap<GroundAtom, f64>,
@@ -136,8 +138,9 @@ impl Loop<'_> {
         let vote = |holds: bool, c: Option<&f64>| if holds { log_odds(c) } else { -log_odds(c) };
         let mut score: HashMap<GroundAtom, f64> =
             doubtful.iter().map(|a| (*a, vote(seen.contains(a), sure.get(a)))).collect();
-        for k in 1..=self.cfg.reask.max {
-            let again = self.abstractor.reask(state, doubtful, k)?;
+        for _ in 0..self.cfg.reask.max {
+            self.views = self.views.saturating_add(1);
+            let again = self.abstractor.reask(state, doubtful, self.views)?;
             out.reasks += again.reasks;
             for a in doubtful {
                 *score.entry(*a).or_default() += vote(again.atoms.contains(a), again.confidences.get(a));

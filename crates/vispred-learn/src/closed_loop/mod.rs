@@ -61,6 +61,8 @@ pub(crate) fn run_episode(
         forbidden: HashSet::new(),
         planning: Duration::ZERO,
         doubts: BTreeMap::new(),
+        missed: 0,
+        views: 0,
     };
     let mut seen = run.look_all(&episode, None, out)?;
     while out.plans_tried < cfg.max_plans {
@@ -116,6 +118,11 @@ struct Loop<'r> {
     planning: Duration,
     /// The confidence of each atom the last whole look was less than sure of.
     doubts: BTreeMap<GroundAtom, f64>,
+    /// Plans that ran (or were empty) and missed the goal so far.
+    missed: u32,
+    /// The last view a doubt asked from: each doubt asks from views not asked before, so that
+    /// doubting the same state again is not answered from the same views again.
+    views: u32,
 }
 
 impl Loop<'_> {
@@ -318,6 +325,11 @@ impl Loop<'_> {
     ) -> Result<Next, LearnError> {
         if self.env.goal_holds(episode.state(), &self.task.goal) {
             return Ok(Next::Solved);
+        }
+        // Each miss doubts the goal from new views; past a few, perception cannot tell.
+        self.missed += 1;
+        if self.missed > 1 + 2 * self.cfg.reask.max {
+            return Ok(Next::Stop);
         }
         *seen = self.look_all(episode, Some(belief), out)?;
         *seen = self.doubt_goal(episode, seen, out)?;
