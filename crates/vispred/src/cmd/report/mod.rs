@@ -7,6 +7,7 @@
 //! seed); and the figures (`plots`) as SVG and print-resolution PNG.
 
 mod curves;
+mod execution;
 mod groups;
 mod model_page;
 pub(crate) mod plots;
@@ -223,6 +224,7 @@ pub fn run(args: &ReportArgs) -> Result<u8, Exit> {
             .collect();
         let md = format!("# Results\n\nFrom `{}`: {} runs. {AVERAGES}\n\n{table}", args.db.display(), runs.len())
             + &groups::markdown(&runs)
+            + &execution::markdown(&series)
             + &seeds::markdown(&series)
             + &figures(dir, &series, &curve_rows)?
             + &model_pages(dir, &runs);
