@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use common::*;
 use serde_json::{Value, json};
+use vispred_core::GroundAtom;
 use vispred_nsp::{Limits, LocalEngine, NspProgram, NspSet};
 use vispred_perception::vlm::{ClientConfig, StoredReplies, VlmBackend, VlmBackendConfig, VlmClient};
 use vispred_perception::{Assertion, AssertionRequest, Backend, Cache, Judged, Perceiver, PerceiverConfig};
@@ -266,4 +267,44 @@ fn a_reply_without_log_probabilities_gives_certain_answers() {
     let judged = b.answer_judged(&on_requests(&s)).unwrap();
     assert_eq!(judged.iter().map(|j| j.confidence).collect::<Vec<_>>(), vec![1.0; 3]);
     assert_eq!(log.lock().unwrap().len(), 1);
+}
+
+#[test]
+fn log_probabilities_reach_the_abstraction_and_the_assertion_cache() {
+    // Line i of a reply is given with probability 0.6 + 0.05·i (normalised against the
+    // opposite word).
+    let p = |i: usize| 0.6 + 0.05 * i as f64;
+    let (base, _log) = scored_server(judge_lines, move |answer| Some(openai_logprobs(answer, p)));
+    let dir = std::env::temp_dir().join(format!("vispred-vlm-abstraction-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("cache.sqlite");
+    let _ = std::fs::remove_file(&path);
+    let s = state(3, &[]);
+    let on01 = GroundAtom::new(vispred_core::PredicateId(0), &[id(&s, "block0"), id(&s, "block1")]);
+    let first = {
+        let cache = Arc::new(Cache::open(&path).unwrap());
+        let (perceiver, client) = perceiver(&base, cache.clone(), 10);
+        let a = perceiver.abstract_state(&s).unwrap();
+        assert_eq!(client.accounting().http_requests, 1);
+        let confidences = a.confidences();
+        assert_eq!(confidences.len(), 6, "every ordered pair asked once: {confidences:?}");
+        assert!(confidences.values().all(|c| (0.5..1.0).contains(c)), "{confidences:?}");
+        assert!(a.atoms().contains(&on01));
+        // The assertion cache holds each answer with its confidence.
+        let rows = cache.assertion_rows().unwrap();
+        assert_eq!(rows.len(), 6);
+        let mut stored: Vec<f64> = rows.iter().map(|r| r.confidence).collect();
+        let mut seen: Vec<f64> = confidences.values().copied().collect();
+        stored.sort_by(f64::total_cmp);
+        seen.sort_by(f64::total_cmp);
+        assert_eq!(stored, seen);
+        confidences
+    };
+    // A rerun answers from the cache: no request, the same confidences to the bit.
+    let (perceiver, client) = perceiver(&base, Arc::new(Cache::open(&path).unwrap()), 10);
+    let again = perceiver.abstract_state(&s).unwrap().confidences();
+    assert_eq!(client.accounting().http_requests, 0);
+    let bits =
+        |m: &std::collections::BTreeMap<GroundAtom, f64>| m.iter().map(|(a, c)| (*a, c.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&again), bits(&first));
 }
