@@ -33,6 +33,11 @@ use crate::watch::primitive;
 
 mod looks;
 
+/// At a dead end, the least sure atoms assumed the other way round one at a time, and the
+/// least sure of them two at a time (each assumption costs a grounding, no question).
+const MAX_ASSUMED: usize = 12;
+const MAX_PAIRED: usize = 8;
+
 /// A ground action that failed from a perceived state: the state, the HLA and its arguments.
 type Forbidden = (AbstractState, usize, Vec<ObjectId>);
 
@@ -62,6 +67,7 @@ pub(crate) fn run_episode(
         planning: Duration::ZERO,
         doubts: BTreeMap::new(),
         missed: 0,
+        assumed: HashSet::new(),
         views: 0,
     };
     let mut seen = run.look_all(&episode, None, out)?;
@@ -120,6 +126,9 @@ struct Loop<'r> {
     doubts: BTreeMap<GroundAtom, f64>,
     /// Plans that ran (or were empty) and missed the goal so far.
     missed: u32,
+    /// The assumptions a dead end planned on so far: each is made once an episode, so a task
+    /// the robot cannot do ends, still proved impossible from what it sees.
+    assumed: HashSet<Vec<GroundAtom>>,
     /// The last view a doubt asked from: each doubt asks from views not asked before, so that
     /// doubting the same state again is not answered from the same views again.
     views: u32,
@@ -127,9 +136,9 @@ struct Loop<'r> {
 
 impl Loop<'_> {
     /// No plan from the view `seen`: perception may have misjudged what hides every plan. Look
-    /// again from other views; if there is still none, assume in turn each atom perception
-    /// stays unsure of (below `perception.reask_below`) the other way round, and take the first
-    /// view so changed that has a plan (executing it tests the assumption).
+    /// again from other views; if there is still none, assume atoms perception was less than
+    /// sure of the other way round, the least sure first, one and then two at a time, and take
+    /// the first view so changed that has a plan (executing it tests the assumption).
     fn dead_end(
         &mut self,
         episode: &Episode<'_>,
@@ -139,6 +148,8 @@ impl Loop<'_> {
         if self.cfg.reask.max == 0 {
             return Ok(None);
         }
+        // What the view itself says, whatever the assumptions below find.
+        let unreachable = out.proved_unreachable;
         if let Some(view) = self.relook(episode, seen, out)? {
             *seen = view;
             out.proved_unreachable = false;
@@ -146,12 +157,24 @@ impl Loop<'_> {
                 return Ok(Some(found));
             }
         }
-        let unsure: Vec<GroundAtom> =
-            self.doubts.iter().filter(|(_, c)| **c < self.cfg.reask.below).map(|(a, _)| *a).take(16).collect();
-        for a in unsure {
+        // The least sure first: single atoms, then pairs of the least sure.
+        let mut doubtful: Vec<(GroundAtom, f64)> = self.doubts.iter().map(|(a, c)| (*a, *c)).collect();
+        doubtful.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+        let atoms: Vec<GroundAtom> = doubtful.into_iter().map(|(a, _)| a).take(MAX_ASSUMED).collect();
+        let pairs = atoms
+            .iter()
+            .take(MAX_PAIRED)
+            .enumerate()
+            .flat_map(|(i, a)| atoms.iter().take(MAX_PAIRED).skip(i + 1).map(move |b| vec![*a, *b]));
+        for flip in atoms.iter().map(|a| vec![*a]).chain(pairs) {
+            if self.assumed.contains(&flip) {
+                continue;
+            }
             let mut view = primitive(self.domain, seen);
-            if !view.remove(&a) {
-                view.insert(a);
+            for a in &flip {
+                if !view.remove(a) {
+                    view.insert(*a);
+                }
             }
             let state = episode.state();
             let view = if self.domain.derived.is_empty() {
@@ -160,12 +183,14 @@ impl Loop<'_> {
                 self.domain.derived.evaluate(&view, &state.objects, &state.types, &self.domain.predicates)
             };
             if let Some(found) = self.plan_from(episode, &view, out)? {
-                tracing::debug!(assumed = ?a, "closed loop: planning on an unsure atom the other way round");
+                tracing::debug!(assumed = ?flip, "closed loop: planning on unsure atoms the other way round");
+                self.assumed.insert(flip);
                 *seen = view;
                 out.proved_unreachable = false;
                 return Ok(Some(found));
             }
         }
+        out.proved_unreachable = unreachable;
         Ok(None)
     }
 
