@@ -369,3 +369,55 @@ fn a_goal_the_robot_sees_but_does_not_reach_is_doubted_and_looked_at_again() {
     assert!(out.attempts[0].skills.is_empty());
     assert_eq!(out.attempts[1].skills, ["Open(robby:robot, g0:gate)"]);
 }
+
+/// A model without Unlock: a locked gate cannot be opened.
+const NO_KEY: &str = "(define (domain gates)
+  (:requirements :strips :typing :negative-preconditions)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate) (Locked ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate)
+    :precondition (and (not (Locked ?g)) (not (IsOpen ?g))) :effect (and (IsOpen ?g))))";
+
+/// Always sees gate 0 locked, from every view, and is never sure of it.
+struct Stubborn<'d> {
+    eyes: Features<'d>,
+    locked: GroundAtom,
+}
+
+impl Abstractor for Stubborn<'_> {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
+        self.eyes.abstract_state(state)
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let all = self.eyes.abstract_state(state)?;
+        let mut atoms: AbstractState =
+            AbstractState::from_atoms(all.iter().filter(|a| wanted.is_none_or(|w| w.contains(a))).copied().collect());
+        atoms.insert(self.locked);
+        Ok(View { atoms, confidences: [(self.locked, 0.6)].into_iter().collect(), ..View::default() })
+    }
+
+    fn reask(&self, state: &State, atoms: &[GroundAtom], _view: u32) -> Result<View, LearnError> {
+        self.look(state, Some(atoms))
+    }
+}
+
+#[test]
+fn a_dead_end_plans_on_an_unsure_atom_the_other_way_round_once() {
+    let env = Gates::new(1);
+    let domain = model(NO_KEY);
+    let locked = GroundAtom::new(domain.predicates.get("Locked").unwrap(), &[gate(0)]);
+    let eyes = || Stubborn { eyes: Features::new(&domain, None), locked };
+    // The gate is not locked: assuming so, the robot opens it.
+    let open = task(&env, &[false], &[0]);
+    let out = run_task(&env, &open, &domain, &eyes(), &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts.last().unwrap().skills, ["Open(robby:robot, g0:gate)"]);
+    // It is locked: the assumption fails once, and the task ends proved impossible from what
+    // the robot sees, without trying the same assumption again.
+    let shut = task(&env, &[true], &[0]);
+    let out = run_task(&env, &shut, &domain, &eyes(), &reasking());
+    assert!(!out.solved && out.proved_unreachable, "{out:?}");
+    assert_eq!(out.skills_executed, 1, "{out:?}");
+}
