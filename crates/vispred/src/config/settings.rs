@@ -77,13 +77,12 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             invent: InventConfig::default(),
-            // Evaluation's own protocol: a satisficing plan first, then the plan stream. Plans
-            // run with resets: closed loop loses tasks under perception errors so far
-            // (docs/design.md §7), so it is not the default yet.
+            // Evaluation's own protocol: a satisficing plan first, then the plan stream, run
+            // closed loop, unsure answers asked again (docs/design.md §7).
             exec: ExecConfig {
                 heuristic: HeuristicKind::Ff,
                 first_plan: Some((SearchKind::LazyGbfs, HeuristicKind::Ff)),
-                mode: ExecMode::Reset,
+                mode: ExecMode::ClosedLoop,
                 reask: Reask { below: 0.8, max: 2 },
                 ..ExecConfig::default()
             },

@@ -225,10 +225,10 @@ pub const KEYS: &[Key] = &[
     key(
         "exec.mode",
         Kind::Text("reset | closed-loop"),
-        "how test tasks' plans are run: `reset`, each plan from the task's initial state, open loop (the \
-         paper's protocol, which plan.protocol=paper implies); `closed-loop`, one episode per task that looks \
-         after every skill at the atoms the plan needs and replans from a new look on a mismatch or a failed \
-         skill (plan.budget plans in all)",
+        "how test tasks' plans are run: `closed-loop`, one episode per task that looks after every skill at \
+         the atoms the plan needs and replans from a new look on a mismatch, a failed skill or a missed goal \
+         (plan.budget plans in all); `reset`, each plan from the task's initial state, open loop (the paper's \
+         protocol, which plan.protocol=paper implies)",
         &Custom {
             get: |s| s.exec.mode.name().into(),
             set: |s, v| {

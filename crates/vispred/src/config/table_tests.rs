@@ -100,6 +100,7 @@ fn environments_keep_their_settings() {
             (HeuristicKind::Ff, Some((SearchKind::LazyGbfs, HeuristicKind::Ff)), None)
         );
         assert_eq!((x.plan_timeout, x.max_plans, x.ground.distinct_objects), (Duration::from_secs(300), plans, true));
+        assert_eq!(x.mode, vispred_learn::ExecMode::ClosedLoop, "{e}: evaluation runs closed loop");
         // The paper's.
         let p = set(Some(e), &["plan.protocol=paper"]);
         assert_eq!(p.plan.protocol, Protocol::Paper);
@@ -108,6 +109,9 @@ fn environments_keep_their_settings() {
         let t = if e == "blocks" { 30_000 } else { 300 };
         assert_eq!((x.heuristic, x.first_plan, x.random_ties, x.observe), (h, None, Some(7), false), "{e}");
         assert_eq!(x.plan_timeout, Duration::from_secs(t), "{e}");
+        assert_eq!(x.mode, vispred_learn::ExecMode::Reset, "{e}: the paper's protocol resets");
+        let both = set(Some(e), &["exec.mode=closed-loop", "plan.protocol=paper"]);
+        assert_eq!(both.exec_config(false, 7).mode, vispred_learn::ExecMode::Reset, "{e}");
     }
 }
 
