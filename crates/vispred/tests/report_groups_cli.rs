@@ -82,11 +82,23 @@ fn two_configurations_in_one_database_are_two_rows_and_a_run_stored_twice_is_one
 
 #[test]
 fn eval_says_what_its_means_are_over_and_a_mean_of_no_solved_task_is_not_zero() {
-    // Coffee without invented predicates solves no test task, yet expands nodes on each.
+    // Coffee without invented predicates solves no test task with resets, yet expands nodes on
+    // each.
     let dir = temp_dir("eval-means");
     let out = dir.join("run");
-    let args =
-        ["eval", "--env", "coffee", "--approach", "no-invent", "--num-tasks", "2", "--out", out.to_str().unwrap()];
+    let args = [
+        "eval",
+        "--env",
+        "coffee",
+        "--approach",
+        "no-invent",
+        "--num-tasks",
+        "2",
+        "--set",
+        "exec.mode=reset",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     let o = vispred(&args, &dir.join("cache"));
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let stdout = String::from_utf8_lossy(&o.stdout).to_string();
