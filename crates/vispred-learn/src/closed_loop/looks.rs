@@ -154,11 +154,7 @@ impl Loop<'_> {
                 atoms.remove(&a);
             }
         }
-        Ok(if self.domain.derived.is_empty() {
-            atoms
-        } else {
-            self.domain.derived.evaluate(&atoms, &state.objects, &state.types, &self.domain.predicates)
-        })
+        Ok(self.complete(state, atoms))
     }
 
     /// A new look in which every atom perception was less than sure of is asked again from
@@ -206,11 +202,18 @@ impl Loop<'_> {
         let mut atoms: Vec<GroundAtom> = confirmed.iter().filter(|a| !view.unsure.contains(a)).copied().collect();
         atoms.extend(view.unsure.iter().filter(|a| belief.contains(a)).copied());
         let primitive = AbstractState::from_atoms(atoms);
-        Ok(if self.domain.derived.is_empty() {
+        Ok(self.complete(state, primitive))
+    }
+}
+
+impl Loop<'_> {
+    /// `primitive` with the model's derived atoms completed.
+    pub(super) fn complete(&self, state: &State, primitive: AbstractState) -> AbstractState {
+        if self.domain.derived.is_empty() {
             primitive
         } else {
             self.domain.derived.evaluate(&primitive, &state.objects, &state.types, &self.domain.predicates)
-        })
+        }
     }
 }
 

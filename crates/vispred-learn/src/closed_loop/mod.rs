@@ -177,11 +177,7 @@ impl Loop<'_> {
                 }
             }
             let state = episode.state();
-            let view = if self.domain.derived.is_empty() {
-                view
-            } else {
-                self.domain.derived.evaluate(&view, &state.objects, &state.types, &self.domain.predicates)
-            };
+            let view = self.complete(state, view);
             if let Some(found) = self.plan_from(episode, &view, out)? {
                 tracing::debug!(assumed = ?flip, "closed loop: planning on unsure atoms the other way round");
                 self.assumed.insert(flip);
