@@ -91,7 +91,12 @@ fn the_report_lists_the_worst_seeds_with_their_stop_reasons_and_draws_every_seed
     c.execute_batch(
         "DROP INDEX runs_identity; ALTER TABLE runs DROP COLUMN run_key; ALTER TABLE runs DROP COLUMN run_settings;
          ALTER TABLE runs DROP COLUMN mean_nodes_all; ALTER TABLE runs DROP COLUMN mean_time_s_all;
-         ALTER TABLE runs DROP COLUMN stop_reason; PRAGMA user_version = 2;",
+         ALTER TABLE runs DROP COLUMN stop_reason; ALTER TABLE runs DROP COLUMN exec_mode;
+         ALTER TABLE runs DROP COLUMN mean_skills; ALTER TABLE runs DROP COLUMN mean_replans;
+         ALTER TABLE runs DROP COLUMN mean_mismatches; ALTER TABLE runs DROP COLUMN questions_per_solved;
+         ALTER TABLE runs DROP COLUMN mean_reasks; ALTER TABLE tasks DROP COLUMN replans;
+         ALTER TABLE tasks DROP COLUMN mismatches; ALTER TABLE tasks DROP COLUMN questions;
+         ALTER TABLE tasks DROP COLUMN reasks; PRAGMA user_version = 2;",
     )
     .unwrap();
     drop(c);
