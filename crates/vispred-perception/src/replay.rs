@@ -32,12 +32,21 @@ pub struct ReplayBackend {
     cache: Arc<Cache>,
     namespace: String,
     misses: Mutex<Option<ReplayMiss>>,
+    /// Whether the replayed backend asked with context: then the run abstracted previous
+    /// states, and the replay must ask the same questions to find them.
+    context: bool,
 }
 
 impl ReplayBackend {
     /// Replays the answers stored under `namespace` (a backend's [`Backend::namespace`]).
     pub fn new(cache: Arc<Cache>, namespace: &str) -> Self {
-        ReplayBackend { cache, namespace: namespace.to_string(), misses: Mutex::new(None) }
+        ReplayBackend { cache, namespace: namespace.to_string(), misses: Mutex::new(None), context: true }
+    }
+
+    /// The same, for a replayed backend that does (or does not) want context
+    /// ([`Backend::wants_context`]): the replay asks what the run asked.
+    pub fn with_context(self, wants: bool) -> Self {
+        ReplayBackend { context: wants, ..self }
     }
 
     /// The first question this backend could not answer, with the count of all of them.
@@ -55,6 +64,10 @@ impl ReplayBackend {
 }
 
 impl Backend for ReplayBackend {
+    fn wants_context(&self) -> bool {
+        self.context
+    }
+
     fn namespace(&self) -> String {
         self.namespace.clone()
     }

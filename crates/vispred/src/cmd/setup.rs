@@ -130,11 +130,15 @@ pub fn backend(
             // Replays what the simulated backend with these settings answered before.
             let judge = Arc::new(EnvJudge(env.clone()));
             let sim = SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
-            let ns = match &args.vlm {
-                Some(_) => VlmBackend::new(vlm_client(args, settings, cache)?, VlmBackendConfig::default()).namespace(),
-                None => sim.namespace(),
+            let (ns, context) = match &args.vlm {
+                Some(_) => {
+                    let vlm = VlmBackend::new(vlm_client(args, settings, cache)?, VlmBackendConfig::default());
+                    (vlm.namespace(), vlm.wants_context())
+                }
+                None => (sim.namespace(), sim.wants_context()),
             };
-            let replay = Arc::new(ReplayBackend::new(cache.clone(), &ns));
+            // A replay asks what the replayed run asked, previous states' context included.
+            let replay = Arc::new(ReplayBackend::new(cache.clone(), &ns).with_context(context));
             REPLAYS.lock().unwrap_or_else(|e| e.into_inner()).push(replay.clone());
             Ok((replay, None))
         }
