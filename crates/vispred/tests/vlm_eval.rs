@@ -101,9 +101,13 @@ fn server(api: Api, mode: &'static str) -> (String, Log) {
     (if api == Api::OpenAi { format!("{addr}/v1") } else { addr }, log)
 }
 
+/// An oracle evaluation with resets: the requests counted here are those of each task's
+/// initial state (closed loop looks again after every step).
 fn eval(api: Api, base: &str, env: &str, extra: &[&str], cache: &Path, out: &Path) -> (Output, Value) {
     let mut args = vec![
         "eval",
+        "--set",
+        "exec.mode=reset",
         "--env",
         env,
         "--approach",

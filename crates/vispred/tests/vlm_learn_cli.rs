@@ -69,7 +69,10 @@ fn learn_with_vlm_proposer(api: Api) {
     let cache = temp_dir("learn-vlm-cache");
     // Perception by the VLM too: the given predicate is ground truth and the proposed
     // programs read features, so it is never asked.
-    let extra = ["--num-tasks", "10", "--set", "learn.iterations=2", "--perception", "vlm"];
+    // Resets: this model, learned in two iterations, places blocks it cannot pick up again, so
+    // a closed-loop episode that places the wrong one first cannot recover; the reset protocol
+    // tries its next plan from the start.
+    let extra = ["--num-tasks", "10", "--set", "learn.iterations=2", "--set", "exec.mode=reset", "--perception", "vlm"];
     let run = |out: &Path| learn_cover_with_vlm(api, &base, &cache, out, &extra);
     let out = temp_dir("learn-vlm-1");
     let o = run(&out);

@@ -26,9 +26,7 @@ impl Loop<'_> {
         out: &mut TaskOutcome,
     ) -> Result<AbstractState, LearnError> {
         let state = episode.state();
-        let problem = problem_over("task", self.domain, &state.objects, belief, &self.goal);
-        let step = plan_step(done);
-        let predicted = successor(self.domain, &problem, belief, &step).unwrap_or_else(|_| belief.clone());
+        let predicted = self.predict(episode, belief, done);
         let hlas = &self.domain.hlas;
         let watch = Watch::after(
             self.domain,
@@ -207,6 +205,13 @@ impl Loop<'_> {
 }
 
 impl Loop<'_> {
+    /// What the model predicts after `done` ran from `belief` (`belief` itself if the model
+    /// would not have run it).
+    pub(super) fn predict(&self, episode: &Episode<'_>, belief: &AbstractState, done: &GroundAction) -> AbstractState {
+        let problem = problem_over("task", self.domain, &episode.state().objects, belief, &self.goal);
+        successor(self.domain, &problem, belief, &plan_step(done)).unwrap_or_else(|_| belief.clone())
+    }
+
     /// `primitive` with the model's derived atoms completed.
     pub(super) fn complete(&self, state: &State, primitive: AbstractState) -> AbstractState {
         if self.domain.derived.is_empty() {

@@ -68,6 +68,7 @@ pub(crate) fn run_episode(
         doubts: BTreeMap::new(),
         missed: 0,
         assumed: HashSet::new(),
+        spent: HashSet::new(),
         views: 0,
     };
     let mut seen = run.look_all(&episode, None, out)?;
@@ -126,6 +127,9 @@ struct Loop<'r> {
     doubts: BTreeMap<GroundAtom, f64>,
     /// Plans that ran (or were empty) and missed the goal so far.
     missed: u32,
+    /// Plans (ground actions in order) that ran to their end without reaching the goal: not
+    /// run again in the episode, as a reset protocol moves on to its next plan.
+    spent: HashSet<Vec<(usize, Vec<ObjectId>)>>,
     /// The assumptions a dead end planned on so far: each is made once an episode, so a task
     /// the robot cannot do ends, still proved impossible from what it sees.
     assumed: HashSet<Vec<GroundAtom>>,
@@ -310,6 +314,7 @@ impl Loop<'_> {
     /// Whether `plan`'s first step did not fail from `seen` before.
     fn allowed(&self, space: &Space, seen: &AbstractState, plan: &Plan) -> bool {
         plan.actions.first().is_none_or(|&a| !self.forbidden.contains(&key(seen, &space.task.actions[a as usize])))
+            && (plan.actions.is_empty() || !self.spent.contains(&ground(space, plan)))
     }
 
     /// Runs `plan` step by step under the monitor; its attempt is recorded in `out`.
@@ -395,6 +400,15 @@ impl Loop<'_> {
                 Err(e) => return Err(e.into()),
             }
             let next = plan.actions.get(i + 1).map(|&n| &space.task.actions[n as usize]);
+            if next.is_none() {
+                // The plan has run: whether it reached the goal is the true state's say, as
+                // after a plan with resets (a look at the goal could only be wrong).
+                belief = self.predict(episode, &belief, action);
+                if !self.env.goal_holds(episode.state(), &self.task.goal) {
+                    self.spent.insert(ground(space, plan));
+                }
+                break;
+            }
             belief = self.look(episode, &belief, action, next, out)?;
             match self.monitor(episode, space, &plan.actions[i + 1..], &belief) {
                 Check::Goal => return Ok(Next::Solved),
@@ -448,6 +462,14 @@ fn mismatch(domain: &Domain, problem: &vispred_core::Problem, space: &Space, res
 
 fn plan_step(a: &GroundAction) -> PlanStep {
     PlanStep { hla: a.hla, args: a.args.clone(), span: Default::default(), text: a.name.clone() }
+}
+
+/// A plan as its ground actions (HLA and arguments), in order.
+fn ground(space: &Space, plan: &Plan) -> Vec<(usize, Vec<ObjectId>)> {
+    plan.actions
+        .iter()
+        .map(|&a| (space.task.actions[a as usize].hla, space.task.actions[a as usize].args.clone()))
+        .collect()
 }
 
 fn key(seen: &AbstractState, action: &GroundAction) -> Forbidden {

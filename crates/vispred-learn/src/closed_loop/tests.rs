@@ -254,12 +254,15 @@ fn what_the_monitor_does_not_look_at_is_what_the_model_predicts() {
 
 #[test]
 fn an_atom_perception_is_unsure_of_keeps_what_the_model_predicts() {
-    let env = Gates::new(1);
-    let t = task(&env, &[false], &[0]);
+    // Two gates to open: after the first Open the robot looks (after the last step it does
+    // not: the true state says whether the plan reached the goal).
+    let env = Gates::new(2);
+    let t = task(&env, &[false, false], &[0, 1]);
     let domain = model(RIGHT);
     let unsure = Blinkered { eyes: Features::new(&domain, None), closed: Some(true) };
     let out = run_task(&env, &t, &domain, &unsure, &closed_loop());
-    // The gate opened, perception cannot tell: the robot believes its model, and is right.
+    // The first gate opened, perception cannot tell: the robot believes its model, and is
+    // right.
     assert!(out.solved, "{out:?}");
     assert_eq!((out.plans_tried, out.mismatches), (1, 0));
     // The same "no" said surely is a mismatch, and the replan's whole new look sees it open.
@@ -420,4 +423,27 @@ fn a_dead_end_plans_on_an_unsure_atom_the_other_way_round_once() {
     let out = run_task(&env, &shut, &domain, &eyes(), &reasking());
     assert!(!out.solved && out.proved_unreachable, "{out:?}");
     assert_eq!(out.skills_executed, 1, "{out:?}");
+}
+
+/// A model that believes opening one gate opens another (and may open an open gate).
+const CROSSED: &str = "(define (domain gates)
+  (:requirements :strips :typing)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Crossed :parameters (?r - robot ?g - gate ?h - gate) :precondition () :effect (and (IsOpen ?h)))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate) :precondition () :effect (and (IsOpen ?g))))";
+
+#[test]
+fn a_plan_that_ran_and_missed_the_goal_is_not_run_again() {
+    let env = Gates::new(2);
+    let t = task(&env, &[false, false], &[1]);
+    let domain = model(CROSSED);
+    let out = run(&env, &t, &domain, None);
+    assert!(out.solved, "{out:?}");
+    let plans: Vec<&Vec<String>> = out.attempts.iter().map(|a| &a.skills).collect();
+    for (i, p) in plans.iter().enumerate() {
+        assert!(!plans[..i].contains(p) || p.is_empty(), "plan {i} ran before: {plans:?}");
+    }
 }
