@@ -70,13 +70,16 @@ fn judge(text: &str, image: &image::RgbImage) -> Vec<String> {
 /// (assertions asked, images sent) per request.
 type Log = Arc<Mutex<Vec<(usize, usize)>>>;
 
-/// `mode`: "ok" judges the image; "500" always fails; "prose" answers without numbers.
+/// `mode`: "ok" judges the image; "500" always fails; "prose" answers without numbers;
+/// "unsure-first" (OpenAI) judges the image and sends token log-probabilities that make the
+/// first answer to each assertion text unsure (0.6) and every later one sure (0.95).
 fn server(api: Api, mode: &'static str) -> (String, Log) {
     let server = tiny_http::Server::http("127.0.0.1:0").unwrap();
     let addr = format!("http://{}", server.server_addr().to_ip().unwrap());
     let log: Log = Arc::new(Mutex::new(Vec::new()));
     let log2 = log.clone();
     std::thread::spawn(move || {
+        let mut asked_before: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
         for mut rq in server.incoming_requests() {
             let mut body = String::new();
             rq.as_reader().read_to_string(&mut body).unwrap();
@@ -89,6 +92,23 @@ fn server(api: Api, mode: &'static str) -> (String, Log) {
                 "500" => tiny_http::Response::from_string(json!({"error": {"message": "model crashed"}}).to_string())
                     .with_status_code(500),
                 "prose" => tiny_http::Response::from_string(api.reply("The picture shows some blocks on a table.")),
+                "unsure-first" => {
+                    assert_eq!(api, Api::OpenAi);
+                    assert_eq!(v["logprobs"].as_bool(), Some(true), "vispred asks for log-probabilities");
+                    let answers = judge(&text, images.last().expect("a current-state image"));
+                    let p: Vec<f64> = answers
+                        .iter()
+                        .map(|a| {
+                            let seen = asked_before.entry(a.rsplit_once(':').unwrap().0.to_string()).or_default();
+                            *seen += 1;
+                            if *seen == 1 { 0.6 } else { 0.95 }
+                        })
+                        .collect();
+                    let answer = answers.join("\n");
+                    let mut reply: Value = serde_json::from_str(&api.reply(&answer)).unwrap();
+                    reply["choices"][0]["logprobs"] = json!({ "content": openai_logprobs(&answer, &p) });
+                    tiny_http::Response::from_string(reply.to_string())
+                }
                 _ => {
                     // The current state is the last image (the previous one, if any, comes first).
                     let answers = judge(&text, images.last().expect("a current-state image"));
@@ -99,6 +119,26 @@ fn server(api: Api, mode: &'static str) -> (String, Log) {
         }
     });
     (if api == Api::OpenAi { format!("{addr}/v1") } else { addr }, log)
+}
+
+/// OpenAI's `logprobs.content` for an answer of lines `N. text: Verdict`: each line is the
+/// tokens `N. text:`, the verdict (` True` or ` False`) and `\n`. Line `i`'s verdict is chosen
+/// with probability `p[i]`, the opposite word listed with `0.99 - p[i]`.
+fn openai_logprobs(answer: &str, p: &[f64]) -> Value {
+    let token =
+        |t: &str, lp: f64, top: Value| json!({"token": t, "logprob": lp, "bytes": t.as_bytes(), "top_logprobs": top});
+    let mut content = Vec::new();
+    for (i, line) in answer.lines().enumerate() {
+        if i > 0 {
+            content.push(token("\n", 0.0, json!([])));
+        }
+        let (head, verdict) = line.rsplit_once(' ').unwrap();
+        content.push(token(head, -1e-4, json!([])));
+        let (first, opposite) = if verdict == "True" { (" True", " False") } else { (" False", " True") };
+        let top = json!([{"token": first, "logprob": p[i].ln()}, {"token": opposite, "logprob": (0.99 - p[i]).ln()}]);
+        content.push(token(first, p[i].ln(), top));
+    }
+    Value::Array(content)
 }
 
 /// An oracle evaluation with resets: the requests counted here are those of each task's
@@ -219,4 +259,49 @@ fn server_failures_and_prose_finish_the_run_with_clear_errors() {
             assert_eq!(r2["tasks"][0]["error"], r["tasks"][0]["error"]);
         }
     }
+}
+
+#[test]
+fn unsure_answers_are_asked_again_from_another_view_and_their_confidences_reach_the_cache() {
+    // Closed loop: the first answer about each block's colour comes back unsure, so the
+    // robot asks it again from a wider view before acting on it.
+    let (base, log) = server(Api::OpenAi, "unsure-first");
+    let (cache, out) = (temp_dir("cache"), temp_dir("run"));
+    let extra = ["--num-tasks", "4", "--max-per-request", "1", "--set", "exec.mode=closed-loop"];
+    let (o, r) = eval(Api::OpenAi, &base, "cover-heavy", &extra, &cache, &out);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(r["exec_mode"].as_str(), Some("closed-loop"), "{r}");
+    assert_eq!(r["success_rate"].as_f64(), Some(1.0), "{}", text(&o));
+    let reasks: u64 = r["tasks"].as_array().unwrap().iter().map(|t| t["reasks"].as_u64().unwrap()).sum();
+    assert!(reasks >= 3, "each of the three blocks' colours is asked again at least once: {reasks}");
+    let made = log.lock().unwrap().len();
+    // The cache holds every answer with the confidence its log-probabilities gave.
+    let db = rusqlite::Connection::open(cache.join("perception.sqlite")).unwrap();
+    let mut stmt = db.prepare("SELECT view, confidence FROM assertion").unwrap();
+    let rows: Vec<(i64, f64)> =
+        stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).unwrap().map(Result::unwrap).collect();
+    // (A request whose image and text were sent before is answered from its stored reply,
+    // so there can be more answers than requests.)
+    assert!(rows.len() >= made, "one answer per request at least: {} < {made}", rows.len());
+    let (unsure, sure) = (0.6 / 0.99, 0.95 / 0.99);
+    assert!(rows.iter().all(|&(_, c)| (c - unsure).abs() < 1e-9 || (c - sure).abs() < 1e-9), "{rows:?}");
+    assert!(rows.iter().any(|&(view, c)| view == 0 && (c - unsure).abs() < 1e-9), "{rows:?}");
+    assert!(rows.iter().any(|&(view, c)| view > 0 && (c - sure).abs() < 1e-9), "a wider view answered: {rows:?}");
+    drop(stmt);
+    drop(db);
+    // A rerun from the cache asks nothing and repeats every task's record.
+    let out2 = temp_dir("rerun");
+    let (o, r2) = eval(Api::OpenAi, &base, "cover-heavy", &extra, &cache, &out2);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert_eq!(log.lock().unwrap().len(), made);
+    assert_eq!(r2["vlm"]["requests"].as_u64(), Some(0));
+    let record = |r: &Value| {
+        r["tasks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| (t["solved"].clone(), t["reasks"].clone(), t["questions"].clone(), t["skills_executed"].clone()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(record(&r2), record(&r));
 }
