@@ -1,14 +1,15 @@
-//! What the closed-loop monitor looks at after a step (docs/design.md §7): the executed
-//! HLA's effects and the next step's preconditions, over the objects they name. Everything
-//! else the robot believes is the model's prediction; perceiving only these atoms keeps the
-//! questions per step small, and a model whose frame is wrong about an atom no step reads is
-//! not caught out by it.
+//! What the closed-loop monitor looks at after a step (docs/design.md §7): the next step's
+//! preconditions, over the objects they name. Everything else the robot believes is the
+//! model's prediction, the executed HLA's effects included: an effect is looked at when a
+//! step needs it, as that step's precondition (and the goal by the true state at the end).
+//! Perceiving only these atoms keeps the questions per step small, and a model whose frame
+//! is wrong about an atom no step reads is not caught out by it.
 
 use std::collections::BTreeSet;
 
 use vispred_core::{
-    AbstractState, CountExpr, Domain, Formula, GroundAtom, Hla, LiftedAtom, ObjectId, Objects, PredicateId,
-    PredicateKind, Slot, Term, VarDecl,
+    AbstractState, CountExpr, Domain, Formula, GroundAtom, Hla, ObjectId, Objects, PredicateId, PredicateKind, Slot,
+    VarDecl,
 };
 
 /// The atoms to perceive: ground atoms, and predicates to perceive whole (an atom under a
@@ -21,37 +22,8 @@ pub struct Watch {
 }
 
 impl Watch {
-    /// What to perceive after running `done` with `done_args`, when `next` (if any) is the
-    /// plan's next step, in a state with `objects`.
-    pub fn after(
-        domain: &Domain,
-        objects: &Objects,
-        done: (&Hla, &[ObjectId]),
-        next: Option<(&Hla, &[ObjectId])>,
-    ) -> Watch {
-        let mut w = Watch::default();
-        let by_type = objects.by_type(&domain.types);
-        let (hla, args) = done;
-        for a in hla.add.iter().chain(&hla.del) {
-            w.lifted(a, hla.num_params, args);
-        }
-        for e in &hla.effects {
-            // Conditional effects depend on their condition: perceive what they touch whole.
-            for a in e.add.iter().chain(&e.del) {
-                w.preds.insert(a.pred);
-            }
-        }
-        if let Some((hla, args)) = next {
-            let mut binding = vec![ObjectId(0); hla.vars.len()];
-            binding[..args.len()].copy_from_slice(args);
-            let mut g = Grounder { domain, by_type: &by_type, out: &mut w, expanded: BTreeSet::new() };
-            g.formula(&hla.pre, &hla.vars, &mut binding);
-        }
-        w.expand_derived(domain, &by_type);
-        w
-    }
-
-    /// The preconditions of `step` over its objects: what a failed skill makes doubtful.
+    /// The preconditions of `step` over its objects: what the robot looks at before running
+    /// it, and what makes a failed skill doubtful.
     pub fn before(domain: &Domain, objects: &Objects, step: (&Hla, &[ObjectId])) -> Watch {
         let mut w = Watch::default();
         let by_type = objects.by_type(&domain.types);
@@ -109,18 +81,6 @@ impl Watch {
         let mut out: Vec<GroundAtom> = belief.iter().filter(|a| !watched(a)).cloned().collect();
         out.extend(seen.iter().filter(|a| watched(a)).cloned());
         AbstractState::from_atoms(out)
-    }
-
-    fn lifted(&mut self, a: &LiftedAtom, num_params: usize, args: &[ObjectId]) {
-        let ground = a.args.iter().all(|t| match t {
-            Term::Var(s) => (*s as usize) < num_params,
-            Term::Const(_) => true,
-        });
-        if ground {
-            self.atoms.insert(a.ground(args));
-        } else {
-            self.preds.insert(a.pred);
-        }
     }
 
     /// Replaces derived atoms by the primitive atoms their rules read under the atom's
@@ -240,17 +200,17 @@ mod tests {
     }
 
     #[test]
-    fn the_effects_and_the_next_preconditions_are_watched_over_their_objects() {
+    fn a_steps_preconditions_are_watched_over_their_objects() {
         let d = domain();
-        let (fill, close) = (&d.hlas[0], &d.hlas[1]);
+        let close = &d.hlas[1];
         let box_ty = d.types.get("box").unwrap();
         let mut objects = vispred_core::Objects::new();
         let b1 = objects.add("b1", box_ty, 0).unwrap();
         let b2 = objects.add("b2", box_ty, 1).unwrap();
-        let w = Watch::after(&d, &objects, (fill, &[b1]), Some((close, &[b1])));
+        let w = Watch::before(&d, &objects, (close, &[b1]));
         let p = |n: &str| d.predicates.get(n).unwrap();
-        // fill's effect (full b1) and close's (open b1); the derived `anyfull` is read through
-        // `full` of every box, which its rule quantifies over.
+        // close's (open b1); the derived `anyfull` is read through `full` of every box, which
+        // its rule quantifies over.
         let atom = |n: &str, o| GroundAtom::new(p(n), &[o]);
         assert_eq!(w.atoms, [atom("full", b1), atom("full", b2), atom("open", b1)].into_iter().collect());
         assert!(w.preds.is_empty(), "{:?}", w.preds);

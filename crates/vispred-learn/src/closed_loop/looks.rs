@@ -16,24 +16,21 @@ use crate::watch::{Watch, primitive};
 
 impl Loop<'_> {
     /// The belief after `done` ran: the model's prediction from `belief`, with the atoms the
-    /// monitor watches (`done`'s effects, `next`'s preconditions) as perceived now.
+    /// monitor watches before `next` (its preconditions) as perceived now. `done`'s effects
+    /// are looked at when a step needs them: by then the features alone often decide them
+    /// (a block put down is no longer above the one it left), and an effect no step needs
+    /// cannot make the rest of the plan fail.
     pub(super) fn look(
         &self,
         episode: &Episode<'_>,
         belief: &AbstractState,
         done: &GroundAction,
-        next: Option<&GroundAction>,
+        next: &GroundAction,
         out: &mut TaskOutcome,
     ) -> Result<AbstractState, LearnError> {
         let state = episode.state();
         let predicted = self.predict(episode, belief, done);
-        let hlas = &self.domain.hlas;
-        let watch = Watch::after(
-            self.domain,
-            &state.objects,
-            (&hlas[done.hla], &done.args),
-            next.map(|g| (&hlas[g.hla], g.args.as_slice())),
-        );
+        let watch = Watch::before(self.domain, &state.objects, (&self.domain.hlas[next.hla], &next.args));
         if watch.is_empty() {
             return Ok(predicted);
         }

@@ -399,8 +399,7 @@ impl Loop<'_> {
                 }
                 Err(e) => return Err(e.into()),
             }
-            let next = plan.actions.get(i + 1).map(|&n| &space.task.actions[n as usize]);
-            if next.is_none() {
+            let Some(next) = plan.actions.get(i + 1).map(|&n| &space.task.actions[n as usize]) else {
                 // The plan has run: whether it reached the goal is the true state's say, as
                 // after a plan with resets (a look at the goal could only be wrong).
                 belief = self.predict(episode, &belief, action);
@@ -408,7 +407,7 @@ impl Loop<'_> {
                     self.spent.insert(ground(space, plan));
                 }
                 break;
-            }
+            };
             belief = self.look(episode, &belief, action, next, out)?;
             match self.monitor(episode, space, &plan.actions[i + 1..], &belief) {
                 Check::Goal => return Ok(Next::Solved),

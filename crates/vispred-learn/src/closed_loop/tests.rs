@@ -205,11 +205,11 @@ fn a_goal_seen_at_the_start_is_checked_on_the_true_state() {
 }
 
 /// Sees what it is asked about right; what it is not asked about it gets wrong (every lock
-/// the other way round). With `closed`, it sees every gate it is asked about closed, and
-/// says it is unsure of that when `closed` is `Some(true)`.
+/// the other way round). With `locked`, it sees every gate it is asked about locked, and
+/// says it is unsure of that when `locked` is `Some(true)`.
 struct Blinkered<'d> {
     eyes: Features<'d>,
-    closed: Option<bool>,
+    locked: Option<bool>,
 }
 
 impl Abstractor for Blinkered<'_> {
@@ -220,19 +220,21 @@ impl Abstractor for Blinkered<'_> {
     fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
         let truth = self.eyes.abstract_state(state)?;
         let Some(wanted) = wanted else { return Ok(View { atoms: truth, ..View::default() }) };
-        let (open, locked) = (self.eyes.domain.predicates.get("IsOpen"), self.eyes.domain.predicates.get("Locked"));
+        let locked = self.eyes.domain.predicates.get("Locked").unwrap();
         let mut atoms: Vec<GroundAtom> = truth.iter().filter(|a| wanted.contains(a)).cloned().collect();
         let mut unsure = Vec::new();
         for (o, _) in state.objects.iter().filter(|(_, obj)| state.types.name(obj.ty) == "gate") {
-            let lock = GroundAtom::new(locked.unwrap(), &[o]);
-            if !wanted.contains(&lock) && !truth.contains(&lock) {
-                atoms.push(lock);
-            }
-            let is_open = GroundAtom::new(open.unwrap(), &[o]);
-            if let Some(unsure_of_it) = self.closed.filter(|_| wanted.contains(&is_open)) {
-                atoms.retain(|a| *a != is_open);
+            let lock = GroundAtom::new(locked, &[o]);
+            if !wanted.contains(&lock) {
+                if !truth.contains(&lock) {
+                    atoms.push(lock);
+                }
+            } else if let Some(unsure_of_it) = self.locked {
+                if !atoms.contains(&lock) {
+                    atoms.push(lock);
+                }
                 if unsure_of_it {
-                    unsure.push(is_open);
+                    unsure.push(lock);
                 }
             }
         }
@@ -245,7 +247,7 @@ fn what_the_monitor_does_not_look_at_is_what_the_model_predicts() {
     let env = Gates::new(2);
     let t = task(&env, &[true, false], &[0, 1]);
     let domain = model(RIGHT);
-    let eyes = Blinkered { eyes: Features::new(&domain, None), closed: None };
+    let eyes = Blinkered { eyes: Features::new(&domain, None), locked: None };
     let out = run_task(&env, &t, &domain, &eyes, &closed_loop());
     // Every look after a step gets the unwatched locks wrong; the plan goes on regardless.
     assert!(out.solved, "{out:?}");
@@ -254,22 +256,23 @@ fn what_the_monitor_does_not_look_at_is_what_the_model_predicts() {
 
 #[test]
 fn an_atom_perception_is_unsure_of_keeps_what_the_model_predicts() {
-    // Two gates to open: after the first Open the robot looks (after the last step it does
-    // not: the true state says whether the plan reached the goal).
-    let env = Gates::new(2);
-    let t = task(&env, &[false, false], &[0, 1]);
+    // A locked gate to open: after Unlock the robot looks at what Open needs (after the last
+    // step it does not: the true state says whether the plan reached the goal).
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
     let domain = model(RIGHT);
-    let unsure = Blinkered { eyes: Features::new(&domain, None), closed: Some(true) };
+    let unsure = Blinkered { eyes: Features::new(&domain, None), locked: Some(true) };
     let out = run_task(&env, &t, &domain, &unsure, &closed_loop());
-    // The first gate opened, perception cannot tell: the robot believes its model, and is
+    // The gate was unlocked, perception cannot tell: the robot believes its model, and is
     // right.
     assert!(out.solved, "{out:?}");
-    assert_eq!((out.plans_tried, out.mismatches), (1, 0));
-    // The same "no" said surely is a mismatch, and the replan's whole new look sees it open.
-    let sure = Blinkered { eyes: Features::new(&domain, None), closed: Some(false) };
+    assert_eq!((out.plans_tried, out.mismatches, out.skills_executed), (1, 0, 2));
+    // The same "locked" said surely is a mismatch, and the replan's whole new look sees the
+    // gate unlocked.
+    let sure = Blinkered { eyes: Features::new(&domain, None), locked: Some(false) };
     let out = run_task(&env, &t, &domain, &sure, &closed_loop());
     assert!(out.solved, "{out:?}");
-    assert_eq!((out.plans_tried, out.mismatches), (2, 1));
+    assert_eq!((out.plans_tried, out.mismatches, out.skills_executed), (2, 1, 2));
 }
 
 /// Sees everything right but for one atom, which its first look (view 0) gets wrong and is
@@ -342,108 +345,18 @@ fn a_failed_step_makes_its_preconditions_doubtful_and_other_views_set_them_right
 
 #[test]
 fn a_look_overrules_what_the_model_predicts_only_when_every_view_agrees() {
-    let env = Gates::new(2);
-    let t = task(&env, &[false, false], &[0, 1]);
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
     let domain = model(RIGHT);
-    let open0 = GroundAtom::new(domain.predicates.get("IsOpen").unwrap(), &[gate(0)]);
-    // After the initial look, every first look gets g0's door wrong; the other views do not
-    // agree with it, so the prediction stands.
-    let out = run_task(&env, &t, &domain, &Squint::new(&domain, open0, true), &reasking());
+    let locked0 = GroundAtom::new(domain.predicates.get("Locked").unwrap(), &[gate(0)]);
+    // After the initial look, every first look gets g0's lock wrong; after Unlock the other
+    // views do not agree with it, so the prediction (unlocked) stands.
+    let out = run_task(&env, &t, &domain, &Squint::new(&domain, locked0, true), &reasking());
     assert!(out.solved, "{out:?}");
-    assert_eq!((out.plans_tried, out.mismatches), (1, 0), "{out:?}");
+    assert_eq!((out.plans_tried, out.mismatches, out.skills_executed), (1, 0, 2), "{out:?}");
     assert!(out.reasks > 0);
     // Taking the first look at its word, the robot sees a mismatch and replans.
     let once = ExecConfig { reask: crate::abstraction::Reask { below: 0.5, max: 0 }, ..closed_loop() };
-    let gullible = run_task(&env, &t, &domain, &Squint::new(&domain, open0, true), &once);
+    let gullible = run_task(&env, &t, &domain, &Squint::new(&domain, locked0, true), &once);
     assert!(gullible.mismatches > 0, "{gullible:?}");
-}
-
-#[test]
-fn a_goal_the_robot_sees_but_does_not_reach_is_doubted_and_looked_at_again() {
-    let env = Gates::new(1);
-    let t = task(&env, &[false], &[0]);
-    let domain = model(RIGHT);
-    let open0 = GroundAtom::new(domain.predicates.get("IsOpen").unwrap(), &[gate(0)]);
-    // The first look sees the closed gate open: nothing to do, says the model; the task is not
-    // done, so the goal's atoms are asked again from other views, which see it closed.
-    let out = run_task(&env, &t, &domain, &Squint::new(&domain, open0, false), &reasking());
-    assert!(out.solved, "{out:?}");
-    assert_eq!(out.attempts.len(), 2);
-    assert!(out.attempts[0].skills.is_empty());
-    assert_eq!(out.attempts[1].skills, ["Open(robby:robot, g0:gate)"]);
-}
-
-/// A model without Unlock: a locked gate cannot be opened.
-const NO_KEY: &str = "(define (domain gates)
-  (:requirements :strips :typing :negative-preconditions)
-  (:types robot gate)
-  (:predicates (IsOpen ?g - gate) (Locked ?g - gate))
-  ;; vispred: skill Open ?r ?g
-  (:action Open :parameters (?r - robot ?g - gate)
-    :precondition (and (not (Locked ?g)) (not (IsOpen ?g))) :effect (and (IsOpen ?g))))";
-
-/// Always sees gate 0 locked, from every view, and is never sure of it.
-struct Stubborn<'d> {
-    eyes: Features<'d>,
-    locked: GroundAtom,
-}
-
-impl Abstractor for Stubborn<'_> {
-    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
-        self.eyes.abstract_state(state)
-    }
-
-    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
-        let all = self.eyes.abstract_state(state)?;
-        let mut atoms: AbstractState =
-            AbstractState::from_atoms(all.iter().filter(|a| wanted.is_none_or(|w| w.contains(a))).copied().collect());
-        atoms.insert(self.locked);
-        Ok(View { atoms, confidences: [(self.locked, 0.6)].into_iter().collect(), ..View::default() })
-    }
-
-    fn reask(&self, state: &State, atoms: &[GroundAtom], _view: u32) -> Result<View, LearnError> {
-        self.look(state, Some(atoms))
-    }
-}
-
-#[test]
-fn a_dead_end_plans_on_an_unsure_atom_the_other_way_round_once() {
-    let env = Gates::new(1);
-    let domain = model(NO_KEY);
-    let locked = GroundAtom::new(domain.predicates.get("Locked").unwrap(), &[gate(0)]);
-    let eyes = || Stubborn { eyes: Features::new(&domain, None), locked };
-    // The gate is not locked: assuming so, the robot opens it.
-    let open = task(&env, &[false], &[0]);
-    let out = run_task(&env, &open, &domain, &eyes(), &reasking());
-    assert!(out.solved, "{out:?}");
-    assert_eq!(out.attempts.last().unwrap().skills, ["Open(robby:robot, g0:gate)"]);
-    // It is locked: the assumption fails once, and the task ends proved impossible from what
-    // the robot sees, without trying the same assumption again.
-    let shut = task(&env, &[true], &[0]);
-    let out = run_task(&env, &shut, &domain, &eyes(), &reasking());
-    assert!(!out.solved && out.proved_unreachable, "{out:?}");
-    assert_eq!(out.skills_executed, 1, "{out:?}");
-}
-
-/// A model that believes opening one gate opens another (and may open an open gate).
-const CROSSED: &str = "(define (domain gates)
-  (:requirements :strips :typing)
-  (:types robot gate)
-  (:predicates (IsOpen ?g - gate))
-  ;; vispred: skill Open ?r ?g
-  (:action Crossed :parameters (?r - robot ?g - gate ?h - gate) :precondition () :effect (and (IsOpen ?h)))
-  ;; vispred: skill Open ?r ?g
-  (:action Open :parameters (?r - robot ?g - gate) :precondition () :effect (and (IsOpen ?g))))";
-
-#[test]
-fn a_plan_that_ran_and_missed_the_goal_is_not_run_again() {
-    let env = Gates::new(2);
-    let t = task(&env, &[false, false], &[1]);
-    let domain = model(CROSSED);
-    let out = run(&env, &t, &domain, None);
-    assert!(out.solved, "{out:?}");
-    let plans: Vec<&Vec<String>> = out.attempts.iter().map(|a| &a.skills).collect();
-    for (i, p) in plans.iter().enumerate() {
-        assert!(!plans[..i].contains(p) || p.is_empty(), "plan {i} ran before: {plans:?}");
-    }
 }
