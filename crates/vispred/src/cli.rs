@@ -194,9 +194,13 @@ pub struct EvalArgs {
     /// How many test tasks (default: the environment's, 50; at most 100000).
     #[arg(long, value_parser = parse_num_tasks)]
     pub num_tasks: Option<usize>,
-    /// Settings, KEY=VALUE: `env.*` (`vispred envs describe ENV`), `plan.*` and `vlm.*`
-    /// (`vispred config keys`).
-    #[arg(long = "set", value_name = "KEY=VALUE", long_help = crate::config::docs::set_help(&["plan", "vlm"]))]
+    /// Settings, KEY=VALUE: `env.*` (`vispred envs describe ENV`), `plan.*`, `exec.*`,
+    /// `perception.*` and `vlm.*` (`vispred config keys`).
+    #[arg(
+        long = "set",
+        value_name = "KEY=VALUE",
+        long_help = crate::config::docs::set_help(&["plan", "exec", "perception", "vlm"])
+    )]
     pub set: Vec<String>,
     /// An experiment's TOML file (see `vispred config keys`); `--set` overrides its keys.
     #[arg(long, value_name = "FILE")]
@@ -329,12 +333,12 @@ pub struct LearnArgs {
     /// How many test tasks (default: the environment's, 50; at most 100000).
     #[arg(long, value_parser = parse_num_tasks)]
     pub num_tasks: Option<usize>,
-    /// Settings, KEY=VALUE: `env.*` (`vispred envs describe ENV`), `plan.*`, `learn.*`,
-    /// `vlm.*` and `maple.*` (`vispred config keys`).
+    /// Settings, KEY=VALUE: `env.*` (`vispred envs describe ENV`), `plan.*`, `exec.*`,
+    /// `perception.*`, `learn.*`, `vlm.*` and `maple.*` (`vispred config keys`).
     #[arg(
         long = "set",
         value_name = "KEY=VALUE",
-        long_help = crate::config::docs::set_help(&["plan", "learn", "vlm", "maple"])
+        long_help = crate::config::docs::set_help(&["plan", "exec", "perception", "learn", "vlm", "maple"])
     )]
     pub set: Vec<String>,
     /// An experiment's TOML file (see `vispred config keys`; `configs/` has the paper's

@@ -171,7 +171,7 @@ fn every_documented_key_is_accepted_and_every_accepted_key_documented() {
             named.push(format!("{table}.{}", item.split_once('=').map_or(item, |(k, _)| k)));
         }
     }
-    let tables = ["plan.", "learn.", "vlm.", "maple."];
+    let tables = ["plan.", "exec.", "perception.", "learn.", "vlm.", "maple."];
     let expected: Vec<&str> =
         rows.iter().map(|(k, _)| k.as_str()).filter(|k| tables.iter().any(|t| k.starts_with(t))).collect();
     assert_eq!(named, expected);

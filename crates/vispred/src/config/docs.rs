@@ -70,8 +70,9 @@ pub fn print_keys(markdown: bool) -> String {
     out
 }
 
-/// The width the `--set` help's lines keep to.
-const HELP_WIDTH: usize = 100;
+/// The width the `--set` help's lines keep to: clap indents an option's help by 10 columns
+/// and wraps at 100, so a longer line would be broken a second time, mid-list.
+const HELP_WIDTH: usize = 88;
 
 /// The `--set` help of a command whose settings are the tables `groups` (`plan`, `learn`, ...):
 /// where each setting is described, then per table its keys with their defaults, wrapped to
@@ -79,9 +80,10 @@ const HELP_WIDTH: usize = 100;
 pub fn set_help(groups: &[&str]) -> String {
     let defaults = Settings::default();
     let mut out = String::from(
-        "Settings, KEY=VALUE (repeatable; overrides --config). `vispred config keys` lists every setting\n\
-         with its type, range, default and meaning (as docs/settings.md does), `vispred envs describe ENV`\n\
-         the environment's own (env.*). The keys, with their defaults:\n",
+        "Settings, KEY=VALUE (repeatable; overrides --config). `vispred config keys` lists\n\
+         every setting with its type, range, default and meaning (as docs/settings.md does),\n\
+         `vispred envs describe ENV` the environment's own (env.*). The keys, with their\n\
+         defaults:\n",
     );
     // The tables in the order of the settings table, as `vispred config keys` lists them.
     let mut groups = groups.to_vec();
