@@ -58,7 +58,7 @@ fn bench(name: &str) {
     let view = LearnerView::new(sim.clone());
     let tasks = view.tasks(Split::Train, 100, 1).expect("training tasks");
     let backend = Arc::new(SimBackend::new(name, Arc::new(EnvJudge(sim.clone())), SimConfig::default()).unwrap());
-    let perception = Perception { backend, cache: None, max_per_request: 10 };
+    let perception = Perception { backend, cache: None, max_per_request: 10, unsure_below: 0.0 };
     let cfg = InventConfig { pool_cap: POOL_CAP, ..InventConfig::default() };
     let mut inv = Invention::new(&view, tasks.clone(), cfg, perception, None).expect("an invention run");
 

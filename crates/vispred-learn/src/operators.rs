@@ -33,16 +33,24 @@ pub enum SegmentSource {
     Transitions,
 }
 
-/// Atoms of a predicate set on the dataset's states, computed on demand.
+/// Atoms of a predicate set on the dataset's states, computed on demand, and the atoms
+/// perception was unsure of.
 pub struct Abstracted<'a> {
     truths: &'a Truths,
     set: Vec<CandId>,
     atoms: FxHashMap<StateIx, std::sync::Arc<[GroundAtom]>>,
+    /// Whether any answer was unsure.
+    unsure: bool,
 }
 
 impl<'a> Abstracted<'a> {
     pub fn new(truths: &'a Truths, set: &[CandId]) -> Self {
-        Abstracted { truths, set: set.to_vec(), atoms: FxHashMap::default() }
+        Abstracted { truths, set: set.to_vec(), atoms: FxHashMap::default(), unsure: truths.any_unsure() }
+    }
+
+    /// The unsure atoms of state `s`, sorted.
+    fn unsure_of(&self, s: StateIx) -> Vec<GroundAtom> {
+        if self.unsure { self.truths.state_unsure(&self.set, s) } else { Vec::new() }
     }
 
     pub fn set(&self) -> &[CandId] {
@@ -128,7 +136,19 @@ pub fn segments_of<'s>(
         // Derived atoms never appear in effects: the planner recomputes them.
         add.retain(|a| !derived(a));
         del.retain(|a| !derived(a));
-        out.push(Segment { skill: skill.clone(), init, add, del, state: *s0 });
+        // An atom unsure before or after is not known to have changed, and one unsure before
+        // may have held.
+        let unsure = if abs.unsure {
+            let before = abs.unsure_of(*s0);
+            let after = abs.unsure_of(*s1);
+            let known = |a: &GroundAtom| before.binary_search(a).is_err() && after.binary_search(a).is_err();
+            add.retain(known);
+            del.retain(known);
+            before
+        } else {
+            Vec::new()
+        };
+        out.push(Segment { skill: skill.clone(), init, add, del, state: *s0, unsure });
     }
     out
 }

@@ -223,7 +223,8 @@ impl Kit {
         let initial = initial_domain(&env).unwrap();
         let pool = Pool::new(env.types(), &given_predicates(&initial, &env.types()).unwrap());
         let data = env.dataset();
-        let perception = Perception { backend: Arc::new(NoPerception), cache: None, max_per_request: 10 };
+        let perception =
+            Perception { backend: Arc::new(NoPerception), cache: None, max_per_request: 10, unsure_below: 0.0 };
         Kit { env, pool, data, truths: Truths::new(), renders: Renders::default(), perception }
     }
 

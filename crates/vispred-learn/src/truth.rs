@@ -8,12 +8,12 @@
 use std::sync::Arc;
 
 use vispred_core::{
-    AbstractState, DerivedRule, DerivedSet, Environment, GroundAtom, ObjectId, PredicateId, PredicateTable, State,
+    AbstractState, DerivedRule, DerivedSet, Environment, GroundAtom, PredicateId, PredicateTable, State,
 };
-use vispred_nsp::{Answer, DEFAULT_MARGIN, NspProgram, NspSet, crop_box};
-use vispred_perception::{Assertion, AssertionKey, AssertionRequest, Backend, Cache, Perceiver};
+use vispred_nsp::{NspProgram, NspSet};
+use vispred_perception::{Backend, Cache, Perceiver};
 
-use crate::candidate::{CandId, Comparison, Pool, Template};
+use crate::candidate::{CandId, Pool, Template};
 use crate::data::{Dataset, StateIx};
 
 /// Who answers the assertions of grammar primitives, and where answers are kept.
@@ -24,6 +24,9 @@ pub struct Perception {
     /// simulated backend, which recomputes an answer faster than a cache lookup).
     pub cache: Option<Arc<Cache>>,
     pub max_per_request: usize,
+    /// An answer less confident than this is *unsure*: the learner counts the atom as
+    /// unknown ([`Truths::unsure`]), not as what the answer said. 0: every answer is sure.
+    pub unsure_below: f64,
 }
 
 /// Runs candidates written as programs (a perceiver over the same backend).
@@ -71,6 +74,11 @@ pub enum Invalid {
 struct Row {
     invalid: Option<Invalid>,
     atoms: Vec<Box<[GroundAtom]>>,
+    /// Per state with any: the atoms whose answers were unsure (true or not), sorted.
+    unsure: vispred_core::FxHashMap<StateIx, Box<[GroundAtom]>>,
+    /// Per state with unsure atoms: `atoms` with them (where a skill ran, an unknown atom may
+    /// have held).
+    views: vispred_core::FxHashMap<StateIx, Box<[GroundAtom]>>,
 }
 
 impl Row {
@@ -146,6 +154,62 @@ impl Truths {
         }
     }
 
+    /// The candidate's atoms in state `s` whose answers were less sure than
+    /// [`Perception::unsure_below`] (whether they are among [`Truths::atoms`] or not): unknown
+    /// to the learner. Sorted; empty for an invalid candidate.
+    pub fn unsure(&self, c: CandId, s: StateIx) -> &[GroundAtom] {
+        match self.rows.get(c as usize) {
+            Some(r) if r.is_live() => r.unsure.get(&s).map_or(&[][..], |a| a),
+            _ => &[],
+        }
+    }
+
+    /// Whether some answer was unsure.
+    pub fn any_unsure(&self) -> bool {
+        self.rows.iter().any(|r| r.is_live() && !r.unsure.is_empty())
+    }
+
+    /// The candidate's atoms in state `s` with its unsure ones, any of which may have held:
+    /// what intersection reads where a skill ran, so that no unsure answer rules out a
+    /// precondition.
+    #[inline]
+    pub fn positive(&self, c: CandId, s: StateIx) -> &[GroundAtom] {
+        match self.rows.get(c as usize) {
+            Some(r) if r.is_live() && !r.views.is_empty() => {
+                r.views.get(&s).map_or_else(|| self.atoms(c, s), |v| &v[..])
+            }
+            _ => self.atoms(c, s),
+        }
+    }
+
+    /// The atoms of every candidate of `set` (sorted ids) in state `s`, with the unsure ones
+    /// (`with_unsure`) or without them.
+    fn state_bound(&self, set: &[CandId], s: StateIx, with_unsure: bool) -> Vec<GroundAtom> {
+        let mut out = Vec::new();
+        for &c in set {
+            let (atoms, unsure) = (self.atoms(c, s), self.unsure(c, s));
+            if with_unsure {
+                let from = out.len();
+                out.extend_from_slice(atoms);
+                out.extend_from_slice(unsure);
+                out[from..].sort_unstable();
+                out.dedup();
+            } else {
+                out.extend(atoms.iter().filter(|a| unsure.binary_search(a).is_err()));
+            }
+        }
+        out
+    }
+
+    /// The unsure atoms of every candidate of `set` (sorted ids) in state `s`, sorted.
+    pub fn state_unsure(&self, set: &[CandId], s: StateIx) -> Vec<GroundAtom> {
+        let mut out = Vec::new();
+        for &c in set {
+            out.extend_from_slice(self.unsure(c, s));
+        }
+        out
+    }
+
     /// The atoms of every candidate of `set` (sorted ids) in state `s`, sorted.
     pub fn state_atoms(&self, set: &[CandId], s: StateIx) -> Vec<GroundAtom> {
         let mut out = Vec::with_capacity(set.iter().map(|&c| self.atoms(c, s).len()).sum());
@@ -191,6 +255,21 @@ impl Truths {
             }
         }
         self.update_derived(pool, ctx.data, &plan.wanted);
+        self.update_views();
+    }
+
+    /// Brings every row's positive and negative views up to date with its unsure atoms.
+    fn update_views(&mut self) {
+        for row in self.rows.iter_mut().filter(|r| r.is_live() && !(r.unsure.is_empty() && r.views.is_empty())) {
+            row.views.clear();
+            for (&s, unsure) in &row.unsure {
+                let atoms = row.atoms.get(s as usize).map_or(&[][..], |a| a);
+                let mut with: Vec<GroundAtom> = atoms.iter().chain(unsure.iter()).copied().collect();
+                with.sort_unstable();
+                with.dedup();
+                row.views.insert(s, with.into_boxed_slice());
+            }
+        }
     }
 
     fn plan(&self, ctx: &TruthContext<'_>, only: Option<&[CandId]>) -> Plan {
@@ -220,7 +299,9 @@ impl Truths {
         }
         self.update_native(ctx, plan, state, s);
         match (ctx.programs, &plan.programs) {
-            (Some(runner), Some((set, ids))) => self.run_programs(runner, set, ids, state, s),
+            (Some(runner), Some((set, ids))) => {
+                self.run_programs(runner, set, ids, state, s, ctx.perception.unsure_below)
+            }
             _ => {
                 for (c, cand) in ctx.pool.iter() {
                     if plan.wanted[c as usize] && matches!(cand.template, Template::Program { .. }) {
@@ -251,41 +332,18 @@ impl Truths {
         }
     }
 
-    /// Grammar primitives: decided natively, or by the assertions they would ask, answered
-    /// together (their true atoms added to the rows stored empty).
-    fn update_native(&mut self, ctx: &TruthContext<'_>, plan: &Plan, state: &State, s: usize) {
-        let mut asked: Vec<(CandId, Vec<ObjectId>, Assertion)> = Vec::new();
-        let mut found: Vec<(CandId, Vec<GroundAtom>)> = Vec::new();
-        for (c, cand) in ctx.pool.iter() {
-            let elsewhere =
-                matches!(cand.template, Template::Given | Template::Derived { .. } | Template::Program { .. });
-            if elsewhere || !(plan.wanted[c as usize] && self.rows[c as usize].lacks(s)) {
-                continue;
-            }
-            match native(c, cand, state, &mut asked) {
-                Ok(Some(atoms)) => found.push((c, atoms)),
-                Ok(None) => found.push((c, Vec::new())),
-                Err(e) => self.invalidate(c, e),
-            }
+    /// Adds `atoms` to candidate `c`'s unsure atoms in state `s`.
+    fn mark_unsure(&mut self, c: CandId, s: usize, atoms: &[GroundAtom]) {
+        let Some(row) = self.rows.get_mut(c as usize).filter(|r| r.is_live()) else { return };
+        if atoms.is_empty() {
+            return;
         }
-        let answers = self.ask(state, &asked, ctx.perception);
-        for (c, atoms) in found {
-            self.set(c, s, atoms);
-        }
-        for ((c, args, a), answer) in asked.iter().zip(answers) {
-            match answer {
-                Ok(true) => {
-                    if let Some(row) = self.rows.get_mut(*c as usize).filter(|r| r.is_live()) {
-                        let mut v = row.atoms[s].to_vec();
-                        v.push(GroundAtom::new(PredicateId(*c), args));
-                        v.sort_unstable();
-                        row.atoms[s] = v.into_boxed_slice();
-                    }
-                }
-                Ok(false) => {}
-                Err(reason) => self.invalidate(*c, Invalid::Assertion { text: a.text.clone(), reason }),
-            }
-        }
+        let slot = row.unsure.entry(s as StateIx).or_default();
+        let mut v = slot.to_vec();
+        v.extend_from_slice(atoms);
+        v.sort_unstable();
+        v.dedup();
+        *slot = v.into_boxed_slice();
     }
 
     fn set(&mut self, c: CandId, s: usize, mut atoms: Vec<GroundAtom>) {
@@ -304,63 +362,20 @@ impl Truths {
         if row.invalid.is_none() {
             row.invalid = Some(why);
             row.atoms = Vec::new();
+            row.unsure = Default::default();
+            row.views = Default::default();
         }
     }
 
-    /// Answers every assertion of one state: from the cache, then the backend in batches.
-    fn ask(&mut self, state: &State, asked: &[(CandId, Vec<ObjectId>, Assertion)], p: &Perception) -> Vec<Answer> {
-        let mut answers: Vec<Option<Answer>> = vec![None; asked.len()];
-        let fingerprint = state.fingerprint();
-        let namespace = p.backend.namespace();
-        let key = |a: &Assertion| AssertionKey {
-            namespace: namespace.clone(),
-            state: fingerprint,
-            crop: a.crop,
-            text: a.text.clone(),
-            view: a.view,
-        };
-        if let Some(cache) = &p.cache {
-            let keys: Vec<AssertionKey> = asked.iter().map(|(_, _, a)| key(a)).collect();
-            if let Ok(found) = cache.get_assertions(&keys) {
-                for (slot, hit) in answers.iter_mut().zip(found) {
-                    *slot = hit.map(|h| Ok(h.answer));
-                }
-            }
-        }
-        let misses: Vec<usize> = (0..asked.len()).filter(|&i| answers[i].is_none()).collect();
-        let history = state.history.as_deref();
-        for chunk in misses.chunks(p.max_per_request.max(1)) {
-            let assertions: Vec<Assertion> = chunk.iter().map(|&i| asked[i].2.clone()).collect();
-            let request = AssertionRequest {
-                state,
-                prev_state: history.and_then(|h| h.prev.as_deref()),
-                prev_action: history.and_then(|h| h.skills.last()).map(String::as_str),
-                image_box: vispred_perception::union(assertions.iter().map(|a| a.crop)),
-                prev_image_box: None,
-                assertions,
-            };
-            self.requests += 1;
-            let got = match p.backend.answer(&request) {
-                Ok(v) => v,
-                Err(e) => vec![Err(format!("perception backend: {e}")); chunk.len()],
-            };
-            let mut store = Vec::new();
-            for (k, &i) in chunk.iter().enumerate() {
-                let a = got.get(k).cloned().unwrap_or_else(|| Err("the backend's reply had no answer for it".into()));
-                if let Ok(b) = a {
-                    store.push((key(&asked[i].2), vispred_perception::CachedAnswer::certain(b)));
-                }
-                answers[i] = Some(a);
-            }
-            if let Some(cache) = &p.cache {
-                // A failed store loses only the shortcut next time, not the answers.
-                let _ = cache.put_assertions(&store);
-            }
-        }
-        answers.into_iter().map(|a| a.unwrap_or_else(|| Err("unanswered".into()))).collect()
-    }
-
-    fn run_programs(&mut self, runner: &ProgramRunner, set: &NspSet, ids: &[CandId], state: &State, s: usize) {
+    fn run_programs(
+        &mut self,
+        runner: &ProgramRunner,
+        set: &NspSet,
+        ids: &[CandId],
+        state: &State,
+        s: usize,
+        unsure_below: f64,
+    ) {
         if ids.iter().all(|&c| !self.rows[c as usize].lacks(s)) {
             return;
         }
@@ -371,6 +386,7 @@ impl Truths {
                         self.invalidate(ids[k], Invalid::Program(Arc::new(e.clone())));
                     }
                 }
+                let confidences = a.confidences();
                 for (k, &c) in ids.iter().enumerate() {
                     let atoms: Vec<GroundAtom> = a
                         .atoms()
@@ -379,6 +395,12 @@ impl Truths {
                         .map(|x| GroundAtom { pred: PredicateId(c), args: x.args })
                         .collect();
                     self.set(c, s, atoms);
+                    let unsure: Vec<GroundAtom> = confidences
+                        .iter()
+                        .filter(|(x, conf)| x.pred.0 == k as u32 && **conf < unsure_below)
+                        .map(|(x, _)| GroundAtom { pred: PredicateId(c), args: x.args })
+                        .collect();
+                    self.mark_unsure(c, s, &unsure);
                 }
             }
             Err(e) => {
@@ -426,8 +448,18 @@ impl Truths {
                 continue;
             }
             let state = data.state(s as StateIx);
-            let prim = AbstractState::from_atoms(self.state_atoms(&base, s as StateIx));
+            let ix = s as StateIx;
+            let prim = AbstractState::from_atoms(self.state_atoms(&base, ix));
             let full = set.evaluate(&prim, &state.objects, &state.types, pool.table());
+            // A derived atom is unsure where its value with every unsure atom it may read
+            // held differs from its value with none of them holding.
+            let bounds = (!self.state_unsure(&base, ix).is_empty()).then(|| {
+                let evaluate = |positive: bool| {
+                    let prim = AbstractState::from_atoms(self.state_bound(&base, ix, positive));
+                    set.evaluate(&prim, &state.objects, &state.types, pool.table())
+                };
+                (evaluate(true), evaluate(false))
+            });
             for &c in &live {
                 let row = &mut self.rows[c as usize];
                 let atoms: Vec<GroundAtom> = full.of_predicate(PredicateId(c)).to_vec();
@@ -435,6 +467,22 @@ impl Truths {
                     row.atoms.push(atoms.into_boxed_slice());
                 } else if row.evaluated() > s {
                     row.atoms[s] = atoms.into_boxed_slice();
+                }
+                let unsure: Vec<GroundAtom> = bounds.as_ref().map_or_else(Vec::new, |(with, without)| {
+                    let (a, b) = (with.of_predicate(PredicateId(c)), without.of_predicate(PredicateId(c)));
+                    let mut v: Vec<GroundAtom> = a
+                        .iter()
+                        .filter(|x| b.binary_search(x).is_err())
+                        .chain(b.iter().filter(|x| a.binary_search(x).is_err()))
+                        .copied()
+                        .collect();
+                    v.sort_unstable();
+                    v
+                });
+                if unsure.is_empty() {
+                    row.unsure.remove(&ix);
+                } else {
+                    row.unsure.insert(ix, unsure.into_boxed_slice());
                 }
             }
         }
@@ -480,73 +528,8 @@ fn parse_rule(pool: &Pool, c: CandId) -> Result<DerivedRule, Invalid> {
         .map_err(|e| bad(&e))
 }
 
-/// A grammar primitive's atoms in `state`, decided natively; assertions it needs answered are
-/// appended to `asked` (their atoms are added once answered) and `Ok(None)` returned.
-fn native(
-    c: CandId,
-    cand: &crate::candidate::Candidate,
-    state: &State,
-    asked: &mut Vec<(CandId, Vec<ObjectId>, Assertion)>,
-) -> Result<Option<Vec<GroundAtom>>, Invalid> {
-    let name = |o: ObjectId| state.objects.object(o).name.clone();
-    let tuples = Pool::groundings(&state.types, &state.objects, &cand.params);
-    let get = |o: ObjectId, f: &str| state.get_visible(o, f).map_err(Invalid::Feature);
-    let crop = |obs: &vispred_core::Observation, t: &[ObjectId]| {
-        crop_box(obs, t, [DEFAULT_MARGIN; 4]).map_err(|e| Invalid::Crop(e.to_string()))
-    };
-    match &cand.template {
-        Template::Relation(rel) => {
-            let obs = state.observation.as_deref().ok_or(Invalid::NoImage)?;
-            for t in tuples {
-                if t[0] == t[1] {
-                    continue;
-                }
-                let crop = crop(obs, &t)?;
-                let text = rel.phrase(&name(t[0]), &name(t[1]));
-                asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None, view: 0 }));
-            }
-            Ok(None)
-        }
-        Template::Property(prop) => {
-            let obs = state.observation.as_deref().ok_or(Invalid::NoImage)?;
-            for t in tuples {
-                let crop = crop(obs, &t)?;
-                let text = prop.phrase(&name(t[0]));
-                asked.push((c, t.clone(), Assertion { text, crop, objects: t, prev_value: None, view: 0 }));
-            }
-            Ok(None)
-        }
-        Template::Threshold { feature, above, value } => {
-            let mut out = Vec::new();
-            for t in tuples {
-                let v = get(t[0], feature)?;
-                if (*above && v > *value) || (!*above && v < *value) {
-                    out.push(GroundAtom::new(PredicateId(c), &t));
-                }
-            }
-            Ok(Some(out))
-        }
-        Template::Compare { feature, cmp } => {
-            let mut out = Vec::new();
-            for t in tuples {
-                if t[0] == t[1] && cand.params[0] == cand.params[1] {
-                    continue;
-                }
-                let (x, y) = (get(t[0], feature)?, get(t[1], feature)?);
-                let holds = match cmp {
-                    Comparison::Less => x < y,
-                    Comparison::Close(eps) => (x - y).abs() < *eps,
-                };
-                if holds {
-                    out.push(GroundAtom::new(PredicateId(c), &t));
-                }
-            }
-            Ok(Some(out))
-        }
-        // Programs run in the NSP runtime (`run_programs`); given and derived elsewhere.
-        Template::Program { .. } | Template::Given | Template::Derived { .. } => Ok(Some(Vec::new())),
-    }
-}
+#[path = "truth_native.rs"]
+mod native;
 
 #[cfg(test)]
 #[path = "truth_tests.rs"]

@@ -4,6 +4,7 @@
 
 use super::*;
 use crate::testkit::{COLOUR, Gates, IS_OPEN, Kit, LOCKED, UNLOCKED, gate, gate_records};
+use vispred_core::ObjectId;
 
 /// The gates for which `feature` is set in state `s`.
 fn gates_with(kit: &Kit, s: StateIx, feature: &str, set: bool) -> Vec<ObjectId> {
@@ -124,4 +125,83 @@ fn a_failing_ground_truth_invalidates_the_given_predicates_only() {
     assert!(matches!(why, Invalid::Given(_)));
     assert_eq!(std::error::Error::source(why).map(|e| e.to_string()), Some(why.to_string()));
     assert_eq!(args(&kit.truths, locked, 0), [gate(0)]);
+}
+
+/// Answers "robby is holding gN" yes for g0 and no for g1, sure of g1 (0.95) and not of g0
+/// (0.6).
+struct Judging;
+
+impl vispred_perception::Backend for Judging {
+    fn namespace(&self) -> String {
+        "judging".into()
+    }
+    fn describe(&self) -> String {
+        "a judge".into()
+    }
+    fn answer(
+        &self,
+        r: &vispred_perception::AssertionRequest<'_>,
+    ) -> Result<Vec<vispred_nsp::Answer>, vispred_perception::BackendError> {
+        Ok(self.answer_judged(r)?.into_iter().map(|j| j.answer).collect())
+    }
+    fn answer_judged(
+        &self,
+        r: &vispred_perception::AssertionRequest<'_>,
+    ) -> Result<Vec<vispred_perception::Judged>, vispred_perception::BackendError> {
+        Ok(r.assertions
+            .iter()
+            .map(|a| {
+                let g0 = a.text.ends_with("g0");
+                vispred_perception::Judged { answer: Ok(g0), confidence: if g0 { 0.6 } else { 0.95 } }
+            })
+            .collect())
+    }
+}
+
+/// A kit with one rendered state, `Holding` asked of the judge and its derived negation.
+fn judged_kit(unsure_below: f64) -> (Kit, CandId, CandId) {
+    let mut env = Gates::new(2);
+    let init = env.state(&[false, false], &[0.1, 0.9]);
+    env.task(init.clone(), 1);
+    let mut kit = Kit::new(env);
+    let mut seen = init.clone();
+    let b = vispred_core::BBox { left: 2, lower: 2, right: 6, upper: 6 };
+    seen.observation = Some(Arc::new(vispred_core::Observation {
+        width: 10,
+        height: 10,
+        rgb: vec![0; 300],
+        labelled: vec![0; 300],
+        mask: vec![0; 100],
+        bboxes: vec![Some(b); seen.objects.len()],
+        coverage: vec![],
+    }));
+    kit.data.add_state(&seen);
+    kit.perception = Perception { backend: Arc::new(Judging), cache: None, max_per_request: 10, unsure_below };
+    let (gate_ty, robot) = (kit.env.gate_type(), kit.pool.types().get("robot").unwrap());
+    let holding = kit.add("Holding", vec![robot, gate_ty], Template::Relation(vispred_core::Relation::Holding));
+    let rule = "(:derived (Free ?r - robot ?g - gate) (not (Holding ?r ?g)))".to_string();
+    let free = kit.add("Free", vec![robot, gate_ty], Template::Derived { rule, deps: vec![holding] });
+    kit.update();
+    (kit, holding, free)
+}
+
+#[test]
+fn an_unsure_answer_is_unknown_to_the_learner_and_so_is_what_a_rule_makes_of_it() {
+    let (kit, holding, free) = judged_kit(0.8);
+    assert!(kit.truths.is_valid(holding) && kit.truths.is_valid(free), "{:?}", kit.truths.invalid_reason(holding));
+    let robot = kit.data.state(0).objects.iter().find(|(_, o)| o.name == "robby").unwrap().0;
+    let atom = |c: CandId, g: u32| GroundAtom::new(PredicateId(c), &[robot, gate(g)]);
+    // The answers stand as given; the unsure one (g0) is also unknown, and so is its negation.
+    assert_eq!(kit.truths.atoms(holding, 0), [atom(holding, 0)]);
+    assert_eq!(kit.truths.atoms(free, 0), [atom(free, 1)]);
+    assert_eq!(kit.truths.unsure(holding, 0), [atom(holding, 0)]);
+    assert_eq!(kit.truths.unsure(free, 0), [atom(free, 0)]);
+    assert!(kit.truths.any_unsure());
+    // Where a skill ran, either may have held.
+    assert_eq!(kit.truths.positive(free, 0), [atom(free, 0), atom(free, 1)]);
+    // With no threshold every answer is sure, and the same.
+    let (sure, holding, free) = judged_kit(0.0);
+    assert!(!sure.truths.any_unsure());
+    assert_eq!(sure.truths.atoms(holding, 0), [atom(holding, 0)]);
+    assert_eq!(sure.truths.positive(free, 0), [atom(free, 1)]);
 }

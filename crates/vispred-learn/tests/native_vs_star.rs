@@ -63,7 +63,7 @@ fn compare(name: &str) {
     let types = view.types();
     let given = given_predicates(&initial_domain(&view).unwrap(), &types).unwrap();
     let backend = Arc::new(SimBackend::new(name, Arc::new(EnvJudge(sim.clone())), SimConfig::default()).unwrap());
-    let perception = Perception { backend: backend.clone(), cache: None, max_per_request: 10 };
+    let perception = Perception { backend: backend.clone(), cache: None, max_per_request: 10, unsure_below: 0.0 };
     let mut cands = vocabulary(&types, 1);
     cands.extend(from_features(&types, &data, &PrimitiveCaps::default(), 1));
     // Natively.

@@ -101,7 +101,7 @@ fn learning_never_touches_the_oracle_the_judge_or_hidden_state() {
     let view = LearnerView::new(spy);
     let judge: Arc<dyn SimEnvironment> = Arc::from(make_env("cover", &EnvConfig::new()).unwrap());
     let backend = Arc::new(SimBackend::new("cover", Arc::new(EnvJudge(judge)), SimConfig::default()).unwrap());
-    let perception = Perception { backend, cache: None, max_per_request: 10 };
+    let perception = Perception { backend, cache: None, max_per_request: 10, unsure_below: 0.0 };
     let tasks = view.tasks(Split::Train, 5, 1).unwrap();
     let cfg = InventConfig { max_iterations: 3, ..InventConfig::default() };
     let mut inv = Invention::new(&view, tasks, cfg, perception, None).unwrap();

@@ -205,20 +205,36 @@ pub fn lift_bound<'a>(init: impl IntoIterator<Item = &'a GroundAtom>, binding: &
 /// binding names distinct objects, so that is membership in the member's lifted atoms, and
 /// it costs a lookup per remaining atom instead of lifting every atom of the state.
 pub fn intersect(segments: &[Segment], members: &[(usize, Vec<ObjectId>)]) -> Vec<LAtom> {
+    let seg = |s: usize| &segments[s];
     intersect_with(
         members,
-        |s, binding| lift_bound(segments[s].init.iter(), binding),
-        |s, a| segments[s].init.binary_search(a).is_ok(),
+        |s, binding| {
+            let (init, unsure) = (&seg(s).init, &seg(s).unsure);
+            if unsure.is_empty() {
+                lift_bound(init.iter(), binding)
+            } else {
+                let mut either: Vec<GroundAtom> = init.iter().chain(unsure).copied().collect();
+                either.sort_unstable();
+                either.dedup();
+                lift_bound(either.iter(), binding)
+            }
+        },
+        |s, a| seg(s).init.binary_search(a).is_ok() || seg(s).unsure.binary_search(a).is_ok(),
+        |s, a| seg(s).unsure.binary_search(a).is_err(),
     )
 }
 
 /// [`intersect`] over segments known only through `lift_first` (a segment's lifted initial
-/// atoms under a binding, sorted and distinct) and `holds` (whether a ground atom is among a
-/// segment's initial atoms): scoring answers both from each predicate's own truths.
+/// atoms under a binding, sorted and distinct), `holds` (whether a ground atom is among a
+/// segment's initial atoms) and `sure` (whether perception was sure of it there): scoring
+/// answers them from each predicate's own truths. An atom is kept when it holds (or is
+/// unknown) before every member and some member saw it hold surely: an atom perception was
+/// never sure of is no evidence of a precondition.
 pub fn intersect_with(
     members: &[(usize, Vec<ObjectId>)],
     lift_first: impl FnOnce(usize, &[ObjectId]) -> Vec<LAtom>,
     holds: impl Fn(usize, &GroundAtom) -> bool,
+    sure: impl Fn(usize, &GroundAtom) -> bool,
 ) -> Vec<LAtom> {
     let Some(((first, binding), rest)) = members.split_first() else { return Vec::new() };
     let mut pre = lift_first(*first, binding);
@@ -228,6 +244,7 @@ pub fn intersect_with(
         }
         pre.retain(|a| holds(*s, &a.ground(binding)));
     }
+    pre.retain(|a| members.iter().any(|(s, binding)| sure(*s, &a.ground(binding))));
     pre
 }
 
@@ -299,6 +316,7 @@ mod tests {
             add,
             del,
             state: 0,
+            unsure: Vec::new(),
         }
     }
 
@@ -352,6 +370,32 @@ mod tests {
         let b = seg("Mix", &[0], vec![], vec![atom(3, &[9, 6]), atom(3, &[7, 8])], vec![]);
         let cl = cluster_and_intersect(&[a, b], &|_, _| TypeId(1));
         assert_eq!(cl.len(), 1, "{cl:?}");
+    }
+
+    /// An atom perception was unsure of before a member does not rule a precondition out,
+    /// and one it was sure of before no member is not one.
+    #[test]
+    fn unsure_atoms_neither_rule_out_nor_make_a_precondition() {
+        let with_unsure = |mut s: Segment, unsure: Vec<GroundAtom>| {
+            s.unsure = unsure;
+            s.unsure.sort();
+            s
+        };
+        // Light(?b) = 4 held before both Picks, but the second answer was an unsure "no";
+        // Seen(?b) = 5 only ever unsure ("yes" in the first, "no" in the second).
+        let a = with_unsure(
+            seg("Pick", &[0, 1], vec![atom(4, &[1]), atom(5, &[1])], vec![atom(1, &[1])], vec![]),
+            vec![atom(5, &[1])],
+        );
+        let b =
+            with_unsure(seg("Pick", &[0, 2], vec![], vec![atom(1, &[2])], vec![]), vec![atom(4, &[2]), atom(5, &[2])]);
+        let cl = cluster_and_intersect(&[a.clone(), b.clone()], &|_, _| TypeId(1));
+        assert_eq!(cl.len(), 1);
+        assert_eq!(cl[0].hla.pre, [LAtom { pred: PredicateId(4), args: vec![1].into() }]);
+        // Sure of both, the "no" rules Light out.
+        let sure = |s: Segment| with_unsure(s, Vec::new());
+        let cl = cluster_and_intersect(&[sure(a), sure(b)], &|_, _| TypeId(1));
+        assert!(cl[0].hla.pre.is_empty(), "{:?}", cl[0].hla.pre);
     }
 
     /// Equal lifted effects of different skills are different clusters; clusters come in the

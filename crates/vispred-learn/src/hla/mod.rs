@@ -413,6 +413,10 @@ pub struct Segment {
     pub del: Vec<GroundAtom>,
     /// The dataset state before the skill (for negatives and reports).
     pub state: u32,
+    /// The atoms perception was unsure of before the skill, true or not in `init` (sorted;
+    /// empty when every answer was sure): intersection does not let them rule out a
+    /// precondition (docs/design.md §5.2).
+    pub unsure: Vec<GroundAtom>,
 }
 
 #[cfg(test)]
@@ -449,6 +453,7 @@ mod tests {
             add,
             del,
             state: 0,
+            unsure: Vec::new(),
         }
     }
 

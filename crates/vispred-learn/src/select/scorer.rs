@@ -238,11 +238,12 @@ impl<'a> Scorer<'a> {
         if let Some(v) = self.atom_classes.borrow().get(&c) {
             return v.clone();
         }
-        let mut index: FxHashMap<&[GroundAtom], u32> = FxHashMap::default();
+        // States alike in what the candidate says and in what it is unsure of.
+        let mut index: FxHashMap<(&[GroundAtom], &[GroundAtom]), u32> = FxHashMap::default();
         let v: Vec<u32> = (0..self.data.num_states() as StateIx)
             .map(|s| {
                 let n = index.len() as u32;
-                *index.entry(self.truths.atoms(c, s)).or_insert(n)
+                *index.entry((self.truths.atoms(c, s), self.truths.unsure(c, s))).or_insert(n)
             })
             .collect();
         let v = Rc::new(v);
@@ -283,7 +284,15 @@ impl<'a> Scorer<'a> {
             let (mut add, mut del) = (Vec::new(), Vec::new());
             for (c, of_c) in &primitive {
                 if of_c[*b as usize] != of_c[*a as usize] {
+                    let (n_add, n_del) = (add.len(), del.len());
                     diff_sorted(self.truths.atoms(*c, *b), self.truths.atoms(*c, *a), &mut add, &mut del);
+                    // An atom unsure before or after is not known to have changed.
+                    let (ub, ua) = (self.truths.unsure(*c, *b), self.truths.unsure(*c, *a));
+                    if !(ub.is_empty() && ua.is_empty()) {
+                        let known = |x: &GroundAtom| ub.binary_search(x).is_err() && ua.binary_search(x).is_err();
+                        retain_from(&mut add, n_add, known);
+                        retain_from(&mut del, n_del, known);
+                    }
                 }
             }
             let key = LiftKey { skill: *k, add, del };
@@ -303,8 +312,9 @@ impl<'a> Scorer<'a> {
         for c in &mut clusters {
             c.hla.pre = intersect_with(
                 &c.members,
-                |i, binding| lift_bound(set.iter().flat_map(|&p| self.truths.atoms(p, segs[i].0)), binding),
-                |i, a| self.truths.atoms(a.pred.0, segs[i].0).binary_search(a).is_ok(),
+                |i, binding| lift_bound(set.iter().flat_map(|&p| self.truths.positive(p, segs[i].0)), binding),
+                |i, a| self.truths.positive(a.pred.0, segs[i].0).binary_search(a).is_ok(),
+                |i, a| self.truths.unsure(a.pred.0, segs[i].0).binary_search(a).is_err(),
             );
         }
         clusters.into_iter().map(|c| c.hla).collect()
@@ -500,4 +510,16 @@ fn distinct(args: &[u16]) -> usize {
     v.sort_unstable();
     v.dedup();
     v.len()
+}
+
+/// Keeps the items of `v` from `from` on that `keep` accepts (those before stay).
+fn retain_from(v: &mut Vec<GroundAtom>, from: usize, keep: impl Fn(&GroundAtom) -> bool) {
+    let mut k = from;
+    for i in from..v.len() {
+        if keep(&v[i]) {
+            v.swap(k, i);
+            k += 1;
+        }
+    }
+    v.truncate(k);
 }

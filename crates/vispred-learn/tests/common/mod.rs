@@ -182,7 +182,12 @@ impl vispred_perception::Backend for NoPerception {
 }
 
 pub fn perception() -> vispred_learn::truth::Perception {
-    vispred_learn::truth::Perception { backend: Arc::new(NoPerception), cache: None, max_per_request: 10 }
+    vispred_learn::truth::Perception {
+        backend: Arc::new(NoPerception),
+        cache: None,
+        max_per_request: 10,
+        unsure_below: 0.0,
+    }
 }
 
 /// The model's atoms of state `s` over the given predicates (what exploration plans from).

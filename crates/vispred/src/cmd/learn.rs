@@ -122,8 +122,14 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         return run_oracle(args, &sim, env, &out_dir, backend, &run, t0);
     }
     let vlm = vlm_proposer(args, &run, env, &backend)?;
-    let perception =
-        Perception { backend: backend.clone(), cache: None, max_per_request: args.perception.max_per_request as usize };
+    // The learner counts an answer as unknown below the same confidence at which the closed
+    // loop asks it again (docs/design.md §5.2).
+    let perception = Perception {
+        backend: backend.clone(),
+        cache: None,
+        max_per_request: args.perception.max_per_request as usize,
+        unsure_below: run.exec.reask.below,
+    };
     let mut inv = Invention::new(env, train, cfg, perception, vlm.as_ref().map(|(_, r)| r)).map_err(Exit::error)?;
     if let Some((client, _)) = &vlm {
         inv = inv.with_vlm(client.as_ref());

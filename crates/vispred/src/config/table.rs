@@ -244,9 +244,9 @@ pub const KEYS: &[Key] = &[
     key(
         "perception.reask_below",
         Kind::Num(0.0, 1.0),
-        "closed loop: an answer less confident than this is asked again from a wider view, and one that \
-         stays below it is unsure (the robot keeps what its model predicts); answers without a confidence \
-         are sure",
+        "an answer less confident than this is unsure: learning counts it as unknown (no effect, no veto \
+         of a precondition); the closed loop asks it again from a wider view, and one that stays below it \
+         keeps what the model predicts; answers without a confidence are sure",
         at!(f64, exec.reask.below),
     ),
     key(
