@@ -100,6 +100,52 @@ impl Loop<'_> {
         self.doubt(episode, seen, &sure, &watch.groundings(self.domain, objects), out)
     }
 
+    /// After `failed`'s skill failed and its preconditions were doubted: if the view `seen`
+    /// still has them hold, it is wrong somewhere they read. The least sure of those atoms
+    /// whose other value makes the step inapplicable is assumed the other way round (each
+    /// assumption once an episode, as at a dead end); sure atoms are never assumed away, so
+    /// a skill that fails for a reason the model does not know leaves the view as it is.
+    pub(super) fn explain_failure(
+        &mut self,
+        episode: &Episode<'_>,
+        seen: AbstractState,
+        failed: &GroundAction,
+    ) -> AbstractState {
+        if self.cfg.reask.max == 0 {
+            return seen;
+        }
+        let state = episode.state();
+        let problem = problem_over("task", self.domain, &state.objects, &seen, &self.goal);
+        let applies = |view: &AbstractState| successor(self.domain, &problem, view, &plan_step(failed)).is_ok();
+        let view = primitive(self.domain, &seen);
+        if !applies(&view) {
+            return seen;
+        }
+        let watch = Watch::before(self.domain, &state.objects, (&self.domain.hlas[failed.hla], &failed.args));
+        let mut doubtful: Vec<(GroundAtom, f64)> = watch
+            .groundings(self.domain, &state.objects)
+            .into_iter()
+            .filter_map(|a| self.doubts.get(&a).map(|c| (a, *c)))
+            .filter(|(_, c)| *c < 1.0)
+            .collect();
+        doubtful.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.cmp(&y.0)));
+        for (a, _) in doubtful {
+            if self.assumed.contains(&vec![a]) {
+                continue;
+            }
+            let mut flipped = view.clone();
+            if !flipped.remove(&a) {
+                flipped.insert(a);
+            }
+            if !applies(&flipped) {
+                tracing::debug!(assumed = ?a, "closed loop: a failure explained by an unsure atom the other way round");
+                self.assumed.insert(vec![a]);
+                return self.complete(state, flipped);
+            }
+        }
+        seen
+    }
+
     /// After a plan that ran (or was empty) without reaching the goal: the goal's atoms in
     /// `seen` are doubtful.
     pub(super) fn doubt_goal(

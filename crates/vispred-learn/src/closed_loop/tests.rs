@@ -360,3 +360,57 @@ fn a_look_overrules_what_the_model_predicts_only_when_every_view_agrees() {
     let gullible = run_task(&env, &t, &domain, &Squint::new(&domain, locked0, true), &once);
     assert!(gullible.mismatches > 0, "{gullible:?}");
 }
+
+/// Sees everything right but `atom`, which no look and no other view sees, saying so with
+/// confidence `confidence`: a misjudgement no other view undoes.
+struct Stubborn<'d> {
+    eyes: Features<'d>,
+    atom: GroundAtom,
+    confidence: f64,
+}
+
+impl Stubborn<'_> {
+    fn view(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let all = self.eyes.abstract_state(state)?;
+        let mut atoms =
+            AbstractState::from_atoms(all.iter().filter(|a| wanted.is_none_or(|w| w.contains(a))).copied().collect());
+        atoms.remove(&self.atom);
+        let confidences = [(self.atom, self.confidence)].into_iter().collect();
+        Ok(View { atoms, confidences, ..View::default() })
+    }
+}
+
+impl Abstractor for Stubborn<'_> {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
+        self.eyes.abstract_state(state)
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        self.view(state, wanted)
+    }
+
+    fn reask(&self, state: &State, atoms: &[GroundAtom], _view: u32) -> Result<View, LearnError> {
+        Ok(View { reasks: atoms.len() as u64, ..self.view(state, Some(atoms))? })
+    }
+}
+
+#[test]
+fn a_failure_no_view_explains_is_put_down_to_the_least_sure_atom_it_read() {
+    let env = Gates::new(1);
+    let t = task(&env, &[true], &[0]);
+    let domain = model(RIGHT);
+    let locked = GroundAtom::new(domain.predicates.get("Locked").unwrap(), &[gate(0)]);
+    // Every view misses the lock, at 0.9: Open fails, the views still say it could not
+    // have, so the robot takes the lock as there after all, unlocks and opens.
+    let eyes = Stubborn { eyes: Features::new(&domain, None), atom: locked, confidence: 0.9 };
+    let out = run_task(&env, &t, &domain, &eyes, &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts[0].skills, ["Open(robby:robot, g0:gate)"]);
+    assert_eq!(out.attempts[1].skills, ["Unlock(robby:robot, g0:gate)", "Open(robby:robot, g0:gate)"]);
+    // An answer perception was sure of is not put down to a failure: the robot gets there
+    // only through a dead end (no plan once Open is ruled out), which looks again first.
+    let sure = Stubborn { eyes: Features::new(&domain, None), atom: locked, confidence: 1.0 };
+    let slow = run_task(&env, &t, &domain, &sure, &reasking());
+    assert!(slow.solved, "{slow:?}");
+    assert!(slow.reasks > out.reasks, "{} <= {}", slow.reasks, out.reasks);
+}
