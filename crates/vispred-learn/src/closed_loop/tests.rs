@@ -408,7 +408,8 @@ fn a_failure_no_view_explains_is_put_down_to_the_least_sure_atom_it_read() {
     assert_eq!(out.attempts[0].skills, ["Open(robby:robot, g0:gate)"]);
     assert_eq!(out.attempts[1].skills, ["Unlock(robby:robot, g0:gate)", "Open(robby:robot, g0:gate)"]);
     // An answer perception was sure of is not put down to a failure: the robot gets there
-    // only through a dead end (no plan once Open is ruled out), which looks again first.
+    // only through a dead end (no plan once Open is ruled out), which looks again first
+    // (and, as this abstractor lists its sure answer among its confidences, assumes it).
     let sure = Stubborn { eyes: Features::new(&domain, None), atom: locked, confidence: 1.0 };
     let slow = run_task(&env, &t, &domain, &sure, &reasking());
     assert!(slow.solved, "{slow:?}");
