@@ -388,6 +388,12 @@ impl Truths {
                 }
                 let confidences = a.confidences();
                 for (k, &c) in ids.iter().enumerate() {
+                    // Only a row whose next state is this one takes its atoms (`set`); the
+                    // others keep what they have.
+                    let row = &self.rows[c as usize];
+                    if !(row.is_live() && row.evaluated() == s) {
+                        continue;
+                    }
                     let atoms: Vec<GroundAtom> = a
                         .atoms()
                         .iter()
@@ -397,7 +403,7 @@ impl Truths {
                     self.set(c, s, atoms);
                     let unsure: Vec<GroundAtom> = confidences
                         .iter()
-                        .filter(|(x, conf)| x.pred.0 == k as u32 && **conf < unsure_below)
+                        .filter(|(x, conf)| x.pred.0 == k as u32 && native::sane(**conf) < unsure_below)
                         .map(|(x, _)| GroundAtom { pred: PredicateId(c), args: x.args })
                         .collect();
                     self.mark_unsure(c, s, &unsure);
@@ -452,7 +458,8 @@ impl Truths {
             let prim = AbstractState::from_atoms(self.state_atoms(&base, ix));
             let full = set.evaluate(&prim, &state.objects, &state.types, pool.table());
             // A derived atom is unsure where its value with every unsure atom it may read
-            // held differs from its value with none of them holding.
+            // held, with none of them holding, and with them as answered do not all agree
+            // (a rule with negation or a count may differ from both bounds alone).
             let bounds = (!self.state_unsure(&base, ix).is_empty()).then(|| {
                 let evaluate = |positive: bool| {
                     let prim = AbstractState::from_atoms(self.state_bound(&base, ix, positive));
@@ -469,14 +476,16 @@ impl Truths {
                     row.atoms[s] = atoms.into_boxed_slice();
                 }
                 let unsure: Vec<GroundAtom> = bounds.as_ref().map_or_else(Vec::new, |(with, without)| {
-                    let (a, b) = (with.of_predicate(PredicateId(c)), without.of_predicate(PredicateId(c)));
-                    let mut v: Vec<GroundAtom> = a
+                    let p = PredicateId(c);
+                    let views = [full.of_predicate(p), with.of_predicate(p), without.of_predicate(p)];
+                    let mut v: Vec<GroundAtom> = views
                         .iter()
-                        .filter(|x| b.binary_search(x).is_err())
-                        .chain(b.iter().filter(|x| a.binary_search(x).is_err()))
+                        .flat_map(|view| view.iter())
+                        .filter(|x| !views.iter().all(|other| other.binary_search(x).is_ok()))
                         .copied()
                         .collect();
                     v.sort_unstable();
+                    v.dedup();
                     v
                 });
                 if unsure.is_empty() {

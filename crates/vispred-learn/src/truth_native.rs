@@ -113,7 +113,7 @@ impl Truths {
 
 /// A backend's confidence as the learner keeps it: in [0, 1], and a NaN (no number at all)
 /// as unsure as can be.
-fn sane(confidence: f64) -> f64 {
+pub(super) fn sane(confidence: f64) -> f64 {
     if confidence.is_nan() { 0.0 } else { confidence.clamp(0.0, 1.0) }
 }
 

@@ -181,6 +181,10 @@ fn judged_kit(unsure_below: f64) -> (Kit, CandId, CandId) {
     let holding = kit.add("Holding", vec![robot, gate_ty], Template::Relation(vispred_core::Relation::Holding));
     let rule = "(:derived (Free ?r - robot ?g - gate) (not (Holding ?r ?g)))".to_string();
     let free = kit.add("Free", vec![robot, gate_ty], Template::Derived { rule, deps: vec![holding] });
+    // Not monotone: with both answers unsure, its value as answered differs from both bounds.
+    let rule =
+        "(:derived (Other ?r - robot ?g - gate) (and (not (Holding ?r ?g)) (exists (?h - gate) (Holding ?r ?h))))";
+    kit.add("Other", vec![robot, gate_ty], Template::Derived { rule: rule.into(), deps: vec![holding] });
     kit.update();
     (kit, holding, free)
 }
@@ -199,6 +203,12 @@ fn an_unsure_answer_is_unknown_to_the_learner_and_so_is_what_a_rule_makes_of_it(
     assert!(kit.truths.any_unsure());
     // Where a skill ran, either may have held.
     assert_eq!(kit.truths.positive(free, 0), [atom(free, 0), atom(free, 1)]);
+    // Both answers unsure: Other(g1) holds as answered, and with both or neither held it
+    // does not; unknown all the same.
+    let (both, holding, _) = judged_kit(0.99);
+    let other = holding + 2;
+    assert_eq!(both.truths.atoms(other, 0), [atom(other, 1)]);
+    assert_eq!(both.truths.unsure(other, 0), [atom(other, 1)]);
     // With no threshold every answer is sure, and the same.
     let (sure, holding, free) = judged_kit(0.0);
     assert!(!sure.truths.any_unsure());

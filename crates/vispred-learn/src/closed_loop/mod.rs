@@ -389,6 +389,8 @@ impl Loop<'_> {
                     // have been the misperception that made the step look possible).
                     *seen = self.look_all(episode, Some(&belief), out)?;
                     *seen = self.doubt_step(episode, seen, action, out)?;
+                    // Forbidden from the view as perceived too: a later look may give it again.
+                    self.forbidden.insert(key(seen, action));
                     *seen = self.explain_failure(episode, std::mem::take(seen), action);
                     self.forbidden.insert(key(seen, action));
                     return Ok(Next::Replan);

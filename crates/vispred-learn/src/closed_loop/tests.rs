@@ -361,6 +361,96 @@ fn a_look_overrules_what_the_model_predicts_only_when_every_view_agrees() {
     assert!(gullible.mismatches > 0, "{gullible:?}");
 }
 
+#[test]
+fn a_goal_the_robot_sees_but_does_not_reach_is_doubted_and_looked_at_again() {
+    let env = Gates::new(1);
+    let t = task(&env, &[false], &[0]);
+    let domain = model(RIGHT);
+    let open0 = GroundAtom::new(domain.predicates.get("IsOpen").unwrap(), &[gate(0)]);
+    // The first look sees the closed gate open: nothing to do, says the model; the task is not
+    // done, so the goal's atoms are asked again from other views, which see it closed.
+    let out = run_task(&env, &t, &domain, &Squint::new(&domain, open0, false), &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts.len(), 2);
+    assert!(out.attempts[0].skills.is_empty());
+    assert_eq!(out.attempts[1].skills, ["Open(robby:robot, g0:gate)"]);
+}
+
+/// A model without Unlock: a locked gate cannot be opened.
+const NO_KEY: &str = "(define (domain gates)
+  (:requirements :strips :typing :negative-preconditions)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate) (Locked ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate)
+    :precondition (and (not (Locked ?g)) (not (IsOpen ?g))) :effect (and (IsOpen ?g))))";
+
+/// Always sees gate 0 locked, from every view, and is never sure of it.
+struct SeesLocked<'d> {
+    eyes: Features<'d>,
+    locked: GroundAtom,
+}
+
+impl Abstractor for SeesLocked<'_> {
+    fn abstract_state(&self, state: &State) -> Result<AbstractState, LearnError> {
+        self.eyes.abstract_state(state)
+    }
+
+    fn look(&self, state: &State, wanted: Option<&[GroundAtom]>) -> Result<View, LearnError> {
+        let all = self.eyes.abstract_state(state)?;
+        let mut atoms: AbstractState =
+            AbstractState::from_atoms(all.iter().filter(|a| wanted.is_none_or(|w| w.contains(a))).copied().collect());
+        atoms.insert(self.locked);
+        Ok(View { atoms, confidences: [(self.locked, 0.6)].into_iter().collect(), ..View::default() })
+    }
+
+    fn reask(&self, state: &State, atoms: &[GroundAtom], _view: u32) -> Result<View, LearnError> {
+        self.look(state, Some(atoms))
+    }
+}
+
+#[test]
+fn a_dead_end_plans_on_an_unsure_atom_the_other_way_round_once() {
+    let env = Gates::new(1);
+    let domain = model(NO_KEY);
+    let locked = GroundAtom::new(domain.predicates.get("Locked").unwrap(), &[gate(0)]);
+    let eyes = || SeesLocked { eyes: Features::new(&domain, None), locked };
+    // The gate is not locked: assuming so, the robot opens it.
+    let open = task(&env, &[false], &[0]);
+    let out = run_task(&env, &open, &domain, &eyes(), &reasking());
+    assert!(out.solved, "{out:?}");
+    assert_eq!(out.attempts.last().unwrap().skills, ["Open(robby:robot, g0:gate)"]);
+    // It is locked: the assumption fails once, and the task ends proved impossible from what
+    // the robot sees, without trying the same assumption again.
+    let shut = task(&env, &[true], &[0]);
+    let out = run_task(&env, &shut, &domain, &eyes(), &reasking());
+    assert!(!out.solved && out.proved_unreachable, "{out:?}");
+    assert_eq!(out.skills_executed, 1, "{out:?}");
+}
+
+/// A model that believes opening one gate opens another (and may open an open gate).
+const CROSSED: &str = "(define (domain gates)
+  (:requirements :strips :typing)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Crossed :parameters (?r - robot ?g - gate ?h - gate) :precondition () :effect (and (IsOpen ?h)))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate) :precondition () :effect (and (IsOpen ?g))))";
+
+#[test]
+fn a_plan_that_ran_and_missed_the_goal_is_not_run_again() {
+    let env = Gates::new(2);
+    let t = task(&env, &[false, false], &[1]);
+    let domain = model(CROSSED);
+    let out = run(&env, &t, &domain, None);
+    assert!(out.solved, "{out:?}");
+    let plans: Vec<&Vec<String>> = out.attempts.iter().map(|a| &a.skills).collect();
+    for (i, p) in plans.iter().enumerate() {
+        assert!(!plans[..i].contains(p) || p.is_empty(), "plan {i} ran before: {plans:?}");
+    }
+}
+
 /// Sees everything right but `atom`, which no look and no other view sees, saying so with
 /// confidence `confidence`: a misjudgement no other view undoes.
 struct Stubborn<'d> {
