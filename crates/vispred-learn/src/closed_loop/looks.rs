@@ -8,7 +8,7 @@ use vispred_core::{AbstractState, Episode, GroundAtom, PredicateKind, State};
 use vispred_plan::task::GroundAction;
 use vispred_plan::validate::successor;
 
-use super::{Loop, plan_step};
+use super::{Loop, flipped, plan_step};
 use crate::error::LearnError;
 use crate::execute::{TaskOutcome, View};
 use crate::problem::problem_over;
@@ -133,14 +133,11 @@ impl Loop<'_> {
             if self.assumed.contains(&vec![a]) {
                 continue;
             }
-            let mut flipped = view.clone();
-            if !flipped.remove(&a) {
-                flipped.insert(a);
-            }
-            if !applies(&flipped) {
+            let other = flipped(&view, &[a]);
+            if !applies(&other) {
                 tracing::debug!(assumed = ?a, "closed loop: a failure explained by an unsure atom the other way round");
                 self.assumed.insert(vec![a]);
-                return self.complete(state, flipped);
+                return self.complete(state, other);
             }
         }
         seen

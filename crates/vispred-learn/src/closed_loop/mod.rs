@@ -174,12 +174,7 @@ impl Loop<'_> {
             if self.assumed.contains(&flip) {
                 continue;
             }
-            let mut view = primitive(self.domain, seen);
-            for a in &flip {
-                if !view.remove(a) {
-                    view.insert(*a);
-                }
-            }
+            let view = flipped(&primitive(self.domain, seen), &flip);
             let state = episode.state();
             let view = self.complete(state, view);
             if let Some(found) = self.plan_from(episode, &view, out)? {
@@ -472,6 +467,17 @@ fn ground(space: &Space, plan: &Plan) -> Vec<(usize, Vec<ObjectId>)> {
         .iter()
         .map(|&a| (space.task.actions[a as usize].hla, space.task.actions[a as usize].args.clone()))
         .collect()
+}
+
+/// `view` with each of `atoms` the other way round: what the robot assumes when it doubts them.
+fn flipped(view: &AbstractState, atoms: &[GroundAtom]) -> AbstractState {
+    let mut out = view.clone();
+    for a in atoms {
+        if !out.remove(a) {
+            out.insert(*a);
+        }
+    }
+    out
 }
 
 fn key(seen: &AbstractState, action: &GroundAction) -> Forbidden {
