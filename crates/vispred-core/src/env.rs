@@ -101,6 +101,10 @@ pub enum EnvError {
     SkillCap { cap: usize },
     #[error("{0}")]
     Render(String),
+    /// An environment in another process failed or broke its protocol (docs/env-protocol.md):
+    /// not a skill's failure but the run's end.
+    #[error("{0}")]
+    Process(String),
 }
 
 /// One setting an environment accepts (`--set KEY=VALUE`), with its current value.

@@ -172,6 +172,13 @@ impl EnvConfig {
         Ok(c)
     }
 
+    /// These settings but `key`.
+    pub fn without(&self, key: &str) -> EnvConfig {
+        let mut out = self.clone();
+        out.settings.remove(key);
+        out
+    }
+
     pub fn get(&self, key: &str) -> Option<&Value> {
         self.settings.get(key)
     }

@@ -85,9 +85,24 @@ pub enum EnvsCommand {
     /// Types, features (hidden ones in brackets), skills and settings of one environment.
     Describe {
         /// The environment (`vispred envs list` lists them).
+        #[arg(value_parser = parse_env, required_unless_present = "env_cmd", conflicts_with = "env_cmd")]
+        env: Option<String>,
+        /// An external environment instead: the command that starts it (docs/env-protocol.md).
+        #[arg(long, value_name = "CMD")]
+        env_cmd: Option<String>,
+        /// Environment settings, e.g. `--set env.test_objects=[10,12]`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Serve a built-in environment over the environment protocol (docs/env-protocol.md) on
+    /// stdin and stdout, until stdin ends: the protocol's reference implementation, e.g.
+    /// `vispred learn --env-cmd "vispred envs serve cover"`.
+    Serve {
+        /// The environment (`vispred envs list` lists them).
         #[arg(value_parser = parse_env)]
         env: String,
-        /// Environment settings, e.g. `--set env.test_objects=[10,12]`.
+        /// Environment settings, e.g. `--set env.test_objects=[10,12]` (the client's
+        /// `describe` settings apply over them).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
@@ -308,8 +323,14 @@ pub enum VlmCommand {
 #[derive(Args, Debug, Clone)]
 pub struct LearnArgs {
     /// The environment (`vispred envs list` lists them).
-    #[arg(long, value_parser = parse_env)]
+    #[arg(long, value_parser = parse_env_or_empty, required_unless_present = "env_cmd", conflicts_with = "env_cmd", default_value = "")]
     pub env: String,
+    /// An external environment instead: the command that starts it, e.g. `--env-cmd
+    /// "python3 -m vispred_env.examples.jars"` (docs/env-protocol.md). It runs in the run
+    /// directory; its stderr is kept there as env-stderr.log; `--set env.KEY=VALUE` settings go
+    /// to it, `env.timeout_s` (default 60, 0: none) limits each call.
+    #[arg(long, value_name = "CMD")]
+    pub env_cmd: Option<String>,
     /// ours (the paper's approach), sym-pred (feature-only candidates: no perception
     /// assertions, no derived predicates), ablate-op (intersection preconditions as the final
     /// HLA learner), no-invent (explore with the initial model, learn nothing), oracle (the
@@ -469,6 +490,11 @@ fn parse_env(s: &str) -> Result<String, String> {
             Err(format!("unknown environment `{s}`{hint} (one of {})", vispred_sim::ENV_NAMES.join(", ")))
         }
     }
+}
+
+/// `--env` where `--env-cmd` may stand instead (the empty default: none given).
+fn parse_env_or_empty(s: &str) -> Result<String, String> {
+    if s.is_empty() { Ok(String::new()) } else { parse_env(s) }
 }
 
 /// `--num-tasks`: a count in the range `experiment.num_tasks` documents.

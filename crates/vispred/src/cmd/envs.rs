@@ -26,11 +26,17 @@ pub fn run(cmd: &EnvsCommand) -> Result<u8, Exit> {
             );
             Ok(0)
         }
-        EnvsCommand::Describe { env, set } => {
+        EnvsCommand::Describe { env, env_cmd, set } => {
             let (config, _) = settings(set)?;
-            let e = make_env(env, &config)?;
-            print!("{}", vispred_sim::describe_text(e.as_ref()));
+            let world =
+                super::world::World::open(env.as_deref().unwrap_or_default(), env_cmd.as_deref(), &config, None)?;
+            print!("{}", vispred_sim::describe_text(world.env()));
+            world.check()?;
             Ok(0)
+        }
+        EnvsCommand::Serve { env, set } => {
+            let (config, _) = settings(set)?;
+            super::world::serve(env, &config)
         }
     }
 }

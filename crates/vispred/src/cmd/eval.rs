@@ -121,7 +121,13 @@ impl<'a> Eval<'a> {
         let args = self.args;
         let dir = args.model.clone().expect("`model` is the approach only with --model");
         let cache = setup::open_cache()?;
-        let (backend, client) = setup::backend(&args.perception, self.run, self.sim, args.seed, &cache)?;
+        let (backend, client) = setup::backend(
+            &args.perception,
+            self.run,
+            (self.sim.name(), &setup::sim_judge(self.sim)),
+            args.seed,
+            &cache,
+        )?;
         write_model(self.out_dir, &model.domain, &model.programs)?;
         let report = evaluate_model(
             self.env,
@@ -189,7 +195,13 @@ impl<'a> Eval<'a> {
         }
         let sources = oracle_programs(self.sim.as_ref())?;
         let cache = setup::open_cache()?;
-        let (backend, client) = setup::backend(&args.perception, self.run, self.sim, args.seed, &cache)?;
+        let (backend, client) = setup::backend(
+            &args.perception,
+            self.run,
+            (self.sim.name(), &setup::sim_judge(self.sim)),
+            args.seed,
+            &cache,
+        )?;
         let programs = setup::load_programs(self.env, &sources)?;
         // The oracle's programs are hand-written and trusted: they run in process.
         let max = args.perception.max_per_request as usize;

@@ -55,7 +55,7 @@ pub fn export_problems(
 /// Per task, whether it has a solution at all (decided by the oracle model on the truth).
 pub fn solvable_flags(sim: &dyn SimEnvironment, tasks: &[Task]) -> Result<Vec<bool>, Exit> {
     let oracle = model(sim, "oracle")?;
-    Ok(tasks.iter().map(|t| solvable(sim, &oracle, t)).collect())
+    Ok(tasks.iter().map(|t| solvable_with(sim, &oracle, t)).collect())
 }
 
 /// The results table (header and one row). Each column says what it averages over: the
@@ -132,7 +132,7 @@ impl vispred_core::Classifier for Revealed<'_> {
 
 /// Whether a task has a solution at all: the oracle model on the true state does not prove
 /// its goal unreachable (Cover Heavy's tasks naming a heavy block have none).
-fn solvable(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
+pub fn solvable_with(env: &dyn SimEnvironment, oracle: &Domain, task: &Task) -> bool {
     let Ok(classifier) = TruthClassifier::new(env.name(), env.ground_truth(), &oracle.predicates, &oracle.types) else {
         return true;
     };

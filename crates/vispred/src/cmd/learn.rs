@@ -17,13 +17,13 @@ use vispred_learn::trace::TraceEvent;
 use vispred_learn::truth::Perception;
 use vispred_perception::vlm::VlmClient;
 use vispred_perception::{Backend, Perceiver};
-use vispred_sim::{LearnerView, SimEnvironment};
 
-use super::evaluate::{evaluate_model, solvable_flags, summary_line};
+use super::evaluate::{evaluate_model, summary_line};
 use super::learn_out::{write_curve, write_transcript};
 use super::run_dir::{Reuse, RunFacts, Used, make_run_dir};
 use super::setup;
 use super::trace::TraceWriter;
+use super::world::World;
 use crate::cli::LearnArgs;
 use crate::config::{Loaded, Settings};
 use crate::exit::Exit;
@@ -95,21 +95,50 @@ fn iteration_row(it: &Iteration, this_s: f64) -> String {
 
 pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
     let t0 = Instant::now();
-    let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
-    let args = &with_config(args, &loaded)?;
-    let (env_config, run) = (loaded.env.clone(), loaded.settings.clone());
-    let sim: Arc<dyn SimEnvironment> = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
-    let view = LearnerView::new(sim.clone());
-    let env: &dyn Environment = &view;
-    let out_dir = open_run_dir(args, &loaded, sim.as_ref())?;
+    let (args, loaded, world, out_dir) = open_world(args)?;
+    let args = &args;
     if args.approach == "maple" {
+        world.sim("learn --approach maple")?;
         return super::maple::learn(args, &loaded, &out_dir, t0);
     }
+    let outcome = learn_in(args, &loaded, &world, &out_dir, t0);
+    // A fault of an external environment is the run's error, whatever it made of it.
+    world.check()?;
+    outcome
+}
+
+/// The world of `--env` or `--env-cmd`, the run's settings over its defaults, and the run
+/// directory (made, its `config.toml` written). An external world is asked its name first,
+/// from a process of its own, since the run directory is named after it and is where the
+/// world's process then runs.
+fn open_world(args: &LearnArgs) -> Result<(LearnArgs, Loaded, World, PathBuf), Exit> {
+    let mut args = args.clone();
+    let Some(cmd) = args.env_cmd.clone() else {
+        let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
+        let args = with_config(&args, &loaded)?;
+        let world = World::open(&args.env, None, &loaded.env, None).map_err(|e| loaded.locate(e))?;
+        let out_dir = open_run_dir(&args, &loaded, world.env())?;
+        return Ok((args, loaded, world, out_dir));
+    };
+    let mut loaded = crate::config::load(args.config.as_deref(), &args.set, None)?;
+    let probe = World::open("", Some(&cmd), &loaded.env, None)?;
+    args.env = probe.name();
+    crate::config::apply_env_defaults(&mut loaded, probe.env().setting_defaults())?;
+    let args = with_config(&args, &loaded)?;
+    let out_dir = open_run_dir(&args, &loaded, probe.env())?;
+    drop(probe);
+    let world = World::open("", Some(&cmd), &loaded.env, Some(&out_dir))?;
+    Ok((args, loaded, world, out_dir))
+}
+
+fn learn_in(args: &LearnArgs, loaded: &Loaded, world: &World, out_dir: &Path, t0: Instant) -> Result<u8, Exit> {
+    let (env, run, out_dir) = (world.env(), &loaded.settings, &out_dir.to_path_buf());
     let n_train = run.train_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Train));
     let train = env.tasks(Split::Train, n_train, args.seed).map_err(Exit::error)?;
-    let cfg = learner_config(args, &run)?;
-    let (backend, _) = setup::backend(&args.perception, &run, &sim, args.seed, &setup::open_cache()?)?;
-    let resume = resume_from(args, &out_dir)?;
+    let cfg = learner_config(args, run)?;
+    let judge = || world.judge();
+    let (backend, _) = setup::backend(&args.perception, run, (env.name(), &judge), args.seed, &setup::open_cache()?)?;
+    let resume = resume_from(args, out_dir)?;
     println!(
         "learning on {} ({} training tasks, approach {}, seed {}, perception {})",
         args.env,
@@ -119,9 +148,9 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         backend.describe()
     );
     if args.approach == "oracle" {
-        return run_oracle(args, &sim, env, &out_dir, backend, &run, t0);
+        return run_oracle(args, world, out_dir, backend, run, t0);
     }
-    let vlm = vlm_proposer(args, &run, env, &backend)?;
+    let vlm = vlm_proposer(args, run, env, &backend)?;
     // The learner counts an answer as unknown below the same confidence at which the closed
     // loop asks it again (docs/design.md §5.2).
     let perception = Perception {
@@ -135,11 +164,12 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         inv = inv.with_vlm(client.as_ref());
     }
     let mut printer = Printer::new();
-    let (learned, selection_s) = learn(&mut inv, resume, &out_dir, &mut printer)?;
+    let (learned, selection_s) = learn(&mut inv, resume, out_dir, &mut printer)?;
     setup::check_replay()?;
+    world.check()?;
     let learn_wall = t0.elapsed().as_secs_f64();
-    let model_dir = save_model(args, &inv, &learned, &out_dir, learn_wall)?;
-    let (tasks, solvable) = test_tasks(args, sim.as_ref(), env)?;
+    let model_dir = save_model(args, &inv, &learned, out_dir, learn_wall)?;
+    let (tasks, solvable) = test_tasks(args, world)?;
     // Evaluate the model as written: read back from its folder.
     let saved = vispred_learn::model::load_model(&model_dir).map_err(Exit::error)?;
     let report = evaluate_model(
@@ -147,7 +177,7 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
         &saved,
         backend,
         &args.perception,
-        &run,
+        run,
         &tasks,
         &solvable,
         args.seed,
@@ -187,7 +217,7 @@ fn with_config(args: &LearnArgs, loaded: &Loaded) -> Result<LearnArgs, Exit> {
 }
 
 /// Makes the run directory and writes the resolved settings into it (`config.toml`).
-fn open_run_dir(args: &LearnArgs, loaded: &Loaded, sim: &dyn SimEnvironment) -> Result<PathBuf, Exit> {
+fn open_run_dir(args: &LearnArgs, loaded: &Loaded, sim: &dyn Environment) -> Result<PathBuf, Exit> {
     let out_dir = args
         .out
         .clone()
@@ -350,14 +380,11 @@ fn save_model(
 }
 
 /// The test tasks and which of them are solvable.
-fn test_tasks(
-    args: &LearnArgs,
-    sim: &dyn SimEnvironment,
-    env: &dyn Environment,
-) -> Result<(Vec<Task>, Vec<bool>), Exit> {
+fn test_tasks(args: &LearnArgs, world: &World) -> Result<(Vec<Task>, Vec<bool>), Exit> {
+    let env = world.env();
     let n_test = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
     let tasks = env.tasks(Split::Test, n_test, args.seed).map_err(Exit::error)?;
-    let solvable = solvable_flags(sim, &tasks)?;
+    let solvable = world.solvable_flags(&tasks)?;
     Ok((tasks, solvable))
 }
 
@@ -392,13 +419,13 @@ fn learning_json(inv: &Invention, learned: &Learned, client: Option<&VlmClient>,
 /// programs answered by the same perception) is written and evaluated like a learned one.
 fn run_oracle(
     args: &LearnArgs,
-    sim: &Arc<dyn SimEnvironment>,
-    env: &dyn Environment,
+    world: &World,
     out_dir: &Path,
     backend: Arc<dyn Backend>,
     run: &Settings,
     t0: Instant,
 ) -> Result<u8, Exit> {
+    let (sim, env) = (world.sim("learn --approach oracle")?, world.env());
     let models = sim.models();
     let domain = vispred_plan::pddl::parse_domain(models.oracle, &format!("{}/oracle/domain.pddl", sim.name()))
         .map_err(Exit::error)?;
@@ -433,7 +460,7 @@ fn run_oracle(
     let model = LearnedModel { domain, programs, predicates, env: Some(args.env.clone()) };
     let model_dir = out_dir.join("model");
     model.write(&model_dir, json!({ "env": args.env, "approach": "oracle" })).map_err(Exit::error)?;
-    let (tasks, solvable) = test_tasks(args, sim.as_ref(), env)?;
+    let (tasks, solvable) = test_tasks(args, world)?;
     let report = evaluate_model(
         env,
         &model,

@@ -43,6 +43,7 @@ mod sweep;
 mod trace;
 mod validate;
 mod vlm;
+mod world;
 
 use crate::cli::{Cli, Command};
 use crate::exit::Exit;

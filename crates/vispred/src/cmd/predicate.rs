@@ -18,7 +18,7 @@ pub fn run(cmd: &PredicateCommand) -> Result<u8, Exit> {
     let prog = NspProgram::from_file(program, &types, &Limits::default()).map_err(Exit::error)?;
     let cache = open_cache()?;
     let (_, run) = super::setup::settings(&task.set)?;
-    let (backend, _) = backend(perception, &run, &env, task.seed, &cache)?;
+    let (backend, _) = backend(perception, &run, (env.name(), &super::setup::sim_judge(&env)), task.seed, &cache)?;
     // A program given on the command line is untrusted: it runs in a sandboxed worker.
     let (p, table) =
         perceiver(env.as_ref(), vec![Arc::new(prog)], backend, cache, perception.max_per_request as usize, false)?;

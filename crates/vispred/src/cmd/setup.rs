@@ -112,24 +112,31 @@ pub fn sim_config(args: &PerceptionArgs, seed: u64) -> Result<SimConfig, Exit> {
 /// A perception backend, and the VLM client behind it if there is one (for accounting).
 pub type Answerer = (Arc<dyn Backend>, Option<Arc<VlmClient>>);
 
-/// The backend of `--perception` (not `truth`, which uses no programs).
+/// Gives simulated perception its judge, when it is needed.
+pub type JudgeFn<'a> = &'a dyn Fn() -> Result<Arc<dyn Judge>, Exit>;
+
+/// The judge of a built-in world, as [`backend`] takes it.
+pub fn sim_judge(env: &Arc<dyn SimEnvironment>) -> impl Fn() -> Result<Arc<dyn Judge>, Exit> + '_ {
+    move || Ok(Arc::new(EnvJudge(env.clone())) as Arc<dyn Judge>)
+}
+
+/// The backend of `--perception` (not `truth`, which uses no programs) for the world named
+/// `env`; `judge` gives simulated perception its judge (asked for only when it is needed).
 pub fn backend(
     args: &PerceptionArgs,
     settings: &Settings,
-    env: &Arc<dyn SimEnvironment>,
+    (env, judge): (&str, JudgeFn<'_>),
     seed: u64,
     cache: &Arc<Cache>,
 ) -> Result<Answerer, Exit> {
     match args.perception.as_str() {
         "sim" => {
-            let judge = Arc::new(EnvJudge(env.clone()));
-            let b = SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
+            let b = SimBackend::new(env, judge()?, sim_config(args, seed)?).map_err(Exit::error)?;
             Ok((Arc::new(b), None))
         }
         "replay" => {
             // Replays what the simulated backend with these settings answered before.
-            let judge = Arc::new(EnvJudge(env.clone()));
-            let sim = SimBackend::new(env.name(), judge, sim_config(args, seed)?).map_err(Exit::error)?;
+            let sim = SimBackend::new(env, judge()?, sim_config(args, seed)?).map_err(Exit::error)?;
             let (ns, context) = match &args.vlm {
                 Some(_) => {
                     let vlm = VlmBackend::new(vlm_client(args, settings, cache)?, VlmBackendConfig::default());

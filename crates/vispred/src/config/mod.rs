@@ -103,6 +103,20 @@ pub fn load(file: Option<&Path>, set: &[String], env: Option<&str>) -> Result<Lo
     resolve(entries, env)
 }
 
+/// An external environment's defaults of run settings (its `describe`'s `run_defaults`)
+/// under what a config file or `--set` gave.
+pub fn apply_env_defaults(loaded: &mut Loaded, defaults: &[(&str, &str)]) -> Result<(), Exit> {
+    for &(key, value) in defaults {
+        let k = keys::find(key)
+            .ok_or_else(|| Exit::input(format!("the environment's run_defaults name unknown setting `{key}`")))?;
+        if !loaded.settings.given(k.name) {
+            k.set(&mut loaded.settings, value)
+                .map_err(|e| Exit::input(format!("the environment's run_defaults `{key} = {value}`: {e}")))?;
+        }
+    }
+    Ok(())
+}
+
 /// The environment's defaults, then `entries` in order.
 fn resolve(entries: Vec<Entry>, env: Option<&str>) -> Result<Loaded, Exit> {
     let mut out = Loaded { settings: Settings::for_env(env).map_err(Exit::input)?, ..Loaded::default() };

@@ -238,7 +238,8 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let states = run_states(env, run_dir, &results, seed)?;
     let perception = perception_of(&results);
     let cache = setup::open_cache()?;
-    let (backend, _) = setup::backend(&perception, &loaded.settings, &sim, seed, &cache)?;
+    let (backend, _) =
+        setup::backend(&perception, &loaded.settings, (sim.name(), &setup::sim_judge(&sim)), seed, &cache)?;
     let abstractor = crate::cmd::evaluate::model_abstractor(env, &model, backend, &perception, Default::default())?;
     // A state the model cannot classify (a program error, an answer missing from the cache)
     // is left out of the examples, and the page says so.

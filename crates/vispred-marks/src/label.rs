@@ -1,6 +1,6 @@
 //! Set-of-marks labels as the reference draws them (`label_all_objects`): each labelled object's
-//! numeric id at the pixel of its mask farthest from the mask's border (exact Euclidean distance
-//! transform; the middle of ties in scan order), moved up 8 px and down by a per-type offset,
+//! label at the pixel of its mask farthest from the mask's border (exact Euclidean distance
+//! transform; the middle of ties in scan order), moved up 8 px and down by the object's offset,
 //! as white text on a translucent black box whose top edge is at that point.
 
 use ab_glyph::{FontRef, PxScale};
@@ -8,22 +8,13 @@ use imageproc::drawing::{draw_text_mut, text_size};
 
 use vispred_core::BBox;
 
+use crate::Mark;
+
 /// Font size 14 pt at the reference figure's 100 dpi.
 const FONT_PX: f32 = 19.0;
 const PAD: i32 = 3;
 const BOX_ALPHA: f32 = 0.8;
 const RAISE: i32 = 8;
-
-/// The reference's extra downward shift by type name, in pixels.
-pub fn type_offset(type_name: &str) -> i32 {
-    match type_name {
-        "jug" => 40,
-        "cup" => 10,
-        "target" => 15,
-        "plate" => 30,
-        _ => 0,
-    }
-}
 
 /// A label as drawn.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -128,23 +119,25 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     }
 }
 
-/// Computes and draws every label onto `img` (the labelled copy). `objects` lists, per mask
-/// value to label, its text and per-type offset; `boxes` holds each mask value's box.
-pub fn draw_labels(
+/// Computes and draws every label onto `img` (the labelled copy); `boxes` holds each mask
+/// value's box. A mark whose object is not in view draws nothing.
+pub(crate) fn draw_labels(
     img: &mut image::RgbImage,
     mask: &[u16],
-    objects: &[(u16, String, i32)],
+    marks: &[Mark],
     boxes: &[Option<BBox>],
     font: &FontRef<'_>,
 ) -> Vec<Label> {
     let (width, height) = img.dimensions();
     let mut labels = Vec::new();
-    for (value, text, offset) in objects {
-        let Some(b) = boxes.get(*value as usize - 1).copied().flatten() else { continue };
+    for m in marks {
+        let Some(b) = (m.mask_value as usize).checked_sub(1).and_then(|i| boxes.get(i)).copied().flatten() else {
+            continue;
+        };
         let rows = (height - 1 - b.upper, height - 1 - b.lower);
-        let anchor = interior_point(mask, width, *value, (b.left, rows.0, b.right, rows.1));
-        let rect = draw_label(img, anchor, *offset, text, font);
-        labels.push(Label { mask_value: *value, text: text.clone(), anchor, rect });
+        let anchor = interior_point(mask, width, m.mask_value, (b.left, rows.0, b.right, rows.1));
+        let rect = draw_label(img, anchor, m.offset, &m.text, font);
+        labels.push(Label { mask_value: m.mask_value, text: m.text.clone(), anchor, rect });
     }
     labels
 }

@@ -1,0 +1,224 @@
+//! [`World`]: the environment a command runs, built in (`--env NAME`, a `vispred-sim` world
+//! behind its learner view) or external (`--env-cmd "CMD ARGS"`, a process speaking
+//! docs/env-protocol.md). Commands ask it for what only some worlds have — a judge for
+//! simulated perception, the oracle model, which tasks are solvable — and get a clear error
+//! where an external world does not offer it. `envs serve` is here too: a built-in world
+//! served over the protocol.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use vispred_core::{Domain, Environment, Judge, ObjectId, PredicateTable, State, Task};
+use vispred_envproto::{ChildSpec, Refusal, RemoteEnv, RemoteJudge, Served};
+use vispred_sim::{EnvConfig, LearnerView, SimEnvironment};
+
+use super::setup::{self, EnvJudge};
+use crate::exit::Exit;
+
+/// The setting of the per-call time limit; vispred's, never sent to the environment.
+pub const TIMEOUT_KEY: &str = "env.timeout_s";
+const DEFAULT_TIMEOUT_S: f64 = 60.0;
+
+pub enum World {
+    BuiltIn { sim: Arc<dyn SimEnvironment>, view: Arc<LearnerView> },
+    External(Arc<RemoteEnv>),
+}
+
+impl World {
+    /// The world of `--env NAME` or, when given, `--env-cmd CMD` (its process started in
+    /// `run_dir`, its stderr kept there as `env-stderr.log`).
+    pub fn open(env: &str, env_cmd: Option<&str>, config: &EnvConfig, run_dir: Option<&Path>) -> Result<World, Exit> {
+        let Some(cmd) = env_cmd else {
+            let sim = setup::make_env(env, &config.without(TIMEOUT_KEY))?;
+            return Ok(World::BuiltIn { view: Arc::new(LearnerView::new(sim.clone())), sim });
+        };
+        let argv = split_command(cmd)?;
+        let timeout = match config.get(TIMEOUT_KEY) {
+            None => Some(Duration::from_secs_f64(DEFAULT_TIMEOUT_S)),
+            Some(v) => match v.to_string().parse::<f64>() {
+                Ok(0.0) => None,
+                Ok(s) if s > 0.0 && s.is_finite() => Some(Duration::from_secs_f64(s)),
+                _ => return Err(Exit::input(format!("{TIMEOUT_KEY} = {v}: seconds, a number ≥ 0 (0: no limit)"))),
+            },
+        };
+        let settings: BTreeMap<String, String> = config
+            .keys()
+            .filter(|k| *k != TIMEOUT_KEY)
+            .filter_map(|k| Some((k.strip_prefix("env.")?.to_string(), config.get(k)?.to_string())))
+            .collect();
+        let spec = ChildSpec {
+            argv,
+            cwd: run_dir.map(Path::to_path_buf),
+            log: run_dir.map(|d| d.join("env-stderr.log")),
+            timeout,
+        };
+        let remote = RemoteEnv::start(spec, settings).map_err(Exit::error)?;
+        Ok(World::External(Arc::new(remote)))
+    }
+
+    /// The environment as the learner sees it.
+    pub fn env(&self) -> &dyn Environment {
+        match self {
+            World::BuiltIn { view, .. } => view.as_ref(),
+            World::External(r) => r.as_ref(),
+        }
+    }
+
+    pub fn name(&self) -> String {
+        self.env().name().to_string()
+    }
+
+    /// The built-in simulator, for what only built-in worlds offer.
+    pub fn sim(&self, what: &str) -> Result<&Arc<dyn SimEnvironment>, Exit> {
+        match self {
+            World::BuiltIn { sim, .. } => Ok(sim),
+            World::External(r) => {
+                Err(Exit::input(format!("{what} is not available for an external environment (`{}`) yet", r.command())))
+            }
+        }
+    }
+
+    /// Simulated perception's judge: the built-in world's, or `perceive` of an external one.
+    pub fn judge(&self) -> Result<Arc<dyn Judge>, Exit> {
+        match self {
+            World::BuiltIn { sim, .. } => Ok(Arc::new(EnvJudge(sim.clone()))),
+            World::External(r) if r.perceives() => Ok(Arc::new(RemoteJudge(r.clone()))),
+            World::External(r) => Err(Exit::input(format!(
+                "environment `{}` does not offer `perceive`, so simulated perception cannot run: use --perception vlm \
+                 (or truth)",
+                r.command()
+            ))),
+        }
+    }
+
+    /// Per task, whether it has a solution at all: the oracle model's verdict for a built-in
+    /// world, the environment's `solvable` for an external one.
+    pub fn solvable_flags(&self, tasks: &[Task]) -> Result<Vec<bool>, Exit> {
+        match self {
+            World::BuiltIn { sim, .. } => super::evaluate::solvable_flags(sim.as_ref(), tasks),
+            World::External(r) => Ok(tasks.iter().map(|t| r.solvable(&t.init)).collect()),
+        }
+    }
+
+    /// The first fault of an external environment: a run that met one ends with it.
+    pub fn check(&self) -> Result<(), Exit> {
+        match self {
+            World::External(r) => r.fault().map_or(Ok(()), |f| Err(Exit::error(f))),
+            World::BuiltIn { .. } => Ok(()),
+        }
+    }
+}
+
+/// `"python3 -m my_world --size '3 4'"` as words, split as a shell would without running one:
+/// whitespace separates, single and double quotes group, a backslash escapes.
+pub fn split_command(cmd: &str) -> Result<Vec<String>, Exit> {
+    let (mut words, mut cur, mut in_word) = (Vec::new(), String::new(), false);
+    let mut quote: Option<char> = None;
+    let mut chars = cmd.chars();
+    while let Some(c) = chars.next() {
+        match (quote, c) {
+            (Some(q), c) if c == q => quote = None,
+            (Some('"'), '\\') | (None, '\\') => {
+                cur.extend(chars.next());
+                in_word = true;
+            }
+            (Some(_), c) => cur.push(c),
+            (None, '\'' | '"') => {
+                quote = Some(c);
+                in_word = true;
+            }
+            (None, c) if c.is_whitespace() => {
+                if in_word {
+                    words.push(std::mem::take(&mut cur));
+                    in_word = false;
+                }
+            }
+            (None, c) => {
+                cur.push(c);
+                in_word = true;
+            }
+        }
+    }
+    if quote.is_some() {
+        return Err(Exit::input(format!("--env-cmd {cmd}: a quote is not closed")));
+    }
+    if in_word {
+        words.push(cur);
+    }
+    if words.is_empty() {
+        return Err(Exit::input("--env-cmd is empty: give the command that starts the environment"));
+    }
+    Ok(words)
+}
+
+/// A built-in world as `envs serve` serves it.
+struct ServedSim {
+    sim: Arc<dyn SimEnvironment>,
+    given: PredicateTable,
+    oracle: Domain,
+}
+
+impl Served for ServedSim {
+    fn env(&self) -> &dyn Environment {
+        self.sim.as_ref()
+    }
+
+    fn judge(&self) -> Option<&dyn Judge> {
+        self.sim.judge()
+    }
+
+    fn given(&self) -> &PredicateTable {
+        &self.given
+    }
+
+    fn solvable(&self, task: &Task) -> bool {
+        super::evaluate::solvable_with(self.sim.as_ref(), &self.oracle, task)
+    }
+
+    fn label_offset(&self, state: &State, object: ObjectId) -> i32 {
+        vispred_sim::render::type_offset(state.types.name(state.objects.object(object).ty))
+    }
+}
+
+/// `vispred envs serve ENV`: the built-in world on stdin and stdout until stdin ends.
+pub fn serve(env: &str, base: &EnvConfig) -> Result<u8, Exit> {
+    let name = env.to_string();
+    let base = base.clone();
+    let mut make = move |settings: &BTreeMap<String, String>| -> Result<Box<dyn Served>, Refusal> {
+        let mut config = base.clone();
+        for (k, v) in settings {
+            config.set(&format!("env.{k}"), v).map_err(|e| Refusal::params(format!("settings.{k}"), e.to_string()))?;
+        }
+        let sim = setup::make_env(&name, &config).map_err(|e| {
+            // The world's error names the setting it refused as `env.KEY`.
+            let key = settings.keys().find(|k| e.message.contains(&format!("env.{k}")));
+            Refusal::params(key.map_or("settings".into(), |k| format!("settings.{k}")), e.message.clone())
+        })?;
+        let internal =
+            |e: Exit| Refusal { code: vispred_envproto::wire::code::INTERNAL, message: e.message, field: None };
+        let initial = super::evaluate::model(sim.as_ref(), "initial").map_err(internal)?;
+        let oracle = super::evaluate::model(sim.as_ref(), "oracle").map_err(internal)?;
+        Ok(Box::new(ServedSim { sim, given: initial.predicates, oracle }))
+    };
+    let (stdin, stdout) = (std::io::stdin(), std::io::stdout());
+    vispred_envproto::serve(&mut make, stdin.lock(), stdout.lock())
+        .map_err(|e| Exit::input(format!("envs serve: the connection failed: {e}")))?;
+    Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_split_like_a_shell_without_one() {
+        let w = |s: &str| split_command(s).unwrap();
+        assert_eq!(w("python3 -m my_world"), ["python3", "-m", "my_world"]);
+        assert_eq!(w(r#"run "a b" 'c d' e\ f"#), ["run", "a b", "c d", "e f"]);
+        assert_eq!(w(r#"x "" y"#), ["x", "", "y"]);
+        assert!(split_command("x 'open").is_err());
+        assert!(split_command("   ").is_err());
+    }
+}
