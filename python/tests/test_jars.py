@@ -67,8 +67,8 @@ class World(unittest.TestCase):
                 self.assertIs(feats[b], True)
         self.assertEqual([(s["name"], s["params"]) for s in d["skills"]], [("Pick", ["robot", "item"]), ("PutIn", ["robot", "item", "jar"])])
         self.assertEqual(d["goal_predicates"], [{"name": "Stored", "params": ["item"]}])
-        self.assertEqual(pddl_predicates(d["initial_model"]), {"HandEmpty": 1, "Holding": 2, "In": 2, "Stored": 1})
-        self.assertIn("(:requirements :strips :typing :negative-preconditions)", d["initial_model"])
+        self.assertEqual(pddl_predicates(d["initial_model"]), {"HandEmpty": 1, "Holding": 2, "InJar": 2, "Stored": 1})
+        self.assertIn("(:requirements :strips :typing)", d["initial_model"])
         self.assertEqual(d["initial_model"].count("("), d["initial_model"].count(")"))
         self.assertTrue(d["perceive"])
         self.assertEqual(d["max_skill_calls"], 30)
@@ -233,13 +233,13 @@ class World(unittest.TestCase):
         h0 = t["state"]["handle"]
         s = self.truth(h0)
         d_item = next(i for i in s["items"] if i["in"])
-        preds = ["HandEmpty", "Holding", "In", "Stored"]
+        preds = ["HandEmpty", "Holding", "InJar", "Stored"]
         atoms = self.w.classify_given(h0, preds)
         self.assertEqual(
             atoms,
             [
                 {"predicate": "HandEmpty", "args": ["robot"]},
-                {"predicate": "In", "args": [d_item["name"], d_item["in"]]},
+                {"predicate": "InJar", "args": [d_item["name"], d_item["in"]]},
                 {"predicate": "Stored", "args": [d_item["name"]]},
             ],
         )

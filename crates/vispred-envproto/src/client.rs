@@ -108,7 +108,8 @@ impl RemoteEnv {
             settings: desc
                 .settings
                 .iter()
-                .map(|s| SettingInfo { key: s.key.clone(), value: s.value.clone(), doc: s.doc.clone() })
+                // Set as `--set env.KEY=VALUE`, so listed so.
+                .map(|s| SettingInfo { key: format!("env.{}", s.key), value: s.value.clone(), doc: s.doc.clone() })
                 .collect(),
         };
         // The trait hands out `'static` pairs; one small table per process.

@@ -226,7 +226,16 @@ pub fn describe(w: &dyn Served) -> wire::Describe {
         skills: env.skills().iter().map(|s| sig(&s.name, &s.params)).collect(),
         goal_predicates: env.goal_predicates().iter().map(|(_, p)| sig(&p.name, &p.params)).collect(),
         initial_model: env.initial_model().map(str::to_string),
-        settings: d.settings.into_iter().map(|s| wire::SettingW { key: s.key, value: s.value, doc: s.doc }).collect(),
+        // The wire's keys are the world's own, without vispred's `env.` prefix.
+        settings: d
+            .settings
+            .into_iter()
+            .map(|s| wire::SettingW {
+                key: s.key.strip_prefix("env.").unwrap_or(&s.key).to_string(),
+                value: s.value,
+                doc: s.doc,
+            })
+            .collect(),
         run_defaults: env
             .setting_defaults()
             .iter()

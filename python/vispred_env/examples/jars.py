@@ -40,7 +40,7 @@ Skills:
 - ``PutIn(robot, item, jar)``: the robot drops the held item into the jar. Fails with "the
   robot is not holding the item", "the jar's lid is closed" or "the jar is full".
 
-The initial model (``initial_model``) knows ``HandEmpty``, ``Holding``, ``In`` and ``Stored``
+The initial model (``initial_model``) knows ``HandEmpty``, ``Holding``, ``InJar`` and ``Stored``
 (the given predicates Ψ0, decided by ``classify_given`` from the truth) and the HLAs Pick and
 PutIn without anything about lids or full jars: that is what the learner has to find.
 
@@ -154,7 +154,7 @@ SKILLS: Dict[str, Tuple[str, Tuple[str, ...]]] = {
 GIVEN: Dict[str, Tuple[str, Tuple[str, ...]]] = {
     "handempty": ("HandEmpty", ("robot",)),
     "holding": ("Holding", ("robot", "item")),
-    "in": ("In", ("item", "jar")),
+    "injar": ("InJar", ("item", "jar")),
     "stored": ("Stored", ("item",)),
 }
 
@@ -162,25 +162,25 @@ INITIAL_MODEL = """\
 ; Jars, the initial model: the given predicates and the HLAs as far as they are known.
 ; PutIn knows nothing of lids or full jars.
 (define (domain jars-initial)
-  (:requirements :strips :typing :negative-preconditions)
+  (:requirements :strips :typing)
   (:types robot item jar)
   (:predicates
     (HandEmpty ?r - robot)
     (Holding ?r - robot ?i - item)
-    (In ?i - item ?j - jar)
+    (InJar ?i - item ?j - jar)
     (Stored ?i - item))
 
   ;; vispred: skill Pick ?r ?i
   (:action Pick
     :parameters (?r - robot ?i - item)
-    :precondition (and (HandEmpty ?r) (not (Stored ?i)))
+    :precondition (and (HandEmpty ?r))
     :effect (and (Holding ?r ?i) (not (HandEmpty ?r))))
 
   ;; vispred: skill PutIn ?r ?i ?j
   (:action PutIn
     :parameters (?r - robot ?i - item ?j - jar)
     :precondition (and (Holding ?r ?i))
-    :effect (and (In ?i ?j) (Stored ?i) (HandEmpty ?r) (not (Holding ?r ?i)))))
+    :effect (and (InJar ?i ?j) (Stored ?i) (HandEmpty ?r) (not (Holding ?r ?i)))))
 """
 
 SUMMARY = (
@@ -477,7 +477,7 @@ class JarsWorld(Environment):
         if pred == "Holding":
             return bool(robot["holding"] == args[1])
         item = self._find(s, args[0])[1]
-        if pred == "In":
+        if pred == "InJar":
             return bool(item["in"] == args[1])
         return item["in"] is not None  # Stored
 
@@ -507,8 +507,8 @@ class JarsWorld(Environment):
                 out.append(atom("HandEmpty", robot["name"]))
             elif pred == "Holding" and robot["holding"] is not None:
                 out.append(atom("Holding", robot["name"], robot["holding"]))
-            elif pred == "In":
-                out += [atom("In", it["name"], it["in"]) for it in s["items"] if it["in"] is not None]
+            elif pred == "InJar":
+                out += [atom("InJar", it["name"], it["in"]) for it in s["items"] if it["in"] is not None]
             elif pred == "Stored":
                 out += [atom("Stored", it["name"]) for it in s["items"] if it["in"] is not None]
         return out
