@@ -158,7 +158,7 @@ class CommandLine(unittest.TestCase):
     def test_settings_are_sent(self):
         p = self.run_cli("--set", "num_items=9", "--", *support.JARS_CMD)
         self.assertEqual(p.returncode, 1)
-        self.assertIn('FAIL describe: error: unexpected error -32602 (got "setting num_items: 9 is outside [1, 4]")', p.stdout.decode())
+        self.assertIn('FAIL describe: error: unexpected error -32602 (got "setting num_items: 9 is outside [1, 6]")', p.stdout.decode())
 
     def test_usage(self):
         err = io.StringIO()

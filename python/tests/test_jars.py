@@ -80,10 +80,10 @@ class World(unittest.TestCase):
             ({"colour": "red"}, "settings.colour"),
             ({"num_items": "many"}, "settings.num_items"),
             ({"num_items": "0"}, "settings.num_items"),
-            ({"num_items": "5"}, "settings.num_items"),
+            ({"num_items": "7"}, "settings.num_items"),
             ({"num_jars": "2"}, "settings.num_jars"),
             ({"num_items": "4", "num_jars": "3"}, "settings.num_jars"),
-            ({"num_jars": "7"}, "settings.num_jars"),
+            ({"num_jars": "11"}, "settings.num_jars"),
         ):
             with self.subTest(settings=bad), self.assertRaises(ProtocolError) as cm:
                 self.w.describe(bad)

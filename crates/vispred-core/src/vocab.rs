@@ -298,4 +298,11 @@ impl std::error::Error for JudgeError {}
 pub trait Judge: Send + Sync {
     /// The truth of `query` in `state`, before applying `negated` (the caller flips it).
     fn judge(&self, state: &State, query: &VisualQuery) -> Result<bool, JudgeError>;
+
+    /// The truth of each of `queries` in `state`. One call for a batch, so that a judge in
+    /// another process (an external world's `perceive`) is asked once per batch; the default
+    /// asks [`Judge::judge`] for each.
+    fn judge_all(&self, state: &State, queries: &[VisualQuery]) -> Vec<Result<bool, JudgeError>> {
+        queries.iter().map(|q| self.judge(state, q)).collect()
+    }
 }

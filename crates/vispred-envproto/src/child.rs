@@ -65,6 +65,8 @@ pub struct Child {
     stdin: Option<ChildStdin>,
     lines: Receiver<Result<String, String>>,
     last_stderr: Arc<Mutex<String>>,
+    /// Signals that stderr reached its end (so its last line is read).
+    stderr_done: Receiver<()>,
     next_id: u64,
     timeout: Option<Duration>,
 }
@@ -98,13 +100,22 @@ impl Child {
             _ => return Err(Fault::Spawn("the environment's pipes were not opened".into())),
         };
         let last_stderr = Arc::new(Mutex::new(String::new()));
-        spawn_stderr_reader(stderr, spec.log.clone(), last_stderr.clone());
+        let (done, stderr_done) = mpsc::channel();
+        spawn_stderr_reader(stderr, spec.log.clone(), last_stderr.clone(), done);
         let (tx, lines) = mpsc::channel();
         std::thread::Builder::new()
             .name("env-stdout".into())
             .spawn(move || read_lines(BufReader::new(stdout), &tx))
             .map_err(|e| Fault::Spawn(format!("cannot start a reader thread: {e}")))?;
-        Ok(Child { stdin: process.stdin.take(), process, lines, last_stderr, next_id: 1, timeout: spec.timeout })
+        Ok(Child {
+            stdin: process.stdin.take(),
+            process,
+            lines,
+            last_stderr,
+            stderr_done,
+            next_id: 1,
+            timeout: spec.timeout,
+        })
     }
 
     /// The last line the process wrote to stderr (empty if none).
@@ -145,6 +156,8 @@ impl Child {
         // Give a process that is going away a moment to be reaped.
         for _ in 0..20 {
             if let Ok(Some(status)) = self.process.try_wait() {
+                // Its last words are in the pipe still: let the reader get to them.
+                let _ = self.stderr_done.recv_timeout(Duration::from_millis(500));
                 return format!("it exited ({status})");
             }
             std::thread::sleep(Duration::from_millis(10));
@@ -193,11 +206,16 @@ fn read_lines(mut reader: impl BufRead, tx: &mpsc::Sender<Result<String, String>
     }
 }
 
-fn spawn_stderr_reader(stderr: impl Read + Send + 'static, log: Option<PathBuf>, last: Arc<Mutex<String>>) {
+fn spawn_stderr_reader(
+    stderr: impl Read + Send + 'static,
+    log: Option<PathBuf>,
+    last: Arc<Mutex<String>>,
+    done: mpsc::Sender<()>,
+) {
     let _ = std::thread::Builder::new().name("env-stderr".into()).spawn(move || {
         let mut file = log.and_then(|p| std::fs::OpenOptions::new().create(true).append(true).open(p).ok());
         for line in BufReader::new(stderr).split(b'\n') {
-            let Ok(line) = line else { return };
+            let Ok(line) = line else { break };
             if let Some(f) = file.as_mut() {
                 let _ = f.write_all(&line).and_then(|_| f.write_all(b"\n"));
             }
@@ -206,6 +224,7 @@ fn spawn_stderr_reader(stderr: impl Read + Send + 'static, log: Option<PathBuf>,
                 *last.lock().unwrap_or_else(|e| e.into_inner()) = vispred_core::text::for_message(&text, 300);
             }
         }
+        let _ = done.send(());
     });
 }
 

@@ -16,7 +16,7 @@ use vispred_core::{
     Observation, Payload, PredicateTable, SettingInfo, SkillOutcome, SkillSpec, Split, State, Task, TypeTable,
     VisualQuery,
 };
-use vispred_marks::{Frame, Labeller, Mark};
+use vispred_marks::{Frame, Label, Labeller, Mark};
 
 use crate::child::{Child, ChildSpec, Fault};
 use crate::convert::{self, Declared};
@@ -369,20 +369,7 @@ impl Environment for RemoteEnv {
     }
 
     fn render(&self, state: &State) -> Result<Observation, EnvError> {
-        let handle = self.handle(state)?;
-        let got: wire::RenderW = self.call("render", json!({"state": handle})).map_err(to_env)?;
-        let frame = decode_frame(&got, state)
-            .map_err(|(field, what)| self.record(self.error("render", Some(field), what, self.last_stderr())))?;
-        let marks: Vec<Mark> = state
-            .objects
-            .iter()
-            .map(|(id, o)| Mark {
-                mask_value: id.0 as u16 + 1,
-                text: o.name.clone(),
-                offset: got.label_offsets.get(&o.name).copied().unwrap_or(0),
-            })
-            .collect();
-        Ok(self.labeller.label(frame, &marks, state.objects.len()).0)
+        self.render_labelled(state).map(|(obs, _)| obs)
     }
 
     fn initial_model(&self) -> Option<&str> {
@@ -396,6 +383,26 @@ impl Environment for RemoteEnv {
             self.call("classify_given", json!({"state": handle, "predicates": names})).map_err(to_env)?;
         convert::atoms(preds, &state.types, &state.objects, &got.atoms, "atoms")
             .map_err(|(field, what)| self.record(self.error("classify_given", Some(field), what, self.last_stderr())))
+    }
+}
+
+impl RemoteEnv {
+    /// A state's render and the labels vispred drew on it.
+    pub fn render_labelled(&self, state: &State) -> Result<(Observation, Vec<Label>), EnvError> {
+        let handle = self.handle(state)?;
+        let got: wire::RenderW = self.call("render", json!({"state": handle})).map_err(to_env)?;
+        let frame = decode_frame(&got, state)
+            .map_err(|(field, what)| self.record(self.error("render", Some(field), what, self.last_stderr())))?;
+        let marks: Vec<Mark> = state
+            .objects
+            .iter()
+            .map(|(id, o)| Mark {
+                mask_value: id.0 as u16 + 1,
+                text: o.name.clone(),
+                offset: got.label_offsets.get(&o.name).copied().unwrap_or(0),
+            })
+            .collect();
+        Ok(self.labeller.label(frame, &marks, state.objects.len()))
     }
 }
 
@@ -478,30 +485,41 @@ fn mask_from_boxes(
     Ok(mask)
 }
 
-/// Simulated perception's judge for an environment that offers `perceive`: each question
-/// asked of the environment's truth.
+/// Simulated perception's judge for an environment that offers `perceive`: the questions of
+/// one batch asked of the environment's truth in one call.
 pub struct RemoteJudge(pub Arc<RemoteEnv>);
 
 impl Judge for RemoteJudge {
     fn judge(&self, state: &State, query: &VisualQuery) -> Result<bool, JudgeError> {
-        let env = &self.0;
-        let handle = env.handle(state).map_err(|e| JudgeError(e.to_string()))?;
-        let question = convert::question(query, state);
-        let got: wire::Answers = env
-            .call("perceive", json!({"state": handle, "questions": [question]}))
-            .map_err(|e| JudgeError(e.to_string()))?;
-        match got.answers.as_slice() {
-            [wire::AnswerW::Truth(t)] => Ok(*t),
-            [wire::AnswerW::Cannot { error }] => Err(JudgeError(vispred_core::text::for_message(error, 300))),
-            other => {
-                let e = env.error(
-                    "perceive",
-                    Some("answers".into()),
-                    format!("1 question was asked and {} answers sent", other.len()),
-                    env.last_stderr(),
-                );
-                Err(JudgeError(env.record(e).to_string()))
-            }
+        self.judge_all(state, std::slice::from_ref(query)).pop().unwrap_or_else(|| Err(JudgeError("no answer".into())))
+    }
+
+    fn judge_all(&self, state: &State, queries: &[VisualQuery]) -> Vec<Result<bool, JudgeError>> {
+        if queries.is_empty() {
+            return Vec::new();
         }
+        let env = &self.0;
+        let all = |e: String| vec![Err(JudgeError(e)); queries.len()];
+        let handle = match env.handle(state) {
+            Ok(h) => h,
+            Err(e) => return all(e.to_string()),
+        };
+        let questions: Vec<wire::QuestionW> = queries.iter().map(|q| convert::question(q, state)).collect();
+        let got: wire::Answers = match env.call("perceive", json!({"state": handle, "questions": questions})) {
+            Ok(a) => a,
+            Err(e) => return all(e.to_string()),
+        };
+        if got.answers.len() != queries.len() {
+            let what = format!("{} questions were asked and {} answers sent", queries.len(), got.answers.len());
+            let e = env.error("perceive", Some("answers".into()), what, env.last_stderr());
+            return all(env.record(e).to_string());
+        }
+        got.answers
+            .into_iter()
+            .map(|a| match a {
+                wire::AnswerW::Truth(t) => Ok(t),
+                wire::AnswerW::Cannot { error } => Err(JudgeError(vispred_core::text::for_message(&error, 300))),
+            })
+            .collect()
     }
 }

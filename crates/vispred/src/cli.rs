@@ -112,8 +112,12 @@ pub enum EnvsCommand {
 #[derive(Args, Debug, Clone)]
 pub struct TaskArgs {
     /// The environment (`vispred envs list` lists them).
-    #[arg(long, value_parser = parse_env)]
+    #[arg(long, value_parser = parse_env_or_empty, required_unless_present = "env_cmd", conflicts_with = "env_cmd", default_value = "")]
     pub env: String,
+    /// An external environment instead: the command that starts it (docs/env-protocol.md;
+    /// `render` only).
+    #[arg(long, value_name = "CMD")]
+    pub env_cmd: Option<String>,
     /// Which task distribution.
     #[arg(long, default_value = "test", value_parser = ["train", "test"])]
     pub split: String,
@@ -186,8 +190,12 @@ pub enum PredicateCommand {
 #[derive(Args, Debug, Clone)]
 pub struct EvalArgs {
     /// The environment (`vispred envs list` lists them).
-    #[arg(long, value_parser = parse_env)]
+    #[arg(long, value_parser = parse_env_or_empty, required_unless_present = "env_cmd", conflicts_with = "env_cmd", default_value = "")]
     pub env: String,
+    /// An external environment instead: the command that starts it (docs/env-protocol.md);
+    /// it runs in the run directory, as with `learn --env-cmd`.
+    #[arg(long, value_name = "CMD")]
+    pub env_cmd: Option<String>,
     /// oracle: the hand-written model (its perception programs answered by --perception);
     /// no-invent: the paper's initial predicates and HLAs (ground-truth classifiers);
     /// vila: open-loop plans from a VLM shown the labelled image (needs --vlm). A MAPLE

@@ -149,3 +149,173 @@ fn a_hanging_environment_is_stopped_at_its_time_limit() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(text(&out).contains("describe: no answer within 0.5 s (env.timeout_s)"), "{}", text(&out));
 }
+
+/// A Python wrapper around `vispred envs serve cover` that misbehaves as `mode` says:
+/// `crash-once N` exits after N requests the first time only (a marker in its working
+/// directory, the run directory, says it crashed before); `crash N` exits after N requests
+/// unless `../ok` exists; `bad-handle` sends `execute` a handle the server cannot restore;
+/// `no-perceive` renames `perceive` so that the server does not know it.
+fn wrapper(dir: &Path) -> String {
+    let path = dir.join("wrapper.py");
+    let serve = env!("CARGO_BIN_EXE_vispred");
+    std::fs::write(
+        &path,
+        format!(
+            r#"import json, os, subprocess, sys
+serve = ["{serve}", "envs", "serve", "cover"]
+mode = sys.argv[1]
+limit = int(sys.argv[2]) if len(sys.argv) > 2 else -1
+if os.path.exists("../ok") or os.path.exists("crashed"):
+    os.execv(serve[0], serve)
+if mode == "crash-once":
+    open("crashed", "w").close()
+child = subprocess.Popen(serve, stdin=subprocess.PIPE)
+for i, line in enumerate(sys.stdin.buffer):
+    if mode.startswith("crash") and i >= limit:
+        print("wrapper: giving up after", i, "requests", file=sys.stderr)
+        os._exit(3)
+    req = json.loads(line)
+    if mode == "bad-handle" and req.get("method") == "execute":
+        req["params"]["state"] = "not a handle"
+    if mode == "no-perceive" and req.get("method") == "perceive":
+        req["method"] = "perceive2"
+    child.stdin.write((json.dumps(req) + "\n").encode())
+    child.stdin.flush()
+"#
+        ),
+    )
+    .unwrap();
+    format!("python3 {}", path.display())
+}
+
+fn learn_cover(cmd: Option<&str>, out: &Path, cache: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["learn", "--seed", "1", "--num-tasks", "5", "--out", out.to_str().unwrap()];
+    match cmd {
+        Some(c) => args.extend(["--env-cmd", c]),
+        None => args.extend(["--env", "cover"]),
+    }
+    args.extend(extra);
+    vispred(&args, cache)
+}
+
+#[test]
+fn a_crashed_environment_is_restarted_once_and_the_model_is_the_same() {
+    let dir = temp_dir("proto-restart");
+    let reference = dir.join("in");
+    assert!(learn_cover(None, &reference, &dir.join("c1"), &[]).status.success());
+    let cmd = format!("{} crash-once 300", wrapper(&dir));
+    let out = learn_cover(Some(&cmd), &dir.join("out"), &dir.join("c2"), &[]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(dir.join("out/crashed").exists(), "the wrapper did crash once");
+    assert_eq!(files(&reference.join("model")), files(&dir.join("out/model")));
+}
+
+#[test]
+fn a_run_whose_environment_keeps_failing_ends_with_its_error_and_resumes_from_its_checkpoint() {
+    let dir = temp_dir("proto-resume");
+    let reference = dir.join("runs/in");
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    assert!(learn_cover(None, &reference, &dir.join("c1"), &[]).status.success());
+    let cmd = format!("{} crash 300", wrapper(&dir));
+    let run = dir.join("runs/out");
+    let out = learn_cover(Some(&cmd), &run, &dir.join("c2"), &[]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let t = text(&out);
+    let errors: Vec<&str> = t.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{t}");
+    assert!(errors[0].contains("the environment process stopped"), "{t}");
+    assert!(errors[0].contains("(its last stderr line: wrapper: giving up after 300 requests)"), "{t}");
+    assert!(run.join("checkpoint.json").exists(), "the finished iterations are kept");
+    // Fixed (`../ok` from the run directory), the run continues where it stopped.
+    std::fs::write(dir.join("runs/ok"), "").unwrap();
+    let again = learn_cover(Some(&cmd), &run, &dir.join("c2"), &["--resume"]);
+    assert!(again.status.success(), "{}", text(&again));
+    assert_eq!(files(&reference.join("model")), files(&run.join("model")));
+}
+
+#[test]
+fn a_handle_the_environment_cannot_restore_or_a_method_it_lacks_ends_the_run() {
+    let dir = temp_dir("proto-refusals");
+    for (mode, want) in [
+        ("bad-handle", "execute: state: it cannot restore the state handle (error -32000"),
+        ("no-perceive", "perceive: it does not offer this method (error -32601"),
+    ] {
+        let cmd = format!("{} {mode}", wrapper(&dir));
+        let out = learn_cover(Some(&cmd), &dir.join(mode), &dir.join("cache"), &[]);
+        assert_eq!(out.status.code(), Some(2), "{mode}: {}", text(&out));
+        let t = text(&out);
+        let errors: Vec<&str> = t.lines().filter(|l| l.starts_with("error:")).collect();
+        assert_eq!(errors.len(), 1, "{mode}: {t}");
+        assert!(errors[0].contains(want), "{mode}: {t}");
+    }
+}
+
+#[test]
+fn eval_and_render_through_the_protocol_agree_with_the_built_in_world() {
+    let dir = temp_dir("proto-eval");
+    let cache = dir.join("cache");
+    let learned = dir.join("learned");
+    assert!(learn_cover(None, &learned, &cache, &[]).status.success());
+    let model = learned.join("model");
+    let cmd = serve("cover");
+    let mut results = Vec::new();
+    for (name, env) in [("in", vec!["--env", "cover"]), ("out", vec!["--env-cmd", &cmd])] {
+        let out_dir = dir.join(format!("eval-{name}"));
+        let mut args =
+            vec!["eval", "--model", model.to_str().unwrap(), "--num-tasks", "8", "--out", out_dir.to_str().unwrap()];
+        args.extend(&env);
+        let out = vispred(&args, &cache);
+        assert!(out.status.success(), "{}", text(&out));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap()).unwrap();
+        let solved: Vec<_> =
+            r["tasks"].as_array().unwrap().iter().map(|t| (t["solved"].clone(), t["skills"].clone())).collect();
+        results.push((r["success_rate"].clone(), solved));
+    }
+    assert_eq!(results[0], results[1]);
+    let (a, b) = (dir.join("a.png"), dir.join("b.png"));
+    for (png, env) in [(&a, vec!["--env", "coffee"]), (&b, vec!["--env-cmd", &serve("coffee")])] {
+        let mut args = vec!["render", "--task", "2", "--out", png.to_str().unwrap()];
+        args.extend(&env);
+        let out = vispred(&args, &cache);
+        assert!(out.status.success(), "{}", text(&out));
+    }
+    assert!(std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(), "the same labelled image");
+}
+
+/// `python3 -m vispred_env.examples.jars` with the repository's SDK on the path.
+fn jars(args: &[&str], cache: &Path) -> std::process::Output {
+    let python = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python");
+    std::process::Command::new(env!("CARGO_BIN_EXE_vispred"))
+        .args(args)
+        .env("VISPRED_CACHE_DIR", cache)
+        .env("PYTHONPATH", python)
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_example_world_is_learned_offline_the_same_way_twice() {
+    let dir = temp_dir("proto-jars");
+    let cmd = "python3 -m vispred_env.examples.jars";
+    let mut models = Vec::new();
+    for run in ["a", "b"] {
+        let out_dir = dir.join(run);
+        let out = jars(
+            &["learn", "--env-cmd", cmd, "--seed", "1", "--num-tasks", "20", "--out", out_dir.to_str().unwrap()],
+            &dir.join(format!("cache-{run}")),
+        );
+        assert!(out.status.success(), "{}", text(&out));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap()).unwrap();
+        assert!(r["success_rate"].as_f64().unwrap() >= 0.95, "{r}");
+        let domain = std::fs::read_to_string(out_dir.join("model/domain.pddl")).unwrap();
+        // What only the image shows (a closed lid) and what only a derived predicate says
+        // (no item in the jar) are both in the learned PutIn.
+        assert!(domain.contains("Open_jar"), "{domain}");
+        assert!(domain.contains("(not (exists"), "{domain}");
+        models.push(files(&out_dir.join("model")));
+    }
+    assert_eq!(models[0], models[1], "the same seed gives the same model");
+}

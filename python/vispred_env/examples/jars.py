@@ -23,7 +23,7 @@ Every type also declares ``bbox_left``, ``bbox_right``, ``bbox_upper``, ``bbox_l
 Counts (setting ``num_items`` / ``num_jars``, value ``auto`` by default):
 
 - free items: 1 or 2 in training tasks, 2 or 3 in test tasks (equally likely); a number
-  overrides both splits (1-4);
+  overrides both splits (1-6);
 - jars: free items + 2, a number overrides both splits (at least the free items, at most 6).
   Of the jars, one per free item is open and empty; of the others, half (rounded up) are
   closed and empty, the rest are open and *full* (holding a distractor item). With the
@@ -108,7 +108,7 @@ __all__ = ["JarsWorld", "main"]
 
 WIDTH, HEIGHT = 320, 200
 TABLE_TOP = 150  # pixel row of the table's surface
-MAX_SLOTS = 10
+SLOT_PX = 36  # the least image width per object along the table
 JAR_W, JAR_H, JAR_WALL = 26, 44, 3
 LID_H = 7
 ITEM = 12
@@ -229,11 +229,11 @@ class JarsWorld(Environment):
         num_jars: Optional[int] = None
         raw_items = settings.get("num_items", "auto").strip()
         if raw_items != "auto":
-            num_items = int_setting("num_items", raw_items, 1, 4)
+            num_items = int_setting("num_items", raw_items, 1, 6)
         raw_jars = settings.get("num_jars", "auto").strip()
         if raw_jars != "auto":
             least = num_items if num_items is not None else 3
-            num_jars = int_setting("num_jars", raw_jars, least, 6)
+            num_jars = int_setting("num_jars", raw_jars, least, 10)
         self.num_items, self.num_jars = num_items, num_jars
         return description(
             name="jars",
@@ -251,13 +251,13 @@ class JarsWorld(Environment):
                     "num_items",
                     "auto" if num_items is None else str(num_items),
                     "free items per task: auto = 1-2 in training tasks, 2-3 in test tasks; "
-                    "a number (1-4) for both splits",
+                    "a number (1-6) for both splits",
                 ),
                 setting(
                     "num_jars",
                     "auto" if num_jars is None else str(num_jars),
                     "jars per task: auto = free items + 2 (one closed, one full); a number "
-                    "(free items to 6) for both splits",
+                    "(free items to 10) for both splits",
                 ),
             ],
             max_skill_calls=30,
@@ -442,12 +442,15 @@ class JarsWorld(Environment):
         s = self._load(state)
         names = [o["name"] for o in self._objects(s)]
         index = {n: i for i, n in enumerate(names)}
-        c = Canvas(WIDTH, HEIGHT, BACKGROUND)
-        c.fill_rect(0, TABLE_TOP, WIDTH, HEIGHT, TABLE)
-        c.fill_rect(0, TABLE_TOP, WIDTH, TABLE_TOP + 3, TABLE_EDGE)
+        # Wider for more objects, so that jars never overlap (fixed per task: it depends on the
+        # object counts only).
+        width = max(WIDTH, SLOT_PX * (len(s["items"]) + len(s["jars"])))
+        c = Canvas(width, HEIGHT, BACKGROUND)
+        c.fill_rect(0, TABLE_TOP, width, HEIGHT, TABLE)
+        c.fill_rect(0, TABLE_TOP, width, TABLE_TOP + 3, TABLE_EDGE)
         for j in s["jars"]:
             k = index[j["name"]]
-            px = j["x"] * WIDTH
+            px = j["x"] * width
             x0, x1 = px - JAR_W / 2, px + JAR_W / 2
             top = TABLE_TOP - JAR_H
             c.fill_rect(x0, top, x1, TABLE_TOP, JAR_WALLS, k)
@@ -455,7 +458,7 @@ class JarsWorld(Environment):
             if j["closed"]:
                 c.fill_rect(x0 - 2, top - LID_H, x1 + 2, top + 1, LID, k)
         robot = s["robot"]
-        rx = robot["x"] * WIDTH
+        rx = robot["x"] * width
         palm = _pixel_y(robot["y"])
         k = index[robot["name"]]
         c.fill_rect(rx - 3, 0, rx + 3, palm - 6, ROBOT, k)
@@ -464,7 +467,7 @@ class JarsWorld(Environment):
         c.fill_rect(rx + 10, palm, rx + 13, palm + 17, ROBOT, k)
         for it in s["items"]:
             x, y = self._item_pos(s, it)
-            px, py = x * WIDTH, _pixel_y(y)
+            px, py = x * width, _pixel_y(y)
             c.fill_rect(px - ITEM / 2, py - ITEM / 2, px + ITEM / 2, py + ITEM / 2, _ref_rgb(it["colour"]), index[it["name"]])
         return render_result(c, names)
 

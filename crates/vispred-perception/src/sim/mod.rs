@@ -120,10 +120,19 @@ impl SimBackend {
         query: &VisualQuery,
         view: u32,
     ) -> Judged {
+        match self.sight(state, crop, query) {
+            Err(seen) => seen,
+            Ok(sight) => self.conclude(state, fingerprint, query, view, sight, self.judge.judge(state, query)),
+        }
+    }
+
+    /// How well `crop` shows the objects of `query` (fill, visible fraction), or the answer
+    /// when it does not show them: a guess or an error, by the profile.
+    fn sight(&self, state: &State, crop: BBox, query: &VisualQuery) -> Result<(f64, f64), Judged> {
         let Some(obs) = state.observation.as_deref() else {
-            return Judged::certain(Err(
+            return Err(Judged::certain(Err(
                 "the state has no image: simulated perception sees only rendered states".into()
-            ));
+            )));
         };
         let profile = &self.config.profile;
         let (mut fill, mut visible) = (1.0f64, 1.0f64);
@@ -131,7 +140,7 @@ impl SimBackend {
             let a = appearance(obs, crop, o);
             if a.in_crop < profile.sight.min_in_crop || a.visible < profile.sight.min_visible {
                 let name = state.objects.object(o).name.clone();
-                return match profile.sight.unseen {
+                return Err(match profile.sight.unseen {
                     // A guess: the backend says no, and is as unsure as it can be.
                     Unseen::No => Judged { answer: Ok(false), confidence: UNSEEN_CONFIDENCE },
                     Unseen::Error => Judged::certain(Err(format!(
@@ -139,13 +148,26 @@ impl SimBackend {
                         100.0 * a.in_crop,
                         100.0 * a.visible
                     ))),
-                };
+                });
             }
             fill = fill.min(a.fill);
             visible = visible.min(a.visible);
         }
+        Ok((fill, visible))
+    }
+
+    /// The answer from the judge's `truth`, misjudged as the profile draws it.
+    fn conclude(
+        &self,
+        state: &State,
+        fingerprint: &[u8; 32],
+        query: &VisualQuery,
+        view: u32,
+        (fill, visible): (f64, f64),
+        truth: Result<bool, vispred_core::JudgeError>,
+    ) -> Judged {
         let name = |o| state.objects.object(o).name.clone();
-        let truth = match self.judge.judge(state, query) {
+        let truth = match truth {
             Ok(t) => t,
             Err(e) => {
                 let what = match *query {
@@ -155,6 +177,7 @@ impl SimBackend {
                 return Judged::certain(Err(format!("the environment cannot judge {what}: {e}")));
             }
         };
+        let profile = &self.config.profile;
         let rate = profile.rate(query, fill, visible);
         let d = draw::draw(self.config.seed, fingerprint, state, query, rate, profile.persistence, view);
         Judged { answer: Ok((truth != query.negated()) != d.wrong), confidence: d.confidence }
@@ -190,12 +213,31 @@ impl Backend for SimBackend {
         Ok(self.answer_judged(request)?.into_iter().map(|j| j.answer).collect())
     }
 
+    /// The judge is asked once for the whole batch (one `perceive` call for an external
+    /// world), then each answer is drawn as [`SimBackend::judge_query`] draws it.
     fn answer_judged(&self, request: &AssertionRequest<'_>) -> Result<Vec<Judged>, BackendError> {
-        let fingerprint = request.state.fingerprint();
-        Ok(request
-            .assertions
-            .iter()
-            .map(|a| self.judge_text(request.state, &fingerprint, a.crop, &a.text, a.view))
-            .collect())
+        let (state, fingerprint) = (request.state, request.state.fingerprint());
+        let mut out: Vec<Option<Judged>> = vec![None; request.assertions.len()];
+        let mut pending = Vec::new();
+        for (i, a) in request.assertions.iter().enumerate() {
+            let query = match self.parser.parse(&a.text, state) {
+                Ok(q) => q,
+                Err(e) => {
+                    out[i] = Some(Judged::certain(Err(e.to_string())));
+                    continue;
+                }
+            };
+            match self.sight(state, a.crop, &query) {
+                Err(seen) => out[i] = Some(seen),
+                Ok(sight) => pending.push((i, query, sight)),
+            }
+        }
+        let queries: Vec<VisualQuery> = pending.iter().map(|(_, q, _)| *q).collect();
+        let truths = self.judge.judge_all(state, &queries);
+        for ((i, query, sight), truth) in pending.into_iter().zip(truths) {
+            out[i] = Some(self.conclude(state, &fingerprint, &query, request.assertions[i].view, sight, truth));
+        }
+        // Every slot is filled above: by a parse error, by sight, or by the judge.
+        Ok(out.into_iter().map(|j| j.unwrap_or_else(|| Judged::certain(Err("not judged".into())))).collect())
     }
 }

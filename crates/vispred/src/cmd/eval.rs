@@ -11,11 +11,12 @@ use vispred_learn::eval::EvalReport;
 use vispred_learn::model::LearnedModel;
 use vispred_learn::{Abstractor, GivenClassifier, ModelAbstractor, ProgramClassifier, evaluate};
 use vispred_perception::vlm::VlmClient;
-use vispred_sim::{LearnerView, SimEnvironment, TruthClassifier};
+use vispred_sim::{SimEnvironment, TruthClassifier};
 
-use super::evaluate::{Revealed, evaluate_model, export_problems, model, print_task, solvable_flags, summary_line};
+use super::evaluate::{Revealed, evaluate_model, export_problems, print_task, summary_line};
 use super::files::write_atomic;
 use super::setup;
+use super::world::World;
 use crate::cli::EvalArgs;
 use crate::config::{Loaded, Settings};
 use crate::exit::Exit;
@@ -33,36 +34,63 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         ));
     }
     if let Some(dir) = args.model.as_deref().filter(|d| super::maple::is_maple_model(d)) {
+        if let Some(cmd) = &args.env_cmd {
+            return Err(Exit::input(format!(
+                "a MAPLE policy is evaluated on built-in worlds only, not on `{cmd}` yet"
+            )));
+        }
         let out_dir =
             args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/eval-{}-maple-s{}", args.env, args.seed)));
         super::run_dir::make_eval_dir(&out_dir, args, "maple")?;
         return super::maple::eval_saved(args, dir, &out_dir);
     }
     let t0 = Instant::now();
-    let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
-    let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args.clone() };
+    let mut args = args.clone();
+    let mut loaded =
+        crate::config::load(args.config.as_deref(), &args.set, args.env_cmd.is_none().then_some(&*args.env))?;
+    // Every approach acts through the learner's view: visible features, images, skills. An
+    // external world is asked its name first (the run directory is named after it).
+    let probe = match &args.env_cmd {
+        None => World::open(&args.env, None, &loaded.env, None).map_err(|e| loaded.locate(e))?,
+        Some(cmd) => World::open("", Some(cmd), &loaded.env, None)?,
+    };
+    if args.env_cmd.is_some() {
+        args.env = probe.name();
+        crate::config::apply_env_defaults(&mut loaded, probe.env().setting_defaults())?;
+    }
+    let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args };
     // What cannot work is refused before a run directory is made.
     let saved = args.model.as_deref().map(|dir| load_saved_model(dir, &args.env)).transpose()?;
     let needs_vlm = approach_name(args) == "vila" || args.perception.perception == "vlm";
     if needs_vlm && args.perception.vlm.is_none() {
         return Err(Exit::input("this needs --vlm PROVIDER:MODEL (for example openai:gpt-4o)"));
     }
-    let (env_config, run) = (loaded.env.clone(), loaded.settings.clone());
-    let sim = setup::make_env(&args.env, &env_config).map_err(|e| loaded.locate(e))?;
-    // Every approach acts through the learner's view: visible features, images, skills.
-    let view = LearnerView::new(sim.clone());
-    let env: &dyn Environment = &view;
+    let run = loaded.settings.clone();
+    let oracle = match approach_name(args).as_str() {
+        "oracle" => Some(probe.oracle()?),
+        _ => None,
+    };
+    let out_dir = open_run_dir(args, &loaded)?;
+    let world = match &args.env_cmd {
+        None => probe,
+        Some(cmd) => {
+            drop(probe);
+            World::open("", Some(cmd), &loaded.env, Some(&out_dir))?
+        }
+    };
+    let env = world.env();
     let n = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
     let tasks = env.tasks(Split::Test, n, args.seed).map_err(Exit::error)?;
-    let oracle = model(sim.as_ref(), "oracle")?;
-    let solvable = solvable_flags(sim.as_ref(), &tasks)?;
-    let out_dir = open_run_dir(args, &loaded)?;
-    let eval = Eval { args, run: &run, sim: &sim, env, tasks: &tasks, solvable: &solvable, out_dir: &out_dir };
+    let solvable = world.solvable_flags(&tasks)?;
+    let eval = Eval { args, run: &run, world: &world, env, tasks: &tasks, solvable: &solvable, out_dir: &out_dir };
     let outcome = match approach_name(args).as_str() {
-        "model" => eval.saved_model(saved.expect("a model given with --model was loaded above"))?,
-        "vila" => eval.vila()?,
-        approach => eval.given_model(approach, &oracle)?,
+        "model" => eval.saved_model(saved.expect("a model given with --model was loaded above")),
+        "vila" => eval.vila(),
+        approach => eval.given_model(approach, oracle),
     };
+    // A fault of an external environment is the run's error, whatever the run made of it.
+    world.check()?;
+    let outcome = outcome?;
     super::setup::check_replay()?;
     print_summary(args, &outcome.report, &outcome.model_note);
     let paper_protocol = run.plan.protocol == crate::config::settings::Protocol::Paper;
@@ -97,7 +125,7 @@ fn open_run_dir(args: &EvalArgs, loaded: &Loaded) -> Result<PathBuf, Exit> {
 struct Eval<'a> {
     args: &'a EvalArgs,
     run: &'a Settings,
-    sim: &'a Arc<dyn SimEnvironment>,
+    world: &'a World,
     env: &'a dyn Environment,
     tasks: &'a [Task],
     solvable: &'a [bool],
@@ -121,13 +149,8 @@ impl<'a> Eval<'a> {
         let args = self.args;
         let dir = args.model.clone().expect("`model` is the approach only with --model");
         let cache = setup::open_cache()?;
-        let (backend, client) = setup::backend(
-            &args.perception,
-            self.run,
-            (self.sim.name(), &setup::sim_judge(self.sim)),
-            args.seed,
-            &cache,
-        )?;
+        let (backend, client) =
+            setup::backend(&args.perception, self.run, (self.env.name(), &|| self.world.judge()), args.seed, &cache)?;
         write_model(self.out_dir, &model.domain, &model.programs)?;
         let report = evaluate_model(
             self.env,
@@ -153,9 +176,12 @@ impl<'a> Eval<'a> {
     }
 
     /// The environment's oracle model (`oracle`) or its initial one (every other approach).
-    fn given_model(&self, approach: &str, oracle: &Domain) -> Result<Outcome, Exit> {
+    fn given_model(&self, approach: &str, oracle: Option<Domain>) -> Result<Outcome, Exit> {
         let args = self.args;
-        let domain = if approach == "oracle" { oracle.clone() } else { model(self.sim.as_ref(), "initial")? };
+        let domain = match oracle {
+            Some(d) => d,
+            None => self.world.initial_model()?,
+        };
         vispred_learn::execute::check_skills(self.env, &domain).map_err(Exit::error)?;
         write_model(self.out_dir, &domain, &[])?;
         let truth_only = approach == "no-invent" || args.perception.perception == "truth";
@@ -188,20 +214,15 @@ impl<'a> Eval<'a> {
             return Ok((Box::new(ModelAbstractor { domain, classifier }), None));
         }
         if truth_only {
-            let sim = self.sim;
+            let sim = self.world.sim("--perception truth")?;
             let classifier = TruthClassifier::new(sim.name(), sim.ground_truth(), &domain.predicates, &domain.types)
                 .map_err(Exit::error)?;
             return Ok((Box::new(ModelAbstractor { domain, classifier: Revealed(classifier) }), None));
         }
-        let sources = oracle_programs(self.sim.as_ref())?;
+        let sources = oracle_programs(self.world.sim("the oracle's perception programs")?.as_ref())?;
         let cache = setup::open_cache()?;
-        let (backend, client) = setup::backend(
-            &args.perception,
-            self.run,
-            (self.sim.name(), &setup::sim_judge(self.sim)),
-            args.seed,
-            &cache,
-        )?;
+        let (backend, client) =
+            setup::backend(&args.perception, self.run, (self.env.name(), &|| self.world.judge()), args.seed, &cache)?;
         let programs = setup::load_programs(self.env, &sources)?;
         // The oracle's programs are hand-written and trusted: they run in process.
         let max = args.perception.max_per_request as usize;

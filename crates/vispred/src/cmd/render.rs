@@ -4,16 +4,22 @@
 use std::path::{Path, PathBuf};
 
 use vispred_core::State;
-use vispred_sim::render::Label;
+use vispred_sim::render::{Label, Rendered};
 
 use super::setup::env_and_task;
 use crate::cli::RenderArgs;
 use crate::exit::Exit;
 
 pub fn run(args: &RenderArgs) -> Result<u8, Exit> {
-    let (env, task) = env_and_task(&args.task)?;
-    // A render of the truth: the labels are drawn where the learner's renders draw them.
-    let rendered = env.render_labelled(&task.init);
+    let (name, task, rendered) = match &args.task.env_cmd {
+        None => {
+            let (env, task) = env_and_task(&args.task)?;
+            // A render of the truth: the labels are drawn where the learner's renders draw them.
+            let rendered = env.render_labelled(&task.init);
+            (env.name().to_string(), task, rendered)
+        }
+        Some(cmd) => external(args, cmd)?,
+    };
     let obs = &rendered.observation;
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
@@ -25,7 +31,7 @@ pub fn run(args: &RenderArgs) -> Result<u8, Exit> {
     super::files::write_atomic(&legend, &(serde_json::to_string_pretty(&json).map_err(Exit::error)? + "\n"))?;
     println!(
         "{} {} task {} (seed {}): {}x{} px, {} objects -> {}",
-        env.name(),
+        name,
         args.task.split,
         args.task.task,
         args.task.seed,
@@ -37,6 +43,20 @@ pub fn run(args: &RenderArgs) -> Result<u8, Exit> {
     print!("{}", legend_text(&task.init, &rendered.labels, obs));
     println!("legend: {}", legend.display());
     Ok(0)
+}
+
+/// The task of an external world (`--env-cmd`) and its render, labelled by vispred.
+fn external(args: &RenderArgs, cmd: &str) -> Result<(String, vispred_core::Task, Rendered), Exit> {
+    let (config, _) = super::setup::settings(&args.task.set)?;
+    let world = super::world::World::open("", Some(cmd), &config, None)?;
+    let t = &args.task;
+    let task = super::setup::task(world.env(), super::setup::split(&t.split), t.task, t.seed);
+    let rendered = task.and_then(|task| {
+        let r = world.render_labelled(&task.init)?;
+        Ok((world.name(), task, r))
+    });
+    world.check()?;
+    rendered
 }
 
 /// `frame.png` → `frame.labels.json`, so that several renders can share a folder.

@@ -46,6 +46,11 @@ pub fn task(env: &dyn Environment, split: Split, index: usize, seed: u64) -> Res
 }
 
 pub fn env_and_task(args: &TaskArgs) -> Result<(Arc<dyn SimEnvironment>, Task), Exit> {
+    if let Some(cmd) = &args.env_cmd {
+        return Err(Exit::input(format!(
+            "--env-cmd works with render, learn, eval and envs describe, not here (`{cmd}`)"
+        )));
+    }
     let (config, _) = settings(&args.set)?;
     let env = make_env(&args.env, &config)?;
     let t = task(env.as_ref(), split(&args.split), args.task, args.seed)?;

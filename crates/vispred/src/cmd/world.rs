@@ -102,6 +102,40 @@ impl World {
         }
     }
 
+    /// The hand-written oracle model (built-in worlds only).
+    pub fn oracle(&self) -> Result<Domain, Exit> {
+        super::evaluate::model(self.sim("the oracle model")?.as_ref(), "oracle")
+    }
+
+    /// The model learning starts from: the paper's Ψ0 and Ω0 (an external world's
+    /// `initial_model`).
+    pub fn initial_model(&self) -> Result<Domain, Exit> {
+        match self {
+            World::BuiltIn { sim, .. } => super::evaluate::model(sim.as_ref(), "initial"),
+            World::External(r) => {
+                let text = r.initial_model().ok_or_else(|| {
+                    Exit::input(format!(
+                        "environment `{}` gives no initial model (describe's initial_model)",
+                        r.command()
+                    ))
+                })?;
+                vispred_plan::pddl::parse_domain(text, &format!("{}: initial_model", r.command())).map_err(Exit::error)
+            }
+        }
+    }
+
+    /// A state's render with the labels drawn on it (for `vispred render`).
+    pub fn render_labelled(&self, state: &State) -> Result<vispred_sim::render::Rendered, Exit> {
+        let (observation, labels) = match self {
+            World::BuiltIn { sim, .. } => {
+                let truth = vispred_sim::reveal(state).unwrap_or(state);
+                return Ok(sim.render_labelled(truth));
+            }
+            World::External(r) => r.render_labelled(state).map_err(Exit::error)?,
+        };
+        Ok(vispred_sim::render::Rendered { observation, labels })
+    }
+
     /// The first fault of an external environment: a run that met one ends with it.
     pub fn check(&self) -> Result<(), Exit> {
         match self {
