@@ -190,7 +190,7 @@ pub enum PredicateCommand {
 #[derive(Args, Debug, Clone)]
 pub struct EvalArgs {
     /// The environment (`vispred envs list` lists them).
-    #[arg(long, value_parser = parse_env_or_empty, required_unless_present = "env_cmd", conflicts_with = "env_cmd", default_value = "")]
+    #[arg(long, value_parser = parse_env_or_empty, conflicts_with = "env_cmd", default_value = "")]
     pub env: String,
     /// An external environment instead: the command that starts it (docs/env-protocol.md);
     /// it runs in the run directory, as with `learn --env-cmd`.
@@ -331,12 +331,13 @@ pub enum VlmCommand {
 #[derive(Args, Debug, Clone)]
 pub struct LearnArgs {
     /// The environment (`vispred envs list` lists them).
-    #[arg(long, value_parser = parse_env_or_empty, required_unless_present = "env_cmd", conflicts_with = "env_cmd", default_value = "")]
+    #[arg(long, value_parser = parse_env_or_empty, conflicts_with = "env_cmd", default_value = "")]
     pub env: String,
     /// An external environment instead: the command that starts it, e.g. `--env-cmd
-    /// "python3 -m vispred_env.examples.jars"` (docs/env-protocol.md). It runs in the run
-    /// directory; its stderr is kept there as env-stderr.log; `--set env.KEY=VALUE` settings go
-    /// to it, `env.timeout_s` (default 60, 0: none) limits each call.
+    /// "python3 -m vispred_env.examples.jars"` (docs/env-protocol.md; in a config file,
+    /// `[env] command = "..."`). It runs in the run directory; its stderr is kept there as
+    /// env-stderr.log; `--set env.KEY=VALUE` settings go to it, `env.timeout_s` (default 60,
+    /// 0: none) limits each call.
     #[arg(long, value_name = "CMD")]
     pub env_cmd: Option<String>,
     /// ours (the paper's approach), sym-pred (feature-only candidates: no perception

@@ -124,6 +124,11 @@ fn a_broken_environment_ends_the_run_with_one_line_naming_the_method_and_field()
             "describe: types: missing field `types`",
         ),
         (
+            "keyword-predicate",
+            r#"read l; echo '{"jsonrpc":"2.0","id":1,"result":{"protocol":1,"name":"x","types":[{"name":"thing"}],"skills":[],"goal_predicates":[],"initial_model":"(define (domain x) (:requirements :strips :typing) (:types thing) (:predicates (In ?a - thing)))"}}'"#,
+            "describe: initial_model: predicate `In`: `In` is a reserved Starlark word",
+        ),
+        (
             "version",
             r#"read l; echo '{"jsonrpc":"2.0","id":1,"error":{"code":-32001,"message":"I speak 2","data":{"field":"protocol"}}}'"#,
             "describe: protocol: it does not speak protocol version 1",
@@ -318,4 +323,35 @@ fn the_example_world_is_learned_offline_the_same_way_twice() {
         models.push(files(&out_dir.join("model")));
     }
     assert_eq!(models[0], models[1], "the same seed gives the same model");
+}
+
+#[test]
+fn a_sweep_runs_an_external_world_from_its_config_and_the_report_shows_its_models() {
+    let dir = temp_dir("proto-sweep");
+    let config = dir.join("exp.toml");
+    std::fs::write(
+        &config,
+        "[experiment]\nseeds = [1, 2]\nnum_tasks = 5\n\n[env]\ncommand = [\"python3\", \"-m\", \"vispred_env.examples.jars\"]\n",
+    )
+    .unwrap();
+    let (runs, db, rep) = (dir.join("runs"), dir.join("results.db"), dir.join("report"));
+    let (c, r, d, o) = (config.to_str().unwrap(), runs.to_str().unwrap(), db.to_str().unwrap(), rep.to_str().unwrap());
+    let cache = dir.join("cache");
+    let sweep = jars(&["sweep", "--config", c, "--runs", r, "--db", d], &cache);
+    assert!(sweep.status.success(), "{}", text(&sweep));
+    assert!(text(&sweep).contains("2 cells (1 environments"), "{}", text(&sweep));
+    // Each run's config.toml names the command, so `--config` alone runs it again.
+    let cell = std::fs::read_dir(&runs).unwrap().flatten().next().unwrap().path();
+    let toml = std::fs::read_to_string(cell.join("config.toml")).unwrap();
+    assert!(toml.contains("[env]\ncommand = \"python3 -m vispred_env.examples.jars\""), "{toml}");
+    let report = jars(&["report", "--db", d, "--out", o], &cache);
+    assert!(report.status.success(), "{}", text(&report));
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("| jars | ours | 2 | 100.0 ± 0.0 |"), "{md}");
+    let pages = std::fs::read_dir(rep.join("models"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "html"))
+        .count();
+    assert_eq!(pages, 2, "a model page per run of the external world: {}", text(&report));
 }

@@ -46,8 +46,11 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     }
     let t0 = Instant::now();
     let mut args = args.clone();
-    let mut loaded =
-        crate::config::load(args.config.as_deref(), &args.set, args.env_cmd.is_none().then_some(&*args.env))?;
+    let built_in = args.env_cmd.is_none() && !args.env.is_empty();
+    let mut loaded = crate::config::load(args.config.as_deref(), &args.set, built_in.then_some(&*args.env))?;
+    if !built_in {
+        args.env_cmd = super::world::which(&args.env, args.env_cmd.as_deref(), &mut loaded)?.1;
+    }
     // Every approach acts through the learner's view: visible features, images, skills. An
     // external world is asked its name first (the run directory is named after it).
     let probe = match &args.env_cmd {

@@ -113,14 +113,17 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
 /// world's process then runs.
 fn open_world(args: &LearnArgs) -> Result<(LearnArgs, Loaded, World, PathBuf), Exit> {
     let mut args = args.clone();
-    let Some(cmd) = args.env_cmd.clone() else {
+    if args.env_cmd.is_none() && !args.env.is_empty() {
         let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
         let args = with_config(&args, &loaded)?;
         let world = World::open(&args.env, None, &loaded.env, None).map_err(|e| loaded.locate(e))?;
         let out_dir = open_run_dir(&args, &loaded, world.env())?;
         return Ok((args, loaded, world, out_dir));
-    };
+    }
     let mut loaded = crate::config::load(args.config.as_deref(), &args.set, None)?;
+    let (_, cmd) = super::world::which(&args.env, args.env_cmd.as_deref(), &mut loaded)?;
+    let Some(cmd) = cmd else { unreachable!("`which` gives a command when no --env is given") };
+    args.env_cmd = Some(cmd.clone());
     let probe = World::open("", Some(&cmd), &loaded.env, None)?;
     args.env = probe.name();
     crate::config::apply_env_defaults(&mut loaded, probe.env().setting_defaults())?;

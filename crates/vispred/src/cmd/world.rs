@@ -15,10 +15,14 @@ use vispred_envproto::{ChildSpec, Refusal, RemoteEnv, RemoteJudge, Served};
 use vispred_sim::{EnvConfig, LearnerView, SimEnvironment};
 
 use super::setup::{self, EnvJudge};
+use crate::config::{Entry, Loaded, Origin};
 use crate::exit::Exit;
 
 /// The setting of the per-call time limit; vispred's, never sent to the environment.
 pub const TIMEOUT_KEY: &str = "env.timeout_s";
+/// The setting that names an external environment's command in a config file (`[env]
+/// command = "python3 -m my_world"` or an array of words); vispred's, never sent to it.
+pub const COMMAND_KEY: &str = "env.command";
 const DEFAULT_TIMEOUT_S: f64 = 60.0;
 
 pub enum World {
@@ -31,7 +35,7 @@ impl World {
     /// `run_dir`, its stderr kept there as `env-stderr.log`).
     pub fn open(env: &str, env_cmd: Option<&str>, config: &EnvConfig, run_dir: Option<&Path>) -> Result<World, Exit> {
         let Some(cmd) = env_cmd else {
-            let sim = setup::make_env(env, &config.without(TIMEOUT_KEY))?;
+            let sim = setup::make_env(env, &config.without(TIMEOUT_KEY).without(COMMAND_KEY))?;
             return Ok(World::BuiltIn { view: Arc::new(LearnerView::new(sim.clone())), sim });
         };
         let argv = split_command(cmd)?;
@@ -45,7 +49,7 @@ impl World {
         };
         let settings: BTreeMap<String, String> = config
             .keys()
-            .filter(|k| *k != TIMEOUT_KEY)
+            .filter(|k| *k != TIMEOUT_KEY && *k != COMMAND_KEY)
             .filter_map(|k| Some((k.strip_prefix("env.")?.to_string(), config.get(k)?.to_string())))
             .collect();
         let spec = ChildSpec {
@@ -55,7 +59,13 @@ impl World {
             timeout,
         };
         let remote = RemoteEnv::start(spec, settings).map_err(Exit::error)?;
-        Ok(World::External(Arc::new(remote)))
+        let world = World::External(Arc::new(remote));
+        // Refused now, naming the field, rather than when learning starts or ends.
+        if world.env().initial_model().is_some() {
+            check_initial_model(&world.initial_model()?)
+                .map_err(|e| Exit::input(format!("environment `{cmd}`: describe: initial_model: {}", e.message)))?;
+        }
+        Ok(world)
     }
 
     /// The environment as the learner sees it.
@@ -143,6 +153,68 @@ impl World {
             World::BuiltIn { .. } => Ok(()),
         }
     }
+}
+
+/// What a learned model must be able to hold of an initial model: predicate names that are
+/// no PDDL or Starlark word (they become program file names and Starlark identifiers), and
+/// HLA preconditions that are conjunctions of atoms (the learner adds what else is needed).
+fn check_initial_model(domain: &Domain) -> Result<(), Exit> {
+    for (_, p) in domain.predicates.iter() {
+        vispred_core::name::check_name(&p.name).map_err(|e| Exit::input(format!("predicate `{}`: {e}", p.name)))?;
+    }
+    for h in &domain.hlas {
+        let parts = match &h.pre {
+            vispred_core::Formula::And(parts) => parts.as_slice(),
+            other => std::slice::from_ref(other),
+        };
+        if parts.iter().any(|f| !matches!(f, vispred_core::Formula::Atom(_))) {
+            return Err(Exit::input(format!(
+                "action `{}`: a precondition must be a conjunction of atoms (no `not`, `or`, quantifiers)",
+                h.name
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Which world a command runs: `--env NAME`, or `--env-cmd CMD` (recorded as `env.command` in
+/// `config`, so that the run's `config.toml` runs it again), or, with neither, `env.command`
+/// from a config file. Returns (env, env_cmd) with exactly one of them given.
+pub fn which(env: &str, env_cmd: Option<&str>, loaded: &mut Loaded) -> Result<(String, Option<String>), Exit> {
+    if let Some(cmd) = env_cmd {
+        let value = quote_words(&split_command(cmd)?);
+        loaded.env.set(COMMAND_KEY, &value).map_err(Exit::error)?;
+        let origin = Origin::Flag("--env-cmd");
+        loaded.entries.push(Entry { key: COMMAND_KEY.into(), value, toml_type: None, origin });
+        return Ok((String::new(), Some(cmd.to_string())));
+    }
+    if !env.is_empty() {
+        return Ok((env.to_string(), None));
+    }
+    match loaded.env.get(COMMAND_KEY).cloned() {
+        Some(vispred_sim::config::Value::List(words)) => {
+            // Kept as one string, which the run's config.toml writes quoted.
+            let cmd = quote_words(&words.iter().map(ToString::to_string).collect::<Vec<_>>());
+            loaded.env.set(COMMAND_KEY, &cmd).map_err(Exit::error)?;
+            Ok((String::new(), Some(cmd)))
+        }
+        Some(v) => Ok((String::new(), Some(v.to_string()))),
+        None => Err(Exit::input(
+            "which environment? give --env NAME (`vispred envs list`), --env-cmd \"CMD\" (docs/env-protocol.md) or `[env] command = \"CMD\"` in the --config file",
+        )),
+    }
+}
+
+/// Words as one command line [`split_command`] splits back into them.
+fn quote_words(words: &[String]) -> String {
+    let quote = |w: &String| {
+        if !w.is_empty() && w.chars().all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c)) {
+            w.clone()
+        } else {
+            format!("'{}'", w.replace('\'', r"'\''"))
+        }
+    };
+    words.iter().map(quote).collect::<Vec<_>>().join(" ")
 }
 
 /// `"python3 -m my_world --size '3 4'"` as words, split as a shell would without running one:
@@ -253,6 +325,10 @@ mod tests {
         assert_eq!(w(r#"run "a b" 'c d' e\ f"#), ["run", "a b", "c d", "e f"]);
         assert_eq!(w(r#"x "" y"#), ["x", "", "y"]);
         assert!(split_command("x 'open").is_err());
+        for words in [vec!["python3", "-m", "w"], vec!["a b", "it's", "", "x\\y"]] {
+            let words: Vec<String> = words.into_iter().map(String::from).collect();
+            assert_eq!(split_command(&quote_words(&words)).unwrap(), words);
+        }
         assert!(split_command("   ").is_err());
     }
 }

@@ -287,9 +287,10 @@ pub fn resolved_toml(loaded: &Loaded, facts: &[(&str, String)]) -> String {
     }
     let env_keys: Vec<&str> = loaded.env.keys().collect();
     if !env_keys.is_empty() {
+        // An external world's settings go under `[env]`: `[env.NAME]` names built-in worlds.
         let _ = match env {
-            Some(name) => writeln!(out, "\n[env.{name}]"),
-            None => writeln!(out, "\n[env]"),
+            Some(name) if ENV_NAMES.contains(&name) => writeln!(out, "\n[env.{name}]"),
+            _ => writeln!(out, "\n[env]"),
         };
         for key in env_keys {
             let Some(value) = loaded.env.get(key) else { continue };

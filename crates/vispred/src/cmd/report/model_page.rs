@@ -10,6 +10,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::cmd::world::World;
 use image::RgbImage;
 use serde_json::Value;
 use vispred_core::{AbstractState, Environment, ObjectId, PredicateId, Split, State};
@@ -18,7 +19,6 @@ use vispred_learn::data::Dataset;
 use vispred_learn::explore::{Renders, replay};
 use vispred_learn::invent::Checkpoint;
 use vispred_learn::model::LearnedModel;
-use vispred_sim::{LearnerView, SimEnvironment};
 
 use crate::cli::PerceptionArgs;
 use crate::cmd::files::TRACE_FILE;
@@ -230,16 +230,42 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let env_name = results["env"].as_str().unwrap_or_default().to_string();
     let seed = results["seed"].as_u64().unwrap_or(1);
     let model_dir = run_dir.join("model");
+    // A built-in world by its name; an external one by the command its config.toml records
+    // (started in the run directory again).
+    let built_in = vispred_sim::ENV_NAMES.contains(&env_name.as_str());
+    let mut loaded = crate::config::load(Some(&run_dir.join("config.toml")), &[], built_in.then_some(&*env_name))?;
+    let world = match built_in {
+        true => World::open(&env_name, None, &loaded.env, None)?,
+        false => {
+            let (_, cmd) = crate::cmd::world::which("", None, &mut loaded)?;
+            World::open("", cmd.as_deref(), &loaded.env, Some(run_dir))?
+        }
+    };
+    let page = write_page(&world, &loaded, run_dir, out, name, &results, &model_dir, seed);
+    world.check()?;
+    page
+}
+
+/// The page of a run whose world is `world`.
+#[allow(clippy::too_many_arguments)]
+fn write_page(
+    world: &World,
+    loaded: &crate::config::Loaded,
+    run_dir: &Path,
+    out: &Path,
+    name: &str,
+    results: &Value,
+    model_dir: &Path,
+    seed: u64,
+) -> Result<PathBuf, Exit> {
+    let read = |p: PathBuf| crate::cmd::files::read_text(&p, vispred_core::input::Cap::JSON);
+    let (results, model_dir) = (results.clone(), model_dir.to_path_buf());
     let model = vispred_learn::model::load_model(&model_dir).map_err(Exit::error)?;
-    let loaded = crate::config::load(Some(&run_dir.join("config.toml")), &[], Some(&env_name))?;
-    let sim: std::sync::Arc<dyn SimEnvironment> = setup::make_env(&env_name, &loaded.env)?;
-    let view = LearnerView::new(sim.clone());
-    let env: &dyn Environment = &view;
+    let env = world.env();
     let states = run_states(env, run_dir, &results, seed)?;
     let perception = perception_of(&results);
     let cache = setup::open_cache()?;
-    let (backend, _) =
-        setup::backend(&perception, &loaded.settings, (sim.name(), &setup::sim_judge(&sim)), seed, &cache)?;
+    let (backend, _) = setup::backend(&perception, &loaded.settings, (env.name(), &|| world.judge()), seed, &cache)?;
     let abstractor = crate::cmd::evaluate::model_abstractor(env, &model, backend, &perception, Default::default())?;
     // A state the model cannot classify (a program error, an answer missing from the cache)
     // is left out of the examples, and the page says so.

@@ -24,6 +24,9 @@ mod slurm;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Cell {
     pub env: String,
+    /// Whether `env` is an external world (`[env] command` in the config): its cells run
+    /// `learn` without `--env`, so that the command comes from the config.
+    pub external: bool,
     pub approach: String,
     pub seed: u64,
     /// The hash of the cell's resolved configuration.
@@ -37,6 +40,20 @@ fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
     let base = config::load(args.config.as_deref(), &args.set, None)?;
     let mut x = base.settings.experiment.clone();
     let split = |s: &str| s.split(',').map(|v| v.trim().to_string()).filter(|v| !v.is_empty()).collect::<Vec<_>>();
+    // An external world (`[env] command = "..."`) is the grid's one environment, named as it
+    // describes itself.
+    let external = base.env.get(super::world::COMMAND_KEY).is_some();
+    if external {
+        if args.envs.is_some() {
+            return Err(Exit::input(
+                "--envs names built-in worlds, and this config runs an external one (`[env] command`)",
+            ));
+        }
+        let mut probe_config = base.clone();
+        let (_, cmd) = super::world::which("", None, &mut probe_config)?;
+        let cmd = cmd.unwrap_or_default();
+        x.envs = vec![super::world::World::open("", Some(&cmd), &base.env, None)?.name()];
+    }
     if let Some(e) = &args.envs {
         x.envs = split(e);
         if let Some(bad) = x.envs.iter().find(|e| !vispred_sim::ENV_NAMES.contains(&e.as_str())) {
@@ -68,7 +85,7 @@ fn grid(args: &SweepArgs) -> Result<(Experiment, Vec<Cell>), Exit> {
             for &seed in &x.seeds {
                 let key = cell_key(&loaded, env, approach, seed);
                 let dir = args.runs.join(format!("{env}-{approach}-s{seed}-{}", &key[..8]));
-                cells.push(Cell { env: env.clone(), approach: approach.clone(), seed, key, dir });
+                cells.push(Cell { env: env.clone(), external, approach: approach.clone(), seed, key, dir });
             }
         }
     }
@@ -109,11 +126,11 @@ pub fn cell_key(loaded: &Loaded, env: &str, approach: &str, seed: u64) -> String
 
 /// The `vispred learn` arguments of a cell.
 fn learn_args(args: &SweepArgs, x: &Experiment, cell: &Cell) -> Vec<String> {
-    let mut a: Vec<String> =
-        ["learn", "--env", &cell.env, "--approach", &cell.approach, "--seed", &cell.seed.to_string()]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+    let mut a: Vec<String> = vec!["learn".into()];
+    if !cell.external {
+        a.extend(["--env".into(), cell.env.clone()]);
+    }
+    a.extend(["--approach".into(), cell.approach.clone(), "--seed".into(), cell.seed.to_string()]);
     a.extend(["--out".into(), cell.dir.display().to_string()]);
     if let Some(c) = &args.config {
         a.extend(["--config".into(), c.display().to_string()]);
