@@ -355,3 +355,24 @@ fn a_sweep_runs_an_external_world_from_its_config_and_the_report_shows_its_model
         .count();
     assert_eq!(pages, 2, "a model page per run of the external world: {}", text(&report));
 }
+
+#[test]
+fn the_environment_runs_in_the_run_directory_and_never_sees_api_keys() {
+    let dir = temp_dir("proto-secrets");
+    // Logs its working directory and environment, then serves cover.
+    let cmd = fake(&dir, "nosy", &format!("pwd >&2; env >&2; exec {} envs serve cover", env!("CARGO_BIN_EXE_vispred")));
+    let run = dir.join("run");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_vispred"))
+        .args(["learn", "--env-cmd", &cmd, "--seed", "1", "--num-tasks", "2", "--out", run.to_str().unwrap()])
+        .env("VISPRED_CACHE_DIR", dir.join("cache"))
+        .env("OPENAI_API_KEY", "sk-secret-test-value")
+        .env("VISPRED_VLM_BASE_URL", "http://127.0.0.1:9")
+        .env("VISPRED_HARMLESS", "kept")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let log = std::fs::read_to_string(run.join("env-stderr.log")).unwrap();
+    assert!(log.contains(&std::fs::canonicalize(&run).unwrap().display().to_string()), "{log}");
+    assert!(log.contains("VISPRED_HARMLESS=kept"), "{log}");
+    assert!(!log.contains("sk-secret-test-value") && !log.contains("VISPRED_VLM_BASE_URL"), "{log}");
+}
