@@ -35,6 +35,12 @@ pub trait Served {
     fn solvable(&self, task: &Task) -> bool;
     /// How far down `object`'s label is moved (the protocol's `label_offsets`).
     fn label_offset(&self, state: &State, object: ObjectId) -> i32;
+    /// The render of `state` before labelling (the client labels it); the default takes the
+    /// environment's render and drops its labelled copy.
+    fn frame(&self, state: &State) -> Result<vispred_marks::Frame, vispred_core::EnvError> {
+        let o = self.env().render(state)?;
+        Ok(vispred_marks::Frame { width: o.width, height: o.height, rgb: o.rgb, mask: o.mask, coverage: o.coverage })
+    }
 }
 
 /// Builds the served world from `describe`'s settings; an error names the setting.
@@ -352,7 +358,7 @@ fn execute(w: &dyn Served, p: ExecuteParams) -> Result<wire::Executed, Refusal> 
 
 fn render(w: &dyn Served, p: StateParams) -> Result<wire::RenderW, Refusal> {
     let state = restore(w.env(), &p.state)?;
-    let obs = w.env().render(&state).map_err(|e| Refusal::internal(e.to_string()))?;
+    let obs = w.frame(&state).map_err(|e| Refusal::internal(e.to_string()))?;
     let b64 = |bytes: Vec<u8>| base64::engine::general_purpose::STANDARD.encode(bytes);
     let png = |r: Result<Vec<u8>, vispred_marks::png::PngError>| r.map_err(|e| Refusal::internal(e.to_string()));
     let image = png(vispred_marks::png::encode_rgb_fast(&obs.rgb, obs.width, obs.height))?;

@@ -156,6 +156,11 @@ pub trait SimEnvironment: Environment {
     fn view(&self) -> View;
     /// A render with the labels it drew.
     fn render_labelled(&self, state: &State) -> Rendered;
+    /// A render before labelling (image, mask, coverage).
+    fn render_frame(&self, state: &State) -> vispred_marks::Frame {
+        let o = self.render_labelled(state).observation;
+        vispred_marks::Frame { width: o.width, height: o.height, rgb: o.rgb, mask: o.mask, coverage: o.coverage }
+    }
 }
 
 impl<W: World> Environment for Sim<W> {
@@ -308,6 +313,11 @@ impl<W: World> SimEnvironment for Sim<W> {
     fn render_labelled(&self, state: &State) -> Rendered {
         let scene = self.world.scene(state);
         self.world.base().renderer.render(&scene, self.world.view(), state)
+    }
+
+    fn render_frame(&self, state: &State) -> vispred_marks::Frame {
+        let scene = self.world.scene(state);
+        self.world.base().renderer.frame(&scene, self.world.view(), state)
     }
 }
 

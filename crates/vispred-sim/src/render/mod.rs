@@ -86,6 +86,14 @@ impl Renderer {
     /// Draws `scene`; every object of `state` that is in view is labelled with its name
     /// (`Object::id_name`), the name assertions, prompts and PDDL atoms use.
     pub fn render(&self, scene: &Scene, view: &View, state: &State) -> Rendered {
+        let frame = self.frame(scene, view, state);
+        let (observation, labels) = self.labeller.label(frame, &marks(state), state.objects.len());
+        Rendered { observation, labels }
+    }
+
+    /// Draws `scene` without labels: what `vispred envs serve` sends, since the protocol's
+    /// client labels frames itself.
+    pub fn frame(&self, scene: &Scene, view: &View, state: &State) -> vispred_marks::Frame {
         let camera = view.camera();
         let mut frame = Frame::new(view.width, view.height, BACKGROUND);
         draw_scene(&mut frame, scene, &camera);
@@ -98,9 +106,7 @@ impl Renderer {
             }
         }
         let Frame { width, height, rgb, mask, .. } = frame;
-        let frame = vispred_marks::Frame { width, height, rgb, mask, coverage };
-        let (observation, labels) = self.labeller.label(frame, &marks(state), state.objects.len());
-        Rendered { observation, labels }
+        vispred_marks::Frame { width, height, rgb, mask, coverage }
     }
 }
 

@@ -286,6 +286,10 @@ impl Served for ServedSim {
     fn label_offset(&self, state: &State, object: ObjectId) -> i32 {
         vispred_sim::render::type_offset(state.types.name(state.objects.object(object).ty))
     }
+
+    fn frame(&self, state: &State) -> Result<vispred_marks::Frame, vispred_core::EnvError> {
+        Ok(self.sim.render_frame(state))
+    }
 }
 
 /// `vispred envs serve ENV`: the built-in world on stdin and stdout until stdin ends.
