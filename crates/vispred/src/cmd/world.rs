@@ -95,11 +95,9 @@ impl World {
         match self {
             World::BuiltIn { sim, .. } => Ok(Arc::new(EnvJudge(sim.clone()))),
             World::External(r) if r.perceives() => Ok(Arc::new(RemoteJudge(r.clone()))),
-            World::External(r) => Err(Exit::input(format!(
-                "environment `{}` does not offer `perceive`, so simulated perception cannot run: use --perception vlm \
-                 (or truth)",
-                r.command()
-            ))),
+            // Feature-only learning (`sym-pred`, `no-invent`) asks nothing; a question asked
+            // anyway is answered with this error, which fails that candidate, not the run.
+            World::External(r) => Ok(Arc::new(NoPerceive(r.command()))),
         }
     }
 
@@ -257,6 +255,18 @@ pub fn split_command(cmd: &str) -> Result<Vec<String>, Exit> {
         return Err(Exit::input("--env-cmd is empty: give the command that starts the environment"));
     }
     Ok(words)
+}
+
+/// The judge of an external world without `perceive`.
+struct NoPerceive(String);
+
+impl Judge for NoPerceive {
+    fn judge(&self, _: &State, _: &vispred_core::VisualQuery) -> Result<bool, vispred_core::JudgeError> {
+        Err(vispred_core::JudgeError(format!(
+            "environment `{}` does not offer `perceive`, so simulated perception cannot answer (use --perception vlm)",
+            self.0
+        )))
+    }
 }
 
 /// A built-in world as `envs serve` serves it.
