@@ -62,7 +62,10 @@ impl Fault {
 /// A running environment process.
 pub struct Child {
     process: std::process::Child,
-    stdin: Option<ChildStdin>,
+    /// Lines for the writer thread: a child that stops reading cannot block a call past its
+    /// time limit (the write waits in that thread, not in the caller).
+    stdin: Option<mpsc::Sender<String>>,
+    writer: Option<std::thread::JoinHandle<()>>,
     lines: Receiver<Result<String, String>>,
     last_stderr: Arc<Mutex<String>>,
     /// Signals that stderr reached its end (so its last line is read).
@@ -107,8 +110,16 @@ impl Child {
             .name("env-stdout".into())
             .spawn(move || read_lines(BufReader::new(stdout), &tx))
             .map_err(|e| Fault::Spawn(format!("cannot start a reader thread: {e}")))?;
+        let stdin =
+            process.stdin.take().ok_or_else(|| Fault::Spawn("the environment's stdin was not opened".into()))?;
+        let (to_child, outbox) = mpsc::channel::<String>();
+        let writer = std::thread::Builder::new()
+            .name("env-stdin".into())
+            .spawn(move || write_lines(stdin, &outbox))
+            .map_err(|e| Fault::Spawn(format!("cannot start a writer thread: {e}")))?;
         Ok(Child {
-            stdin: process.stdin.take(),
+            stdin: Some(to_child),
+            writer: Some(writer),
             process,
             lines,
             last_stderr,
@@ -144,11 +155,11 @@ impl Child {
         parse_response(&line, id)
     }
 
-    /// Writes a raw line (tests send garbage this way).
+    /// Queues a raw line for the child (tests send garbage this way). A write that fails
+    /// (the child went away) shows as the child's exit when its answer is awaited.
     pub fn send_line(&mut self, line: &str) -> Result<(), Fault> {
-        let stdin = self.stdin.as_mut().ok_or_else(|| Fault::Exited("its stdin is closed".into()))?;
-        let sent = stdin.write_all(line.as_bytes()).and_then(|_| stdin.write_all(b"\n")).and_then(|_| stdin.flush());
-        sent.map_err(|e| Fault::Exited(self.exit_status(&format!("writing to it failed: {e}"))))
+        let stdin = self.stdin.as_ref().ok_or_else(|| Fault::Exited("its stdin is closed".into()))?;
+        stdin.send(format!("{line}\n")).map_err(|_| Fault::Exited(self.exit_status("writing to it failed")))
     }
 
     /// "it exited with status 3" when it did, else `why`.
@@ -175,6 +186,8 @@ impl Drop for Child {
     /// Closes stdin (the signal to exit), waits up to 2 s, then kills.
     fn drop(&mut self) {
         drop(self.stdin.take());
+        // The writer closes the pipe when its queue ends; a child that never reads keeps it
+        // blocked, so it is not waited for here (killing the child below ends the write).
         for _ in 0..200 {
             if let Ok(Some(_)) = self.process.try_wait() {
                 return;
@@ -182,6 +195,18 @@ impl Drop for Child {
             std::thread::sleep(Duration::from_millis(10));
         }
         self.kill();
+        if let Some(w) = self.writer.take() {
+            let _ = w.join();
+        }
+    }
+}
+
+/// Writes queued lines to the child's stdin until the queue ends or a write fails.
+fn write_lines(mut stdin: ChildStdin, outbox: &Receiver<String>) {
+    for line in outbox {
+        if stdin.write_all(line.as_bytes()).and_then(|_| stdin.flush()).is_err() {
+            return;
+        }
     }
 }
 
@@ -189,12 +214,14 @@ impl Drop for Child {
 fn read_lines(mut reader: impl BufRead, tx: &mpsc::Sender<Result<String, String>>) {
     loop {
         let mut buf = Vec::new();
-        let read = (&mut reader).take(MAX_LINE as u64 + 1).read_until(b'\n', &mut buf);
+        let read = (&mut reader).take(MAX_LINE as u64 + 2).read_until(b'\n', &mut buf);
         let last = matches!(read, Ok(0) | Err(_));
         let sent = match read {
             Ok(0) => tx.send(Err("it closed its stdout".into())),
             Err(e) => tx.send(Err(format!("reading its stdout failed: {e}"))),
-            Ok(_) if buf.len() > MAX_LINE => tx.send(Ok(format!("<a line longer than {MAX_LINE} bytes>"))),
+            Ok(_) if buf.len() - usize::from(buf.ends_with(b"\n")) > MAX_LINE => {
+                tx.send(Ok(format!("<a line longer than {MAX_LINE} bytes>")))
+            }
             Ok(_) => match String::from_utf8(buf) {
                 Ok(s) => tx.send(Ok(s.trim_end_matches(['\n', '\r']).to_string())),
                 Err(_) => tx.send(Ok("<a line that is not UTF-8>".into())),
@@ -241,6 +268,8 @@ fn parse_response(line: &str, id: u64) -> Result<Value, Fault> {
     }
     match obj.get("id") {
         Some(got) if got.as_u64() == Some(id) => {}
+        // An error to a request the child could not read carries no id (JSON-RPC 2.0).
+        Some(Value::Null) if obj.contains_key("error") => {}
         got => {
             let got = got.map_or("none".to_string(), Value::to_string);
             return Err(Fault::WrongId { want: id, got });

@@ -72,8 +72,9 @@ pub struct RemoteEnv {
     declared: Declared,
     description: EnvDescription,
     run_defaults: Vec<(&'static str, &'static str)>,
-    /// Per task's initial state fingerprint, whether the environment says it is solvable.
-    solvable: Mutex<HashMap<[u8; 32], bool>>,
+    /// Per task (its initial state's fingerprint and its goal), whether the environment says
+    /// it is solvable.
+    solvable: Mutex<HashMap<([u8; 32], Vec<GroundAtom>), bool>>,
     labeller: Labeller,
     fault: Mutex<Option<ProtoError>>,
     restarts: AtomicUsize,
@@ -148,10 +149,10 @@ impl RemoteEnv {
         self.declared.perceive
     }
 
-    /// Whether the environment said the task starting at `init` is solvable (true for a
-    /// state it did not hand out as a task's start).
-    pub fn solvable(&self, init: &State) -> bool {
-        self.solvable.lock().unwrap_or_else(|e| e.into_inner()).get(&init.fingerprint()).copied().unwrap_or(true)
+    /// Whether the environment said `task` is solvable (true for a task it did not hand out).
+    pub fn solvable(&self, task: &Task) -> bool {
+        let key = (task.init.fingerprint(), task.goal.clone());
+        self.solvable.lock().unwrap_or_else(|e| e.into_inner()).get(&key).copied().unwrap_or(true)
     }
 
     /// Sends `method` and reads its result as `T`; the first fault is kept and returned by
@@ -315,7 +316,8 @@ impl Environment for RemoteEnv {
             )
             .map_err(|(field, what)| self.record(self.error("tasks", Some(field), what, self.last_stderr())))?;
             let init = self.state_from("tasks", &objects, t.state, &format!("{at}.state"))?;
-            self.solvable.lock().unwrap_or_else(|e| e.into_inner()).insert(init.fingerprint(), t.solvable);
+            let key = (init.fingerprint(), goal.clone());
+            self.solvable.lock().unwrap_or_else(|e| e.into_inner()).insert(key, t.solvable);
             out.push(Task { init, goal });
         }
         Ok(out)
@@ -450,6 +452,9 @@ fn decode_frame(r: &wire::RenderW, state: &State) -> Result<Frame, (String, Stri
     };
     if let Some(name) = r.label_offsets.keys().find(|k| state.objects.get(k).is_none()) {
         return Err((format!("label_offsets.{name}"), "no such object".into()));
+    }
+    if let Some((name, d)) = r.label_offsets.iter().find(|(_, d)| d.unsigned_abs() > h) {
+        return Err((format!("label_offsets.{name}"), format!("{d} px is more than the image's height {h}")));
     }
     Ok(Frame { width: w, height: h, rgb, mask, coverage })
 }

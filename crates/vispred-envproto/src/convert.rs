@@ -27,9 +27,30 @@ pub struct Declared {
     pub perceive: bool,
 }
 
+/// A name that enters PDDL and Starlark (types, objects, predicates): vispred's identifier
+/// rule, reserved words of both languages refused.
 fn name_ok(field: String, name: &str) -> Result<(), Bad> {
     vispred_core::name::check_name(name)
         .map_err(|e| (field, format!("`{}`: {e}", vispred_core::text::for_message(name, 80))))
+}
+
+/// A name that stays a name (the world's, skills', features'): the identifier rule's
+/// characters and length, any word.
+fn plain_name_ok(field: String, name: &str) -> Result<(), Bad> {
+    let ok = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && name.chars().count() <= vispred_core::name::MAX_NAME_LEN
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    match ok {
+        true => Ok(()),
+        false => Err((
+            field,
+            format!(
+                "`{}`: a name is an ASCII letter, then letters, digits, `_` or `-`, at most {} characters",
+                vispred_core::text::for_message(name, 80),
+                vispred_core::name::MAX_NAME_LEN
+            ),
+        )),
+    }
 }
 
 pub fn declared(d: &wire::Describe) -> Result<Declared, Bad> {
@@ -39,7 +60,10 @@ pub fn declared(d: &wire::Describe) -> Result<Declared, Bad> {
             format!("version {} is not the {PROTOCOL_VERSION} vispred speaks", d.protocol),
         ));
     }
-    name_ok("name".into(), &d.name)?;
+    plain_name_ok("name".into(), &d.name)?;
+    if d.max_skill_calls == Some(0) {
+        return Err(("max_skill_calls".into(), "must be at least 1 (null: no cap)".into()));
+    }
     let mut types = TypeTable::new();
     for (i, t) in d.types.iter().enumerate() {
         name_ok(format!("types[{i}].name"), &t.name)?;
@@ -51,7 +75,7 @@ pub fn declared(d: &wire::Describe) -> Result<Declared, Bad> {
         };
         let mut features = Vec::new();
         for (j, f) in t.features.iter().enumerate() {
-            name_ok(format!("types[{i}].features[{j}].name"), &f.name)?;
+            plain_name_ok(format!("types[{i}].features[{j}].name"), &f.name)?;
             if features.iter().any(|g: &Feature| g.name.eq_ignore_ascii_case(&f.name)) {
                 return Err((format!("types[{i}].features[{j}].name"), format!("`{}` is declared twice", f.name)));
             }
@@ -63,7 +87,7 @@ pub fn declared(d: &wire::Describe) -> Result<Declared, Bad> {
         |field: String, name: &str| types.get(name).ok_or_else(|| (field, format!("`{name}` is not a declared type")));
     let mut skills = Vec::new();
     for (i, s) in d.skills.iter().enumerate() {
-        name_ok(format!("skills[{i}].name"), &s.name)?;
+        plain_name_ok(format!("skills[{i}].name"), &s.name)?;
         if skills.iter().any(|k: &SkillSpec| k.name.eq_ignore_ascii_case(&s.name)) {
             return Err((format!("skills[{i}].name"), format!("`{}` is declared twice", s.name)));
         }
@@ -103,6 +127,14 @@ pub fn declared(d: &wire::Describe) -> Result<Declared, Bad> {
 
 /// A task's objects.
 pub fn objects(d: &Declared, list: &[wire::ObjectW], at: &str) -> Result<Arc<Objects>, Bad> {
+    // Masks name objects by 1 + their position in 16 bits.
+    if list.len() >= usize::from(u16::MAX) {
+        return Err((
+            format!("{at}.objects"),
+            format!("{} objects: at most {} are supported", list.len(), u16::MAX - 1),
+        ));
+    }
+    let mut ids = std::collections::HashSet::new();
     let mut objects = Objects::new();
     for (i, o) in list.iter().enumerate() {
         name_ok(format!("{at}.objects[{i}].name"), &o.name)?;
@@ -110,15 +142,28 @@ pub fn objects(d: &Declared, list: &[wire::ObjectW], at: &str) -> Result<Arc<Obj
             .types
             .get(&o.ty)
             .ok_or_else(|| (format!("{at}.objects[{i}].type"), format!("`{}` is not a declared type", o.ty)))?;
-        objects
-            .add(&o.name, ty, o.id.unwrap_or(i as u32))
-            .map_err(|e| (format!("{at}.objects[{i}].name"), e.to_string()))?;
+        let id = o.id.unwrap_or(i as u32);
+        if !ids.insert(id) {
+            return Err((format!("{at}.objects[{i}].id"), format!("id {id} is given to another object of the task")));
+        }
+        objects.add(&o.name, ty, id).map_err(|e| (format!("{at}.objects[{i}].name"), e.to_string()))?;
     }
     Ok(Arc::new(objects))
 }
 
 /// A state over `objects`: every visible feature from `w`, hidden ones 0.
+/// The longest handle a state may have (docs/env-protocol.md §2).
+pub const MAX_HANDLE: usize = 4 << 20;
+
 pub fn state(d: &Declared, objects: &Arc<Objects>, w: &wire::StateW, at: &str) -> Result<State, Bad> {
+    if w.handle.len() > MAX_HANDLE {
+        return Err((format!("{at}.handle"), format!("{} bytes: at most {MAX_HANDLE}", w.handle.len())));
+    }
+    if let Some(f) = &w.fingerprint
+        && !(1..=128).contains(&f.chars().count())
+    {
+        return Err((format!("{at}.fingerprint"), "1 to 128 characters".into()));
+    }
     if let Some(name) = w.features.keys().find(|n| objects.get(n).is_none()) {
         return Err((format!("{at}.features.{name}"), "no such object in the task".into()));
     }

@@ -20,11 +20,13 @@ pub struct ProtoError {
 
 impl fmt::Display for ProtoError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "environment `{}`: {}: ", self.command, self.method)?;
+        // What the child sent is escaped here, so a newline in it never starts a second line.
+        let clean = |t: &str| vispred_core::text::for_message(t, 500);
+        write!(f, "environment `{}`: {}: ", clean(&self.command), self.method)?;
         if let Some(field) = &self.field {
-            write!(f, "{field}: ")?;
+            write!(f, "{}: ", clean(field))?;
         }
-        f.write_str(&self.what)?;
+        f.write_str(&clean(&self.what))?;
         if !self.stderr.is_empty() {
             write!(f, " (its last stderr line: {})", self.stderr)?;
         }

@@ -26,8 +26,22 @@ pub const COMMAND_KEY: &str = "env.command";
 const DEFAULT_TIMEOUT_S: f64 = 60.0;
 
 pub enum World {
-    BuiltIn { sim: Arc<dyn SimEnvironment>, view: Arc<LearnerView> },
-    External(Arc<RemoteEnv>),
+    BuiltIn {
+        sim: Arc<dyn SimEnvironment>,
+        view: Arc<LearnerView>,
+    },
+    /// The process, and the scratch folder it runs in when it has no run directory (held
+    /// only to be removed when the world is dropped).
+    External(Arc<RemoteEnv>, #[allow(dead_code)] Option<Scratch>),
+}
+
+/// A folder removed when dropped.
+pub struct Scratch(std::path::PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 impl World {
@@ -38,12 +52,22 @@ impl World {
             let sim = setup::make_env(env, &config.without(TIMEOUT_KEY).without(COMMAND_KEY))?;
             return Ok(World::BuiltIn { view: Arc::new(LearnerView::new(sim.clone())), sim });
         };
-        let argv = split_command(cmd)?;
+        let mut argv = split_command(cmd)?;
+        // A program named by a relative path is found from here, not from the run directory
+        // it runs in (its arguments are passed as they are).
+        if argv[0].contains('/') && Path::new(&argv[0]).is_relative() {
+            let here =
+                std::env::current_dir().map_err(|e| Exit::input(format!("cannot read the current directory: {e}")))?;
+            argv[0] = here.join(&argv[0]).display().to_string();
+        }
         let timeout = match config.get(TIMEOUT_KEY) {
             None => Some(Duration::from_secs_f64(DEFAULT_TIMEOUT_S)),
             Some(v) => match v.to_string().parse::<f64>() {
                 Ok(0.0) => None,
-                Ok(s) if s > 0.0 && s.is_finite() => Some(Duration::from_secs_f64(s)),
+                Ok(s) if s > 0.0 => match Duration::try_from_secs_f64(s) {
+                    Ok(d) => Some(d),
+                    Err(_) => return Err(Exit::input(format!("{TIMEOUT_KEY} = {v}: too many seconds"))),
+                },
                 _ => return Err(Exit::input(format!("{TIMEOUT_KEY} = {v}: seconds, a number ≥ 0 (0: no limit)"))),
             },
         };
@@ -52,14 +76,16 @@ impl World {
             .filter(|k| *k != TIMEOUT_KEY && *k != COMMAND_KEY)
             .filter_map(|k| Some((k.strip_prefix("env.")?.to_string(), config.get(k)?.to_string())))
             .collect();
-        let spec = ChildSpec {
-            argv,
-            cwd: run_dir.map(Path::to_path_buf),
-            log: run_dir.map(|d| d.join("env-stderr.log")),
-            timeout,
+        // Without a run directory (describe, render, the name probe) the process runs in an
+        // empty folder of its own, so it finds no more there than in a run directory.
+        let scratch = match run_dir {
+            Some(_) => None,
+            None => Some(Scratch(scratch_dir()?)),
         };
+        let cwd = run_dir.map_or_else(|| scratch.as_ref().map(|s| s.0.clone()).unwrap_or_default(), Path::to_path_buf);
+        let spec = ChildSpec { argv, cwd: Some(cwd), log: run_dir.map(|d| d.join("env-stderr.log")), timeout };
         let remote = RemoteEnv::start(spec, settings).map_err(Exit::error)?;
-        let world = World::External(Arc::new(remote));
+        let world = World::External(Arc::new(remote), scratch);
         // Refused now, naming the field, rather than when learning starts or ends.
         if world.env().initial_model().is_some() {
             check_initial_model(&world.initial_model()?)
@@ -72,7 +98,7 @@ impl World {
     pub fn env(&self) -> &dyn Environment {
         match self {
             World::BuiltIn { view, .. } => view.as_ref(),
-            World::External(r) => r.as_ref(),
+            World::External(r, _) => r.as_ref(),
         }
     }
 
@@ -84,7 +110,7 @@ impl World {
     pub fn sim(&self, what: &str) -> Result<&Arc<dyn SimEnvironment>, Exit> {
         match self {
             World::BuiltIn { sim, .. } => Ok(sim),
-            World::External(r) => {
+            World::External(r, _) => {
                 Err(Exit::input(format!("{what} is not available for an external environment (`{}`) yet", r.command())))
             }
         }
@@ -94,10 +120,10 @@ impl World {
     pub fn judge(&self) -> Result<Arc<dyn Judge>, Exit> {
         match self {
             World::BuiltIn { sim, .. } => Ok(Arc::new(EnvJudge(sim.clone()))),
-            World::External(r) if r.perceives() => Ok(Arc::new(RemoteJudge(r.clone()))),
+            World::External(r, _) if r.perceives() => Ok(Arc::new(RemoteJudge(r.clone()))),
             // Feature-only learning (`sym-pred`, `no-invent`) asks nothing; a question asked
             // anyway is answered with this error, which fails that candidate, not the run.
-            World::External(r) => Ok(Arc::new(NoPerceive(r.command()))),
+            World::External(r, _) => Ok(Arc::new(NoPerceive(r.command()))),
         }
     }
 
@@ -106,7 +132,7 @@ impl World {
     pub fn solvable_flags(&self, tasks: &[Task]) -> Result<Vec<bool>, Exit> {
         match self {
             World::BuiltIn { sim, .. } => super::evaluate::solvable_flags(sim.as_ref(), tasks),
-            World::External(r) => Ok(tasks.iter().map(|t| r.solvable(&t.init)).collect()),
+            World::External(r, _) => Ok(tasks.iter().map(|t| r.solvable(t)).collect()),
         }
     }
 
@@ -120,7 +146,7 @@ impl World {
     pub fn initial_model(&self) -> Result<Domain, Exit> {
         match self {
             World::BuiltIn { sim, .. } => super::evaluate::model(sim.as_ref(), "initial"),
-            World::External(r) => {
+            World::External(r, _) => {
                 let text = r.initial_model().ok_or_else(|| {
                     Exit::input(format!(
                         "environment `{}` gives no initial model (describe's initial_model)",
@@ -139,7 +165,7 @@ impl World {
                 let truth = vispred_sim::reveal(state).unwrap_or(state);
                 return Ok(sim.render_labelled(truth));
             }
-            World::External(r) => r.render_labelled(state).map_err(Exit::error)?,
+            World::External(r, _) => r.render_labelled(state).map_err(Exit::error)?,
         };
         Ok(vispred_sim::render::Rendered { observation, labels })
     }
@@ -147,10 +173,21 @@ impl World {
     /// The first fault of an external environment: a run that met one ends with it.
     pub fn check(&self) -> Result<(), Exit> {
         match self {
-            World::External(r) => r.fault().map_or(Ok(()), |f| Err(Exit::error(f))),
+            World::External(r, _) => r.fault().map_or(Ok(()), |f| Err(Exit::error(f))),
             World::BuiltIn { .. } => Ok(()),
         }
     }
+}
+
+/// A fresh, empty folder under the system's temporary folder (`envs describe`, `render` and the
+/// name probe run an external world there).
+fn scratch_dir() -> Result<std::path::PathBuf, Exit> {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("vispred-env-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).map_err(|e| Exit::input(format!("cannot create {}: {e}", dir.display())))?;
+    Ok(dir)
 }
 
 /// What a learned model must be able to hold of an initial model: predicate names that are
@@ -181,7 +218,8 @@ fn check_initial_model(domain: &Domain) -> Result<(), Exit> {
 pub fn which(env: &str, env_cmd: Option<&str>, loaded: &mut Loaded) -> Result<(String, Option<String>), Exit> {
     if let Some(cmd) = env_cmd {
         let value = quote_words(&split_command(cmd)?);
-        loaded.env.set(COMMAND_KEY, &value).map_err(Exit::error)?;
+        // Kept as the text it is: a command is no list or number.
+        loaded.env.set_value(COMMAND_KEY, vispred_sim::config::Value::Str(value.clone())).map_err(Exit::error)?;
         let origin = Origin::Flag("--env-cmd");
         loaded.entries.push(Entry { key: COMMAND_KEY.into(), value, toml_type: None, origin });
         return Ok((String::new(), Some(cmd.to_string())));
@@ -193,7 +231,7 @@ pub fn which(env: &str, env_cmd: Option<&str>, loaded: &mut Loaded) -> Result<(S
         Some(vispred_sim::config::Value::List(words)) => {
             // Kept as one string, which the run's config.toml writes quoted.
             let cmd = quote_words(&words.iter().map(ToString::to_string).collect::<Vec<_>>());
-            loaded.env.set(COMMAND_KEY, &cmd).map_err(Exit::error)?;
+            loaded.env.set_value(COMMAND_KEY, vispred_sim::config::Value::Str(cmd.clone())).map_err(Exit::error)?;
             Ok((String::new(), Some(cmd)))
         }
         Some(v) => Ok((String::new(), Some(v.to_string()))),

@@ -287,9 +287,11 @@ pub fn resolved_toml(loaded: &Loaded, facts: &[(&str, String)]) -> String {
     }
     let env_keys: Vec<&str> = loaded.env.keys().collect();
     if !env_keys.is_empty() {
-        // An external world's settings go under `[env]`: `[env.NAME]` names built-in worlds.
+        // An external world's settings (with its command) go under `[env]`, whatever its
+        // name: `[env.NAME]` is read for built-in worlds only.
+        let external = loaded.env.get("env.command").is_some();
         let _ = match env {
-            Some(name) if ENV_NAMES.contains(&name) => writeln!(out, "\n[env.{name}]"),
+            Some(name) if ENV_NAMES.contains(&name) && !external => writeln!(out, "\n[env.{name}]"),
             _ => writeln!(out, "\n[env]"),
         };
         for key in env_keys {

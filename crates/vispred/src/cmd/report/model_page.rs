@@ -232,8 +232,10 @@ pub fn write(run_dir: &Path, out: &Path, name: &str) -> Result<PathBuf, Exit> {
     let model_dir = run_dir.join("model");
     // A built-in world by its name; an external one by the command its config.toml records
     // (started in the run directory again).
-    let built_in = vispred_sim::ENV_NAMES.contains(&env_name.as_str());
-    let mut loaded = crate::config::load(Some(&run_dir.join("config.toml")), &[], built_in.then_some(&*env_name))?;
+    let config = run_dir.join("config.toml");
+    let external = crate::config::load(Some(&config), &[], None)?.env.get(crate::cmd::world::COMMAND_KEY).is_some();
+    let built_in = !external && vispred_sim::ENV_NAMES.contains(&env_name.as_str());
+    let mut loaded = crate::config::load(Some(&config), &[], built_in.then_some(&*env_name))?;
     let world = match built_in {
         true => World::open(&env_name, None, &loaded.env, None)?,
         false => {
