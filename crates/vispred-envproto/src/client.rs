@@ -62,6 +62,9 @@ impl Payload for RemoteState {
     }
 }
 
+/// A task by its initial state's fingerprint and its goal.
+type TaskKey = ([u8; 32], Vec<GroundAtom>);
+
 /// An environment process.
 pub struct RemoteEnv {
     spec: ChildSpec,
@@ -74,7 +77,7 @@ pub struct RemoteEnv {
     run_defaults: Vec<(&'static str, &'static str)>,
     /// Per task (its initial state's fingerprint and its goal), whether the environment says
     /// it is solvable.
-    solvable: Mutex<HashMap<([u8; 32], Vec<GroundAtom>), bool>>,
+    solvable: Mutex<HashMap<TaskKey, bool>>,
     labeller: Labeller,
     fault: Mutex<Option<ProtoError>>,
     restarts: AtomicUsize,
