@@ -89,6 +89,8 @@ impl Child {
             spec.argv.split_first().ok_or_else(|| Fault::Spawn("the environment command is empty".into()))?;
         let mut cmd = Command::new(program);
         cmd.args(args).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped());
+        // A group of its own, so that stopping it stops what it started (`sh script` → world).
+        std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
         if let Some(dir) = &spec.cwd {
             cmd.current_dir(dir);
         }
@@ -105,7 +107,8 @@ impl Child {
         let last_stderr = Arc::new(Mutex::new(String::new()));
         let (done, stderr_done) = mpsc::channel();
         spawn_stderr_reader(stderr, spec.log.clone(), last_stderr.clone(), done);
-        let (tx, lines) = mpsc::channel();
+        // Bounded: a child that floods stdout between calls waits instead of filling memory.
+        let (tx, lines) = mpsc::sync_channel(4);
         std::thread::Builder::new()
             .name("env-stdout".into())
             .spawn(move || read_lines(BufReader::new(stdout), &tx))
@@ -177,6 +180,13 @@ impl Child {
     }
 
     fn kill(&mut self) {
+        // The whole group the child leads (its pid is the group's id), then the child itself.
+        if let Ok(pid) = i32::try_from(self.process.id()) {
+            // SAFETY: kill(2) with a negative pid signals a process group; no memory is involved.
+            unsafe {
+                libc::kill(-pid, libc::SIGKILL);
+            }
+        }
         let _ = self.process.kill();
         let _ = self.process.wait();
     }
@@ -211,7 +221,7 @@ fn write_lines(mut stdin: ChildStdin, outbox: &Receiver<String>) {
 }
 
 /// Reads newline-ended lines of at most [`MAX_LINE`] bytes until end of file.
-fn read_lines(mut reader: impl BufRead, tx: &mpsc::Sender<Result<String, String>>) {
+fn read_lines(mut reader: impl BufRead, tx: &mpsc::SyncSender<Result<String, String>>) {
     loop {
         let mut buf = Vec::new();
         let read = (&mut reader).take(MAX_LINE as u64 + 2).read_until(b'\n', &mut buf);

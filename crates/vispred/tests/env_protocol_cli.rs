@@ -129,6 +129,11 @@ fn a_broken_environment_ends_the_run_with_one_line_naming_the_method_and_field()
             "describe: initial_model: predicate `In`: `In` is a reserved Starlark word",
         ),
         (
+            "skill-spelling",
+            r#"read l; echo '{"jsonrpc":"2.0","id":1,"result":{"protocol":1,"name":"x","types":[{"name":"thing"}],"skills":[{"name":"Pick","params":["thing"]}],"goal_predicates":[],"initial_model":"(define (domain x) (:requirements :strips :typing) (:types thing) (:predicates (P ?a - thing)) (:action pick :parameters (?a - thing) :precondition (and) :effect (and (P ?a))))"}}'"#,
+            "describe: initial_model: action `pick` runs skill `pick`: write it `Pick`",
+        ),
+        (
             "version",
             r#"read l; echo '{"jsonrpc":"2.0","id":1,"error":{"code":-32001,"message":"I speak 2","data":{"field":"protocol"}}}'"#,
             "describe: protocol: it does not speak protocol version 1",

@@ -88,7 +88,7 @@ impl World {
         let world = World::External(Arc::new(remote), scratch);
         // Refused now, naming the field, rather than when learning starts or ends.
         if world.env().initial_model().is_some() {
-            check_initial_model(&world.initial_model()?)
+            check_initial_model(&world.initial_model()?, world.env().skills())
                 .map_err(|e| Exit::input(format!("environment `{cmd}`: describe: initial_model: {}", e.message)))?;
         }
         Ok(world)
@@ -193,7 +193,7 @@ fn scratch_dir() -> Result<std::path::PathBuf, Exit> {
 /// What a learned model must be able to hold of an initial model: predicate names that are
 /// no PDDL or Starlark word (they become program file names and Starlark identifiers), and
 /// HLA preconditions that are conjunctions of atoms (the learner adds what else is needed).
-fn check_initial_model(domain: &Domain) -> Result<(), Exit> {
+fn check_initial_model(domain: &Domain, skills: &[vispred_core::SkillSpec]) -> Result<(), Exit> {
     for (_, p) in domain.predicates.iter() {
         vispred_core::name::check_name(&p.name).map_err(|e| Exit::input(format!("predicate `{}`: {e}", p.name)))?;
     }
@@ -207,6 +207,23 @@ fn check_initial_model(domain: &Domain) -> Result<(), Exit> {
                 "action `{}`: a precondition must be a conjunction of atoms (no `not`, `or`, quantifiers)",
                 h.name
             )));
+        }
+        // Skills are run by the name they were declared with.
+        let skill = &h.skill.name;
+        match skills.iter().find(|k| k.name.eq_ignore_ascii_case(skill)) {
+            Some(k) if k.name == *skill => {}
+            Some(k) => {
+                return Err(Exit::input(format!(
+                    "action `{}` runs skill `{skill}`: write it `{}`, as the world declares it",
+                    h.name, k.name
+                )));
+            }
+            None => {
+                return Err(Exit::input(format!(
+                    "action `{}` runs skill `{skill}`, which the world does not declare",
+                    h.name
+                )));
+            }
         }
     }
     Ok(())
