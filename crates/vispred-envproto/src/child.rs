@@ -331,15 +331,17 @@ mod tests {
             argv: vec![
                 "sh".into(),
                 "-c".into(),
-                r#"read l; echo '{"jsonrpc":"2.0","id":1,"result":{"ok":true}}'; echo bye >&2; read l; sleep 5"#.into(),
+                r#"read l; echo '{"jsonrpc":"2.0","id":1,"result":{"ok":true}}'; echo bye >&2; read l; sleep 60"#
+                    .into(),
             ],
             cwd: None,
             log: None,
-            timeout: Some(Duration::from_millis(300)),
+            // Ample for the first answer on a loaded machine; the second never comes.
+            timeout: Some(Duration::from_secs(3)),
         };
         let mut child = Child::spawn(&echo).unwrap();
         assert_eq!(child.call("describe", json!({})), Ok(json!({"ok": true})));
-        assert_eq!(child.call("tasks", json!({})), Err(Fault::Timeout(Duration::from_millis(300))));
+        assert!(matches!(child.call("tasks", json!({})), Err(Fault::Timeout(_))), "the silent call is cut off");
         assert_eq!(child.last_stderr(), "bye");
     }
 

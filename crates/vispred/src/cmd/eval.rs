@@ -16,7 +16,7 @@ use vispred_sim::{SimEnvironment, TruthClassifier};
 use super::evaluate::{Revealed, evaluate_model, export_problems, print_task, summary_line};
 use super::files::write_atomic;
 use super::setup;
-use super::world::World;
+use super::world::{Opened, World};
 use crate::cli::EvalArgs;
 use crate::config::{Loaded, Settings};
 use crate::exit::Exit;
@@ -45,22 +45,11 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
         return super::maple::eval_saved(args, dir, &out_dir);
     }
     let t0 = Instant::now();
+    // Every approach acts through the learner's view: visible features, images, skills.
+    let opened = Opened::new(args.config.as_deref(), &args.set, &args.env, args.env_cmd.as_deref())?;
     let mut args = args.clone();
-    let built_in = args.env_cmd.is_none() && !args.env.is_empty();
-    let mut loaded = crate::config::load(args.config.as_deref(), &args.set, built_in.then_some(&*args.env))?;
-    if !built_in {
-        args.env_cmd = super::world::which(&args.env, args.env_cmd.as_deref(), &mut loaded)?.1;
-    }
-    // Every approach acts through the learner's view: visible features, images, skills. An
-    // external world is asked its name first (the run directory is named after it).
-    let probe = match &args.env_cmd {
-        None => World::open(&args.env, None, &loaded.env, None).map_err(|e| loaded.locate(e))?,
-        Some(cmd) => World::open("", Some(cmd), &loaded.env, None)?,
-    };
-    if args.env_cmd.is_some() {
-        args.env = probe.name();
-        crate::config::apply_env_defaults(&mut loaded, probe.env().setting_defaults())?;
-    }
+    (args.env, args.env_cmd) = (opened.env.clone(), opened.env_cmd.clone());
+    let loaded = opened.loaded.clone();
     let args = &EvalArgs { num_tasks: args.num_tasks.or(loaded.settings.experiment.num_tasks), ..args };
     // What cannot work is refused before a run directory is made.
     let saved = args.model.as_deref().map(|dir| load_saved_model(dir, &args.env)).transpose()?;
@@ -70,17 +59,11 @@ pub fn run(args: &EvalArgs) -> Result<u8, Exit> {
     }
     let run = loaded.settings.clone();
     let oracle = match approach_name(args).as_str() {
-        "oracle" => Some(probe.oracle()?),
+        "oracle" => Some(opened.world.oracle()?),
         _ => None,
     };
     let out_dir = open_run_dir(args, &loaded)?;
-    let world = match &args.env_cmd {
-        None => probe,
-        Some(cmd) => {
-            drop(probe);
-            World::open("", Some(cmd), &loaded.env, Some(&out_dir))?
-        }
-    };
+    let world = opened.in_run_dir(&out_dir)?;
     let env = world.env();
     let n = args.num_tasks.unwrap_or_else(|| env.default_num_tasks(Split::Test));
     let tasks = env.tasks(Split::Test, n, args.seed).map_err(Exit::error)?;

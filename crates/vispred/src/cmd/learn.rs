@@ -23,7 +23,7 @@ use super::learn_out::{write_curve, write_transcript};
 use super::run_dir::{Reuse, RunFacts, Used, make_run_dir};
 use super::setup;
 use super::trace::TraceWriter;
-use super::world::World;
+use super::world::{Opened, World};
 use crate::cli::LearnArgs;
 use crate::config::{Loaded, Settings};
 use crate::exit::Exit;
@@ -112,25 +112,13 @@ pub fn run(args: &LearnArgs) -> Result<u8, Exit> {
 /// from a process of its own, since the run directory is named after it and is where the
 /// world's process then runs.
 fn open_world(args: &LearnArgs) -> Result<(LearnArgs, Loaded, World, PathBuf), Exit> {
+    let opened = Opened::new(args.config.as_deref(), &args.set, &args.env, args.env_cmd.as_deref())?;
     let mut args = args.clone();
-    if args.env_cmd.is_none() && !args.env.is_empty() {
-        let loaded = crate::config::load(args.config.as_deref(), &args.set, Some(&args.env))?;
-        let args = with_config(&args, &loaded)?;
-        let world = World::open(&args.env, None, &loaded.env, None).map_err(|e| loaded.locate(e))?;
-        let out_dir = open_run_dir(&args, &loaded, world.env())?;
-        return Ok((args, loaded, world, out_dir));
-    }
-    let mut loaded = crate::config::load(args.config.as_deref(), &args.set, None)?;
-    let (_, cmd) = super::world::which(&args.env, args.env_cmd.as_deref(), &mut loaded)?;
-    let Some(cmd) = cmd else { unreachable!("`which` gives a command when no --env is given") };
-    args.env_cmd = Some(cmd.clone());
-    let probe = World::open("", Some(&cmd), &loaded.env, None)?;
-    args.env = probe.name();
-    crate::config::apply_env_defaults(&mut loaded, probe.env().setting_defaults())?;
-    let args = with_config(&args, &loaded)?;
-    let out_dir = open_run_dir(&args, &loaded, probe.env())?;
-    drop(probe);
-    let world = World::open("", Some(&cmd), &loaded.env, Some(&out_dir))?;
+    (args.env, args.env_cmd) = (opened.env.clone(), opened.env_cmd.clone());
+    let args = with_config(&args, &opened.loaded)?;
+    let out_dir = open_run_dir(&args, &opened.loaded, opened.world.env())?;
+    let loaded = opened.loaded.clone();
+    let world = opened.in_run_dir(&out_dir)?;
     Ok((args, loaded, world, out_dir))
 }
 

@@ -229,6 +229,46 @@ fn check_initial_model(domain: &Domain, skills: &[vispred_core::SkillSpec]) -> R
     Ok(())
 }
 
+/// A command's settings and world before its run directory exists: a built-in world as it
+/// will run, or an external one asked its name (and its run defaults) from a first process,
+/// since the run directory is named after it and is where its process then runs.
+pub struct Opened {
+    pub loaded: Loaded,
+    pub world: World,
+    /// The world's name (`--env`, or what the external world calls itself).
+    pub env: String,
+    /// The external world's command, if it is one.
+    pub env_cmd: Option<String>,
+}
+
+impl Opened {
+    /// `--config`, `--set` and the world of `--env`, `--env-cmd` or `[env] command`.
+    pub fn new(config: Option<&Path>, set: &[String], env: &str, env_cmd: Option<&str>) -> Result<Opened, Exit> {
+        if env_cmd.is_none() && !env.is_empty() {
+            let loaded = crate::config::load(config, set, Some(env))?;
+            let world = World::open(env, None, &loaded.env, None).map_err(|e| loaded.locate(e))?;
+            return Ok(Opened { loaded, world, env: env.to_string(), env_cmd: None });
+        }
+        let mut loaded = crate::config::load(config, set, None)?;
+        let cmd = which(env, env_cmd, &mut loaded)?.1.unwrap_or_default();
+        let world = World::open("", Some(&cmd), &loaded.env, None)?;
+        crate::config::apply_env_defaults(&mut loaded, world.env().setting_defaults())?;
+        Ok(Opened { env: world.name(), loaded, world, env_cmd: Some(cmd) })
+    }
+
+    /// The world to run in `run_dir`: a built-in one as it is, an external one started again
+    /// there.
+    pub fn in_run_dir(self, run_dir: &Path) -> Result<World, Exit> {
+        match self.env_cmd {
+            None => Ok(self.world),
+            Some(cmd) => {
+                drop(self.world);
+                World::open("", Some(&cmd), &self.loaded.env, Some(run_dir))
+            }
+        }
+    }
+}
+
 /// Which world a command runs: `--env NAME`, or `--env-cmd CMD` (recorded as `env.command` in
 /// `config`, so that the run's `config.toml` runs it again), or, with neither, `env.command`
 /// from a config file. Returns (env, env_cmd) with exactly one of them given.
