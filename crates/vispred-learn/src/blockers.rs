@@ -63,11 +63,14 @@ pub struct BlockerSearch<'a> {
     pub cfg: &'a ExploreConfig,
 }
 
-/// The tests found, and whether more untested blockers were left past the cap.
+/// The tests found, whether more untested blockers were left past the cap, and the tasks no
+/// relaxation plans for at all (nothing blocks them: the model lacks what reaches their goal,
+/// and [`crate::walk`] explores them).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Found {
     pub tests: Vec<BlockerTest>,
     pub more: bool,
+    pub beyond: Vec<usize>,
 }
 
 /// Up to `max` tests of the preconditions that block the `blocked` tasks, at most one per
@@ -95,6 +98,9 @@ pub fn find_blocker_tests(search: &BlockerSearch<'_>, blocked: &[Blocked], max: 
             }
             chosen.insert(test.probe.clone());
             found.tests.push(test);
+        }
+        if !planned {
+            found.beyond.push(b.task);
         }
     }
     Ok(found)
@@ -322,15 +328,15 @@ mod tests {
             BlockerTest { probe: probe(1), hla: 0, precondition: Some(atom(set[2])) },
             BlockerTest { probe: probe(2), hla: 0, precondition: Some(atom(set[1])) },
         ];
-        assert_eq!(found, Found { tests: want.clone(), more: false });
-        assert_eq!(tests(&mut kit, &set, &hlas, 1), Found { tests: want[..1].to_vec(), more: true });
+        assert_eq!(found, Found { tests: want.clone(), more: false, beyond: vec![] });
+        assert_eq!(tests(&mut kit, &set, &hlas, 1), Found { tests: want[..1].to_vec(), more: true, beyond: vec![] });
         let tasks = kit.env.all_tasks().to_vec();
         let probes: Vec<Probe> = want.iter().map(|t| t.probe.clone()).collect();
         let ran = run_probes(&kit.env, &tasks, &probes, &mut kit.data, &mut kit.renders, true).unwrap();
         assert_eq!(ran.results, [ProbeResult::Succeeded, ProbeResult::Failed]);
         kit.update();
         let next = BlockerTest { probe: Probe { task: 1, prefix: vec![], skill: open(1) }, ..want[0].clone() };
-        assert_eq!(tests(&mut kit, &set, &hlas, 8), Found { tests: vec![next], more: false });
+        assert_eq!(tests(&mut kit, &set, &hlas, 8), Found { tests: vec![next], more: false, beyond: vec![] });
     }
 
     /// Given predicates are the environment's truth: a precondition over them is never

@@ -47,6 +47,13 @@ pub struct ExploreConfig {
     /// Most blocker tests per training task over the whole run: past it, the task's
     /// blockers count as tested (a task that stays impossible costs at most this many).
     pub blocker_tests_per_task: usize,
+    /// Most walks per exploration from tasks no relaxation of the model plans for (see
+    /// [`crate::walk`]); 0: none. They run when the blocker tests do.
+    pub walks: usize,
+    /// Most walks from one training task over the whole run.
+    pub walks_per_task: usize,
+    /// Most skills one walk runs.
+    pub walk_length: usize,
 }
 
 impl Default for ExploreConfig {
@@ -62,6 +69,9 @@ impl Default for ExploreConfig {
             probes: 4,
             blocker_tests: 16,
             blocker_tests_per_task: 3,
+            walks: 8,
+            walks_per_task: 2,
+            walk_length: 16,
         }
     }
 }
@@ -91,6 +101,11 @@ pub struct ExploreOutcome {
     pub blockers_left: bool,
     /// Whether plans tried before were passed over for novel ones (see [`explore`]).
     pub novel: bool,
+    /// Walks from tasks no relaxation of the model plans for ([`crate::walk`]), and those
+    /// that reached the goal (also counted in `failed_plans`: the model was wrong to find
+    /// no plan).
+    pub walks: usize,
+    pub walks_reached: usize,
 }
 
 /// Renders states once each.
@@ -164,16 +179,7 @@ pub fn run_plan(
         }
         run.executed += 1;
         match env.execute(&cur, skill)? {
-            SkillOutcome::Success(next) => {
-                let mut next = renders.observe(env, &next)?;
-                let mut hist = cur.history.as_ref().map(|h| h.skills.clone()).unwrap_or_default();
-                hist.push(skill.label(&cur));
-                let mut prev = cur.clone();
-                // The previous state's own history is not needed as context two steps back.
-                prev.history = None;
-                next.history = Some(Arc::new(History { skills: hist, prev: Some(Arc::new(prev)) }));
-                run.states.push(next);
-            }
+            SkillOutcome::Success(next) => run.states.push(successor(env, renders, &cur, skill, &next)?),
             SkillOutcome::Failure { .. } => {
                 run.failed_at = Some(i);
                 break;
@@ -182,6 +188,25 @@ pub fn run_plan(
     }
     run.reached_goal = run.failed_at.is_none() && env.goal_holds(run.states.last().expect("a state"), goal);
     Ok(run)
+}
+
+/// The state `next` that `skill` reached from `cur`, rendered, with its history: the skills
+/// so far and `cur` as the previous state.
+pub(crate) fn successor(
+    env: &dyn Environment,
+    renders: &mut Renders,
+    cur: &State,
+    skill: &GroundSkill,
+    next: &State,
+) -> Result<State, EnvError> {
+    let mut next = renders.observe(env, next)?;
+    let mut hist = cur.history.as_ref().map(|h| h.skills.clone()).unwrap_or_default();
+    hist.push(skill.label(cur));
+    let mut prev = cur.clone();
+    // The previous state's own history is not needed as context two steps back.
+    prev.history = None;
+    next.history = Some(Arc::new(History { skills: hist, prev: Some(Arc::new(prev)) }));
+    Ok(next)
 }
 
 /// Records a run in `data` for task `task` (docs/design.md §2 ProcessResults).

@@ -31,6 +31,7 @@ mod testkit;
 pub mod trace;
 pub mod truth;
 pub mod vila;
+pub mod walk;
 pub mod watch;
 
 pub use abstraction::{ClassifyError, GivenClassifier, ModelAbstractor, ModelClassifier, ProgramClassifier};

@@ -50,6 +50,12 @@ pub enum TraceEvent {
         /// nothing).
         #[serde(default)]
         novel: bool,
+        /// Walks from tasks no relaxation of the model plans for, and those that reached
+        /// the goal.
+        #[serde(default)]
+        walks: usize,
+        #[serde(default)]
+        walks_reached: usize,
         interactions: usize,
         states: usize,
         transitions: usize,

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{Gates, given_atoms, perception, setup};
+use common::{Gates, INITIAL_NO_EFFECT, given_atoms, perception, setup};
 use vispred_core::{Environment, Split};
 use vispred_learn::candidate::Pool;
 use vispred_learn::data::Dataset;
@@ -275,6 +275,75 @@ fn the_loop_learns_that_gates_open_once_unlocked_and_is_deterministic() {
     assert_eq!(pddl, pddl2);
     assert_eq!(programs, programs2);
     assert_eq!(learned.set, again.set);
+}
+
+/// A world whose initial HLAs reach no goal (Open is not known to open anything): no model,
+/// relaxed or not, plans for any task, so no plan can fail. Without walks the loop stops at
+/// once, having run no skill; with them it learns what Open does and when, and solves every
+/// training task.
+#[test]
+fn a_world_whose_initial_model_reaches_no_goal_is_walked_and_then_learned() {
+    let learn = |walks: usize| {
+        let env = walked_world();
+        let tasks = env.tasks(Split::Train, 6, 3).unwrap();
+        let mut inv = Invention::new(&env, tasks, walk_cfg(walks), perception(), None).unwrap();
+        let mut rec = Recorder::default();
+        let learned = inv.run(None, &mut rec).unwrap();
+        let walked: usize =
+            rec.events.iter().map(|e| if let TraceEvent::Explored { walks, .. } = e { *walks } else { 0 }).sum();
+        (learned, rec.curve.last().map_or(0, |c| c.interactions), walked)
+    };
+    let (stuck, interactions, walked) = learn(0);
+    assert_eq!((stuck.solve_rate, interactions, walked), (0.0, 0, 0));
+    assert_eq!(stuck.stop_reason, Some(StopReason::NoFailedPlans));
+    let (learned, interactions, walked) = learn(8);
+    assert!(walked > 0 && interactions > 0);
+    assert_eq!(learned.solve_rate, 1.0, "{:?}", learned.hlas);
+    let (again, _, _) = learn(8);
+    assert_eq!((&again.set, &again.hlas), (&learned.set, &learned.hlas), "walks are deterministic");
+    // Resumed from the checkpoint of the first iteration, the walks replay: the same model.
+    let env = walked_world();
+    let mut inv =
+        Invention::new(&env, env.tasks(Split::Train, 6, 3).unwrap(), walk_cfg(8), perception(), None).unwrap();
+    let mut first = FirstCheckpoint::default();
+    inv.run(None, &mut first).unwrap();
+    let checkpoint = first.0.expect("a first iteration");
+    assert!(checkpoint.walks.iter().any(|w| !w.is_empty()), "the checkpoint records the walks");
+    let mut inv =
+        Invention::new(&env, env.tasks(Split::Train, 6, 3).unwrap(), walk_cfg(8), perception(), None).unwrap();
+    let resumed = inv.run(Some(checkpoint), &mut Quiet).unwrap();
+    assert_eq!((resumed.set, resumed.hlas), (learned.set, learned.hlas));
+}
+
+fn walked_world() -> Gates {
+    let mut env = Gates::new(2);
+    env.initial = INITIAL_NO_EFFECT;
+    env
+}
+
+fn walk_cfg(walks: usize) -> InventConfig {
+    let mut cfg = InventConfig {
+        grammar: GrammarConfig { vocabulary: false, ..GrammarConfig::default() },
+        expected_nodes_after: None,
+        ..InventConfig::default()
+    };
+    cfg.explore.walks = walks;
+    cfg
+}
+
+/// Keeps the checkpoint as it was after iteration 1.
+#[derive(Default)]
+struct FirstCheckpoint(Option<Checkpoint>);
+
+impl Observer for FirstCheckpoint {
+    fn phase(&mut self, _: &str, _: usize) {}
+    fn tick(&mut self) {}
+    fn iteration(&mut self, it: &Iteration, c: &Checkpoint) {
+        if it.iteration == 1 {
+            self.0 = Some(c.clone());
+        }
+    }
+    fn trace(&mut self, _: &TraceEvent) {}
 }
 
 /// Keeps every trace event and curve line.

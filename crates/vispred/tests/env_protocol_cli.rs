@@ -381,3 +381,37 @@ fn the_environment_runs_in_the_run_directory_and_never_sees_api_keys() {
     assert!(log.contains("VISPRED_HARMLESS=kept"), "{log}");
     assert!(!log.contains("sk-secret-test-value") && !log.contains("VISPRED_VLM_BASE_URL"), "{log}");
 }
+
+/// A world whose initial HLAs reach no goal — the counter of `python/tests/raw_env.py`, where
+/// no HLA adds `Full` — gives no model a plan and so no failed plan: the loop used to stop at
+/// once, having run no skill, with every test task failed. Walks from its training tasks
+/// (docs/design.md §2.2) give the data that says what `Inc` does.
+#[test]
+fn a_world_whose_initial_model_plans_nothing_is_walked_and_learned() {
+    let dir = temp_dir("proto-walk");
+    let world = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../python/tests/raw_env.py");
+    let cmd = format!("python3 {}", world.display());
+    let learn = |name: &str, extra: &[&str]| {
+        let out_dir = dir.join(name);
+        let mut args = vec!["learn", "--env-cmd", &cmd, "--seed", "1", "--num-tasks", "10"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", out_dir.to_str().unwrap()]);
+        let out = vispred(&args, &dir.join(format!("cache-{name}")));
+        assert!(out.status.success(), "{}", text(&out));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap()).unwrap();
+        let trace = std::fs::read_to_string(out_dir.join("trace.jsonl")).unwrap();
+        let walks: u64 = trace
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter_map(|e| e["walks"].as_u64())
+            .sum();
+        (r, walks)
+    };
+    let (stuck, walks) = learn("off", &["--set", "learn.walks=0"]);
+    assert_eq!((stuck["learning"]["interactions"].as_u64(), walks), (Some(0), 0), "{stuck}");
+    assert_eq!(stuck["success_rate"].as_f64(), Some(0.0), "{stuck}");
+    let (walked, walks) = learn("on", &[]);
+    assert!(walks > 0, "{walked}");
+    assert_eq!(walked["success_rate"].as_f64(), Some(1.0), "{walked}");
+}

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use vispred_core::{GroundSkill, ObjectId};
 
 use crate::probe::Probe;
+use crate::walk::Walk;
 
 /// One line of the learning curve.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -49,6 +50,9 @@ pub type WirePlans = Vec<Vec<Vec<WireSkill>>>;
 /// A probe as it is written in a checkpoint: its task, the skills replayed, the skill tried.
 pub type WireProbe = (usize, Vec<WireSkill>, WireSkill);
 
+/// A walk as it is written in a checkpoint: its task and the skills it tried.
+pub type WireWalk = (usize, Vec<WireSkill>);
+
 /// What a run recorded so that it can be resumed: per finished iteration, the decisions made
 /// (whether it proposed, with which strategy), and the plans exploration executed.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -67,6 +71,9 @@ pub struct Checkpoint {
     pub blocker_tests: Vec<Vec<WireProbe>>,
     #[serde(default)]
     pub blockers_left: Vec<bool>,
+    /// Per exploration, the walks taken after the blocker tests (before the probes).
+    #[serde(default)]
+    pub walks: Vec<Vec<WireWalk>>,
     /// The learning curve: one line per finished iteration.
     pub curve: Vec<Iteration>,
     pub done: bool,
@@ -85,6 +92,19 @@ impl Checkpoint {
         self.probes.push(e.probes.iter().map(probe_to_wire).collect());
         self.blocker_tests.push(e.tests.iter().map(probe_to_wire).collect());
         self.blockers_left.push(e.blockers_left);
+        self.walks.push(e.walks.iter().map(walk_to_wire).collect());
+    }
+
+    /// How many walks each of `tasks` training tasks took in the explorations recorded (a
+    /// task index out of range, which only a damaged checkpoint has, counts for none).
+    pub(super) fn walks_per_task(&self, tasks: usize) -> Vec<usize> {
+        let mut n = vec![0; tasks];
+        for (t, _) in self.walks.iter().flatten() {
+            if let Some(k) = n.get_mut(*t) {
+                *k += 1;
+            }
+        }
+        n
     }
 }
 
@@ -99,8 +119,10 @@ pub(super) struct Recorded<'a> {
     /// were left.
     pub tests: &'a [Probe],
     pub blockers_left: bool,
-    /// The probes run after the tests.
+    /// The probes run after the tests and the walks.
     pub probes: &'a [Probe],
+    /// The walks taken after the tests.
+    pub walks: &'a [Walk],
 }
 
 /// A checkpoint's explorations decoded, to replay them in order.
@@ -111,6 +133,7 @@ pub(super) struct Replay {
     probes: Vec<Vec<Probe>>,
     tests: Vec<Vec<Probe>>,
     blockers_left: Vec<bool>,
+    walks: Vec<Vec<Walk>>,
 }
 
 impl Replay {
@@ -122,6 +145,7 @@ impl Replay {
             probes: c.probes.iter().map(|p| p.iter().map(probe_from_wire).collect()).collect(),
             tests: c.blocker_tests.iter().map(|p| p.iter().map(probe_from_wire).collect()).collect(),
             blockers_left: c.blockers_left.clone(),
+            walks: c.walks.iter().map(|w| w.iter().map(walk_from_wire).collect()).collect(),
         }
     }
 
@@ -133,6 +157,7 @@ impl Replay {
             probes: self.probes.get(i).map_or(&[][..], |r| &r[..]),
             tests: self.tests.get(i).map_or(&[][..], |r| &r[..]),
             blockers_left: self.blockers_left.get(i).copied().unwrap_or(false),
+            walks: self.walks.get(i).map_or(&[][..], |r| &r[..]),
         })
     }
 }
@@ -161,6 +186,14 @@ fn probe_from_wire((task, prefix, skill): &WireProbe) -> Probe {
     Probe { task: *task, prefix: prefix.iter().map(skill_from_wire).collect(), skill: skill_from_wire(skill) }
 }
 
+fn walk_to_wire(w: &Walk) -> WireWalk {
+    (w.task, w.skills.iter().map(skill_to_wire).collect())
+}
+
+fn walk_from_wire((task, skills): &WireWalk) -> Walk {
+    Walk { task: *task, skills: skills.iter().map(skill_from_wire).collect() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -176,8 +209,11 @@ mod tests {
         let mut c = Checkpoint::default();
         let test = Probe { task: 0, prefix: vec![], skill: skill("Pick", &[2]) };
         let (probes, tests) = (std::slice::from_ref(&probe), std::slice::from_ref(&test));
-        c.record_exploration(Recorded { plans: &plans, relaxed: &[1], tests, blockers_left: true, probes });
-        c.record_exploration(Recorded { plans: &[], relaxed: &[], tests: &[], blockers_left: false, probes: &[] });
+        let walk = Walk { task: 0, skills: vec![skill("Pick", &[2]), skill("Pick", &[1])] };
+        let walks = std::slice::from_ref(&walk);
+        c.record_exploration(Recorded { plans: &plans, relaxed: &[1], tests, blockers_left: true, probes, walks });
+        let none = Recorded { plans: &[], relaxed: &[], tests: &[], blockers_left: false, probes: &[], walks: &[] };
+        c.record_exploration(none);
         let json = serde_json::to_string(&c).unwrap();
         let back: Checkpoint = serde_json::from_str(&json).unwrap();
         assert_eq!(back, c);
@@ -186,6 +222,8 @@ mod tests {
         let first = replay.at(0).expect("recorded");
         assert_eq!((first.plans, first.relaxed, first.probes), (&plans[..], &[1][..], &[probe][..]));
         assert_eq!((first.tests, first.blockers_left), (&[test][..], true));
+        assert_eq!(first.walks, &[walk][..]);
+        assert_eq!(back.walks_per_task(2), vec![1, 0]);
         assert!(replay.at(1).is_some_and(|r| r.plans.is_empty() && r.probes.is_empty()));
         assert!(replay.at(2).is_none());
         assert!(Replay::of(None).at(0).is_none());
@@ -199,5 +237,6 @@ mod tests {
         let r = replay.at(0).unwrap();
         assert_eq!(r.plans, &[vec![vec![skill("Pick", &[1])]]][..]);
         assert!(r.relaxed.is_empty() && r.probes.is_empty() && r.tests.is_empty() && !r.blockers_left);
+        assert!(r.walks.is_empty());
     }
 }

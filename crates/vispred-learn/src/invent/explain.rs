@@ -45,6 +45,8 @@ pub(super) fn explored(ite: usize, out: &ExploreOutcome, solve_rate: f64, data: 
         blocker_tests: out.blocker_tests,
         blockers_wrong: out.blockers_wrong,
         novel: out.novel,
+        walks: out.walks,
+        walks_reached: out.walks_reached,
         interactions: out.interactions,
         states: data.num_states(),
         transitions: data.num_transitions(),

@@ -18,6 +18,21 @@ use crate::propose::vlm::dialogue::DialogueError;
 use crate::propose::{Focus, RoundInput, Strategy, eligible, rank};
 use crate::select::{ScoreKind, Scorer, classify_records, select};
 use crate::trace::TraceEvent;
+use crate::walk::{Walk, Walked, replay_walk, take_walk};
+
+/// Blocker tests with what each tests, and the tasks no relaxation of the model plans for.
+type BlockerTests = (Vec<(Probe, Option<Tested>)>, Vec<usize>);
+
+/// Counts a walk into an exploration's outcome: one that reached the goal showed the model
+/// wrong to find no plan, like a failed plan.
+fn count_walk(out: &mut ExploreOutcome, walked: Walked) {
+    out.interactions += walked.interactions;
+    out.walks += 1;
+    if walked.reached_goal {
+        out.walks_reached += 1;
+        out.failed_plans += 1;
+    }
+}
 
 /// What an iteration decided, for its line of the curve.
 pub(super) struct Decisions {
@@ -51,18 +66,26 @@ impl Invention<'_> {
         // evidence enough, and probe failures in mid-learning only shifted the selection
         // (Coffee, seeds 1–3, lost every test task).
         let looks_done = out.failed_plans == 0 && self.outcome(&out).solve_rate >= self.best.solve_rate;
-        let (tests, probes) = match recorded {
+        let (tests, probes, beyond) = match recorded {
             Some(r) => {
                 out.blockers_left = r.blockers_left;
                 (
                     r.tests.iter().map(|p| (p.clone(), None)).collect(),
                     r.probes.iter().map(|p| (p.clone(), None)).collect(),
+                    Vec::new(),
                 )
             }
-            None if looks_done => (self.blocker_tests(&mut out)?, self.plan_probes()),
-            None => (Vec::new(), Vec::new()),
+            None if looks_done => {
+                let (tests, beyond) = self.blocker_tests(&mut out)?;
+                (tests, self.plan_probes(), beyond)
+            }
+            None => (Vec::new(), Vec::new(), Vec::new()),
         };
         self.run_tests(ite, &tests, &mut out, obs)?;
+        let walks = match recorded {
+            Some(r) => self.replay_walks(r.walks, &mut out)?,
+            None => self.take_walks(&beyond, &mut out)?,
+        };
         let probes_only: Vec<Probe> = probes.iter().map(|(p, _)| p.clone()).collect();
         let probed =
             run_probes(self.world.env, &self.world.tasks, &probes_only, &mut self.data, &mut self.renders, false)?;
@@ -77,6 +100,7 @@ impl Invention<'_> {
             tests: &tests_only,
             blockers_left: out.blockers_left,
             probes: &probes_only,
+            walks: &walks,
         });
         for ((probe, why), result) in probes.iter().zip(&probed.results) {
             obs.trace(&explain::probe(ite, &self.world.tasks, probe, why.as_ref(), *result, false));
@@ -106,9 +130,40 @@ impl Invention<'_> {
         Ok(())
     }
 
+    /// One walk from each task of `beyond` (in order) that has walks left, up to the
+    /// exploration's cap, counted into `out`.
+    fn take_walks(&mut self, beyond: &[usize], out: &mut ExploreOutcome) -> Result<Vec<Walk>, LearnError> {
+        let cfg = &self.cfg.explore;
+        let mut taken = self.log.checkpoint.walks_per_task(self.world.tasks.len());
+        let mut walks = Vec::new();
+        for &t in beyond {
+            if walks.len() >= cfg.walks {
+                break;
+            }
+            let Some(n) = taken.get_mut(t).filter(|n| **n < cfg.walks_per_task) else { continue };
+            let (env, tasks) = (self.world.env, &self.world.tasks);
+            let (walk, walked) = take_walk(env, tasks, t, *n, cfg.walk_length, &mut self.data, &mut self.renders)?;
+            *n += 1;
+            tracing::debug!(task = t, skills = walk.skills.len(), reached = walked.reached_goal, "walk");
+            count_walk(out, walked);
+            walks.push(walk);
+        }
+        Ok(walks)
+    }
+
+    /// Replays recorded walks (resuming), counted into `out`.
+    fn replay_walks(&mut self, walks: &[Walk], out: &mut ExploreOutcome) -> Result<Vec<Walk>, LearnError> {
+        for w in walks {
+            let walked = replay_walk(self.world.env, &self.world.tasks, w, &mut self.data, &mut self.renders)?;
+            count_walk(out, walked);
+        }
+        Ok(walks.to_vec())
+    }
+
     /// The tests of the preconditions that block the tasks `out` found no plan for, with
-    /// what each tests; notes in `out` whether untested ones were left past the cap.
-    fn blocker_tests(&mut self, out: &mut ExploreOutcome) -> Result<Vec<(Probe, Option<Tested>)>, LearnError> {
+    /// what each tests, and the tasks no relaxation of the model plans for; notes in `out`
+    /// whether untested blockers were left past the cap.
+    fn blocker_tests(&mut self, out: &mut ExploreOutcome) -> Result<BlockerTests, LearnError> {
         let max = self.cfg.explore.blocker_tests;
         let mut tested = vec![0usize; out.plans.len()];
         for p in self.log.checkpoint.blocker_tests.iter().flatten() {
@@ -121,7 +176,7 @@ impl Invention<'_> {
         let unplanned: Vec<usize> =
             (0..out.plans.len()).filter(|&t| out.plans[t].is_empty() && tested[t] < budget).collect();
         if max == 0 || unplanned.is_empty() {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), Vec::new()));
         }
         let (domain, to_model) = model_domain(&self.pool, &self.model.set, &self.model.hlas)?;
         let preds = model_predicates(&self.pool, &self.model.set, &self.model.hlas);
@@ -150,14 +205,15 @@ impl Invention<'_> {
         let found = find_blocker_tests(&search, &blocked, max)?;
         out.blockers_left = found.more;
         let (pool, hlas) = (&self.pool, &self.model.hlas);
-        Ok(found
+        let tests = found
             .tests
             .into_iter()
             .map(|b| {
                 let why = Tested::of(pool, hlas, b.hla, b.precondition.as_ref());
                 (b.probe, Some(why))
             })
-            .collect())
+            .collect();
+        Ok((tests, found.beyond))
     }
 
     /// ρ and ν of an exploration.
@@ -166,7 +222,7 @@ impl Invention<'_> {
         Outcome {
             solve_rate: out.solved as f64 / n,
             failed_plans: out.failed_plans,
-            untested: out.blocker_tests > 0 || out.blockers_left,
+            untested: out.blocker_tests > 0 || out.blockers_left || out.walks > 0,
         }
     }
 

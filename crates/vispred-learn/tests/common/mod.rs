@@ -26,6 +26,16 @@ pub const INITIAL: &str = "(define (domain gates)
   ;; vispred: skill Unlock ?r ?g
   (:action Unlock :parameters (?r - robot ?g - gate) :precondition () :effect (and)))";
 
+/// The same world's HLAs with Open's effect unknown: no model plans for any task.
+pub const INITIAL_NO_EFFECT: &str = "(define (domain gates)
+  (:requirements :strips :typing)
+  (:types robot gate)
+  (:predicates (IsOpen ?g - gate))
+  ;; vispred: skill Open ?r ?g
+  (:action Open :parameters (?r - robot ?g - gate) :precondition () :effect (and))
+  ;; vispred: skill Unlock ?r ?g
+  (:action Unlock :parameters (?r - robot ?g - gate) :precondition () :effect (and)))";
+
 pub struct Gates {
     types: Arc<TypeTable>,
     skills: Vec<SkillSpec>,
@@ -33,6 +43,8 @@ pub struct Gates {
     pub gates: usize,
     /// The chance that a gate starts locked.
     pub locked: f64,
+    /// The initial model it gives.
+    pub initial: &'static str,
 }
 
 impl Gates {
@@ -59,7 +71,7 @@ impl Gates {
             SkillSpec { name: "Open".into(), params: vec![robot, gate] },
             SkillSpec { name: "Unlock".into(), params: vec![robot, gate] },
         ];
-        Gates { types: Arc::new(t), skills, goal_preds, gates, locked: 0.5 }
+        Gates { types: Arc::new(t), skills, goal_preds, gates, locked: 0.5, initial: INITIAL }
     }
 
     fn state(&self, seed: u64) -> State {
@@ -145,7 +157,7 @@ impl Environment for Gates {
         })
     }
     fn initial_model(&self) -> Option<&str> {
-        Some(INITIAL)
+        Some(self.initial)
     }
     fn classify_given(&self, state: &State, preds: &PredicateTable) -> Result<Vec<GroundAtom>, EnvError> {
         let mut out = Vec::new();

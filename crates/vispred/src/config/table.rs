@@ -391,6 +391,26 @@ pub const KEYS: &[Key] = &[
          count as tested (a task that is truly impossible costs at most this many)",
         at!(usize, invent.explore.blocker_tests_per_task),
     ),
+    key(
+        "learn.walks",
+        int(0, 10_000),
+        "most walks per exploration from a training task that no relaxation of the model plans for (its goal \
+         needs an effect or a predicate the model lacks): untried skills are run from the task's initial state \
+         (docs/design.md §2.2; 0: none, and the loop may stop on a model that plans for no task)",
+        at!(usize, invent.explore.walks),
+    ),
+    key(
+        "learn.walks_per_task",
+        int(0, 10_000),
+        "most walks from one training task over the whole run",
+        at!(usize, invent.explore.walks_per_task),
+    ),
+    key(
+        "learn.walk_length",
+        int(1, 10_000),
+        "most skills one walk runs (never past the world's cap of skill calls)",
+        at!(usize, invent.explore.walk_length),
+    ),
     key("maple.cycles", int(1, 100_000), "MAPLE's online learning cycles", at!(usize, maple.cycles)),
     key("maple.episodes", int(1, 10_000_000), "MAPLE's episodes per cycle", at!(usize, maple.episodes_per_cycle)),
     key(

@@ -71,14 +71,20 @@ fn event(h: &mut String, e: &Value) {
             let _ = writeln!(h, "<h3>Iteration {}{}{}</h3>", s(e, "iteration"), esc(&strategy), proposes);
         }
         "explored" => {
+            // Walks run only where no relaxation plans: most explorations have none to name.
+            let walks = match e["walks"].as_u64() {
+                Some(n) if n > 0 => format!(", {n} walks ({} reached the goal)", s(e, "walks_reached")),
+                _ => String::new(),
+            };
             let _ = writeln!(
                 h,
-                "<p><b>Explored</b>: solve rate {}, {} failed plans, {} tasks without a plan ({} explored relaxed), {} \
-                 skills run; the data: {} states, {} transitions, {} failures.</p>",
+                "<p><b>Explored</b>: solve rate {}, {} failed plans, {} tasks without a plan ({} explored relaxed{}), \
+                 {} skills run; the data: {} states, {} transitions, {} failures.</p>",
                 percent(&e["solve_rate"]),
                 s(e, "failed_plans"),
                 s(e, "tasks_without_plan"),
                 s(e, "relaxed_tasks"),
+                esc(&walks),
                 s(e, "interactions"),
                 s(e, "states"),
                 s(e, "transitions"),
