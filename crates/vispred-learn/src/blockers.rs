@@ -340,11 +340,12 @@ mod tests {
     }
 
     /// Given predicates are the environment's truth: a precondition over them is never
-    /// dropped, so a model whose only blocker is given tests nothing.
+    /// dropped, so a model whose only blocker is given tests nothing; its tasks lie beyond
+    /// every relaxation, for walks to explore.
     #[test]
     fn preconditions_over_given_predicates_are_not_tested() {
         let (mut kit, set, mut hlas) = blocked_world();
         hlas[0].pre = vec![LAtom { pred: Pool::pred_id(IS_OPEN), args: vec![1].into() }];
-        assert_eq!(tests(&mut kit, &set, &hlas, 8), Found::default());
+        assert_eq!(tests(&mut kit, &set, &hlas, 8), Found { tests: vec![], more: false, beyond: vec![1, 2] });
     }
 }
