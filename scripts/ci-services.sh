@@ -1,11 +1,21 @@
 #!/usr/bin/env bash
-# What the end-to-end tests that need outside programs use, installed from Debian's packages
-# and started on this machine: a single-node Slurm cluster (the sweep's Slurm test) and
-# Chromium (the report's model pages rendered headless). Prints the environment variables
-# that make those tests required rather than skipped; `.ci/run` evaluates them. Needs root
-# and apt; without them it prints nothing and the tests say they were skipped.
+# What the end-to-end tests that need outside programs use: PyBullet in a virtual environment
+# (the physics worlds), and, installed from Debian's packages and started on this machine, a
+# single-node Slurm cluster (the sweep's Slurm test) and Chromium (the report's model pages
+# rendered headless). Prints the environment variables that make those tests required rather
+# than skipped; `.ci/run` evaluates them. Slurm and Chromium need root and apt; without them,
+# or without the package index for PyBullet, those tests say they were skipped.
 set -uo pipefail
 cd "$(dirname "$0")/.."
+# PyBullet, for the physics worlds' tests (python/vispred_pybullet): a virtual environment
+# outside the repository, from the package index (scripts/setup-pybullet.sh); no root needed.
+venv="${XDG_CACHE_HOME:-$HOME/.cache}/vispred/pybullet-venv"
+if py="$(scripts/setup-pybullet.sh "$venv" 2>/dev/null | tail -1)" && [ -x "$py" ]; then
+  printf 'export VISPRED_PYBULLET_PYTHON=%q\n' "$py"
+  echo "export VISPRED_REQUIRE_PYBULLET=1"
+else
+  echo "ci-services: PyBullet could not be installed into $venv; its tests will be skipped" >&2
+fi
 if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null; then
   echo "ci-services: not root with apt-get; the Slurm and browser tests will be skipped" >&2
   exit 0

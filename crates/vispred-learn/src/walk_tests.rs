@@ -13,8 +13,12 @@ fn world(locked: &[bool], goals: &[u32]) -> Gates {
     env
 }
 
-/// The (state, skill) pairs a dataset holds, by physical state: what the robot knows.
-fn known(data: &Dataset) -> (BTreeSet<([u8; 32], GroundSkill)>, BTreeSet<([u8; 32], GroundSkill)>) {
+/// (state fingerprint, skill) pairs.
+type Pairs = BTreeSet<([u8; 32], GroundSkill)>;
+
+/// The (state, skill) pairs a dataset holds, by physical state, that succeeded and failed:
+/// what the robot knows.
+fn known(data: &Dataset) -> (Pairs, Pairs) {
     let k = Known::of(data);
     (k.ok, k.failed)
 }
