@@ -14,7 +14,8 @@ a simulated arm, so their outcomes come from the physics:
   line (0.06 of it), 0.04 m deep and 0.06 m high; targets are 0.012 m wide (0.02 of it), flat
   marks on the table that only the camera sees. Block *i* and target *i* share a colour.
 - Features (hidden ones in brackets): robot ``pose_y_norm``, ``pose_x``, ``pose_z`` (the grasp
-  point, m), ``fingers`` (1 open, 0 closed: the opening against its midpoint); block
+  point, m), ``fingers`` (1 open, 0 closed: the gripper's command, closed from a grasp to
+  the release); block
   [``is_block``], [``is_target``], [``width``], ``pose_y_norm``, [``grasp``] (-1 when not
   held, else the block's offset from the hand along the line, normalised); target
   [``is_block``], [``is_target``], [``width``], ``pose_y_norm``; every type the four
@@ -81,7 +82,7 @@ from vispred_env.images import b64, png_gray8, png_rgb
 from vispred_env.protocol import BBOX_FEATURES, nearest_colour
 from vispred_env.server import serve
 
-from .sim import FINGER_MID, FINGER_OPEN, REST, Sim, mask_of, rounded
+from .sim import FINGER_OPEN, REST, Sim, mask_of, rounded
 
 __all__ = ["CoverWorld", "main"]
 
@@ -104,9 +105,9 @@ RELEASE_Z = REST_Z + 0.002
 GRASP_ABOVE = 0.02
 
 WIDTH, HEIGHT = 480, 320
-EYE = (2.28, 0.0, 2.07)
-LOOK_AT = (0.46, 0.0, 0.04)
-FOV = 9.1
+EYE = (2.97, 0.0, 1.51)
+LOOK_AT = (0.46, 0.0, 0.06)
+FOV = 9.2
 
 PALETTE = ((0.9, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.9), (0.95, 0.9, 0.1))
 TABLE_RGB = (0.93, 0.93, 0.93)
@@ -358,7 +359,6 @@ class CoverWorld(Environment):
     # --- states --------------------------------------------------------------------------
 
     def state_of(self, w: World) -> Dict[str, JSON]:
-        j = w.joints
         sim_hand = w.hand
         # The learner reads poses at a state estimator's resolution (1 mm; 1e-4 of the line):
         # the arm's tracking error of a fraction of a millimetre is not something to learn.
@@ -367,7 +367,9 @@ class CoverWorld(Environment):
                 "pose_y_norm": round(norm_of(sim_hand[1]), 3),
                 "pose_x": round(sim_hand[0], 3),
                 "pose_z": round(sim_hand[2], 3),
-                "fingers": 1.0 if (j[7] + j[8]) / 2 > FINGER_MID else 0.0,
+                # The gripper's command, as its controller reports it: closed from a grasp to
+                # the release (the fingers' opening then depends on the block's size).
+                "fingers": 0.0 if w.held >= 0 else 1.0,
             },
             "table": {},
         }
@@ -562,7 +564,7 @@ class CoverWorld(Environment):
 
     def property(self, w: World, prop: str, a: Tuple[str, int], colour: Optional[JSON]) -> JSON:
         kind, i = a
-        fingers_open = (w.joints[7] + w.joints[8]) / 2 > FINGER_MID
+        fingers_open = w.held < 0
         if prop == "colour":
             return nearest_colour([int(round(v * 255)) for v in self.rgb(a)]) == colour
         if kind == "robot" and prop in ("open", "closed", "empty"):

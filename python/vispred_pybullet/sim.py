@@ -40,9 +40,8 @@ GRASP_LINK = 11
 LOWER = (-2.9671, -1.8326, -2.9671, -3.1416, -2.9671, -0.0873, -2.9671)
 UPPER = (2.9671, 1.8326, 2.9671, 0.0, 2.9671, 3.8223, 2.9671)
 REST = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
-#: Finger opening per finger (m): open, and the midpoint that tells open from closed.
+#: Finger opening per finger (m), fully open.
 FINGER_OPEN = 0.04
-FINGER_MID = 0.02
 FINGER_FORCE = 40.0
 #: Contact points at most this far apart (m) count as touching.
 TOUCH = 5e-4

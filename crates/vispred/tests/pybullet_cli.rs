@@ -1,7 +1,7 @@
 //! The PyBullet worlds (`python/vispred_pybullet`, issue: the paper's worlds with real physics)
 //! end to end: their Python tests (every skill once, the physics' failures, a render, the
-//! conformance checker), the oracle model shipped with Cover evaluated through the protocol,
-//! and a small learning run on Cover.
+//! conformance checker), the oracle models shipped with Cover and Blocks evaluated through the
+//! protocol, and a small learning run on Cover.
 //!
 //! They need a Python with pybullet: `scripts/setup-pybullet.sh` makes one and prints its
 //! path, which goes in VISPRED_PYBULLET_PYTHON. `.ci/run` does so (through
@@ -61,29 +61,42 @@ fn the_pybullet_worlds_python_tests_pass() {
     assert!(out.status.success(), "{}", text(&out));
 }
 
+/// `eval --model` of a world's shipped oracle on its first `n` test tasks of seed 1: the
+/// success rate.
+fn oracle_success(py: &Path, world: &str, n: usize, dir: &Path) -> f64 {
+    let cmd = format!("{} -m vispred_pybullet.{world}", py.display());
+    let oracle = sdk().join(format!("vispred_pybullet/models/{world}/oracle"));
+    let out_dir = dir.join(format!("oracle-{world}"));
+    let n = n.to_string();
+    let args = [
+        "eval",
+        "--env-cmd",
+        &cmd,
+        "--model",
+        oracle.to_str().unwrap(),
+        "--num-tasks",
+        &n,
+        "--out",
+        out_dir.to_str().unwrap(),
+    ];
+    let out = vispred(&args, &dir.join("cache"));
+    assert!(out.status.success(), "{}", text(&out));
+    results(&out_dir)["success_rate"].as_f64().unwrap()
+}
+
+#[test]
+fn pybullet_blocks_is_solved_by_its_oracle() {
+    let Some(py) = python() else { return };
+    let dir = temp_dir("pybullet-blocks");
+    assert_eq!(oracle_success(&py, "blocks", 3, &dir), 1.0);
+}
+
 #[test]
 fn pybullet_cover_is_solved_by_its_oracle_and_learned_through_the_protocol() {
     let Some(py) = python() else { return };
     let dir = temp_dir("pybullet-cover");
+    assert_eq!(oracle_success(&py, "cover", 6, &dir), 1.0);
     let cmd = format!("{} -m vispred_pybullet.cover", py.display());
-    let oracle = sdk().join("vispred_pybullet/models/cover/oracle");
-    let eval_dir = dir.join("oracle");
-    let out = vispred(
-        &[
-            "eval",
-            "--env-cmd",
-            &cmd,
-            "--model",
-            oracle.to_str().unwrap(),
-            "--num-tasks",
-            "6",
-            "--out",
-            eval_dir.to_str().unwrap(),
-        ],
-        &dir.join("cache"),
-    );
-    assert!(out.status.success(), "{}", text(&out));
-    assert_eq!(results(&eval_dir)["success_rate"].as_f64(), Some(1.0), "{}", text(&out));
     let learn_dir = dir.join("learn");
     let out = vispred(
         &["learn", "--env-cmd", &cmd, "--seed", "1", "--num-tasks", "6", "--out", learn_dir.to_str().unwrap()],
