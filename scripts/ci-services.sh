@@ -3,18 +3,19 @@
 # (the physics worlds), and, installed from Debian's packages and started on this machine, a
 # single-node Slurm cluster (the sweep's Slurm test) and Chromium (the report's model pages
 # rendered headless). Prints the environment variables that make those tests required rather
-# than skipped; `.ci/run` evaluates them. Slurm and Chromium need root and apt; without them,
-# or without the package index for PyBullet, those tests say they were skipped.
+# than skipped; `.ci/run` evaluates them. Slurm and Chromium need root and apt; without them
+# those tests say they were skipped. PyBullet needs the package index, and is always required.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 # PyBullet, for the physics worlds' tests (python/vispred_pybullet): a virtual environment
 # outside the repository, from the package index (scripts/setup-pybullet.sh); no root needed.
+# On CI those tests are required: an install that fails makes them fail, not skip.
 venv="${XDG_CACHE_HOME:-$HOME/.cache}/vispred/pybullet-venv"
-if py="$(scripts/setup-pybullet.sh "$venv" 2>/dev/null | tail -1)" && [ -x "$py" ]; then
+echo "export VISPRED_REQUIRE_PYBULLET=1"
+if py="$(scripts/setup-pybullet.sh "$venv" | tail -1)" && [ -x "$py" ]; then
   printf 'export VISPRED_PYBULLET_PYTHON=%q\n' "$py"
-  echo "export VISPRED_REQUIRE_PYBULLET=1"
 else
-  echo "ci-services: PyBullet could not be installed into $venv; its tests will be skipped" >&2
+  echo "ci-services: PyBullet could not be installed into $venv (see above); its tests will fail" >&2
 fi
 if [ "$(id -u)" != 0 ] || ! command -v apt-get >/dev/null; then
   echo "ci-services: not root with apt-get; the Slurm and browser tests will be skipped" >&2

@@ -77,6 +77,7 @@ class BlocksSkills(unittest.TestCase):
         self.assertFalse(self.run_skill(self.init, "Stack", top)["success"], "nothing in the hand")
         self.assertFalse(self.run_skill(self.init, "PutOnTable")["success"], "nothing in the hand")
         held = self.run_skill(self.init, "Pick", top)["state"]["handle"]
+        self.assertFalse(self.run_skill(held, "Pick", top)["success"], "the block is already in the hand")
         self.assertFalse(self.run_skill(held, "Stack", top)["success"], "not on itself")
         covered = self.run_skill(held, "Stack", bottom)
         self.assertFalse(covered["success"], "the bottom block is covered")

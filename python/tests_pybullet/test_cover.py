@@ -61,6 +61,7 @@ class CoverSkills(unittest.TestCase):
         again = self.pick(held, "block1")
         self.assertFalse(again["success"])
         self.assertIn("struck", again["reason"])
+        self.assertFalse(self.pick(held, "block0")["success"], "the block is already in the hand")
         empty = self.w.execute(self.init, "Place", ["block0", "target0"])
         self.assertFalse(empty["success"])
         covered = self.w.execute(held, "Place", ["block0", "target0"])["state"]["handle"]
@@ -77,6 +78,15 @@ class CoverSkills(unittest.TestCase):
         fresh = CoverWorld()
         fresh.describe({})
         self.assertEqual(fresh.execute(self.init, "Pick", ["block0"]), first)
+
+    def test_only_the_objects_and_predicates_asked_for_are_answered(self):
+        placed = self.w.execute(self.pick(self.init, "block0")["state"]["handle"], "Place", ["block0", "target0"])
+        h = placed["state"]["handle"]
+        self.assertEqual(self.w.classify_given(h, []), [])
+        from vispred_env.protocol import ProtocolError
+
+        with self.assertRaises(ProtocolError):
+            self.w.perceive(h, [{"relation": "covers", "args": ["block00", "target0"]}])
 
     def test_the_camera_sees_every_object_and_the_mask_names_them(self):
         out = self.w.render(self.init)

@@ -225,7 +225,8 @@ class World:
         return self.held != b and abs(self.blocks[b][2] - HALF) <= ON_TOL
 
     def clear(self, b: int) -> bool:
-        return self.held != b and not any(self.on(a, b) for a in range(len(self.blocks)))
+        """Nothing is on b (a held block counts as clear, as in the paper's derived Clear)."""
+        return not any(self.on(a, b) for a in range(len(self.blocks)))
 
 
 class Scene:
@@ -349,21 +350,35 @@ class BlocksWorld(Environment):
         return out
 
     def sample(self, rng: random.Random, start: List[List[int]]) -> World:
+        """Each pile at a random spot clear of those before; a layout that leaves no room for
+        the next pile is drawn again from the start."""
         k = sum(len(p) for p in start)
         blocks: List[Pose] = [[0.0] * 6 + [1.0] for _ in range(k)]
-        spots: List[Tuple[float, float]] = []
-        for p in start:
-            while True:
-                x = X_LO + rng.random() * (X_HI - X_LO)
-                y = Y_LO + rng.random() * (Y_HI - Y_LO)
-                if all(abs(y - sy) > PILE_GAP for _, sy in spots):
-                    break
-            spots.append((x, y))
+        for _ in range(1000):
+            spots = self.spots(rng, len(start))
+            if spots is not None:
+                break
+        else:
+            raise RuntimeError("no layout of %d piles fits the table" % len(start))
+        for p, (x, y) in zip(start, spots):
             for j, b in enumerate(p):
                 blocks[b] = [x, y, HALF + CUBE * j, 0.0, 0.0, 0.0, 1.0]
         colours = [[rng.random(), rng.random(), rng.random()] for _ in range(k)]
         joints, hand = self.home()
         return World(blocks, colours, list(joints), list(hand), -1, [0.0] * 6 + [1.0])
+
+    def spots(self, rng: random.Random, n: int) -> Optional[List[Tuple[float, float]]]:
+        out: List[Tuple[float, float]] = []
+        for _ in range(n):
+            for _ in range(1000):
+                x = X_LO + rng.random() * (X_HI - X_LO)
+                y = Y_LO + rng.random() * (Y_HI - Y_LO)
+                if all(abs(y - sy) > PILE_GAP for _, sy in out):
+                    out.append((x, y))
+                    break
+            else:
+                return None
+        return out
 
     def state_of(self, w: World) -> Dict[str, JSON]:
         feats: Dict[str, Dict[str, float]] = {
@@ -400,8 +415,9 @@ class BlocksWorld(Environment):
             return ("robot", 0)
         if n == "table":
             return ("table", 0)
-        if n.startswith("block") and n[5:].isdigit() and int(n[5:]) < len(w.blocks):
-            return ("block", int(n[5:]))
+        for i in range(len(w.blocks)):
+            if n == "block%d" % i:
+                return ("block", i)
         raise invalid_params("no object named %r" % name, field)
 
     # --- skills --------------------------------------------------------------------------
@@ -425,6 +441,8 @@ class BlocksWorld(Environment):
         return success(self.state_of(outcome))
 
     def pick(self, w: World, b: int) -> "World | str":
+        if w.held == b:
+            return "the block is already in the hand"
         scene = Scene(self.sim, w)
         sim = scene.sim
         x, y, z = w.blocks[b][:3]

@@ -297,7 +297,8 @@ class CoverWorld(Environment):
     def describe(self, settings: Dict[str, str]) -> Dict[str, JSON]:
         check_settings(settings, SETTINGS_DOC)
         for key, value in settings.items():
-            self.counts[key] = int_setting(key, value, 1, 4)
+            # Four blocks and four targets often leave no room for the targets' spacing.
+            self.counts[key] = int_setting(key, value, 1, 3)
         return description(
             name="pybullet_cover",
             summary=SUMMARY,
@@ -336,25 +337,36 @@ class CoverWorld(Environment):
         return out
 
     def sample(self, rng: random.Random, k: int) -> World:
-        placed: List[Tuple[float, float]] = []  # (position, width), normalised
-        blocks: List[Pose] = []
-        for _ in range(k):
-            while True:
-                u = BLOCK_W / 2 + rng.random() * (1 - BLOCK_W)
-                if all(abs(u - v) > (BLOCK_W + w) / 2 + 0.01 for v, w in placed):
-                    break
-            placed.append((u, BLOCK_W))
-            blocks.append([LINE_X, y_of(u), REST_Z, 0.0, 0.0, 0.0, 1.0])
-        targets: List[float] = []
-        for _ in range(k):
-            while True:
-                u = TARGET_W / 2 + rng.random() * (1 - TARGET_W)
-                if all(abs(u - v) > 1.5 * (TARGET_W + w) for v, w in placed):
-                    break
-            placed.append((u, TARGET_W))
-            targets.append(u)
+        """Blocks, then targets, each at a random position clear of those placed before; a
+        layout that leaves no room for the next object is drawn again from the start."""
+        for _ in range(1000):
+            layout = self.layout(rng, k)
+            if layout is not None:
+                break
+        else:
+            raise RuntimeError("no layout of %d blocks and targets fits the line" % k)
+        blocks = [[LINE_X, y_of(u), REST_Z, 0.0, 0.0, 0.0, 1.0] for u in layout[0]]
+        targets = layout[1]
         joints, hand = self.home()
         return World(blocks, targets, list(joints), list(hand), -1, [0.0] * 6 + [1.0])
+
+    def layout(self, rng: random.Random, k: int) -> Optional[Tuple[List[float], List[float]]]:
+        """Block then target positions (normalised), or ``None`` when one found no room."""
+        placed: List[Tuple[float, float]] = []  # (position, width), normalised
+        kinds = (
+            (BLOCK_W, lambda w: (BLOCK_W + w) / 2 + 0.01),  # blocks a block's width apart, plus 5 mm
+            (TARGET_W, lambda w: 1.5 * (TARGET_W + w)),  # targets well clear of everything
+        )
+        for width, gap in kinds:
+            for _ in range(k):
+                for _ in range(1000):
+                    u = width / 2 + rng.random() * (1 - width)
+                    if all(abs(u - v) > gap(w) for v, w in placed):
+                        placed.append((u, width))
+                        break
+                else:
+                    return None
+        return [u for u, _ in placed[:k]], [u for u, _ in placed[k:]]
 
     # --- states --------------------------------------------------------------------------
 
@@ -408,9 +420,8 @@ class CoverWorld(Environment):
         if n == "table":
             return ("table", 0)
         for kind in ("block", "target"):
-            if n.startswith(kind) and n[len(kind):].isdigit():
-                i = int(n[len(kind):])
-                if i < len(w.blocks):
+            for i in range(len(w.blocks)):
+                if n == "%s%d" % (kind, i):
                     return (kind, i)
         raise invalid_params("no object named %r" % name, field)
 
@@ -433,6 +444,8 @@ class CoverWorld(Environment):
         return success(self.state_of(outcome))
 
     def pick(self, w: World, b: int) -> "World | str":
+        if w.held == b:
+            return "the block is already in the hand"
         scene = Scene(self.sim, w)
         sim = scene.sim
         y = w.blocks[b][1]
@@ -510,7 +523,9 @@ class CoverWorld(Environment):
 
     def classify_given(self, handle: str, predicates: List[str]) -> List[Dict[str, JSON]]:
         w = World.load(handle)
-        out = []
+        out: List[Dict[str, JSON]] = []
+        if "covers" not in {p.lower() for p in predicates}:
+            return out
         for b in range(len(w.blocks)):
             for t in range(len(w.targets)):
                 if w.covers(b, t):

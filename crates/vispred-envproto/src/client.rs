@@ -258,8 +258,15 @@ impl RemoteEnv {
         EnvError::Process(e.to_string())
     }
 
-    fn names(state: &State, args: &[ObjectId]) -> Vec<String> {
-        args.iter().map(|&a| state.objects.object(a).name.clone()).collect()
+    /// The names of a call's objects; an id the state does not have (a damaged checkpoint's
+    /// skill) is an error, not a panic.
+    fn names(state: &State, args: &[ObjectId]) -> Result<Vec<String>, EnvError> {
+        args.iter()
+            .map(|&a| match a.index() < state.objects.len() {
+                true => Ok(state.objects.name(a).to_string()),
+                false => Err(EnvError::Skill(format!("the state has no object with id {}", a.0))),
+            })
+            .collect()
     }
 }
 
@@ -328,7 +335,7 @@ impl Environment for RemoteEnv {
 
     fn execute(&self, state: &State, skill: &GroundSkill) -> Result<SkillOutcome, EnvError> {
         let handle = self.handle(state)?;
-        let params = json!({"state": handle, "skill": {"name": skill.name, "args": Self::names(state, &skill.args)}});
+        let params = json!({"state": handle, "skill": {"name": skill.name, "args": Self::names(state, &skill.args)?}});
         let got: wire::Executed = self.call("execute", params).map_err(to_env)?;
         match (got.success, got.state) {
             (true, Some(next)) => {

@@ -13,8 +13,8 @@
 //!
 //! Every step is recorded as a skill's outcome is (a transition or a failure; a walk has no
 //! plan whose last skill could be blamed for missing a goal), the walk's successful steps as
-//! a trajectory — a demonstration when it reached the goal, with the loops it made cut out,
-//! otherwise a prefix. A walk is recorded by its skills and replays exactly (environments are
+//! a trajectory — a demonstration when it reached the goal, with the loops it made back to a
+//! state of the same dataset key cut out, otherwise a prefix. A walk is recorded by its skills and replays exactly (environments are
 //! deterministic), failed skills included.
 
 use std::collections::BTreeSet;
@@ -27,7 +27,8 @@ use crate::explore::{Renders, initial_state, successor};
 use crate::operators::objects_of;
 
 /// Ground skills a walk chooses among in one task: bounds worlds with many objects and
-/// many-parameter skills (the first groundings are as good a walk as any).
+/// many-parameter skills. The bound is shared out over the skills, so that each keeps some of
+/// its groundings.
 const MAX_GROUND_SKILLS: usize = 4_096;
 
 /// A walk as recorded: the task it started from and every skill it tried, in order.
@@ -114,9 +115,10 @@ fn run_walk(
     let mut cur = init;
     let mut cur_ix = data.add_state(&cur);
     let mut out = Walked::default();
-    // The walk's successful steps with the loops cut out: physical fingerprints beside them.
+    // The walk's successful steps with its loops cut out. A loop is a return to a state of the
+    // same dataset key (what perception can tell apart, history included), so what is left is
+    // a chain of recorded transitions; a state reached again along another path is another key.
     let mut traj = Trajectory { task: t, states: vec![cur_ix], skills: Vec::new() };
-    let mut fps = vec![cur.fingerprint()];
     for step in 0..max_len {
         if env.goal_holds(&cur, &task.goal) {
             out.reached_goal = true;
@@ -124,22 +126,19 @@ fn run_walk(
         }
         let Some(skill) = drive(&cur, step, None) else { break };
         out.interactions += 1;
-        let fp = *fps.last().expect("a walk starts with a state");
+        let fp = cur.fingerprint();
         match env.execute(&cur, &skill)? {
             SkillOutcome::Success(next) => {
                 let next = successor(env, renders, &cur, &skill, &next)?;
                 let next_ix = data.add_state(&next);
                 data.add_transition(Transition { before: cur_ix, skill: skill.clone(), after: next_ix });
                 drive(&cur, step, Some((&skill, fp, true)));
-                let next_fp = next.fingerprint();
-                match fps.iter().position(|f| *f == next_fp) {
+                match traj.states.iter().position(|&s| s == next_ix) {
                     Some(k) => {
-                        fps.truncate(k + 1);
                         traj.states.truncate(k + 1);
                         traj.skills.truncate(k);
                     }
                     None => {
-                        fps.push(next_fp);
                         traj.states.push(next_ix);
                         traj.skills.push(skill);
                     }
@@ -165,23 +164,23 @@ fn run_walk(
 }
 
 /// Every ground skill of the world over `state`'s objects (distinct objects per skill, in
-/// skill and object order), at most [`MAX_GROUND_SKILLS`].
+/// skill and object order), at most [`MAX_GROUND_SKILLS`] shared equally by the skills.
 pub fn ground_skills(env: &dyn Environment, state: &State) -> Vec<GroundSkill> {
+    let skills = env.skills();
+    let share = MAX_GROUND_SKILLS / skills.len().max(1);
     let mut out = Vec::new();
-    for spec in env.skills() {
+    for spec in skills {
         let per_param: Vec<Vec<ObjectId>> = spec.params.iter().map(|&ty| objects_of(state, ty)).collect();
         let mut args: Vec<ObjectId> = Vec::with_capacity(per_param.len());
-        extend(&spec.name, &per_param, &mut args, &mut out);
-        if out.len() >= MAX_GROUND_SKILLS {
-            out.truncate(MAX_GROUND_SKILLS);
-            break;
-        }
+        let mut mine = Vec::new();
+        extend(&spec.name, &per_param, &mut args, &mut mine, share);
+        out.extend(mine);
     }
     out
 }
 
-fn extend(name: &str, per_param: &[Vec<ObjectId>], args: &mut Vec<ObjectId>, out: &mut Vec<GroundSkill>) {
-    if out.len() >= MAX_GROUND_SKILLS {
+fn extend(name: &str, per_param: &[Vec<ObjectId>], args: &mut Vec<ObjectId>, out: &mut Vec<GroundSkill>, max: usize) {
+    if out.len() >= max {
         return;
     }
     let Some(choices) = per_param.get(args.len()) else {
@@ -191,7 +190,7 @@ fn extend(name: &str, per_param: &[Vec<ObjectId>], args: &mut Vec<ObjectId>, out
     for &o in choices {
         if !args.contains(&o) {
             args.push(o);
-            extend(name, per_param, args, out);
+            extend(name, per_param, args, out, max);
             args.pop();
         }
     }

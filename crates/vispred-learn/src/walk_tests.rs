@@ -58,12 +58,32 @@ fn a_walk_tries_what_is_untried_first_then_what_is_known_to_succeed() {
     assert!(walked.reached_goal);
     let (ok, failed) = known(&data);
     assert_eq!(ok.len() + failed.len(), walk.skills.len(), "no (state, skill) pair twice: {walk:?}");
-    // Two more walks from the same task go elsewhere first: pairs tried before are avoided.
-    let before = data.num_failures() + data.num_transitions();
-    take_walk(&env, env.all_tasks(), 0, 1, 64, &mut data, &mut renders).unwrap();
-    let (ok2, failed2) = known(&data);
-    assert!(ok2.len() + failed2.len() >= before, "the data only grows");
-    assert!(ok2.is_superset(&ok) && failed2.is_superset(&failed));
+    // A second walk from the same task starts with a skill the first did not try there.
+    let init = env.all_tasks()[0].init.fingerprint();
+    let tried_at_init: Vec<&GroundSkill> =
+        ok.iter().chain(&failed).filter(|(fp, _)| *fp == init).map(|(_, k)| k).collect();
+    assert!(tried_at_init.len() < 6, "the goal was reached before every skill was tried: {walk:?}");
+    let (second, _) = take_walk(&env, env.all_tasks(), 0, 1, 64, &mut data, &mut renders).unwrap();
+    assert!(!tried_at_init.contains(&&second.skills[0]), "{second:?} after {walk:?}");
+}
+
+#[test]
+fn once_every_skill_was_tried_a_walk_takes_one_known_to_succeed() {
+    // One locked gate: Open fails at the start, Unlock succeeds. With both recorded there
+    // (replayed one-skill walks), nothing is untried at the start, and a walk unlocks.
+    let env = world(&[true], &[0]);
+    let (mut data, mut renders) = (env.dataset(), Renders::default());
+    for skill in [open(0), unlock(0)] {
+        replay_walk(&env, env.all_tasks(), &Walk { task: 0, skills: vec![skill] }, &mut data, &mut renders).unwrap();
+    }
+    let init = env.all_tasks()[0].init.fingerprint();
+    let k = Known::of(&data);
+    assert!(!k.succeeded(&init, &open(0)) && k.tried(&init, &open(0)) && k.succeeded(&init, &unlock(0)));
+    for nth in 0..4 {
+        let (walk, walked) = take_walk(&env, env.all_tasks(), 0, nth, 16, &mut data, &mut renders).unwrap();
+        assert_eq!(walk.skills[0], unlock(0), "never the skill known to fail there");
+        assert!(walked.reached_goal);
+    }
 }
 
 #[test]

@@ -144,6 +144,10 @@ impl Invention<'_> {
             let (env, tasks) = (self.world.env, &self.world.tasks);
             let (walk, walked) = take_walk(env, tasks, t, *n, cfg.walk_length, &mut self.data, &mut self.renders)?;
             *n += 1;
+            // A walk that ran nothing (its task's goal held already) learned nothing.
+            if walk.skills.is_empty() {
+                continue;
+            }
             tracing::debug!(task = t, skills = walk.skills.len(), reached = walked.reached_goal, "walk");
             count_walk(out, walked);
             walks.push(walk);
