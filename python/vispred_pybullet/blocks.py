@@ -22,8 +22,9 @@ outcomes come from the physics:
   adjacent pair.
 - ``Pick(robot, block)``: the arm moves above the block (0.38 m up), opens, descends, closes
   the fingers on it and — only when both fingers touch it — holds it and lifts. It fails when
-  the hand strikes a block on the way down (the block is not clear), when a block already in
-  the hand strikes something, or when the fingers close on nothing.
+  the block is already in the hand, when the hand strikes a block on the way down (the block
+  is not clear, or a tall pile stands close beside it), when a block already in the hand
+  strikes something, or when the fingers close on nothing.
 - ``Stack(robot, block)``: with a block in the hand, the arm carries it above the other block
   and lowers it to 2 mm above the other's top, then opens and rises. It fails when the hand
   holds nothing, when the other block is the held one, and when the lowered block strikes

@@ -27,9 +27,10 @@ a simulated arm, so their outcomes come from the physics:
   {Covers(block0, target0)}, {Covers(block1, target1)}, both.
 - ``Pick(block)``: the arm moves above the block, opens, descends to it, closes the fingers on
   its upper part (across the line, so open fingers never reach a neighbour), and — only when
-  both fingers touch the block — holds it and lifts it to 0.2 m, where the hand also starts. It fails when the
-  fingers close on nothing, or when something already in the hand strikes another object on
-  the way down.
+  both fingers touch the block — holds it and lifts it to 0.2 m, where the hand also starts.
+  It fails when the block is already in the hand, when the fingers close on nothing, or when
+  something already in the hand strikes another object on the way down. (The reference lets
+  a Pick of the held block put it down where it is; here it is simply refused.)
 - ``Place(block, target)``: with a block in the hand, the arm carries it above the target,
   lowers it to just above the table, opens and rises. As in the paper, the block placed is
   whichever block is held (the block argument is ignored). It fails when the hand holds

@@ -19,7 +19,8 @@ use std::path::{Path, PathBuf};
 const NOT_REPOSITORY_PATHS: &[&str] = &["predicates/*.star", "predicates/"];
 
 /// Top-level folders whose paths are written from the root.
-const ROOT_FOLDERS: &[&str] = &["crates/", "docs/", "scripts/", "benchmarks/", "examples/", "configs/", ".ci/", "python/"];
+const ROOT_FOLDERS: &[&str] =
+    &["crates/", "docs/", "scripts/", "benchmarks/", "examples/", "configs/", ".ci/", "python/"];
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
