@@ -396,7 +396,8 @@ pub const KEYS: &[Key] = &[
         int(0, 10_000),
         "most walks per exploration from a training task that no relaxation of the model plans for (its goal \
          needs an effect or a predicate the model lacks): untried skills are run from the task's initial state \
-         (docs/design.md §2.2; 0: none, and the loop may stop on a model that plans for no task)",
+         (docs/design.md §2.2; they run where blocker tests do, so learn.blocker_tests=0 turns them off too; 0: \
+         none, and the loop may stop on a model that plans for no task)",
         at!(usize, invent.explore.walks),
     ),
     key(
