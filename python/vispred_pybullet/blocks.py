@@ -76,7 +76,7 @@ from vispred_env.images import b64, png_gray8, png_rgb
 from vispred_env.protocol import BBOX_FEATURES, nearest_colour
 from vispred_env.server import serve
 
-from .sim import FINGER_OPEN, REST, Sim, mask_of, rounded
+from .sim import Sim, home_joints, mask_of, rounded
 
 __all__ = ["BlocksWorld", "main"]
 
@@ -270,19 +270,6 @@ class Scene:
         return "the robot" if body == self.robot else "something"
 
 
-def home_joints(sim: Sim) -> Tuple[List[float], List[float]]:
-    """The arm's joints with the grasp point at HOME, fingers open, and where it then is."""
-    sim.reset()
-    sim.load_panda((0.0, 0.0, 0.0), list(REST) + [FINGER_OPEN, FINGER_OPEN])
-    q = sim.ik(HOME)
-    for _ in range(8):
-        sim.set_joints(q + [FINGER_OPEN, FINGER_OPEN])
-        q = sim.ik(HOME)
-    joints = rounded(q) + [FINGER_OPEN, FINGER_OPEN]
-    sim.set_joints(joints)
-    return joints, list(sim.hand()[0])
-
-
 def piles(rng: random.Random, n: int) -> List[List[int]]:
     """The paper's pile partition: consecutive indices, each later block a new pile with
     probability 0.2."""
@@ -324,7 +311,7 @@ class BlocksWorld(Environment):
 
     def home(self) -> Tuple[List[float], List[float]]:
         if self._home is None:
-            self._home = home_joints(self.sim)
+            self._home = home_joints(self.sim, HOME)
         return self._home
 
     # --- tasks ---------------------------------------------------------------------------

@@ -83,7 +83,7 @@ from vispred_env.images import b64, png_gray8, png_rgb
 from vispred_env.protocol import BBOX_FEATURES, nearest_colour
 from vispred_env.server import serve
 
-from .sim import FINGER_OPEN, REST, Sim, mask_of, rounded
+from .sim import Sim, home_joints, mask_of, rounded
 
 __all__ = ["CoverWorld", "main"]
 
@@ -272,20 +272,6 @@ class Scene:
         return World(blocks, targets, sim.joints(), list(sim.hand()[0]), held, rel)
 
 
-def home_joints(sim: Sim) -> Tuple[List[float], List[float]]:
-    """The arm's joints with the grasp point at HOME, fingers open (IK from the rest pose),
-    and where the grasp point then is."""
-    sim.reset()
-    sim.load_panda((0.0, 0.0, 0.0), list(REST) + [FINGER_OPEN, FINGER_OPEN])
-    q = sim.ik(HOME)
-    for _ in range(8):
-        sim.set_joints(q + [FINGER_OPEN, FINGER_OPEN])
-        q = sim.ik(HOME)
-    joints = rounded(q) + [FINGER_OPEN, FINGER_OPEN]
-    sim.set_joints(joints)
-    return joints, list(sim.hand()[0])
-
-
 class CoverWorld(Environment):
     def __init__(self) -> None:
         self.sim = Sim()
@@ -320,7 +306,7 @@ class CoverWorld(Environment):
 
     def home(self) -> Tuple[List[float], List[float]]:
         if self._home is None:
-            self._home = home_joints(self.sim)
+            self._home = home_joints(self.sim, HOME)
         return self._home
 
     def tasks(self, split: str, n: int, seed: int) -> List[Dict[str, JSON]]:

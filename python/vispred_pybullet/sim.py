@@ -367,6 +367,20 @@ class Sim:
             pass
 
 
+def home_joints(sim: Sim, home: Vec3) -> Tuple[List[float], List[float]]:
+    """The arm's joints with the grasp point at ``home``, fingers open (IK from the rest
+    pose, repeated from its own answer until it settles), and where the grasp point then is."""
+    sim.reset()
+    sim.load_panda((0.0, 0.0, 0.0), list(REST) + [FINGER_OPEN, FINGER_OPEN])
+    q = sim.ik(home)
+    for _ in range(8):
+        sim.set_joints(q + [FINGER_OPEN, FINGER_OPEN])
+        q = sim.ik(home)
+    joints = rounded(q) + [FINGER_OPEN, FINGER_OPEN]
+    sim.set_joints(joints)
+    return joints, list(sim.hand()[0])
+
+
 def mask_of(seg: "np.ndarray", body_to_index: Dict[int, int]) -> List[int]:
     """Per pixel (rows top first) 0, or 1 + the task position of the object whose body is
     seen there."""
