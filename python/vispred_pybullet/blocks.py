@@ -45,7 +45,6 @@ A failed skill leaves the world as it was; its reason goes to standard error as 
 import hashlib
 import math
 import random
-import sys
 from typing import Any, Dict, List, Optional, Tuple
 
 from vispred_env import (
@@ -72,11 +71,11 @@ from vispred_env import (
     success,
     task,
 )
-from vispred_env.images import b64, png_gray8, png_rgb
 from vispred_env.protocol import BBOX_FEATURES, nearest_colour
 from vispred_env.server import serve
 
-from .sim import Sim, home_joints, mask_of, rounded
+from .sim import Sim, home_joints, rounded
+from .world import answer_question, camera_result, ensure_base, finish_rows, log_failure
 
 __all__ = ["BlocksWorld", "main"]
 
@@ -235,14 +234,7 @@ class Scene:
 
     def __init__(self, sim: Sim, w: World):
         self.sim = sim
-        if not sim.base:
-            sim.reset()
-            sim.box(TABLE_HALF, TABLE_CENTRE, TABLE_RGB + (1.0,))
-            sim.load_panda((0.0, 0.0, 0.0), w.joints)
-            sim.keep_base()
-        sim.clear()
-        self.table, self.robot = sim.base
-        sim.set_joints(w.joints)
+        self.table, self.robot = ensure_base(sim, TABLE_HALF, TABLE_CENTRE, TABLE_RGB, w.joints)
         self.blocks = [
             sim.box((HALF, HALF, HALF), tuple(b[:3]), tuple(c) + (1.0,), mass=0.05, orn=tuple(b[3:]))
             for b, c in zip(w.blocks, w.colours)
@@ -390,12 +382,7 @@ class BlocksWorld(Environment):
                 "color_g": c[1],
                 "color_b": c[2],
             }
-        for row in feats.values():
-            for f in BBOX_FEATURES:
-                row[f] = 0.0
-            for key, v in list(row.items()):
-                row[key] = round(v, 6) + 0.0
-        return state(w.handle(), feats)
+        return state(w.handle(), finish_rows(feats))
 
     def index(self, w: World, name: str, field: str) -> Tuple[str, int]:
         n = name.lower()
@@ -424,7 +411,7 @@ class BlocksWorld(Environment):
             resolve_objects(args, ["robot"], objects)
             outcome = self.put_on_table(w, handle)
         if isinstance(outcome, str):
-            print("failed: %s(%s): %s" % (skill_name, ", ".join(args), outcome), file=sys.stderr, flush=True)
+            log_failure(skill_name, args, outcome)
             return failure(outcome)
         return success(self.state_of(outcome))
 
@@ -526,14 +513,13 @@ class BlocksWorld(Environment):
         return [self.answer(w, q, "questions[%d]" % i) for i, q in enumerate(questions)]
 
     def answer(self, w: World, q: Dict[str, JSON], field: str) -> JSON:
-        args = [self.index(w, str(a), "%s.args[%d]" % (field, i)) for i, a in enumerate(q["args"])]
-        if "relation" in q:
-            if len(args) != 2:
-                raise invalid_params("a relation takes two objects", field + ".args")
-            return self.relation(w, str(q["relation"]), args[0], args[1])
-        if len(args) != 1:
-            raise invalid_params("a property takes one object", field + ".args")
-        return self.property(w, str(q["property"]), args[0], q.get("colour"))
+        return answer_question(
+            q,
+            field,
+            lambda name, f: self.index(w, name, f),
+            lambda rel, a, b: self.relation(w, rel, a, b),
+            lambda prop, a, colour: self.property(w, prop, a, colour),
+        )
 
     def relation(self, w: World, rel: str, a: Tuple[str, int], b: Tuple[str, int]) -> JSON:
         (ka, ia), (kb, ib) = a, b
@@ -600,16 +586,8 @@ class BlocksWorld(Environment):
     def render(self, handle: str) -> Dict[str, JSON]:
         w = World.load(handle)
         scene = Scene(self.sim, w)
-        rgb, seg = self.sim.camera(WIDTH, HEIGHT, EYE, LOOK_AT, FOV)
-        bodies = {scene.robot: 0, scene.table: 1}
-        for i, b in enumerate(scene.blocks):
-            bodies[b] = 2 + i
-        return {
-            "width": WIDTH,
-            "height": HEIGHT,
-            "image": b64(png_rgb(WIDTH, HEIGHT, rgb)),
-            "mask": b64(png_gray8(WIDTH, HEIGHT, bytes(mask_of(seg, bodies)))),
-        }
+        order = [scene.robot, scene.table] + scene.blocks
+        return camera_result(self.sim, (WIDTH, HEIGHT), EYE, LOOK_AT, FOV, {b: i for i, b in enumerate(order)})
 
     def close(self) -> None:
         self.sim.close()

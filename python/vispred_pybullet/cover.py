@@ -52,7 +52,6 @@ JSON: poses rounded to 1e-6 m, the nine joint positions, and which block is held
 
 import math
 import random
-import sys
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from vispred_env import (
@@ -79,11 +78,11 @@ from vispred_env import (
     success,
     task,
 )
-from vispred_env.images import b64, png_gray8, png_rgb
 from vispred_env.protocol import BBOX_FEATURES, nearest_colour
 from vispred_env.server import serve
 
-from .sim import Sim, home_joints, mask_of, rounded
+from .sim import Sim, home_joints, rounded
+from .world import answer_question, camera_result, ensure_base, finish_rows, log_failure
 
 __all__ = ["CoverWorld", "main"]
 
@@ -236,14 +235,7 @@ class Scene:
 
     def __init__(self, sim: Sim, w: World):
         self.sim = sim
-        if not sim.base:
-            sim.reset()
-            sim.box(TABLE_HALF, TABLE_CENTRE, TABLE_RGB + (1.0,))
-            sim.load_panda((0.0, 0.0, 0.0), w.joints)
-            sim.keep_base()
-        sim.clear()
-        self.table, self.robot = sim.base
-        sim.set_joints(w.joints)
+        self.table, self.robot = ensure_base(sim, TABLE_HALF, TABLE_CENTRE, TABLE_RGB, w.joints)
         self.targets = [
             sim.box(TARGET_HALF, (LINE_X, y_of(t), TARGET_HALF[2]), PALETTE[i % len(PALETTE)] + (1.0,), collide=False)
             for i, t in enumerate(w.targets)
@@ -388,12 +380,7 @@ class CoverWorld(Environment):
                 "width": TARGET_W,
                 "pose_y_norm": round(t, 4),
             }
-        for row in feats.values():
-            for f in BBOX_FEATURES:
-                row[f] = 0.0
-            for k2, v in list(row.items()):
-                row[k2] = round(v, 6) + 0.0
-        return state(w.handle(), feats)
+        return state(w.handle(), finish_rows(feats))
 
     def objects_of(self, w: World) -> List[str]:
         k = len(w.blocks)
@@ -424,9 +411,7 @@ class CoverWorld(Environment):
             _, t = resolve_objects(args, ["block", "target"], objects)
             outcome = self.place(w, self.index(w, t, "skill.args[1]")[1])
         if isinstance(outcome, str):
-            # One line per physics failure on standard error (vispred keeps it in the run's
-            # env-stderr.log), so that a run's failures can be counted by reason.
-            print("failed: %s(%s): %s" % (skill_name, ", ".join(args), outcome), file=sys.stderr, flush=True)
+            log_failure(skill_name, args, outcome)
             return failure(outcome)
         return success(self.state_of(outcome))
 
@@ -524,14 +509,13 @@ class CoverWorld(Environment):
         return [self.answer(w, q, "questions[%d]" % i) for i, q in enumerate(questions)]
 
     def answer(self, w: World, q: Dict[str, JSON], field: str) -> JSON:
-        args = [self.index(w, str(a), "%s.args[%d]" % (field, i)) for i, a in enumerate(q["args"])]
-        if "relation" in q:
-            if len(args) != 2:
-                raise invalid_params("a relation takes two objects", field + ".args")
-            return self.relation(w, str(q["relation"]), args[0], args[1])
-        if len(args) != 1:
-            raise invalid_params("a property takes one object", field + ".args")
-        return self.property(w, str(q["property"]), args[0], q.get("colour"))
+        return answer_question(
+            q,
+            field,
+            lambda name, f: self.index(w, name, f),
+            lambda rel, a, b: self.relation(w, rel, a, b),
+            lambda prop, a, colour: self.property(w, prop, a, colour),
+        )
 
     def relation(self, w: World, rel: str, a: Tuple[str, int], b: Tuple[str, int]) -> JSON:
         (ka, ia), (kb, ib) = a, b
@@ -588,19 +572,8 @@ class CoverWorld(Environment):
     def render(self, handle: str) -> Dict[str, JSON]:
         w = World.load(handle)
         scene = Scene(self.sim, w)
-        rgb, seg = self.sim.camera(WIDTH, HEIGHT, EYE, LOOK_AT, FOV)
-        bodies = {scene.robot: 0, scene.table: 1}
-        for i, b in enumerate(scene.blocks):
-            bodies[b] = 2 + i
-        for i, t in enumerate(scene.targets):
-            bodies[t] = 2 + len(scene.blocks) + i
-        mask = mask_of(seg, bodies)
-        return {
-            "width": WIDTH,
-            "height": HEIGHT,
-            "image": b64(png_rgb(WIDTH, HEIGHT, rgb)),
-            "mask": b64(png_gray8(WIDTH, HEIGHT, bytes(mask))),
-        }
+        order = [scene.robot, scene.table] + scene.blocks + scene.targets
+        return camera_result(self.sim, (WIDTH, HEIGHT), EYE, LOOK_AT, FOV, {b: i for i, b in enumerate(order)})
 
     def close(self) -> None:
         self.sim.close()
